@@ -1,0 +1,10 @@
+# The math of rapidplan. No gRPC or protobuf here (see ../shared/DESIGN.md).
+add_library(rapidplan_kernels STATIC
+  polynomial_roots.cc
+  min_jerk.cc
+  feasibility.cc
+  convex_obstacle.cc
+  planner.cc
+)
+target_include_directories(rapidplan_kernels PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(rapidplan_kernels PUBLIC Eigen3::Eigen)

@@ -1,0 +1,152 @@
+#include "kernels/convex_obstacle.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "kernels/polynomial_roots.h"
+
+namespace rapidplan {
+
+ConvexObstacle ConvexObstacle::MakeSphere(const Vec3& center, double radius) {
+  ConvexObstacle o;
+  o.kind = Kind::kSphere;
+  o.center = center;
+  o.radius = radius;
+  return o;
+}
+
+ConvexObstacle ConvexObstacle::MakeBox(const Vec3& center, const Vec3& half_extents,
+                                       const Eigen::Matrix3d& R_WB) {
+  ConvexObstacle o;
+  o.kind = Kind::kBox;
+  o.center = center;
+  o.half_extents = half_extents;
+  o.R_WB = R_WB;
+  return o;
+}
+
+Vec3 ConvexObstacle::CoreClosestPoint(const Vec3& x) const {
+  switch (kind) {
+    case Kind::kSphere:
+      return center;
+    case Kind::kBox: {
+      const Vec3 x_B = R_WB.transpose() * (x - center);
+      const Vec3 q_B = x_B.cwiseMax(-half_extents).cwiseMin(half_extents);
+      return center + R_WB * q_B;
+    }
+  }
+  return center;
+}
+
+Vec3 ConvexObstacle::Displacement(double t) const {
+  if (!moving) return Vec3::Zero();
+  Vec3 d = motion[4];
+  for (int k = 3; k >= 0; --k) d = d * t + motion[k];
+  return d * t;
+}
+
+namespace {
+
+// The checked point's path as monomial coefficients, x(t) = sum_k c[k] t^k, k = 0..5 (the
+// trajectory, minus the obstacle's displacement when it moves).
+struct PathPolynomial {
+  Vec3 c[6];
+
+  Vec3 At(double t) const {
+    Vec3 x = c[5];
+    for (int k = 4; k >= 0; --k) x = x * t + c[k];
+    return x;
+  }
+};
+
+struct SectionChecker {
+  const PathPolynomial& path;
+  const ConvexObstacle& obstacle;
+  double inflation;  // core inflation + vehicle radius + margin
+  double min_section_time;
+
+  bool Inside(const Vec3& x) const {
+    return (x - obstacle.CoreClosestPoint(x)).squaredNorm() <= inflation * inflation;
+  }
+
+  // CHECKSECTION(ts, tf) of Algorithm 1. Recursion depth is bounded by log2(T / min_section_time)
+  // since every recursive section lies on one side of the midpoint.
+  CollisionLabel Check(double ts, double tf) const {
+    const double t_split = 0.5 * (ts + tf);
+    const Vec3 x_split = path.At(t_split);
+    const Vec3 q0 = obstacle.CoreClosestPoint(x_split);
+    const Vec3 diff = x_split - q0;
+    const double dist = diff.norm();
+    if (dist <= inflation) return CollisionLabel::kCollides;
+    if (tf - ts < min_section_time) return CollisionLabel::kUndecided;
+
+    // Separating plane through q = q0 + inflation n with normal n: d(t) = n.(x(t) - q).
+    const Vec3 n = diff / dist;
+    double d[6];
+    for (int k = 0; k < 6; ++k) d[k] = n.dot(path.c[k]);
+    d[0] -= n.dot(q0) + inflation;
+    const double dd[5] = {d[1], 2 * d[2], 3 * d[3], 4 * d[4], 5 * d[5]};
+    // Critical points on the whole section at once; the scans below take the halves.
+    const RealRoots crit = RealRootsInInterval(dd, 4, ts, tf);
+    auto on_obstacle_side = [&](double t) { return EvaluatePolynomial(d, 5, t) <= 0; };
+
+    // Forward over (t_split, tf], ending with tf itself.
+    double previous = t_split;
+    int k = 0;
+    while (k < crit.count && crit.t[k] <= t_split) ++k;
+    const int first_after_split = k;
+    for (;; ++k) {
+      const bool at_end = k >= crit.count;
+      const double t = at_end ? tf : crit.t[k];
+      if (on_obstacle_side(t)) {
+        const CollisionLabel result = Check(previous, tf);
+        if (result != CollisionLabel::kFree) return result;
+        break;
+      }
+      previous = t;
+      if (at_end) break;
+    }
+    // Backward over [ts, t_split), ending with ts itself.
+    previous = t_split;
+    for (k = first_after_split - 1;; --k) {
+      while (k >= 0 && crit.t[k] >= t_split) --k;
+      const bool at_start = k < 0;
+      const double t = at_start ? ts : crit.t[k];
+      if (on_obstacle_side(t)) return Check(ts, previous);
+      previous = t;
+      if (at_start) break;
+    }
+    return CollisionLabel::kFree;
+  }
+};
+
+}  // namespace
+
+CollisionLabel CheckCollision(const Trajectory& traj, const ConvexObstacle& obstacle,
+                              double vehicle_radius, double min_section_time) {
+  PathPolynomial path;
+  traj.PositionCoefficients(path.c);
+  if (obstacle.moving) {
+    for (int k = 0; k < 5; ++k) path.c[k + 1] -= obstacle.motion[k];
+  }
+  const SectionChecker checker{path, obstacle,
+                               obstacle.CoreInflation() + vehicle_radius + kContactMargin,
+                               min_section_time};
+  if (checker.Inside(path.At(0)) || checker.Inside(path.At(traj.duration))) {
+    return CollisionLabel::kCollides;
+  }
+  return checker.Check(0, traj.duration);
+}
+
+CollisionLabel CheckCollision(const Trajectory& traj, const ConvexScene& scene,
+                              double vehicle_radius, double min_section_time) {
+  bool undecided = false;
+  for (const ConvexObstacle& obstacle : scene.obstacles) {
+    const CollisionLabel label = CheckCollision(traj, obstacle, vehicle_radius, min_section_time);
+    if (label == CollisionLabel::kCollides) return label;
+    undecided |= label == CollisionLabel::kUndecided;
+  }
+  return undecided ? CollisionLabel::kUndecided : CollisionLabel::kFree;
+}
+
+}  // namespace rapidplan

@@ -1,0 +1,84 @@
+// Collision checking of polynomial trajectories against convex obstacles: Algorithm 1 of chapter 5.
+//
+// A trajectory section is free of an obstacle when it stays on the free side of a plane separating
+// the section's midpoint from the obstacle; the plane test needs only the critical points of the
+// trajectory's distance to the plane (roots of a quartic) and the section's end points. Sections
+// that cross the plane are split and checked again with a new plane, down to `min_section_time`.
+//
+// Shapes are given un-inflated and inflated here by the vehicle radius r exactly (a Minkowski sum
+// with a ball): the separating plane passes through q0 + r n, where q0 is the true closest point of
+// the un-inflated shape and n points from q0 to the query point, so a box's corners are rounded,
+// not boxed. A sphere is its centre point inflated by (radius + r).
+//
+// Moving obstacles (section 5.5): the obstacle's reference point follows
+// centre(t) = centre + sum_k motion[k] t^(k+1), k = 0..4, without rotating; the check runs on the
+// relative trajectory x(t) - (centre(t) - centre) against the obstacle at rest.
+//
+// Touching counts as colliding, and every obstacle is inflated by a further kContactMargin, so
+// rounding in the plane test can never turn a graze into FREE.
+//
+// Example:
+//   ConvexScene scene;
+//   scene.obstacles.push_back(ConvexObstacle::MakeSphere({1, 0, 0}, 0.5));
+//   CollisionLabel label = CheckCollision(traj, scene, limits.radius, limits.min_section_time);
+#pragma once
+
+#include <algorithm>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "kernels/feasibility.h"
+#include "kernels/labels.h"
+#include "kernels/min_jerk.h"
+
+namespace rapidplan {
+
+// Extra inflation (m) applied to every obstacle, far below any tolerance a caller can ask of the
+// ground truth (1e-6 m) and far above the rounding error of the plane test at room scale.
+inline constexpr double kContactMargin = 1e-9;
+
+struct ConvexObstacle {
+  enum class Kind { kSphere, kBox };
+
+  Kind kind = Kind::kSphere;
+  Vec3 center = Vec3::Zero();         // sphere centre or box centre, at t = 0
+  double radius = 0.0;                // sphere
+  Vec3 half_extents = Vec3::Zero();   // box, along its own axes
+  Eigen::Matrix3d R_WB = Eigen::Matrix3d::Identity();  // box axes in W
+  bool moving = false;
+  Vec3 motion[5] = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
+
+  static ConvexObstacle MakeSphere(const Vec3& center, double radius);
+  static ConvexObstacle MakeBox(const Vec3& center, const Vec3& half_extents,
+                                const Eigen::Matrix3d& R_WB = Eigen::Matrix3d::Identity());
+
+  // Closest point of the un-inflated shape (at rest) to x: for a sphere its centre, for a box the
+  // clamped point. x itself when x is inside.
+  Vec3 CoreClosestPoint(const Vec3& x) const;
+  // How far the core is inflated before the vehicle radius: the sphere's radius, 0 for a box.
+  double CoreInflation() const { return kind == Kind::kSphere ? radius : 0.0; }
+  // Distance from x to the un-inflated shape (0 inside), at rest.
+  double Distance(const Vec3& x) const {
+    return std::max(0.0, (x - CoreClosestPoint(x)).norm() - CoreInflation());
+  }
+  // Offset of the obstacle from its t = 0 position at time t.
+  Vec3 Displacement(double t) const;
+};
+
+struct ConvexScene {
+  std::vector<ConvexObstacle> obstacles;
+  bool has_bounds = false;
+  OrientedBox bounds;  // when has_bounds: the room the vehicle's centre must stay inside
+};
+
+// Algorithm 1 against one obstacle.
+CollisionLabel CheckCollision(const Trajectory& traj, const ConvexObstacle& obstacle,
+                              double vehicle_radius, double min_section_time);
+
+// Against every obstacle of the scene: COLLIDES if any obstacle collides, FREE if all are free,
+// UNDECIDED otherwise. (Room bounds are not obstacles; see StaysInBox.)
+CollisionLabel CheckCollision(const Trajectory& traj, const ConvexScene& scene,
+                              double vehicle_radius, double min_section_time);
+
+}  // namespace rapidplan

@@ -1,0 +1,149 @@
+#include "kernels/planner.h"
+
+#include <algorithm>
+#include <chrono>
+#include <limits>
+
+#include "kernels/feasibility.h"
+
+namespace rapidplan {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Milliseconds(Clock::duration d) {
+  return std::chrono::duration<double, std::milli>(d).count();
+}
+
+Vec3 UniformIn(const Vec3& lo, const Vec3& hi, Random& rng) {
+  return Vec3(rng.Uniform(lo.x(), hi.x()), rng.Uniform(lo.y(), hi.y()), rng.Uniform(lo.z(), hi.z()));
+}
+
+// Candidates go through the stages a block at a time so each stage is timed once per block rather
+// than once per candidate (a clock read costs about as much as generating a candidate).
+constexpr int kBlock = 16;
+
+}  // namespace
+
+double CostFunction::Evaluate(const Trajectory& traj) const {
+  switch (kind) {
+    case Kind::kMinJerk:
+      return traj.Cost();
+    case Kind::kExploration:
+      return -direction.dot(traj.Position(traj.duration) - traj.initial.position) / traj.duration;
+    case Kind::kGoalDistance:
+      return (traj.Position(traj.duration) - goal).norm() + jerk_weight * traj.Cost();
+  }
+  return traj.Cost();
+}
+
+Trajectory DrawCandidate(const VehicleState& initial, const CandidateSampler& sampler,
+                         Random& rng) {
+  EndState end;
+  end.position = UniformIn(sampler.end_position_min, sampler.end_position_max, rng);
+  const double duration = rng.Uniform(sampler.duration_min, sampler.duration_max);
+  switch (sampler.end) {
+    case EndCondition::kAtRest:
+      break;
+    case EndCondition::kFreeAcceleration:
+      end.free_acceleration.setConstant(true);
+      break;
+    case EndCondition::kFreeVelocityAndAcceleration:
+      end.free_velocity.setConstant(true);
+      end.free_acceleration.setConstant(true);
+      break;
+  }
+  if (sampler.sample_end_velocity) {
+    end.velocity = UniformIn(sampler.end_velocity_min, sampler.end_velocity_max, rng);
+    end.free_velocity.setConstant(false);
+  }
+  if (sampler.sample_end_acceleration) {
+    end.acceleration = UniformIn(sampler.end_acceleration_min, sampler.end_acceleration_max, rng);
+    end.free_acceleration.setConstant(false);
+  }
+  return MinJerkTrajectory(initial, end, duration);
+}
+
+PlanResult PlanConvex(const PlanProblem& problem, const std::function<bool()>& should_stop) {
+  const Clock::time_point start = Clock::now();
+  const bool timed = problem.budget.time_ms > 0;
+  const Clock::time_point deadline =
+      start + std::chrono::duration_cast<Clock::duration>(
+                  std::chrono::duration<double, std::milli>(timed ? problem.budget.time_ms : 0));
+  const uint64_t max_candidates = problem.budget.max_candidates;
+  const VehicleLimits& limits = problem.limits;
+
+  Random rng(problem.budget.seed);
+  PlanResult result;
+  PlanStats& stats = result.stats;
+  double best_cost = std::numeric_limits<double>::infinity();
+  Clock::duration generate{0}, feasibility{0}, collision{0};
+
+  Trajectory candidate[kBlock];
+  double cost[kBlock];
+  bool feasible[kBlock];
+  for (;;) {
+    int n = kBlock;
+    if (max_candidates > 0) {
+      n = static_cast<int>(std::min<uint64_t>(kBlock, max_candidates - stats.candidates));
+      if (n == 0) break;
+    }
+    const Clock::time_point t0 = Clock::now();
+    for (int i = 0; i < n; ++i) {
+      candidate[i] = DrawCandidate(problem.initial, problem.sampler, rng);
+      cost[i] = problem.cost.Evaluate(candidate[i]);
+    }
+    const Clock::time_point t1 = Clock::now();
+    for (int i = 0; i < n; ++i) {
+      feasible[i] = false;
+      if (!(cost[i] < best_cost)) {
+        ++stats.rejected_by_cost;
+        continue;
+      }
+      switch (CheckInputFeasibility(candidate[i], problem.gravity, limits)) {
+        case Feasibility::kFeasible: feasible[i] = true; break;
+        case Feasibility::kInfeasible: ++stats.infeasible; break;
+        case Feasibility::kUndecided: ++stats.feasibility_undecided; break;
+      }
+    }
+    const Clock::time_point t2 = Clock::now();
+    for (int i = 0; i < n; ++i) {
+      if (!feasible[i]) continue;
+      // Compared again: an earlier candidate of this block may have lowered the best cost.
+      if (!(cost[i] < best_cost)) {
+        ++stats.rejected_by_cost;
+        continue;
+      }
+      if (problem.scene.has_bounds &&
+          !StaysInBox(candidate[i], problem.scene.bounds, limits.radius)) {
+        ++stats.out_of_bounds;
+        continue;
+      }
+      switch (CheckCollision(candidate[i], problem.scene, limits.radius, limits.min_section_time)) {
+        case CollisionLabel::kFree:
+          ++stats.collision_free;
+          best_cost = cost[i];
+          result.found = true;
+          result.best = candidate[i];
+          result.cost = cost[i];
+          break;
+        case CollisionLabel::kCollides: ++stats.colliding; break;
+        case CollisionLabel::kUndecided: ++stats.collision_undecided; break;
+      }
+    }
+    const Clock::time_point t3 = Clock::now();
+    generate += t1 - t0;
+    feasibility += t2 - t1;
+    collision += t3 - t2;
+    stats.candidates += n;
+    if (timed && t3 >= deadline) break;
+    if (should_stop && should_stop()) break;
+  }
+  stats.generate_ms = Milliseconds(generate);
+  stats.feasibility_ms = Milliseconds(feasibility);
+  stats.collision_ms = Milliseconds(collision);
+  stats.time_ms = Milliseconds(Clock::now() - start);
+  return result;
+}
+
+}  // namespace rapidplan

@@ -1,0 +1,101 @@
+// The candidate search, Algorithm 3: draw minimum-jerk candidates, keep the cheapest one that is
+// input-feasible, stays in the room and is collision-free.
+//
+// Order of the tests per candidate, cheapest first: cost against the best so far, then input
+// feasibility, then the room bounds, then collision (the expensive step). The search stops at the
+// time budget or the candidate count, whichever comes first, or when `should_stop` says so.
+// With a candidate count and no time limit the result depends only on the problem and the seed.
+//
+// Example:
+//   PlanProblem problem;          // initial state, gravity, limits, scene, sampler, cost, budget
+//   PlanResult result = PlanConvex(problem);
+//   if (result.found) fly(result.best);
+#pragma once
+
+#include <cstdint>
+#include <functional>
+
+#include "kernels/convex_obstacle.h"
+#include "kernels/labels.h"
+#include "kernels/min_jerk.h"
+#include "kernels/random.h"
+
+namespace rapidplan {
+
+enum class EndCondition { kAtRest, kFreeAcceleration, kFreeVelocityAndAcceleration };
+
+// Where candidates end and how long they take. Every draw is uniform.
+struct CandidateSampler {
+  Vec3 end_position_min = Vec3::Zero();
+  Vec3 end_position_max = Vec3::Zero();
+  double duration_min = 1.0;
+  double duration_max = 1.0;
+  EndCondition end = EndCondition::kAtRest;
+  // When set, the end velocity / acceleration are fixed to a draw from [min, max] per axis
+  // (overriding what `end` says for that quantity).
+  bool sample_end_velocity = false;
+  Vec3 end_velocity_min = Vec3::Zero(), end_velocity_max = Vec3::Zero();
+  bool sample_end_acceleration = false;
+  Vec3 end_acceleration_min = Vec3::Zero(), end_acceleration_max = Vec3::Zero();
+};
+
+// What "best" means. Lower is better.
+struct CostFunction {
+  enum class Kind {
+    kMinJerk,       // mean squared jerk
+    kExploration,   // (6.6): -(d . (p(T) - p(0))) / T, progress along d per second, negated
+    kGoalDistance,  // |p(T) - goal| + jerk_weight * mean squared jerk
+  };
+  Kind kind = Kind::kMinJerk;
+  Vec3 direction = Vec3::UnitX();
+  Vec3 goal = Vec3::Zero();
+  double jerk_weight = 0.0;
+
+  double Evaluate(const Trajectory& traj) const;
+};
+
+struct PlanBudget {
+  double time_ms = 0.0;         // 0: no time limit
+  uint64_t max_candidates = 0;  // 0: no count limit (then time_ms > 0)
+  uint64_t seed = 0;
+};
+
+struct PlanProblem {
+  VehicleState initial;
+  Vec3 gravity = Vec3(0, 0, -9.81);
+  VehicleLimits limits;
+  ConvexScene scene;
+  CandidateSampler sampler;
+  CostFunction cost;
+  PlanBudget budget;
+};
+
+struct PlanStats {
+  uint64_t candidates = 0;
+  uint64_t rejected_by_cost = 0;
+  uint64_t infeasible = 0;
+  uint64_t feasibility_undecided = 0;
+  uint64_t out_of_bounds = 0;
+  uint64_t colliding = 0;
+  uint64_t collision_undecided = 0;
+  uint64_t collision_free = 0;
+  double time_ms = 0, generate_ms = 0, feasibility_ms = 0, collision_ms = 0;
+};
+
+struct PlanResult {
+  bool found = false;
+  Trajectory best;
+  double cost = 0.0;
+  PlanStats stats;
+};
+
+// Draws one candidate from the sampler (the planner's own draw, exposed for tests and benchmarks).
+Trajectory DrawCandidate(const VehicleState& initial, const CandidateSampler& sampler,
+                         Random& rng);
+
+// Algorithm 3 on a convex scene. `should_stop`, when given, is polled between blocks of candidates
+// (for cancelled calls and deadlines).
+PlanResult PlanConvex(const PlanProblem& problem,
+                      const std::function<bool()>& should_stop = nullptr);
+
+}  // namespace rapidplan

@@ -1,0 +1,41 @@
+// Real roots of polynomials of degree <= 4 on a closed interval, in closed form.
+//
+// Convention (used by every function in this file): coefficients are in increasing degree order,
+// p(t) = c[0] + c[1] t + c[2] t^2 + c[3] t^3 + c[4] t^4. Roots are returned sorted ascending, each
+// root once (a double root is reported once), restricted to [lo, hi].
+//
+// Robustness contract:
+//  - leading coefficients that vanish relative to the others drop the degree (a "quartic" with
+//    c[4] = 1e-300 is solved as the cubic it is);
+//  - repeated and near-repeated real roots are found (a double root whose discriminant rounds to a
+//    small negative value is still reported);
+//  - no NaN or inf ever escapes: acos / cbrt / sqrt arguments are clamped to their domains, and
+//    non-finite input gives zero roots;
+//  - every returned root is polished by Newton steps on p and lies in [lo, hi].
+// The identically-zero polynomial has no isolated roots; it returns 0 roots.
+//
+// Example: the critical points of d(t) = n . x(t) on [ts, tf] are the roots of the quartic
+// d'(t) = n . v(t):
+//   double c[5] = {c0, c1, c2, c3, c4};
+//   RealRoots r = RealRootsInInterval(c, 4, ts, tf);
+//   for (int i = 0; i < r.count; ++i) use(r.t[i]);
+#pragma once
+
+namespace rapidplan {
+
+struct RealRoots {
+  int count = 0;
+  double t[4] = {0, 0, 0, 0};
+};
+
+// Real roots of c[0] + ... + c[degree] t^degree (degree in 0..4) lying in [lo, hi], lo <= hi.
+RealRoots RealRootsInInterval(const double* c, int degree, double lo, double hi);
+
+// Evaluates c[0] + ... + c[degree] t^degree by Horner's rule.
+inline double EvaluatePolynomial(const double* c, int degree, double t) {
+  double value = c[degree];
+  for (int i = degree - 1; i >= 0; --i) value = value * t + c[i];
+  return value;
+}
+
+}  // namespace rapidplan

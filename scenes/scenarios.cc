@@ -1,0 +1,99 @@
+#include "scenes/scenarios.h"
+
+#include <cmath>
+
+#include <Eigen/Geometry>
+
+namespace rapidplan {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+Vec3 UniformIn(Random& rng, const Vec3& lo, const Vec3& hi) {
+  return Vec3(rng.Uniform(lo.x(), hi.x()), rng.Uniform(lo.y(), hi.y()), rng.Uniform(lo.z(), hi.z()));
+}
+
+void PaperDefaults(PlanProblem* problem) {
+  problem->gravity = Vec3(0, 0, -9.81);
+  problem->limits = VehicleLimits{5.0, 30.0, 20.0, 0.0, 0.002};
+  problem->cost = CostFunction{};
+  problem->budget = PlanBudget{0.0, 100, 0};
+}
+
+void DrawStoppingPrisms(Random& rng, PlanProblem* problem) {
+  static const ConvexScene scene = StoppingPrismsScene();
+  PaperDefaults(problem);
+  problem->scene = scene;
+  problem->initial.position = Vec3(-2.5, 0, 0);
+  problem->initial.velocity = UniformIn(rng, Vec3(2, -2, -2), Vec3(8, 2, 2));
+  problem->initial.acceleration = UniformIn(rng, Vec3(4, -2, -2), Vec3(10, 2, 2));
+  CandidateSampler& s = problem->sampler;
+  s = CandidateSampler{};
+  s.end_position_min = Vec3::Constant(-2.5);
+  s.end_position_max = Vec3::Constant(2.5);
+  s.duration_min = 0.5;
+  s.duration_max = 2.0;
+  s.end = EndCondition::kAtRest;
+  problem->budget.seed = rng.Next();
+}
+
+void DrawRandomSphere(Random& rng, PlanProblem* problem) {
+  PaperDefaults(problem);
+  const Vec3 lo = Vec3::Constant(-4), hi = Vec3::Constant(4);
+  problem->initial.position = Vec3::Zero();
+  problem->initial.velocity = UniformIn(rng, lo, hi);
+  problem->initial.acceleration = UniformIn(rng, lo, hi);
+  const Vec3 center = UniformIn(rng, lo, hi);
+  const double radius = rng.Uniform(0.1, 1.5);
+  problem->scene = ConvexScene{};
+  problem->scene.obstacles.push_back(ConvexObstacle::MakeSphere(center, radius));
+  CandidateSampler& s = problem->sampler;
+  s = CandidateSampler{};
+  s.end_position_min = lo;
+  s.end_position_max = hi;
+  s.duration_min = 0.2;
+  s.duration_max = 4.0;
+  s.sample_end_velocity = true;
+  s.end_velocity_min = lo;
+  s.end_velocity_max = hi;
+  s.sample_end_acceleration = true;
+  s.end_acceleration_min = lo;
+  s.end_acceleration_max = hi;
+  problem->budget.seed = rng.Next();
+}
+
+}  // namespace
+
+std::vector<std::string> ScenarioNames() { return {"stopping-prisms", "random-sphere"}; }
+
+bool DrawScenarioProblem(const std::string& name, Random& rng, PlanProblem* problem) {
+  if (name == "stopping-prisms") {
+    DrawStoppingPrisms(rng, problem);
+    return true;
+  }
+  if (name == "random-sphere") {
+    DrawRandomSphere(rng, problem);
+    return true;
+  }
+  return false;
+}
+
+ConvexScene StoppingPrismsScene() {
+  // Vertical 0.5 x 0.5 x 5 m prisms standing across the start's path, and two tilted +-45 deg
+  // about x, leaning across the far half of the end-position cube.
+  const Vec3 half(0.25, 0.25, 2.5);
+  const Eigen::Matrix3d upright = Eigen::Matrix3d::Identity();
+  const Eigen::Matrix3d tilt_pos = Eigen::AngleAxisd(kPi / 4, Vec3::UnitX()).toRotationMatrix();
+  const Eigen::Matrix3d tilt_neg = Eigen::AngleAxisd(-kPi / 4, Vec3::UnitX()).toRotationMatrix();
+  ConvexScene scene;
+  scene.obstacles = {
+      ConvexObstacle::MakeBox(Vec3(-1.0, -1.0, 0.0), half, upright),
+      ConvexObstacle::MakeBox(Vec3(-1.0, 1.0, 0.0), half, upright),
+      ConvexObstacle::MakeBox(Vec3(0.25, 0.0, 0.0), half, upright),
+      ConvexObstacle::MakeBox(Vec3(1.5, -1.0, 0.0), half, tilt_pos),
+      ConvexObstacle::MakeBox(Vec3(1.5, 1.0, 0.0), half, tilt_neg),
+  };
+  return scene;
+}
+
+}  // namespace rapidplan

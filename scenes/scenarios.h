@@ -1,0 +1,32 @@
+// The papers' Monte Carlo scenarios as planning problems drawn from a seeded generator.
+//
+//  - "stopping-prisms" (section 5.4): five 0.5 x 0.5 x 5 m prisms, two of them tilted by +-45 deg;
+//    start at (-2.5, 0, 0) with v ~ (U(2, 8), U(-2, 2), U(-2, 2)) m/s and
+//    a ~ (U(4, 10), U(-2, 2), U(-2, 2)) m/s^2; candidates end at rest at U(-2.5, 2.5)^3 after
+//    T ~ U(0.5, 2) s. The dissertation shows the prisms only in Figure 5.2 and gives no coordinates;
+//    the layout here is ours (scenes/examples/stopping-prisms.json is the same scene).
+//  - "random-sphere" (section 5.4, Table 5.1): start at the origin with v, a ~ U(-4, 4)^3; one
+//    sphere with centre ~ U(-4, 4)^3 and radius ~ U(0.1, 1.5); candidates end at U(-4, 4)^3 with
+//    velocity and acceleration ~ U(-4, 4)^3 after T ~ U(0.2, 4) s.
+// Both: thrust in [5, 30] m/s^2, body rate <= 20 rad/s, t_min = 2 ms, a point vehicle (radius 0)
+// as in the paper, gravity (0, 0, -9.81), a budget of 100 candidates (the paper's batch size).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "kernels/planner.h"
+#include "kernels/random.h"
+
+namespace rapidplan {
+
+// Names of the built-in scenarios, for --help and error messages.
+std::vector<std::string> ScenarioNames();
+
+// Draws one problem of the named scenario; false for an unknown name.
+bool DrawScenarioProblem(const std::string& name, Random& rng, PlanProblem* problem);
+
+// The fixed scene of the stopping-prisms scenario.
+ConvexScene StoppingPrismsScene();
+
+}  // namespace rapidplan

@@ -1,0 +1,191 @@
+#include "scenes/scene_json.h"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
+
+namespace rapidplan {
+namespace {
+
+using nlohmann::json;
+
+Status Invalid(const std::string& path, const std::string& what) {
+  return Status::InvalidArgument(path + " " + what);
+}
+
+Status ReadNumber(const json& j, const std::string& path, double* out) {
+  if (!j.is_number()) return Invalid(path, "must be a number");
+  *out = j.get<double>();
+  if (!std::isfinite(*out)) return Invalid(path, "must be finite");
+  return Status::Ok();
+}
+
+Status ReadVec3(const json& j, const std::string& path, Vec3* out) {
+  if (!j.is_array() || j.size() != 3) return Invalid(path, "must be an array of 3 numbers");
+  for (int i = 0; i < 3; ++i) {
+    Status s = ReadNumber(j[i], path + "[" + std::to_string(i) + "]", &(*out)[i]);
+    if (!s.ok()) return s;
+  }
+  return Status::Ok();
+}
+
+const json* Field(const json& object, const char* name) {
+  auto it = object.find(name);
+  return it == object.end() ? nullptr : &*it;
+}
+
+Status ReadRequiredVec3(const json& object, const std::string& path, const char* name, Vec3* out) {
+  const json* f = Field(object, name);
+  if (!f) return Invalid(path + "." + name, "is missing");
+  return ReadVec3(*f, path + "." + name, out);
+}
+
+Status ReadOrientation(const json& object, const std::string& path, Eigen::Matrix3d* R) {
+  const json* f = Field(object, "orientation");
+  *R = Eigen::Matrix3d::Identity();
+  if (!f) return Status::Ok();
+  const std::string p = path + ".orientation";
+  if (!f->is_array() || f->size() != 4) return Invalid(p, "must be a quaternion [w, x, y, z]");
+  double q[4];
+  for (int i = 0; i < 4; ++i) {
+    Status s = ReadNumber((*f)[i], p + "[" + std::to_string(i) + "]", &q[i]);
+    if (!s.ok()) return s;
+  }
+  const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+  if (!(norm > 1e-9)) return Invalid(p, "must be a non-zero quaternion");
+  *R = Eigen::Quaterniond(q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm).toRotationMatrix();
+  return Status::Ok();
+}
+
+Status ReadBox(const json& j, const std::string& path, OrientedBox* box) {
+  if (!j.is_object()) return Invalid(path, "must be an object");
+  Status s = ReadRequiredVec3(j, path, "center", &box->center);
+  if (!s.ok()) return s;
+  s = ReadRequiredVec3(j, path, "half_extents", &box->half_extents);
+  if (!s.ok()) return s;
+  for (int i = 0; i < 3; ++i) {
+    if (!(box->half_extents[i] > 0)) {
+      return Invalid(path + ".half_extents[" + std::to_string(i) + "]", "must be positive");
+    }
+  }
+  return ReadOrientation(j, path, &box->R_WB);
+}
+
+Status ReadObstacle(const json& j, const std::string& path, ConvexObstacle* obstacle) {
+  if (!j.is_object()) return Invalid(path, "must be an object");
+  if (const json* sphere = Field(j, "sphere")) {
+    const std::string p = path + ".sphere";
+    if (!sphere->is_object()) return Invalid(p, "must be an object");
+    Vec3 center;
+    Status s = ReadRequiredVec3(*sphere, p, "center", &center);
+    if (!s.ok()) return s;
+    const json* r = Field(*sphere, "radius");
+    if (!r) return Invalid(p + ".radius", "is missing");
+    double radius;
+    s = ReadNumber(*r, p + ".radius", &radius);
+    if (!s.ok()) return s;
+    if (!(radius > 0)) return Invalid(p + ".radius", "must be positive");
+    *obstacle = ConvexObstacle::MakeSphere(center, radius);
+  } else if (const json* box = Field(j, "box")) {
+    OrientedBox b;
+    Status s = ReadBox(*box, path + ".box", &b);
+    if (!s.ok()) return s;
+    *obstacle = ConvexObstacle::MakeBox(b.center, b.half_extents, b.R_WB);
+  } else {
+    for (const char* other : {"cylinder", "polytope", "mesh"}) {
+      if (Field(j, other)) {
+        return Status::Unimplemented(path + "." + other +
+                                     ": this shape is not supported yet (spheres and boxes are)");
+      }
+    }
+    return Invalid(path, "needs a shape: \"sphere\" or \"box\"");
+  }
+  if (const json* motion = Field(j, "motion")) {
+    const std::string p = path + ".motion";
+    if (!motion->is_array() || motion->size() > 5) {
+      return Invalid(p, "must be an array of at most 5 coefficient vectors");
+    }
+    obstacle->moving = !motion->empty();
+    for (size_t k = 0; k < motion->size(); ++k) {
+      Status s = ReadVec3((*motion)[k], p + "[" + std::to_string(k) + "]", &obstacle->motion[k]);
+      if (!s.ok()) return s;
+    }
+  }
+  return Status::Ok();
+}
+
+json ToJson(const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+json OrientationToJson(const Eigen::Matrix3d& R) {
+  const Eigen::Quaterniond q(R);
+  return json::array({q.w(), q.x(), q.y(), q.z()});
+}
+
+}  // namespace
+
+Status ParseConvexSceneJson(const std::string& text, ConvexScene* scene) {
+  json root = json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (root.is_discarded()) return Status::InvalidArgument("scene: not valid JSON");
+  if (!root.is_object()) return Status::InvalidArgument("scene: must be a JSON object");
+  ConvexScene parsed;
+  const json* obstacles = Field(root, "obstacles");
+  if (!obstacles) return Status::InvalidArgument("obstacles is missing");
+  if (!obstacles->is_array()) return Status::InvalidArgument("obstacles must be an array");
+  for (size_t i = 0; i < obstacles->size(); ++i) {
+    ConvexObstacle obstacle;
+    Status s = ReadObstacle((*obstacles)[i], "obstacles[" + std::to_string(i) + "]", &obstacle);
+    if (!s.ok()) return s;
+    parsed.obstacles.push_back(obstacle);
+  }
+  if (const json* bounds = Field(root, "bounds")) {
+    Status s = ReadBox(*bounds, "bounds", &parsed.bounds);
+    if (!s.ok()) return s;
+    parsed.has_bounds = true;
+  }
+  *scene = std::move(parsed);
+  return Status::Ok();
+}
+
+Status LoadConvexSceneFile(const std::string& path, ConvexScene* scene) {
+  std::ifstream in(path);
+  if (!in) return Status::NotFound("cannot open scene file " + path);
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  Status s = ParseConvexSceneJson(buffer.str(), scene);
+  if (!s.ok()) return Status(s.code(), path + ": " + s.message());
+  return s;
+}
+
+std::string ConvexSceneToJson(const ConvexScene& scene) {
+  json obstacles = json::array();
+  for (const ConvexObstacle& o : scene.obstacles) {
+    json entry;
+    if (o.kind == ConvexObstacle::Kind::kSphere) {
+      entry["sphere"] = {{"center", ToJson(o.center)}, {"radius", o.radius}};
+    } else {
+      entry["box"] = {{"center", ToJson(o.center)},
+                      {"half_extents", ToJson(o.half_extents)},
+                      {"orientation", OrientationToJson(o.R_WB)}};
+    }
+    if (o.moving) {
+      json motion = json::array();
+      int last = 4;
+      while (last > 0 && o.motion[last].isZero()) --last;
+      for (int k = 0; k <= last; ++k) motion.push_back(ToJson(o.motion[k]));
+      entry["motion"] = motion;
+    }
+    obstacles.push_back(entry);
+  }
+  json root = {{"obstacles", obstacles}};
+  if (scene.has_bounds) {
+    root["bounds"] = {{"center", ToJson(scene.bounds.center)},
+                      {"half_extents", ToJson(scene.bounds.half_extents)},
+                      {"orientation", OrientationToJson(scene.bounds.R_WB)}};
+  }
+  return root.dump(2) + "\n";
+}
+
+}  // namespace rapidplan

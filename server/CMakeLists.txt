@@ -1,0 +1,12 @@
+# Proto <-> kernel conversion and validation; the client links it too.
+add_library(rapidplan_wire STATIC wire.cc)
+target_link_libraries(rapidplan_wire PUBLIC rapidplan_kernels rapidplan_proto)
+
+add_library(rapidplan_service STATIC planner_service.cc)
+target_link_libraries(rapidplan_service PUBLIC rapidplan_wire PRIVATE spdlog::spdlog)
+target_compile_definitions(rapidplan_service PRIVATE RAPIDPLAN_VERSION="${PROJECT_VERSION}")
+
+add_executable(rapidplan-server main.cc)
+target_link_libraries(rapidplan-server PRIVATE rapidplan_service gRPC::grpc++_reflection
+                      CLI11::CLI11 spdlog::spdlog)
+target_compile_definitions(rapidplan-server PRIVATE RAPIDPLAN_VERSION="${PROJECT_VERSION}")

@@ -1,0 +1,123 @@
+#include "server/planner_service.h"
+
+#include <algorithm>
+#include <chrono>
+
+#include <spdlog/spdlog.h>
+
+#include "kernels/planner.h"
+
+namespace rapidplan {
+namespace {
+
+using SystemClock = std::chrono::system_clock;
+
+double MillisecondsUntil(SystemClock::time_point t) {
+  return std::chrono::duration<double, std::milli>(t - SystemClock::now()).count();
+}
+
+bool HasDeadline(const grpc::ServerContext* context) {
+  return context->deadline() != SystemClock::time_point::max();
+}
+
+}  // namespace
+
+grpc::Status ToGrpc(const Status& status) {
+  switch (status.code()) {
+    case Status::Code::kOk: return grpc::Status::OK;
+    case Status::Code::kInvalidArgument:
+      return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, status.message());
+    case Status::Code::kUnimplemented:
+      return grpc::Status(grpc::StatusCode::UNIMPLEMENTED, status.message());
+    case Status::Code::kNotFound: return grpc::Status(grpc::StatusCode::NOT_FOUND, status.message());
+    case Status::Code::kInternal: return grpc::Status(grpc::StatusCode::INTERNAL, status.message());
+  }
+  return grpc::Status(grpc::StatusCode::UNKNOWN, status.message());
+}
+
+PlannerService::PlannerService(const ServiceOptions& options) : options_(options) {}
+
+bool PlannerService::AcquireSlot(grpc::ServerContext* context) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (busy_ >= options_.threads) {
+    // Woken by a freed slot, or every 10 ms to notice cancellation and the deadline.
+    slot_freed_.wait_for(lock, std::chrono::milliseconds(10));
+    if (context->IsCancelled() ||
+        (HasDeadline(context) && MillisecondsUntil(context->deadline()) <= 0)) {
+      return false;
+    }
+  }
+  ++busy_;
+  return true;
+}
+
+void PlannerService::ReleaseSlot() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    --busy_;
+  }
+  slot_freed_.notify_one();
+}
+
+grpc::Status PlannerService::Plan(grpc::ServerContext* context, const v1::PlanRequest* request,
+                                  v1::PlanResponse* response) {
+  PlanProblem problem;
+  const Status valid = PlanProblemFromProto(*request, options_.limits, &problem);
+  if (!valid.ok()) {
+    spdlog::warn("Plan from {}: {}", context->peer(), valid.message());
+    return ToGrpc(valid);
+  }
+  if (!AcquireSlot(context)) {
+    return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                        "deadline passed while waiting for a planning slot");
+  }
+  struct SlotGuard {
+    PlannerService* service;
+    ~SlotGuard() { service->ReleaseSlot(); }
+  } guard{this};
+
+  // The planning budget ends a reply margin before the call's deadline.
+  SystemClock::time_point plan_deadline = SystemClock::time_point::max();
+  if (HasDeadline(context)) {
+    const double left_ms = MillisecondsUntil(context->deadline()) - options_.reply_margin_ms;
+    if (left_ms <= 0) {
+      return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                          "the call's deadline leaves no time to plan (reply margin " +
+                              std::to_string(options_.reply_margin_ms) + " ms)");
+    }
+    if (problem.budget.time_ms > 0) problem.budget.time_ms = std::min(problem.budget.time_ms, left_ms);
+    plan_deadline = context->deadline() -
+                    std::chrono::duration_cast<SystemClock::duration>(
+                        std::chrono::duration<double, std::milli>(options_.reply_margin_ms));
+  }
+  bool cut_short = false;
+  const PlanResult result = PlanConvex(problem, [&] {
+    cut_short = context->IsCancelled() || SystemClock::now() >= plan_deadline;
+    return cut_short;
+  });
+  if (context->IsCancelled()) return grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled");
+  if (cut_short && problem.budget.time_ms == 0 &&
+      result.stats.candidates < problem.budget.max_candidates) {
+    return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                        "deadline reached after " + std::to_string(result.stats.candidates) +
+                            " of budget.max_candidates = " +
+                            std::to_string(problem.budget.max_candidates));
+  }
+  PlanResultToProto(result, request->sample_points(), response);
+  response->set_frame_id(request->frame_id());
+  return grpc::Status::OK;
+}
+
+grpc::Status PlannerService::GetServerInfo(grpc::ServerContext*, const v1::GetServerInfoRequest*,
+                                           v1::ServerInfo* response) {
+  response->set_version(RAPIDPLAN_VERSION);
+  response->set_simd_target("scalar");
+  response->set_threads(options_.threads);
+  v1::ServerLimits* limits = response->mutable_limits();
+  limits->set_max_message_bytes(options_.max_message_bytes);
+  limits->set_max_obstacles(options_.limits.max_obstacles);
+  limits->set_max_budget_ms(options_.limits.max_budget_ms);
+  return grpc::Status::OK;
+}
+
+}  // namespace rapidplan

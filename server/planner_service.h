@@ -1,0 +1,46 @@
+// The gRPC service rapidplan.v1.Planner: validates each request (server/wire.h), runs the kernels,
+// converts back. It holds no math. Planning calls run on gRPC's threads, at most `threads` at a
+// time; the others wait for a slot within their deadline.
+#pragma once
+
+#include <condition_variable>
+#include <cstdint>
+#include <mutex>
+#include <string>
+
+#include "rapidplan/v1/planner.grpc.pb.h"
+#include "server/wire.h"
+
+namespace rapidplan {
+
+struct ServiceOptions {
+  uint32_t threads = 1;                 // planning calls that run at once
+  uint64_t max_message_bytes = 64u << 20;
+  WireLimits limits;
+  double reply_margin_ms = 1.0;         // taken off the call's deadline for the reply
+};
+
+class PlannerService final : public v1::Planner::Service {
+ public:
+  explicit PlannerService(const ServiceOptions& options);
+
+  grpc::Status Plan(grpc::ServerContext* context, const v1::PlanRequest* request,
+                    v1::PlanResponse* response) override;
+  grpc::Status GetServerInfo(grpc::ServerContext* context, const v1::GetServerInfoRequest* request,
+                             v1::ServerInfo* response) override;
+
+ private:
+  // Waits for a planning slot; false if the call was cancelled or its deadline passed first.
+  bool AcquireSlot(grpc::ServerContext* context);
+  void ReleaseSlot();
+
+  const ServiceOptions options_;
+  std::mutex mutex_;
+  std::condition_variable slot_freed_;
+  uint32_t busy_ = 0;
+};
+
+// Maps a rapidplan status to the gRPC one.
+grpc::Status ToGrpc(const Status& status);
+
+}  // namespace rapidplan

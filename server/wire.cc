@@ -1,0 +1,429 @@
+#include "server/wire.h"
+
+#include <cmath>
+#include <string>
+
+#include <Eigen/Geometry>
+
+namespace rapidplan {
+namespace {
+
+// Checks a value at a field path; the first failure is kept and later checks are skipped, so a
+// conversion reads as a straight list of rules.
+class Checker {
+ public:
+  bool ok() const { return status_.ok(); }
+  const Status& status() const { return status_; }
+
+  void Fail(const std::string& message) {
+    if (ok()) status_ = Status::InvalidArgument(message);
+  }
+  void Unimplemented(const std::string& message) {
+    if (ok()) status_ = Status::Unimplemented(message);
+  }
+
+  double Finite(double value, const std::string& path) {
+    if (std::isnan(value)) Fail(path + " is NaN");
+    else if (std::isinf(value)) Fail(path + " is infinite");
+    return value;
+  }
+  double Positive(double value, const std::string& path) {
+    Finite(value, path);
+    if (ok() && !(value > 0)) Fail(path + " must be positive, got " + Format(value));
+    return value;
+  }
+  double NonNegative(double value, const std::string& path) {
+    Finite(value, path);
+    if (ok() && value < 0) Fail(path + " must not be negative, got " + Format(value));
+    return value;
+  }
+  Vec3 Vector(const v1::Vec3& v, const std::string& path) {
+    return Vec3(Finite(v.x(), path + ".x"), Finite(v.y(), path + ".y"), Finite(v.z(), path + ".z"));
+  }
+  Vec3 PositiveVector(const v1::Vec3& v, const std::string& path) {
+    return Vec3(Positive(v.x(), path + ".x"), Positive(v.y(), path + ".y"),
+                Positive(v.z(), path + ".z"));
+  }
+  Eigen::Matrix3d Rotation(bool present, const v1::Quaternion& q, const std::string& path) {
+    if (!present) return Eigen::Matrix3d::Identity();
+    const double w = Finite(q.w(), path + ".w"), x = Finite(q.x(), path + ".x"),
+                 y = Finite(q.y(), path + ".y"), z = Finite(q.z(), path + ".z");
+    const double norm = std::sqrt(w * w + x * x + y * y + z * z);
+    if (ok() && !(norm > 1e-9)) Fail(path + " must be a non-zero quaternion");
+    if (!ok()) return Eigen::Matrix3d::Identity();
+    return Eigen::Quaterniond(w / norm, x / norm, y / norm, z / norm).toRotationMatrix();
+  }
+  void Range(const Vec3& lo, const Vec3& hi, const std::string& path) {
+    static const char* kAxis[3] = {"x", "y", "z"};
+    for (int i = 0; i < 3 && ok(); ++i) {
+      if (lo[i] > hi[i]) Fail(path + ".min." + kAxis[i] + " exceeds " + path + ".max." + kAxis[i]);
+    }
+  }
+
+  static std::string Format(double v) {
+    char buffer[32];
+    std::snprintf(buffer, sizeof buffer, "%g", v);
+    return buffer;
+  }
+
+ private:
+  Status status_;
+};
+
+OrientedBox BoxFromProto(const v1::Box& box, const std::string& path, Checker& check) {
+  OrientedBox b;
+  b.center = check.Vector(box.center(), path + ".center");
+  b.half_extents = check.PositiveVector(box.half_extents(), path + ".half_extents");
+  b.R_WB = check.Rotation(box.has_orientation(), box.orientation(), path + ".orientation");
+  return b;
+}
+
+void ObstacleFromProto(const v1::Obstacle& o, const std::string& path, Checker& check,
+                       ConvexObstacle* out) {
+  switch (o.shape_case()) {
+    case v1::Obstacle::kSphere:
+      *out = ConvexObstacle::MakeSphere(check.Vector(o.sphere().center(), path + ".sphere.center"),
+                                        check.Positive(o.sphere().radius(), path + ".sphere.radius"));
+      break;
+    case v1::Obstacle::kBox: {
+      const OrientedBox b = BoxFromProto(o.box(), path + ".box", check);
+      *out = ConvexObstacle::MakeBox(b.center, b.half_extents, b.R_WB);
+      break;
+    }
+    case v1::Obstacle::kCylinder:
+      check.Unimplemented(path + ".cylinder: cylinders are not supported yet (spheres and boxes are)");
+      return;
+    case v1::Obstacle::kPolytope:
+      check.Unimplemented(path + ".polytope: polytopes are not supported yet (spheres and boxes are)");
+      return;
+    case v1::Obstacle::kMesh:
+      check.Unimplemented(path + ".mesh: meshes are not supported yet (spheres and boxes are)");
+      return;
+    case v1::Obstacle::SHAPE_NOT_SET:
+      check.Fail(path + " has no shape: set sphere or box");
+      return;
+  }
+  if (o.has_motion()) {
+    const auto& coefficients = o.motion().coefficients();
+    if (coefficients.size() > 5) {
+      check.Fail(path + ".motion.coefficients has " + std::to_string(coefficients.size()) +
+                 " entries; at most 5 (degree <= 5)");
+      return;
+    }
+    out->moving = !coefficients.empty();
+    for (int k = 0; k < coefficients.size(); ++k) {
+      out->motion[k] =
+          check.Vector(coefficients[k], path + ".motion.coefficients[" + std::to_string(k) + "]");
+    }
+  }
+}
+
+void SamplerFromProto(const v1::CandidateSampler& s, Checker& check, CandidateSampler* out) {
+  switch (s.end_position_case()) {
+    case v1::CandidateSampler::kBox:
+      out->end_position_min = check.Vector(s.box().min(), "sampler.box.min");
+      out->end_position_max = check.Vector(s.box().max(), "sampler.box.max");
+      check.Range(out->end_position_min, out->end_position_max, "sampler.box");
+      break;
+    case v1::CandidateSampler::kPixel:
+      check.Unimplemented("sampler.pixel: pixel samplers need depth scenes, not supported yet");
+      return;
+    case v1::CandidateSampler::END_POSITION_NOT_SET:
+      check.Fail("sampler.box is missing: set the box end positions are drawn from");
+      return;
+  }
+  if (!s.has_duration()) {
+    check.Fail("sampler.duration is missing: set the range durations are drawn from (s)");
+    return;
+  }
+  out->duration_min = check.Positive(s.duration().min(), "sampler.duration.min");
+  out->duration_max = check.Positive(s.duration().max(), "sampler.duration.max");
+  if (check.ok() && out->duration_min > out->duration_max) {
+    check.Fail("sampler.duration.min exceeds sampler.duration.max");
+  }
+  switch (s.end()) {
+    case v1::END_CONDITION_UNSPECIFIED:
+    case v1::END_CONDITION_AT_REST: out->end = EndCondition::kAtRest; break;
+    case v1::END_CONDITION_FREE_ACCELERATION: out->end = EndCondition::kFreeAcceleration; break;
+    case v1::END_CONDITION_FREE_VELOCITY_AND_ACCELERATION:
+      out->end = EndCondition::kFreeVelocityAndAcceleration;
+      break;
+    default: check.Fail("sampler.end: unknown value " + std::to_string(s.end())); return;
+  }
+  if (s.has_end_velocity()) {
+    out->sample_end_velocity = true;
+    out->end_velocity_min = check.Vector(s.end_velocity().min(), "sampler.end_velocity.min");
+    out->end_velocity_max = check.Vector(s.end_velocity().max(), "sampler.end_velocity.max");
+    check.Range(out->end_velocity_min, out->end_velocity_max, "sampler.end_velocity");
+  }
+  if (s.has_end_acceleration()) {
+    out->sample_end_acceleration = true;
+    out->end_acceleration_min =
+        check.Vector(s.end_acceleration().min(), "sampler.end_acceleration.min");
+    out->end_acceleration_max =
+        check.Vector(s.end_acceleration().max(), "sampler.end_acceleration.max");
+    check.Range(out->end_acceleration_min, out->end_acceleration_max, "sampler.end_acceleration");
+  }
+}
+
+void CostFromProto(const v1::PlanRequest& request, Checker& check, CostFunction* out) {
+  if (!request.has_cost()) return;  // min-jerk
+  const v1::Cost& cost = request.cost();
+  switch (cost.kind_case()) {
+    case v1::Cost::kMinJerk:
+    case v1::Cost::KIND_NOT_SET: out->kind = CostFunction::Kind::kMinJerk; break;
+    case v1::Cost::kExploration:
+      out->kind = CostFunction::Kind::kExploration;
+      out->direction = check.Vector(cost.exploration().direction(), "cost.exploration.direction");
+      if (check.ok() && out->direction.norm() == 0) {
+        check.Fail("cost.exploration.direction must be non-zero");
+      }
+      break;
+    case v1::Cost::kGoal:
+      out->kind = CostFunction::Kind::kGoalDistance;
+      out->goal = check.Vector(cost.goal().goal(), "cost.goal.goal");
+      out->jerk_weight = check.NonNegative(cost.goal().jerk_weight(), "cost.goal.jerk_weight");
+      break;
+  }
+}
+
+v1::Vec3 ToProto(const Vec3& v) {
+  v1::Vec3 out;
+  out.set_x(v.x());
+  out.set_y(v.y());
+  out.set_z(v.z());
+  return out;
+}
+
+Vec3 FromProto(const v1::Vec3& v) { return Vec3(v.x(), v.y(), v.z()); }
+
+v1::Quaternion QuaternionToProto(const Eigen::Matrix3d& R) {
+  const Eigen::Quaterniond q(R);
+  v1::Quaternion out;
+  out.set_w(q.w());
+  out.set_x(q.x());
+  out.set_y(q.y());
+  out.set_z(q.z());
+  return out;
+}
+
+void BoxToProto(const OrientedBox& box, v1::Box* out) {
+  *out->mutable_center() = ToProto(box.center);
+  *out->mutable_half_extents() = ToProto(box.half_extents);
+  *out->mutable_orientation() = QuaternionToProto(box.R_WB);
+}
+
+}  // namespace
+
+Status PlanProblemFromProto(const v1::PlanRequest& request, const WireLimits& limits,
+                            PlanProblem* problem) {
+  Checker check;
+  PlanProblem p;
+
+  switch (request.state_frame()) {
+    case v1::FRAME_UNSPECIFIED:
+    case v1::FRAME_WORLD: break;
+    case v1::FRAME_CAMERA:
+      if (request.scene_case() != v1::PlanRequest::kDepth) {
+        check.Fail("state_frame: FRAME_CAMERA applies to depth scenes; a convex scene is in W");
+      }
+      break;
+    default: check.Fail("state_frame: unknown value " + std::to_string(request.state_frame()));
+  }
+  p.initial.position = check.Vector(request.state().position(), "state.position");
+  p.initial.velocity = check.Vector(request.state().velocity(), "state.velocity");
+  p.initial.acceleration = check.Vector(request.state().acceleration(), "state.acceleration");
+  if (request.has_gravity()) p.gravity = check.Vector(request.gravity(), "gravity");
+
+  if (!request.has_limits()) {
+    check.Fail("limits is missing: set thrust_min, thrust_max, body_rate_max, radius, "
+               "min_section_time");
+  }
+  const v1::VehicleLimits& l = request.limits();
+  p.limits.thrust_min = check.NonNegative(l.thrust_min(), "limits.thrust_min");
+  p.limits.thrust_max = check.Positive(l.thrust_max(), "limits.thrust_max");
+  if (check.ok() && !(p.limits.thrust_max > p.limits.thrust_min)) {
+    check.Fail("limits.thrust_max must exceed limits.thrust_min");
+  }
+  p.limits.body_rate_max = check.Positive(l.body_rate_max(), "limits.body_rate_max");
+  p.limits.radius = check.NonNegative(l.radius(), "limits.radius");
+  p.limits.min_section_time = check.Positive(l.min_section_time(), "limits.min_section_time");
+
+  switch (request.scene_case()) {
+    case v1::PlanRequest::kConvex: {
+      const v1::ConvexScene& scene = request.convex();
+      if (static_cast<uint64_t>(scene.obstacles_size()) > limits.max_obstacles) {
+        check.Fail("convex.obstacles has " + std::to_string(scene.obstacles_size()) +
+                   " entries; the limit is " + std::to_string(limits.max_obstacles));
+        break;
+      }
+      p.scene.obstacles.resize(scene.obstacles_size());
+      for (int i = 0; i < scene.obstacles_size() && check.ok(); ++i) {
+        ObstacleFromProto(scene.obstacles(i), "convex.obstacles[" + std::to_string(i) + "]", check,
+                          &p.scene.obstacles[i]);
+      }
+      if (scene.has_bounds()) {
+        p.scene.has_bounds = true;
+        p.scene.bounds = BoxFromProto(scene.bounds(), "convex.bounds", check);
+      }
+      break;
+    }
+    case v1::PlanRequest::kDepth:
+      check.Unimplemented("depth: depth-image scenes are not supported yet (convex scenes are)");
+      break;
+    case v1::PlanRequest::SCENE_NOT_SET:
+      check.Fail("scene is missing: set convex (or depth)");
+      break;
+  }
+
+  if (!request.has_sampler()) check.Fail("sampler is missing");
+  SamplerFromProto(request.sampler(), check, &p.sampler);
+  CostFromProto(request, check, &p.cost);
+
+  const v1::Budget& b = request.budget();
+  p.budget.time_ms = check.NonNegative(b.time_ms(), "budget.time_ms");
+  p.budget.max_candidates = b.max_candidates();
+  p.budget.seed = b.seed();
+  if (check.ok() && p.budget.time_ms > limits.max_budget_ms) {
+    check.Fail("budget.time_ms is " + Checker::Format(p.budget.time_ms) + "; the limit is " +
+               Checker::Format(limits.max_budget_ms));
+  }
+  if (check.ok() && p.budget.max_candidates > limits.max_candidates) {
+    check.Fail("budget.max_candidates is " + std::to_string(p.budget.max_candidates) +
+               "; the limit is " + std::to_string(limits.max_candidates));
+  }
+  if (check.ok() && p.budget.time_ms == 0 && p.budget.max_candidates == 0) {
+    check.Fail("budget: set time_ms or max_candidates (both are 0, which would never stop)");
+  }
+  if (check.ok() && request.sample_points() > limits.max_sample_points) {
+    check.Fail("sample_points is " + std::to_string(request.sample_points()) +
+               "; the limit is " + std::to_string(limits.max_sample_points));
+  }
+  if (!check.ok()) return check.status();
+  *problem = std::move(p);
+  return Status::Ok();
+}
+
+void PlanResultToProto(const PlanResult& result, uint32_t sample_points,
+                       v1::PlanResponse* response) {
+  response->set_found(result.found);
+  if (result.found) {
+    const Trajectory& t = result.best;
+    v1::Trajectory* out = response->mutable_trajectory();
+    *out->mutable_initial()->mutable_position() = ToProto(t.initial.position);
+    *out->mutable_initial()->mutable_velocity() = ToProto(t.initial.velocity);
+    *out->mutable_initial()->mutable_acceleration() = ToProto(t.initial.acceleration);
+    *out->mutable_alpha() = ToProto(t.alpha);
+    *out->mutable_beta() = ToProto(t.beta);
+    *out->mutable_gamma() = ToProto(t.gamma);
+    out->set_duration(t.duration);
+    out->set_frame(v1::FRAME_WORLD);
+    response->set_cost(result.cost);
+    for (uint32_t i = 0; i < sample_points; ++i) {
+      const double time = sample_points == 1 ? 0.0 : t.duration * i / (sample_points - 1);
+      *response->add_samples() = ToProto(t.Position(time));
+    }
+  }
+  const PlanStats& s = result.stats;
+  v1::PlanStats* stats = response->mutable_stats();
+  stats->set_candidates(s.candidates);
+  stats->set_rejected_by_cost(s.rejected_by_cost);
+  stats->set_infeasible(s.infeasible);
+  stats->set_feasibility_undecided(s.feasibility_undecided);
+  stats->set_colliding(s.colliding);
+  stats->set_collision_undecided(s.collision_undecided);
+  stats->set_collision_free(s.collision_free);
+  stats->set_out_of_bounds(s.out_of_bounds);
+  stats->set_time_ms(s.time_ms);
+  stats->set_generate_ms(s.generate_ms);
+  stats->set_feasibility_ms(s.feasibility_ms);
+  stats->set_collision_ms(s.collision_ms);
+  stats->set_simd_target("scalar");
+  stats->set_threads(1);
+}
+
+void ConvexSceneToProto(const ConvexScene& scene, v1::ConvexScene* out) {
+  out->Clear();
+  for (const ConvexObstacle& o : scene.obstacles) {
+    v1::Obstacle* entry = out->add_obstacles();
+    if (o.kind == ConvexObstacle::Kind::kSphere) {
+      *entry->mutable_sphere()->mutable_center() = ToProto(o.center);
+      entry->mutable_sphere()->set_radius(o.radius);
+    } else {
+      OrientedBox box{o.center, o.half_extents, o.R_WB};
+      BoxToProto(box, entry->mutable_box());
+    }
+    if (o.moving) {
+      int last = 4;
+      while (last > 0 && o.motion[last].isZero()) --last;
+      for (int k = 0; k <= last; ++k) *entry->mutable_motion()->add_coefficients() = ToProto(o.motion[k]);
+    }
+  }
+  if (scene.has_bounds) BoxToProto(scene.bounds, out->mutable_bounds());
+}
+
+void PlanProblemToProto(const PlanProblem& problem, v1::PlanRequest* request) {
+  request->Clear();
+  *request->mutable_state()->mutable_position() = ToProto(problem.initial.position);
+  *request->mutable_state()->mutable_velocity() = ToProto(problem.initial.velocity);
+  *request->mutable_state()->mutable_acceleration() = ToProto(problem.initial.acceleration);
+  request->set_state_frame(v1::FRAME_WORLD);
+  *request->mutable_gravity() = ToProto(problem.gravity);
+  v1::VehicleLimits* limits = request->mutable_limits();
+  limits->set_thrust_min(problem.limits.thrust_min);
+  limits->set_thrust_max(problem.limits.thrust_max);
+  limits->set_body_rate_max(problem.limits.body_rate_max);
+  limits->set_radius(problem.limits.radius);
+  limits->set_min_section_time(problem.limits.min_section_time);
+  ConvexSceneToProto(problem.scene, request->mutable_convex());
+  const CandidateSampler& s = problem.sampler;
+  v1::CandidateSampler* sampler = request->mutable_sampler();
+  *sampler->mutable_box()->mutable_min() = ToProto(s.end_position_min);
+  *sampler->mutable_box()->mutable_max() = ToProto(s.end_position_max);
+  sampler->mutable_duration()->set_min(s.duration_min);
+  sampler->mutable_duration()->set_max(s.duration_max);
+  switch (s.end) {
+    case EndCondition::kAtRest: sampler->set_end(v1::END_CONDITION_AT_REST); break;
+    case EndCondition::kFreeAcceleration: sampler->set_end(v1::END_CONDITION_FREE_ACCELERATION); break;
+    case EndCondition::kFreeVelocityAndAcceleration:
+      sampler->set_end(v1::END_CONDITION_FREE_VELOCITY_AND_ACCELERATION);
+      break;
+  }
+  if (s.sample_end_velocity) {
+    *sampler->mutable_end_velocity()->mutable_min() = ToProto(s.end_velocity_min);
+    *sampler->mutable_end_velocity()->mutable_max() = ToProto(s.end_velocity_max);
+  }
+  if (s.sample_end_acceleration) {
+    *sampler->mutable_end_acceleration()->mutable_min() = ToProto(s.end_acceleration_min);
+    *sampler->mutable_end_acceleration()->mutable_max() = ToProto(s.end_acceleration_max);
+  }
+  v1::Cost* cost = request->mutable_cost();
+  switch (problem.cost.kind) {
+    case CostFunction::Kind::kMinJerk: cost->mutable_min_jerk(); break;
+    case CostFunction::Kind::kExploration:
+      *cost->mutable_exploration()->mutable_direction() = ToProto(problem.cost.direction);
+      break;
+    case CostFunction::Kind::kGoalDistance:
+      *cost->mutable_goal()->mutable_goal() = ToProto(problem.cost.goal);
+      cost->mutable_goal()->set_jerk_weight(problem.cost.jerk_weight);
+      break;
+  }
+  v1::Budget* budget = request->mutable_budget();
+  budget->set_time_ms(problem.budget.time_ms);
+  budget->set_max_candidates(problem.budget.max_candidates);
+  budget->set_seed(problem.budget.seed);
+}
+
+Trajectory TrajectoryFromProto(const v1::Trajectory& traj) {
+  Trajectory t;
+  t.initial.position = FromProto(traj.initial().position());
+  t.initial.velocity = FromProto(traj.initial().velocity());
+  t.initial.acceleration = FromProto(traj.initial().acceleration());
+  t.alpha = FromProto(traj.alpha());
+  t.beta = FromProto(traj.beta());
+  t.gamma = FromProto(traj.gamma());
+  t.duration = traj.duration();
+  return t;
+}
+
+}  // namespace rapidplan

@@ -1,0 +1,1 @@
+# client tests (owned by the client work)

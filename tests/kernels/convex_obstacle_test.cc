@@ -1,0 +1,219 @@
+#include "kernels/convex_obstacle.h"
+
+#include <cmath>
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+
+#include "kernels/random.h"
+
+namespace rapidplan {
+namespace {
+
+Vec3 Draw(Random& rng, double lo, double hi) {
+  return Vec3(rng.Uniform(lo, hi), rng.Uniform(lo, hi), rng.Uniform(lo, hi));
+}
+
+Trajectory DrawTrajectory(Random& rng) {
+  const VehicleState start{Vec3::Zero(), Draw(rng, -4, 4), Draw(rng, -4, 4)};
+  EndState end;
+  end.position = Draw(rng, -4, 4);
+  end.velocity = Draw(rng, -4, 4);
+  end.acceleration = Draw(rng, -4, 4);
+  return MinJerkTrajectory(start, end, rng.Uniform(0.2, 4));
+}
+
+Eigen::Matrix3d DrawRotation(Random& rng) {
+  return Eigen::Quaterniond(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1),
+                            rng.Uniform(-1, 1))
+      .normalized()
+      .toRotationMatrix();
+}
+
+// Smallest clearance (distance to the obstacle's surface minus the vehicle radius) over dense
+// samples, with the exact point-to-shape distance.
+double SampledClearance(const Trajectory& traj, const ConvexObstacle& o, double radius,
+                        int samples) {
+  double clearance = INFINITY;
+  for (int k = 0; k <= samples; ++k) {
+    const double t = traj.duration * k / samples;
+    clearance = std::min(clearance, o.Distance(traj.Position(t) - o.Displacement(t)) - radius);
+  }
+  return clearance;
+}
+
+Vec3 DisplacementRate(const ConvexObstacle& o, double t) {
+  if (!o.moving) return Vec3::Zero();
+  Vec3 rate = Vec3::Zero();
+  for (int k = 0; k < 5; ++k) rate += (k + 1) * o.motion[k] * std::pow(t, k);
+  return rate;
+}
+
+struct LabelCounts {
+  int free = 0, collides = 0, undecided = 0;
+  void Add(CollisionLabel l) {
+    (l == CollisionLabel::kFree ? free : l == CollisionLabel::kCollides ? collides : undecided)++;
+  }
+};
+
+// The central property: FREE is never contradicted by sampling. COLLIDES is checked the other way
+// on a finer grid: the check only says COLLIDES where a point is inside (up to its 1e-9 margin).
+void ExpectSound(const Trajectory& traj, const ConvexObstacle& o, double radius, int trial,
+                 LabelCounts* counts) {
+  const CollisionLabel label = CheckCollision(traj, o, radius, 0.002);
+  counts->Add(label);
+  if (label == CollisionLabel::kFree) {
+    ASSERT_GT(SampledClearance(traj, o, radius, 4000), 0) << "trial " << trial;
+  } else if (label == CollisionLabel::kCollides) {
+    // The check found a point inside, at a time the grid need not contain: within half a grid
+    // step of travel (relative speed bounded by sampling, with headroom) of a sampled point.
+    const int samples = 1 << 14;
+    double speed = 0;
+    for (int k = 0; k <= 64; ++k) {
+      const double t = traj.duration * k / 64;
+      speed = std::max(speed, (traj.Velocity(t) - DisplacementRate(o, t)).norm());
+    }
+    const double step_travel = 2 * speed * traj.duration / samples;
+    ASSERT_LE(SampledClearance(traj, o, radius, samples), step_travel + 2e-9) << "trial " << trial;
+  }
+}
+
+TEST(ConvexObstacle, RandomSpheresFreeNeverContradicted) {
+  Random rng(21);
+  LabelCounts counts, feasible;
+  for (int trial = 0; trial < 100000; ++trial) {
+    const Trajectory traj = DrawTrajectory(rng);
+    const ConvexObstacle sphere = ConvexObstacle::MakeSphere(Draw(rng, -4, 4), rng.Uniform(0.1, 1.5));
+    ExpectSound(traj, sphere, 0.0, trial, &counts);
+    if (CheckInputFeasibility(traj, Vec3(0, 0, -9.81), VehicleLimits{}) == Feasibility::kFeasible) {
+      feasible.Add(CheckCollision(traj, sphere, 0.0, 0.002));
+    }
+  }
+  // Table 5.1 (over input-feasible trajectories): 95.99 % free, 4.01 % colliding, < 0.01 %
+  // undecided.
+  const double n = feasible.free + feasible.collides + feasible.undecided;
+  EXPECT_NEAR(feasible.free / n, 0.96, 0.01);
+  EXPECT_LT(feasible.undecided / n, 1e-3);
+}
+
+TEST(ConvexObstacle, RandomOrientedBoxesWithVehicleRadiusFreeNeverContradicted) {
+  Random rng(22);
+  LabelCounts counts;
+  for (int trial = 0; trial < 30000; ++trial) {
+    const Trajectory traj = DrawTrajectory(rng);
+    const ConvexObstacle box =
+        ConvexObstacle::MakeBox(Draw(rng, -3, 3), Draw(rng, 0.05, 1.5), DrawRotation(rng));
+    ExpectSound(traj, box, rng.Uniform(0, 0.5), trial, &counts);
+  }
+  EXPECT_GT(counts.free, 1000);
+  EXPECT_GT(counts.collides, 1000);
+}
+
+// The rounded corner of an inflated box: a path past a corner at a distance between r and
+// r * sqrt(3) from the corner is free (a boxed, not rounded, inflation would call it colliding).
+TEST(ConvexObstacle, BoxInflationIsRoundedAtCorners) {
+  const ConvexObstacle box = ConvexObstacle::MakeBox(Vec3::Zero(), Vec3::Ones());
+  const double r = 0.3;
+  // Straight line through the point at distance 0.32 from the corner (1, 1, 1) along the diagonal.
+  const Vec3 through = Vec3::Ones() + 0.32 * Vec3::Ones().normalized();
+  const Vec3 direction = Vec3(1, -1, 0).normalized();
+  Trajectory line;
+  line.duration = 2;
+  line.initial.position = through - direction * 2;
+  line.initial.velocity = direction * 2;
+  EXPECT_EQ(CheckCollision(line, box, r, 1e-4), CollisionLabel::kFree);
+  EXPECT_EQ(CheckCollision(line, box, 0.33, 1e-4), CollisionLabel::kCollides);
+}
+
+// Constant-velocity lines have no critical points: the plane tests rest on the section end points
+// alone (a public implementation once stopped checking them after a root-solver change).
+TEST(ConvexObstacle, StraightLinesRelyOnSectionEndPoints) {
+  Random rng(23);
+  LabelCounts counts;
+  for (int trial = 0; trial < 30000; ++trial) {
+    Trajectory line;
+    line.duration = rng.Uniform(0.2, 4);
+    line.initial.position = Draw(rng, -4, 4);
+    line.initial.velocity = Draw(rng, -4, 4);
+    const ConvexObstacle o =
+        trial % 2 ? ConvexObstacle::MakeSphere(Draw(rng, -2, 2), rng.Uniform(0.1, 1.5))
+                  : ConvexObstacle::MakeBox(Draw(rng, -2, 2), Draw(rng, 0.05, 1.5), DrawRotation(rng));
+    ExpectSound(line, o, rng.Uniform(0, 0.3), trial, &counts);
+  }
+  EXPECT_GT(counts.free, 1000);
+  EXPECT_GT(counts.collides, 1000);
+}
+
+TEST(ConvexObstacle, EndPointsInsideCollide) {
+  const ConvexObstacle sphere = ConvexObstacle::MakeSphere(Vec3(1, 0, 0), 0.5);
+  Trajectory traj;
+  traj.duration = 1;
+  traj.initial.position = Vec3(1, 0, 0.4);  // starts inside
+  traj.initial.velocity = Vec3(0, 0, 3);
+  EXPECT_EQ(CheckCollision(traj, sphere, 0, 0.002), CollisionLabel::kCollides);
+  traj.initial.position = Vec3(1, 0, -3.4);  // ends inside
+  EXPECT_EQ(CheckCollision(traj, sphere, 0, 0.002), CollisionLabel::kCollides);
+  // Ends exactly on the surface: touching counts as colliding.
+  traj.initial.position = Vec3(1, 0, -3.5);
+  EXPECT_EQ(CheckCollision(traj, sphere, 0, 0.002), CollisionLabel::kCollides);
+}
+
+// Grazing passes: a straight path at clearance +-1e-7 m and +-1e-6 m from a sphere.
+TEST(ConvexObstacle, GrazingContacts) {
+  const ConvexObstacle sphere = ConvexObstacle::MakeSphere(Vec3::Zero(), 1.0);
+  for (double clearance : {1e-6, 1e-7, -1e-7, -1e-6}) {
+    for (double radius : {0.0, 0.25}) {
+      Trajectory line;
+      line.duration = 2;
+      line.initial.position = Vec3(-2, 1 + radius + clearance, 0);
+      line.initial.velocity = Vec3(2, 0, 0);
+      const CollisionLabel label = CheckCollision(line, sphere, radius, 1e-6);
+      if (clearance < 0) EXPECT_NE(label, CollisionLabel::kFree) << clearance;
+      else EXPECT_EQ(label, CollisionLabel::kFree) << clearance;
+    }
+  }
+}
+
+// A graze closer than the section time can resolve answers UNDECIDED, never FREE.
+TEST(ConvexObstacle, UnresolvableGrazeIsUndecided) {
+  const ConvexObstacle box = ConvexObstacle::MakeBox(Vec3::Zero(), Vec3::Ones());
+  Trajectory curve;  // a parabola touching the top face from above at t = 1, clearance 1e-12
+  curve.duration = 2;
+  curve.initial.position = Vec3(-1, 0, 1 + 1e-12 + 1.0);
+  curve.initial.velocity = Vec3(1, 0, -2);
+  curve.initial.acceleration = Vec3(0, 0, 2);
+  const CollisionLabel label = CheckCollision(curve, box, 0, 0.5);
+  EXPECT_NE(label, CollisionLabel::kFree);
+}
+
+// Section 5.5: a ball thrown across the vehicle's path, in the relative frame.
+TEST(ConvexObstacle, MovingSpheresFreeNeverContradicted) {
+  Random rng(24);
+  LabelCounts counts;
+  for (int trial = 0; trial < 20000; ++trial) {
+    const Trajectory traj = DrawTrajectory(rng);
+    ConvexObstacle ball = ConvexObstacle::MakeSphere(Draw(rng, -4, 4), rng.Uniform(0.05, 0.5));
+    ball.moving = true;
+    ball.motion[0] = Draw(rng, -5, 5);        // throw velocity
+    ball.motion[1] = Vec3(0, 0, -9.81 / 2);  // g t^2 / 2
+    ExpectSound(traj, ball, rng.Uniform(0, 0.3), trial, &counts);
+  }
+  EXPECT_GT(counts.free, 1000);
+  EXPECT_GT(counts.collides, 500);
+}
+
+TEST(ConvexObstacle, SceneCombinesLabels) {
+  Trajectory line;
+  line.duration = 1;
+  line.initial.position = Vec3(-2, 0, 0);
+  line.initial.velocity = Vec3(4, 0, 0);
+  ConvexScene scene;
+  EXPECT_EQ(CheckCollision(line, scene, 0, 0.002), CollisionLabel::kFree);
+  scene.obstacles.push_back(ConvexObstacle::MakeSphere(Vec3(0, 3, 0), 0.5));
+  EXPECT_EQ(CheckCollision(line, scene, 0, 0.002), CollisionLabel::kFree);
+  scene.obstacles.push_back(ConvexObstacle::MakeBox(Vec3(0, 0, 0), Vec3(0.1, 0.1, 0.1)));
+  EXPECT_EQ(CheckCollision(line, scene, 0, 0.002), CollisionLabel::kCollides);
+}
+
+}  // namespace
+}  // namespace rapidplan

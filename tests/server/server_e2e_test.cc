@@ -1,0 +1,273 @@
+// End to end: the real rapidplan-server binary on a loopback socket, called over gRPC.
+#include <signal.h>
+
+#include <chrono>
+#include <functional>
+#include <thread>
+
+#include <grpcpp/grpcpp.h>
+#include <grpcpp/health_check_service_interface.h>
+#include <gtest/gtest.h>
+
+#include "kernels/feasibility.h"
+#include "kernels/planner.h"
+#include "rapidplan/v1/planner.grpc.pb.h"
+#include "scenes/scenarios.h"
+#include "server/wire.h"
+#include "tests/support/server_process.h"
+
+namespace rapidplan {
+namespace {
+
+using testing::ServerProcess;
+
+class ServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_FALSE(server_.address().empty()) << "rapidplan-server did not start";
+    channel_ = grpc::CreateChannel(server_.address(), grpc::InsecureChannelCredentials());
+    stub_ = v1::Planner::NewStub(channel_);
+  }
+
+  v1::PlanRequest StoppingRequest(uint64_t seed) {
+    Random rng(seed);
+    PlanProblem problem;
+    EXPECT_TRUE(DrawScenarioProblem("stopping-prisms", rng, &problem));
+    v1::PlanRequest request;
+    PlanProblemToProto(problem, &request);
+    return request;
+  }
+
+  grpc::Status Call(const v1::PlanRequest& request, v1::PlanResponse* response,
+                    std::chrono::milliseconds deadline = std::chrono::seconds(10)) {
+    grpc::ClientContext context;
+    context.set_deadline(std::chrono::system_clock::now() + deadline);
+    return stub_->Plan(&context, request, response);
+  }
+
+  ServerProcess server_{RAPIDPLAN_SERVER_BINARY, {"--threads", "2"}};
+  std::shared_ptr<grpc::Channel> channel_;
+  std::unique_ptr<v1::Planner::Stub> stub_;
+};
+
+// The answer is checked against the kernels' own checks: ends where asked, at rest, input-feasible,
+// collision-free, and the cheapest the same problem gives in process.
+TEST_F(ServerTest, PlanAnswersAreVerifiedAgainstTheKernels) {
+  for (uint64_t seed = 1; seed <= 20; ++seed) {
+    const v1::PlanRequest request = StoppingRequest(seed);
+    v1::PlanResponse response;
+    const grpc::Status status = Call(request, &response);
+    ASSERT_TRUE(status.ok()) << status.error_message();
+    PlanProblem problem;
+    ASSERT_TRUE(PlanProblemFromProto(request, WireLimits{}, &problem).ok());
+    const PlanResult local = PlanConvex(problem);
+    ASSERT_EQ(response.found(), local.found) << "seed " << seed;
+    EXPECT_EQ(response.stats().candidates(), 100u);
+    if (!response.found()) continue;
+    const Trajectory traj = TrajectoryFromProto(response.trajectory());
+    EXPECT_EQ(response.cost(), local.cost);
+    EXPECT_LT((traj.Position(0) - problem.initial.position).norm(), 1e-12);
+    EXPECT_LT((traj.Velocity(0) - problem.initial.velocity).norm(), 1e-12);
+    const Vec3 end = traj.Position(traj.duration);
+    EXPECT_TRUE((end.array() >= -2.5 - 1e-9).all() && (end.array() <= 2.5 + 1e-9).all());
+    EXPECT_LT(traj.Velocity(traj.duration).norm(), 1e-9);
+    EXPECT_LT(traj.Acceleration(traj.duration).norm(), 1e-9);
+    EXPECT_EQ(CheckInputFeasibility(traj, problem.gravity, problem.limits), Feasibility::kFeasible);
+    EXPECT_EQ(CheckCollision(traj, problem.scene, 0, 0.002), CollisionLabel::kFree);
+    for (int k = 0; k <= 2000; ++k) {
+      const Vec3 p = traj.Position(traj.duration * k / 2000);
+      for (const ConvexObstacle& o : problem.scene.obstacles) ASSERT_GT(o.Distance(p), 0);
+    }
+  }
+}
+
+TEST_F(ServerTest, SamplesFollowTheTrajectory) {
+  v1::PlanRequest request = StoppingRequest(4);
+  request.set_sample_points(11);
+  request.set_frame_id(77);
+  v1::PlanResponse response;
+  ASSERT_TRUE(Call(request, &response).ok());
+  ASSERT_TRUE(response.found());
+  EXPECT_EQ(response.frame_id(), 77u);
+  ASSERT_EQ(response.samples_size(), 11);
+  const Trajectory traj = TrajectoryFromProto(response.trajectory());
+  const Vec3 last(response.samples(10).x(), response.samples(10).y(), response.samples(10).z());
+  EXPECT_LT((last - traj.Position(traj.duration)).norm(), 1e-12);
+}
+
+struct BadRequestCase {
+  const char* name;
+  std::function<void(v1::PlanRequest*)> mutate;
+  grpc::StatusCode code;
+  const char* message;  // a substring the error must contain
+};
+
+TEST_F(ServerTest, MalformedRequestsAreRejectedWithTheFieldNamed) {
+  const double nan = std::nan("");
+  const std::vector<BadRequestCase> cases = {
+      {"nan velocity", [&](auto* r) { r->mutable_state()->mutable_velocity()->set_x(nan); },
+       grpc::StatusCode::INVALID_ARGUMENT, "state.velocity.x is NaN"},
+      {"inf position", [](auto* r) { r->mutable_state()->mutable_position()->set_z(INFINITY); },
+       grpc::StatusCode::INVALID_ARGUMENT, "state.position.z is infinite"},
+      {"thrust order", [](auto* r) { r->mutable_limits()->set_thrust_max(4); },
+       grpc::StatusCode::INVALID_ARGUMENT, "limits.thrust_max must exceed limits.thrust_min"},
+      {"no limits", [](auto* r) { r->clear_limits(); }, grpc::StatusCode::INVALID_ARGUMENT,
+       "limits is missing"},
+      {"negative radius", [](auto* r) { r->mutable_limits()->set_radius(-0.1); },
+       grpc::StatusCode::INVALID_ARGUMENT, "limits.radius must not be negative"},
+      {"zero section time", [](auto* r) { r->mutable_limits()->set_min_section_time(0); },
+       grpc::StatusCode::INVALID_ARGUMENT, "limits.min_section_time must be positive"},
+      {"sphere radius",
+       [](auto* r) {
+         auto* s = r->mutable_convex()->add_obstacles()->mutable_sphere();
+         s->set_radius(0);
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[5].sphere.radius must be positive"},
+      {"box extents",
+       [](auto* r) { r->mutable_convex()->mutable_obstacles(3)->mutable_box()->mutable_half_extents()->set_y(-1); },
+       grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[3].box.half_extents.y must be positive"},
+      {"zero quaternion",
+       [](auto* r) {
+         auto* q = r->mutable_convex()->mutable_obstacles(0)->mutable_box()->mutable_orientation();
+         q->set_w(0), q->set_x(0), q->set_y(0), q->set_z(0);
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[0].box.orientation must be a non-zero"},
+      {"no shape", [](auto* r) { r->mutable_convex()->add_obstacles(); },
+       grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[5] has no shape"},
+      {"no scene", [](auto* r) { r->clear_convex(); }, grpc::StatusCode::INVALID_ARGUMENT,
+       "scene is missing"},
+      {"depth scene", [](auto* r) { r->mutable_depth(); }, grpc::StatusCode::UNIMPLEMENTED,
+       "depth-image scenes are not supported yet"},
+      {"cylinder", [](auto* r) { r->mutable_convex()->add_obstacles()->mutable_cylinder(); },
+       grpc::StatusCode::UNIMPLEMENTED, "convex.obstacles[5].cylinder"},
+      {"too many motion terms",
+       [](auto* r) {
+         auto* m = r->mutable_convex()->mutable_obstacles(1)->mutable_motion();
+         for (int k = 0; k < 6; ++k) m->add_coefficients();
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[1].motion.coefficients has 6"},
+      {"duration order",
+       [](auto* r) { r->mutable_sampler()->mutable_duration()->set_min(3); },
+       grpc::StatusCode::INVALID_ARGUMENT, "sampler.duration.min exceeds sampler.duration.max"},
+      {"zero duration", [](auto* r) { r->mutable_sampler()->mutable_duration()->set_min(0); },
+       grpc::StatusCode::INVALID_ARGUMENT, "sampler.duration.min must be positive"},
+      {"box order", [](auto* r) { r->mutable_sampler()->mutable_box()->mutable_min()->set_y(9); },
+       grpc::StatusCode::INVALID_ARGUMENT, "sampler.box.min.y exceeds sampler.box.max.y"},
+      {"no sampler box", [](auto* r) { r->mutable_sampler()->clear_box(); },
+       grpc::StatusCode::INVALID_ARGUMENT, "sampler.box is missing"},
+      {"unknown end condition",
+       [](auto* r) { r->mutable_sampler()->set_end(static_cast<v1::EndCondition>(42)); },
+       grpc::StatusCode::INVALID_ARGUMENT, "sampler.end: unknown value 42"},
+      {"unknown frame", [](auto* r) { r->set_state_frame(static_cast<v1::Frame>(9)); },
+       grpc::StatusCode::INVALID_ARGUMENT, "state_frame: unknown value 9"},
+      {"camera frame", [](auto* r) { r->set_state_frame(v1::FRAME_CAMERA); },
+       grpc::StatusCode::INVALID_ARGUMENT, "state_frame: FRAME_CAMERA"},
+      {"no budget",
+       [](auto* r) {
+         r->mutable_budget()->set_time_ms(0);
+         r->mutable_budget()->set_max_candidates(0);
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "budget: set time_ms or max_candidates"},
+      {"huge budget", [](auto* r) { r->mutable_budget()->set_time_ms(1e9); },
+       grpc::StatusCode::INVALID_ARGUMENT, "budget.time_ms is 1e+09; the limit is"},
+      {"nan budget", [&](auto* r) { r->mutable_budget()->set_time_ms(nan); },
+       grpc::StatusCode::INVALID_ARGUMENT, "budget.time_ms is NaN"},
+      {"zero exploration direction",
+       [](auto* r) { r->mutable_cost()->mutable_exploration(); },
+       grpc::StatusCode::INVALID_ARGUMENT, "cost.exploration.direction must be non-zero"},
+      {"too many samples", [](auto* r) { r->set_sample_points(1u << 30); },
+       grpc::StatusCode::INVALID_ARGUMENT, "sample_points is"},
+      {"empty request", [](auto* r) { r->Clear(); }, grpc::StatusCode::INVALID_ARGUMENT,
+       "limits is missing"},
+  };
+  for (const BadRequestCase& c : cases) {
+    v1::PlanRequest request = StoppingRequest(1);
+    c.mutate(&request);
+    v1::PlanResponse response;
+    const grpc::Status status = Call(request, &response);
+    EXPECT_EQ(status.error_code(), c.code) << c.name << ": " << status.error_message();
+    EXPECT_NE(status.error_message().find(c.message), std::string::npos)
+        << c.name << ": got \"" << status.error_message() << "\"";
+  }
+  // The server is still healthy after all of that.
+  v1::PlanResponse response;
+  EXPECT_TRUE(Call(StoppingRequest(2), &response).ok());
+}
+
+TEST_F(ServerTest, TooManyObstaclesStatesTheLimit) {
+  v1::PlanRequest request = StoppingRequest(1);
+  for (int i = 0; i < 10001; ++i) {
+    auto* s = request.mutable_convex()->add_obstacles()->mutable_sphere();
+    s->mutable_center()->set_x(100 + i);
+    s->set_radius(0.1);
+  }
+  v1::PlanResponse response;
+  const grpc::Status status = Call(request, &response);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(status.error_message().find("the limit is 10000"), std::string::npos)
+      << status.error_message();
+}
+
+TEST_F(ServerTest, DeadlineBoundsTheBudget) {
+  v1::PlanRequest request = StoppingRequest(1);
+  request.mutable_budget()->set_max_candidates(0);
+  request.mutable_budget()->set_time_ms(5000);
+  v1::PlanResponse response;
+  const auto start = std::chrono::steady_clock::now();
+  const grpc::Status status = Call(request, &response, std::chrono::milliseconds(200));
+  const double elapsed_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  EXPECT_LT(response.stats().time_ms(), 200);
+  EXPECT_LT(elapsed_ms, 4000);  // far below the 5 s asked for: the deadline cut it
+}
+
+TEST_F(ServerTest, HealthAndServerInfo) {
+  grpc::ClientContext context;
+  v1::ServerInfo info;
+  ASSERT_TRUE(stub_->GetServerInfo(&context, v1::GetServerInfoRequest(), &info).ok());
+  EXPECT_EQ(info.threads(), 2u);
+  EXPECT_FALSE(info.version().empty());
+  EXPECT_EQ(info.limits().max_obstacles(), 10000u);
+
+  grpc::ClientContext health_context;
+  grpc::ByteBuffer request_bytes, response_bytes;
+  // grpc.health.v1.HealthCheckRequest{service: ""} is the empty message.
+  grpc::GenericStub generic(channel_);
+  grpc::CompletionQueue cq;
+  auto call = generic.PrepareUnaryCall(&health_context, "/grpc.health.v1.Health/Check",
+                                       request_bytes, &cq);
+  call->StartCall();
+  grpc::Status status;
+  call->Finish(&response_bytes, &status, reinterpret_cast<void*>(1));
+  void* tag;
+  bool ok;
+  ASSERT_TRUE(cq.Next(&tag, &ok));
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  std::vector<grpc::Slice> slices;
+  ASSERT_TRUE(response_bytes.Dump(&slices).ok());
+  std::string bytes;
+  for (const auto& s : slices) bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
+  EXPECT_EQ(bytes, std::string("\x08\x01", 2));  // status: SERVING
+}
+
+// SIGTERM while a call is in flight: the call finishes with its answer, then the server exits 0.
+TEST_F(ServerTest, SigtermLetsCallsInFlightFinish) {
+  v1::PlanRequest request = StoppingRequest(1);
+  request.mutable_budget()->set_max_candidates(0);
+  request.mutable_budget()->set_time_ms(700);
+  grpc::Status status;
+  v1::PlanResponse response;
+  std::thread caller([&] { status = Call(request, &response); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(250));
+  kill(server_.pid(), SIGTERM);
+  caller.join();
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  EXPECT_GT(response.stats().candidates(), 0u);
+  ASSERT_TRUE(server_.WaitForExit(std::chrono::seconds(15)));
+  EXPECT_TRUE(WIFEXITED(server_.exit_status()));
+  EXPECT_EQ(WEXITSTATUS(server_.exit_status()), 0);
+}
+
+}  // namespace
+}  // namespace rapidplan

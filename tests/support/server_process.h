@@ -1,0 +1,87 @@
+// Starts the real rapidplan-server binary on a free loopback port for end-to-end tests, and stops
+// it (SIGTERM, then SIGKILL after a grace period) when the object goes away, even when a test's
+// assertion fails first.
+#pragma once
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace rapidplan::testing {
+
+class ServerProcess {
+ public:
+  // Runs `binary --listen 127.0.0.1:0 extra_args...` and waits for its `listening on` line.
+  explicit ServerProcess(const std::string& binary, const std::vector<std::string>& extra_args = {}) {
+    int out[2];
+    if (pipe(out) != 0) return;
+    pid_ = fork();
+    if (pid_ == 0) {
+      dup2(out[1], STDOUT_FILENO);
+      close(out[0]);
+      close(out[1]);
+      std::vector<std::string> args = {binary, "--listen", "127.0.0.1:0"};
+      args.insert(args.end(), extra_args.begin(), extra_args.end());
+      std::vector<char*> argv;
+      for (std::string& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      execv(binary.c_str(), argv.data());
+      _exit(127);
+    }
+    close(out[1]);
+    FILE* stream = fdopen(out[0], "r");
+    char line[256];
+    while (stream && std::fgets(line, sizeof line, stream)) {
+      int port = 0;
+      if (std::sscanf(line, "listening on 127.0.0.1:%d", &port) == 1) {
+        address_ = "127.0.0.1:" + std::to_string(port);
+        break;
+      }
+    }
+    stdout_ = stream;
+  }
+
+  ~ServerProcess() {
+    if (pid_ > 0 && !exited_) {
+      kill(pid_, SIGTERM);
+      if (!WaitForExit(std::chrono::seconds(15))) {
+        kill(pid_, SIGKILL);
+        waitpid(pid_, nullptr, 0);
+      }
+    }
+    if (stdout_) std::fclose(stdout_);
+  }
+
+  // "127.0.0.1:PORT", or empty when the server did not start.
+  const std::string& address() const { return address_; }
+  pid_t pid() const { return pid_; }
+
+  // Waits for the process to exit; true if it did in time (its status is then exit_status()).
+  bool WaitForExit(std::chrono::milliseconds timeout) {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < until) {
+      if (waitpid(pid_, &status_, WNOHANG) == pid_) {
+        exited_ = true;
+        return true;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return false;
+  }
+  int exit_status() const { return status_; }
+
+ private:
+  pid_t pid_ = -1;
+  FILE* stdout_ = nullptr;
+  std::string address_;
+  bool exited_ = false;
+  int status_ = 0;
+};
+
+}  // namespace rapidplan::testing
