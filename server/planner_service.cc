@@ -79,16 +79,19 @@ grpc::Status PlannerService::Plan(grpc::ServerContext* context, const v1::PlanRe
   // The planning budget ends a reply margin before the call's deadline.
   SystemClock::time_point plan_deadline = SystemClock::time_point::max();
   if (HasDeadline(context)) {
-    const double left_ms = MillisecondsUntil(context->deadline()) - options_.reply_margin_ms;
+    const double until_deadline_ms = MillisecondsUntil(context->deadline());
+    const double margin_ms =
+        options_.reply_margin_ms + options_.reply_margin_fraction * std::max(0.0, until_deadline_ms);
+    const double left_ms = until_deadline_ms - margin_ms;
     if (left_ms <= 0) {
       return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
-                          "the call's deadline leaves no time to plan (reply margin " +
-                              std::to_string(options_.reply_margin_ms) + " ms)");
+                          "the call's deadline leaves no time to plan (" +
+                              std::to_string(until_deadline_ms) + " ms left, reply margin " +
+                              std::to_string(margin_ms) + " ms)");
     }
     if (problem.budget.time_ms > 0) problem.budget.time_ms = std::min(problem.budget.time_ms, left_ms);
-    plan_deadline = context->deadline() -
-                    std::chrono::duration_cast<SystemClock::duration>(
-                        std::chrono::duration<double, std::milli>(options_.reply_margin_ms));
+    plan_deadline = SystemClock::now() + std::chrono::duration_cast<SystemClock::duration>(
+                                             std::chrono::duration<double, std::milli>(left_ms));
   }
   bool cut_short = false;
   const PlanResult result = PlanConvex(problem, [&] {

@@ -17,7 +17,11 @@ struct ServiceOptions {
   uint32_t threads = 1;                 // planning calls that run at once
   uint64_t max_message_bytes = 64u << 20;
   WireLimits limits;
-  double reply_margin_ms = 1.0;         // taken off the call's deadline for the reply
+  // Taken off the time a call's deadline leaves before planning: a fixed part for serialising and
+  // sending the reply, and a fraction for the stragglers (the last block of candidates, a busy
+  // core).
+  double reply_margin_ms = 2.0;
+  double reply_margin_fraction = 0.05;
 };
 
 class PlannerService final : public v1::Planner::Service {

@@ -20,3 +20,5 @@ target_include_directories(server_e2e_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(server_e2e_test PRIVATE
                            RAPIDPLAN_SERVER_BINARY="$<TARGET_FILE:rapidplan-server>")
 add_dependencies(server_e2e_test rapidplan-server)
+rapidplan_test(scene_json_test scenes/scene_json_test.cc LIBS rapidplan_scenes)
+target_compile_definitions(scene_json_test PRIVATE RAPIDPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

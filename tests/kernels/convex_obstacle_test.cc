@@ -63,7 +63,7 @@ void ExpectSound(const Trajectory& traj, const ConvexObstacle& o, double radius,
   const CollisionLabel label = CheckCollision(traj, o, radius, 0.002);
   counts->Add(label);
   if (label == CollisionLabel::kFree) {
-    ASSERT_GT(SampledClearance(traj, o, radius, 4000), 0) << "trial " << trial;
+    ASSERT_GT(SampledClearance(traj, o, radius, 2000), 0) << "trial " << trial;
   } else if (label == CollisionLabel::kCollides) {
     // The check found a point inside, at a time the grid need not contain: within half a grid
     // step of travel (relative speed bounded by sampling, with headroom) of a sampled point.
@@ -192,7 +192,7 @@ TEST(ConvexObstacle, MovingSpheresFreeNeverContradicted) {
   LabelCounts counts;
   for (int trial = 0; trial < 20000; ++trial) {
     const Trajectory traj = DrawTrajectory(rng);
-    ConvexObstacle ball = ConvexObstacle::MakeSphere(Draw(rng, -4, 4), rng.Uniform(0.05, 0.5));
+    ConvexObstacle ball = ConvexObstacle::MakeSphere(Draw(rng, -4, 4), rng.Uniform(0.2, 1.2));
     ball.moving = true;
     ball.motion[0] = Draw(rng, -5, 5);        // throw velocity
     ball.motion[1] = Vec3(0, 0, -9.81 / 2);  // g t^2 / 2

@@ -5,6 +5,7 @@
 #include <functional>
 #include <thread>
 
+#include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/health_check_service_interface.h>
 #include <gtest/gtest.h>
@@ -231,8 +232,9 @@ TEST_F(ServerTest, HealthAndServerInfo) {
   EXPECT_EQ(info.limits().max_obstacles(), 10000u);
 
   grpc::ClientContext health_context;
-  grpc::ByteBuffer request_bytes, response_bytes;
   // grpc.health.v1.HealthCheckRequest{service: ""} is the empty message.
+  grpc::Slice empty("");
+  grpc::ByteBuffer request_bytes(&empty, 1), response_bytes;
   grpc::GenericStub generic(channel_);
   grpc::CompletionQueue cq;
   auto call = generic.PrepareUnaryCall(&health_context, "/grpc.health.v1.Health/Check",

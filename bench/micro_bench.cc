@@ -1,0 +1,132 @@
+// Google Benchmark micro-benchmarks of the scalar kernels, per candidate:
+// trajectory generation, input feasibility, the random-sphere check, the five-prism check.
+// Inputs are drawn up front from the papers' distributions so the timed loop does only the kernel.
+#include <vector>
+
+#include <benchmark/benchmark.h>
+
+#include "kernels/convex_obstacle.h"
+#include "kernels/feasibility.h"
+#include "kernels/planner.h"
+#include "kernels/polynomial_roots.h"
+#include "kernels/random.h"
+#include "scenes/scenarios.h"
+
+namespace rapidplan {
+namespace {
+
+constexpr int kInputs = 4096;
+
+Vec3 Draw(Random& rng, double lo, double hi) {
+  return Vec3(rng.Uniform(lo, hi), rng.Uniform(lo, hi), rng.Uniform(lo, hi));
+}
+
+struct RandomSphereCase {
+  Trajectory traj;
+  ConvexObstacle sphere;
+};
+
+// Table 5.1's distribution, keeping input-feasible trajectories only (as the paper does).
+std::vector<RandomSphereCase> RandomSphereCases() {
+  Random rng(1);
+  std::vector<RandomSphereCase> cases;
+  while (cases.size() < kInputs) {
+    EndState end;
+    end.position = Draw(rng, -4, 4);
+    end.velocity = Draw(rng, -4, 4);
+    end.acceleration = Draw(rng, -4, 4);
+    const VehicleState start{Vec3::Zero(), Draw(rng, -4, 4), Draw(rng, -4, 4)};
+    const Trajectory traj = MinJerkTrajectory(start, end, rng.Uniform(0.2, 4));
+    const ConvexObstacle sphere = ConvexObstacle::MakeSphere(Draw(rng, -4, 4), rng.Uniform(0.1, 1.5));
+    if (CheckInputFeasibility(traj, Vec3(0, 0, -9.81), VehicleLimits{}) == Feasibility::kFeasible) {
+      cases.push_back({traj, sphere});
+    }
+  }
+  return cases;
+}
+
+std::vector<Trajectory> StoppingCandidates() {
+  Random rng(2);
+  std::vector<Trajectory> out;
+  PlanProblem problem;
+  while (out.size() < kInputs) {
+    DrawScenarioProblem("stopping-prisms", rng, &problem);
+    for (int i = 0; i < 100 && out.size() < kInputs; ++i) {
+      out.push_back(DrawCandidate(problem.initial, problem.sampler, rng));
+    }
+  }
+  return out;
+}
+
+void BM_GenerateTrajectory(benchmark::State& state) {
+  Random rng(3);
+  std::vector<EndState> ends(kInputs);
+  std::vector<double> durations(kInputs);
+  for (int i = 0; i < kInputs; ++i) {
+    ends[i].position = Draw(rng, -4, 4);
+    ends[i].velocity = Draw(rng, -4, 4);
+    ends[i].acceleration = Draw(rng, -4, 4);
+    durations[i] = rng.Uniform(0.2, 4);
+  }
+  const VehicleState start{Vec3::Zero(), Vec3(1, 2, 3), Vec3(-1, 0, 1)};
+  int i = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(MinJerkTrajectory(start, ends[i], durations[i]));
+    i = (i + 1) & (kInputs - 1);
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_GenerateTrajectory);
+
+void BM_InputFeasibility(benchmark::State& state) {
+  const std::vector<Trajectory> trajs = StoppingCandidates();
+  const VehicleLimits limits;
+  int i = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(CheckInputFeasibility(trajs[i], Vec3(0, 0, -9.81), limits));
+    i = (i + 1) & (kInputs - 1);
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_InputFeasibility);
+
+void BM_RandomSphereCheck(benchmark::State& state) {
+  const std::vector<RandomSphereCase> cases = RandomSphereCases();
+  int i = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(CheckCollision(cases[i].traj, cases[i].sphere, 0.0, 0.002));
+    i = (i + 1) & (kInputs - 1);
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_RandomSphereCheck);
+
+void BM_FivePrismCheck(benchmark::State& state) {
+  const std::vector<Trajectory> trajs = StoppingCandidates();
+  const ConvexScene scene = StoppingPrismsScene();
+  int i = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(CheckCollision(trajs[i], scene, 0.0, 0.002));
+    i = (i + 1) & (kInputs - 1);
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_FivePrismCheck);
+
+void BM_QuarticRoots(benchmark::State& state) {
+  Random rng(4);
+  std::vector<double> coefficients(5 * kInputs);
+  for (double& c : coefficients) c = rng.Uniform(-10, 10);
+  int i = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(RealRootsInInterval(&coefficients[5 * i], 4, 0, 2));
+    i = (i + 1) & (kInputs - 1);
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_QuarticRoots);
+
+}  // namespace
+}  // namespace rapidplan
+
+BENCHMARK_MAIN();
