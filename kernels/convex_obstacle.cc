@@ -73,47 +73,66 @@ struct SectionChecker {
   // since every recursive section lies on one side of the midpoint.
   CollisionLabel Check(double ts, double tf) const {
     const double t_split = 0.5 * (ts + tf);
-    const Vec3 x_split = path.At(t_split);
+    const double h = 0.5 * (tf - ts);
+    // The path about the midpoint, x(t_split + s) = sum_k b[k] s^k for s in [-h, h]: one Taylor
+    // shift (15 vector multiply-adds) gives the midpoint, a cheap bound, and a better-conditioned
+    // quartic than the original time origin would.
+    Vec3 b[6];
+    for (int k = 0; k < 6; ++k) b[k] = path.c[k];
+    for (int i = 0; i < 5; ++i) {
+      for (int j = 4; j >= i; --j) b[j] += t_split * b[j + 1];
+    }
+    const Vec3& x_split = b[0];
     const Vec3 q0 = obstacle.CoreClosestPoint(x_split);
     const Vec3 diff = x_split - q0;
     const double dist = diff.norm();
     if (dist <= inflation) return CollisionLabel::kCollides;
     if (tf - ts < min_section_time) return CollisionLabel::kUndecided;
 
-    // Separating plane through q = q0 + inflation n with normal n: d(t) = n.(x(t) - q).
+    // Separating plane through q = q0 + inflation n with normal n: d(s) = n.(x(t_split + s) - q).
     const Vec3 n = diff / dist;
     double d[6];
-    for (int k = 0; k < 6; ++k) d[k] = n.dot(path.c[k]);
-    d[0] -= n.dot(q0) + inflation;
+    d[0] = dist - inflation;
+    for (int k = 1; k < 6; ++k) d[k] = n.dot(b[k]);
+    // Cheap decision first: d(s) >= d(0) - sum_k |d_k| h^k on the whole section; when that is
+    // positive the section stays on the free side and no roots are needed. The bound is inflated
+    // by a relative 1e-12 so rounding in it cannot claim a crossing-free section that is not.
+    double excursion = 0, h_power = 1;
+    for (int k = 1; k < 6; ++k) {
+      h_power *= h;
+      excursion += std::abs(d[k]) * h_power;
+    }
+    if (d[0] > excursion * (1 + 1e-12)) return CollisionLabel::kFree;
+
     const double dd[5] = {d[1], 2 * d[2], 3 * d[3], 4 * d[4], 5 * d[5]};
     // Critical points on the whole section at once; the scans below take the halves.
-    const RealRoots crit = RealRootsInInterval(dd, 4, ts, tf);
-    auto on_obstacle_side = [&](double t) { return EvaluatePolynomial(d, 5, t) <= 0; };
+    const RealRoots crit = RealRootsInInterval(dd, 4, -h, h);
+    auto on_obstacle_side = [&](double s) { return EvaluatePolynomial(d, 5, s) <= 0; };
 
-    // Forward over (t_split, tf], ending with tf itself.
-    double previous = t_split;
+    // Forward over (t_split, tf], ending with tf itself (s = h).
+    double previous = 0;
     int k = 0;
-    while (k < crit.count && crit.t[k] <= t_split) ++k;
+    while (k < crit.count && crit.t[k] <= 0) ++k;
     const int first_after_split = k;
     for (;; ++k) {
       const bool at_end = k >= crit.count;
-      const double t = at_end ? tf : crit.t[k];
-      if (on_obstacle_side(t)) {
-        const CollisionLabel result = Check(previous, tf);
+      const double s = at_end ? h : crit.t[k];
+      if (on_obstacle_side(s)) {
+        const CollisionLabel result = Check(t_split + previous, tf);
         if (result != CollisionLabel::kFree) return result;
         break;
       }
-      previous = t;
+      previous = s;
       if (at_end) break;
     }
-    // Backward over [ts, t_split), ending with ts itself.
-    previous = t_split;
+    // Backward over [ts, t_split), ending with ts itself (s = -h).
+    previous = 0;
     for (k = first_after_split - 1;; --k) {
-      while (k >= 0 && crit.t[k] >= t_split) --k;
+      while (k >= 0 && crit.t[k] >= 0) --k;
       const bool at_start = k < 0;
-      const double t = at_start ? ts : crit.t[k];
-      if (on_obstacle_side(t)) return Check(ts, previous);
-      previous = t;
+      const double s = at_start ? -h : crit.t[k];
+      if (on_obstacle_side(s)) return Check(ts, t_split + previous);
+      previous = s;
       if (at_start) break;
     }
     return CollisionLabel::kFree;

@@ -10,6 +10,27 @@
 namespace rapidplan {
 namespace {
 
+// Roots of the jerk q2 t^2 + q1 t + q0 strictly inside (t1, t2): where one axis's acceleration
+// has its extrema. Inline closed form (the general solver's polishing buys nothing here: a root
+// off by e moves the extremum's value by O(e^2)).
+inline int JerkRoots(double q2, double q1, double q0, double t1, double t2, double roots[2]) {
+  int count = 0;
+  auto keep = [&](double t) {
+    if (t > t1 && t < t2) roots[count++] = t;
+  };
+  if (q2 == 0) {
+    if (q1 != 0) keep(-q0 / q1);
+    return count;
+  }
+  const double disc = q1 * q1 - 4 * q2 * q0;
+  if (disc < 0) return 0;
+  // Cancellation-free form: q = -(q1 + sign(q1) sqrt(disc)) / 2, roots q / q2 and q0 / q.
+  const double q = -0.5 * (q1 + std::copysign(std::sqrt(disc), q1));
+  keep(q / q2);
+  if (q != 0) keep(q0 / q);
+  return count;
+}
+
 struct ThrustLimits {
   double f_min_sq, f_max_sq, rate_max;
 };
@@ -39,10 +60,10 @@ Feasibility CheckSection(const Trajectory& traj, const Vec3& gravity, const Thru
     double hi = std::max(thrust1[i], thrust2[i]);
     double j_abs = std::max(std::abs(jerk1[i]), std::abs(jerk2[i]));
     const double a = traj.alpha[i], b = traj.beta[i], c = traj.gamma[i];
-    const double jerk_poly[3] = {c, b, a / 2};
-    const RealRoots roots = RealRootsInInterval(jerk_poly, 2, t1, t2);
-    for (int k = 0; k < roots.count; ++k) {
-      const double t = roots.t[k];
+    double roots[2];
+    const int count = JerkRoots(a / 2, b, c, t1, t2, roots);
+    for (int k = 0; k < count; ++k) {
+      const double t = roots[k];
       const double value = traj.initial.acceleration[i] + t * (c + t * (b / 2 + t * a / 6)) - gravity[i];
       lo = std::min(lo, value);
       hi = std::max(hi, value);
