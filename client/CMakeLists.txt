@@ -1,1 +1,18 @@
-# filled in below
+# rapidplan-client. Everything but main() is in a library so tests can link the pieces; CLI11 is
+# compiled in main.cc only and nlohmann-json in json_output.cc only (both are slow to compile).
+add_library(rapidplan_client STATIC
+  info_command.cc
+  json_output.cc
+  latency.cc
+  loadtest.cc
+  plan_command.cc
+  progress.cc
+  rpc.cc
+)
+target_link_libraries(rapidplan_client
+  PUBLIC rapidplan_wire rapidplan_scenes gRPC::grpc++ Threads::Threads
+  PRIVATE nlohmann_json::nlohmann_json)
+
+add_executable(rapidplan-client main.cc)
+target_link_libraries(rapidplan-client PRIVATE rapidplan_client rapidplan_wire rapidplan_scenes
+                      gRPC::grpc++ CLI11::CLI11 nlohmann_json::nlohmann_json)

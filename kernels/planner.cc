@@ -22,6 +22,8 @@ Vec3 UniformIn(const Vec3& lo, const Vec3& hi, Random& rng) {
 // Candidates go through the stages a block at a time so each stage is timed once per block rather
 // than once per candidate (a clock read costs about as much as generating a candidate).
 constexpr int kBlock = 16;
+// How often the caller's should_stop is polled: bounds how late a cancelled call stops.
+constexpr std::chrono::microseconds kPollInterval(100);
 
 }  // namespace
 
@@ -79,6 +81,7 @@ PlanResult PlanConvex(const PlanProblem& problem, const std::function<bool()>& s
   double best_cost = std::numeric_limits<double>::infinity();
   Clock::duration generate{0}, feasibility{0}, collision{0};
 
+  Clock::time_point next_poll = start;
   Trajectory candidate[kBlock];
   double cost[kBlock];
   bool feasible[kBlock];
@@ -137,7 +140,11 @@ PlanResult PlanConvex(const PlanProblem& problem, const std::function<bool()>& s
     collision += t3 - t2;
     stats.candidates += n;
     if (timed && t3 >= deadline) break;
-    if (should_stop && should_stop()) break;
+    // should_stop may be costly (gRPC's IsCancelled takes ~10 us): poll it every kPollInterval.
+    if (should_stop && t3 >= next_poll) {
+      if (should_stop()) break;
+      next_poll = t3 + kPollInterval;
+    }
   }
   stats.generate_ms = Milliseconds(generate);
   stats.feasibility_ms = Milliseconds(feasibility);

@@ -93,8 +93,8 @@ struct PlanResult {
 Trajectory DrawCandidate(const VehicleState& initial, const CandidateSampler& sampler,
                          Random& rng);
 
-// Algorithm 3 on a convex scene. `should_stop`, when given, is polled between blocks of candidates
-// (for cancelled calls and deadlines).
+// Algorithm 3 on a convex scene. `should_stop`, when given, is polled between blocks of candidates,
+// at most every 100 us (for cancelled calls and deadlines).
 PlanResult PlanConvex(const PlanProblem& problem,
                       const std::function<bool()>& should_stop = nullptr);
 

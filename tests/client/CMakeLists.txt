@@ -1,1 +1,13 @@
 # client tests (owned by the client work)
+rapidplan_test(latency_test latency_test.cc LIBS rapidplan_client)
+rapidplan_test(loadtest_test loadtest_test.cc LIBS rapidplan_client)
+rapidplan_test(plan_command_test plan_command_test.cc LIBS rapidplan_client)
+
+# The real binaries, started as processes.
+rapidplan_test(client_e2e_test client_e2e_test.cc LIBS nlohmann_json::nlohmann_json)
+target_include_directories(client_e2e_test PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(client_e2e_test PRIVATE
+  RAPIDPLAN_SERVER_BINARY="$<TARGET_FILE:rapidplan-server>"
+  RAPIDPLAN_CLIENT_BINARY="$<TARGET_FILE:rapidplan-client>"
+  RAPIDPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(client_e2e_test rapidplan-server rapidplan-client)

@@ -1,0 +1,203 @@
+// rapidplan-client: the command-line client of rapidplan.v1.Planner.
+//
+//   rapidplan-client plan     --target ADDR --scene FILE [state, limit, sampler, budget flags] [--json]
+//   rapidplan-client loadtest --target ADDR --scenario NAME (--requests N | --duration S) ...
+//   rapidplan-client info     --target ADDR
+//
+// What a user needs to know:
+//  - Exit codes: 0 success; 1 an RPC failed (printed as `error: CODE: message` on stderr) or, for
+//    loadtest, any counted request did not return OK; 2 a usage error (bad flags, unreadable scene).
+//  - plan: the cost is the mean squared jerk. Without --end-min / --end-max, end positions are
+//    drawn from the scene's bounds (their axis-aligned hull) if it has them, else [-2.5, 2.5]^3.
+//  - loadtest is closed-loop: each of the C workers waits for its answer before sending again, so
+//    the request rate is what the server sustains at that concurrency, not an offered rate.
+//    Each worker has its own channel and TCP connection (like C independent clients).
+//  - Request i is drawn from a generator seeded from (--seed, i) only: the same --seed and
+//    --requests send the same problems whatever --concurrency is; a --duration run sends a
+//    prefix of that sequence. Warmup requests come from a separate stream and are not counted.
+//  - Without --budget-ms / --candidates the scenario's own budget applies (100 candidates, no time
+//    limit). Giving either replaces that budget with exactly the flags' values, 0 meaning no limit
+//    of that kind (so `--budget-ms 5` alone plans for 5 ms with no candidate limit).
+//  - Latency is the wall time of the blocking call (serialisation, network, queueing, planning);
+//    percentiles are nearest-rank over every counted request. The progress line's p50 / p99 are
+//    approximate (2% buckets); the summary's are exact. In --duration mode requests in flight at
+//    the end are awaited and counted.
+//  - Planner statistics average over OK responses: found_fraction is the share of OK responses
+//    that found a trajectory.
+#include <cstdio>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "client/info_command.h"
+#include "client/loadtest.h"
+#include "client/plan_command.h"
+
+namespace {
+
+using rapidplan::EndCondition;
+using rapidplan::Vec3;
+
+// A flag taking three numbers, e.g. `--velocity 4 0 -1`.
+CLI::Option* AddVec3(CLI::App* app, const std::string& name, std::vector<double>* store,
+                     const std::string& description, const std::string& default_text) {
+  return app->add_option(name, *store, description)
+      ->expected(3)
+      ->type_name("X Y Z")
+      ->default_str(default_text);
+}
+
+Vec3 ToVec3(const std::vector<double>& v) { return Vec3(v[0], v[1], v[2]); }
+
+void Check(const std::string& problem) {
+  if (!problem.empty()) throw CLI::ValidationError(problem);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "rapidplan-client: queries and load-tests a rapidplan-server (rapidplan.v1.Planner).\n"
+      "Exit codes: 0 success, 1 RPC failure (or any failed loadtest request), 2 usage error.\n"
+      "Run `rapidplan-client COMMAND --help` for a command's flags.",
+      "rapidplan-client"};
+  app.require_subcommand(1);
+  app.get_formatter()->column_width(42);
+
+  // ---------- plan ----------
+  rapidplan::PlanOptions plan;
+  std::vector<double> position{0, 0, 0}, velocity{0, 0, 0}, acceleration{0, 0, 0};
+  std::vector<double> gravity{0, 0, -9.81}, end_min, end_max;
+  CLI::App* plan_cmd = app.add_subcommand(
+      "plan",
+      "Sends one Plan query for a convex scene file and prints the best trajectory found\n"
+      "(coefficients, end state), the search statistics and, with --samples, points along it.");
+  plan_cmd->add_option("--target", plan.target, "server address, host:port")->required();
+  plan_cmd->add_option("--scene", plan.scene_path, "convex scene JSON file (scenes/README.md)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  AddVec3(plan_cmd, "--position", &position, "initial position (m)", "0 0 0");
+  AddVec3(plan_cmd, "--velocity", &velocity, "initial velocity (m/s)", "0 0 0");
+  AddVec3(plan_cmd, "--acceleration", &acceleration, "initial acceleration (m/s^2)", "0 0 0");
+  AddVec3(plan_cmd, "--gravity", &gravity, "gravity in the world frame (m/s^2)", "0 0 -9.81");
+  plan_cmd->add_option("--thrust-min", plan.limits.thrust_min,
+                       "least mass-normalised thrust (m/s^2)")
+      ->capture_default_str();
+  plan_cmd->add_option("--thrust-max", plan.limits.thrust_max,
+                       "greatest mass-normalised thrust (m/s^2)")
+      ->capture_default_str();
+  plan_cmd->add_option("--body-rate-max", plan.limits.body_rate_max, "greatest body rate (rad/s)")
+      ->capture_default_str();
+  plan_cmd->add_option("--radius", plan.limits.radius, "vehicle radius (m); obstacles are inflated by it")
+      ->capture_default_str();
+  plan_cmd->add_option("--min-section-time", plan.limits.min_section_time,
+                       "shortest section a check splits to before it answers undecided (s)")
+      ->capture_default_str();
+  AddVec3(plan_cmd, "--end-min", &end_min, "lower corner of the box end positions are drawn from (m)",
+          "the scene's bounds, else -2.5 -2.5 -2.5");
+  AddVec3(plan_cmd, "--end-max", &end_max, "upper corner of that box (m)",
+          "the scene's bounds, else 2.5 2.5 2.5");
+  plan_cmd->add_option("--duration-min", plan.duration_min, "shortest candidate duration (s)")
+      ->capture_default_str();
+  plan_cmd->add_option("--duration-max", plan.duration_max, "longest candidate duration (s)")
+      ->capture_default_str();
+  const std::map<std::string, EndCondition> end_conditions{
+      {"at-rest", EndCondition::kAtRest},
+      {"free-acceleration", EndCondition::kFreeAcceleration},
+      {"free-velocity-and-acceleration", EndCondition::kFreeVelocityAndAcceleration}};
+  std::string end_name = "at-rest";
+  plan_cmd->add_option("--end", end_name,
+                       "end condition of the candidates: at-rest (velocity and acceleration 0), "
+                       "free-acceleration, free-velocity-and-acceleration")
+      ->check(CLI::IsMember(end_conditions))
+      ->capture_default_str();
+  plan_cmd->add_option("--budget-ms", plan.budget_ms, "planning time budget (ms); 0 = no time limit")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  plan_cmd->add_option("--candidates", plan.candidates,
+                       "most candidates to evaluate; 0 = no count limit")
+      ->capture_default_str();
+  plan_cmd->add_option("--seed", plan.seed, "seed of the planner's candidate draws")
+      ->capture_default_str();
+  plan_cmd->add_option("--samples", plan.samples,
+                       "also print this many points along the best trajectory")
+      ->capture_default_str();
+  plan_cmd->add_option("--deadline-ms", plan.deadline_ms, "deadline of the call (ms)")
+      ->capture_default_str();
+  plan_cmd->add_flag("--json", plan.json, "print the answer as one JSON object");
+  plan_cmd->callback([&] {
+    plan.initial = {ToVec3(position), ToVec3(velocity), ToVec3(acceleration)};
+    plan.gravity = ToVec3(gravity);
+    plan.end = end_conditions.at(end_name);
+    if (!end_min.empty()) plan.end_min = ToVec3(end_min);
+    if (!end_max.empty()) plan.end_max = ToVec3(end_max);
+    Check(rapidplan::ValidatePlanOptions(plan));
+  });
+
+  // ---------- loadtest ----------
+  rapidplan::LoadtestOptions load;
+  CLI::App* load_cmd = app.add_subcommand(
+      "loadtest",
+      "Closed-loop load test of Plan: --concurrency workers each send a request, wait for the\n"
+      "answer and send the next. Every request is a problem drawn from a built-in Monte Carlo\n"
+      "scenario, seeded from (--seed, request index), so a run is repeatable exactly. Prints a\n"
+      "summary (rate, latency percentiles, status codes, errors, planner statistics) on stdout.\n"
+      "Exit code 0 when every counted request returned OK, else 1.");
+  load_cmd->add_option("--target", load.target, "server address, host:port")->required();
+  load_cmd->add_option("--scenario", load.scenario,
+                       "Monte Carlo scenario: " + rapidplan::KnownScenarios())
+      ->required();
+  CLI::Option* requests = load_cmd->add_option(
+      "--requests", load.requests, "send this many counted requests (give this or --duration)")
+      ->check(CLI::PositiveNumber);
+  CLI::Option* duration = load_cmd->add_option(
+      "--duration", load.duration_s, "send for this many seconds (give this or --requests)")
+      ->check(CLI::PositiveNumber);
+  load_cmd->add_option("--concurrency", load.concurrency,
+                       "workers, each with its own connection and one request in flight")
+      ->capture_default_str();
+  load_cmd->add_option("--seed", load.seed, "seed of the request sequence")->capture_default_str();
+  CLI::Option* budget_ms = load_cmd->add_option(
+      "--budget-ms", load.budget_ms,
+      "planning time budget per request (ms; 0 = no time limit). Default: the scenario's budget "
+      "(100 candidates, no time limit); with --budget-ms and/or --candidates the budget is exactly "
+      "what they say")
+      ->check(CLI::NonNegativeNumber);
+  CLI::Option* candidates = load_cmd->add_option(
+      "--candidates", load.candidates,
+      "most candidates per request (0 = no count limit). Default: the scenario's (100)");
+  load_cmd->add_option("--deadline-ms", load.deadline_ms, "deadline of each call (ms)")
+      ->capture_default_str();
+  load_cmd->add_option("--warmup", load.warmup_s,
+                       "seconds of uncounted requests (a separate request stream) before the run")
+      ->capture_default_str();
+  load_cmd->add_option("--report-json", load.report_json,
+                       "also write the summary as JSON to this file");
+  load_cmd->add_flag("--quiet", load.quiet, "no progress line on stderr");
+  load_cmd->callback([&] {
+    load.override_budget = budget_ms->count() > 0 || candidates->count() > 0;
+    if (requests->count() == 0) load.requests = 0;
+    if (duration->count() == 0) load.duration_s = 0;
+    Check(rapidplan::ValidateLoadtestOptions(load));
+  });
+
+  // ---------- info ----------
+  rapidplan::InfoOptions info;
+  CLI::App* info_cmd = app.add_subcommand(
+      "info", "Prints what GetServerInfo reports: version, SIMD target, threads, limits.");
+  info_cmd->add_option("--target", info.target, "server address, host:port")->required();
+  info_cmd->add_option("--deadline-ms", info.deadline_ms, "deadline of the call (ms)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  if (*plan_cmd) return rapidplan::RunPlanCommand(plan);
+  if (*load_cmd) return rapidplan::RunLoadtestCommand(load);
+  return rapidplan::RunInfoCommand(info);
+}

@@ -1,0 +1,146 @@
+#include "client/plan_command.h"
+
+#include <cstdio>
+
+#include <grpcpp/grpcpp.h>
+
+#include "client/json_output.h"
+#include "client/rpc.h"
+#include "rapidplan/v1/planner.grpc.pb.h"
+#include "scenes/scene_json.h"
+#include "server/wire.h"
+
+namespace rapidplan {
+namespace {
+
+constexpr double kDefaultEndHalfWidth = 2.5;
+
+void PrintVec(const char* label, const Vec3& v) {
+  std::printf("  %-14s [% .6g, % .6g, % .6g]\n", label, v.x(), v.y(), v.z());
+}
+
+void PrintResponse(const v1::PlanResponse& response) {
+  if (response.found()) {
+    const Trajectory t = TrajectoryFromProto(response.trajectory());
+    std::printf("found: yes\n");
+    std::printf("cost: %.6g (mean squared jerk, m^2/s^6)\n", response.cost());
+    std::printf("duration: %.6g s\n", t.duration);
+    std::printf("coefficients (p(t) = alpha/120 t^5 + beta/24 t^4 + gamma/6 t^3 + a0/2 t^2 "
+                "+ v0 t + p0):\n");
+    PrintVec("alpha", t.alpha);
+    PrintVec("beta", t.beta);
+    PrintVec("gamma", t.gamma);
+    std::printf("end state (t = T):\n");
+    PrintVec("position", t.Position(t.duration));
+    PrintVec("velocity", t.Velocity(t.duration));
+    PrintVec("acceleration", t.Acceleration(t.duration));
+  } else {
+    std::printf("found: no (no candidate was input-feasible, inside the bounds and collision-free)\n");
+  }
+  const v1::PlanStats& s = response.stats();
+  const auto n = [](uint64_t v) { return static_cast<unsigned long long>(v); };
+  std::printf("statistics:\n");
+  std::printf("  candidates            %llu\n", n(s.candidates()));
+  std::printf("  rejected by cost      %llu\n", n(s.rejected_by_cost()));
+  std::printf("  infeasible            %llu (undecided %llu)\n", n(s.infeasible()),
+              n(s.feasibility_undecided()));
+  std::printf("  out of bounds         %llu\n", n(s.out_of_bounds()));
+  std::printf("  colliding             %llu (undecided %llu)\n", n(s.colliding()),
+              n(s.collision_undecided()));
+  std::printf("  free                  %llu\n", n(s.collision_free()));
+  std::printf("  time                  %.3f ms (generate %.3f, feasibility %.3f, collision %.3f)\n",
+              s.time_ms(), s.generate_ms(), s.feasibility_ms(), s.collision_ms());
+  if (response.samples_size() > 0) {
+    std::printf("samples (%d positions along the trajectory, from t = 0 to T):\n",
+                response.samples_size());
+    for (int i = 0; i < response.samples_size(); ++i) {
+      const v1::Vec3& p = response.samples(i);
+      std::printf("  %5d  % .6f % .6f % .6f\n", i, p.x(), p.y(), p.z());
+    }
+  }
+}
+
+}  // namespace
+
+void DefaultEndBox(const ConvexScene& scene, Vec3* end_min, Vec3* end_max) {
+  if (!scene.has_bounds) {
+    *end_min = Vec3::Constant(-kDefaultEndHalfWidth);
+    *end_max = Vec3::Constant(kDefaultEndHalfWidth);
+    return;
+  }
+  // The axis-aligned hull of the (possibly rotated) room.
+  const OrientedBox& b = scene.bounds;
+  const Vec3 reach = b.R_WB.cwiseAbs() * b.half_extents;
+  *end_min = b.center - reach;
+  *end_max = b.center + reach;
+}
+
+std::string ValidatePlanOptions(const PlanOptions& o) {
+  if (!(o.duration_min > 0) || o.duration_min > o.duration_max) {
+    return "--duration-min and --duration-max must satisfy 0 < min <= max";
+  }
+  if (o.budget_ms == 0 && o.candidates == 0) {
+    return "--budget-ms 0 with --candidates 0 would plan forever: set one of them above 0";
+  }
+  if (!(o.deadline_ms > 0)) return "--deadline-ms must be positive";
+  return "";
+}
+
+v1::PlanRequest BuildPlanRequest(const PlanOptions& o, const ConvexScene& scene) {
+  PlanProblem problem;
+  problem.initial = o.initial;
+  problem.gravity = o.gravity;
+  problem.limits = o.limits;
+  problem.scene = scene;
+  Vec3 end_min, end_max;
+  DefaultEndBox(scene, &end_min, &end_max);
+  problem.sampler.end_position_min = o.end_min.value_or(end_min);
+  problem.sampler.end_position_max = o.end_max.value_or(end_max);
+  problem.sampler.duration_min = o.duration_min;
+  problem.sampler.duration_max = o.duration_max;
+  problem.sampler.end = o.end;
+  problem.budget.time_ms = o.budget_ms;
+  problem.budget.max_candidates = o.candidates;
+  problem.budget.seed = o.seed;
+  v1::PlanRequest request;
+  PlanProblemToProto(problem, &request);
+  request.set_sample_points(o.samples);
+  return request;
+}
+
+int RunPlanCommand(const PlanOptions& options) {
+  ConvexScene scene;
+  const Status loaded = LoadConvexSceneFile(options.scene_path, &scene);
+  if (!loaded.ok()) {
+    std::fprintf(stderr, "error: --scene %s: %s\n", options.scene_path.c_str(),
+                 loaded.message().c_str());
+    return 2;
+  }
+  // Checked here rather than with the other options: one side may come from the scene's bounds.
+  Vec3 end_min, end_max;
+  DefaultEndBox(scene, &end_min, &end_max);
+  static const char* kAxis[3] = {"x", "y", "z"};
+  for (int i = 0; i < 3; ++i) {
+    if (options.end_min.value_or(end_min)[i] > options.end_max.value_or(end_max)[i]) {
+      std::fprintf(stderr, "error: the end-position box is empty along %s: --end-min exceeds "
+                   "--end-max (either may default to the scene's bounds)\n", kAxis[i]);
+      return 2;
+    }
+  }
+  const v1::PlanRequest request = BuildPlanRequest(options, scene);
+
+  auto stub = v1::Planner::NewStub(MakeChannel(options.target, /*own_connection=*/false));
+  grpc::ClientContext context;
+  SetDeadlineFromNow(&context, options.deadline_ms);
+  v1::PlanResponse response;
+  const grpc::Status status = stub->Plan(&context, request, &response);
+  if (!status.ok()) {
+    std::fprintf(stderr, "error: %s\n", FormatRpcError(status).c_str());
+    return 1;
+  }
+  if (options.json) std::printf("%s\n", PlanResponseToJson(options, response).c_str());
+  else PrintResponse(response);
+  return 0;
+}
+
+}  // namespace rapidplan

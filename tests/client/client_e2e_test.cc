@@ -1,0 +1,254 @@
+// End to end: the real rapidplan-client binary against the real rapidplan-server binary on a
+// loopback port. The server is started per test by a fixture member, so it is stopped (SIGTERM,
+// then waitpid) however the test ends.
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "tests/support/server_process.h"
+
+extern char** environ;
+
+namespace rapidplan {
+namespace {
+
+using nlohmann::json;
+
+struct ProcessResult {
+  int exit_code = -1;  // -1: killed by a signal or by the timeout
+  std::string out, err;
+};
+
+std::string TempPath(const std::string& name) {
+  const ::testing::TestInfo* test = ::testing::UnitTest::GetInstance()->current_test_info();
+  return ::testing::TempDir() + "rapidplan-client-" + std::to_string(getpid()) + "-" +
+         test->name() + "-" + name;
+}
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream file(path);
+  std::stringstream text;
+  text << file.rdbuf();
+  return text.str();
+}
+
+// Runs rapidplan-client with `args`, stdout and stderr captured through files (no pipe can fill
+// up); killed after `timeout`.
+ProcessResult RunClient(const std::vector<std::string>& args,
+                        std::chrono::seconds timeout = std::chrono::seconds(120)) {
+  const std::string out_path = TempPath("stdout"), err_path = TempPath("stderr");
+  posix_spawn_file_actions_t files;
+  posix_spawn_file_actions_init(&files);
+  posix_spawn_file_actions_addopen(&files, STDOUT_FILENO, out_path.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&files, STDERR_FILENO, err_path.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  std::vector<std::string> argv_strings = {RAPIDPLAN_CLIENT_BINARY};
+  argv_strings.insert(argv_strings.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& a : argv_strings) argv.push_back(a.data());
+  argv.push_back(nullptr);
+
+  ProcessResult result;
+  pid_t pid = -1;
+  const int spawned = posix_spawn(&pid, RAPIDPLAN_CLIENT_BINARY, &files, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&files);
+  if (spawned != 0) {
+    result.err = "posix_spawn failed: " + std::string(strerror(spawned));
+    return result;
+  }
+  int status = 0;
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  while (waitpid(pid, &status, WNOHANG) == 0) {
+    if (std::chrono::steady_clock::now() > until) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (WIFEXITED(status)) result.exit_code = WEXITSTATUS(status);
+  result.out = ReadFile(out_path);
+  result.err = ReadFile(err_path);
+  std::remove(out_path.c_str());
+  std::remove(err_path.c_str());
+  return result;
+}
+
+class ClientTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_FALSE(server_.address().empty()) << "rapidplan-server did not start";
+  }
+
+  json RunLoadtest(int concurrency, int requests) {
+    const std::string report = TempPath("report.json");
+    const ProcessResult run = RunClient(
+        {"loadtest", "--target", server_.address(), "--scenario", "stopping-prisms", "--requests",
+         std::to_string(requests), "--concurrency", std::to_string(concurrency), "--report-json",
+         report, "--quiet"});
+    EXPECT_EQ(run.exit_code, 0) << run.out << run.err;
+    EXPECT_EQ(run.err, "") << "--quiet prints nothing on stderr";
+    const json parsed = json::parse(ReadFile(report), nullptr, /*allow_exceptions=*/false);
+    std::remove(report.c_str());
+    EXPECT_FALSE(parsed.is_discarded()) << "the report is not JSON";
+    return parsed;
+  }
+
+  testing::ServerProcess server_{RAPIDPLAN_SERVER_BINARY, {"--threads", "2"}};
+};
+
+TEST_F(ClientTest, LoadtestOf200RequestsAllOkWithOrderedLatencies) {
+  const json report = RunLoadtest(/*concurrency=*/2, /*requests=*/200);
+  ASSERT_TRUE(report.is_object());
+  EXPECT_EQ(report["count"], 200);
+  EXPECT_EQ(report["status_codes"]["OK"], 200);
+  EXPECT_EQ(report["status_codes"].size(), 1u) << report["status_codes"].dump();
+  const json& l = report["latency_ms"];
+  EXPECT_GT(l["min"].get<double>(), 0);
+  EXPECT_LE(l["min"].get<double>(), l["p50"].get<double>());
+  EXPECT_LE(l["p50"].get<double>(), l["p90"].get<double>());
+  EXPECT_LE(l["p90"].get<double>(), l["p99"].get<double>());
+  EXPECT_LE(l["p99"].get<double>(), l["max"].get<double>());
+  EXPECT_LE(l["min"].get<double>(), l["mean"].get<double>());
+  EXPECT_LE(l["mean"].get<double>(), l["max"].get<double>());
+  EXPECT_GT(report["rps"].get<double>(), 0);
+  EXPECT_GT(report["total_s"].get<double>(), 0);
+  // The scenario's budget: 100 candidates per request.
+  EXPECT_EQ(report["planner"]["mean_candidates"].get<double>(), 100);
+  EXPECT_GE(report["planner"]["found_fraction"].get<double>(), 0);
+  EXPECT_LE(report["planner"]["found_fraction"].get<double>(), 1);
+  EXPECT_GT(report["planner"]["mean_plan_ms"].get<double>(), 0);
+  const json& settings = report["settings"];
+  EXPECT_EQ(settings["target"], server_.address());
+  EXPECT_EQ(settings["scenario"], "stopping-prisms");
+  EXPECT_EQ(settings["seed"], 1);
+  EXPECT_EQ(settings["concurrency"], 2);
+  EXPECT_EQ(settings["requests"], 200);
+  EXPECT_EQ(settings["budget"]["max_candidates"], 100);
+  EXPECT_EQ(settings["budget"]["source"], "scenario");
+}
+
+TEST_F(ClientTest, LoadtestSendsTheSameProblemsWhateverTheConcurrency) {
+  // A candidate-count budget makes each answer depend only on its problem, so equal planner
+  // statistics mean equal request sets.
+  const json one = RunLoadtest(/*concurrency=*/1, /*requests=*/60);
+  const json three = RunLoadtest(/*concurrency=*/3, /*requests=*/60);
+  ASSERT_TRUE(one.is_object() && three.is_object());
+  EXPECT_EQ(one["planner"]["found_fraction"], three["planner"]["found_fraction"]);
+  EXPECT_EQ(one["planner"]["mean_candidates"], three["planner"]["mean_candidates"]);
+}
+
+TEST_F(ClientTest, LoadtestSummaryIsPrintedOnStdout) {
+  const ProcessResult run =
+      RunClient({"loadtest", "--target", server_.address(), "--scenario", "random-sphere",
+                 "--duration", "0.3", "--concurrency", "2", "--warmup", "0.1"});
+  EXPECT_EQ(run.exit_code, 0) << run.err;
+  for (const char* part : {"Requests/s:", "p99", "[OK]", "Planner", "Warmup:"}) {
+    EXPECT_NE(run.out.find(part), std::string::npos) << part << " missing in:\n" << run.out;
+  }
+  // stderr is a file here, not a terminal: plain progress lines, no carriage returns.
+  EXPECT_EQ(run.err.find('\r'), std::string::npos);
+}
+
+TEST_F(ClientTest, FailedRequestsMakeTheLoadtestFail) {
+  // A 10 us deadline: no reply can arrive in time, so every call fails.
+  const ProcessResult run = RunClient({"loadtest", "--target", server_.address(), "--scenario",
+                                       "stopping-prisms", "--requests", "20", "--deadline-ms",
+                                       "0.01", "--quiet"});
+  EXPECT_EQ(run.exit_code, 1) << run.out << run.err;
+  EXPECT_NE(run.out.find("[DEADLINE_EXCEEDED]"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("Error distribution"), std::string::npos) << run.out;
+}
+
+TEST_F(ClientTest, PlanJsonOnTheExampleSceneFindsATrajectory) {
+  const ProcessResult run = RunClient(
+      {"plan", "--target", server_.address(), "--scene",
+       RAPIDPLAN_SOURCE_DIR "/scenes/examples/stopping-prisms.json", "--position", "-2.5", "0",
+       "0", "--velocity", "4", "0", "0", "--budget-ms", "0", "--candidates", "2000", "--samples",
+       "11", "--json"});
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const json answer = json::parse(run.out, nullptr, /*allow_exceptions=*/false);
+  ASSERT_FALSE(answer.is_discarded()) << run.out;
+  EXPECT_EQ(answer["found"], true) << run.out;
+  EXPECT_EQ(answer["stats"]["candidates"], 2000);
+  EXPECT_EQ(answer["samples"].size(), 11u);
+  EXPECT_EQ(answer["trajectory"]["initial"]["position"], json::array({-2.5, 0.0, 0.0}));
+  // At rest at the end (the default end condition).
+  for (double v : answer["end_state"]["velocity"]) EXPECT_NEAR(v, 0, 1e-9);
+}
+
+TEST_F(ClientTest, PlanPrintsAReadableAnswer) {
+  const ProcessResult run = RunClient(
+      {"plan", "--target", server_.address(), "--scene",
+       RAPIDPLAN_SOURCE_DIR "/scenes/examples/stopping-prisms.json", "--position", "-2.5", "0",
+       "0", "--budget-ms", "0", "--candidates", "500"});
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  for (const char* part : {"found: yes", "alpha", "end state", "candidates", "colliding"}) {
+    EXPECT_NE(run.out.find(part), std::string::npos) << part << " missing in:\n" << run.out;
+  }
+}
+
+TEST_F(ClientTest, PlanRejectedByTheServerPrintsTheCodeAndExitsOne) {
+  const ProcessResult run = RunClient(
+      {"plan", "--target", server_.address(), "--scene",
+       RAPIDPLAN_SOURCE_DIR "/scenes/examples/stopping-prisms.json", "--thrust-min", "40"});
+  EXPECT_EQ(run.exit_code, 1) << run.out;
+  EXPECT_EQ(run.err.rfind("error: INVALID_ARGUMENT: ", 0), 0u) << run.err;
+  EXPECT_NE(run.err.find("thrust_max"), std::string::npos) << run.err;
+}
+
+TEST_F(ClientTest, InfoPrintsTheServerVersion) {
+  const ProcessResult run = RunClient({"info", "--target", server_.address()});
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("version:"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("planning threads: 2"), std::string::npos) << run.out;
+}
+
+TEST(ClientUsage, UnknownScenarioExitsTwoListingTheKnownOnes) {
+  const ProcessResult run = RunClient({"loadtest", "--target", "127.0.0.1:1", "--scenario",
+                                       "no-such-scenario", "--requests", "1"});
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("no-such-scenario"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("stopping-prisms"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("random-sphere"), std::string::npos) << run.err;
+}
+
+TEST(ClientUsage, RequestsAndDurationAreExclusive) {
+  const ProcessResult run = RunClient({"loadtest", "--target", "127.0.0.1:1", "--scenario",
+                                       "stopping-prisms", "--requests", "1", "--duration", "1"});
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("not both"), std::string::npos) << run.err;
+}
+
+TEST(ClientUsage, HelpExplainsEveryLoadtestFlag) {
+  const ProcessResult run = RunClient({"loadtest", "--help"});
+  EXPECT_EQ(run.exit_code, 0);
+  for (const char* flag : {"--target", "--scenario", "--requests", "--duration", "--concurrency",
+                           "--seed", "--budget-ms", "--candidates", "--deadline-ms", "--warmup",
+                           "--report-json", "--quiet"}) {
+    EXPECT_NE(run.out.find(flag), std::string::npos) << flag;
+  }
+}
+
+TEST(ClientUsage, UnreachableServerIsAnRpcError) {
+  // Port 1 on loopback: nothing listens there in a test environment.
+  const ProcessResult run = RunClient({"info", "--target", "127.0.0.1:1", "--deadline-ms", "2000"});
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_EQ(run.err.rfind("error: UNAVAILABLE: ", 0), 0u) << run.err;
+}
+
+}  // namespace
+}  // namespace rapidplan
