@@ -4,6 +4,7 @@ add_library(rapidplan_kernels STATIC
   min_jerk.cc
   feasibility.cc
   convex_obstacle.cc
+  polytope.cc
   planner.cc
 )
 target_include_directories(rapidplan_kernels PUBLIC ${PROJECT_SOURCE_DIR})

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/Geometry>
+
 #include "kernels/polynomial_roots.h"
 
 namespace rapidplan {
@@ -25,6 +27,31 @@ ConvexObstacle ConvexObstacle::MakeBox(const Vec3& center, const Vec3& half_exte
   return o;
 }
 
+ConvexObstacle ConvexObstacle::MakeCylinder(const Vec3& base_center, const Vec3& axis,
+                                            double radius, double height) {
+  ConvexObstacle o;
+  o.kind = Kind::kCylinder;
+  o.center = base_center;
+  o.radius = radius;
+  o.height = height;
+  // Any orthonormal frame whose z is the axis; the cylinder is symmetric about it.
+  const Vec3 z = axis.normalized();
+  const Vec3 helper = std::abs(z.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
+  const Vec3 x = z.cross(helper).normalized();
+  o.R_WB.col(0) = x;
+  o.R_WB.col(1) = z.cross(x);
+  o.R_WB.col(2) = z;
+  return o;
+}
+
+ConvexObstacle ConvexObstacle::MakePolytope(std::shared_ptr<const Polytope> polytope) {
+  ConvexObstacle o;
+  o.kind = Kind::kPolytope;
+  o.center = polytope->Centroid();
+  o.polytope = std::move(polytope);
+  return o;
+}
+
 Vec3 ConvexObstacle::CoreClosestPoint(const Vec3& x) const {
   switch (kind) {
     case Kind::kSphere:
@@ -34,6 +61,19 @@ Vec3 ConvexObstacle::CoreClosestPoint(const Vec3& x) const {
       const Vec3 q_B = x_B.cwiseMax(-half_extents).cwiseMin(half_extents);
       return center + R_WB * q_B;
     }
+    case Kind::kCylinder: {
+      // The solid is a disk times a segment in orthogonal coordinates: clamp each separately.
+      const Vec3 x_B = R_WB.transpose() * (x - center);
+      Vec3 q_B(x_B.x(), x_B.y(), std::clamp(x_B.z(), 0.0, height));
+      const double radial = std::hypot(x_B.x(), x_B.y());
+      if (radial > radius) {
+        q_B.x() *= radius / radial;
+        q_B.y() *= radius / radial;
+      }
+      return center + R_WB * q_B;
+    }
+    case Kind::kPolytope:
+      return polytope->ClosestPoint(x);
   }
   return center;
 }

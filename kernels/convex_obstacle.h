@@ -8,7 +8,8 @@
 // Shapes are given un-inflated and inflated here by the vehicle radius r exactly (a Minkowski sum
 // with a ball): the separating plane passes through q0 + r n, where q0 is the true closest point of
 // the un-inflated shape and n points from q0 to the query point, so a box's corners are rounded,
-// not boxed. A sphere is its centre point inflated by (radius + r).
+// not boxed. A sphere is its centre point inflated by (radius + r). Shapes: spheres, oriented boxes,
+// finite cylinders of any orientation, convex polytopes.
 //
 // Moving obstacles (section 5.5): the obstacle's reference point follows
 // centre(t) = centre + sum_k motion[k] t^(k+1), k = 0..4, without rotating; the check runs on the
@@ -24,6 +25,7 @@
 #pragma once
 
 #include <algorithm>
+#include <memory>
 #include <vector>
 
 #include <Eigen/Core>
@@ -31,6 +33,7 @@
 #include "kernels/feasibility.h"
 #include "kernels/labels.h"
 #include "kernels/min_jerk.h"
+#include "kernels/polytope.h"
 
 namespace rapidplan {
 
@@ -39,24 +42,32 @@ namespace rapidplan {
 inline constexpr double kContactMargin = 1e-9;
 
 struct ConvexObstacle {
-  enum class Kind { kSphere, kBox };
+  enum class Kind { kSphere, kBox, kCylinder, kPolytope };
 
   Kind kind = Kind::kSphere;
-  Vec3 center = Vec3::Zero();         // sphere centre or box centre, at t = 0
-  double radius = 0.0;                // sphere
+  // Reference point at t = 0: sphere or box centre, the centre of a cylinder's base disk, a
+  // polytope's vertex centroid. Motion moves it (and the whole shape).
+  Vec3 center = Vec3::Zero();
+  double radius = 0.0;                // sphere, cylinder
   Vec3 half_extents = Vec3::Zero();   // box, along its own axes
-  Eigen::Matrix3d R_WB = Eigen::Matrix3d::Identity();  // box axes in W
+  double height = 0.0;                // cylinder, along R_WB.col(2) from the base
+  Eigen::Matrix3d R_WB = Eigen::Matrix3d::Identity();  // box axes / cylinder frame in W
+  std::shared_ptr<const Polytope> polytope;            // polytope, in W at t = 0
   bool moving = false;
   Vec3 motion[5] = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
 
   static ConvexObstacle MakeSphere(const Vec3& center, double radius);
   static ConvexObstacle MakeBox(const Vec3& center, const Vec3& half_extents,
                                 const Eigen::Matrix3d& R_WB = Eigen::Matrix3d::Identity());
+  // A solid finite cylinder from base_center along `axis` (any non-zero length) for `height`.
+  static ConvexObstacle MakeCylinder(const Vec3& base_center, const Vec3& axis, double radius,
+                                     double height);
+  static ConvexObstacle MakePolytope(std::shared_ptr<const Polytope> polytope);
 
-  // Closest point of the un-inflated shape (at rest) to x: for a sphere its centre, for a box the
-  // clamped point. x itself when x is inside.
+  // Closest point of the un-inflated shape (at rest) to x: for a sphere its centre, otherwise the
+  // true closest point of the solid. x itself when x is inside.
   Vec3 CoreClosestPoint(const Vec3& x) const;
-  // How far the core is inflated before the vehicle radius: the sphere's radius, 0 for a box.
+  // How far the core is inflated before the vehicle radius: the sphere's radius, else 0.
   double CoreInflation() const { return kind == Kind::kSphere ? radius : 0.0; }
   // Distance from x to the un-inflated shape (0 inside), at rest.
   double Distance(const Vec3& x) const {

@@ -2,7 +2,9 @@
 
 #include <cmath>
 #include <fstream>
+#include <memory>
 #include <sstream>
+#include <vector>
 
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
@@ -74,6 +76,50 @@ Status ReadBox(const json& j, const std::string& path, OrientedBox* box) {
   return ReadOrientation(j, path, &box->R_WB);
 }
 
+Status ReadPositive(const json& object, const std::string& path, const char* name, double* out) {
+  const json* f = Field(object, name);
+  if (!f) return Invalid(path + "." + name, "is missing");
+  Status s = ReadNumber(*f, path + "." + name, out);
+  if (!s.ok()) return s;
+  if (!(*out > 0)) return Invalid(path + "." + name, "must be positive");
+  return Status::Ok();
+}
+
+Status ReadPolytope(const json& j, const std::string& path, ConvexObstacle* obstacle) {
+  if (!j.is_object()) return Invalid(path, "must be an object");
+  const json* planes = Field(j, "planes");
+  const json* vertices = Field(j, "vertices");
+  if (!planes || !planes->is_array()) return Invalid(path + ".planes", "must be an array");
+  if (!vertices || !vertices->is_array()) return Invalid(path + ".vertices", "must be an array");
+  std::vector<Vec3> normals, points;
+  std::vector<double> offsets;
+  for (size_t i = 0; i < planes->size(); ++i) {
+    const std::string p = path + ".planes[" + std::to_string(i) + "]";
+    if (!(*planes)[i].is_object()) return Invalid(p, "must be an object");
+    Vec3 normal;
+    Status s = ReadRequiredVec3((*planes)[i], p, "normal", &normal);
+    if (!s.ok()) return s;
+    const json* offset = Field((*planes)[i], "offset");
+    if (!offset) return Invalid(p + ".offset", "is missing");
+    double value;
+    s = ReadNumber(*offset, p + ".offset", &value);
+    if (!s.ok()) return s;
+    normals.push_back(normal);
+    offsets.push_back(value);
+  }
+  for (size_t i = 0; i < vertices->size(); ++i) {
+    Vec3 v;
+    Status s = ReadVec3((*vertices)[i], path + ".vertices[" + std::to_string(i) + "]", &v);
+    if (!s.ok()) return s;
+    points.push_back(v);
+  }
+  auto polytope = std::make_shared<Polytope>();
+  const Status s = Polytope::Create(normals, offsets, points, polytope.get());
+  if (!s.ok()) return Status::InvalidArgument(path + "." + s.message());
+  *obstacle = ConvexObstacle::MakePolytope(std::move(polytope));
+  return Status::Ok();
+}
+
 Status ReadObstacle(const json& j, const std::string& path, ConvexObstacle* obstacle) {
   if (!j.is_object()) return Invalid(path, "must be an object");
   if (const json* sphere = Field(j, "sphere")) {
@@ -94,14 +140,31 @@ Status ReadObstacle(const json& j, const std::string& path, ConvexObstacle* obst
     Status s = ReadBox(*box, path + ".box", &b);
     if (!s.ok()) return s;
     *obstacle = ConvexObstacle::MakeBox(b.center, b.half_extents, b.R_WB);
-  } else {
-    for (const char* other : {"cylinder", "polytope", "mesh"}) {
-      if (Field(j, other)) {
-        return Status::Unimplemented(path + "." + other +
-                                     ": this shape is not supported yet (spheres and boxes are)");
-      }
+  } else if (const json* cylinder = Field(j, "cylinder")) {
+    const std::string p = path + ".cylinder";
+    if (!cylinder->is_object()) return Invalid(p, "must be an object");
+    Vec3 base, axis = Vec3::UnitZ();
+    Status s = ReadRequiredVec3(*cylinder, p, "base_center", &base);
+    if (!s.ok()) return s;
+    if (const json* a = Field(*cylinder, "axis")) {
+      s = ReadVec3(*a, p + ".axis", &axis);
+      if (!s.ok()) return s;
+      if (!(axis.norm() > 1e-12)) return Invalid(p + ".axis", "must be non-zero");
     }
-    return Invalid(path, "needs a shape: \"sphere\" or \"box\"");
+    double radius = 0, height = 0;
+    s = ReadPositive(*cylinder, p, "radius", &radius);
+    if (!s.ok()) return s;
+    s = ReadPositive(*cylinder, p, "height", &height);
+    if (!s.ok()) return s;
+    *obstacle = ConvexObstacle::MakeCylinder(base, axis, radius, height);
+  } else if (const json* polytope = Field(j, "polytope")) {
+    Status s = ReadPolytope(*polytope, path + ".polytope", obstacle);
+    if (!s.ok()) return s;
+  } else {
+    if (Field(j, "mesh")) {
+      return Status::Unimplemented(path + ".mesh: meshes come from OBJ files (ground truth only)");
+    }
+    return Invalid(path, "needs a shape: \"sphere\", \"box\", \"cylinder\" or \"polytope\"");
   }
   if (const json* motion = Field(j, "motion")) {
     const std::string p = path + ".motion";
@@ -163,12 +226,31 @@ std::string ConvexSceneToJson(const ConvexScene& scene) {
   json obstacles = json::array();
   for (const ConvexObstacle& o : scene.obstacles) {
     json entry;
-    if (o.kind == ConvexObstacle::Kind::kSphere) {
-      entry["sphere"] = {{"center", ToJson(o.center)}, {"radius", o.radius}};
-    } else {
-      entry["box"] = {{"center", ToJson(o.center)},
-                      {"half_extents", ToJson(o.half_extents)},
-                      {"orientation", OrientationToJson(o.R_WB)}};
+    switch (o.kind) {
+      case ConvexObstacle::Kind::kSphere:
+        entry["sphere"] = {{"center", ToJson(o.center)}, {"radius", o.radius}};
+        break;
+      case ConvexObstacle::Kind::kBox:
+        entry["box"] = {{"center", ToJson(o.center)},
+                        {"half_extents", ToJson(o.half_extents)},
+                        {"orientation", OrientationToJson(o.R_WB)}};
+        break;
+      case ConvexObstacle::Kind::kCylinder:
+        entry["cylinder"] = {{"base_center", ToJson(o.center)},
+                             {"axis", ToJson(o.R_WB.col(2))},
+                             {"radius", o.radius},
+                             {"height", o.height}};
+        break;
+      case ConvexObstacle::Kind::kPolytope: {
+        json planes = json::array(), vertices = json::array();
+        for (size_t i = 0; i < o.polytope->normals().size(); ++i) {
+          planes.push_back({{"normal", ToJson(o.polytope->normals()[i])},
+                            {"offset", o.polytope->offsets()[i]}});
+        }
+        for (const Vec3& v : o.polytope->vertices()) vertices.push_back(ToJson(v));
+        entry["polytope"] = {{"planes", planes}, {"vertices", vertices}};
+        break;
+      }
     }
     if (o.moving) {
       json motion = json::array();

@@ -10,6 +10,9 @@
 //     "bounds": {"center": [0, 0, 0], "half_extents": [1.7, 2.7, 1.55]}  // optional room
 //   }
 //
+//   Also "cylinder": {"base_center": [..], "axis": [0, 0, 1], "radius": r, "height": h} and
+//   "polytope": {"planes": [{"normal": [..], "offset": o}, ..], "vertices": [[..], ..]}.
+//
 // Errors name the JSON path of the offending value: `obstacles[3].sphere.radius must be positive`.
 #pragma once
 

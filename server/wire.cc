@@ -1,7 +1,9 @@
 #include "server/wire.h"
 
 #include <cmath>
+#include <memory>
 #include <string>
+#include <vector>
 
 #include <Eigen/Geometry>
 
@@ -70,6 +72,9 @@ class Checker {
   Status status_;
 };
 
+// Most planes, and most vertices, of one polytope (validation is quadratic in the vertices).
+constexpr int kMaxPolytopeElements = 256;
+
 OrientedBox BoxFromProto(const v1::Box& box, const std::string& path, Checker& check) {
   OrientedBox b;
   b.center = check.Vector(box.center(), path + ".center");
@@ -90,17 +95,52 @@ void ObstacleFromProto(const v1::Obstacle& o, const std::string& path, Checker& 
       *out = ConvexObstacle::MakeBox(b.center, b.half_extents, b.R_WB);
       break;
     }
-    case v1::Obstacle::kCylinder:
-      check.Unimplemented(path + ".cylinder: cylinders are not supported yet (spheres and boxes are)");
-      return;
-    case v1::Obstacle::kPolytope:
-      check.Unimplemented(path + ".polytope: polytopes are not supported yet (spheres and boxes are)");
-      return;
+    case v1::Obstacle::kCylinder: {
+      const v1::Cylinder& c = o.cylinder();
+      const std::string p = path + ".cylinder";
+      const Vec3 base = check.Vector(c.base_center(), p + ".base_center");
+      const Vec3 axis = check.Vector(c.axis(), p + ".axis");
+      if (check.ok() && !(axis.norm() > 1e-12)) check.Fail(p + ".axis must be non-zero");
+      const double radius = check.Positive(c.radius(), p + ".radius");
+      const double height = check.Positive(c.height(), p + ".height");
+      if (check.ok()) *out = ConvexObstacle::MakeCylinder(base, axis, radius, height);
+      break;
+    }
+    case v1::Obstacle::kPolytope: {
+      const v1::ConvexPolytope& poly = o.polytope();
+      const std::string p = path + ".polytope";
+      if (poly.planes_size() > kMaxPolytopeElements || poly.vertices_size() > kMaxPolytopeElements) {
+        check.Fail(p + " has " + std::to_string(poly.planes_size()) + " planes and " +
+                   std::to_string(poly.vertices_size()) + " vertices; the limit is " +
+                   std::to_string(kMaxPolytopeElements) + " of each");
+        return;
+      }
+      std::vector<Vec3> normals, vertices;
+      std::vector<double> offsets;
+      for (int i = 0; i < poly.planes_size() && check.ok(); ++i) {
+        const std::string plane = p + ".planes[" + std::to_string(i) + "]";
+        normals.push_back(check.Vector(poly.planes(i).normal(), plane + ".normal"));
+        offsets.push_back(check.Finite(poly.planes(i).offset(), plane + ".offset"));
+      }
+      for (int i = 0; i < poly.vertices_size() && check.ok(); ++i) {
+        vertices.push_back(check.Vector(poly.vertices(i), p + ".vertices[" + std::to_string(i) + "]"));
+      }
+      if (!check.ok()) return;
+      auto polytope = std::make_shared<Polytope>();
+      const Status s = Polytope::Create(normals, offsets, vertices, polytope.get());
+      if (!s.ok()) {
+        check.Fail(p + "." + s.message());
+        return;
+      }
+      *out = ConvexObstacle::MakePolytope(std::move(polytope));
+      break;
+    }
     case v1::Obstacle::kMesh:
-      check.Unimplemented(path + ".mesh: meshes are not supported yet (spheres and boxes are)");
+      check.Fail(path + ".mesh: meshes are for the ground truth only; planning needs convex "
+                 "shapes (sphere, box, cylinder, polytope)");
       return;
     case v1::Obstacle::SHAPE_NOT_SET:
-      check.Fail(path + " has no shape: set sphere or box");
+      check.Fail(path + " has no shape: set sphere, box, cylinder or polytope");
       return;
   }
   if (o.has_motion()) {
@@ -346,12 +386,32 @@ void ConvexSceneToProto(const ConvexScene& scene, v1::ConvexScene* out) {
   out->Clear();
   for (const ConvexObstacle& o : scene.obstacles) {
     v1::Obstacle* entry = out->add_obstacles();
-    if (o.kind == ConvexObstacle::Kind::kSphere) {
-      *entry->mutable_sphere()->mutable_center() = ToProto(o.center);
-      entry->mutable_sphere()->set_radius(o.radius);
-    } else {
-      OrientedBox box{o.center, o.half_extents, o.R_WB};
-      BoxToProto(box, entry->mutable_box());
+    switch (o.kind) {
+      case ConvexObstacle::Kind::kSphere:
+        *entry->mutable_sphere()->mutable_center() = ToProto(o.center);
+        entry->mutable_sphere()->set_radius(o.radius);
+        break;
+      case ConvexObstacle::Kind::kBox:
+        BoxToProto(OrientedBox{o.center, o.half_extents, o.R_WB}, entry->mutable_box());
+        break;
+      case ConvexObstacle::Kind::kCylinder: {
+        v1::Cylinder* c = entry->mutable_cylinder();
+        *c->mutable_base_center() = ToProto(o.center);
+        *c->mutable_axis() = ToProto(o.R_WB.col(2));
+        c->set_radius(o.radius);
+        c->set_height(o.height);
+        break;
+      }
+      case ConvexObstacle::Kind::kPolytope: {
+        v1::ConvexPolytope* p = entry->mutable_polytope();
+        for (size_t i = 0; i < o.polytope->normals().size(); ++i) {
+          v1::Plane* plane = p->add_planes();
+          *plane->mutable_normal() = ToProto(o.polytope->normals()[i]);
+          plane->set_offset(o.polytope->offsets()[i]);
+        }
+        for (const Vec3& v : o.polytope->vertices()) *p->add_vertices() = ToProto(v);
+        break;
+      }
     }
     if (o.moving) {
       int last = 4;

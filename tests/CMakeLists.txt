@@ -13,10 +13,10 @@ add_subdirectory(client)
 rapidplan_test(min_jerk_test kernels/min_jerk_test.cc LIBS rapidplan_kernels)
 rapidplan_test(feasibility_test kernels/feasibility_test.cc LIBS rapidplan_kernels)
 rapidplan_test(convex_obstacle_test kernels/convex_obstacle_test.cc LIBS rapidplan_kernels)
+rapidplan_test(polytope_test kernels/polytope_test.cc LIBS rapidplan_kernels)
 rapidplan_test(planner_test kernels/planner_test.cc LIBS rapidplan_kernels rapidplan_scenes)
 rapidplan_test(server_e2e_test server/server_e2e_test.cc
                LIBS rapidplan_wire rapidplan_scenes gRPC::grpc++)
-target_include_directories(server_e2e_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(server_e2e_test PRIVATE
                            RAPIDPLAN_SERVER_BINARY="$<TARGET_FILE:rapidplan-server>")
 add_dependencies(server_e2e_test rapidplan-server)

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "kernels/random.h"
+#include "tests/kernels/shapes.h"
 
 namespace rapidplan {
 namespace {
@@ -200,6 +201,43 @@ TEST(ConvexObstacle, MovingSpheresFreeNeverContradicted) {
   }
   EXPECT_GT(counts.free, 1000);
   EXPECT_GT(counts.collides, 500);
+}
+
+TEST(ConvexObstacle, RandomCylindersFreeNeverContradicted) {
+  Random rng(25);
+  LabelCounts counts;
+  for (int trial = 0; trial < 20000; ++trial) {
+    const Trajectory traj = DrawTrajectory(rng);
+    const Vec3 axis = trial % 3 ? Vec3::UnitZ() : Draw(rng, -1, 1);  // mostly vertical, as trees
+    const ConvexObstacle cylinder = ConvexObstacle::MakeCylinder(
+        Draw(rng, -3, 3), axis, rng.Uniform(0.05, 1.0), rng.Uniform(0.1, 4));
+    ExpectSound(traj, cylinder, rng.Uniform(0, 0.5), trial, &counts);
+  }
+  EXPECT_GT(counts.free, 1000);
+  EXPECT_GT(counts.collides, 1000);
+}
+
+TEST(ConvexObstacle, CylinderClosestPointIsExact) {
+  const ConvexObstacle c = ConvexObstacle::MakeCylinder(Vec3(0, 0, 1), Vec3(0, 0, 3), 0.5, 2);
+  EXPECT_NEAR(c.Distance(Vec3(2, 0, 2)), 1.5, 1e-12);                       // beside
+  EXPECT_NEAR(c.Distance(Vec3(0, 0.2, 4)), 1.0, 1e-12);                     // above the top disk
+  EXPECT_NEAR(c.Distance(Vec3(1.5, 0, -1)), std::hypot(1.0, 2.0), 1e-12);   // off the bottom rim
+  EXPECT_EQ(c.Distance(Vec3(0.3, 0.3, 1.5)), 0.0);                          // inside
+}
+
+TEST(ConvexObstacle, RandomPolytopesFreeNeverContradicted) {
+  Random rng(26);
+  LabelCounts counts;
+  for (int trial = 0; trial < 8000; ++trial) {
+    const Trajectory traj = DrawTrajectory(rng);
+    const testing::PolytopeSpec spec = testing::RandomPolytope(rng);
+    auto polytope = std::make_shared<Polytope>();
+    ASSERT_TRUE(Polytope::Create(spec.normals, spec.offsets, spec.vertices, polytope.get()).ok());
+    const ConvexObstacle o = ConvexObstacle::MakePolytope(polytope);
+    ExpectSound(traj, o, rng.Uniform(0, 0.5), trial, &counts);
+  }
+  EXPECT_GT(counts.free, 1000);
+  EXPECT_GT(counts.collides, 1000);
 }
 
 TEST(ConvexObstacle, SceneCombinesLabels) {

@@ -45,7 +45,11 @@ TEST(SceneJson, ErrorsNameTheJsonPath) {
       {R"({"obstacles": [{"box": {"center": [0, 0, 0], "half_extents": [1, 1, 1],
            "orientation": [0, 0, 0, 0]}}]})",
        "obstacles[0].box.orientation must be a non-zero quaternion"},
-      {R"({"obstacles": [{"cylinder": {}}]})", "obstacles[0].cylinder: this shape is not supported"},
+      {R"({"obstacles": [{"cylinder": {"base_center": [0, 0, 0], "radius": 1}}]})",
+       "obstacles[0].cylinder.height is missing"},
+      {R"({"obstacles": [{"polytope": {"planes": [], "vertices": []}}]})",
+       "obstacles[0].polytope.planes has 0 entries"},
+      {R"({"obstacles": [{"mesh": {}}]})", "obstacles[0].mesh: meshes come from OBJ files"},
       {R"({"obstacles": [], "bounds": {"center": [0, 0, "x"], "half_extents": [1, 1, 1]}})",
        "bounds.center[2] must be a number"},
   };

@@ -139,8 +139,39 @@ TEST_F(ServerTest, MalformedRequestsAreRejectedWithTheFieldNamed) {
        "scene is missing"},
       {"depth scene", [](auto* r) { r->mutable_depth(); }, grpc::StatusCode::UNIMPLEMENTED,
        "depth-image scenes are not supported yet"},
-      {"cylinder", [](auto* r) { r->mutable_convex()->add_obstacles()->mutable_cylinder(); },
-       grpc::StatusCode::UNIMPLEMENTED, "convex.obstacles[5].cylinder"},
+      {"cylinder axis",
+       [](auto* r) {
+         auto* c = r->mutable_convex()->add_obstacles()->mutable_cylinder();
+         c->set_radius(1), c->set_height(1);
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[5].cylinder.axis must be non-zero"},
+      {"cylinder height",
+       [](auto* r) {
+         auto* c = r->mutable_convex()->add_obstacles()->mutable_cylinder();
+         c->mutable_axis()->set_z(1), c->set_radius(1), c->set_height(-2);
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[5].cylinder.height must be positive"},
+      {"polytope too small", [](auto* r) { r->mutable_convex()->add_obstacles()->mutable_polytope(); },
+       grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[5].polytope.planes has 0 entries"},
+      {"polytope vertex outside",
+       [](auto* r) {
+         auto* p = r->mutable_convex()->add_obstacles()->mutable_polytope();
+         const double n[4][3] = {{0, 0, -1}, {0, -1, 0}, {-1, 0, 0}, {1, 1, 1}};
+         const double offsets[4] = {0, 0, 0, 1};
+         for (int i = 0; i < 4; ++i) {
+           auto* plane = p->add_planes();
+           plane->mutable_normal()->set_x(n[i][0]), plane->mutable_normal()->set_y(n[i][1]);
+           plane->mutable_normal()->set_z(n[i][2]), plane->set_offset(offsets[i]);
+         }
+         const double v[4][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 2}};
+         for (auto& c : v) {
+           auto* vertex = p->add_vertices();
+           vertex->set_x(c[0]), vertex->set_y(c[1]), vertex->set_z(c[2]);
+         }
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[5].polytope.vertices[3] is outside planes[3]"},
+      {"mesh in a plan", [](auto* r) { r->mutable_convex()->add_obstacles()->mutable_mesh(); },
+       grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[5].mesh: meshes are for the ground truth only"},
       {"too many motion terms",
        [](auto* r) {
          auto* m = r->mutable_convex()->mutable_obstacles(1)->mutable_motion();

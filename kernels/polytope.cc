@@ -1,0 +1,119 @@
+#include "kernels/polytope.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+namespace rapidplan {
+
+Status Polytope::Create(const std::vector<Vec3>& normals, const std::vector<double>& offsets,
+                        const std::vector<Vec3>& vertices, Polytope* out) {
+  if (normals.size() != offsets.size()) return Status::InvalidArgument("planes: normals and offsets differ in count");
+  if (normals.size() < 4) {
+    return Status::InvalidArgument("planes has " + std::to_string(normals.size()) +
+                                   " entries; a bounded polytope needs at least 4");
+  }
+  if (vertices.size() < 4) {
+    return Status::InvalidArgument("vertices has " + std::to_string(vertices.size()) +
+                                   " entries; a solid polytope needs at least 4");
+  }
+  Polytope p;
+  double scale = 0;
+  for (const Vec3& v : vertices) scale = std::max(scale, v.cwiseAbs().maxCoeff());
+  p.tolerance_ = 1e-9 * std::max(1.0, scale);
+  for (size_t i = 0; i < normals.size(); ++i) {
+    const double length = normals[i].norm();
+    if (!(length > 1e-12)) {
+      return Status::InvalidArgument("planes[" + std::to_string(i) + "].normal must be non-zero");
+    }
+    p.normals_.push_back(normals[i] / length);
+    p.offsets_.push_back(offsets[i] / length);
+  }
+  p.vertices_ = vertices;
+  // Every vertex inside every half-space, and a corner of at least three faces; every face
+  // touched by at least three vertices: then the two descriptions agree.
+  std::vector<int> face_vertex_count(normals.size(), 0);
+  std::vector<std::vector<int>> vertex_faces(vertices.size());
+  for (size_t v = 0; v < vertices.size(); ++v) {
+    for (size_t f = 0; f < normals.size(); ++f) {
+      const double excess = p.normals_[f].dot(vertices[v]) - p.offsets_[f];
+      if (excess > p.tolerance_) {
+        return Status::InvalidArgument("vertices[" + std::to_string(v) + "] is outside planes[" +
+                                       std::to_string(f) + "] by " + std::to_string(excess) + " m");
+      }
+      if (excess > -p.tolerance_) {
+        ++face_vertex_count[f];
+        vertex_faces[v].push_back(static_cast<int>(f));
+      }
+    }
+    if (vertex_faces[v].size() < 3) {
+      return Status::InvalidArgument("vertices[" + std::to_string(v) + "] lies on " +
+                                     std::to_string(vertex_faces[v].size()) +
+                                     " planes; a corner lies on at least 3");
+    }
+  }
+  for (size_t f = 0; f < normals.size(); ++f) {
+    if (face_vertex_count[f] < 3) {
+      return Status::InvalidArgument("planes[" + std::to_string(f) + "] touches " +
+                                     std::to_string(face_vertex_count[f]) +
+                                     " vertices; a face needs 3");
+    }
+  }
+  for (size_t a = 0; a < vertices.size(); ++a) {
+    for (size_t b = a + 1; b < vertices.size(); ++b) {
+      int shared = 0;
+      for (int f : vertex_faces[a]) {
+        shared += std::count(vertex_faces[b].begin(), vertex_faces[b].end(), f) > 0;
+      }
+      if (shared >= 2) p.edges_.emplace_back(static_cast<int>(a), static_cast<int>(b));
+    }
+  }
+  *out = std::move(p);
+  return Status::Ok();
+}
+
+bool Polytope::Contains(const Vec3& x) const {
+  for (size_t f = 0; f < normals_.size(); ++f) {
+    if (normals_[f].dot(x) > offsets_[f]) return false;
+  }
+  return true;
+}
+
+Polytope::Vec3 Polytope::ClosestPoint(const Vec3& x) const {
+  if (Contains(x)) return x;
+  // A face whose plane x is in front of, and whose projection of x lies in the solid, holds the
+  // closest point. Otherwise the closest point is on an edge (or a corner, an edge's end).
+  for (size_t f = 0; f < normals_.size(); ++f) {
+    const double excess = normals_[f].dot(x) - offsets_[f];
+    if (excess <= 0) continue;
+    const Vec3 projection = x - excess * normals_[f];
+    bool inside = true;
+    for (size_t g = 0; g < normals_.size() && inside; ++g) {
+      inside = g == f || normals_[g].dot(projection) - offsets_[g] <= tolerance_;
+    }
+    if (inside) return projection;
+  }
+  Vec3 best = vertices_[0];
+  double best_sq = std::numeric_limits<double>::infinity();
+  for (const auto& [a, b] : edges_) {
+    const Vec3& p = vertices_[a];
+    const Vec3 d = vertices_[b] - p;
+    const double t = std::clamp((x - p).dot(d) / d.squaredNorm(), 0.0, 1.0);
+    const Vec3 q = p + t * d;
+    const double sq = (x - q).squaredNorm();
+    if (sq < best_sq) {
+      best_sq = sq;
+      best = q;
+    }
+  }
+  return best;
+}
+
+Polytope::Vec3 Polytope::Centroid() const {
+  Vec3 sum = Vec3::Zero();
+  for (const Vec3& v : vertices_) sum += v;
+  return sum / static_cast<double>(vertices_.size());
+}
+
+}  // namespace rapidplan
