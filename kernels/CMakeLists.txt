@@ -5,7 +5,12 @@ add_library(rapidplan_kernels STATIC
   feasibility.cc
   convex_obstacle.cc
   polytope.cc
+  obstacle_index.cc
   planner.cc
 )
 target_include_directories(rapidplan_kernels PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(rapidplan_kernels PUBLIC Eigen3::Eigen)
+# The Embree ground truth (ground_truth.h); Embree 3 as Debian packages it (../shared/BUILD-NOTES.md).
+find_package(embree 3 REQUIRED)
+target_sources(rapidplan_kernels PRIVATE ground_truth.cc)
+target_link_libraries(rapidplan_kernels PUBLIC embree)

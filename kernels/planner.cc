@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <chrono>
 #include <limits>
+#include <optional>
 
 #include "kernels/feasibility.h"
+#include "kernels/obstacle_index.h"
 
 namespace rapidplan {
 namespace {
@@ -22,6 +24,9 @@ Vec3 UniformIn(const Vec3& lo, const Vec3& hi, Random& rng) {
 // Candidates go through the stages a block at a time so each stage is timed once per block rather
 // than once per candidate (a clock read costs about as much as generating a candidate).
 constexpr int kBlock = 16;
+// Scenes with more obstacles than this go through the broad phase (kernels/obstacle_index.h);
+// below it, checking every obstacle is as fast (measured in bench/, see bench/RESULTS.md).
+constexpr size_t kBroadPhaseThreshold = 8;
 // How often the caller's should_stop is polled: bounds how late a cancelled call stops.
 constexpr std::chrono::microseconds kPollInterval(100);
 
@@ -81,6 +86,10 @@ PlanResult PlanConvex(const PlanProblem& problem, const std::function<bool()>& s
   double best_cost = std::numeric_limits<double>::infinity();
   Clock::duration generate{0}, feasibility{0}, collision{0};
 
+  std::optional<ObstacleIndex> index;
+  if (problem.scene.obstacles.size() > kBroadPhaseThreshold) {
+    index.emplace(problem.scene, limits.radius);
+  }
   Clock::time_point next_poll = start;
   Trajectory candidate[kBlock];
   double cost[kBlock];
@@ -122,7 +131,10 @@ PlanResult PlanConvex(const PlanProblem& problem, const std::function<bool()>& s
         ++stats.out_of_bounds;
         continue;
       }
-      switch (CheckCollision(candidate[i], problem.scene, limits.radius, limits.min_section_time)) {
+      const CollisionLabel label =
+          index ? index->Check(candidate[i], limits.min_section_time)
+                : CheckCollision(candidate[i], problem.scene, limits.radius, limits.min_section_time);
+      switch (label) {
         case CollisionLabel::kFree:
           ++stats.collision_free;
           best_cost = cost[i];

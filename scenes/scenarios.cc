@@ -62,9 +62,40 @@ void DrawRandomSphere(Random& rng, PlanProblem* problem) {
   problem->budget.seed = rng.Next();
 }
 
+void DrawForest(Random& rng, PlanProblem* problem) {
+  PaperDefaults(problem);
+  problem->limits.radius = 0.25;
+  problem->scene = ForestScene(100, rng);
+  problem->initial.position = Vec3(0, 0, 1.5);
+  problem->initial.velocity = Vec3(rng.Uniform(2, 6), rng.Uniform(-1, 1), 0);
+  problem->initial.acceleration = Vec3::Zero();
+  CandidateSampler& s = problem->sampler;
+  s = CandidateSampler{};
+  s.end_position_min = Vec3(2, -5, 1);
+  s.end_position_max = Vec3(12, 5, 2);
+  s.duration_min = 1.5;
+  s.duration_max = 4.0;
+  s.end = EndCondition::kAtRest;
+  problem->budget.seed = rng.Next();
+}
+
 }  // namespace
 
-std::vector<std::string> ScenarioNames() { return {"stopping-prisms", "random-sphere"}; }
+std::vector<std::string> ScenarioNames() { return {"stopping-prisms", "random-sphere", "forest"}; }
+
+ConvexScene ForestScene(int trees, Random& rng) {
+  // A constant density of 0.05 trees per m^2 on a square centred on the origin, with a clearing of
+  // radius 1.5 m around the origin so the start is never inside a trunk.
+  const double side = std::sqrt(trees / 0.05);
+  ConvexScene scene;
+  while (static_cast<int>(scene.obstacles.size()) < trees) {
+    const Vec3 base(rng.Uniform(-side / 2, side / 2), rng.Uniform(-side / 2, side / 2), 0);
+    if (base.head<2>().norm() < 1.5) continue;
+    scene.obstacles.push_back(
+        ConvexObstacle::MakeCylinder(base, Vec3::UnitZ(), rng.Uniform(0.1, 0.3), 10.0));
+  }
+  return scene;
+}
 
 bool DrawScenarioProblem(const std::string& name, Random& rng, PlanProblem* problem) {
   if (name == "stopping-prisms") {
@@ -73,6 +104,10 @@ bool DrawScenarioProblem(const std::string& name, Random& rng, PlanProblem* prob
   }
   if (name == "random-sphere") {
     DrawRandomSphere(rng, problem);
+    return true;
+  }
+  if (name == "forest") {
+    DrawForest(rng, problem);
     return true;
   }
   return false;

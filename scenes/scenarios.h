@@ -8,8 +8,13 @@
 //  - "random-sphere" (section 5.4, Table 5.1): start at the origin with v, a ~ U(-4, 4)^3; one
 //    sphere with centre ~ U(-4, 4)^3 and radius ~ U(0.1, 1.5); candidates end at U(-4, 4)^3 with
 //    velocity and acceleration ~ U(-4, 4)^3 after T ~ U(0.2, 4) s.
-// Both: thrust in [5, 30] m/s^2, body rate <= 20 rad/s, t_min = 2 ms, a point vehicle (radius 0)
-// as in the paper, gravity (0, 0, -9.81), a budget of 100 candidates (the paper's batch size).
+//  - "forest": 100 vertical cylinders (trunks of radius U(0.1, 0.3) m, 10 m tall) at 0.05 trees
+//    per m^2 around the start (0, 0, 1.5), v ~ (U(2, 6), U(-1, 1), 0) m/s; candidates end at rest
+//    in [2, 12] x [-5, 5] x [1, 2] after T ~ U(1.5, 4) s; vehicle radius 0.25 m. Not from the
+//    paper: it exercises the broad phase (kernels/obstacle_index.h).
+// All: thrust in [5, 30] m/s^2, body rate <= 20 rad/s, t_min = 2 ms, a point vehicle (radius 0)
+// as in the paper (forest: 0.25 m), gravity (0, 0, -9.81), a budget of 100 candidates (the
+// paper's batch size).
 #pragma once
 
 #include <string>
@@ -28,5 +33,8 @@ bool DrawScenarioProblem(const std::string& name, Random& rng, PlanProblem* prob
 
 // The fixed scene of the stopping-prisms scenario.
 ConvexScene StoppingPrismsScene();
+
+// `trees` vertical cylinders at 0.05 per m^2 around the origin (a 1.5 m clearing at the origin).
+ConvexScene ForestScene(int trees, Random& rng);
 
 }  // namespace rapidplan

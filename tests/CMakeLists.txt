@@ -22,3 +22,6 @@ target_compile_definitions(server_e2e_test PRIVATE
 add_dependencies(server_e2e_test rapidplan-server)
 rapidplan_test(scene_json_test scenes/scene_json_test.cc LIBS rapidplan_scenes)
 target_compile_definitions(scene_json_test PRIVATE RAPIDPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+rapidplan_test(obstacle_index_test kernels/obstacle_index_test.cc LIBS rapidplan_kernels rapidplan_scenes)
+rapidplan_test(ground_truth_test kernels/ground_truth_test.cc LIBS rapidplan_kernels)
+rapidplan_test(obj_mesh_test scenes/obj_mesh_test.cc LIBS rapidplan_scenes)
