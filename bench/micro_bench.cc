@@ -7,6 +7,7 @@
 
 #include "kernels/convex_obstacle.h"
 #include "kernels/feasibility.h"
+#include "kernels/obstacle_index.h"
 #include "kernels/planner.h"
 #include "kernels/polynomial_roots.h"
 #include "kernels/random.h"
@@ -112,6 +113,21 @@ void BM_FivePrismCheck(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 BENCHMARK(BM_FivePrismCheck);
+
+// The same checks through the broad phase (kernels/obstacle_index.h), to choose the scene size
+// above which the planner uses it.
+void BM_FivePrismCheckBroadPhase(benchmark::State& state) {
+  const std::vector<Trajectory> trajs = StoppingCandidates();
+  const ConvexScene scene = StoppingPrismsScene();
+  ObstacleIndex index(scene, 0.0);
+  int i = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(index.Check(trajs[i], 0.002));
+    i = (i + 1) & (kInputs - 1);
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_FivePrismCheckBroadPhase);
 
 void BM_QuarticRoots(benchmark::State& state) {
   Random rng(4);

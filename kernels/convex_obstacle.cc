@@ -99,6 +99,42 @@ struct PathPolynomial {
   }
 };
 
+// True when d(s) = sum_k d[k] s^k (degree 5) is positive on all of [-h, h], shown by its Bernstein
+// coefficients there (the curve lies in their convex hull). About 40 flops; it settles most
+// sections the Taylor bound cannot, and a section it settles is one Algorithm 1's scans would
+// also find wholly on the free side, so labels do not change.
+bool PositiveOnSection(const double d[6], double h) {
+  // e(u) = d(-h + 2 h u), u in [0, 1]: shift the origin to -h, then scale.
+  double e[6];
+  for (int k = 0; k < 6; ++k) e[k] = d[k];
+  for (int i = 0; i < 5; ++i) {
+    for (int j = 4; j >= i; --j) e[j] -= h * e[j + 1];
+  }
+  double scale = 1, magnitude = 0;
+  for (int k = 0; k < 6; ++k) {
+    e[k] *= scale;
+    magnitude += std::abs(e[k]);
+    scale *= 2 * h;
+  }
+  // beta_i = sum_{k <= i} C(i, k) / C(5, k) e_k.
+  static constexpr double kWeight[6][6] = {
+      {1, 0, 0, 0, 0, 0},
+      {1, 1.0 / 5, 0, 0, 0, 0},
+      {1, 2.0 / 5, 1.0 / 10, 0, 0, 0},
+      {1, 3.0 / 5, 3.0 / 10, 1.0 / 10, 0, 0},
+      {1, 4.0 / 5, 6.0 / 10, 4.0 / 10, 1.0 / 5, 0},
+      {1, 1, 1, 1, 1, 1},
+  };
+  // Margin against the rounding of the shift and the sums.
+  const double margin = 1e-12 * magnitude;
+  for (int i = 0; i < 6; ++i) {
+    double beta = 0;
+    for (int k = 0; k <= i; ++k) beta += kWeight[i][k] * e[k];
+    if (!(beta > margin)) return false;
+  }
+  return true;
+}
+
 struct SectionChecker {
   const PathPolynomial& path;
   const ConvexObstacle& obstacle;
@@ -143,6 +179,8 @@ struct SectionChecker {
       excursion += std::abs(d[k]) * h_power;
     }
     if (d[0] > excursion * (1 + 1e-12)) return CollisionLabel::kFree;
+    // Tighter, still without roots: d's Bernstein coefficients on the section bound it below.
+    if (PositiveOnSection(d, h)) return CollisionLabel::kFree;
 
     const double dd[5] = {d[1], 2 * d[2], 3 * d[3], 4 * d[4], 5 * d[5]};
     // Critical points on the whole section at once; the scans below take the halves.

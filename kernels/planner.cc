@@ -24,9 +24,10 @@ Vec3 UniformIn(const Vec3& lo, const Vec3& hi, Random& rng) {
 // Candidates go through the stages a block at a time so each stage is timed once per block rather
 // than once per candidate (a clock read costs about as much as generating a candidate).
 constexpr int kBlock = 16;
-// Scenes with more obstacles than this go through the broad phase (kernels/obstacle_index.h);
-// below it, checking every obstacle is as fast (measured in bench/, see bench/RESULTS.md).
-constexpr size_t kBroadPhaseThreshold = 8;
+// Scenes with more obstacles than this go through the broad phase (kernels/obstacle_index.h):
+// it already makes the five-prism check 2.4x faster (bench/RESULTS.md); a lone obstacle gains
+// nothing from it.
+constexpr size_t kBroadPhaseThreshold = 1;
 // How often the caller's should_stop is polled: bounds how late a cancelled call stops.
 constexpr std::chrono::microseconds kPollInterval(100);
 
