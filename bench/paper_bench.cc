@@ -1,17 +1,26 @@
-// rapidplan-bench-paper: the Monte Carlo experiments of chapter 5, reproduced with the scalar
-// kernels on one thread.
+// rapidplan-bench-paper: chapter 5's Monte Carlo experiments, reproduced with the scalar kernels
+// on one thread, every fast label cross-checked by the Embree ground truth.
 //
 //   random-sphere    Table 5.1: label fractions and mean collision-check time per label, over
 //                    input-feasible random trajectories against one random sphere.
 //   stopping-prisms  Section 5.4 / Figure 5.2: batches of 100 stopping candidates from one state
 //                    through five prisms; mean time to the first collision-free candidate,
 //                    per-stage mean times, fraction collision-free.
+//   projectile       Section 5.6: a ball thrown at a hovering vehicle; candidates evaluated in a
+//                    15 ms budget and the fraction of throws with a verified avoidance trajectory.
+//   forest           Cost of one collision check as the forest grows (10, 100, 1000 trees), with
+//                    and without the broad phase.
+//
+// Every experiment reports `contradicted_free`: FREE labels of the fast checker that the ground
+// truth finds in collision (the soundness contract says 0), and `conservative_collides`: fast
+// COLLIDES labels the ground truth finds free.
 //
 // Times per label are measured by timing each label's group of cases as one loop (a clock read
 // costs about as much as a short check), after a first pass that labels every case.
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -20,6 +29,8 @@
 
 #include "kernels/convex_obstacle.h"
 #include "kernels/feasibility.h"
+#include "kernels/ground_truth.h"
+#include "kernels/obstacle_index.h"
 #include "kernels/planner.h"
 #include "kernels/random.h"
 #include "scenes/scenarios.h"
@@ -30,6 +41,8 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using nlohmann::json;
 
+constexpr double kTolerance = 1e-6;  // ground-truth contact tolerance (m)
+
 double Microseconds(Clock::duration d) { return std::chrono::duration<double, std::micro>(d).count(); }
 
 Vec3 Draw(Random& rng, double lo, double hi) {
@@ -39,7 +52,42 @@ Vec3 Draw(Random& rng, double lo, double hi) {
 // Keeps the optimiser from dropping a loop whose results are otherwise unused.
 volatile int g_sink = 0;
 
-json RandomSphere(uint64_t trials, uint64_t seed) {
+// Cross-check counts of fast labels against the ground truth.
+struct Soundness {
+  uint64_t checked = 0, contradicted_free = 0, conservative_collides = 0;
+  double ground_truth_us = 0;
+
+  void Add(CollisionLabel fast, const GroundTruth& truth, const Trajectory& traj, double radius) {
+    const Clock::time_point start = Clock::now();
+    const GroundTruthResult r = truth.Check(traj, radius, kTolerance);
+    ground_truth_us += Microseconds(Clock::now() - start);
+    ++checked;
+    contradicted_free += fast == CollisionLabel::kFree && r.label == CollisionLabel::kCollides;
+    conservative_collides += fast == CollisionLabel::kCollides && r.label == CollisionLabel::kFree;
+    if (fast == CollisionLabel::kFree && r.label == CollisionLabel::kCollides) {
+      std::fprintf(stderr, "CONTRADICTED FREE: clearance %.3g at t = %.6f of T = %.6f\n", r.clearance,
+                   r.first_contact_time, traj.duration);
+    }
+  }
+  json ToJson() const {
+    return {{"ground_truth_checked", checked},
+            {"contradicted_free", contradicted_free},
+            {"conservative_collides", conservative_collides},
+            {"mean_ground_truth_us", checked ? ground_truth_us / checked : 0.0}};
+  }
+};
+
+std::unique_ptr<GroundTruth> MakeTruth(const ConvexScene& scene) {
+  std::unique_ptr<GroundTruth> truth;
+  const Status s = GroundTruth::Create(scene, {}, &truth);
+  if (!s.ok()) {
+    std::fprintf(stderr, "ground truth: %s\n", s.message().c_str());
+    std::exit(1);
+  }
+  return truth;
+}
+
+json RandomSphere(uint64_t trials, uint64_t seed, bool cross_check) {
   Random rng(seed);
   const VehicleLimits limits;  // thrust [5, 30], 20 rad/s, t_min 2 ms
   const Vec3 gravity(0, 0, -9.81);
@@ -51,6 +99,7 @@ json RandomSphere(uint64_t trials, uint64_t seed) {
   const uint64_t chunk = 1 << 16;
   uint64_t count[3] = {0, 0, 0}, drawn = 0;
   double total_us[3] = {0, 0, 0};
+  Soundness soundness;
   std::vector<Case> cases;
   std::vector<Case> by_label[3];
   for (uint64_t done = 0; done < trials;) {
@@ -82,9 +131,18 @@ json RandomSphere(uint64_t trials, uint64_t seed) {
       total_us[l] += Microseconds(Clock::now() - start);
       g_sink = sink;
       count[l] += by_label[l].size();
+      if (!cross_check) continue;
+      for (const Case& c : by_label[l]) {
+        ConvexScene scene;
+        scene.obstacles.push_back(c.sphere);
+        soundness.Add(static_cast<CollisionLabel>(l), *MakeTruth(scene), c.traj, 0.0);
+      }
     }
     done += cases.size();
+    std::fprintf(stderr, "\rrandom-sphere: %llu / %llu", (unsigned long long)done,
+                 (unsigned long long)trials);
   }
+  std::fprintf(stderr, "\n");
   const double n = double(count[0] + count[1] + count[2]);
   json labels = json::object();
   const char* names[3] = {"FREE", "COLLIDES", "UNDECIDED"};
@@ -93,25 +151,29 @@ json RandomSphere(uint64_t trials, uint64_t seed) {
                         {"fraction", count[l] / n},
                         {"mean_us", count[l] ? total_us[l] / count[l] : 0.0}};
   }
-  return {{"experiment", "random-sphere"},
-          {"trials", uint64_t(n)},
-          {"drawn_including_infeasible", drawn},
-          {"labels", labels},
-          {"mean_check_us", (total_us[0] + total_us[1] + total_us[2]) / n},
-          {"paper", {{"FREE", {{"fraction", 0.9599}, {"mean_us", 1.44}}},
-                     {"COLLIDES", {{"fraction", 0.0401}, {"mean_us", 1.36}}},
-                     {"UNDECIDED", {{"fraction", 0.0001}, {"mean_us", 11.59}}}}}};
+  json out = {{"experiment", "random-sphere"},
+              {"trials", uint64_t(n)},
+              {"drawn_including_infeasible", drawn},
+              {"labels", labels},
+              {"mean_check_us", (total_us[0] + total_us[1] + total_us[2]) / n},
+              {"paper", {{"FREE", {{"fraction", 0.9599}, {"mean_us", 1.44}}},
+                         {"COLLIDES", {{"fraction", 0.0401}, {"mean_us", 1.36}}},
+                         {"UNDECIDED", {{"fraction", 0.0001}, {"mean_us", 11.59}}}}}};
+  out.update(soundness.ToJson());
+  return out;
 }
 
-json StoppingPrisms(uint64_t batches, uint64_t seed) {
+json StoppingPrisms(uint64_t batches, uint64_t seed, bool cross_check) {
   Random rng(seed);
   PlanProblem problem;
+  const std::unique_ptr<GroundTruth> truth = MakeTruth(StoppingPrismsScene());
+  Soundness soundness;
   const int kBatch = 100;
   std::vector<Trajectory> candidates(kBatch);
   std::vector<Feasibility> feasible(kBatch);
+  std::vector<CollisionLabel> labels(kBatch);
   double first_free_us = 0, generate_us = 0, feasibility_us = 0, collision_us = 0;
-  uint64_t with_free = 0, generated = 0, feasibility_checked = 0, collision_checked = 0,
-           collision_free = 0;
+  uint64_t with_free = 0, generated = 0, collision_checked = 0, collision_free = 0;
   for (uint64_t b = 0; b < batches; ++b) {
     DrawScenarioProblem("stopping-prisms", rng, &problem);
     Random batch_rng(problem.budget.seed);
@@ -142,10 +204,10 @@ json StoppingPrisms(uint64_t batches, uint64_t seed) {
     int sink = 0;
     for (int i = 0; i < kBatch; ++i) {
       if (feasible[i] != Feasibility::kFeasible) continue;
-      const CollisionLabel l = CheckCollision(candidates[i], problem.scene, 0.0, problem.limits.min_section_time);
-      collision_free += l == CollisionLabel::kFree;
+      labels[i] = CheckCollision(candidates[i], problem.scene, 0.0, problem.limits.min_section_time);
+      collision_free += labels[i] == CollisionLabel::kFree;
       ++collision_checked;
-      sink += static_cast<int>(l);
+      sink += static_cast<int>(labels[i]);
     }
     Clock::time_point t3 = Clock::now();
     g_sink = sink;
@@ -153,20 +215,126 @@ json StoppingPrisms(uint64_t batches, uint64_t seed) {
     feasibility_us += Microseconds(t2 - t1);
     collision_us += Microseconds(t3 - t2);
     generated += kBatch;
-    feasibility_checked += kBatch;
+    if (cross_check) {
+      for (int i = 0; i < kBatch; ++i) {
+        if (feasible[i] == Feasibility::kFeasible) soundness.Add(labels[i], *truth, candidates[i], 0.0);
+      }
+    }
+    if (b % 1000 == 0) {
+      std::fprintf(stderr, "\rstopping-prisms: %llu / %llu", (unsigned long long)b,
+                   (unsigned long long)batches);
+    }
   }
-  return {{"experiment", "stopping-prisms"},
-          {"batches", batches},
-          {"batch_size", kBatch},
-          {"mean_time_to_first_free_us", with_free ? first_free_us / with_free : 0.0},
-          {"batches_with_a_free_candidate", double(with_free) / batches},
-          {"mean_generate_us", generate_us / generated},
-          {"mean_feasibility_us", feasibility_us / feasibility_checked},
-          {"mean_collision_us", collision_checked ? collision_us / collision_checked : 0.0},
-          {"collision_free_fraction", collision_checked ? double(collision_free) / collision_checked : 0.0},
-          {"paper", {{"mean_time_to_first_free_us", 14.6}, {"mean_generate_us", 0.1},
-                     {"mean_feasibility_us", 0.5}, {"mean_collision_us", 7.7},
-                     {"collision_free_fraction", 0.602}}}};
+  std::fprintf(stderr, "\n");
+  json out = {{"experiment", "stopping-prisms"},
+              {"batches", batches},
+              {"batch_size", kBatch},
+              {"mean_time_to_first_free_us", with_free ? first_free_us / with_free : 0.0},
+              {"batches_with_a_free_candidate", double(with_free) / batches},
+              {"mean_generate_us", generate_us / generated},
+              {"mean_feasibility_us", feasibility_us / generated},
+              {"mean_collision_us", collision_checked ? collision_us / collision_checked : 0.0},
+              {"collision_free_fraction",
+               collision_checked ? double(collision_free) / collision_checked : 0.0},
+              {"paper", {{"mean_time_to_first_free_us", 14.6}, {"mean_generate_us", 0.1},
+                         {"mean_feasibility_us", 0.5}, {"mean_collision_us", 7.7},
+                         {"collision_free_fraction", 0.602}}}};
+  out.update(soundness.ToJson());
+  return out;
+}
+
+// Section 5.6: the vehicle hovers at the origin; a ball (radius 0.2 m, so 0.4 m from the
+// vehicle's 0.2 m sphere is contact: "40 cm separation") is thrown from 3-4 m away to pass
+// through the vehicle's position 0.4-0.7 s later. Avoidance candidates end at rest in a
+// 3.2 x 5.2 x 1 m box around the vehicle, T in [0.5, 2] s; 15 ms budget. The answer is verified
+// by the ground truth with the ball moving.
+json Projectile(uint64_t throws, uint64_t seed) {
+  Random rng(seed);
+  const double budget_ms = 15.0;
+  uint64_t found = 0, verified = 0;
+  double candidates = 0;
+  std::vector<double> per_throw;
+  for (uint64_t k = 0; k < throws; ++k) {
+    PlanProblem p;
+    p.limits = VehicleLimits{5.0, 30.0, 20.0, 0.2, 0.002};
+    p.initial.position = Vec3::Zero();
+    const double heading = rng.Uniform(0, 2 * 3.14159265358979);
+    const double distance = rng.Uniform(3, 4);
+    const Vec3 from(distance * std::cos(heading), distance * std::sin(heading), rng.Uniform(-0.5, 0.5));
+    const double flight = rng.Uniform(0.4, 0.7);
+    const Vec3 v0 = (-from - 0.5 * p.gravity * flight * flight) / flight;
+    ConvexObstacle ball = ConvexObstacle::MakeSphere(from, 0.2);
+    ball.moving = true;
+    ball.motion[0] = v0;
+    ball.motion[1] = 0.5 * p.gravity;
+    p.scene.obstacles.push_back(ball);
+    p.sampler.end_position_min = Vec3(-1.6, -2.6, -0.5);
+    p.sampler.end_position_max = Vec3(1.6, 2.6, 0.5);
+    p.sampler.duration_min = 0.5;
+    p.sampler.duration_max = 2.0;
+    p.budget = PlanBudget{budget_ms, 0, rng.Next()};
+    const PlanResult r = PlanConvex(p);
+    candidates += r.stats.candidates;
+    per_throw.push_back(r.stats.candidates);
+    if (!r.found) continue;
+    ++found;
+    const std::unique_ptr<GroundTruth> truth = MakeTruth(p.scene);
+    verified += truth->Check(r.best, p.limits.radius, kTolerance).label == CollisionLabel::kFree;
+  }
+  std::sort(per_throw.begin(), per_throw.end());
+  return {{"experiment", "projectile"},
+          {"throws", throws},
+          {"budget_ms", budget_ms},
+          {"mean_candidates_in_budget", candidates / throws},
+          {"median_candidates_in_budget", per_throw[per_throw.size() / 2]},
+          {"found_fraction", double(found) / throws},
+          {"verified_free_fraction", double(verified) / throws},
+          {"contradicted_free", found - verified},
+          {"paper", {{"candidates_in_15_ms", 2371}}}};
+}
+
+// One collision check against forests of growing size (constant density), brute force against
+// the broad phase, on the forest scenario's candidates; every label cross-checked.
+json Forest(uint64_t trials, uint64_t seed, bool cross_check) {
+  json sizes = json::array();
+  Soundness soundness;
+  for (int trees : {10, 100, 1000}) {
+    Random rng(seed + trees);
+    PlanProblem problem;
+    DrawScenarioProblem("forest", rng, &problem);
+    problem.scene = ForestScene(trees, rng);
+    const double radius = problem.limits.radius;
+    std::vector<Trajectory> trajs;
+    for (uint64_t i = 0; i < trials; ++i) trajs.push_back(DrawCandidate(problem.initial, problem.sampler, rng));
+    ObstacleIndex index(problem.scene, radius);
+    std::vector<CollisionLabel> labels(trajs.size());
+    Clock::time_point t0 = Clock::now();
+    for (size_t i = 0; i < trajs.size(); ++i) {
+      labels[i] = CheckCollision(trajs[i], problem.scene, radius, problem.limits.min_section_time);
+    }
+    Clock::time_point t1 = Clock::now();
+    uint64_t visited = 0, disagree = 0;
+    for (size_t i = 0; i < trajs.size(); ++i) {
+      disagree += index.Check(trajs[i], problem.limits.min_section_time) != labels[i];
+      visited += index.last_checked();
+    }
+    Clock::time_point t2 = Clock::now();
+    uint64_t free = 0;
+    for (CollisionLabel l : labels) free += l == CollisionLabel::kFree;
+    if (cross_check) {
+      const std::unique_ptr<GroundTruth> truth = MakeTruth(problem.scene);
+      for (size_t i = 0; i < trajs.size(); ++i) soundness.Add(labels[i], *truth, trajs[i], radius);
+    }
+    sizes.push_back({{"trees", trees},
+                     {"brute_force_us", Microseconds(t1 - t0) / trajs.size()},
+                     {"broad_phase_us", Microseconds(t2 - t1) / trajs.size()},
+                     {"mean_obstacles_checked", double(visited) / trajs.size()},
+                     {"free_fraction", double(free) / trajs.size()},
+                     {"labels_differing", disagree}});
+  }
+  json out = {{"experiment", "forest"}, {"trials_per_size", trials}, {"sizes", sizes}};
+  out.update(soundness.ToJson());
+  return out;
 }
 
 }  // namespace
@@ -176,28 +344,35 @@ int main(int argc, char** argv) {
   std::string experiment = "all";
   uint64_t trials = 1000000;
   uint64_t seed = 1;
+  bool no_ground_truth = false;
   std::string json_path;
   CLI::App app{
-      "rapidplan-bench-paper: chapter 5's Monte Carlo experiments on one thread, scalar kernels.\n"
-      "Experiments: random-sphere (Table 5.1), stopping-prisms (section 5.4), all."};
+      "rapidplan-bench-paper: chapter 5's Monte Carlo experiments on one thread, scalar kernels,\n"
+      "every fast label cross-checked by the Embree ground truth.\n"
+      "Experiments: random-sphere (Table 5.1), stopping-prisms (section 5.4), projectile\n"
+      "(section 5.6), forest (broad phase, 10 / 100 / 1000 trees), all."};
   app.add_option("--experiment", experiment, "which experiment")
-      ->check(CLI::IsMember({"random-sphere", "stopping-prisms", "all"}))
+      ->check(CLI::IsMember({"random-sphere", "stopping-prisms", "projectile", "forest", "all"}))
       ->capture_default_str();
   app.add_option("--trials", trials,
-                 "random-sphere: trajectories; stopping-prisms: batches of 100 (a tenth of it)")
+                 "random-sphere: trajectories; stopping-prisms: batches of 100 (a tenth of it); "
+                 "projectile: throws (a thousandth); forest: checks per size (a hundredth)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   app.add_option("--seed", seed, "generator seed")->capture_default_str();
+  app.add_flag("--no-ground-truth", no_ground_truth, "skip the ground-truth cross-check (faster)");
   app.add_option("--json", json_path, "also write the results to this JSON file");
   CLI11_PARSE(app, argc, argv);
 
+  const bool cross_check = !no_ground_truth;
   nlohmann::json results = nlohmann::json::array();
-  if (experiment == "random-sphere" || experiment == "all") {
-    results.push_back(rapidplan::RandomSphere(trials, seed));
+  auto wants = [&](const char* name) { return experiment == name || experiment == "all"; };
+  if (wants("random-sphere")) results.push_back(rapidplan::RandomSphere(trials, seed, cross_check));
+  if (wants("stopping-prisms")) {
+    results.push_back(rapidplan::StoppingPrisms(std::max<uint64_t>(1, trials / 10), seed, cross_check));
   }
-  if (experiment == "stopping-prisms" || experiment == "all") {
-    results.push_back(rapidplan::StoppingPrisms(std::max<uint64_t>(1, trials / 10), seed));
-  }
+  if (wants("projectile")) results.push_back(rapidplan::Projectile(std::max<uint64_t>(10, trials / 1000), seed));
+  if (wants("forest")) results.push_back(rapidplan::Forest(std::max<uint64_t>(100, trials / 100), seed, cross_check));
   std::printf("%s\n", results.dump(2).c_str());
   if (!json_path.empty()) {
     std::ofstream out(json_path);

@@ -1,6 +1,7 @@
 # rapidplan-client. Everything but main() is in a library so tests can link the pieces; CLI11 is
 # compiled in main.cc only and nlohmann-json in json_output.cc only (both are slow to compile).
 add_library(rapidplan_client STATIC
+  check_command.cc
   info_command.cc
   json_output.cc
   latency.cc

@@ -2,6 +2,7 @@
 //
 //   rapidplan-client plan     --target ADDR --scene FILE [state, limit, sampler, budget flags] [--json]
 //   rapidplan-client loadtest --target ADDR --scenario NAME (--requests N | --duration S) ...
+//   rapidplan-client check    --target ADDR --scene FILE --trajectories FILE [--ground-truth]
 //   rapidplan-client info     --target ADDR
 //
 // What a user needs to know:
@@ -31,6 +32,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "client/check_command.h"
 #include "client/info_command.h"
 #include "client/loadtest.h"
 #include "client/plan_command.h"
@@ -59,7 +61,8 @@ void Check(const std::string& problem) {
 
 int main(int argc, char** argv) {
   CLI::App app{
-      "rapidplan-client: queries and load-tests a rapidplan-server (rapidplan.v1.Planner).\n"
+      "rapidplan-client: queries, checks with and load-tests a rapidplan-server\n"
+      "(rapidplan.v1.Planner).\n"
       "Exit codes: 0 success, 1 RPC failure (or any failed loadtest request), 2 usage error.\n"
       "Run `rapidplan-client COMMAND --help` for a command's flags.",
       "rapidplan-client"};
@@ -183,6 +186,56 @@ int main(int argc, char** argv) {
     Check(rapidplan::ValidateLoadtestOptions(load));
   });
 
+  // ---------- check ----------
+  rapidplan::CheckCommandOptions check;
+  std::vector<double> check_gravity{0, 0, -9.81};
+  CLI::App* check_cmd = app.add_subcommand(
+      "check",
+      "Labels the trajectories of a file (scenes/README.md) against a convex scene with the\n"
+      "Check RPC: input feasibility, the fast checker, the room bounds and, with --ground-truth,\n"
+      "the exact Embree reference (clearance, first contact). Exit code 1 when the ground truth\n"
+      "contradicts a FREE label of the fast checker.");
+  check_cmd->add_option("--target", check.target, "server address, host:port")->required();
+  check_cmd->add_option("--scene", check.scene_path, "convex scene JSON file (scenes/README.md)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  check_cmd->add_option("--trajectories", check.trajectories_path,
+                        "trajectory list JSON file (scenes/README.md)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  check_cmd->add_option("--mesh", check.mesh_paths,
+                        "OBJ file of a static obstacle for the ground truth only (repeatable; "
+                        "needs --skip-fast)")
+      ->check(CLI::ExistingFile);
+  check_cmd->add_flag("--ground-truth", check.ground_truth, "also run the exact ground truth");
+  check_cmd->add_flag("--skip-fast", check.skip_fast, "do not run the fast checker");
+  check_cmd->add_option("--tolerance", check.tolerance, "ground-truth contact tolerance (m)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  AddVec3(check_cmd, "--gravity", &check_gravity, "gravity in the world frame (m/s^2)", "0 0 -9.81");
+  check_cmd->add_option("--thrust-min", check.limits.thrust_min, "least mass-normalised thrust (m/s^2)")
+      ->capture_default_str();
+  check_cmd->add_option("--thrust-max", check.limits.thrust_max, "greatest mass-normalised thrust (m/s^2)")
+      ->capture_default_str();
+  check_cmd->add_option("--body-rate-max", check.limits.body_rate_max, "greatest body rate (rad/s)")
+      ->capture_default_str();
+  check_cmd->add_option("--radius", check.limits.radius, "vehicle radius (m)")->capture_default_str();
+  check_cmd->add_option("--min-section-time", check.limits.min_section_time,
+                        "shortest section the fast checker splits to (s)")
+      ->capture_default_str();
+  check_cmd->add_option("--deadline-ms", check.deadline_ms, "deadline of the call (ms)")
+      ->capture_default_str();
+  check_cmd->add_flag("--json", check.json, "print the results as JSON");
+  check_cmd->callback([&] {
+    check.gravity = ToVec3(check_gravity);
+    if (check.skip_fast && !check.ground_truth) {
+      throw CLI::ValidationError("--skip-fast needs --ground-truth: nothing would be checked");
+    }
+    if (!check.mesh_paths.empty() && !check.skip_fast) {
+      throw CLI::ValidationError("--mesh needs --skip-fast: the fast checker cannot check meshes");
+    }
+  });
+
   // ---------- info ----------
   rapidplan::InfoOptions info;
   CLI::App* info_cmd = app.add_subcommand(
@@ -199,5 +252,6 @@ int main(int argc, char** argv) {
   }
   if (*plan_cmd) return rapidplan::RunPlanCommand(plan);
   if (*load_cmd) return rapidplan::RunLoadtestCommand(load);
+  if (*check_cmd) return rapidplan::RunCheckCommand(check);
   return rapidplan::RunInfoCommand(info);
 }

@@ -6,6 +6,7 @@ add_library(rapidplan_kernels STATIC
   convex_obstacle.cc
   polytope.cc
   obstacle_index.cc
+  check_trajectories.cc
   planner.cc
 )
 target_include_directories(rapidplan_kernels PUBLIC ${PROJECT_SOURCE_DIR})

@@ -11,7 +11,7 @@ namespace rapidplan {
 
 class Status {
  public:
-  enum class Code { kOk, kInvalidArgument, kUnimplemented, kNotFound, kInternal };
+  enum class Code { kOk, kInvalidArgument, kUnimplemented, kNotFound, kAborted, kInternal };
 
   Status() = default;
   Status(Code code, std::string message) : code_(code), message_(std::move(message)) {}
@@ -20,6 +20,7 @@ class Status {
   static Status InvalidArgument(std::string m) { return Status(Code::kInvalidArgument, std::move(m)); }
   static Status Unimplemented(std::string m) { return Status(Code::kUnimplemented, std::move(m)); }
   static Status NotFound(std::string m) { return Status(Code::kNotFound, std::move(m)); }
+  static Status Aborted(std::string m) { return Status(Code::kAborted, std::move(m)); }
   static Status Internal(std::string m) { return Status(Code::kInternal, std::move(m)); }
 
   bool ok() const { return code_ == Code::kOk; }

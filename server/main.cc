@@ -21,8 +21,8 @@ int main(int argc, char** argv) {
 
   CLI::App app{
       "rapidplan-server: plans minimum-jerk quadcopter trajectories through convex obstacles.\n"
-      "Serves rapidplan.v1.Planner (Plan, GetServerInfo) with gRPC health checking and server\n"
-      "reflection. Stops gracefully on SIGINT / SIGTERM: calls in flight finish first."};
+      "Serves rapidplan.v1.Planner (Plan, Check, GetServerInfo) with gRPC health checking and\n"
+      "server reflection. Stops gracefully on SIGINT / SIGTERM: calls in flight finish first."};
   app.add_option("--listen", listen,
                  "address to listen on, host:port; port 0 picks a free port (printed at start)")
       ->capture_default_str();
@@ -33,6 +33,10 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   app.add_option("--max-budget-ms", options.limits.max_budget_ms, "longest planning budget (ms)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--max-check-items", options.limits.max_check_items,
+                 "most trajectories in one Check call")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   app.add_option("--max-message-bytes", options.max_message_bytes, "largest request accepted")

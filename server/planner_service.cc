@@ -30,6 +30,7 @@ grpc::Status ToGrpc(const Status& status) {
     case Status::Code::kUnimplemented:
       return grpc::Status(grpc::StatusCode::UNIMPLEMENTED, status.message());
     case Status::Code::kNotFound: return grpc::Status(grpc::StatusCode::NOT_FOUND, status.message());
+    case Status::Code::kAborted: return grpc::Status(grpc::StatusCode::ABORTED, status.message());
     case Status::Code::kInternal: return grpc::Status(grpc::StatusCode::INTERNAL, status.message());
   }
   return grpc::Status(grpc::StatusCode::UNKNOWN, status.message());
@@ -111,6 +112,43 @@ grpc::Status PlannerService::Plan(grpc::ServerContext* context, const v1::PlanRe
   return grpc::Status::OK;
 }
 
+grpc::Status PlannerService::Check(grpc::ServerContext* context, const v1::CheckRequest* request,
+                                   v1::CheckResponse* response) {
+  CheckProblem problem;
+  const Status valid = CheckProblemFromProto(*request, options_.limits, &problem);
+  if (!valid.ok()) {
+    spdlog::warn("Check from {}: {}", context->peer(), valid.message());
+    return ToGrpc(valid);
+  }
+  if (!AcquireSlot(context)) {
+    return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                        "deadline passed while waiting for a checking slot");
+  }
+  struct SlotGuard {
+    PlannerService* service;
+    ~SlotGuard() { service->ReleaseSlot(); }
+  } guard{this};
+  const bool has_deadline = HasDeadline(context);
+  int polls = 0;
+  std::vector<TrajectoryCheck> results;
+  const Status status = CheckTrajectories(problem, &results, [&] {
+    // IsCancelled costs ~10 us: look every 32 trajectories.
+    if (++polls % 32 != 0) return false;
+    return context->IsCancelled() || (has_deadline && MillisecondsUntil(context->deadline()) <= 0);
+  });
+  if (context->IsCancelled()) return grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled");
+  if (!status.ok()) {
+    if (status.code() == Status::Code::kAborted) {
+      return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                          "deadline reached before every item was checked (" + status.message() + ")");
+    }
+    spdlog::error("Check from {}: {}", context->peer(), status.message());
+    return ToGrpc(status);
+  }
+  CheckResultsToProto(*request, problem, results, response);
+  return grpc::Status::OK;
+}
+
 grpc::Status PlannerService::GetServerInfo(grpc::ServerContext*, const v1::GetServerInfoRequest*,
                                            v1::ServerInfo* response) {
   response->set_version(RAPIDPLAN_VERSION);
@@ -120,6 +158,7 @@ grpc::Status PlannerService::GetServerInfo(grpc::ServerContext*, const v1::GetSe
   limits->set_max_message_bytes(options_.max_message_bytes);
   limits->set_max_obstacles(options_.limits.max_obstacles);
   limits->set_max_budget_ms(options_.limits.max_budget_ms);
+  limits->set_max_check_items(options_.limits.max_check_items);
   return grpc::Status::OK;
 }
 

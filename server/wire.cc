@@ -253,61 +253,174 @@ void BoxToProto(const OrientedBox& box, v1::Box* out) {
   *out->mutable_orientation() = QuaternionToProto(box.R_WB);
 }
 
+
+TriangleMesh MeshFromProto(const v1::Mesh& mesh, const std::string& path, Checker& check) {
+  TriangleMesh out;
+  if (mesh.indices_size() == 0 || mesh.indices_size() % 3 != 0) {
+    check.Fail(path + ".indices has " + std::to_string(mesh.indices_size()) +
+               " entries; three per triangle, at least one triangle");
+    return out;
+  }
+  out.vertices_W.reserve(mesh.vertices_size());
+  for (int i = 0; i < mesh.vertices_size() && check.ok(); ++i) {
+    out.vertices_W.push_back(check.Vector(mesh.vertices(i), path + ".vertices[" + std::to_string(i) + "]"));
+  }
+  for (int i = 0; i < mesh.indices_size() && check.ok(); ++i) {
+    if (mesh.indices(i) >= static_cast<uint32_t>(mesh.vertices_size())) {
+      check.Fail(path + ".indices[" + std::to_string(i) + "] is " + std::to_string(mesh.indices(i)) +
+                 "; the mesh has " + std::to_string(mesh.vertices_size()) + " vertices");
+    }
+  }
+  if (!check.ok()) return out;
+  for (int i = 0; i < mesh.indices_size(); i += 3) {
+    out.triangles.emplace_back(mesh.indices(i), mesh.indices(i + 1), mesh.indices(i + 2));
+  }
+  return out;
+}
+
+VehicleState StateFromProto(const v1::VehicleState& state, const std::string& path, Checker& check) {
+  VehicleState out;
+  out.position = check.Vector(state.position(), path + ".position");
+  out.velocity = check.Vector(state.velocity(), path + ".velocity");
+  out.acceleration = check.Vector(state.acceleration(), path + ".acceleration");
+  return out;
+}
+
+double DurationFromProto(double duration, const WireLimits& limits, const std::string& path,
+                         Checker& check) {
+  check.Positive(duration, path);
+  if (check.ok() && duration > limits.max_duration_s) {
+    check.Fail(path + " is " + Checker::Format(duration) + " s; the limit is " +
+               Checker::Format(limits.max_duration_s) + " s");
+  }
+  return duration;
+}
+
+Trajectory CheckItemFromProto(const v1::CheckItem& item, const WireLimits& limits,
+                              const std::string& path, Checker& check) {
+  Trajectory traj;
+  switch (item.trajectory_case()) {
+    case v1::CheckItem::kExplicit: {
+      const v1::Trajectory& t = item.explicit_();
+      const std::string p = path + ".explicit";
+      if (t.frame() != v1::FRAME_UNSPECIFIED && t.frame() != v1::FRAME_WORLD) {
+        check.Fail(p + ".frame: a convex scene's trajectories are in FRAME_WORLD");
+      }
+      traj.initial = StateFromProto(t.initial(), p + ".initial", check);
+      traj.alpha = check.Vector(t.alpha(), p + ".alpha");
+      traj.beta = check.Vector(t.beta(), p + ".beta");
+      traj.gamma = check.Vector(t.gamma(), p + ".gamma");
+      traj.duration = DurationFromProto(t.duration(), limits, p + ".duration", check);
+      break;
+    }
+    case v1::CheckItem::kGenerated: {
+      const v1::GeneratedTrajectory& g = item.generated();
+      const std::string p = path + ".generated";
+      const VehicleState initial = StateFromProto(g.initial(), p + ".initial", check);
+      const v1::TrajectorySpec& spec = g.spec();
+      EndState end;
+      end.position = check.Vector(spec.end_position(), p + ".spec.end_position");
+      end.velocity = check.Vector(spec.end_velocity(), p + ".spec.end_velocity");
+      end.acceleration = check.Vector(spec.end_acceleration(), p + ".spec.end_acceleration");
+      end.free_position << spec.free_position().x(), spec.free_position().y(), spec.free_position().z();
+      end.free_velocity << spec.free_velocity().x(), spec.free_velocity().y(), spec.free_velocity().z();
+      end.free_acceleration << spec.free_acceleration().x(), spec.free_acceleration().y(),
+          spec.free_acceleration().z();
+      const double duration = DurationFromProto(spec.duration(), limits, p + ".spec.duration", check);
+      if (check.ok()) traj = MinJerkTrajectory(initial, end, duration);
+      break;
+    }
+    case v1::CheckItem::TRAJECTORY_NOT_SET:
+      check.Fail(path + " has no trajectory: set explicit or generated");
+      break;
+  }
+  return traj;
+}
+
+// The parts every request shares: frame, gravity, limits, the convex scene.
+void FrameFromProto(v1::Frame frame, bool depth_scene, Checker& check) {
+  switch (frame) {
+    case v1::FRAME_UNSPECIFIED:
+    case v1::FRAME_WORLD: break;
+    case v1::FRAME_CAMERA:
+      if (!depth_scene) {
+        check.Fail("state_frame: FRAME_CAMERA applies to depth scenes; a convex scene is in W");
+      }
+      break;
+    default: check.Fail("state_frame: unknown value " + std::to_string(frame));
+  }
+}
+
+VehicleLimits LimitsFromProto(bool present, const v1::VehicleLimits& l, Checker& check) {
+  if (!present) {
+    check.Fail("limits is missing: set thrust_min, thrust_max, body_rate_max, radius, "
+               "min_section_time");
+  }
+  VehicleLimits out;
+  out.thrust_min = check.NonNegative(l.thrust_min(), "limits.thrust_min");
+  out.thrust_max = check.Positive(l.thrust_max(), "limits.thrust_max");
+  if (check.ok() && !(out.thrust_max > out.thrust_min)) {
+    check.Fail("limits.thrust_max must exceed limits.thrust_min");
+  }
+  out.body_rate_max = check.Positive(l.body_rate_max(), "limits.body_rate_max");
+  out.radius = check.NonNegative(l.radius(), "limits.radius");
+  out.min_section_time = check.Positive(l.min_section_time(), "limits.min_section_time");
+  return out;
+}
+
+// Meshes go to `meshes` when given (ground truth only), and are an error otherwise.
+void ConvexSceneFromProto(const v1::ConvexScene& scene, const WireLimits& limits, Checker& check,
+                          ConvexScene* out, std::vector<TriangleMesh>* meshes) {
+  if (static_cast<uint64_t>(scene.obstacles_size()) > limits.max_obstacles) {
+    check.Fail("convex.obstacles has " + std::to_string(scene.obstacles_size()) +
+               " entries; the limit is " + std::to_string(limits.max_obstacles));
+    return;
+  }
+  out->obstacles.reserve(scene.obstacles_size());
+  uint64_t mesh_triangles = 0;
+  for (int i = 0; i < scene.obstacles_size() && check.ok(); ++i) {
+    const v1::Obstacle& o = scene.obstacles(i);
+    const std::string path = "convex.obstacles[" + std::to_string(i) + "]";
+    if (o.shape_case() == v1::Obstacle::kMesh && meshes) {
+      if (o.has_motion()) {
+        check.Fail(path + ".motion: meshes are static");
+        return;
+      }
+      mesh_triangles += o.mesh().indices_size() / 3;
+      if (mesh_triangles > limits.max_mesh_triangles) {
+        check.Fail(path + ".mesh: the scene's meshes exceed the limit of " +
+                   std::to_string(limits.max_mesh_triangles) + " triangles");
+        return;
+      }
+      meshes->push_back(MeshFromProto(o.mesh(), path + ".mesh", check));
+      continue;
+    }
+    ConvexObstacle obstacle;
+    ObstacleFromProto(o, path, check, &obstacle);
+    out->obstacles.push_back(std::move(obstacle));
+  }
+  if (scene.has_bounds()) {
+    out->has_bounds = true;
+    out->bounds = BoxFromProto(scene.bounds(), "convex.bounds", check);
+  }
+}
+
 }  // namespace
 
 Status PlanProblemFromProto(const v1::PlanRequest& request, const WireLimits& limits,
                             PlanProblem* problem) {
   Checker check;
   PlanProblem p;
-
-  switch (request.state_frame()) {
-    case v1::FRAME_UNSPECIFIED:
-    case v1::FRAME_WORLD: break;
-    case v1::FRAME_CAMERA:
-      if (request.scene_case() != v1::PlanRequest::kDepth) {
-        check.Fail("state_frame: FRAME_CAMERA applies to depth scenes; a convex scene is in W");
-      }
-      break;
-    default: check.Fail("state_frame: unknown value " + std::to_string(request.state_frame()));
-  }
+  FrameFromProto(request.state_frame(), request.scene_case() == v1::PlanRequest::kDepth, check);
   p.initial.position = check.Vector(request.state().position(), "state.position");
   p.initial.velocity = check.Vector(request.state().velocity(), "state.velocity");
   p.initial.acceleration = check.Vector(request.state().acceleration(), "state.acceleration");
   if (request.has_gravity()) p.gravity = check.Vector(request.gravity(), "gravity");
-
-  if (!request.has_limits()) {
-    check.Fail("limits is missing: set thrust_min, thrust_max, body_rate_max, radius, "
-               "min_section_time");
-  }
-  const v1::VehicleLimits& l = request.limits();
-  p.limits.thrust_min = check.NonNegative(l.thrust_min(), "limits.thrust_min");
-  p.limits.thrust_max = check.Positive(l.thrust_max(), "limits.thrust_max");
-  if (check.ok() && !(p.limits.thrust_max > p.limits.thrust_min)) {
-    check.Fail("limits.thrust_max must exceed limits.thrust_min");
-  }
-  p.limits.body_rate_max = check.Positive(l.body_rate_max(), "limits.body_rate_max");
-  p.limits.radius = check.NonNegative(l.radius(), "limits.radius");
-  p.limits.min_section_time = check.Positive(l.min_section_time(), "limits.min_section_time");
-
+  p.limits = LimitsFromProto(request.has_limits(), request.limits(), check);
   switch (request.scene_case()) {
-    case v1::PlanRequest::kConvex: {
-      const v1::ConvexScene& scene = request.convex();
-      if (static_cast<uint64_t>(scene.obstacles_size()) > limits.max_obstacles) {
-        check.Fail("convex.obstacles has " + std::to_string(scene.obstacles_size()) +
-                   " entries; the limit is " + std::to_string(limits.max_obstacles));
-        break;
-      }
-      p.scene.obstacles.resize(scene.obstacles_size());
-      for (int i = 0; i < scene.obstacles_size() && check.ok(); ++i) {
-        ObstacleFromProto(scene.obstacles(i), "convex.obstacles[" + std::to_string(i) + "]", check,
-                          &p.scene.obstacles[i]);
-      }
-      if (scene.has_bounds()) {
-        p.scene.has_bounds = true;
-        p.scene.bounds = BoxFromProto(scene.bounds(), "convex.bounds", check);
-      }
+    case v1::PlanRequest::kConvex:
+      ConvexSceneFromProto(request.convex(), limits, check, &p.scene, /*meshes=*/nullptr);
       break;
-    }
     case v1::PlanRequest::kDepth:
       check.Unimplemented("depth: depth-image scenes are not supported yet (convex scenes are)");
       break;
@@ -344,20 +457,120 @@ Status PlanProblemFromProto(const v1::PlanRequest& request, const WireLimits& li
   return Status::Ok();
 }
 
+v1::Trajectory TrajectoryToProto(const Trajectory& t) {
+  v1::Trajectory out;
+  *out.mutable_initial()->mutable_position() = ToProto(t.initial.position);
+  *out.mutable_initial()->mutable_velocity() = ToProto(t.initial.velocity);
+  *out.mutable_initial()->mutable_acceleration() = ToProto(t.initial.acceleration);
+  *out.mutable_alpha() = ToProto(t.alpha);
+  *out.mutable_beta() = ToProto(t.beta);
+  *out.mutable_gamma() = ToProto(t.gamma);
+  out.set_duration(t.duration);
+  out.set_frame(v1::FRAME_WORLD);
+  return out;
+}
+
+Status CheckProblemFromProto(const v1::CheckRequest& request, const WireLimits& limits,
+                             CheckProblem* problem) {
+  Checker check;
+  CheckProblem p;
+  FrameFromProto(request.state_frame(), request.scene_case() == v1::CheckRequest::kDepth, check);
+  if (request.has_gravity()) p.gravity = check.Vector(request.gravity(), "gravity");
+  p.limits = LimitsFromProto(request.has_limits(), request.limits(), check);
+  switch (request.scene_case()) {
+    case v1::CheckRequest::kConvex:
+      ConvexSceneFromProto(request.convex(), limits, check, &p.scene, &p.meshes);
+      break;
+    case v1::CheckRequest::kDepth:
+      check.Unimplemented("depth: depth-image scenes are not supported yet (convex scenes are)");
+      break;
+    case v1::CheckRequest::SCENE_NOT_SET:
+      check.Fail("scene is missing: set convex (or depth)");
+      break;
+  }
+  p.options.fast = !request.skip_fast();
+  p.options.ground_truth = request.ground_truth();
+  if (check.ok() && !p.options.fast && !p.options.ground_truth) {
+    check.Fail("skip_fast is set and ground_truth is not: nothing to check");
+  }
+  if (check.ok() && p.options.fast && !p.meshes.empty()) {
+    check.Fail("convex: the scene has meshes, which only the ground truth checks; set skip_fast");
+  }
+  if (request.ground_truth_tolerance() != 0) {
+    p.options.tolerance = check.Positive(request.ground_truth_tolerance(), "ground_truth_tolerance");
+    if (check.ok() && p.options.tolerance > 1.0) {
+      check.Fail("ground_truth_tolerance is " + Checker::Format(p.options.tolerance) +
+                 " m; at most 1 m");
+    }
+  }
+  if (check.ok() && request.items_size() == 0) check.Fail("items is empty: nothing to check");
+  if (check.ok() && static_cast<uint64_t>(request.items_size()) > limits.max_check_items) {
+    check.Fail("items has " + std::to_string(request.items_size()) + " entries; the limit is " +
+               std::to_string(limits.max_check_items));
+  }
+  for (int i = 0; i < request.items_size() && check.ok(); ++i) {
+    p.trajectories.push_back(
+        CheckItemFromProto(request.items(i), limits, "items[" + std::to_string(i) + "]", check));
+  }
+  if (!check.ok()) return check.status();
+  *problem = std::move(p);
+  return Status::Ok();
+}
+
+namespace {
+
+v1::Label LabelToProto(CollisionLabel label) {
+  switch (label) {
+    case CollisionLabel::kFree: return v1::LABEL_FREE;
+    case CollisionLabel::kCollides: return v1::LABEL_COLLIDES;
+    case CollisionLabel::kUndecided: return v1::LABEL_UNDECIDED;
+  }
+  return v1::LABEL_UNSPECIFIED;
+}
+
+v1::Feasibility FeasibilityToProto(Feasibility f) {
+  switch (f) {
+    case Feasibility::kFeasible: return v1::FEASIBILITY_FEASIBLE;
+    case Feasibility::kInfeasible: return v1::FEASIBILITY_INFEASIBLE;
+    case Feasibility::kUndecided: return v1::FEASIBILITY_UNDECIDED;
+  }
+  return v1::FEASIBILITY_UNSPECIFIED;
+}
+
+}  // namespace
+
+void CheckResultsToProto(const v1::CheckRequest& request, const CheckProblem& problem,
+                         const std::vector<TrajectoryCheck>& results, v1::CheckResponse* response) {
+  for (size_t i = 0; i < results.size(); ++i) {
+    const TrajectoryCheck& r = results[i];
+    v1::CheckResult* out = response->add_results();
+    out->set_feasibility(FeasibilityToProto(r.feasibility));
+    out->set_fast(r.fast_checked ? LabelToProto(r.fast) : v1::LABEL_NOT_CHECKED);
+    out->set_fast_us(r.fast_us);
+    out->set_ground_truth(r.ground_truth_checked ? LabelToProto(r.ground_truth.label)
+                                                 : v1::LABEL_NOT_CHECKED);
+    if (r.ground_truth_checked) {
+      out->set_clearance(r.ground_truth.clearance);
+      if (r.ground_truth.label == CollisionLabel::kCollides) {
+        out->set_first_contact_time(r.ground_truth.first_contact_time);
+      }
+      out->set_ground_truth_us(r.ground_truth_us);
+    }
+    out->set_bounds(!r.bounds_checked ? v1::LABEL_NOT_CHECKED
+                    : r.in_bounds     ? v1::LABEL_FREE
+                                      : v1::LABEL_COLLIDES);
+    if (request.items(static_cast<int>(i)).has_generated()) {
+      *out->mutable_trajectory() = TrajectoryToProto(problem.trajectories[i]);
+    }
+  }
+}
+
 void PlanResultToProto(const PlanResult& result, uint32_t sample_points,
                        v1::PlanResponse* response) {
   response->set_found(result.found);
   if (result.found) {
     const Trajectory& t = result.best;
-    v1::Trajectory* out = response->mutable_trajectory();
-    *out->mutable_initial()->mutable_position() = ToProto(t.initial.position);
-    *out->mutable_initial()->mutable_velocity() = ToProto(t.initial.velocity);
-    *out->mutable_initial()->mutable_acceleration() = ToProto(t.initial.acceleration);
-    *out->mutable_alpha() = ToProto(t.alpha);
-    *out->mutable_beta() = ToProto(t.beta);
-    *out->mutable_gamma() = ToProto(t.gamma);
-    out->set_duration(t.duration);
-    out->set_frame(v1::FRAME_WORLD);
+    *response->mutable_trajectory() = TrajectoryToProto(t);
     response->set_cost(result.cost);
     for (uint32_t i = 0; i < sample_points; ++i) {
       const double time = sample_points == 1 ? 0.0 : t.duration * i / (sample_points - 1);

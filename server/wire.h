@@ -9,7 +9,9 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
+#include "kernels/check_trajectories.h"
 #include "kernels/planner.h"
 #include "kernels/status.h"
 #include "rapidplan/v1/planner.pb.h"
@@ -22,6 +24,9 @@ struct WireLimits {
   double max_budget_ms = 10000.0;
   uint64_t max_candidates = 100000000;
   uint32_t max_sample_points = 10000;
+  uint32_t max_check_items = 100000;
+  uint64_t max_mesh_triangles = 1000000;  // over all meshes of one scene
+  double max_duration_s = 60.0;           // of a trajectory given to Check
 };
 
 Status PlanProblemFromProto(const v1::PlanRequest& request, const WireLimits& limits,
@@ -29,6 +34,12 @@ Status PlanProblemFromProto(const v1::PlanRequest& request, const WireLimits& li
 
 // Fills `response` (found, trajectory, cost, stats, `sample_points` samples) from a result.
 void PlanResultToProto(const PlanResult& result, uint32_t sample_points, v1::PlanResponse* response);
+
+Status CheckProblemFromProto(const v1::CheckRequest& request, const WireLimits& limits,
+                             CheckProblem* problem);
+void CheckResultsToProto(const v1::CheckRequest& request, const CheckProblem& problem,
+                         const std::vector<TrajectoryCheck>& results, v1::CheckResponse* response);
+v1::Trajectory TrajectoryToProto(const Trajectory& traj);
 
 // The other direction, for clients: a kernel problem as a request.
 void PlanProblemToProto(const PlanProblem& problem, v1::PlanRequest* request);

@@ -1,0 +1,55 @@
+// Batch labelling, the reference-checker use: for each given trajectory, input feasibility, the
+// fast checker's label (Algorithm 1, through the broad phase for large scenes), the room bounds,
+// and optionally the exact ground truth (kernels/ground_truth.h), each timed.
+//
+// Example:
+//   CheckProblem problem;  // scene, limits, gravity, trajectories, options
+//   std::vector<TrajectoryCheck> results;
+//   Status s = CheckTrajectories(problem, &results);
+#pragma once
+
+#include <functional>
+#include <vector>
+
+#include "kernels/convex_obstacle.h"
+#include "kernels/ground_truth.h"
+#include "kernels/labels.h"
+#include "kernels/min_jerk.h"
+#include "kernels/status.h"
+
+namespace rapidplan {
+
+struct CheckOptions {
+  bool fast = true;           // run the fast checker
+  bool ground_truth = false;  // run the exact ground truth
+  double tolerance = 1e-6;    // m, the ground truth's contact tolerance
+};
+
+struct CheckProblem {
+  Vec3 gravity = Vec3(0, 0, -9.81);
+  VehicleLimits limits;
+  ConvexScene scene;
+  std::vector<TriangleMesh> meshes;  // ground truth only
+  std::vector<Trajectory> trajectories;
+  CheckOptions options;
+};
+
+struct TrajectoryCheck {
+  Feasibility feasibility = Feasibility::kUndecided;
+  bool fast_checked = false;
+  CollisionLabel fast = CollisionLabel::kUndecided;
+  double fast_us = 0;
+  bool ground_truth_checked = false;
+  GroundTruthResult ground_truth;
+  double ground_truth_us = 0;
+  bool bounds_checked = false;  // the scene has room bounds
+  bool in_bounds = true;
+};
+
+// Pre-condition: a validated problem (the fast checker cannot check meshes: problem.meshes must be
+// empty when options.fast). `should_stop` is polled between trajectories; when it says stop the
+// call returns an Aborted status and `results` holds what was done.
+Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryCheck>* results,
+                         const std::function<bool()>& should_stop = nullptr);
+
+}  // namespace rapidplan
