@@ -25,3 +25,4 @@ target_compile_definitions(scene_json_test PRIVATE RAPIDPLAN_SOURCE_DIR="${PROJE
 rapidplan_test(obstacle_index_test kernels/obstacle_index_test.cc LIBS rapidplan_kernels rapidplan_scenes)
 rapidplan_test(ground_truth_test kernels/ground_truth_test.cc LIBS rapidplan_kernels)
 rapidplan_test(obj_mesh_test scenes/obj_mesh_test.cc LIBS rapidplan_scenes)
+rapidplan_test(trajectory_json_test scenes/trajectory_json_test.cc LIBS rapidplan_scenes)

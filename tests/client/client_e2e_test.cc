@@ -190,6 +190,41 @@ TEST_F(ClientTest, PlanJsonOnTheExampleSceneFindsATrajectory) {
   for (double v : answer["end_state"]["velocity"]) EXPECT_NEAR(v, 0, 1e-9);
 }
 
+// `check` on the example room: every label from the server, no FREE contradicted (exit 0).
+TEST_F(ClientTest, CheckLabelsTheExampleTrajectoriesWithTheGroundTruth) {
+  const ProcessResult run = RunClient(
+      {"check", "--target", server_.address(), "--scene",
+       RAPIDPLAN_SOURCE_DIR "/scenes/examples/room.json", "--trajectories",
+       RAPIDPLAN_SOURCE_DIR "/scenes/examples/room-trajectories.json", "--ground-truth",
+       "--radius", "0.1", "--json"});
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const json answer = json::parse(run.out, nullptr, /*allow_exceptions=*/false);
+  ASSERT_FALSE(answer.is_discarded()) << run.out;
+  EXPECT_EQ(answer["count"], 5);
+  EXPECT_EQ(answer["contradicted_free"], 0);
+  ASSERT_EQ(answer["results"].size(), 5u);
+  EXPECT_EQ(answer["results"][0]["ground_truth"], "COLLIDES");  // straight through the ball
+  EXPECT_EQ(answer["results"][1]["ground_truth"], "FREE");      // a metre beside it
+  EXPECT_EQ(answer["results"][4]["bounds"], "COLLIDES");        // overshoots the room
+}
+
+TEST_F(ClientTest, CheckWithAnObjMeshNeedsSkipFast) {
+  const std::string obj = TempPath("cube.obj");
+  std::ofstream(obj) << "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n"
+                        "f 1 2 3 4\nf 5 8 7 6\nf 1 5 6 2\nf 2 6 7 3\nf 3 7 8 4\nf 4 8 5 1\n";
+  const std::vector<std::string> base = {
+      "check", "--target", server_.address(), "--scene",
+      RAPIDPLAN_SOURCE_DIR "/scenes/examples/room.json", "--trajectories",
+      RAPIDPLAN_SOURCE_DIR "/scenes/examples/room-trajectories.json", "--mesh", obj,
+      "--ground-truth"};
+  EXPECT_EQ(RunClient(base).exit_code, 2);
+  std::vector<std::string> args = base;
+  args.push_back("--skip-fast");
+  const ProcessResult run = RunClient(args);
+  EXPECT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("5 trajectories"), std::string::npos) << run.out;
+}
+
 TEST_F(ClientTest, PlanPrintsAReadableAnswer) {
   const ProcessResult run = RunClient(
       {"plan", "--target", server_.address(), "--scene",

@@ -226,6 +226,130 @@ TEST_F(ServerTest, MalformedRequestsAreRejectedWithTheFieldNamed) {
   EXPECT_TRUE(Call(StoppingRequest(2), &response).ok());
 }
 
+v1::CheckRequest CheckRequestFor(const PlanProblem& problem) {
+  v1::PlanRequest plan;
+  PlanProblemToProto(problem, &plan);
+  v1::CheckRequest request;
+  *request.mutable_gravity() = plan.gravity();
+  *request.mutable_limits() = plan.limits();
+  *request.mutable_convex() = plan.convex();
+  request.set_ground_truth(true);
+  return request;
+}
+
+// The reference-checker use end to end: explicit and generated trajectories through the prisms,
+// labelled by the fast checker and the ground truth; no FREE label is contradicted.
+TEST_F(ServerTest, CheckLabelsTrajectoriesWithTheGroundTruth) {
+  Random rng(3);
+  PlanProblem problem;
+  ASSERT_TRUE(DrawScenarioProblem("stopping-prisms", rng, &problem));
+  v1::CheckRequest request = CheckRequestFor(problem);
+  std::vector<Trajectory> explicit_trajectories;
+  for (int i = 0; i < 300; ++i) {
+    const Trajectory t = DrawCandidate(problem.initial, problem.sampler, rng);
+    if (i % 2) {
+      explicit_trajectories.push_back(t);
+      *request.add_items()->mutable_explicit_() = TrajectoryToProto(t);
+    } else {
+      v1::GeneratedTrajectory* g = request.add_items()->mutable_generated();
+      *g->mutable_initial() = TrajectoryToProto(t).initial();
+      const Vec3 end = t.Position(t.duration);
+      g->mutable_spec()->mutable_end_position()->set_x(end.x());
+      g->mutable_spec()->mutable_end_position()->set_y(end.y());
+      g->mutable_spec()->mutable_end_position()->set_z(end.z());
+      g->mutable_spec()->set_duration(t.duration);
+    }
+  }
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+  v1::CheckResponse response;
+  const grpc::Status status = stub_->Check(&context, request, &response);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_EQ(response.results_size(), 300);
+  int free = 0, collides = 0;
+  for (int i = 0; i < 300; ++i) {
+    const v1::CheckResult& r = response.results(i);
+    ASSERT_NE(r.ground_truth(), v1::LABEL_NOT_CHECKED);
+    EXPECT_FALSE(r.fast() == v1::LABEL_FREE && r.ground_truth() == v1::LABEL_COLLIDES) << "item " << i;
+    EXPECT_EQ(r.bounds(), v1::LABEL_NOT_CHECKED);  // the prisms scene has no room
+    free += r.ground_truth() == v1::LABEL_FREE;
+    collides += r.ground_truth() == v1::LABEL_COLLIDES;
+    if (r.ground_truth() == v1::LABEL_COLLIDES) {
+      EXPECT_LE(r.clearance(), 1e-6);
+      EXPECT_GE(r.first_contact_time(), 0);
+    } else {
+      EXPECT_GT(r.clearance(), 0);
+    }
+    // Generated items come back with the trajectory they stand for.
+    EXPECT_EQ(r.has_trajectory(), i % 2 == 0) << "item " << i;
+    if (i % 2 == 0) {
+      const Trajectory t = TrajectoryFromProto(r.trajectory());
+      EXPECT_LT(t.Velocity(t.duration).norm(), 1e-9);
+    } else {
+      // The server's fast label is the kernel's own.
+      EXPECT_EQ(static_cast<int>(r.fast()) - 1,
+                static_cast<int>(CheckCollision(explicit_trajectories[i / 2], problem.scene, 0, 0.002)));
+    }
+  }
+  EXPECT_GT(free, 20);
+  EXPECT_GT(collides, 20);
+}
+
+TEST_F(ServerTest, MalformedCheckRequestsAreRejectedWithTheFieldNamed) {
+  Random rng(3);
+  PlanProblem problem;
+  ASSERT_TRUE(DrawScenarioProblem("stopping-prisms", rng, &problem));
+  const Trajectory t = DrawCandidate(problem.initial, problem.sampler, rng);
+  const std::vector<std::pair<std::function<void(v1::CheckRequest*)>, const char*>> cases = {
+      {[](auto* r) { r->clear_items(); }, "items is empty"},
+      {[](auto* r) { r->set_skip_fast(true), r->set_ground_truth(false); }, "nothing to check"},
+      {[](auto* r) { r->add_items(); }, "items[1] has no trajectory"},
+      {[](auto* r) { r->mutable_items(0)->mutable_explicit_()->mutable_alpha()->set_y(std::nan("")); },
+       "items[0].explicit.alpha.y is NaN"},
+      {[](auto* r) { r->mutable_items(0)->mutable_explicit_()->set_duration(0); },
+       "items[0].explicit.duration must be positive"},
+      {[](auto* r) { r->mutable_items(0)->mutable_explicit_()->set_duration(1e6); },
+       "items[0].explicit.duration is 1e+06 s; the limit is 60 s"},
+      {[](auto* r) { r->mutable_items(0)->mutable_explicit_()->set_frame(v1::FRAME_CAMERA); },
+       "items[0].explicit.frame"},
+      {[](auto* r) { r->set_ground_truth_tolerance(-1); }, "ground_truth_tolerance must be positive"},
+      {[](auto* r) { r->set_ground_truth_tolerance(5); }, "ground_truth_tolerance is 5 m; at most 1 m"},
+      {[](auto* r) {
+         auto* mesh = r->mutable_convex()->add_obstacles()->mutable_mesh();
+         mesh->add_vertices(), mesh->add_indices(0), mesh->add_indices(0), mesh->add_indices(0);
+       },
+       "the scene has meshes, which only the ground truth checks; set skip_fast"},
+      {[](auto* r) {
+         r->set_skip_fast(true);
+         auto* mesh = r->mutable_convex()->add_obstacles()->mutable_mesh();
+         mesh->add_vertices(), mesh->add_indices(0), mesh->add_indices(4), mesh->add_indices(0);
+       },
+       "convex.obstacles[5].mesh.indices[1] is 4; the mesh has 1 vertices"},
+      {[](auto* r) {
+         r->set_skip_fast(true);
+         r->mutable_convex()->add_obstacles()->mutable_mesh()->add_indices(0);
+       },
+       "convex.obstacles[5].mesh.indices has 1 entries"},
+      {[](auto* r) { r->mutable_depth(); }, "depth-image scenes are not supported yet"},
+      {[](auto* r) {
+         for (int i = 0; i < 100001; ++i) r->add_items();
+       },
+       "items has 100002 entries; the limit is 100000"},
+  };
+  for (const auto& [mutate, expected] : cases) {
+    v1::CheckRequest request = CheckRequestFor(problem);
+    *request.add_items()->mutable_explicit_() = TrajectoryToProto(t);
+    mutate(&request);
+    grpc::ClientContext context;
+    context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+    v1::CheckResponse response;
+    const grpc::Status status = stub_->Check(&context, request, &response);
+    EXPECT_FALSE(status.ok()) << expected;
+    EXPECT_NE(status.error_message().find(expected), std::string::npos)
+        << "expected \"" << expected << "\", got \"" << status.error_message() << "\"";
+  }
+}
+
 TEST_F(ServerTest, TooManyObstaclesStatesTheLimit) {
   v1::PlanRequest request = StoppingRequest(1);
   for (int i = 0; i < 10001; ++i) {
