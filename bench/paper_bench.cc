@@ -65,8 +65,16 @@ struct Soundness {
     contradicted_free += fast == CollisionLabel::kFree && r.label == CollisionLabel::kCollides;
     conservative_collides += fast == CollisionLabel::kCollides && r.label == CollisionLabel::kFree;
     if (fast == CollisionLabel::kFree && r.label == CollisionLabel::kCollides) {
-      std::fprintf(stderr, "CONTRADICTED FREE: clearance %.3g at t = %.6f of T = %.6f\n", r.clearance,
+      std::fprintf(stderr, "CONTRADICTED FREE: clearance %.3g at t = %.6f of T = %.17g\n", r.clearance,
                    r.first_contact_time, traj.duration);
+      const Trajectory& t = traj;
+      std::fprintf(stderr, "  p0 %.17g %.17g %.17g v0 %.17g %.17g %.17g a0 %.17g %.17g %.17g\n",
+                   t.initial.position.x(), t.initial.position.y(), t.initial.position.z(),
+                   t.initial.velocity.x(), t.initial.velocity.y(), t.initial.velocity.z(),
+                   t.initial.acceleration.x(), t.initial.acceleration.y(), t.initial.acceleration.z());
+      std::fprintf(stderr, "  alpha %.17g %.17g %.17g beta %.17g %.17g %.17g gamma %.17g %.17g %.17g\n",
+                   t.alpha.x(), t.alpha.y(), t.alpha.z(), t.beta.x(), t.beta.y(), t.beta.z(),
+                   t.gamma.x(), t.gamma.y(), t.gamma.z());
     }
   }
   json ToJson() const {

@@ -15,8 +15,11 @@
 // centre(t) = centre + sum_k motion[k] t^(k+1), k = 0..4, without rotating; the check runs on the
 // relative trajectory x(t) - (centre(t) - centre) against the obstacle at rest.
 //
-// Touching counts as colliding, and every obstacle is inflated by a further kContactMargin, so
-// rounding in the plane test can never turn a graze into FREE.
+// Touching counts as colliding, and every obstacle is inflated by a further kContactMargin: FREE
+// means the vehicle sphere keeps a clearance above kContactMargin the whole way. That is also the
+// ground truth's default contact tolerance, so the two labels compare strictly (a FREE the ground
+// truth calls COLLIDES is a real contradiction, not a graze inside its tolerance), and rounding in
+// the plane test can never turn a graze into FREE.
 //
 // Example:
 //   ConvexScene scene;
@@ -37,9 +40,9 @@
 
 namespace rapidplan {
 
-// Extra inflation (m) applied to every obstacle, far below any tolerance a caller can ask of the
-// ground truth (1e-6 m) and far above the rounding error of the plane test at room scale.
-inline constexpr double kContactMargin = 1e-9;
+// Extra inflation (m) applied to every obstacle: the ground truth's default contact tolerance
+// (kernels/ground_truth.h), far above the rounding error of the plane test at room scale.
+inline constexpr double kContactMargin = 1e-6;
 
 struct ConvexObstacle {
   enum class Kind { kSphere, kBox, kCylinder, kPolytope };

@@ -58,7 +58,7 @@ struct LabelCounts {
 };
 
 // The central property: FREE is never contradicted by sampling. COLLIDES is checked the other way
-// on a finer grid: the check only says COLLIDES where a point is inside (up to its 1e-9 margin).
+// on a finer grid: the check only says COLLIDES where a point is inside (up to its 1e-6 margin).
 void ExpectSound(const Trajectory& traj, const ConvexObstacle& o, double radius, int trial,
                  LabelCounts* counts) {
   const CollisionLabel label = CheckCollision(traj, o, radius, 0.002);
@@ -75,7 +75,8 @@ void ExpectSound(const Trajectory& traj, const ConvexObstacle& o, double radius,
       speed = std::max(speed, (traj.Velocity(t) - DisplacementRate(o, t)).norm());
     }
     const double step_travel = 2 * speed * traj.duration / samples;
-    ASSERT_LE(SampledClearance(traj, o, radius, samples), step_travel + 2e-9) << "trial " << trial;
+    ASSERT_LE(SampledClearance(traj, o, radius, samples), step_travel + 2 * kContactMargin)
+        << "trial " << trial;
   }
 }
 
@@ -159,20 +160,39 @@ TEST(ConvexObstacle, EndPointsInsideCollide) {
   EXPECT_EQ(CheckCollision(traj, sphere, 0, 0.002), CollisionLabel::kCollides);
 }
 
-// Grazing passes: a straight path at clearance +-1e-7 m and +-1e-6 m from a sphere.
+// Grazing passes: a straight path at clearances around the 1e-6 m margin and through the sphere.
+// FREE needs a clearance above the margin; anything closer is not FREE.
 TEST(ConvexObstacle, GrazingContacts) {
   const ConvexObstacle sphere = ConvexObstacle::MakeSphere(Vec3::Zero(), 1.0);
-  for (double clearance : {1e-6, 1e-7, -1e-7, -1e-6}) {
+  for (double clearance : {1e-5, 2e-6, 5e-7, 1e-7, -1e-7, -1e-6}) {
     for (double radius : {0.0, 0.25}) {
       Trajectory line;
       line.duration = 2;
       line.initial.position = Vec3(-2, 1 + radius + clearance, 0);
       line.initial.velocity = Vec3(2, 0, 0);
       const CollisionLabel label = CheckCollision(line, sphere, radius, 1e-6);
-      if (clearance < 0) EXPECT_NE(label, CollisionLabel::kFree) << clearance;
+      if (clearance <= kContactMargin) EXPECT_NE(label, CollisionLabel::kFree) << clearance;
       else EXPECT_EQ(label, CollisionLabel::kFree) << clearance;
     }
   }
+}
+
+// Found by rapidplan-bench-paper (stopping-prisms, seed 1, batch ~65000): a stopping trajectory
+// that passes 3.84e-7 m from prism 3. With a 1e-9 m margin the fast checker called it FREE while
+// the ground truth (tolerance 1e-6 m) called it COLLIDES; both were right by their own definitions.
+// The margin is now the ground truth's tolerance, so the labels compare strictly.
+TEST(ConvexObstacle, GrazeInsideTheGroundTruthToleranceIsNotFree) {
+  Trajectory t;
+  t.duration = 1.4002924636367924;
+  t.initial.position = Vec3(-2.5, 0, 0);
+  t.initial.velocity = Vec3(5.6743235614875758, -1.989423640321212, -0.03499966116218145);
+  t.initial.acceleration = Vec3(7.4232857754656028, -1.174710259226285, 0.20970978151946396);
+  t.alpha = Vec3(-417.78288494632807, 394.56160110159959, -152.04919198309332);
+  t.beta = Vec3(340.0232463702468, -288.54002130500766, 106.94540554406775);
+  t.gamma = Vec3(-106.83446557067886, 73.915132538605022, -25.337027100933902);
+  const ConvexObstacle prism = ConvexObstacle::MakeBox(Vec3(0.25, 0, 0), Vec3(0.25, 0.25, 2.5));
+  EXPECT_NEAR(SampledClearance(t, prism, 0, 1 << 20), 3.84e-7, 2e-8);
+  EXPECT_NE(CheckCollision(t, prism, 0, 0.002), CollisionLabel::kFree);
 }
 
 // A graze closer than the section time can resolve answers UNDECIDED, never FREE.
