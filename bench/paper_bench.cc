@@ -4,8 +4,9 @@
 //   random-sphere    Table 5.1: label fractions and mean collision-check time per label, over
 //                    input-feasible random trajectories against one random sphere.
 //   stopping-prisms  Section 5.4 / Figure 5.2: batches of 100 stopping candidates from one state
-//                    through five prisms; mean time to the first collision-free candidate,
-//                    per-stage mean times, fraction collision-free.
+//                    through five prisms; mean time to the first collision-free candidate (as the
+//                    planner runs: broad phase on), per-stage mean times (collision with and
+//                    without the broad phase), fraction collision-free.
 //   projectile       Section 5.6: a ball thrown at a hovering vehicle; candidates evaluated in a
 //                    15 ms budget and the fraction of throws with a verified avoidance trajectory.
 //   forest           Cost of one collision check as the forest grows (10, 100, 1000 trees), with
@@ -175,12 +176,14 @@ json StoppingPrisms(uint64_t batches, uint64_t seed, bool cross_check) {
   Random rng(seed);
   PlanProblem problem;
   const std::unique_ptr<GroundTruth> truth = MakeTruth(StoppingPrismsScene());
+  const ConvexScene prisms = StoppingPrismsScene();
+  ObstacleIndex index(prisms, 0.0);  // the planner's broad phase (kernels/planner.cc)
   Soundness soundness;
   const int kBatch = 100;
   std::vector<Trajectory> candidates(kBatch);
   std::vector<Feasibility> feasible(kBatch);
   std::vector<CollisionLabel> labels(kBatch);
-  double first_free_us = 0, generate_us = 0, feasibility_us = 0, collision_us = 0;
+  double first_free_us = 0, generate_us = 0, feasibility_us = 0, collision_us = 0, broad_phase_us = 0;
   uint64_t with_free = 0, generated = 0, collision_checked = 0, collision_free = 0;
   for (uint64_t b = 0; b < batches; ++b) {
     DrawScenarioProblem("stopping-prisms", rng, &problem);
@@ -193,8 +196,7 @@ json StoppingPrisms(uint64_t batches, uint64_t seed, bool cross_check) {
       for (int i = 0; i < kBatch; ++i) {
         const Trajectory c = DrawCandidate(problem.initial, problem.sampler, r);
         if (CheckInputFeasibility(c, problem.gravity, problem.limits) != Feasibility::kFeasible) continue;
-        if (CheckCollision(c, problem.scene, 0.0, problem.limits.min_section_time) ==
-            CollisionLabel::kFree) {
+        if (index.Check(c, problem.limits.min_section_time) == CollisionLabel::kFree) {
           first_free_us += Microseconds(Clock::now() - start);
           ++with_free;
           break;
@@ -218,6 +220,11 @@ json StoppingPrisms(uint64_t batches, uint64_t seed, bool cross_check) {
       sink += static_cast<int>(labels[i]);
     }
     Clock::time_point t3 = Clock::now();
+    for (int i = 0; i < kBatch; ++i) {
+      if (feasible[i] == Feasibility::kFeasible) sink += static_cast<int>(index.Check(candidates[i], problem.limits.min_section_time));
+    }
+    Clock::time_point t4 = Clock::now();
+    broad_phase_us += Microseconds(t4 - t3);
     g_sink = sink;
     generate_us += Microseconds(t1 - t0);
     feasibility_us += Microseconds(t2 - t1);
@@ -242,6 +249,8 @@ json StoppingPrisms(uint64_t batches, uint64_t seed, bool cross_check) {
               {"mean_generate_us", generate_us / generated},
               {"mean_feasibility_us", feasibility_us / generated},
               {"mean_collision_us", collision_checked ? collision_us / collision_checked : 0.0},
+              {"mean_collision_broad_phase_us",
+               collision_checked ? broad_phase_us / collision_checked : 0.0},
               {"collision_free_fraction",
                collision_checked ? double(collision_free) / collision_checked : 0.0},
               {"paper", {{"mean_time_to_first_free_us", 14.6}, {"mean_generate_us", 0.1},
@@ -301,46 +310,56 @@ json Projectile(uint64_t throws, uint64_t seed) {
           {"paper", {{"candidates_in_15_ms", 2371}}}};
 }
 
-// One collision check against forests of growing size (constant density), brute force against
-// the broad phase, on the forest scenario's candidates; every label cross-checked.
+// One collision check against forests of growing size (constant density, so about the same
+// number of trees near the path), brute force against the broad phase, on the forest scenario's
+// candidates, over 20 forests per size; every label cross-checked.
 json Forest(uint64_t trials, uint64_t seed, bool cross_check) {
+  const int kForests = 20;
   json sizes = json::array();
   Soundness soundness;
   for (int trees : {10, 100, 1000}) {
     Random rng(seed + trees);
-    PlanProblem problem;
-    DrawScenarioProblem("forest", rng, &problem);
-    problem.scene = ForestScene(trees, rng);
-    const double radius = problem.limits.radius;
-    std::vector<Trajectory> trajs;
-    for (uint64_t i = 0; i < trials; ++i) trajs.push_back(DrawCandidate(problem.initial, problem.sampler, rng));
-    ObstacleIndex index(problem.scene, radius);
-    std::vector<CollisionLabel> labels(trajs.size());
-    Clock::time_point t0 = Clock::now();
-    for (size_t i = 0; i < trajs.size(); ++i) {
-      labels[i] = CheckCollision(trajs[i], problem.scene, radius, problem.limits.min_section_time);
-    }
-    Clock::time_point t1 = Clock::now();
-    uint64_t visited = 0, disagree = 0;
-    for (size_t i = 0; i < trajs.size(); ++i) {
-      disagree += index.Check(trajs[i], problem.limits.min_section_time) != labels[i];
-      visited += index.last_checked();
-    }
-    Clock::time_point t2 = Clock::now();
-    uint64_t free = 0;
-    for (CollisionLabel l : labels) free += l == CollisionLabel::kFree;
-    if (cross_check) {
-      const std::unique_ptr<GroundTruth> truth = MakeTruth(problem.scene);
-      for (size_t i = 0; i < trajs.size(); ++i) soundness.Add(labels[i], *truth, trajs[i], radius);
+    double brute_us = 0, broad_us = 0;
+    uint64_t visited = 0, disagree = 0, free = 0, count = 0;
+    for (int f = 0; f < kForests; ++f) {
+      PlanProblem problem;
+      DrawScenarioProblem("forest", rng, &problem);
+      problem.scene = ForestScene(trees, rng);
+      const double radius = problem.limits.radius;
+      std::vector<Trajectory> trajs;
+      for (uint64_t i = 0; i < trials / kForests; ++i) {
+        trajs.push_back(DrawCandidate(problem.initial, problem.sampler, rng));
+      }
+      ObstacleIndex index(problem.scene, radius);
+      std::vector<CollisionLabel> labels(trajs.size());
+      const Clock::time_point t0 = Clock::now();
+      for (size_t i = 0; i < trajs.size(); ++i) {
+        labels[i] = CheckCollision(trajs[i], problem.scene, radius, problem.limits.min_section_time);
+      }
+      const Clock::time_point t1 = Clock::now();
+      for (size_t i = 0; i < trajs.size(); ++i) {
+        disagree += index.Check(trajs[i], problem.limits.min_section_time) != labels[i];
+        visited += index.last_checked();
+      }
+      const Clock::time_point t2 = Clock::now();
+      brute_us += Microseconds(t1 - t0);
+      broad_us += Microseconds(t2 - t1);
+      for (CollisionLabel l : labels) free += l == CollisionLabel::kFree;
+      count += trajs.size();
+      if (cross_check) {
+        const std::unique_ptr<GroundTruth> truth = MakeTruth(problem.scene);
+        for (size_t i = 0; i < trajs.size(); ++i) soundness.Add(labels[i], *truth, trajs[i], radius);
+      }
     }
     sizes.push_back({{"trees", trees},
-                     {"brute_force_us", Microseconds(t1 - t0) / trajs.size()},
-                     {"broad_phase_us", Microseconds(t2 - t1) / trajs.size()},
-                     {"mean_obstacles_checked", double(visited) / trajs.size()},
-                     {"free_fraction", double(free) / trajs.size()},
+                     {"brute_force_us", brute_us / count},
+                     {"broad_phase_us", broad_us / count},
+                     {"mean_obstacles_checked", double(visited) / count},
+                     {"free_fraction", double(free) / count},
                      {"labels_differing", disagree}});
   }
-  json out = {{"experiment", "forest"}, {"trials_per_size", trials}, {"sizes", sizes}};
+  json out = {{"experiment", "forest"}, {"forests_per_size", kForests},
+              {"trials_per_size", trials / kForests * kForests}, {"sizes", sizes}};
   out.update(soundness.ToJson());
   return out;
 }
