@@ -290,7 +290,7 @@ json Projectile(uint64_t throws, uint64_t seed) {
     p.sampler.duration_min = 0.5;
     p.sampler.duration_max = 2.0;
     p.budget = PlanBudget{budget_ms, 0, rng.Next()};
-    const PlanResult r = PlanConvex(p);
+    const PlanResult r = Plan(p);
     candidates += r.stats.candidates;
     per_throw.push_back(r.stats.candidates);
     if (!r.found) continue;

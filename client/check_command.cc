@@ -44,8 +44,15 @@ void SetVec3(const Vec3& v, v1::Vec3* out) {
 
 std::string BuildCheckRequest(const CheckCommandOptions& options, v1::CheckRequest* request) {
   ConvexScene scene;
-  Status s = LoadConvexSceneFile(options.scene_path, &scene);
-  if (!s.ok()) return s.message();
+  DepthPlanScene depth;
+  Status s;
+  if (!options.depth.path.empty()) {
+    const std::string problem = LoadDepthScene(options.depth, &depth);
+    if (!problem.empty()) return "--depth: " + problem;
+  } else {
+    s = LoadConvexSceneFile(options.scene_path, &scene);
+    if (!s.ok()) return s.message();
+  }
   std::vector<TrajectoryEntry> entries;
   s = LoadTrajectoriesFile(options.trajectories_path, &entries);
   if (!s.ok()) return s.message();
@@ -59,7 +66,12 @@ std::string BuildCheckRequest(const CheckCommandOptions& options, v1::CheckReque
   limits->set_body_rate_max(options.limits.body_rate_max);
   limits->set_radius(options.limits.radius);
   limits->set_min_section_time(options.limits.min_section_time);
-  ConvexSceneToProto(scene, request->mutable_convex());
+  if (depth.image) {
+    request->set_state_frame(v1::FRAME_CAMERA);
+    DepthSceneToProto(*depth.image, request->mutable_depth());
+  } else {
+    ConvexSceneToProto(scene, request->mutable_convex());
+  }
   for (const std::string& path : options.mesh_paths) {
     TriangleMesh mesh;
     s = ReadObjMeshFile(path, &mesh);
@@ -91,6 +103,7 @@ std::string BuildCheckRequest(const CheckCommandOptions& options, v1::CheckReque
       spec->set_duration(e.duration);
     } else {
       *item->mutable_explicit_() = TrajectoryToProto(e.explicit_trajectory);
+      item->mutable_explicit_()->set_frame(depth.image ? v1::FRAME_CAMERA : v1::FRAME_WORLD);
     }
   }
   request->set_skip_fast(options.skip_fast);

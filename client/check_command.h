@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "kernels/labels.h"
+#include "client/plan_command.h"
 #include "kernels/min_jerk.h"
 #include "rapidplan/v1/planner.pb.h"
 
@@ -25,6 +26,7 @@ struct CheckCommandOptions {
   std::string scene_path;
   std::string trajectories_path;
   std::vector<std::string> mesh_paths;  // OBJ files, static obstacles for the ground truth only
+  DepthImageOptions depth;              // instead of scene_path: a depth image (depth.path set)
   Vec3 gravity = Vec3(0, 0, -9.81);
   VehicleLimits limits;
   bool ground_truth = false;

@@ -75,12 +75,41 @@ int main(int argc, char** argv) {
   std::vector<double> gravity{0, 0, -9.81}, end_min, end_max;
   CLI::App* plan_cmd = app.add_subcommand(
       "plan",
-      "Sends one Plan query for a convex scene file and prints the best trajectory found\n"
+      "Sends one Plan query for a convex scene file or a depth image and prints the best\n"
+      "trajectory found "
       "(coefficients, end state), the search statistics and, with --samples, points along it.");
   plan_cmd->add_option("--target", plan.target, "server address, host:port")->required();
-  plan_cmd->add_option("--scene", plan.scene_path, "convex scene JSON file (scenes/README.md)")
-      ->required()
+  CLI::Option* scene_option =
+      plan_cmd->add_option("--scene", plan.scene_path, "convex scene JSON file (scenes/README.md)")
+          ->check(CLI::ExistingFile);
+  CLI::Option* depth_option = plan_cmd->add_option(
+      "--depth", plan.depth.path,
+      "instead of --scene: a depth image, 16-bit PNG (depth_scale m per unit) or RPDEPTH1 float "
+      "file (scenes/README.md); the state is then in the camera frame (z forward, y down, focal "
+      "point at the origin)")
       ->check(CLI::ExistingFile);
+  scene_option->excludes(depth_option);
+  plan_cmd->add_option("--intrinsics", plan.depth.intrinsics,
+                       "with --depth: width height fx fy cx cy (pixels)")
+      ->expected(6);
+  plan_cmd->add_option("--depth-scale", plan.depth.options.depth_scale,
+                       "with a PNG --depth: metres per unit")->capture_default_str();
+  plan_cmd->add_option("--min-range", plan.depth.options.min_range,
+                       "with --depth: no-return pixels are unknown from this depth (m)")
+      ->capture_default_str();
+  plan_cmd->add_option("--max-range", plan.depth.options.max_range,
+                       "with --depth: everything beyond is unknown (m)")->capture_default_str();
+  plan_cmd->add_option("--fov-free-within", plan.depth.options.fov_free_within,
+                       "with --depth: outside the field of view, free only within this distance "
+                       "of the camera (m; the paper's l)")->capture_default_str();
+  bool no_return_free = false;
+  plan_cmd->add_flag("--no-return-free", no_return_free,
+                     "with --depth: no-return pixels are free out to --max-range (default: unknown)");
+  plan_cmd->add_option("--target-depth-min", plan.depth.target_depth_min,
+                       "with --depth: candidates end at a pixel deprojected to a depth from here (m)")
+      ->capture_default_str();
+  plan_cmd->add_option("--target-depth-max", plan.depth.target_depth_max,
+                       "with --depth: ... to here (m)")->capture_default_str();
   AddVec3(plan_cmd, "--position", &position, "initial position (m)", "0 0 0");
   AddVec3(plan_cmd, "--velocity", &velocity, "initial velocity (m/s)", "0 0 0");
   AddVec3(plan_cmd, "--acceleration", &acceleration, "initial acceleration (m/s^2)", "0 0 0");
@@ -136,6 +165,13 @@ int main(int argc, char** argv) {
     plan.end = end_conditions.at(end_name);
     if (!end_min.empty()) plan.end_min = ToVec3(end_min);
     if (!end_max.empty()) plan.end_max = ToVec3(end_max);
+    if (scene_option->count() + depth_option->count() != 1) {
+      throw CLI::ValidationError("give a convex scene (--scene) or a depth image (--depth)");
+    }
+    if (depth_option->count() && plan.depth.intrinsics.empty()) {
+      throw CLI::ValidationError("--depth needs --intrinsics width height fx fy cx cy");
+    }
+    if (no_return_free) plan.depth.options.no_return = rapidplan::DepthOptions::NoReturn::kFreeToMaxRange;
     Check(rapidplan::ValidatePlanOptions(plan));
   });
 
@@ -196,9 +232,26 @@ int main(int argc, char** argv) {
       "the exact Embree reference (clearance, first contact). Exit code 1 when the ground truth\n"
       "contradicts a FREE label of the fast checker.");
   check_cmd->add_option("--target", check.target, "server address, host:port")->required();
-  check_cmd->add_option("--scene", check.scene_path, "convex scene JSON file (scenes/README.md)")
-      ->required()
-      ->check(CLI::ExistingFile);
+  CLI::Option* check_scene = check_cmd->add_option("--scene", check.scene_path,
+                                                   "convex scene JSON file (scenes/README.md)")
+                                 ->check(CLI::ExistingFile);
+  CLI::Option* check_depth = check_cmd->add_option(
+      "--depth", check.depth.path,
+      "instead of --scene: a depth image (16-bit PNG or RPDEPTH1); trajectories are then in the "
+      "camera frame")->check(CLI::ExistingFile);
+  check_scene->excludes(check_depth);
+  check_cmd->add_option("--intrinsics", check.depth.intrinsics,
+                        "with --depth: width height fx fy cx cy (pixels)")->expected(6);
+  check_cmd->add_option("--depth-scale", check.depth.options.depth_scale,
+                        "with a PNG --depth: metres per unit")->capture_default_str();
+  check_cmd->add_option("--min-range", check.depth.options.min_range,
+                        "with --depth: no-return pixels are unknown from this depth (m)")
+      ->capture_default_str();
+  check_cmd->add_option("--max-range", check.depth.options.max_range,
+                        "with --depth: everything beyond is unknown (m)")->capture_default_str();
+  check_cmd->add_option("--fov-free-within", check.depth.options.fov_free_within,
+                        "with --depth: outside the field of view, free within this distance (m)")
+      ->capture_default_str();
   check_cmd->add_option("--trajectories", check.trajectories_path,
                         "trajectory list JSON file (scenes/README.md)")
       ->required()
@@ -230,6 +283,12 @@ int main(int argc, char** argv) {
     check.gravity = ToVec3(check_gravity);
     if (check.skip_fast && !check.ground_truth) {
       throw CLI::ValidationError("--skip-fast needs --ground-truth: nothing would be checked");
+    }
+    if (check_scene->count() + check_depth->count() != 1) {
+      throw CLI::ValidationError("give a convex scene (--scene) or a depth image (--depth)");
+    }
+    if (check_depth->count() && check.depth.intrinsics.empty()) {
+      throw CLI::ValidationError("--depth needs --intrinsics width height fx fy cx cy");
     }
     if (!check.mesh_paths.empty() && !check.skip_fast) {
       throw CLI::ValidationError("--mesh needs --skip-fast: the fast checker cannot check meshes");

@@ -1,12 +1,15 @@
 #include "client/plan_command.h"
 
 #include <cstdio>
+#include <memory>
+#include <optional>
 
 #include <grpcpp/grpcpp.h>
 
 #include "client/json_output.h"
 #include "client/rpc.h"
 #include "rapidplan/v1/planner.grpc.pb.h"
+#include "scenes/depth_io.h"
 #include "scenes/scene_json.h"
 #include "server/wire.h"
 
@@ -48,6 +51,9 @@ void PrintResponse(const v1::PlanResponse& response) {
   std::printf("  colliding             %llu (undecided %llu)\n", n(s.colliding()),
               n(s.collision_undecided()));
   std::printf("  free                  %llu\n", n(s.collision_free()));
+  if (s.pyramids() > 0) {
+    std::printf("  pyramids              %u (%.3f ms inflating)\n", s.pyramids(), s.pyramid_ms());
+  }
   std::printf("  time                  %.3f ms (generate %.3f, feasibility %.3f, collision %.3f)\n",
               s.time_ms(), s.generate_ms(), s.feasibility_ms(), s.collision_ms());
   if (response.samples_size() > 0) {
@@ -86,12 +92,32 @@ std::string ValidatePlanOptions(const PlanOptions& o) {
   return "";
 }
 
-v1::PlanRequest BuildPlanRequest(const PlanOptions& o, const ConvexScene& scene) {
+std::string LoadDepthScene(const DepthImageOptions& depth, DepthPlanScene* scene) {
+  if (depth.intrinsics.size() != 6) return "--intrinsics needs 6 numbers: width height fx fy cx cy";
+  CameraIntrinsics intrinsics;
+  intrinsics.width = static_cast<int>(depth.intrinsics[0]);
+  intrinsics.height = static_cast<int>(depth.intrinsics[1]);
+  intrinsics.fx = depth.intrinsics[2];
+  intrinsics.fy = depth.intrinsics[3];
+  intrinsics.cx = depth.intrinsics[4];
+  intrinsics.cy = depth.intrinsics[5];
+  auto image = std::make_shared<DepthImage>();
+  const Status s = LoadDepthImage(depth.path, intrinsics, depth.options, image.get());
+  if (!s.ok()) return s.message();
+  scene->image = image;
+  scene->target_depth_min = depth.target_depth_min;
+  scene->target_depth_max = depth.target_depth_max;
+  return "";
+}
+
+v1::PlanRequest BuildPlanRequest(const PlanOptions& o, const ConvexScene& scene,
+                                 const DepthPlanScene* depth) {
   PlanProblem problem;
   problem.initial = o.initial;
   problem.gravity = o.gravity;
   problem.limits = o.limits;
   problem.scene = scene;
+  if (depth) problem.depth = *depth;
   Vec3 end_min, end_max;
   DefaultEndBox(scene, &end_min, &end_max);
   problem.sampler.end_position_min = o.end_min.value_or(end_min);
@@ -110,11 +136,21 @@ v1::PlanRequest BuildPlanRequest(const PlanOptions& o, const ConvexScene& scene)
 
 int RunPlanCommand(const PlanOptions& options) {
   ConvexScene scene;
-  const Status loaded = LoadConvexSceneFile(options.scene_path, &scene);
-  if (!loaded.ok()) {
-    std::fprintf(stderr, "error: --scene %s: %s\n", options.scene_path.c_str(),
-                 loaded.message().c_str());
-    return 2;
+  std::optional<DepthPlanScene> depth;
+  if (!options.depth.path.empty()) {
+    depth.emplace();
+    const std::string problem = LoadDepthScene(options.depth, &*depth);
+    if (!problem.empty()) {
+      std::fprintf(stderr, "error: --depth: %s\n", problem.c_str());
+      return 2;
+    }
+  } else {
+    const Status loaded = LoadConvexSceneFile(options.scene_path, &scene);
+    if (!loaded.ok()) {
+      std::fprintf(stderr, "error: --scene %s: %s\n", options.scene_path.c_str(),
+                   loaded.message().c_str());
+      return 2;
+    }
   }
   // Checked here rather than with the other options: one side may come from the scene's bounds.
   Vec3 end_min, end_max;
@@ -127,7 +163,7 @@ int RunPlanCommand(const PlanOptions& options) {
       return 2;
     }
   }
-  const v1::PlanRequest request = BuildPlanRequest(options, scene);
+  const v1::PlanRequest request = BuildPlanRequest(options, scene, depth ? &*depth : nullptr);
 
   auto stub = v1::Planner::NewStub(MakeChannel(options.target, /*own_connection=*/false));
   grpc::ClientContext context;

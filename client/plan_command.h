@@ -15,15 +15,30 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "kernels/planner.h"
 #include "rapidplan/v1/planner.pb.h"
 
 namespace rapidplan {
 
+// A depth image given on the command line (instead of a convex scene): a 16-bit PNG (millimetres,
+// --depth-scale) or an RPDEPTH1 float file (scenes/depth_io.h), its intrinsics and ranges. The
+// state is then in the camera frame C (focal point at the origin).
+struct DepthImageOptions {
+  std::string path;
+  std::vector<double> intrinsics;  // width height fx fy cx cy
+  DepthOptions options;
+  double target_depth_min = 1.5, target_depth_max = 3.0;
+};
+
+// Loads it; a usage message on failure.
+std::string LoadDepthScene(const DepthImageOptions& depth, DepthPlanScene* scene);
+
 struct PlanOptions {
   std::string target;
-  std::string scene_path;
+  std::string scene_path;        // a convex scene, or
+  DepthImageOptions depth;       // a depth image (depth.path set)
   VehicleState initial;
   Vec3 gravity = Vec3(0, 0, -9.81);
   VehicleLimits limits;  // thrust 5..30 m/s^2, body rate 20 rad/s, radius 0, t_min 2 ms
@@ -46,8 +61,9 @@ void DefaultEndBox(const ConvexScene& scene, Vec3* end_min, Vec3* end_max);
 // Checks that do not need the scene; returns a usage message, or "" when the options are fine.
 std::string ValidatePlanOptions(const PlanOptions& options);
 
-// The Plan request for `options` on `scene`.
-v1::PlanRequest BuildPlanRequest(const PlanOptions& options, const ConvexScene& scene);
+// The Plan request for `options` on `scene` (or on `depth` when given).
+v1::PlanRequest BuildPlanRequest(const PlanOptions& options, const ConvexScene& scene,
+                                 const DepthPlanScene* depth = nullptr);
 
 // Loads the scene, sends the query, prints the answer on stdout. Returns 0 on success, 1 on an
 // RPC error (printed as `error: CODE: message` on stderr), 2 on a usage error (bad options or an

@@ -15,3 +15,7 @@ target_link_libraries(rapidplan_kernels PUBLIC Eigen3::Eigen)
 find_package(embree 3 REQUIRED)
 target_sources(rapidplan_kernels PRIVATE ground_truth.cc)
 target_link_libraries(rapidplan_kernels PUBLIC embree)
+target_sources(rapidplan_kernels PRIVATE depth_ground_truth.cc)
+# Depth images and pyramids (chapter 6, Algorithm 2).
+target_sources(rapidplan_kernels PRIVATE depth_image.cc pyramid.cc)
+target_sources(rapidplan_kernels PRIVATE conservative_advancement.cc embree_device.cc embree_closest_point.cc)

@@ -1,11 +1,14 @@
 #include "kernels/check_trajectories.h"
 
+#include <algorithm>
 #include <chrono>
 #include <optional>
 #include <string>
 
+#include "kernels/depth_ground_truth.h"
 #include "kernels/feasibility.h"
 #include "kernels/obstacle_index.h"
+#include "kernels/pyramid.h"
 
 namespace rapidplan {
 namespace {
@@ -20,13 +23,34 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
                          const std::function<bool()>& should_stop) {
   const CheckOptions& options = problem.options;
   const VehicleLimits& limits = problem.limits;
+  double radius = limits.radius;
+  if (problem.depth) {
+    for (const Trajectory& t : problem.trajectories) {
+      radius = std::max(radius, limits.radius + t.initial.position.norm());
+    }
+  }
   std::unique_ptr<GroundTruth> truth;
+  std::unique_ptr<DepthGroundTruth> depth_truth;
   if (options.ground_truth) {
-    Status s = GroundTruth::Create(problem.scene, problem.meshes, &truth);
+    const Status s = problem.depth ? DepthGroundTruth::Create(*problem.depth->image, &depth_truth)
+                                   : GroundTruth::Create(problem.scene, problem.meshes, &truth);
     if (!s.ok()) return s;
   }
   std::optional<ObstacleIndex> index;
-  if (options.fast) index.emplace(problem.scene, limits.radius);
+  std::optional<PyramidChecker> pyramids;
+  if (options.fast && problem.depth) {
+    PyramidChecker::Options pyramid_options;
+    pyramid_options.vehicle_radius = radius;
+    pyramid_options.max_pyramids = problem.depth->max_pyramids;
+    pyramid_options.min_section_time = limits.min_section_time;
+    if (problem.depth->max_pyramid_time_ms > 0) {
+      pyramid_options.inflation_budget = std::chrono::duration_cast<Clock::duration>(
+          std::chrono::duration<double, std::milli>(problem.depth->max_pyramid_time_ms));
+    }
+    pyramids.emplace(*problem.depth->image, pyramid_options);
+  } else if (options.fast) {
+    index.emplace(problem.scene, limits.radius);
+  }
 
   results->assign(problem.trajectories.size(), TrajectoryCheck{});
   for (size_t i = 0; i < problem.trajectories.size(); ++i) {
@@ -38,15 +62,18 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
       r.bounds_checked = true;
       r.in_bounds = StaysInBox(traj, problem.scene.bounds, limits.radius);
     }
+    Trajectory s_C = traj;  // depth scenes: the focal point's path
+    s_C.initial.position.setZero();
     if (options.fast) {
       const Clock::time_point start = Clock::now();
-      r.fast = index->Check(traj, limits.min_section_time);
+      r.fast = pyramids ? pyramids->Check(s_C) : index->Check(traj, limits.min_section_time);
       r.fast_us = Microseconds(Clock::now() - start);
       r.fast_checked = true;
     }
-    if (truth) {
+    if (truth || depth_truth) {
       const Clock::time_point start = Clock::now();
-      r.ground_truth = truth->Check(traj, limits.radius, options.tolerance);
+      r.ground_truth = truth ? truth->Check(traj, limits.radius, options.tolerance)
+                             : depth_truth->Check(s_C, radius, options.tolerance);
       r.ground_truth_us = Microseconds(Clock::now() - start);
       r.ground_truth_checked = true;
     }

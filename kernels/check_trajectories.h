@@ -15,6 +15,7 @@
 #include "kernels/ground_truth.h"
 #include "kernels/labels.h"
 #include "kernels/min_jerk.h"
+#include "kernels/planner.h"
 #include "kernels/status.h"
 
 namespace rapidplan {
@@ -30,6 +31,11 @@ struct CheckProblem {
   VehicleLimits limits;
   ConvexScene scene;
   std::vector<TriangleMesh> meshes;  // ground truth only
+  // Depth scenes: when set, `scene` and `meshes` are not used, and the trajectories are in the
+  // image's camera frame C. Each is checked as the focal point's path s_C(t) (its start moved to
+  // the focal point) with the radius enlarged by the largest |start| of the request (section 6.2;
+  // one radius, so the pyramids are shared by all items).
+  std::optional<DepthPlanScene> depth;
   std::vector<Trajectory> trajectories;
   CheckOptions options;
 };

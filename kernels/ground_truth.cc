@@ -2,32 +2,21 @@
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
-#include <queue>
+#include <limits>
 #include <string>
 #include <utility>
 
 #include <Eigen/Geometry>
 #include <embree3/rtcore.h>
 
+#include "kernels/conservative_advancement.h"
+#include "kernels/embree_closest_point.h"
+#include "kernels/embree_device.h"
+
 namespace rapidplan {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-// Sections of [0, T] with their own speed bound (see the header): enough that the bound follows
-// the speed profile of a minimum-jerk trajectory closely, few enough to cost nothing per Check.
-constexpr int kSpeedSections = 32;
-
-// Coordinates beyond this (m) are rejected: Embree holds vertices as floats, and the slack below
-// is relative to the scene's size.
-constexpr double kMaxCoordinate = 1e9;
-
-// Embree selects candidate triangles with float arithmetic on float copies of the vertices and of
-// the query point: each is within a relative 2^-24 of its double value. Keeping the query radius
-// this much (relative to the scene's and the point's magnitude) above the best double distance
-// found so far ensures the float traversal never culls the truly closest triangle.
-constexpr double kRelativeSlack = 1e-6;
 
 // Ray crossings closer than this along a ray (relative to the distance) are one crossing: Embree may
 // report a ray through a shared edge as a hit on both triangles, or one primitive twice.
@@ -39,29 +28,7 @@ std::string Describe(const Vec3& v) {
 }
 
 bool InRange(const Vec3& v) {
-  return v.allFinite() && v.cwiseAbs().maxCoeff() <= kMaxCoordinate;
-}
-
-double SquaredDistanceToSegment(const Vec3& p, const Vec3& a, const Vec3& b) {
-  const Vec3 ab = b - a;
-  const double length_squared = ab.squaredNorm();
-  const double s = length_squared > 0 ? std::clamp((p - a).dot(ab) / length_squared, 0.0, 1.0) : 0.0;
-  return (p - (a + s * ab)).squaredNorm();
-}
-
-// Exact squared distance from p to the closed triangle abc. The closest point of a planar convex
-// set is p's orthogonal projection when that lies in the set, else a point of its boundary; a
-// degenerate (zero-area) triangle is its boundary.
-double SquaredDistanceToTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
-  const Vec3 n = (b - a).cross(c - a);
-  const double n_squared = n.squaredNorm();
-  if (n_squared > 0 && (b - a).cross(p - a).dot(n) >= 0 && (c - b).cross(p - b).dot(n) >= 0 &&
-      (a - c).cross(p - c).dot(n) >= 0) {
-    const double height = n.dot(p - a);
-    return height * height / n_squared;
-  }
-  return std::min({SquaredDistanceToSegment(p, a, b), SquaredDistanceToSegment(p, b, c),
-                   SquaredDistanceToSegment(p, c, a)});
+  return v.allFinite() && v.cwiseAbs().maxCoeff() <= kMaxGeometryCoordinate;
 }
 
 // Whether p (in the obstacle's frame at t = 0) is inside a polyhedral obstacle: the inside test
@@ -175,62 +142,6 @@ bool IsClosed(const TriangleMesh& mesh) {
   return true;
 }
 
-const char* EmbreeErrorName(RTCError code) {
-  switch (code) {
-    case RTC_ERROR_NONE: return "RTC_ERROR_NONE";
-    case RTC_ERROR_UNKNOWN: return "RTC_ERROR_UNKNOWN";
-    case RTC_ERROR_INVALID_ARGUMENT: return "RTC_ERROR_INVALID_ARGUMENT";
-    case RTC_ERROR_INVALID_OPERATION: return "RTC_ERROR_INVALID_OPERATION";
-    case RTC_ERROR_OUT_OF_MEMORY: return "RTC_ERROR_OUT_OF_MEMORY";
-    case RTC_ERROR_UNSUPPORTED_CPU: return "RTC_ERROR_UNSUPPORTED_CPU";
-    case RTC_ERROR_CANCELLED: return "RTC_ERROR_CANCELLED";
-  }
-  return "unknown RTCError";
-}
-
-// The messages Embree's error callback delivers while the ground truth is built.
-struct EmbreeErrorLog {
-  std::string first_message;
-};
-
-void RecordEmbreeError(void* user, RTCError code, const char* message) {
-  auto* log = static_cast<EmbreeErrorLog*>(user);
-  if (log->first_message.empty()) {
-    log->first_message = std::string(EmbreeErrorName(code)) + ": " + (message ? message : "");
-  }
-}
-
-// The one place Embree's error state becomes a Status.
-Status EmbreeStatus(RTCDevice device, const EmbreeErrorLog& log, const std::string& step) {
-  const RTCError code = rtcGetDeviceError(device);
-  if (code == RTC_ERROR_NONE && log.first_message.empty()) return Status::Ok();
-  return Status::Internal("embree: " + step + " failed: " +
-                          (log.first_message.empty() ? EmbreeErrorName(code) : log.first_message));
-}
-
-struct ClosestTriangleSearch {
-  const std::vector<MeshGeometry>* geometries;
-  Vec3 p;
-  double slack;
-  double best_squared = kInf;
-};
-
-// Point-query callback: exact distance to the candidate triangle; shrinks the query radius to the
-// best distance found (plus the float slack) so traversal culls everything farther.
-bool ShrinkToClosestTriangle(RTCPointQueryFunctionArguments* args) {
-  auto* search = static_cast<ClosestTriangleSearch*>(args->userPtr);
-  const MeshGeometry& g = (*search->geometries)[args->geomID];
-  const Eigen::Vector3i& tri = g.triangles[args->primID];
-  const double d_squared =
-      SquaredDistanceToTriangle(search->p, g.vertices[tri[0]], g.vertices[tri[1]], g.vertices[tri[2]]);
-  if (!(d_squared < search->best_squared)) return false;
-  search->best_squared = d_squared;
-  const float radius = static_cast<float>(std::sqrt(d_squared) + search->slack);
-  if (!(radius < args->query->radius)) return false;
-  args->query->radius = radius;
-  return true;
-}
-
 struct RayCrossing {
   unsigned geometry;
   float t;
@@ -261,15 +172,9 @@ void RecordAndRejectHit(const RTCFilterFunctionNArguments* args) {
 // An Embree scene of triangle geometries (static, or one moving obstacle at t = 0).
 class MeshScene {
  public:
-  MeshScene() = default;
-  MeshScene(const MeshScene&) = delete;
-  MeshScene& operator=(const MeshScene&) = delete;
-  ~MeshScene() {
-    if (scene_ != nullptr) rtcReleaseScene(scene_);
-  }
-
-  Status Build(RTCDevice device, const EmbreeErrorLog& log, std::vector<MeshGeometry> geometries,
+  Status Build(const EmbreeErrorScope& errors, std::vector<MeshGeometry> geometries,
                const std::string& name) {
+    RTCDevice device = errors.device();
     geometries_ = std::move(geometries);
     for (MeshGeometry& g : geometries_) {
       for (const Vec3& v : g.vertices) {
@@ -279,15 +184,16 @@ class MeshScene {
       }
       any_solid_by_parity_ |= g.solid_by_parity;
     }
-    scene_ = rtcNewScene(device);
-    if (Status s = EmbreeStatus(device, log, "rtcNewScene (" + name + ")"); !s.ok()) return s;
+    scene_.reset(rtcNewScene(device));
+    if (Status s = errors.Check("rtcNewScene (" + name + ")"); !s.ok()) return s;
     if (any_solid_by_parity_) {
-      rtcSetSceneFlags(scene_, RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
+      rtcSetSceneFlags(scene_.get(),
+                       RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
     }
     for (size_t id = 0; id < geometries_.size(); ++id) {
       const MeshGeometry& g = geometries_[id];
       RTCGeometry geometry = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
-      if (Status s = EmbreeStatus(device, log, "rtcNewGeometry (" + name + ")"); !s.ok()) return s;
+      if (Status s = errors.Check("rtcNewGeometry (" + name + ")"); !s.ok()) return s;
       auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
           geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float),
           g.vertices.size()));
@@ -302,28 +208,24 @@ class MeshScene {
           for (int k = 0; k < 3; ++k) indices[3 * i + k] = static_cast<unsigned>(g.triangles[i][k]);
         }
         rtcCommitGeometry(geometry);
-        rtcAttachGeometryByID(scene_, geometry, static_cast<unsigned>(id));
+        rtcAttachGeometryByID(scene_.get(), geometry, static_cast<unsigned>(id));
       }
       rtcReleaseGeometry(geometry);
-      if (Status s = EmbreeStatus(device, log, "geometry set-up (" + name + ")"); !s.ok()) return s;
+      if (Status s = errors.Check("geometry set-up (" + name + ")"); !s.ok()) return s;
     }
-    rtcCommitScene(scene_);
-    return EmbreeStatus(device, log, "rtcCommitScene (" + name + ")");
+    rtcCommitScene(scene_.get());
+    return errors.Check("rtcCommitScene (" + name + ")");
   }
 
   // Unsigned distance from p to the nearest triangle.
   double SurfaceDistance(const Vec3& p) const {
-    ClosestTriangleSearch search{&geometries_, p, kRelativeSlack * (scale_ + p.norm()) + 1e-12};
-    RTCPointQuery query;
-    query.x = static_cast<float>(p.x());
-    query.y = static_cast<float>(p.y());
-    query.z = static_cast<float>(p.z());
-    query.time = 0.0f;
-    query.radius = std::numeric_limits<float>::infinity();
-    RTCPointQueryContext context;
-    rtcInitPointQueryContext(&context);
-    rtcPointQuery(scene_, &query, &context, ShrinkToClosestTriangle, &search);
-    return std::sqrt(search.best_squared);
+    auto triangle_squared_distance = [&](unsigned geometry, unsigned primitive) {
+      const MeshGeometry& g = geometries_[geometry];
+      const Eigen::Vector3i& tri = g.triangles[primitive];
+      return SquaredDistanceToTriangle(p, g.vertices[tri[0]], g.vertices[tri[1]],
+                                       g.vertices[tri[2]]);
+    };
+    return ClosestPrimitiveDistance(scene_.get(), p, scale_, kInf, triangle_squared_distance);
   }
 
   // Whether p is inside a closed caller mesh: per mesh, the parity of the crossings of three rays
@@ -365,7 +267,7 @@ class MeshScene {
       ray_hit.ray.flags = 0;
       ray_hit.hit.geomID = RTC_INVALID_GEOMETRY_ID;
       ray_hit.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-      rtcIntersect1(scene_, &collector.context, &ray_hit);
+      rtcIntersect1(scene_.get(), &collector.context, &ray_hit);
 
       std::sort(crossings.begin(), crossings.end(), [](const RayCrossing& a, const RayCrossing& b) {
         return a.geometry != b.geometry ? a.geometry < b.geometry : a.t < b.t;
@@ -387,31 +289,11 @@ class MeshScene {
   }
 
  private:
-  RTCScene scene_ = nullptr;
+  EmbreeScene scene_;
   std::vector<MeshGeometry> geometries_;  // index = Embree geometry ID
   double scale_ = 0.0;                    // largest vertex norm
   bool any_solid_by_parity_ = false;
 };
-
-// Coefficients of a degree-4 vector polynomial, c[k] multiplying t^k.
-struct Quartic {
-  Vec3 c[5];
-};
-
-// Bound on |w(t)| for t in [lo, hi]: per axis the Taylor expansion about the midpoint, each term
-// bounded by its absolute value (see the header), widened by a relative 1e-9 against rounding.
-double SpeedBound(const Quartic& w, double lo, double hi) {
-  const double mid = 0.5 * (lo + hi);
-  const double half = 0.5 * (hi - lo) * (1 + 1e-9);
-  Vec3 b[5];
-  for (int k = 0; k < 5; ++k) b[k] = w.c[k];
-  for (int i = 0; i < 4; ++i) {
-    for (int j = 3; j >= i; --j) b[j] += mid * b[j + 1];
-  }
-  Vec3 bound = b[4].cwiseAbs();
-  for (int k = 3; k >= 0; --k) bound = bound * half + b[k].cwiseAbs();
-  return bound.norm() * (1 + 1e-9);
-}
 
 }  // namespace
 
@@ -425,13 +307,7 @@ struct GroundTruth::Impl {
     int scene = -1;     // kMovingMesh: index into moving_scenes
   };
 
-  // Declared first so it is destroyed last, after every scene built on it.
-  struct DeviceHandle {
-    RTCDevice device = nullptr;
-    ~DeviceHandle() {
-      if (device != nullptr) rtcReleaseDevice(device);
-    }
-  } embree;
+  EmbreeDevice embree;  // declared first so it is destroyed last, after every scene built on it
   std::vector<ConvexObstacle> obstacles;
   std::vector<int> static_polyhedra;        // indices into obstacles: static boxes and polytopes
   std::unique_ptr<MeshScene> static_scene;  // null without static triangle geometry
@@ -456,13 +332,8 @@ struct GroundTruth::Impl {
   }
 
   // Relative velocity x'(t) - displacement'(t) of the trajectory seen from the group's obstacle.
-  Quartic RelativeVelocity(const Trajectory& traj, const Group& group) const {
-    Quartic w;
-    w.c[0] = traj.initial.velocity;
-    w.c[1] = traj.initial.acceleration;
-    w.c[2] = traj.gamma / 2;
-    w.c[3] = traj.beta / 6;
-    w.c[4] = traj.alpha / 24;
+  VelocityQuartic RelativeVelocity(const Trajectory& traj, const Group& group) const {
+    VelocityQuartic w = VelocityQuartic::Of(traj);
     if (group.obstacle >= 0 && obstacles[group.obstacle].moving) {
       for (int k = 0; k < 5; ++k) w.c[k] -= (k + 1) * obstacles[group.obstacle].motion[k];
     }
@@ -476,7 +347,7 @@ bool IsRotation(const Eigen::Matrix3d& R) {
   return R.allFinite() && (R.transpose() * R).isApprox(Eigen::Matrix3d::Identity(), 1e-9);
 }
 
-bool NonNegativeLength(double x) { return x >= 0 && x <= kMaxCoordinate; }
+bool NonNegativeLength(double x) { return x >= 0 && x <= kMaxGeometryCoordinate; }
 
 // The shape's own parameters, checked the way the geometry here needs them.
 Status ValidateObstacle(const ConvexObstacle& o, const std::string& field) {
@@ -593,18 +464,13 @@ Status GroundTruth::Create(const ConvexScene& scene, const std::vector<TriangleM
     static_geometries.push_back(std::move(g));
   }
 
-  EmbreeErrorLog log;
-  impl->embree.device = rtcNewDevice(nullptr);
-  if (impl->embree.device == nullptr) {
-    return Status::Internal(std::string("embree: rtcNewDevice failed: ") +
-                            EmbreeErrorName(rtcGetDeviceError(nullptr)));
-  }
-  RTCDevice device = impl->embree.device;
-  rtcSetDeviceErrorFunction(device, RecordEmbreeError, &log);
+  if (Status s = CreateEmbreeDevice(&impl->embree); !s.ok()) return s;
+  // Reports the first Embree error while the scenes are built (see embree_device.h).
+  const EmbreeErrorScope errors(impl->embree.get());
   Status status;
   if (!static_geometries.empty()) {
     impl->static_scene = std::make_unique<MeshScene>();
-    status = impl->static_scene->Build(device, log, std::move(static_geometries), "static scene");
+    status = impl->static_scene->Build(errors, std::move(static_geometries), "static scene");
     if (status.ok()) impl->groups.push_back({Impl::GroupKind::kStaticMeshes, -1, -1});
   }
   for (const Impl::Group& group : impl->groups) {
@@ -613,11 +479,8 @@ Status GroundTruth::Create(const ConvexScene& scene, const std::vector<TriangleM
     std::vector<MeshGeometry> geometry;
     geometry.push_back(PolyhedronGeometry(impl->obstacles[group.obstacle]));
     status = impl->moving_scenes[group.scene]->Build(
-        device, log, std::move(geometry), "obstacles[" + std::to_string(group.obstacle) + "]");
+        errors, std::move(geometry), "obstacles[" + std::to_string(group.obstacle) + "]");
   }
-  // The log lives on this stack frame only: later errors (none are expected from queries on
-  // committed scenes) stay in the device's error code.
-  rtcSetDeviceErrorFunction(device, nullptr, nullptr);
   if (!status.ok()) return status;
   out->reset(new GroundTruth(std::move(impl)));
   return Status::Ok();
@@ -638,140 +501,18 @@ bool GroundTruth::MeshIsClosed(int mesh_index) const {
 
 GroundTruthResult GroundTruth::Check(const Trajectory& traj, double vehicle_radius,
                                      double tolerance, int64_t max_queries) const {
-  GroundTruthResult result;
-  const bool valid = traj.initial.position.allFinite() && traj.initial.velocity.allFinite() &&
-                     traj.initial.acceleration.allFinite() && traj.alpha.allFinite() &&
-                     traj.beta.allFinite() && traj.gamma.allFinite() &&
-                     std::isfinite(traj.duration) && traj.duration >= 0 &&
-                     std::isfinite(vehicle_radius) && vehicle_radius >= 0 &&
-                     std::isfinite(tolerance) && tolerance > 0 && max_queries > 0;
-  if (!valid) {
-    result.invalid_input = true;
-    return result;
+  std::vector<VelocityQuartic> velocities;
+  velocities.reserve(impl_->groups.size());
+  for (const Impl::Group& group : impl_->groups) {
+    velocities.push_back(impl_->RelativeVelocity(traj, group));
   }
-  const double duration = traj.duration;
-  const double section = duration / kSpeedSections;
-  const size_t group_count = impl_->groups.size();
-
-  // speed_bound[g * kSpeedSections + k]: V_k of group g (see the header).
-  std::vector<double> speed_bound(group_count * kSpeedSections);
-  for (size_t g = 0; g < group_count; ++g) {
-    const Quartic w = impl_->RelativeVelocity(traj, impl_->groups[g]);
-    for (int k = 0; k < kSpeedSections; ++k) {
-      const double hi = k + 1 == kSpeedSections ? duration : (k + 1) * section;
-      speed_bound[g * kSpeedSections + k] = SpeedBound(w, k * section, hi);
-    }
-  }
-  auto section_of = [&](double t) {
-    return section > 0 ? std::min(kSpeedSections - 1, static_cast<int>(t / section)) : 0;
-  };
-  auto section_end = [&](int k) { return k + 1 == kSpeedSections ? duration : (k + 1) * section; };
-  // The first time after t at which group g's clearance, c at t, could have fallen to 0.
-  auto safe_until = [&](size_t g, double t, double c) {
-    const double* bound = &speed_bound[g * kSpeedSections];
-    for (int k = section_of(t); k < kSpeedSections; ++k) {
-      const double end = section_end(k);
-      const double budget = bound[k] * std::max(0.0, end - t);
-      if (budget >= c) return t + c / bound[k];
-      c -= budget;
-      t = end;
-    }
-    return kInf;
-  };
-  // Upper bound on how far group g's clearance can change over [a, b].
-  auto travel_bound = [&](size_t g, double a, double b) {
-    const double* bound = &speed_bound[g * kSpeedSections];
-    double travel = 0;
-    for (int k = section_of(a); k < kSpeedSections && a < b; ++k) {
-      const double end = std::min(b, section_end(k));
-      travel += bound[k] * std::max(0.0, end - a);
-      a = end;
-    }
-    return travel;
-  };
-  auto clearance_at = [&](size_t g, double t) {
-    ++result.queries;
-    return impl_->GroupSignedDistance(impl_->groups[g], traj.Position(t), t) - vehicle_radius;
-  };
-
-  // Intervals (a, b) between consecutive queries of one group, with the certified lower bound on
-  // the clearance between them: c >= max(c_a - travel(a, t), c_b - travel(t, b)), whose minimum
-  // over t is (c_a + c_b - travel(a, b)) / 2. Only intervals that could hold a value below the
-  // minimum found so far are kept, for the refinement below.
-  struct Interval {
-    double lower_bound;
-    size_t group;
-    double a, c_a, b, c_b;
-    bool operator>(const Interval& other) const { return lower_bound > other.lower_bound; }
-  };
-  auto make_interval = [&](size_t g, double a, double c_a, double b, double c_b) {
-    return Interval{0.5 * (c_a + c_b - travel_bound(g, a, b)), g, a, c_a, b, c_b};
-  };
-  std::priority_queue<Interval, std::vector<Interval>, std::greater<Interval>> open;
-  std::vector<double> last_t(group_count, 0.0), last_c(group_count, kInf);
-
-  // Events (time, group), earliest first: every group is proven out of contact up to its event.
-  using Event = std::pair<double, size_t>;
-  std::priority_queue<Event, std::vector<Event>, std::greater<Event>> events;
-  for (size_t g = 0; g < group_count; ++g) events.push({0.0, g});
-  while (!events.empty()) {
-    const auto [t, g] = events.top();
-    events.pop();
-    if (result.queries >= max_queries) {
-      result.query_limit_reached = true;
-      result.first_contact_time = t;
-      return result;
-    }
-    const double c = clearance_at(g, t);
-    result.clearance = std::min(result.clearance, c);
-    if (!(c > tolerance)) {
-      result.clearance = c;
-      result.first_contact_time = t;
-      return result;
-    }
-    if (last_c[g] < kInf) {
-      const Interval interval = make_interval(g, last_t[g], last_c[g], t, c);
-      if (interval.lower_bound < result.clearance) open.push(interval);
-    }
-    last_t[g] = t;
-    last_c[g] = c;
-    if (t < duration) events.push({std::min(duration, safe_until(g, t, c)), g});
-  }
-  result.label = CollisionLabel::kFree;
-  result.clearance_lower_bound = kInf;
-
-  // The label is settled; now certify the reported minimum. Advancement steps are as long as the
-  // clearance allows, so a dip between two queries can hide a smaller minimum (down to half the
-  // smaller of the two values). Branch and bound on the Lipschitz bound: split the interval with
-  // the lowest lower bound where its two cones meet (Piyavskii's point) until every lower bound is
-  // within kClearanceAccuracy of the minimum found (or the tolerance, if larger), or the budget is
-  // spent; the bracket [clearance_lower_bound, clearance] is valid either way. The budget (as many
-  // queries as the advancement took, plus 64) keeps the refinement from multiplying the cost where
-  // the path runs parallel to a face at a small clearance: there every interval needs ~8 splits.
-  constexpr double kClearanceAccuracy = 0.01;
-  const int64_t refinement_end = std::min(max_queries, 2 * result.queries + 64);
-  while (!open.empty()) {
-    const Interval top = open.top();
-    const double slack = std::max(kClearanceAccuracy * result.clearance, tolerance);
-    if (top.lower_bound >= result.clearance - slack || result.queries >= refinement_end) break;
-    open.pop();
-    const double length = top.b - top.a;
-    const double travel = travel_bound(top.group, top.a, top.b);
-    double fraction = travel > 0 ? 0.5 + (top.c_a - top.c_b) / (2 * travel) : 0.5;
-    fraction = std::clamp(fraction, 0.1, 0.9);
-    const double t = top.a + fraction * length;
-    if (!(t > top.a && t < top.b)) {
-      result.clearance_lower_bound = std::min(result.clearance_lower_bound, top.lower_bound);
-      continue;
-    }
-    const double c = clearance_at(top.group, t);
-    result.clearance = std::min(result.clearance, c);
-    open.push(make_interval(top.group, top.a, top.c_a, t, c));
-    open.push(make_interval(top.group, t, c, top.b, top.c_b));
-  }
-  result.clearance_lower_bound = std::min({result.clearance_lower_bound, result.clearance,
-                                           open.empty() ? kInf : open.top().lower_bound});
-  return result;
+  const Impl& impl = *impl_;
+  return CheckByConservativeAdvancement(
+      traj, velocities,
+      [&impl](size_t g, const Vec3& p_W, double t) {
+        return impl.GroupSignedDistance(impl.groups[g], p_W, t);
+      },
+      vehicle_radius, tolerance, max_queries);
 }
 
 }  // namespace rapidplan

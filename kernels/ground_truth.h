@@ -27,9 +27,9 @@
 // a set is 1-Lipschitz, so for any obstacle group (the static triangle geometry, one sphere or
 // cylinder, one moving polyhedron) with relative speed s(t) = |x'(t) - displacement'(t)|:
 //     c(t') >= c(t) - integral_t^t' s(tau) dtau.
-// [0, T] is cut into 32 equal sections (kSpeedSections in ground_truth.cc); on section k,
-// s <= V_k, where per axis i the relative velocity (a quartic) Taylor-expanded about the section's
-// midpoint m gives
+// [0, T] is cut into 32 equal sections (kSpeedSections in kernels/conservative_advancement.h, which
+// implements this schedule for both ground truths); on section k, s <= V_k, where per axis i the
+// relative velocity (a quartic) Taylor-expanded about the section's midpoint m gives
 //     |w_i(m + u)| <= sum_j |b_ij| h^j  for |u| <= h (h = half the section),
 // and V_k is the norm of those per-axis bounds. After a query at t with c(t) > tolerance, the group
 // is certainly not in contact (c > 0) until the first t' where the integral of the piecewise-constant
@@ -74,6 +74,7 @@
 #include <Eigen/Core>
 
 #include "kernels/convex_obstacle.h"
+#include "kernels/ground_truth_result.h"
 #include "kernels/labels.h"
 #include "kernels/min_jerk.h"
 #include "kernels/status.h"
@@ -85,21 +86,6 @@ namespace rapidplan {
 struct TriangleMesh {
   std::vector<Vec3> vertices_W;
   std::vector<Eigen::Vector3i> triangles;
-};
-
-// Default query budget of one Check; when the advancement spends it the answer is a conservative
-// COLLIDES (the clearance refinement after a FREE answer stops at it instead).
-inline constexpr int64_t kGroundTruthMaxQueries = 1'000'000;
-
-struct GroundTruthResult {
-  CollisionLabel label = CollisionLabel::kCollides;  // kFree or kCollides, never kUndecided
-  double clearance = std::numeric_limits<double>::infinity();  // m; +inf with no obstacles
-  // FREE: the true minimum clearance is >= this (and <= clearance); otherwise -inf.
-  double clearance_lower_bound = -std::numeric_limits<double>::infinity();
-  double first_contact_time = std::numeric_limits<double>::quiet_NaN();  // s; NaN when FREE
-  int64_t queries = 0;               // distance evaluations (Embree point queries, analytic shapes)
-  bool query_limit_reached = false;  // COLLIDES only because the budget ran out at first_contact_time
-  bool invalid_input = false;        // COLLIDES only because an input was not finite / out of range
 };
 
 // Built once per scene; Check may then be called concurrently from several threads.

@@ -7,6 +7,7 @@
 
 #include "kernels/feasibility.h"
 #include "kernels/obstacle_index.h"
+#include "kernels/pyramid.h"
 
 namespace rapidplan {
 namespace {
@@ -72,7 +73,7 @@ Trajectory DrawCandidate(const VehicleState& initial, const CandidateSampler& sa
   return MinJerkTrajectory(initial, end, duration);
 }
 
-PlanResult PlanConvex(const PlanProblem& problem, const std::function<bool()>& should_stop) {
+PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_stop) {
   const Clock::time_point start = Clock::now();
   const bool timed = problem.budget.time_ms > 0;
   const Clock::time_point deadline =
@@ -87,10 +88,45 @@ PlanResult PlanConvex(const PlanProblem& problem, const std::function<bool()>& s
   double best_cost = std::numeric_limits<double>::infinity();
   Clock::duration generate{0}, feasibility{0}, collision{0};
 
+  // The collision check of a candidate: Algorithm 1 (through the broad phase for bigger scenes) or
+  // Algorithm 2 on the focal point's trajectory.
   std::optional<ObstacleIndex> index;
-  if (problem.scene.obstacles.size() > kBroadPhaseThreshold) {
+  std::optional<PyramidChecker> pyramids;
+  if (problem.depth) {
+    PyramidChecker::Options options;
+    options.vehicle_radius = limits.radius + problem.initial.position.norm();
+    options.max_pyramids = problem.depth->max_pyramids;
+    options.min_section_time = limits.min_section_time;
+    if (problem.depth->max_pyramid_time_ms > 0) {
+      options.inflation_budget = std::chrono::duration_cast<Clock::duration>(
+          std::chrono::duration<double, std::milli>(problem.depth->max_pyramid_time_ms));
+    }
+    if (timed) options.deadline = deadline;
+    pyramids.emplace(*problem.depth->image, options);
+  } else if (problem.scene.obstacles.size() > kBroadPhaseThreshold) {
     index.emplace(problem.scene, limits.radius);
   }
+  auto check_collision = [&](const Trajectory& candidate) {
+    if (pyramids) {
+      Trajectory s_C = candidate;
+      s_C.initial.position.setZero();
+      return pyramids->Check(s_C);
+    }
+    if (index) return index->Check(candidate, limits.min_section_time);
+    return CheckCollision(candidate, problem.scene, limits.radius, limits.min_section_time);
+  };
+  auto draw = [&]() {
+    if (!problem.depth) return DrawCandidate(problem.initial, problem.sampler, rng);
+    const DepthImage& image = *problem.depth->image;
+    const double u = rng.Uniform(-0.5, image.width() - 0.5);
+    const double v = rng.Uniform(-0.5, image.height() - 0.5);
+    const double z = rng.Uniform(problem.depth->target_depth_min, problem.depth->target_depth_max);
+    const double duration = rng.Uniform(problem.sampler.duration_min, problem.sampler.duration_max);
+    // The focal point comes to rest at the target; the centre, offset from it, with it.
+    return MinJerkTrajectory(problem.initial,
+                             EndState::AtRest(image.Deproject(u, v, z) + problem.initial.position),
+                             duration);
+  };
   Clock::time_point next_poll = start;
   Trajectory candidate[kBlock];
   double cost[kBlock];
@@ -103,7 +139,7 @@ PlanResult PlanConvex(const PlanProblem& problem, const std::function<bool()>& s
     }
     const Clock::time_point t0 = Clock::now();
     for (int i = 0; i < n; ++i) {
-      candidate[i] = DrawCandidate(problem.initial, problem.sampler, rng);
+      candidate[i] = draw();
       cost[i] = problem.cost.Evaluate(candidate[i]);
     }
     const Clock::time_point t1 = Clock::now();
@@ -132,10 +168,7 @@ PlanResult PlanConvex(const PlanProblem& problem, const std::function<bool()>& s
         ++stats.out_of_bounds;
         continue;
       }
-      const CollisionLabel label =
-          index ? index->Check(candidate[i], limits.min_section_time)
-                : CheckCollision(candidate[i], problem.scene, limits.radius, limits.min_section_time);
-      switch (label) {
+      switch (check_collision(candidate[i])) {
         case CollisionLabel::kFree:
           ++stats.collision_free;
           best_cost = cost[i];
@@ -162,6 +195,10 @@ PlanResult PlanConvex(const PlanProblem& problem, const std::function<bool()>& s
   stats.generate_ms = Milliseconds(generate);
   stats.feasibility_ms = Milliseconds(feasibility);
   stats.collision_ms = Milliseconds(collision);
+  if (pyramids) {
+    stats.pyramids = static_cast<uint32_t>(pyramids->stats().pyramids_built);
+    stats.pyramid_ms = Milliseconds(pyramids->stats().inflation_time);
+  }
   stats.time_ms = Milliseconds(Clock::now() - start);
   return result;
 }

@@ -8,14 +8,17 @@
 //
 // Example:
 //   PlanProblem problem;          // initial state, gravity, limits, scene, sampler, cost, budget
-//   PlanResult result = PlanConvex(problem);
+//   PlanResult result = Plan(problem);
 //   if (result.found) fly(result.best);
 #pragma once
 
 #include <cstdint>
 #include <functional>
+#include <memory>
+#include <optional>
 
 #include "kernels/convex_obstacle.h"
+#include "kernels/depth_image.h"
 #include "kernels/labels.h"
 #include "kernels/min_jerk.h"
 #include "kernels/random.h"
@@ -60,12 +63,27 @@ struct PlanBudget {
   uint64_t seed = 0;
 };
 
+// A depth-image scene (chapter 6, RAPPIDS). With one, the whole problem is in the camera frame C
+// of the image, focal point at the origin: `initial` is the vehicle's centre in C (a few cm from
+// the focal point, say), `gravity` and the cost's vectors are in C. The check runs on the focal
+// point's trajectory s_C(t) (starting at the origin) with the radius enlarged by |initial.position|
+// so the sphere about s_C contains the vehicle's (section 6.2).
+struct DepthPlanScene {
+  std::shared_ptr<const DepthImage> image;
+  // Candidates bring s_C to rest at a pixel drawn uniformly, deprojected to a depth drawn from
+  // [target_depth_min, target_depth_max] (m); durations come from the CandidateSampler.
+  double target_depth_min = 1.5, target_depth_max = 3.0;
+  size_t max_pyramids = 0;          // 0: no cap
+  double max_pyramid_time_ms = 0;   // 0: no limit of its own (the planning budget still applies)
+};
+
 struct PlanProblem {
   VehicleState initial;
   Vec3 gravity = Vec3(0, 0, -9.81);
   VehicleLimits limits;
-  ConvexScene scene;
-  CandidateSampler sampler;
+  ConvexScene scene;                    // convex scenes
+  std::optional<DepthPlanScene> depth;  // depth scenes: when set, `scene` is not used
+  CandidateSampler sampler;             // depth scenes: only the durations are used
   CostFunction cost;
   PlanBudget budget;
 };
@@ -79,7 +97,8 @@ struct PlanStats {
   uint64_t colliding = 0;
   uint64_t collision_undecided = 0;
   uint64_t collision_free = 0;
-  double time_ms = 0, generate_ms = 0, feasibility_ms = 0, collision_ms = 0;
+  uint32_t pyramids = 0;  // depth scenes: pyramids built
+  double time_ms = 0, generate_ms = 0, feasibility_ms = 0, collision_ms = 0, pyramid_ms = 0;
 };
 
 struct PlanResult {
@@ -93,9 +112,8 @@ struct PlanResult {
 Trajectory DrawCandidate(const VehicleState& initial, const CandidateSampler& sampler,
                          Random& rng);
 
-// Algorithm 3 on a convex scene. `should_stop`, when given, is polled between blocks of candidates,
-// at most every 100 us (for cancelled calls and deadlines).
-PlanResult PlanConvex(const PlanProblem& problem,
-                      const std::function<bool()>& should_stop = nullptr);
+// Algorithm 3 on the problem's convex or depth scene. `should_stop`, when given, is polled between
+// blocks of candidates, at most every 100 us (for cancelled calls and deadlines).
+PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_stop = nullptr);
 
 }  // namespace rapidplan

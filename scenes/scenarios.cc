@@ -1,8 +1,12 @@
 #include "scenes/scenarios.h"
 
 #include <cmath>
+#include <cstdlib>
+#include <memory>
 
 #include <Eigen/Geometry>
+
+#include "scenes/depth_scenarios.h"
 
 namespace rapidplan {
 namespace {
@@ -79,9 +83,30 @@ void DrawForest(Random& rng, PlanProblem* problem) {
   problem->budget.seed = rng.Next();
 }
 
+// Section 6.4: two strips at U(1.5, 3) m across a synthetic image, the state drawn in C.
+void DrawRappids(int width, int height, Random& rng, PlanProblem* problem) {
+  PaperDefaults(problem);
+  problem->limits.radius = kRappidsVehicleRadius;
+  problem->gravity = Vec3(0, 9.81, 0);  // z_C horizontal, y_C down
+  const SyntheticDepthImage scene = RenderStripScene(RappidsIntrinsics(width, height), rng.Next());
+  auto image = std::make_shared<DepthImage>();
+  const Status s = DepthImage::FromFloat32(scene.intrinsics, scene.depth.data(), scene.depth.size(),
+                                           DepthOptions{}, image.get());
+  if (!s.ok()) std::abort();  // the generator's own images are always valid
+  problem->scene = ConvexScene{};
+  problem->depth = DepthPlanScene{image, 1.5, 3.0, 0, 0};
+  problem->initial = DrawRappidsInitialState(rng);
+  problem->sampler = CandidateSampler{};
+  problem->sampler.duration_min = 2.0;
+  problem->sampler.duration_max = 3.0;
+  problem->budget.seed = rng.Next();
+}
+
 }  // namespace
 
-std::vector<std::string> ScenarioNames() { return {"stopping-prisms", "random-sphere", "forest"}; }
+std::vector<std::string> ScenarioNames() {
+  return {"stopping-prisms", "random-sphere", "forest", "rappids-160x120", "rappids-640x480"};
+}
 
 ConvexScene ForestScene(int trees, Random& rng) {
   // A constant density of 0.05 trees per m^2 on a square centred on the origin, with a clearing of
@@ -108,6 +133,14 @@ bool DrawScenarioProblem(const std::string& name, Random& rng, PlanProblem* prob
   }
   if (name == "forest") {
     DrawForest(rng, problem);
+    return true;
+  }
+  if (name == "rappids-160x120") {
+    DrawRappids(160, 120, rng, problem);
+    return true;
+  }
+  if (name == "rappids-640x480") {
+    DrawRappids(640, 480, rng, problem);
     return true;
   }
   return false;

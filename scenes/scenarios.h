@@ -12,6 +12,12 @@
 //    per m^2 around the start (0, 0, 1.5), v ~ (U(2, 6), U(-1, 1), 0) m/s; candidates end at rest
 //    in [2, 12] x [-5, 5] x [1, 2] after T ~ U(1.5, 4) s; vehicle radius 0.25 m. Not from the
 //    paper: it exercises the broad phase (kernels/obstacle_index.h).
+//  - "rappids-160x120", "rappids-640x480" (section 6.4): a synthetic depth image of two 20 cm
+//    strips at U(1.5, 3) m over a background at the 10 m max range (scenes/depth_scenarios.h);
+//    the state in the camera frame C: v ~ (U(-1, 1), U(-1, 1), U(0, 4)) m/s, a = (0, U(-5, 5), 0)
+//    m/s^2, gravity (0, 9.81, 0) (y_C down); candidates end at rest at a pixel drawn uniformly,
+//    deprojected to U(1.5, 3) m, after T ~ U(2, 3) s; vehicle radius kRappidsVehicleRadius (the
+//    dissertation does not give one).
 // All: thrust in [5, 30] m/s^2, body rate <= 20 rad/s, t_min = 2 ms, a point vehicle (radius 0)
 // as in the paper (forest: 0.25 m), gravity (0, 0, -9.81), a budget of 100 candidates (the
 // paper's batch size).
@@ -24,6 +30,8 @@
 #include "kernels/random.h"
 
 namespace rapidplan {
+
+inline constexpr double kRappidsVehicleRadius = 0.2;  // m
 
 // Names of the built-in scenarios, for --help and error messages.
 std::vector<std::string> ScenarioNames();

@@ -1,6 +1,6 @@
 # Proto <-> kernel conversion and validation; the client links it too.
 add_library(rapidplan_wire STATIC wire.cc)
-target_link_libraries(rapidplan_wire PUBLIC rapidplan_kernels rapidplan_proto)
+target_link_libraries(rapidplan_wire PUBLIC rapidplan_kernels rapidplan_scenes rapidplan_proto)
 
 add_library(rapidplan_service STATIC planner_service.cc)
 target_link_libraries(rapidplan_service PUBLIC rapidplan_wire PRIVATE spdlog::spdlog)

@@ -63,7 +63,8 @@ void PlannerService::ReleaseSlot() {
 grpc::Status PlannerService::Plan(grpc::ServerContext* context, const v1::PlanRequest* request,
                                   v1::PlanResponse* response) {
   PlanProblem problem;
-  const Status valid = PlanProblemFromProto(*request, options_.limits, &problem);
+  ReplyFrame frame;
+  const Status valid = PlanProblemFromProto(*request, options_.limits, &problem, &frame);
   if (!valid.ok()) {
     spdlog::warn("Plan from {}: {}", context->peer(), valid.message());
     return ToGrpc(valid);
@@ -95,7 +96,7 @@ grpc::Status PlannerService::Plan(grpc::ServerContext* context, const v1::PlanRe
                                              std::chrono::duration<double, std::milli>(left_ms));
   }
   bool cut_short = false;
-  const PlanResult result = PlanConvex(problem, [&] {
+  const PlanResult result = rapidplan::Plan(problem, [&] {
     cut_short = context->IsCancelled() || SystemClock::now() >= plan_deadline;
     return cut_short;
   });
@@ -107,7 +108,7 @@ grpc::Status PlannerService::Plan(grpc::ServerContext* context, const v1::PlanRe
                             " of budget.max_candidates = " +
                             std::to_string(problem.budget.max_candidates));
   }
-  PlanResultToProto(result, request->sample_points(), response);
+  PlanResultToProto(result, request->sample_points(), frame, response);
   response->set_frame_id(request->frame_id());
   return grpc::Status::OK;
 }
@@ -115,7 +116,8 @@ grpc::Status PlannerService::Plan(grpc::ServerContext* context, const v1::PlanRe
 grpc::Status PlannerService::Check(grpc::ServerContext* context, const v1::CheckRequest* request,
                                    v1::CheckResponse* response) {
   CheckProblem problem;
-  const Status valid = CheckProblemFromProto(*request, options_.limits, &problem);
+  ReplyFrame frame;
+  const Status valid = CheckProblemFromProto(*request, options_.limits, &problem, &frame);
   if (!valid.ok()) {
     spdlog::warn("Check from {}: {}", context->peer(), valid.message());
     return ToGrpc(valid);
@@ -145,7 +147,7 @@ grpc::Status PlannerService::Check(grpc::ServerContext* context, const v1::Check
     spdlog::error("Check from {}: {}", context->peer(), status.message());
     return ToGrpc(status);
   }
-  CheckResultsToProto(*request, problem, results, response);
+  CheckResultsToProto(*request, problem, frame, results, response);
   return grpc::Status::OK;
 }
 

@@ -1,11 +1,14 @@
 #include "server/wire.h"
 
 #include <cmath>
+#include <cstring>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include <Eigen/Geometry>
+
+#include "scenes/depth_io.h"
 
 namespace rapidplan {
 namespace {
@@ -158,18 +161,33 @@ void ObstacleFromProto(const v1::Obstacle& o, const std::string& path, Checker& 
   }
 }
 
-void SamplerFromProto(const v1::CandidateSampler& s, Checker& check, CandidateSampler* out) {
+// `depth`: the request's depth scene, whose sampler draws pixels (null for convex scenes).
+void SamplerFromProto(const v1::CandidateSampler& s, Checker& check, CandidateSampler* out,
+                      DepthPlanScene* depth) {
   switch (s.end_position_case()) {
     case v1::CandidateSampler::kBox:
+      if (depth) {
+        check.Fail("sampler.box: depth scenes draw end points from pixels: set sampler.pixel");
+        return;
+      }
       out->end_position_min = check.Vector(s.box().min(), "sampler.box.min");
       out->end_position_max = check.Vector(s.box().max(), "sampler.box.max");
       check.Range(out->end_position_min, out->end_position_max, "sampler.box");
       break;
     case v1::CandidateSampler::kPixel:
-      check.Unimplemented("sampler.pixel: pixel samplers need depth scenes, not supported yet");
-      return;
+      if (!depth) {
+        check.Fail("sampler.pixel: pixel samplers need a depth scene; convex scenes use sampler.box");
+        return;
+      }
+      depth->target_depth_min = check.Positive(s.pixel().depth().min(), "sampler.pixel.depth.min");
+      depth->target_depth_max = check.Positive(s.pixel().depth().max(), "sampler.pixel.depth.max");
+      if (check.ok() && depth->target_depth_min > depth->target_depth_max) {
+        check.Fail("sampler.pixel.depth.min exceeds sampler.pixel.depth.max");
+      }
+      break;
     case v1::CandidateSampler::END_POSITION_NOT_SET:
-      check.Fail("sampler.box is missing: set the box end positions are drawn from");
+      check.Fail(depth ? "sampler.pixel is missing: set the depths end points are drawn at"
+                       : "sampler.box is missing: set the box end positions are drawn from");
       return;
   }
   if (!s.has_duration()) {
@@ -296,15 +314,16 @@ double DurationFromProto(double duration, const WireLimits& limits, const std::s
   return duration;
 }
 
-Trajectory CheckItemFromProto(const v1::CheckItem& item, const WireLimits& limits,
+Trajectory CheckItemFromProto(const v1::CheckItem& item, const WireLimits& limits, v1::Frame frame,
                               const std::string& path, Checker& check) {
   Trajectory traj;
   switch (item.trajectory_case()) {
     case v1::CheckItem::kExplicit: {
       const v1::Trajectory& t = item.explicit_();
       const std::string p = path + ".explicit";
-      if (t.frame() != v1::FRAME_UNSPECIFIED && t.frame() != v1::FRAME_WORLD) {
-        check.Fail(p + ".frame: a convex scene's trajectories are in FRAME_WORLD");
+      if (t.frame() != v1::FRAME_UNSPECIFIED && t.frame() != frame) {
+        check.Fail(p + ".frame: " + v1::Frame_Name(t.frame()) + ", but the request's trajectories are in " +
+                   v1::Frame_Name(frame) + " (see state_frame)");
       }
       traj.initial = StateFromProto(t.initial(), p + ".initial", check);
       traj.alpha = check.Vector(t.alpha(), p + ".alpha");
@@ -335,6 +354,128 @@ Trajectory CheckItemFromProto(const v1::CheckItem& item, const WireLimits& limit
       break;
   }
   return traj;
+}
+
+// A depth scene: the image decoded and validated, its options, and the camera's pose in W when
+// the state is given there.
+std::shared_ptr<const DepthImage> DepthImageFromProto(const v1::DepthScene& scene,
+                                                      const WireLimits& limits, Checker& check) {
+  const v1::DepthImage& image = scene.image();
+  const v1::CameraIntrinsics& in = image.intrinsics();
+  if (!scene.has_image()) {
+    check.Fail("depth.image is missing");
+    return nullptr;
+  }
+  if (in.width() == 0 || in.height() == 0) {
+    check.Fail("depth.image.intrinsics: " + std::to_string(in.width()) + " x " +
+               std::to_string(in.height()) + " is not a positive size");
+    return nullptr;
+  }
+  const uint64_t pixels = uint64_t{in.width()} * in.height();
+  if (pixels > limits.max_image_pixels || in.width() > 16384 || in.height() > 16384) {
+    check.Fail("depth.image.intrinsics: " + std::to_string(in.width()) + " x " +
+               std::to_string(in.height()) + " pixels; the limit is " +
+               std::to_string(limits.max_image_pixels) + " pixels and 16384 a side");
+    return nullptr;
+  }
+  CameraIntrinsics intrinsics;
+  intrinsics.width = static_cast<int>(in.width());
+  intrinsics.height = static_cast<int>(in.height());
+  intrinsics.fx = check.Positive(in.fx(), "depth.image.intrinsics.fx");
+  intrinsics.fy = check.Positive(in.fy(), "depth.image.intrinsics.fy");
+  intrinsics.cx = check.Finite(in.cx(), "depth.image.intrinsics.cx");
+  intrinsics.cy = check.Finite(in.cy(), "depth.image.intrinsics.cy");
+
+  // Zero means "the default" for each of these (proto3 cannot tell unset from 0).
+  DepthOptions options;
+  if (image.depth_scale() != 0) options.depth_scale = check.Positive(image.depth_scale(), "depth.image.depth_scale");
+  if (scene.min_range() != 0) options.min_range = check.Positive(scene.min_range(), "depth.min_range");
+  if (scene.max_range() != 0) options.max_range = check.Positive(scene.max_range(), "depth.max_range");
+  if (scene.fov_free_within() != 0) {
+    options.fov_free_within = check.Positive(scene.fov_free_within(), "depth.fov_free_within");
+  }
+  switch (scene.no_return()) {
+    case v1::NO_RETURN_UNSPECIFIED:
+    case v1::NO_RETURN_UNKNOWN: options.no_return = DepthOptions::NoReturn::kUnknown; break;
+    case v1::NO_RETURN_FREE_TO_MAX_RANGE: options.no_return = DepthOptions::NoReturn::kFreeToMaxRange; break;
+    default: check.Fail("depth.no_return: unknown value " + std::to_string(scene.no_return()));
+  }
+  if (!check.ok()) return nullptr;
+
+  auto out = std::make_shared<DepthImage>();
+  const std::string& data = image.data();
+  Status status;
+  switch (image.encoding()) {
+    case v1::DEPTH_ENCODING_UINT16: {
+      if (data.size() != 2 * pixels) {
+        check.Fail("depth.image.data has " + std::to_string(data.size()) + " bytes; " +
+                   std::to_string(in.width()) + " x " + std::to_string(in.height()) +
+                   " uint16 pixels need " + std::to_string(2 * pixels));
+        return nullptr;
+      }
+      std::vector<uint16_t> values(pixels);
+      std::memcpy(values.data(), data.data(), data.size());  // little-endian, as the host
+      status = DepthImage::FromUint16(intrinsics, values.data(), values.size(), options, out.get());
+      break;
+    }
+    case v1::DEPTH_ENCODING_FLOAT32: {
+      if (data.size() != 4 * pixels) {
+        check.Fail("depth.image.data has " + std::to_string(data.size()) + " bytes; " +
+                   std::to_string(in.width()) + " x " + std::to_string(in.height()) +
+                   " float32 pixels need " + std::to_string(4 * pixels));
+        return nullptr;
+      }
+      std::vector<float> values(pixels);
+      std::memcpy(values.data(), data.data(), data.size());
+      status = DepthImage::FromFloat32(intrinsics, values.data(), values.size(), options, out.get());
+      break;
+    }
+    case v1::DEPTH_ENCODING_PNG16: {
+      DepthPixels16 png;
+      status = DecodeDepthPng(data, "depth.image.data", &png);
+      if (status.ok() && (png.width != intrinsics.width || png.height != intrinsics.height)) {
+        check.Fail("depth.image.data is a " + std::to_string(png.width) + " x " +
+                   std::to_string(png.height) + " PNG; the intrinsics say " +
+                   std::to_string(in.width()) + " x " + std::to_string(in.height()));
+        return nullptr;
+      }
+      if (status.ok()) {
+        status = DepthImage::FromUint16(intrinsics, png.values.data(), png.values.size(), options, out.get());
+      }
+      break;
+    }
+    case v1::DEPTH_ENCODING_UNSPECIFIED:
+      check.Fail("depth.image.encoding is unspecified: set UINT16, FLOAT32 or PNG16");
+      return nullptr;
+    default:
+      check.Fail("depth.image.encoding: unknown value " + std::to_string(image.encoding()));
+      return nullptr;
+  }
+  if (!status.ok()) {
+    check.Fail("depth: " + status.message());
+    return nullptr;
+  }
+  return out;
+}
+
+// The frame a depth request's state is in, and the camera's pose when that is W.
+ReplyFrame DepthFrameFromProto(v1::Frame frame, const v1::DepthScene& scene, const Vec3& p_com_W,
+                               Checker& check) {
+  ReplyFrame reply;
+  reply.frame = frame == v1::FRAME_WORLD ? v1::FRAME_WORLD : v1::FRAME_CAMERA;
+  if (frame != v1::FRAME_WORLD) return reply;
+  if (!scene.has_camera_in_world() || !scene.camera_in_world().has_orientation()) {
+    check.Fail("depth.camera_in_world.orientation is missing: a FRAME_WORLD state needs the camera's pose");
+    return reply;
+  }
+  reply.to_world = true;
+  reply.camera.R_WC = check.Rotation(true, scene.camera_in_world().orientation(),
+                                     "depth.camera_in_world.orientation");
+  // The focal point: the centre of mass plus camera_offset when given, else the pose's position.
+  reply.camera.p_WC = scene.has_camera_offset()
+                          ? Vec3(p_com_W + check.Vector(scene.camera_offset(), "depth.camera_offset"))
+                          : check.Vector(scene.camera_in_world().position(), "depth.camera_in_world.position");
+  return reply;
 }
 
 // The parts every request shares: frame, gravity, limits, the convex scene.
@@ -408,10 +549,12 @@ void ConvexSceneFromProto(const v1::ConvexScene& scene, const WireLimits& limits
 }  // namespace
 
 Status PlanProblemFromProto(const v1::PlanRequest& request, const WireLimits& limits,
-                            PlanProblem* problem) {
+                            PlanProblem* problem, ReplyFrame* reply_frame) {
   Checker check;
   PlanProblem p;
-  FrameFromProto(request.state_frame(), request.scene_case() == v1::PlanRequest::kDepth, check);
+  ReplyFrame frame;
+  const bool depth_scene = request.scene_case() == v1::PlanRequest::kDepth;
+  FrameFromProto(request.state_frame(), depth_scene, check);
   p.initial.position = check.Vector(request.state().position(), "state.position");
   p.initial.velocity = check.Vector(request.state().velocity(), "state.velocity");
   p.initial.acceleration = check.Vector(request.state().acceleration(), "state.acceleration");
@@ -422,16 +565,31 @@ Status PlanProblemFromProto(const v1::PlanRequest& request, const WireLimits& li
       ConvexSceneFromProto(request.convex(), limits, check, &p.scene, /*meshes=*/nullptr);
       break;
     case v1::PlanRequest::kDepth:
-      check.Unimplemented("depth: depth-image scenes are not supported yet (convex scenes are)");
+      p.depth.emplace();
+      p.depth->image = DepthImageFromProto(request.depth(), limits, check);
+      if (check.ok()) frame = DepthFrameFromProto(request.state_frame(), request.depth(), p.initial.position, check);
       break;
     case v1::PlanRequest::SCENE_NOT_SET:
-      check.Fail("scene is missing: set convex (or depth)");
+      check.Fail("scene is missing: set convex or depth");
       break;
   }
 
   if (!request.has_sampler()) check.Fail("sampler is missing");
-  SamplerFromProto(request.sampler(), check, &p.sampler);
+  SamplerFromProto(request.sampler(), check, &p.sampler, p.depth ? &*p.depth : nullptr);
   CostFromProto(request, check, &p.cost);
+  if (check.ok() && frame.to_world) {
+    // The planner works in C: the state, gravity and the cost's vectors go there.
+    p.initial = ToCamera(p.initial, frame.camera);
+    const Eigen::Matrix3d R_CW = frame.camera.R_WC.transpose();
+    p.gravity = R_CW * p.gravity;
+    p.cost.direction = R_CW * p.cost.direction;
+    p.cost.goal = R_CW * (p.cost.goal - frame.camera.p_WC);
+  }
+  if (check.ok() && p.depth) {
+    p.depth->max_pyramids = request.budget().max_pyramids();
+    p.depth->max_pyramid_time_ms =
+        check.NonNegative(request.budget().max_pyramid_time_ms(), "budget.max_pyramid_time_ms");
+  }
 
   const v1::Budget& b = request.budget();
   p.budget.time_ms = check.NonNegative(b.time_ms(), "budget.time_ms");
@@ -454,6 +612,7 @@ Status PlanProblemFromProto(const v1::PlanRequest& request, const WireLimits& li
   }
   if (!check.ok()) return check.status();
   *problem = std::move(p);
+  if (reply_frame) *reply_frame = frame;
   return Status::Ok();
 }
 
@@ -471,7 +630,7 @@ v1::Trajectory TrajectoryToProto(const Trajectory& t) {
 }
 
 Status CheckProblemFromProto(const v1::CheckRequest& request, const WireLimits& limits,
-                             CheckProblem* problem) {
+                             CheckProblem* problem, ReplyFrame* reply_frame) {
   Checker check;
   CheckProblem p;
   FrameFromProto(request.state_frame(), request.scene_case() == v1::CheckRequest::kDepth, check);
@@ -482,10 +641,11 @@ Status CheckProblemFromProto(const v1::CheckRequest& request, const WireLimits& 
       ConvexSceneFromProto(request.convex(), limits, check, &p.scene, &p.meshes);
       break;
     case v1::CheckRequest::kDepth:
-      check.Unimplemented("depth: depth-image scenes are not supported yet (convex scenes are)");
+      p.depth.emplace();
+      p.depth->image = DepthImageFromProto(request.depth(), limits, check);
       break;
     case v1::CheckRequest::SCENE_NOT_SET:
-      check.Fail("scene is missing: set convex (or depth)");
+      check.Fail("scene is missing: set convex or depth");
       break;
   }
   p.options.fast = !request.skip_fast();
@@ -508,12 +668,25 @@ Status CheckProblemFromProto(const v1::CheckRequest& request, const WireLimits& 
     check.Fail("items has " + std::to_string(request.items_size()) + " entries; the limit is " +
                std::to_string(limits.max_check_items));
   }
+  const v1::Frame item_frame = p.depth ? (request.state_frame() == v1::FRAME_WORLD ? v1::FRAME_WORLD
+                                                                                 : v1::FRAME_CAMERA)
+                                       : v1::FRAME_WORLD;
   for (int i = 0; i < request.items_size() && check.ok(); ++i) {
-    p.trajectories.push_back(
-        CheckItemFromProto(request.items(i), limits, "items[" + std::to_string(i) + "]", check));
+    p.trajectories.push_back(CheckItemFromProto(request.items(i), limits, item_frame,
+                                                "items[" + std::to_string(i) + "]", check));
+  }
+  ReplyFrame frame;
+  if (check.ok() && p.depth) {
+    const Vec3 p_com_W = p.trajectories.empty() ? Vec3::Zero() : p.trajectories[0].initial.position;
+    frame = DepthFrameFromProto(request.state_frame(), request.depth(), p_com_W, check);
+    if (check.ok() && frame.to_world) {
+      for (Trajectory& t : p.trajectories) t = ToCamera(t, frame.camera);
+      p.gravity = frame.camera.R_WC.transpose() * p.gravity;
+    }
   }
   if (!check.ok()) return check.status();
   *problem = std::move(p);
+  if (reply_frame) *reply_frame = frame;
   return Status::Ok();
 }
 
@@ -540,7 +713,8 @@ v1::Feasibility FeasibilityToProto(Feasibility f) {
 }  // namespace
 
 void CheckResultsToProto(const v1::CheckRequest& request, const CheckProblem& problem,
-                         const std::vector<TrajectoryCheck>& results, v1::CheckResponse* response) {
+                         const ReplyFrame& frame, const std::vector<TrajectoryCheck>& results,
+                         v1::CheckResponse* response) {
   for (size_t i = 0; i < results.size(); ++i) {
     const TrajectoryCheck& r = results[i];
     v1::CheckResult* out = response->add_results();
@@ -560,17 +734,19 @@ void CheckResultsToProto(const v1::CheckRequest& request, const CheckProblem& pr
                     : r.in_bounds     ? v1::LABEL_FREE
                                       : v1::LABEL_COLLIDES);
     if (request.items(static_cast<int>(i)).has_generated()) {
-      *out->mutable_trajectory() = TrajectoryToProto(problem.trajectories[i]);
+      *out->mutable_trajectory() = TrajectoryToProto(frame.Apply(problem.trajectories[i]));
+      out->mutable_trajectory()->set_frame(frame.frame);
     }
   }
 }
 
-void PlanResultToProto(const PlanResult& result, uint32_t sample_points,
+void PlanResultToProto(const PlanResult& result, uint32_t sample_points, const ReplyFrame& frame,
                        v1::PlanResponse* response) {
   response->set_found(result.found);
   if (result.found) {
-    const Trajectory& t = result.best;
+    const Trajectory t = frame.Apply(result.best);
     *response->mutable_trajectory() = TrajectoryToProto(t);
+    response->mutable_trajectory()->set_frame(frame.frame);
     response->set_cost(result.cost);
     for (uint32_t i = 0; i < sample_points; ++i) {
       const double time = sample_points == 1 ? 0.0 : t.duration * i / (sample_points - 1);
@@ -591,6 +767,8 @@ void PlanResultToProto(const PlanResult& result, uint32_t sample_points,
   stats->set_generate_ms(s.generate_ms);
   stats->set_feasibility_ms(s.feasibility_ms);
   stats->set_collision_ms(s.collision_ms);
+  stats->set_pyramids(s.pyramids);
+  stats->set_pyramid_ms(s.pyramid_ms);
   stats->set_simd_target("scalar");
   stats->set_threads(1);
 }
@@ -635,6 +813,34 @@ void ConvexSceneToProto(const ConvexScene& scene, v1::ConvexScene* out) {
   if (scene.has_bounds) BoxToProto(scene.bounds, out->mutable_bounds());
 }
 
+void DepthSceneToProto(const DepthImage& image, v1::DepthScene* depth) {
+  // FLOAT32 depths of where each pixel's occupied space starts: with the same ranges this
+  // describes exactly the same known free space as the original (a no-return pixel becomes a
+  // surface at min_range, which is what unknown from min_range means).
+  depth->Clear();
+  v1::DepthImage* out = depth->mutable_image();
+  v1::CameraIntrinsics* in = out->mutable_intrinsics();
+  in->set_width(image.width());
+  in->set_height(image.height());
+  in->set_fx(image.intrinsics().fx);
+  in->set_fy(image.intrinsics().fy);
+  in->set_cx(image.intrinsics().cx);
+  in->set_cy(image.intrinsics().cy);
+  out->set_encoding(v1::DEPTH_ENCODING_FLOAT32);
+  std::string data(4 * size_t(image.width()) * image.height(), '\0');
+  for (int row = 0, k = 0; row < image.height(); ++row) {
+    for (int col = 0; col < image.width(); ++col, k += 4) {
+      const float value = image.OccupiedFrom(col, row);
+      std::memcpy(&data[k], &value, 4);
+    }
+  }
+  out->set_data(std::move(data));
+  depth->set_min_range(image.options().min_range);
+  depth->set_max_range(image.options().max_range);
+  depth->set_fov_free_within(image.options().fov_free_within);
+  depth->set_no_return(v1::NO_RETURN_UNKNOWN);
+}
+
 void PlanProblemToProto(const PlanProblem& problem, v1::PlanRequest* request) {
   request->Clear();
   *request->mutable_state()->mutable_position() = ToProto(problem.initial.position);
@@ -648,11 +854,20 @@ void PlanProblemToProto(const PlanProblem& problem, v1::PlanRequest* request) {
   limits->set_body_rate_max(problem.limits.body_rate_max);
   limits->set_radius(problem.limits.radius);
   limits->set_min_section_time(problem.limits.min_section_time);
-  ConvexSceneToProto(problem.scene, request->mutable_convex());
   const CandidateSampler& s = problem.sampler;
   v1::CandidateSampler* sampler = request->mutable_sampler();
-  *sampler->mutable_box()->mutable_min() = ToProto(s.end_position_min);
-  *sampler->mutable_box()->mutable_max() = ToProto(s.end_position_max);
+  if (problem.depth) {
+    request->set_state_frame(v1::FRAME_CAMERA);
+    DepthSceneToProto(*problem.depth->image, request->mutable_depth());
+    sampler->mutable_pixel()->mutable_depth()->set_min(problem.depth->target_depth_min);
+    sampler->mutable_pixel()->mutable_depth()->set_max(problem.depth->target_depth_max);
+    request->mutable_budget()->set_max_pyramids(static_cast<uint32_t>(problem.depth->max_pyramids));
+    request->mutable_budget()->set_max_pyramid_time_ms(problem.depth->max_pyramid_time_ms);
+  } else {
+    ConvexSceneToProto(problem.scene, request->mutable_convex());
+    *sampler->mutable_box()->mutable_min() = ToProto(s.end_position_min);
+    *sampler->mutable_box()->mutable_max() = ToProto(s.end_position_max);
+  }
   sampler->mutable_duration()->set_min(s.duration_min);
   sampler->mutable_duration()->set_max(s.duration_max);
   switch (s.end) {

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "kernels/camera_frame.h"
 #include "kernels/check_trajectories.h"
 #include "kernels/planner.h"
 #include "kernels/status.h"
@@ -27,23 +28,38 @@ struct WireLimits {
   uint32_t max_check_items = 100000;
   uint64_t max_mesh_triangles = 1000000;  // over all meshes of one scene
   double max_duration_s = 60.0;           // of a trajectory given to Check
+  uint64_t max_image_pixels = 1u << 22;   // of a depth image (2048 x 2048)
+};
+
+// How answers go back to the request's state frame. Convex scenes plan in W; depth scenes plan in
+// the camera frame C, and a request whose state is in W gets its trajectories back in W.
+struct ReplyFrame {
+  v1::Frame frame = v1::FRAME_WORLD;
+  bool to_world = false;
+  CameraPose camera;
+
+  Trajectory Apply(const Trajectory& t) const { return to_world ? ToWorld(t, camera) : t; }
 };
 
 Status PlanProblemFromProto(const v1::PlanRequest& request, const WireLimits& limits,
-                            PlanProblem* problem);
+                            PlanProblem* problem, ReplyFrame* reply_frame = nullptr);
 
 // Fills `response` (found, trajectory, cost, stats, `sample_points` samples) from a result.
-void PlanResultToProto(const PlanResult& result, uint32_t sample_points, v1::PlanResponse* response);
+void PlanResultToProto(const PlanResult& result, uint32_t sample_points, const ReplyFrame& frame,
+                       v1::PlanResponse* response);
 
 Status CheckProblemFromProto(const v1::CheckRequest& request, const WireLimits& limits,
-                             CheckProblem* problem);
+                             CheckProblem* problem, ReplyFrame* reply_frame = nullptr);
 void CheckResultsToProto(const v1::CheckRequest& request, const CheckProblem& problem,
-                         const std::vector<TrajectoryCheck>& results, v1::CheckResponse* response);
+                         const ReplyFrame& frame, const std::vector<TrajectoryCheck>& results,
+                         v1::CheckResponse* response);
 v1::Trajectory TrajectoryToProto(const Trajectory& traj);
 
 // The other direction, for clients: a kernel problem as a request.
 void PlanProblemToProto(const PlanProblem& problem, v1::PlanRequest* request);
 void ConvexSceneToProto(const ConvexScene& scene, v1::ConvexScene* out);
+// A depth image as a FLOAT32 DepthScene describing the same known free space.
+void DepthSceneToProto(const DepthImage& image, v1::DepthScene* out);
 Trajectory TrajectoryFromProto(const v1::Trajectory& traj);
 
 }  // namespace rapidplan

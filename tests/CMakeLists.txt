@@ -26,3 +26,8 @@ rapidplan_test(obstacle_index_test kernels/obstacle_index_test.cc LIBS rapidplan
 rapidplan_test(ground_truth_test kernels/ground_truth_test.cc LIBS rapidplan_kernels)
 rapidplan_test(obj_mesh_test scenes/obj_mesh_test.cc LIBS rapidplan_scenes)
 rapidplan_test(trajectory_json_test scenes/trajectory_json_test.cc LIBS rapidplan_scenes)
+rapidplan_test(depth_ground_truth_test kernels/depth_ground_truth_test.cc LIBS rapidplan_kernels)
+find_package(PNG REQUIRED)
+rapidplan_test(depth_io_test scenes/depth_io_test.cc LIBS rapidplan_scenes PNG::PNG)
+rapidplan_test(depth_image_test kernels/depth_image_test.cc LIBS rapidplan_kernels)
+rapidplan_test(pyramid_test kernels/pyramid_test.cc LIBS rapidplan_kernels rapidplan_scenes)

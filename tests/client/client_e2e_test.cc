@@ -225,6 +225,38 @@ TEST_F(ClientTest, CheckWithAnObjMeshNeedsSkipFast) {
   EXPECT_NE(run.out.find("5 trajectories"), std::string::npos) << run.out;
 }
 
+// `plan --depth` on the example 16-bit PNG (two strips, section 6.4), state in the camera frame.
+TEST_F(ClientTest, PlanOnADepthImageFindsATrajectory) {
+  const ProcessResult run = RunClient(
+      {"plan", "--target", server_.address(), "--depth",
+       RAPIDPLAN_SOURCE_DIR "/scenes/examples/strips-160x120.png", "--intrinsics", "160", "120",
+       "96.66", "96.66", "80", "60", "--velocity", "0", "0", "2", "--gravity", "0", "9.81", "0",
+       "--radius", "0.2", "--duration-min", "2", "--duration-max", "3", "--budget-ms", "0",
+       "--candidates", "3000", "--json"});
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const json answer = json::parse(run.out, nullptr, /*allow_exceptions=*/false);
+  ASSERT_FALSE(answer.is_discarded()) << run.out;
+  EXPECT_EQ(answer["found"], true) << run.out;
+  EXPECT_EQ(answer["stats"]["candidates"], 3000);
+  // Without intrinsics it is a usage error.
+  EXPECT_EQ(RunClient({"plan", "--target", server_.address(), "--depth",
+                       RAPIDPLAN_SOURCE_DIR "/scenes/examples/strips-160x120.png"})
+                .exit_code,
+            2);
+}
+
+TEST_F(ClientTest, LoadtestOnTheRappidsScenario) {
+  const std::string report = TempPath("report.json");
+  const ProcessResult run =
+      RunClient({"loadtest", "--target", server_.address(), "--scenario", "rappids-160x120",
+                 "--requests", "40", "--concurrency", "2", "--quiet", "--report-json", report});
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const json r = json::parse(ReadFile(report), nullptr, /*allow_exceptions=*/false);
+  ASSERT_FALSE(r.is_discarded());
+  EXPECT_EQ(r["count"], 40);
+  EXPECT_EQ(r["status_codes"]["OK"], 40);
+}
+
 TEST_F(ClientTest, PlanPrintsAReadableAnswer) {
   const ProcessResult run = RunClient(
       {"plan", "--target", server_.address(), "--scene",

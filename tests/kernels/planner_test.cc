@@ -28,8 +28,8 @@ void ExpectSameTrajectory(const Trajectory& a, const Trajectory& b) {
 
 TEST(Planner, SameSeedAndCountGiveTheSameAnswer) {
   const PlanProblem problem = StoppingProblem(5, 1000);
-  const PlanResult first = PlanConvex(problem);
-  const PlanResult second = PlanConvex(problem);
+  const PlanResult first = Plan(problem);
+  const PlanResult second = Plan(problem);
   ASSERT_TRUE(first.found);
   EXPECT_EQ(first.stats.candidates, 1000u);
   EXPECT_EQ(first.found, second.found);
@@ -46,7 +46,7 @@ TEST(Planner, ReturnsTheCheapestAcceptableCandidate) {
       problem.scene.has_bounds = true;
       problem.scene.bounds.half_extents = Vec3(2.4, 2.0, 1.5);
     }
-    const PlanResult result = PlanConvex(problem);
+    const PlanResult result = Plan(problem);
 
     Random rng(problem.budget.seed);
     double best_cost = std::numeric_limits<double>::infinity();
@@ -73,7 +73,7 @@ TEST(Planner, ReturnsTheCheapestAcceptableCandidate) {
 }
 
 TEST(Planner, StatisticsAccountForEveryCandidate) {
-  const PlanResult r = PlanConvex(StoppingProblem(9, 5000));
+  const PlanResult r = Plan(StoppingProblem(9, 5000));
   const PlanStats& s = r.stats;
   EXPECT_EQ(s.candidates, s.rejected_by_cost + s.infeasible + s.feasibility_undecided +
                               s.out_of_bounds + s.colliding + s.collision_undecided +
@@ -86,7 +86,7 @@ TEST(Planner, StatisticsAccountForEveryCandidate) {
 TEST(Planner, TimeBudgetStops) {
   PlanProblem problem = StoppingProblem(3, 0);
   problem.budget.time_ms = 5;
-  const PlanResult r = PlanConvex(problem);
+  const PlanResult r = Plan(problem);
   EXPECT_GT(r.stats.candidates, 0u);
   EXPECT_GE(r.stats.time_ms, 5.0);
 }
@@ -95,7 +95,7 @@ TEST(Planner, ShouldStopIsHonoured) {
   PlanProblem problem = StoppingProblem(3, 0);
   problem.budget.time_ms = 60000;
   int polls = 0;
-  const PlanResult r = PlanConvex(problem, [&] { return ++polls >= 3; });
+  const PlanResult r = Plan(problem, [&] { return ++polls >= 3; });
   EXPECT_EQ(polls, 3);  // stopped at the third poll, long before the 60 s budget
   EXPECT_GT(r.stats.candidates, 0u);
   EXPECT_LT(r.stats.time_ms, 30000);
@@ -105,7 +105,7 @@ TEST(Planner, NoAcceptableCandidateIsReported) {
   PlanProblem problem = StoppingProblem(3, 200);
   // Every end position inside one big obstacle.
   problem.scene.obstacles.push_back(ConvexObstacle::MakeSphere(Vec3::Zero(), 10));
-  const PlanResult r = PlanConvex(problem);
+  const PlanResult r = Plan(problem);
   EXPECT_FALSE(r.found);
   EXPECT_EQ(r.stats.collision_free, 0u);
 }

@@ -3,6 +3,8 @@
 
 #include <chrono>
 #include <functional>
+
+#include <Eigen/Geometry>
 #include <thread>
 
 #include <grpcpp/generic/generic_stub.h>
@@ -10,6 +12,8 @@
 #include <grpcpp/health_check_service_interface.h>
 #include <gtest/gtest.h>
 
+#include "kernels/camera_frame.h"
+#include "kernels/depth_ground_truth.h"
 #include "kernels/feasibility.h"
 #include "kernels/planner.h"
 #include "rapidplan/v1/planner.grpc.pb.h"
@@ -61,7 +65,7 @@ TEST_F(ServerTest, PlanAnswersAreVerifiedAgainstTheKernels) {
     ASSERT_TRUE(status.ok()) << status.error_message();
     PlanProblem problem;
     ASSERT_TRUE(PlanProblemFromProto(request, WireLimits{}, &problem).ok());
-    const PlanResult local = PlanConvex(problem);
+    const PlanResult local = Plan(problem);
     ASSERT_EQ(response.found(), local.found) << "seed " << seed;
     EXPECT_EQ(response.stats().candidates(), 100u);
     if (!response.found()) continue;
@@ -137,8 +141,8 @@ TEST_F(ServerTest, MalformedRequestsAreRejectedWithTheFieldNamed) {
        grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[5] has no shape"},
       {"no scene", [](auto* r) { r->clear_convex(); }, grpc::StatusCode::INVALID_ARGUMENT,
        "scene is missing"},
-      {"depth scene", [](auto* r) { r->mutable_depth(); }, grpc::StatusCode::UNIMPLEMENTED,
-       "depth-image scenes are not supported yet"},
+      {"empty depth scene", [](auto* r) { r->mutable_depth(); }, grpc::StatusCode::INVALID_ARGUMENT,
+       "depth.image is missing"},
       {"cylinder axis",
        [](auto* r) {
          auto* c = r->mutable_convex()->add_obstacles()->mutable_cylinder();
@@ -330,7 +334,7 @@ TEST_F(ServerTest, MalformedCheckRequestsAreRejectedWithTheFieldNamed) {
          r->mutable_convex()->add_obstacles()->mutable_mesh()->add_indices(0);
        },
        "convex.obstacles[5].mesh.indices has 1 entries"},
-      {[](auto* r) { r->mutable_depth(); }, "depth-image scenes are not supported yet"},
+      {[](auto* r) { r->mutable_depth(); }, "depth.image is missing"},
       {[](auto* r) {
          for (int i = 0; i < 100001; ++i) r->add_items();
        },
@@ -347,6 +351,142 @@ TEST_F(ServerTest, MalformedCheckRequestsAreRejectedWithTheFieldNamed) {
     EXPECT_FALSE(status.ok()) << expected;
     EXPECT_NE(status.error_message().find(expected), std::string::npos)
         << "expected \"" << expected << "\", got \"" << status.error_message() << "\"";
+  }
+}
+
+// Depth scenes end to end: the synthetic images of section 6.4, planned over gRPC; every
+// returned trajectory is verified by the depth ground truth in process.
+TEST_F(ServerTest, DepthPlansAreVerifiedByTheDepthGroundTruth) {
+  Random rng(11);
+  int found = 0;
+  for (int k = 0; k < 12; ++k) {
+    PlanProblem problem;
+    ASSERT_TRUE(DrawScenarioProblem("rappids-160x120", rng, &problem));
+    v1::PlanRequest request;
+    PlanProblemToProto(problem, &request);
+    v1::PlanResponse response;
+    const grpc::Status status = Call(request, &response);
+    ASSERT_TRUE(status.ok()) << status.error_message();
+    EXPECT_EQ(response.stats().candidates(), 100u);
+    if (!response.found()) continue;
+    ++found;
+    EXPECT_EQ(response.trajectory().frame(), v1::FRAME_CAMERA);
+    EXPECT_GT(response.stats().pyramids(), 0u);
+    Trajectory s_C = TrajectoryFromProto(response.trajectory());
+    EXPECT_LT((s_C.Velocity(0) - problem.initial.velocity).norm(), 1e-12);
+    s_C.initial.position.setZero();
+    std::unique_ptr<DepthGroundTruth> truth;
+    ASSERT_TRUE(DepthGroundTruth::Create(*problem.depth->image, &truth).ok());
+    const GroundTruthResult r =
+        truth->Check(s_C, problem.limits.radius + problem.initial.position.norm(), 1e-6);
+    EXPECT_EQ(r.label, CollisionLabel::kFree) << "problem " << k << " clearance " << r.clearance;
+  }
+  EXPECT_GT(found, 0);
+}
+
+// A world-frame state with the camera's pose: the same problem as in C, answered in W.
+TEST_F(ServerTest, DepthPlanInTheWorldFrameMatchesTheCameraFrame) {
+  // A draw the planner finds a trajectory for (about 40 % of them do).
+  Random rng(12);
+  PlanProblem problem;
+  v1::PlanRequest in_camera;
+  v1::PlanResponse answer_C;
+  for (int k = 0; k < 30 && !answer_C.found(); ++k) {
+    ASSERT_TRUE(DrawScenarioProblem("rappids-160x120", rng, &problem));
+    PlanProblemToProto(problem, &in_camera);
+    ASSERT_TRUE(Call(in_camera, &answer_C).ok());
+  }
+  ASSERT_TRUE(answer_C.found());
+  // Camera looking along +x of W (z_C = x_W, x_C = -y_W, y_C = -z_W), focal point at (1, 2, 3).
+  CameraPose camera;
+  camera.R_WC << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+  camera.p_WC = Vec3(1, 2, 3);
+  v1::PlanRequest in_world = in_camera;
+  in_world.set_state_frame(v1::FRAME_WORLD);
+  const Trajectory start_C{problem.initial, Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), 1.0};
+  const Trajectory start_W = ToWorld(start_C, camera);
+  *in_world.mutable_state() = TrajectoryToProto(start_W).initial();
+  const Vec3 g_W = camera.R_WC * problem.gravity;
+  in_world.mutable_gravity()->set_x(g_W.x()), in_world.mutable_gravity()->set_y(g_W.y());
+  in_world.mutable_gravity()->set_z(g_W.z());
+  const Eigen::Quaterniond q(camera.R_WC);
+  auto* pose = in_world.mutable_depth()->mutable_camera_in_world();
+  pose->mutable_orientation()->set_w(q.w()), pose->mutable_orientation()->set_x(q.x());
+  pose->mutable_orientation()->set_y(q.y()), pose->mutable_orientation()->set_z(q.z());
+  pose->mutable_position()->set_x(1), pose->mutable_position()->set_y(2), pose->mutable_position()->set_z(3);
+  v1::PlanResponse answer_W;
+  const grpc::Status status = Call(in_world, &answer_W);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_TRUE(answer_W.found());
+  EXPECT_EQ(answer_W.trajectory().frame(), v1::FRAME_WORLD);
+  const Trajectory expected_W = ToWorld(TrajectoryFromProto(answer_C.trajectory()), camera);
+  const Trajectory got_W = TrajectoryFromProto(answer_W.trajectory());
+  for (double t : {0.0, 0.5, 1.0, got_W.duration}) {
+    EXPECT_LT((got_W.Position(t) - expected_W.Position(t)).norm(), 1e-6) << t;
+  }
+}
+
+TEST_F(ServerTest, DepthCheckAgreesWithTheGroundTruthAndRejectsBadImages) {
+  Random rng(13);
+  PlanProblem problem;
+  ASSERT_TRUE(DrawScenarioProblem("rappids-160x120", rng, &problem));
+  v1::PlanRequest plan;
+  PlanProblemToProto(problem, &plan);
+  v1::CheckRequest request;
+  request.set_state_frame(v1::FRAME_CAMERA);
+  *request.mutable_gravity() = plan.gravity();
+  *request.mutable_limits() = plan.limits();
+  *request.mutable_depth() = plan.depth();
+  request.set_ground_truth(true);
+  Random draws(5);
+  for (int i = 0; i < 200; ++i) {
+    const double u = draws.Uniform(0, 159), v = draws.Uniform(0, 119), z = draws.Uniform(1.5, 3);
+    const Trajectory t = MinJerkTrajectory(
+        problem.initial, EndState::AtRest(problem.depth->image->Deproject(u, v, z)), draws.Uniform(2, 3));
+    *request.add_items()->mutable_explicit_() = TrajectoryToProto(t);
+    request.mutable_items(i)->mutable_explicit_()->set_frame(v1::FRAME_CAMERA);
+  }
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+  v1::CheckResponse response;
+  const grpc::Status status = stub_->Check(&context, request, &response);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  int free = 0;
+  for (const v1::CheckResult& r : response.results()) {
+    EXPECT_FALSE(r.fast() == v1::LABEL_FREE && r.ground_truth() == v1::LABEL_COLLIDES);
+    free += r.fast() == v1::LABEL_FREE;
+  }
+  EXPECT_GT(free, 0);
+
+  const std::vector<std::pair<std::function<void(v1::PlanRequest*)>, const char*>> bad = {
+      {[](auto* r) { r->mutable_depth()->mutable_image()->mutable_intrinsics()->set_width(0); },
+       "depth.image.intrinsics: 0 x 120 is not a positive size"},
+      {[](auto* r) { r->mutable_depth()->mutable_image()->mutable_data()->resize(100); },
+       "depth.image.data has 100 bytes; 160 x 120 float32 pixels need 76800"},
+      {[](auto* r) { r->mutable_depth()->mutable_image()->mutable_intrinsics()->set_fx(std::nan("")); },
+       "depth.image.intrinsics.fx is NaN"},
+      {[](auto* r) { r->mutable_depth()->mutable_image()->set_encoding(v1::DEPTH_ENCODING_UNSPECIFIED); },
+       "depth.image.encoding is unspecified"},
+      {[](auto* r) { r->mutable_depth()->mutable_image()->set_encoding(v1::DEPTH_ENCODING_PNG16); },
+       "depth.image.data"},
+      {[](auto* r) { r->mutable_depth()->mutable_image()->mutable_intrinsics()->set_width(100000); },
+       "the limit is"},
+      {[](auto* r) { r->mutable_depth()->set_no_return(static_cast<v1::NoReturn>(7)); },
+       "depth.no_return: unknown value 7"},
+      {[](auto* r) { r->mutable_sampler()->mutable_box(); }, "sampler.box: depth scenes draw end points from pixels"},
+      {[](auto* r) { r->mutable_sampler()->mutable_pixel()->mutable_depth()->set_min(0); },
+       "sampler.pixel.depth.min must be positive"},
+      {[](auto* r) { r->set_state_frame(v1::FRAME_WORLD); },
+       "depth.camera_in_world.orientation is missing"},
+  };
+  for (const auto& [mutate, expected] : bad) {
+    v1::PlanRequest r = plan;
+    mutate(&r);
+    v1::PlanResponse answer;
+    const grpc::Status s = Call(r, &answer);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << expected << ": " << s.error_message();
+    EXPECT_NE(s.error_message().find(expected), std::string::npos)
+        << "expected \"" << expected << "\", got \"" << s.error_message() << "\"";
   }
 }
 

@@ -1,0 +1,50 @@
+// The camera frame C of a depth image and the world frame W: how states, vectors and trajectories
+// move between them. C is fixed at the instant the image was taken (the paper plans in it); its
+// pose in W is R_WC (columns: C's axes in W) and p_WC (the focal point in W).
+//
+// Example:
+//   CameraPose camera{R_WC, p_WC};
+//   const VehicleState state_C = ToCamera(state_W, camera);
+//   const Trajectory traj_W = ToWorld(traj_C, camera);
+#pragma once
+
+#include <Eigen/Core>
+
+#include "kernels/min_jerk.h"
+
+namespace rapidplan {
+
+struct CameraPose {
+  Eigen::Matrix3d R_WC = Eigen::Matrix3d::Identity();
+  Vec3 p_WC = Vec3::Zero();
+};
+
+inline VehicleState ToCamera(const VehicleState& s_W, const CameraPose& camera) {
+  const Eigen::Matrix3d R_CW = camera.R_WC.transpose();
+  return {R_CW * (s_W.position - camera.p_WC), R_CW * s_W.velocity, R_CW * s_W.acceleration};
+}
+
+inline Trajectory ToCamera(const Trajectory& t_W, const CameraPose& camera) {
+  const Eigen::Matrix3d R_CW = camera.R_WC.transpose();
+  Trajectory t_C;
+  t_C.initial = ToCamera(t_W.initial, camera);
+  t_C.alpha = R_CW * t_W.alpha;
+  t_C.beta = R_CW * t_W.beta;
+  t_C.gamma = R_CW * t_W.gamma;
+  t_C.duration = t_W.duration;
+  return t_C;
+}
+
+inline Trajectory ToWorld(const Trajectory& t_C, const CameraPose& camera) {
+  const Eigen::Matrix3d& R = camera.R_WC;
+  Trajectory t_W;
+  t_W.initial = {R * t_C.initial.position + camera.p_WC, R * t_C.initial.velocity,
+                 R * t_C.initial.acceleration};
+  t_W.alpha = R * t_C.alpha;
+  t_W.beta = R * t_C.beta;
+  t_W.gamma = R * t_C.gamma;
+  t_W.duration = t_C.duration;
+  return t_W;
+}
+
+}  // namespace rapidplan

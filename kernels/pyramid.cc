@@ -1,0 +1,617 @@
+// Pyramid inflation (section 6.3) and Algorithm 2; see pyramid.h for the contract.
+//
+// Notation. D_j = OccupiedFrom of pixel j; r' = r + kClearanceMargin; l = fov_free_within.
+// For a pixel-coordinate line u = a the plane through the apex is fx x - (a - cx) z = 0; with
+// N(a) = hypot(fx, a - cx), a point p with depth z that projects to u_p satisfies
+//     (fx p.x - (a - cx) z) / N(a) = z (u_p - a) / N(a),                                  (*)
+// so the distance from p to that plane is z |u_p - a| / N(a) (the same with fy, cy, v).
+//
+// INFLATEPYRAMID(s), s at depth z_s projecting to pixel coordinates (u_s, v_s):
+//  1. Fail fast: s behind the camera or outside the image; or D_p < z_s + r' for the pixel p
+//     nearest to (u_s, v_s) (one read: no valid pyramid contains s, its base would have to be at
+//     least z_s deep and r' in front of D_p).
+//  2. Grow the expanded rectangle E (pixels) from p, one pixel per side per round, left, right,
+//     top, bottom, while the new strip's minimum is >= z_s + r' (one DepthMinima query per strip).
+//     D_E = the minimum of D over the WHOLE of E: the query pixel and every accepted strip
+//     (so nothing inside the initial rectangle can be skipped, unlike the defect this replaces).
+//     E's faces are u_L = c0 - 0.5, u_R = c1 + 0.5, v_T = r0 - 0.5, v_B = r1 + 0.5.
+//  3. Shrink to the pyramid P: pixel rectangle Q inside E, faces moved inward by
+//     delta_i = mu_i N_i pixels (N_i = N(face i of E)), base at depth d. Choose d and mu_i as
+//     below.
+//
+// Why P keeps the invariant (every p in P is at distance >= r' from occupied-or-unknown space).
+// Take p in P with depth z (0 <= z <= d). Let m_i be the inward unit normal of E's face i.
+// By (*), m_i . p >= z mu_i for each i (p projects at least delta_i inside the face).
+//  (a) Pixels of E. Their occupied parts lie at depth >= D_E >= d + r' (d <= D_E - r'), so
+//      they are >= r' from p (depth difference alone).
+//  (b) A pixel j outside E, beyond face i by g >= 0 whole pixels (e.g. column c0 - 1 - g for
+//      the left face). Each of its occupied points q has q_z >= D_j and, by (*), lies on the far
+//      side of face i's plane with -m_i . q >= q_z g / N_i >= D_j g / N_i. Hence
+//          |p - q| >= m_i . (p - q) >= z mu_i + D_j g / N_i   and   |p - q| >= q_z - z >= D_j - z.
+//      The first bound grows with z, the second shrinks; the second is >= r' for
+//      z <= D_j - r'. So |p - q| >= r' for every z in [0, d] when
+//          D_j >= d + r'   or   max(0, D_j - r') mu_i + D_j g / N_i >= r'.               (**)
+//      (**) is monotone in D_j, so it may be checked with the minimum of D over a strip of
+//      pixels with the same g: the rings around E, one strip per side per ring (the pixels at
+//      Chebyshev distance g + 1 from E, corners on the left / right sides): O(1) each.
+//      Pixels with D_j g / N_i >= r' need nothing; as D_j >= G (the image minimum), that holds
+//      for every g >= r' N_i / G, which bounds the rings. For a strip with minimum D and gap g
+//      that needs something, either D >= z_s + r' and we cap d at D - r' (the pyramid stays
+//      as wide; its base gets shallower, but stays >= z_s), or D < z_s + r' and face i must
+//      satisfy mu_i >= (r' - D g / N_i) / (D - r'), impossible when D <= r' (fail).
+//  (c) Outside the field of view F (the cone of the image's faces) beyond l. Every point of P
+//      lies on a ray through a pixel-coordinate point (u, v) of Q, p = z (ray at unit depth), so
+//      by (*) its distance to the outside of F is z a(u, v), a = min over the image faces of
+//      (pixel distance to the face / N(face)), and |p| = z k(u, v), k = |((u - cx) / fx,
+//      (v - cy) / fy, 1)|. The sphere about p meets the outside of F only if z a < r', and then
+//      only within |p| + r' of the focal point, which is free if z k + r' <= l. So a ray is safe
+//      at every depth in [0, d] if d <= (l - r') / k or a >= rho k, rho = r' / (l - r')
+//      (for z > (l - r') / k, z a >= rho (l - r') = r'). If l <= r' nothing is valid (the apex).
+//      k is convex and each face's a is affine in (u, v), so both tests hold on all of Q iff they
+//      hold at its four corners. With k_Q the largest k over Q's corners before any
+//      field-of-view inset: if z_s <= (l - r') / k_Q, cap d there (no inset; the widest pyramid);
+//      otherwise move Q's faces in from the image's by a common angle mu_F (Delta_i = mu_F N(i)
+//      pixels), the smallest for which the four corners pass a >= rho k, by bisection (a smaller
+//      Q has fewer rays, so passing is monotone in mu_F; mu_F = rho k_Q passes since then
+//      a >= rho k_Q >= rho k at every corner).
+//  (d) Beyond max_range: every D_j <= max_range, so the base, r' in front of D_E, is too.
+// Among valid choices this picks, for the given E, the widest pyramid that contains s and is as
+// deep as that width allows. The sphere about p can touch the boundary of what (a)-(d) exclude
+// only at distance r' = r + margin, so it stays strictly away at distance r.
+//
+// Cost of one inflation: fail fast O(1) (one pixel read); otherwise growth <= W + H + 4 strip
+// queries, rings <= 4 max(W, H) strip queries (far fewer when the nearest obstacle depth G is
+// large compared with r' f), each O(1) (DepthMinima), plus O(1) arithmetic: O(W + H), never a
+// scan of the image. The DepthMinima themselves cost O(W H) once per request.
+#include "kernels/pyramid.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "kernels/polynomial_roots.h"
+
+namespace rapidplan {
+namespace {
+
+int FloorLog2(unsigned n) { return 31 - __builtin_clz(n); }
+
+// True when q (degree 4) is positive on all of [lo, hi], shown by its Bernstein coefficients on
+// the interval (the curve lies in their convex hull). About 30 flops: most faces of most sections
+// are settled here without roots.
+bool PositiveOn(const double q[5], double lo, double hi) {
+  // e(w) = q(lo + (hi - lo) w), w in [0, 1]: shift the origin to lo, then scale.
+  double e[5];
+  for (int k = 0; k < 5; ++k) e[k] = q[k];
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 3; j >= i; --j) e[j] += lo * e[j + 1];
+  }
+  const double h = hi - lo;
+  double scale = 1, magnitude = 0;
+  for (int k = 0; k < 5; ++k) {
+    e[k] *= scale;
+    magnitude += std::abs(e[k]);
+    scale *= h;
+  }
+  // beta_i = sum_{k <= i} C(i, k) / C(4, k) e_k.
+  static constexpr double kWeight[5][5] = {
+      {1, 0, 0, 0, 0},
+      {1, 1.0 / 4, 0, 0, 0},
+      {1, 2.0 / 4, 1.0 / 6, 0, 0},
+      {1, 3.0 / 4, 3.0 / 6, 1.0 / 4, 0},
+      {1, 1, 1, 1, 1},
+  };
+  const double margin = 1e-12 * magnitude;
+  for (int i = 0; i < 5; ++i) {
+    double beta = 0;
+    for (int k = 0; k <= i; ++k) beta += kWeight[i][k] * e[k];
+    if (!(beta > margin)) return false;
+  }
+  return true;
+}
+
+// Walking from `deep` towards `shallow`, the first time at which n . s(t) = t q(t) turns negative
+// (the section leaves the face's half-space), or `shallow` if it never does. Pre-condition: the
+// point at `deep` is on the inner side. Between consecutive roots q keeps its sign, so the sign
+// at the midpoint decides; tangencies (no sign change) are walked through.
+double FaceExit(const double q[5], double deep, double shallow) {
+  const double lo = std::min(deep, shallow), hi = std::max(deep, shallow);
+  if (PositiveOn(q, lo, hi)) return shallow;
+  const RealRoots roots = RealRootsInInterval(q, 4, lo, hi);
+  const bool forward = shallow >= deep;
+  const double tolerance = 1e-12 * std::max(1.0, hi);
+  double current = deep;
+  for (int k = 0; k < roots.count; ++k) {
+    const double root = roots.t[forward ? k : roots.count - 1 - k];
+    if (std::abs(root - current) <= tolerance) continue;
+    if (EvaluatePolynomial(q, 4, 0.5 * (current + root)) < 0) return current;
+    current = root;
+  }
+  if (current != shallow && EvaluatePolynomial(q, 4, 0.5 * (current + shallow)) < 0) return current;
+  return shallow;
+}
+
+}  // namespace
+
+const char* ToString(InflationStatus status) {
+  switch (status) {
+    case InflationStatus::kBuilt:
+      return "built";
+    case InflationStatus::kQueryOccupied:
+      return "query point occupied";
+    case InflationStatus::kOutsideFieldOfView:
+      return "outside the field of view";
+    case InflationStatus::kNoValidPyramid:
+      return "no valid pyramid";
+    case InflationStatus::kCapReached:
+      return "pyramid cap reached";
+    case InflationStatus::kBudgetExhausted:
+      return "inflation budget exhausted";
+    case InflationStatus::kInterrupted:
+      return "inflation interrupted";
+  }
+  return "?";
+}
+
+// ---- DepthMinima ----
+
+DepthMinima::Lines::Lines(const float* values, int count, int length)
+    : values_(values), count_(count), length_(length) {
+  blocks_ = (length + kBlock - 1) / kBlock;
+  levels_ = FloorLog2(static_cast<unsigned>(blocks_)) + 1;
+  table_.resize(static_cast<size_t>(levels_) * count * blocks_);
+  for (int line = 0; line < count; ++line) {
+    const float* v = values + static_cast<size_t>(line) * length;
+    float* block_min = &table_[static_cast<size_t>(line) * blocks_];
+    for (int b = 0; b < blocks_; ++b) {
+      const int end = std::min(length, (b + 1) * kBlock);
+      float m = v[b * kBlock];
+      for (int i = b * kBlock + 1; i < end; ++i) m = std::min(m, v[i]);
+      block_min[b] = m;
+    }
+  }
+  for (int level = 1; level < levels_; ++level) {
+    const int half = 1 << (level - 1);
+    for (int line = 0; line < count; ++line) {
+      const float* below = &table_[(static_cast<size_t>(level - 1) * count + line) * blocks_];
+      float* here = &table_[(static_cast<size_t>(level) * count + line) * blocks_];
+      for (int b = 0; b + (1 << level) <= blocks_; ++b)
+        here[b] = std::min(below[b], below[b + half]);
+    }
+  }
+}
+
+float DepthMinima::Lines::Min(int line, int lo, int hi) const {
+  const float* v = values_ + static_cast<size_t>(line) * length_;
+  auto scan = [v](int from, int to, float m) {
+    for (int i = from; i <= to; ++i) m = std::min(m, v[i]);
+    return m;
+  };
+  const int block_lo = lo / kBlock, block_hi = hi / kBlock;
+  if (block_hi - block_lo < 2) return scan(lo + 1, hi, v[lo]);
+  float m = scan(lo + 1, (block_lo + 1) * kBlock - 1, v[lo]);
+  m = scan(block_hi * kBlock, hi, m);
+  const int inner = block_hi - block_lo - 1;
+  const int level = FloorLog2(static_cast<unsigned>(inner));
+  const float* t = &table_[(static_cast<size_t>(level) * count_ + line) * blocks_];
+  return std::min(m, std::min(t[block_lo + 1], t[block_hi - (1 << level)]));
+}
+
+namespace {
+
+std::vector<float> Transposed(const DepthImage& image) {
+  const int width = image.width(), height = image.height();
+  std::vector<float> v(static_cast<size_t>(width) * height);
+  // In tiles, so that both the reads and the writes stay in cache.
+  constexpr int kTile = 16;
+  for (int row0 = 0; row0 < height; row0 += kTile) {
+    for (int col0 = 0; col0 < width; col0 += kTile) {
+      for (int row = row0; row < std::min(height, row0 + kTile); ++row) {
+        const float* in = image.OccupiedFromRow(row);
+        for (int col = col0; col < std::min(width, col0 + kTile); ++col) {
+          v[static_cast<size_t>(col) * height + row] = in[col];
+        }
+      }
+    }
+  }
+  return v;
+}
+
+}  // namespace
+
+DepthMinima::DepthMinima(const DepthImage& image)
+    : transposed_(Transposed(image)),
+      rows_(image.OccupiedFromRow(0), image.height(), image.width()),
+      columns_(transposed_.data(), image.width(), image.height()) {
+  global_min_ = std::numeric_limits<float>::infinity();
+  for (int row = 0; row < image.height(); ++row) {
+    global_min_ = std::min(global_min_, RowMin(row, 0, image.width() - 1));
+  }
+}
+
+float DepthMinima::RectMin(int col_lo, int col_hi, int row_lo, int row_hi) const {
+  float m = std::numeric_limits<float>::infinity();
+  for (int row = row_lo; row <= row_hi; ++row) m = std::min(m, RowMin(row, col_lo, col_hi));
+  return m;
+}
+
+// ---- PyramidChecker: inflation ----
+
+PyramidChecker::PyramidChecker(const DepthImage& image, const Options& options)
+    : image_(image), options_(options), minima_(image) {}
+
+bool PyramidChecker::OutOfTime(Clock::time_point now, Clock::time_point start) const {
+  if (now >= options_.deadline) return true;
+  return options_.inflation_budget > Clock::duration::zero() &&
+         stats_.inflation_time + (now - start) >= options_.inflation_budget;
+}
+
+namespace {
+
+// Counts strip queries and looks at the clock every kClockStride of them, so that one inflation
+// cannot overrun the budget by more than kClockStride queries (well under a microsecond).
+constexpr int kClockStride = 32;
+
+}  // namespace
+
+InflationStatus PyramidChecker::Grow(int col, int row, double threshold, Clock::time_point start,
+                                     int rect[4], double* expanded_depth) {
+  const int width = image_.width(), height = image_.height();
+  int& c0 = rect[0];
+  int& c1 = rect[1];
+  int& r0 = rect[2];
+  int& r1 = rect[3];
+  c0 = c1 = col;
+  r0 = r1 = row;
+  double depth = image_.OccupiedFrom(col, row);
+  bool open[4] = {(c0 > 0), (c1 < width - 1), (r0 > 0), (r1 < height - 1)};
+  int since_clock = 0;
+  while (open[0] || open[1] || open[2] || open[3]) {
+    for (int side = 0; side < 4; ++side) {
+      if (!open[side]) continue;
+      if (++since_clock == kClockStride) {
+        since_clock = 0;
+        if (OutOfTime(Now(), start)) return InflationStatus::kInterrupted;
+      }
+      ++stats_.strip_queries;
+      float strip;
+      switch (side) {
+        case 0:
+          strip = minima_.ColumnMin(c0 - 1, r0, r1);
+          break;
+        case 1:
+          strip = minima_.ColumnMin(c1 + 1, r0, r1);
+          break;
+        case 2:
+          strip = minima_.RowMin(r0 - 1, c0, c1);
+          break;
+        default:
+          strip = minima_.RowMin(r1 + 1, c0, c1);
+          break;
+      }
+      if (!(strip >= threshold)) {
+        open[side] = false;
+        continue;
+      }
+      depth = std::min<double>(depth, strip);
+      switch (side) {
+        case 0:
+          open[0] = --c0 > 0;
+          break;
+        case 1:
+          open[1] = ++c1 < width - 1;
+          break;
+        case 2:
+          open[2] = --r0 > 0;
+          break;
+        default:
+          open[3] = ++r1 < height - 1;
+          break;
+      }
+    }
+  }
+  *expanded_depth = depth;
+  return InflationStatus::kBuilt;
+}
+
+InflationStatus PyramidChecker::Shrink(const Vec3& s, const int rect[4], double expanded_depth,
+                                       Pyramid* out) const {
+  const CameraIntrinsics& k = image_.intrinsics();
+  const int width = image_.width(), height = image_.height();
+  const double r = options_.vehicle_radius + kClearanceMargin;
+  const double l = image_.options().fov_free_within;
+  if (!(l > r)) return InflationStatus::kNoValidPyramid;
+  const int c0 = rect[0], c1 = rect[1], r0 = rect[2], r1 = rect[3];
+  const double face[4] = {c0 - 0.5, c1 + 0.5, r0 - 0.5, r1 + 0.5};
+  const double norm[4] = {std::hypot(k.fx, face[0] - k.cx), std::hypot(k.fx, face[1] - k.cx),
+                          std::hypot(k.fy, face[2] - k.cy), std::hypot(k.fy, face[3] - k.cy)};
+  double u_s, v_s;
+  image_.Project(s, &u_s, &v_s);
+  const double z_s = s.z();
+
+  // (a), (d): the base.
+  double depth = expanded_depth - r;
+  // (b): the rings around E.
+  double mu[4] = {0, 0, 0, 0};
+  const double image_min = minima_.GlobalMin();
+  const double norm_max = std::max(std::max(norm[0], norm[1]), std::max(norm[2], norm[3]));
+  const double ring_bound = r * norm_max / image_min;  // gaps beyond this need nothing
+  const int rings =
+      static_cast<int>(std::min<double>(std::max(width, height), std::ceil(ring_bound)));
+  for (int m = 1; m <= rings; ++m) {
+    const int gap = m - 1;
+    for (int side = 0; side < 4; ++side) {
+      if (image_min * gap / norm[side] >= r) continue;
+      float strip;
+      if (side < 2) {
+        const int col = side == 0 ? c0 - m : c1 + m;
+        const int lo = std::max(0, r0 - m), hi = std::min(height - 1, r1 + m);
+        if (col < 0 || col >= width) continue;
+        strip = minima_.ColumnMin(col, lo, hi);
+      } else {
+        const int row = side == 2 ? r0 - m : r1 + m;
+        const int lo = std::max(0, c0 - m + 1), hi = std::min(width - 1, c1 + m - 1);
+        if (row < 0 || row >= height || lo > hi) continue;
+        strip = minima_.RowMin(row, lo, hi);
+      }
+      const double D = strip;
+      const double need = r - D * gap / norm[side];
+      if (need <= 0) continue;
+      if (D >= z_s + r) {
+        depth = std::min(depth, D - r);
+      } else if (D > r) {
+        mu[side] = std::max(mu[side], need / (D - r));
+      } else {
+        return InflationStatus::kNoValidPyramid;
+      }
+    }
+  }
+  // (c): the field of view.
+  const double image_face[4] = {-0.5, width - 0.5, -0.5, height - 0.5};
+  const double image_norm[4] = {
+      std::hypot(k.fx, image_face[0] - k.cx), std::hypot(k.fx, image_face[1] - k.cx),
+      std::hypot(k.fy, image_face[2] - k.cy), std::hypot(k.fy, image_face[3] - k.cy)};
+  Pyramid& p = *out;
+  auto set_rect = [&](double mu_fov) {
+    p.u_min = std::max(face[0] + mu[0] * norm[0], image_face[0] + mu_fov * image_norm[0]);
+    p.u_max = std::min(face[1] - mu[1] * norm[1], image_face[1] - mu_fov * image_norm[1]);
+    p.v_min = std::max(face[2] + mu[2] * norm[2], image_face[2] + mu_fov * image_norm[2]);
+    p.v_max = std::min(face[3] - mu[3] * norm[3], image_face[3] - mu_fov * image_norm[3]);
+    return p.u_min < p.u_max && p.v_min < p.v_max;
+  };
+  auto ray_length = [&](double u, double v) {  // |p| / z on the ray through (u, v)
+    return std::sqrt(1 + std::pow((u - k.cx) / k.fx, 2) + std::pow((v - k.cy) / k.fy, 2));
+  };
+  if (!set_rect(0)) return InflationStatus::kNoValidPyramid;
+  double corner = 0;
+  for (double u : {p.u_min, p.u_max}) {
+    for (double v : {p.v_min, p.v_max}) corner = std::max(corner, ray_length(u, v));
+  }
+  const double depth_fov = (l - r) / corner;
+  if (z_s <= depth_fov) {
+    depth = std::min(depth, depth_fov);
+  } else {
+    // Every ray of Q must satisfy a >= rho k, a = min over the image faces of (pixel distance /
+    // image_norm) (the angle to the outside of the field of view, by (*)), k = ray_length. For one
+    // face, a - rho k is concave on the pixel rectangle (affine minus a norm), so its minimum is
+    // at a corner: the four corners decide. Rays of a smaller Q are a subset, so the smallest
+    // uniform inset that passes is found by bisection; rho * corner passes by the bound above.
+    const double rho = r / (l - r);
+    auto corners_pass = [&]() {
+      for (double u : {p.u_min, p.u_max}) {
+        for (double v : {p.v_min, p.v_max}) {
+          const double a = std::min(
+              std::min((u - image_face[0]) / image_norm[0], (image_face[1] - u) / image_norm[1]),
+              std::min((v - image_face[2]) / image_norm[2], (image_face[3] - v) / image_norm[3]));
+          if (!(a >= rho * ray_length(u, v))) return false;
+        }
+      }
+      return true;
+    };
+    double lo = 0, hi = rho * corner;
+    if (!corners_pass()) {
+      for (int i = 0; i < 40; ++i) {
+        const double mid = 0.5 * (lo + hi);
+        if (set_rect(mid) && corners_pass()) {
+          hi = mid;
+        } else {
+          lo = mid;
+        }
+      }
+      if (!set_rect(hi) || !corners_pass()) return InflationStatus::kNoValidPyramid;
+    }
+  }
+  p.depth = depth;
+  if (!(z_s <= depth)) return InflationStatus::kNoValidPyramid;
+  if (!(u_s >= p.u_min && u_s <= p.u_max && v_s >= p.v_min && v_s <= p.v_max)) {
+    return InflationStatus::kNoValidPyramid;
+  }
+  p.normal[Pyramid::kLeft] = Vec3(k.fx, 0, -(p.u_min - k.cx)).normalized();
+  p.normal[Pyramid::kRight] = Vec3(-k.fx, 0, p.u_max - k.cx).normalized();
+  p.normal[Pyramid::kTop] = Vec3(0, k.fy, -(p.v_min - k.cy)).normalized();
+  p.normal[Pyramid::kBottom] = Vec3(0, -k.fy, p.v_max - k.cy).normalized();
+  p.col_min = c0;
+  p.col_max = c1;
+  p.row_min = r0;
+  p.row_max = r1;
+  p.expanded_depth = expanded_depth;
+  return InflationStatus::kBuilt;
+}
+
+// Condition (c) for the query's own ray, O(1). A pyramid containing s contains the segment from
+// the apex to s, and Shrink only succeeds if that ray passes (c): either z <= (l - r') / k on it,
+// or a >= rho k. So this rejects, before any growth, exactly query points Shrink would reject
+// for the field of view, the common failure for deep points near the image border.
+bool PyramidChecker::RayCanBeValid(double u, double v, double z) const {
+  const CameraIntrinsics& k = image_.intrinsics();
+  const double r = options_.vehicle_radius + kClearanceMargin;
+  const double l = image_.options().fov_free_within;
+  if (!(l > r)) return false;
+  const double length =
+      std::sqrt(1 + std::pow((u - k.cx) / k.fx, 2) + std::pow((v - k.cy) / k.fy, 2));
+  if (z * length <= l - r) return true;
+  const double a = std::min(
+      std::min((u + 0.5) / std::hypot(k.fx, -0.5 - k.cx),
+               (image_.width() - 0.5 - u) / std::hypot(k.fx, image_.width() - 0.5 - k.cx)),
+      std::min((v + 0.5) / std::hypot(k.fy, -0.5 - k.cy),
+               (image_.height() - 0.5 - v) / std::hypot(k.fy, image_.height() - 0.5 - k.cy)));
+  return a >= r / (l - r) * length;
+}
+
+InflationStatus PyramidChecker::Inflate(const Vec3& s, int* index) {
+  auto refuse = [&](InflationStatus status) {
+    ++stats_.inflations_refused;
+    return status;
+  };
+  auto fail = [&](InflationStatus status) {
+    ++stats_.inflations_failed;
+    return status;
+  };
+  if (options_.max_pyramids > 0 && pyramids_.size() >= options_.max_pyramids) {
+    return refuse(InflationStatus::kCapReached);
+  }
+  if (out_of_time_) return refuse(InflationStatus::kBudgetExhausted);
+  // Fail fast: one pixel read at most.
+  if (!(s.z() > 0) || !s.allFinite()) return fail(InflationStatus::kOutsideFieldOfView);
+  double u, v;
+  image_.Project(s, &u, &v);
+  if (!(u >= -0.5 && u < image_.width() - 0.5 && v >= -0.5 && v < image_.height() - 0.5)) {
+    return fail(InflationStatus::kOutsideFieldOfView);
+  }
+  const int col = std::min(image_.width() - 1, static_cast<int>(std::floor(u + 0.5)));
+  const int row = std::min(image_.height() - 1, static_cast<int>(std::floor(v + 0.5)));
+  const double threshold = s.z() + options_.vehicle_radius + kClearanceMargin;
+  if (!(image_.OccupiedFrom(col, row) >= threshold)) return fail(InflationStatus::kQueryOccupied);
+  if (!RayCanBeValid(u, v, s.z())) return fail(InflationStatus::kNoValidPyramid);
+
+  const Clock::time_point start = Now();
+  if (OutOfTime(start, start)) {
+    out_of_time_ = true;
+    return refuse(InflationStatus::kBudgetExhausted);
+  }
+  int rect[4];
+  double expanded_depth;
+  InflationStatus status = Grow(col, row, threshold, start, rect, &expanded_depth);
+  Pyramid pyramid;
+  if (status == InflationStatus::kBuilt) status = Shrink(s, rect, expanded_depth, &pyramid);
+  stats_.inflation_time += Now() - start;
+  switch (status) {
+    case InflationStatus::kBuilt: {
+      // A point on a cached pyramid's face can grow the same pyramid again; keep one copy.
+      auto same = [&](const Pyramid& q) {
+        return q.u_min == pyramid.u_min && q.u_max == pyramid.u_max && q.v_min == pyramid.v_min &&
+               q.v_max == pyramid.v_max && q.depth == pyramid.depth;
+      };
+      const auto found = std::find_if(pyramids_.begin(), pyramids_.end(), same);
+      const int at = static_cast<int>(found - pyramids_.begin());
+      if (found == pyramids_.end()) {
+        ++stats_.pyramids_built;
+        pyramids_.push_back(pyramid);
+      }
+      if (index) *index = at;
+      return status;
+    }
+    case InflationStatus::kInterrupted:
+      out_of_time_ = true;
+      ++stats_.inflations_interrupted;
+      return status;
+    default:
+      return fail(status);
+  }
+}
+
+// ---- PyramidChecker: Algorithm 2 ----
+
+CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
+  ++stats_.checks;
+  const double T = traj.duration;
+  Vec3 c[6];
+  traj.PositionCoefficients(c);
+  bool finite = std::isfinite(T);
+  for (const Vec3& ck : c) finite = finite && ck.allFinite();
+  if (!finite || !(T > 0) || c[0].norm() > 1e-12) return CollisionLabel::kCollides;
+
+  auto position = [&](double t) {
+    Vec3 p = c[5];
+    for (int k = 4; k >= 1; --k) p = p * t + c[k];
+    return Vec3(p * t);
+  };
+  auto depth_at = [&](double t) {
+    double z = c[5].z();
+    for (int k = 4; k >= 1; --k) z = z * t + c[k].z();
+    return z * t;
+  };
+
+  struct Section {
+    double deep, shallow;
+    int skip;  // the pyramid this section just left (it cannot make progress on it)
+  };
+  // Each pop pushes at most one section back, so the stack never outgrows the initial sections
+  // (at most 5: the z-velocity quartic has at most 4 roots).
+  Section stack[5];
+  int size = 0;
+  // GETMONOTONICSECTIONS: cut [0, T] at the roots of the z-velocity, a quartic.
+  const double dz[5] = {c[1].z(), 2 * c[2].z(), 3 * c[3].z(), 4 * c[4].z(), 5 * c[5].z()};
+  const RealRoots turns = RealRootsInInterval(dz, 4, 0, T);
+  double cuts[6];
+  int cut_count = 0;
+  cuts[cut_count++] = 0;
+  for (int i = 0; i < turns.count; ++i) {
+    if (turns.t[i] > cuts[cut_count - 1] && turns.t[i] < T) cuts[cut_count++] = turns.t[i];
+  }
+  cuts[cut_count++] = T;
+  for (int i = 0; i + 1 < cut_count; ++i) {
+    const double a = cuts[i], b = cuts[i + 1];
+    const bool deeper_at_b = depth_at(b) >= depth_at(a);
+    stack[size++] = Section{deeper_at_b ? b : a, deeper_at_b ? a : b, -1};
+  }
+
+  // FINDDEEPESTCOLLISIONTIME: the section's depth never exceeds its deepest point's, which is
+  // inside the pyramid, so it cannot cross the base; the first lateral-face exit, walking from
+  // the deepest point, is the deepest crossing. n . s(t) = t q(t) with q the quartic
+  // n . (c1 + c2 t + ... + c5 t^4) (the root t = 0 factored out, as s(0) = 0).
+  auto exit_time = [&](const Pyramid& pyramid, const Section& section) {
+    double exit = section.shallow;
+    for (const Vec3& n : pyramid.normal) {
+      const double q[5] = {n.dot(c[1]), n.dot(c[2]), n.dot(c[3]), n.dot(c[4]), n.dot(c[5])};
+      // Only the part up to the best exit so far matters.
+      exit = FaceExit(q, section.deep, exit);
+      if (exit == section.deep) break;
+    }
+    return exit;
+  };
+
+  int popped = 0;
+  while (size > 0) {
+    if (++popped > kMaxSections) return CollisionLabel::kUndecided;
+    ++stats_.sections;
+    const Section section = stack[--size];
+    const Vec3 deepest = position(section.deep);
+    int used = -1;
+    double exit = section.deep;
+    // FINDCONTAININGPYRAMID, newest first (a new pyramid was built for points like these).
+    for (int i = static_cast<int>(pyramids_.size()) - 1; i >= 0; --i) {
+      if (i == section.skip || !pyramids_[i].Contains(deepest)) continue;
+      exit = exit_time(pyramids_[i], section);
+      if (exit != section.deep) {
+        used = i;
+        break;
+      }
+    }
+    if (used < 0) {
+      // A remainder this short that no cached pyramid covers is typically the tail of a
+      // trajectory leaving the field of view at the apex, shrinking with every pyramid.
+      if (section.skip >= 0 &&
+          std::abs(section.shallow - section.deep) < options_.min_section_time) {
+        return CollisionLabel::kUndecided;
+      }
+      if (Inflate(deepest, &used) != InflationStatus::kBuilt) return CollisionLabel::kCollides;
+      exit = exit_time(pyramids_[used], section);
+      if (exit == section.deep) return CollisionLabel::kCollides;
+    }
+    if (exit != section.shallow) stack[size++] = Section{exit, section.shallow, used};
+  }
+  return CollisionLabel::kFree;
+}
+
+}  // namespace rapidplan

@@ -1,0 +1,216 @@
+// Pyramids of known free space in a depth image, and Algorithm 2 of chapter 6 (RAPPIDS): a
+// trajectory s_C(t) starting at the camera's focal point is FREE when it stays inside the union
+// of pyramids, each of which keeps the vehicle sphere out of occupied-or-unknown space.
+//
+// Frame C and pixels as in depth_image.h (z forward, x right, y down; pixel (col, row) is the
+// square of pixel coordinates [col - 0.5, col + 0.5) x [row - 0.5, row + 0.5)). A pyramid has its
+// apex at the origin of C, four lateral planes through the apex (the pixel-coordinate lines
+// u = u_min, u = u_max, v = v_min, v = v_max) and a base perpendicular to z_C at `depth`.
+//
+// The invariant (../shared/METHOD-NOTES.md, "Pyramid validity"): every point of a pyramid this
+// file builds is at distance >= r (the vehicle radius) from occupied-or-unknown space: the
+// occupied part of every pixel's frustum, the space outside the field of view farther than
+// fov_free_within (l) from the camera, and everything beyond max_range. So the vehicle sphere
+// centred on any point of a pyramid touches neither seen nor occluded obstacles. pyramid.cc
+// proves it for the construction; tests/kernels/pyramid_test.cc checks it by brute force.
+//
+// Consequences of planes through the apex (documented here because they decide what is FREE):
+//  - A pyramid is only valid if l > r: its apex is the camera and the sphere there pokes out of
+//    the field of view. Near the apex the sphere also reaches neighbouring pixels' frusta; a
+//    pyramid whose lateral faces are close to a nearer obstacle (in the image) is narrowed by an
+//    angle, not a distance, so it stays valid all the way to the apex.
+//  - A pyramid contains the segment from the camera to each of its points, so a point deeper than
+//    about (l - r) / |ray| is only in a pyramid if its ray is at least r / (l - r) * |ray|
+//    radians inside the field of view (|ray| = |p| / z): with l = 1 m, r = 0.25 m and 160x120
+//    at f = 96.66, about 40 pixels from the image border. The exact ground truth frees curved
+//    trajectories that reach such points; no pyramid can.
+//  - Free space that no pyramid can hold (out of the field of view within l, behind the camera)
+//    is never used: a trajectory leaving the field of view is not FREE.
+//  - With no_return = kUnknown, a no-return pixel is unknown from min_range: if min_range <= r,
+//    the sphere at the camera already touches it, and nothing near that pixel is FREE.
+//
+// Not thread-safe: Check and Inflate update the cache and the statistics.
+//
+// Example (one checker per request; pyramids are built on demand and reused by all candidates):
+//   DepthImage image;
+//   Status status = DepthImage::FromUint16(intrinsics, data, count, options, &image);
+//   PyramidChecker::Options opts;
+//   opts.vehicle_radius = limits.radius;
+//   opts.max_pyramids = 0;                                   // no cap
+//   opts.inflation_budget = std::chrono::microseconds(1810); // the paper's 1.81 ms
+//   PyramidChecker checker(image, opts);
+//   for (const Trajectory& s_C : candidates) label = checker.Check(s_C);
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "kernels/depth_image.h"
+#include "kernels/labels.h"
+#include "kernels/min_jerk.h"
+
+namespace rapidplan {
+
+// Minima of OccupiedFrom over 1-pixel-wide strips of the image, O(1) per query: per row and per
+// column, a sparse table over blocks of kBlock pixels (the minimum of every run of 2^k blocks);
+// a query reads two table entries for the whole blocks it covers and scans the partial blocks
+// at its ends (at most 2 kBlock - 1 contiguous values). Rows are read from the image itself,
+// columns from a transposed copy. Build O(width * height) time; memory about 1.7 floats per
+// pixel (0.13 MB at 160x120, 2 MB at 640x480). Built once per request; `image` must outlive it.
+class DepthMinima {
+ public:
+  static constexpr int kBlock = 16;
+
+  explicit DepthMinima(const DepthImage& image);
+  DepthMinima(const DepthMinima&) = delete;  // holds pointers into its own buffers
+  DepthMinima& operator=(const DepthMinima&) = delete;
+
+  // Minimum over pixels (col_lo..col_hi, row), resp. (col, row_lo..row_hi), bounds inclusive.
+  // Pre-condition: a non-empty range inside the image.
+  float RowMin(int row, int col_lo, int col_hi) const { return rows_.Min(row, col_lo, col_hi); }
+  float ColumnMin(int col, int row_lo, int row_hi) const {
+    return columns_.Min(col, row_lo, row_hi);
+  }
+  // Minimum over a rectangle of pixels, bounds inclusive: O(rows) strip queries.
+  float RectMin(int col_lo, int col_hi, int row_lo, int row_hi) const;
+  // Minimum over the whole image.
+  float GlobalMin() const { return global_min_; }
+
+ private:
+  // `count` lines of `length` values each, line-major, held elsewhere.
+  class Lines {
+   public:
+    Lines(const float* values, int count, int length);
+    float Min(int line, int lo, int hi) const;
+
+   private:
+    const float* values_;
+    int count_, length_, blocks_, levels_;
+    std::vector<float> table_;  // [level][line][block]: min over blocks [block, block + 2^level)
+  };
+
+  std::vector<float> transposed_;  // column-major copy of the image
+  Lines rows_, columns_;
+  float global_min_;
+};
+
+// A rectangular pyramid with its apex at the origin of C. Inside iff normal[i] . p_C >= 0 for
+// all four lateral planes and p_C.z() <= depth (the lateral planes already exclude z < 0).
+struct Pyramid {
+  using Vec3 = Eigen::Vector3d;
+  enum Face { kLeft = 0, kRight = 1, kTop = 2, kBottom = 3 };
+
+  Vec3 normal[4];  // inward unit normals, indexed by Face; planes pass through the apex
+  double depth = 0;
+  // The lateral planes in pixel coordinates: u = u_min, u = u_max, v = v_min, v = v_max.
+  double u_min = 0, u_max = 0, v_min = 0, v_max = 0;
+  // Bookkeeping: the expanded pixel rectangle it was shrunk from (inclusive) and that
+  // rectangle's minimum OccupiedFrom.
+  int col_min = 0, col_max = 0, row_min = 0, row_max = 0;
+  double expanded_depth = 0;
+
+  bool Contains(const Vec3& p_C) const {
+    return p_C.z() <= depth && normal[0].dot(p_C) >= 0 && normal[1].dot(p_C) >= 0 &&
+           normal[2].dot(p_C) >= 0 && normal[3].dot(p_C) >= 0;
+  }
+};
+
+enum class InflationStatus {
+  kBuilt,               // a pyramid containing the query point is in the cache (new, or an
+                        // identical one built before)
+  kQueryOccupied,       // the nearest pixel is occupied before the query depth + r (one read)
+  kOutsideFieldOfView,  // the query point is behind the camera or projects outside the image
+  kNoValidPyramid,      // no pyramid grown from the query pixel keeps the invariant and contains it
+  kCapReached,          // max_pyramids pyramids exist already
+  kBudgetExhausted,     // the inflation time budget or the deadline was reached before starting
+  kInterrupted,         // ... or while growing (the partial pyramid is discarded)
+};
+
+const char* ToString(InflationStatus status);
+
+class PyramidChecker {
+ public:
+  using Clock = std::chrono::steady_clock;
+  using Vec3 = Eigen::Vector3d;
+
+  struct Options {
+    // r, the radius of the sphere S_C about s_C(t) (section 6.2: it contains the vehicle's
+    // sphere about its centre of mass). Finite, >= 0.
+    double vehicle_radius = 0.0;
+    // At most this many pyramids in the cache; 0 = no cap.
+    size_t max_pyramids = 0;
+    // Total wall-clock time inflation may spend over the checker's life; zero = no limit.
+    Clock::duration inflation_budget = Clock::duration::zero();
+    // No inflation starts or continues after this instant (e.g. the request's deadline).
+    Clock::time_point deadline = Clock::time_point::max();
+    // A remainder section (the part of a section left after it exits a pyramid) shorter than
+    // this, in no cached pyramid, answers UNDECIDED instead of inflating (s, > 0).
+    double min_section_time = 0.002;
+    // The clock for budget and deadline; tests inject a fake one. Empty = Clock::now.
+    std::function<Clock::time_point()> now;
+  };
+
+  struct Stats {
+    uint64_t checks = 0;
+    uint64_t sections = 0;  // sections popped by Algorithm 2, over all checks
+    uint64_t pyramids_built = 0;
+    uint64_t inflations_failed = 0;   // kQueryOccupied, kOutsideFieldOfView, kNoValidPyramid
+    uint64_t inflations_refused = 0;  // kCapReached, kBudgetExhausted
+    uint64_t inflations_interrupted = 0;
+    uint64_t strip_queries = 0;  // DepthMinima strip queries made while growing
+    // Wall-clock time in inflations that passed the O(1) fail-fast checks.
+    Clock::duration inflation_time = Clock::duration::zero();
+  };
+
+  // Builds the image's DepthMinima (O(width * height)). `image` must outlive the checker.
+  // Not copyable (it holds the minima); one per request.
+  PyramidChecker(const DepthImage& image, const Options& options);
+
+  // Algorithm 2 for s_C(t), t in [0, duration], given in frame C.
+  // Pre-conditions: s_C(0) = 0 (the trajectory starts at the focal point; the lateral-face
+  // crossings rely on it), duration > 0, finite coefficients; violated, the answer is COLLIDES.
+  //   FREE      - every point of s_C lies in a cached pyramid (so the sphere of radius r about
+  //               it stays in known free space for all t in [0, duration]);
+  //   COLLIDES  - some section's deepest point is in no pyramid and none could be built (occupied,
+  //               unknown, outside the field of view, or cap / budget / deadline reached);
+  //   UNDECIDED - a remainder section shorter than min_section_time is in no cached pyramid, or
+  //               the section count limit (kMaxSections) was reached.
+  CollisionLabel Check(const Trajectory& s_C);
+
+  // INFLATEPYRAMID from a query point p_C (section 6.3). On kBuilt, *index (if given) is the new
+  // pyramid's index in pyramids(). Cost: O(1) to fail fast, otherwise O(width + height) strip
+  // queries (growth and the clearance rings), never a rescan of the image.
+  InflationStatus Inflate(const Vec3& p_C, int* index = nullptr);
+
+  const std::vector<Pyramid>& pyramids() const { return pyramids_; }
+  const Stats& stats() const { return stats_; }
+  const DepthMinima& minima() const { return minima_; }
+
+  // Sections Algorithm 2 may pop in one check before answering UNDECIDED.
+  static constexpr int kMaxSections = 64;
+  // Added to r in every clearance the construction guarantees, so rounding (float depths, the
+  // plane tests, root polishing) can never turn a graze into FREE.
+  static constexpr double kClearanceMargin = 1e-6;
+
+ private:
+  Clock::time_point Now() const { return options_.now ? options_.now() : Clock::now(); }
+  bool OutOfTime(Clock::time_point now, Clock::time_point start) const;
+  bool RayCanBeValid(double u, double v, double z) const;
+  InflationStatus Grow(int col, int row, double threshold, Clock::time_point start, int rect[4],
+                       double* expanded_depth);
+  InflationStatus Shrink(const Vec3& p_C, const int rect[4], double expanded_depth,
+                         Pyramid* out) const;
+
+  const DepthImage& image_;
+  Options options_;
+  DepthMinima minima_;
+  std::vector<Pyramid> pyramids_;
+  Stats stats_;
+  bool out_of_time_ = false;
+};
+
+}  // namespace rapidplan

@@ -1,0 +1,846 @@
+#include "kernels/pyramid.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <memory>
+#include <vector>
+
+#include <Eigen/Dense>
+#include <gtest/gtest.h>
+
+#include "kernels/min_jerk.h"
+#include "kernels/random.h"
+#include "scenes/depth_scenarios.h"
+
+namespace rapidplan {
+namespace {
+
+using Vec3 = Eigen::Vector3d;
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+// ---------------------------------------------------------------------------------------------
+// Brute force from the definition (../shared/METHOD-NOTES.md, "Pyramid validity"), sharing no
+// code with pyramid.cc: occupied-or-unknown space is the union of every pixel's frustum at
+// z >= OccupiedFrom, the outside of the field of view beyond l, and z >= max_range.
+
+// Distance from p to the projection of p onto {a_i . q = b_i, i in idx} when that point satisfies
+// every constraint of the polyhedron, else +inf.
+template <int K>
+double FaceDistance(const Vec3& p, const Vec3* a, const double* b, int n, const int* idx) {
+  Eigen::Matrix<double, K, 3> A;
+  Eigen::Matrix<double, K, 1> rhs;
+  for (int i = 0; i < K; ++i) {
+    A.row(i) = a[idx[i]].transpose();
+    rhs(i) = b[idx[i]];
+  }
+  const Eigen::Matrix<double, K, K> gram = A * A.transpose();
+  Eigen::FullPivLU<Eigen::Matrix<double, K, K>> lu(gram);
+  if (lu.rank() < K) return INFINITY;
+  const Vec3 q = p - A.transpose() * lu.solve(A * p - rhs);
+  for (int i = 0; i < n; ++i) {
+    if (a[i].dot(q) > b[i] + 1e-10 * a[i].norm() * (1 + q.norm())) return INFINITY;
+  }
+  return (q - p).norm();
+}
+
+// Distance from p to the non-empty polyhedron {q : a_i . q <= b_i}: 0 inside; otherwise its
+// nearest point is the projection of p onto the affine hull of the face holding it, so the
+// minimum over all feasible projections onto 1, 2 or 3 of the planes is exact.
+double DistanceToPolyhedron(const Vec3& p, const Vec3* a, const double* b, int n) {
+  bool inside = true;
+  for (int i = 0; i < n; ++i) inside = inside && a[i].dot(p) <= b[i];
+  if (inside) return 0;
+  double best = INFINITY;
+  int idx[3];
+  for (int i = 0; i < n; ++i) {
+    idx[0] = i;
+    best = std::min(best, FaceDistance<1>(p, a, b, n, idx));
+    for (int j = i + 1; j < n; ++j) {
+      idx[1] = j;
+      best = std::min(best, FaceDistance<2>(p, a, b, n, idx));
+      for (int k = j + 1; k < n; ++k) {
+        idx[2] = k;
+        best = std::min(best, FaceDistance<3>(p, a, b, n, idx));
+      }
+    }
+  }
+  return best;
+}
+
+class BruteForce {
+ public:
+  explicit BruteForce(const DepthImage& image) : image_(image), k_(image.intrinsics()) {
+    row_min_.assign(image.height(), INFINITY);
+    for (int row = 0; row < image.height(); ++row) {
+      for (int col = 0; col < image.width(); ++col) {
+        row_min_[row] = std::min<double>(row_min_[row], image.OccupiedFrom(col, row));
+      }
+    }
+    const double du = std::max(std::abs(-0.5 - k_.cx), std::abs(k_.width - 0.5 - k_.cx));
+    const double dv = std::max(std::abs(-0.5 - k_.cy), std::abs(k_.height - 0.5 - k_.cy));
+    norm_max_ = std::max(std::hypot(k_.fx, du), std::hypot(k_.fy, dv));
+    fov_[0] = Vec3(k_.fx, 0, -(-0.5 - k_.cx)).normalized();
+    fov_[1] = Vec3(-k_.fx, 0, k_.width - 0.5 - k_.cx).normalized();
+    fov_[2] = Vec3(0, k_.fy, -(-0.5 - k_.cy)).normalized();
+    fov_[3] = Vec3(0, -k_.fy, k_.height - 0.5 - k_.cy).normalized();
+  }
+
+  // Distance from p to the outside of the field of view farther than l from the focal point.
+  double OutsideFovDistance(const Vec3& p) const {
+    const double l = image_.options().fov_free_within;
+    bool in_fov = true;
+    for (const Vec3& m : fov_) in_fov = in_fov && m.dot(p) >= 0;
+    if (!in_fov) return std::max(0.0, l - p.norm());
+    double best = INFINITY;
+    for (const Vec3& m : fov_) {
+      // Nearest point of {m . q <= 0, |q| >= l}: the plane projection, or the circle of radius l.
+      const double s = m.dot(p);
+      const Vec3 q0 = p - s * m;
+      best = std::min(best, q0.norm() >= l ? s : std::hypot(s, l - q0.norm()));
+    }
+    return best;
+  }
+
+  // Distance from p to pixel (col, row)'s occupied part (its frustum at z >= OccupiedFrom).
+  double PixelDistance(const Vec3& p, int col, int row) const {
+    const double D = image_.OccupiedFrom(col, row);
+    const Vec3 a[5] = {
+        Vec3(0, 0, -1),
+        Vec3(-k_.fx, 0, col - 0.5 - k_.cx),
+        Vec3(k_.fx, 0, -(col + 0.5 - k_.cx)),
+        Vec3(0, -k_.fy, row - 0.5 - k_.cy),
+        Vec3(0, k_.fy, -(row + 0.5 - k_.cy)),
+    };
+    const double b[5] = {-D, 0, 0, 0, 0};
+    return DistanceToPolyhedron(p, a, b, 5);
+  }
+
+  // min(cap, distance from p to occupied-or-unknown space).
+  double Clearance(const Vec3& p, double cap) const {
+    double best = std::min(cap, std::max(0.0, image_.options().max_range - p.z()));
+    best = std::min(best, OutsideFovDistance(p));
+    if (best <= 0) return 0;
+    int col_lo = 0, col_hi = image_.width() - 1, row_lo = 0, row_hi = image_.height() - 1;
+    if (p.z() > 0) {
+      // A frustum whose side plane is farther than `best` from p cannot matter; the plane through
+      // pixel coordinate u = a is p.z |u_p - a| / N(a) >= p.z |u_p - a| / norm_max_ away.
+      const double u = k_.fx * p.x() / p.z() + k_.cx, v = k_.fy * p.y() / p.z() + k_.cy;
+      const double reach = best * norm_max_ / p.z() + 1;
+      col_lo = std::max(col_lo, static_cast<int>(std::floor(u - reach)));
+      col_hi = std::min(col_hi, static_cast<int>(std::ceil(u + reach)));
+      row_lo = std::max(row_lo, static_cast<int>(std::floor(v - reach)));
+      row_hi = std::min(row_hi, static_cast<int>(std::ceil(v + reach)));
+    }
+    for (int row = row_lo; row <= row_hi; ++row) {
+      if (row_min_[row] - p.z() >= best) continue;
+      for (int col = col_lo; col <= col_hi; ++col) {
+        if (image_.OccupiedFrom(col, row) - p.z() >= best) continue;
+        best = std::min(best, PixelDistance(p, col, row));
+        if (best <= 0) return 0;
+      }
+    }
+    return best;
+  }
+
+  // Smallest clearance over `samples` + 1 evenly spaced points of the trajectory.
+  double SampledClearance(const Trajectory& traj, double cap, int samples) const {
+    double best = cap;
+    for (int i = 0; i <= samples; ++i) {
+      best = std::min(best, Clearance(traj.Position(traj.duration * i / samples), best));
+      if (best <= 0) return 0;
+    }
+    return best;
+  }
+
+ private:
+  const DepthImage& image_;
+  CameraIntrinsics k_;
+  std::vector<double> row_min_;
+  double norm_max_;
+  Vec3 fov_[4];
+};
+
+// ---------------------------------------------------------------------------------------------
+// Scenes.
+
+struct Scene {
+  CameraIntrinsics intrinsics;
+  std::vector<float> depth;
+  DepthOptions options;
+  DepthImage image;
+
+  void Build() {
+    ASSERT_TRUE(
+        DepthImage::FromFloat32(intrinsics, depth.data(), depth.size(), options, &image).ok());
+  }
+  float& at(int col, int row) { return depth[static_cast<size_t>(row) * intrinsics.width + col]; }
+  void Fill(int c0, int c1, int r0, int r1, float value) {
+    for (int row = std::max(0, r0); row <= std::min(intrinsics.height - 1, r1); ++row) {
+      for (int col = std::max(0, c0); col <= std::min(intrinsics.width - 1, c1); ++col)
+        at(col, row) = value;
+    }
+  }
+};
+
+CameraIntrinsics Camera(int width, int height, double fx, double fy, double cx, double cy) {
+  CameraIntrinsics k;
+  k.width = width;
+  k.height = height;
+  k.fx = fx;
+  k.fy = fy;
+  k.cx = cx;
+  k.cy = cy;
+  return k;
+}
+
+// A 64x48 camera, sometimes with fx != fy and an off-centre principal point.
+CameraIntrinsics RandomCamera(Random& rng) {
+  if (rng.Uniform() < 0.5) return RappidsIntrinsics(64, 48);
+  return Camera(64, 48, rng.Uniform(30, 60), rng.Uniform(30, 60), rng.Uniform(20, 44),
+                rng.Uniform(14, 34));
+}
+
+// kind 0: the section 6.4 strips; 1: random blocks; 2: blocks and no-return holes.
+void RandomScene(Random& rng, int kind, Scene* scene) {
+  scene->intrinsics = RandomCamera(rng);
+  scene->options = DepthOptions{};
+  scene->options.max_range = rng.Uniform() < 0.5 ? 10.0 : 5.0;
+  scene->options.fov_free_within =
+      std::vector<double>{0.5, 1.0, 2.5}[static_cast<int>(rng.Uniform(0, 3))];
+  const int W = scene->intrinsics.width, H = scene->intrinsics.height;
+  if (kind == 0) {
+    const SyntheticDepthImage strips =
+        RenderStripScene(scene->intrinsics, rng.Next(), scene->options.max_range);
+    scene->depth = strips.depth;
+  } else {
+    scene->depth.assign(static_cast<size_t>(W) * H, static_cast<float>(scene->options.max_range));
+    const int blocks = 1 + static_cast<int>(rng.Uniform(0, 6));
+    for (int b = 0; b < blocks; ++b) {
+      const int c0 = static_cast<int>(rng.Uniform(0, W)), r0 = static_cast<int>(rng.Uniform(0, H));
+      const int w = 1 + static_cast<int>(rng.Uniform(0, 20)),
+                h = 1 + static_cast<int>(rng.Uniform(0, 20));
+      scene->Fill(c0, c0 + w - 1, r0, r0 + h - 1,
+                  static_cast<float>(rng.Uniform(0.3, scene->options.max_range)));
+    }
+    if (kind == 2) {
+      const int holes = 1 + static_cast<int>(rng.Uniform(0, 3));
+      for (int b = 0; b < holes; ++b) {
+        const int c0 = static_cast<int>(rng.Uniform(0, W)),
+                  r0 = static_cast<int>(rng.Uniform(0, H));
+        const int w = 1 + static_cast<int>(rng.Uniform(0, 8)),
+                  h = 1 + static_cast<int>(rng.Uniform(0, 8));
+        scene->Fill(c0, c0 + w - 1, r0, r0 + h - 1, rng.Uniform() < 0.5 ? kNaN : 0.0f);
+      }
+      if (rng.Uniform() < 0.5) {
+        scene->options.no_return = DepthOptions::NoReturn::kFreeToMaxRange;
+      } else {
+        scene->options.min_range = rng.Uniform(0.3, 0.8);
+      }
+    }
+  }
+  scene->Build();
+}
+
+// Points of a pyramid: interior, on each lateral face, on the base, on edges and corners, near
+// and at the apex.
+std::vector<Vec3> SamplePyramid(const Pyramid& p, const DepthImage& image, Random& rng, int n) {
+  std::vector<Vec3> points;
+  points.push_back(Vec3::Zero());
+  for (int i = 0; i < n; ++i) {
+    double u = rng.Uniform(p.u_min, p.u_max), v = rng.Uniform(p.v_min, p.v_max);
+    double z = rng.Uniform(0, p.depth);
+    switch (i % 6) {
+      case 0:
+        break;
+      case 1:
+        u = rng.Uniform() < 0.5 ? p.u_min : p.u_max;
+        break;
+      case 2:
+        v = rng.Uniform() < 0.5 ? p.v_min : p.v_max;
+        break;
+      case 3:
+        z = p.depth;
+        break;
+      case 4:
+        u = rng.Uniform() < 0.5 ? p.u_min : p.u_max;
+        v = rng.Uniform() < 0.5 ? p.v_min : p.v_max;
+        if (rng.Uniform() < 0.3) z = p.depth;
+        break;
+      default:
+        z = p.depth * std::pow(rng.Uniform(), 4);
+        break;
+    }
+    points.push_back(image.Deproject(u, v, z));
+  }
+  return points;
+}
+
+Trajectory StraightTo(const Vec3& end, double duration) {
+  return MinJerkTrajectory(VehicleState{}, EndState::AtRest(end), duration);
+}
+
+Trajectory Towards(const Vec3& end, const Vec3& v0, const Vec3& a0, double duration) {
+  return MinJerkTrajectory(VehicleState{Vec3::Zero(), v0, a0}, EndState::AtRest(end), duration);
+}
+
+PyramidChecker::Options RadiusOptions(double r) {
+  PyramidChecker::Options o;
+  o.vehicle_radius = r;
+  return o;
+}
+
+struct Counts {
+  int free = 0, collides = 0, undecided = 0;
+  void Add(CollisionLabel l) {
+    (l == CollisionLabel::kFree ? free : l == CollisionLabel::kCollides ? collides : undecided)++;
+  }
+};
+
+// ---------------------------------------------------------------------------------------------
+
+TEST(DepthMinimaTest, StripAndRectangleMinimaMatchBruteForce) {
+  Random rng(11);
+  for (int trial = 0; trial < 20; ++trial) {
+    const int W = 1 + static_cast<int>(rng.Uniform(0, 90)),
+              H = 1 + static_cast<int>(rng.Uniform(0, 70));
+    std::vector<float> data(static_cast<size_t>(W) * H);
+    for (float& d : data) d = static_cast<float>(rng.Uniform(0.2, 9.0));
+    DepthImage image;
+    ASSERT_TRUE(DepthImage::FromFloat32(Camera(W, H, 50, 50, W / 2.0, H / 2.0), data.data(),
+                                        data.size(), {}, &image)
+                    .ok());
+    const DepthMinima minima(image);
+    float global = INFINITY;
+    for (float d : data) global = std::min(global, d);
+    EXPECT_EQ(minima.GlobalMin(), global);
+    for (int q = 0; q < 300; ++q) {
+      int c0 = static_cast<int>(rng.Uniform(0, W)), c1 = static_cast<int>(rng.Uniform(0, W));
+      int r0 = static_cast<int>(rng.Uniform(0, H)), r1 = static_cast<int>(rng.Uniform(0, H));
+      if (c0 > c1) std::swap(c0, c1);
+      if (r0 > r1) std::swap(r0, r1);
+      float row_min = INFINITY, col_min = INFINITY, rect_min = INFINITY;
+      for (int c = c0; c <= c1; ++c) row_min = std::min(row_min, image.OccupiedFrom(c, r0));
+      for (int r = r0; r <= r1; ++r) col_min = std::min(col_min, image.OccupiedFrom(c0, r));
+      for (int r = r0; r <= r1; ++r) {
+        for (int c = c0; c <= c1; ++c) rect_min = std::min(rect_min, image.OccupiedFrom(c, r));
+      }
+      ASSERT_EQ(minima.RowMin(r0, c0, c1), row_min) << W << "x" << H << " " << c0 << ".." << c1;
+      ASSERT_EQ(minima.ColumnMin(c0, r0, r1), col_min) << W << "x" << H << " " << r0 << ".." << r1;
+      ASSERT_EQ(minima.RectMin(c0, c1, r0, r1), rect_min);
+    }
+  }
+}
+
+TEST(PyramidTest, ContainsIsTheIntersectionOfTheHalfSpacesAndTheBase) {
+  Pyramid p;
+  p.normal[Pyramid::kLeft] = Vec3(1, 0, 1).normalized();    // x >= -z
+  p.normal[Pyramid::kRight] = Vec3(-1, 0, 1).normalized();  // x <= z
+  p.normal[Pyramid::kTop] = Vec3(0, 1, 1).normalized();
+  p.normal[Pyramid::kBottom] = Vec3(0, -1, 1).normalized();
+  p.depth = 2;
+  EXPECT_TRUE(p.Contains(Vec3::Zero()));
+  EXPECT_TRUE(p.Contains(Vec3(0.9, -0.9, 1)));
+  EXPECT_TRUE(p.Contains(Vec3(0, 0, 2)));
+  EXPECT_FALSE(p.Contains(Vec3(0, 0, 2.001)));
+  EXPECT_FALSE(p.Contains(Vec3(1.1, 0, 1)));
+  EXPECT_FALSE(p.Contains(Vec3(0, 0, -0.1)));  // behind the apex
+}
+
+TEST(PyramidTest, FreeSpaceAheadIsFreeAndAWallIsNot) {
+  Scene scene;
+  scene.intrinsics = RappidsIntrinsics(64, 48);
+  scene.depth.assign(64 * 48, 10.0f);
+  scene.Fill(0, 63, 0, 47, 3.0f);  // a wall at 3 m filling the view
+  scene.Build();
+  PyramidChecker checker(scene.image, RadiusOptions(0.2));
+  EXPECT_EQ(checker.Check(StraightTo(Vec3(0.1, 0.05, 2.5), 2.0)), CollisionLabel::kFree);
+  EXPECT_EQ(checker.Check(StraightTo(Vec3(0.1, 0.05, 2.9), 2.0)),
+            CollisionLabel::kCollides);  // within r
+  EXPECT_EQ(checker.Check(StraightTo(Vec3(0, 0, 3.5), 2.0)), CollisionLabel::kCollides);
+  // Sideways out of the field of view (2 m to the right at 1 m depth): never FREE.
+  EXPECT_NE(checker.Check(StraightTo(Vec3(2, 0, 1), 2.0)), CollisionLabel::kFree);
+  // Backwards, behind the camera.
+  EXPECT_NE(checker.Check(StraightTo(Vec3(0, 0, -0.5), 2.0)), CollisionLabel::kFree);
+  // Pre-condition violated (not starting at the focal point): conservative.
+  Trajectory offset = StraightTo(Vec3(0.1, 0.05, 2.5), 2.0);
+  offset.initial.position = Vec3(0, 0, 0.1);
+  EXPECT_EQ(checker.Check(offset), CollisionLabel::kCollides);
+  EXPECT_GE(checker.stats().pyramids_built, 1u);
+}
+
+TEST(PyramidTest, InflationFailsFastOnAnOccupiedQueryPixel) {
+  Scene scene;
+  scene.intrinsics = RappidsIntrinsics(64, 48);
+  scene.depth.assign(64 * 48, 2.0f);
+  scene.Build();
+  PyramidChecker checker(scene.image, RadiusOptions(0.1));
+  EXPECT_EQ(checker.Inflate(Vec3(0, 0, 1.95)), InflationStatus::kQueryOccupied);
+  EXPECT_EQ(checker.Inflate(Vec3(0, 0, -1)), InflationStatus::kOutsideFieldOfView);
+  EXPECT_EQ(checker.Inflate(Vec3(5, 0, 1)), InflationStatus::kOutsideFieldOfView);
+  EXPECT_EQ(checker.stats().strip_queries, 0u);
+  EXPECT_EQ(checker.stats().inflations_failed, 3u);
+  EXPECT_EQ(checker.Inflate(Vec3(0, 0, 1.5)), InflationStatus::kBuilt);
+}
+
+// The invariant itself, by brute force: every sampled point of every pyramid is at least r from
+// occupied-or-unknown space, over random images (strips, blocks, no-return holes), cameras,
+// radii and l. Also: the query point is inside, and the base comes from the whole rectangle.
+TEST(PyramidTest, EveryPyramidKeepsTheVehicleRadiusFromOccupiedOrUnknownSpace) {
+  Random rng(2024);
+  int built = 0, checked_points = 0;
+  for (int image_index = 0; image_index < 90; ++image_index) {
+    Scene scene;
+    RandomScene(rng, image_index % 3, &scene);
+    const double r = std::vector<double>{0.0, 0.05, 0.15, 0.3}[image_index % 4];
+    PyramidChecker checker(scene.image, RadiusOptions(r));
+    const BruteForce truth(scene.image);
+    for (int q = 0; q < 40; ++q) {
+      const double u = rng.Uniform(-0.5, 63.5), v = rng.Uniform(-0.5, 47.5);
+      const int col = std::min(63, static_cast<int>(std::floor(u + 0.5)));
+      const int row = std::min(47, static_cast<int>(std::floor(v + 0.5)));
+      const double z = rng.Uniform(0.02, std::max(0.03, scene.image.OccupiedFrom(col, row) - r));
+      const Vec3 s = scene.image.Deproject(u, v, z);
+      int index = -1;
+      if (checker.Inflate(s, &index) != InflationStatus::kBuilt) continue;
+      ++built;
+      const Pyramid& p = checker.pyramids()[index];
+      SCOPED_TRACE(::testing::Message()
+                   << "image " << image_index << " query " << s.transpose() << " r " << r
+                   << " pyramid u [" << p.u_min << ", " << p.u_max << "] v [" << p.v_min << ", "
+                   << p.v_max << "] depth " << p.depth);
+      EXPECT_TRUE(p.Contains(s) || (p.normal[0].dot(s) > -1e-12 && p.normal[1].dot(s) > -1e-12 &&
+                                    p.normal[2].dot(s) > -1e-12 && p.normal[3].dot(s) > -1e-12));
+      float rect_min = INFINITY;
+      for (int rr = p.row_min; rr <= p.row_max; ++rr) {
+        for (int cc = p.col_min; cc <= p.col_max; ++cc)
+          rect_min = std::min(rect_min, scene.image.OccupiedFrom(cc, rr));
+      }
+      EXPECT_EQ(p.expanded_depth, rect_min);
+      EXPECT_LE(p.depth, rect_min - r);
+      for (const Vec3& x : SamplePyramid(p, scene.image, rng, 60)) {
+        ++checked_points;
+        const double clearance = truth.Clearance(x, r + 0.01);
+        ASSERT_GE(clearance, r - 1e-9) << "point " << x.transpose();
+      }
+    }
+  }
+  std::printf(
+      "[ validity ] %d pyramids, %d sampled points, all >= r from occupied-or-unknown space\n",
+      built, checked_points);
+  EXPECT_GT(built, 800);
+}
+
+// Mirror images give mirror pyramids: every face gets its own side's shrink.
+TEST(PyramidTest, MirroredImagesGiveMirroredPyramids) {
+  Random rng(77);
+  int compared = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    Scene scene;
+    RandomScene(rng, trial % 3, &scene);
+    scene.intrinsics.cx = 31.5;  // (W - 1) / 2: the mirror maps pixels to pixels exactly
+    scene.intrinsics.cy = 23.5;
+    scene.Build();
+    Scene flipped[2] = {scene, scene};  // [0]: left-right, [1]: up-down
+    for (int row = 0; row < 48; ++row) {
+      for (int col = 0; col < 64; ++col) {
+        flipped[0].at(63 - col, row) = scene.at(col, row);
+        flipped[1].at(col, 47 - row) = scene.at(col, row);
+      }
+    }
+    flipped[0].Build();
+    flipped[1].Build();
+    const double r = rng.Uniform(0, 0.3);
+    for (int q = 0; q < 20; ++q) {
+      const Vec3 s =
+          scene.image.Deproject(rng.Uniform(0, 63), rng.Uniform(0, 47), rng.Uniform(0.1, 4));
+      PyramidChecker a(scene.image, RadiusOptions(r));
+      PyramidChecker b(flipped[0].image, RadiusOptions(r));
+      PyramidChecker c(flipped[1].image, RadiusOptions(r));
+      const InflationStatus sa = a.Inflate(s);
+      ASSERT_EQ(b.Inflate(Vec3(-s.x(), s.y(), s.z())), sa);
+      ASSERT_EQ(c.Inflate(Vec3(s.x(), -s.y(), s.z())), sa);
+      if (sa != InflationStatus::kBuilt) continue;
+      ++compared;
+      const Pyramid &pa = a.pyramids()[0], &pb = b.pyramids()[0], &pc = c.pyramids()[0];
+      EXPECT_NEAR(pb.u_min, 63 - pa.u_max, 1e-9);
+      EXPECT_NEAR(pb.u_max, 63 - pa.u_min, 1e-9);
+      EXPECT_NEAR(pb.v_min, pa.v_min, 1e-9);
+      EXPECT_NEAR(pb.v_max, pa.v_max, 1e-9);
+      EXPECT_NEAR(pc.v_min, 47 - pa.v_max, 1e-9);
+      EXPECT_NEAR(pc.v_max, 47 - pa.v_min, 1e-9);
+      EXPECT_NEAR(pc.u_min, pa.u_min, 1e-9);
+      EXPECT_NEAR(pb.depth, pa.depth, 1e-12);
+      EXPECT_NEAR(pc.depth, pa.depth, 1e-12);
+    }
+  }
+  EXPECT_GT(compared, 200);
+}
+
+// Regression, defect (4): one shrink branch assigned the wrong edge. A near obstacle beside one
+// face only: that face, and no other, is pulled in by it; the pyramid stays valid.
+TEST(PyramidRegressionTest, Defect4_EachShrinkBranchMovesItsOwnEdge) {
+  for (int side = 0; side < 4; ++side) {
+    SCOPED_TRACE(side);
+    Scene scene;
+    scene.intrinsics = RappidsIntrinsics(64, 48);
+    scene.options.fov_free_within = 5.0;  // keep the field-of-view inset small
+    scene.depth.assign(64 * 48, 10.0f);
+    // Walls at 1.2 m bounding the free region [16, 47] x [12, 35] on every side, and the one
+    // on `side` much nearer (0.6 m).
+    scene.Fill(0, 15, 0, 47, side == 0 ? 0.6f : 1.2f);
+    scene.Fill(48, 63, 0, 47, side == 1 ? 0.6f : 1.2f);
+    scene.Fill(16, 47, 0, 11, side == 2 ? 0.6f : 1.2f);
+    scene.Fill(16, 47, 36, 47, side == 3 ? 0.6f : 1.2f);
+    scene.Build();
+    const double r = 0.1;
+    PyramidChecker checker(scene.image, RadiusOptions(r));
+    int index;
+    ASSERT_EQ(checker.Inflate(scene.image.Deproject(31.5, 23.5, 2.0), &index),
+              InflationStatus::kBuilt);
+    const Pyramid& p = checker.pyramids()[index];
+    EXPECT_EQ(p.col_min, 16);
+    EXPECT_EQ(p.col_max, 47);
+    EXPECT_EQ(p.row_min, 12);
+    EXPECT_EQ(p.row_max, 35);
+    const double inset[4] = {p.u_min - (p.col_min - 0.5), (p.col_max + 0.5) - p.u_max,
+                             p.v_min - (p.row_min - 0.5), (p.row_max + 0.5) - p.v_max};
+    for (int other = 0; other < 4; ++other) {
+      if (other != side) {
+        EXPECT_GT(inset[side], inset[other] + 1) << "face " << other;
+      }
+    }
+    const BruteForce truth(scene.image);
+    Random rng(side);
+    for (const Vec3& x : SamplePyramid(p, scene.image, rng, 3000)) {
+      ASSERT_GE(truth.Clearance(x, r + 0.01), r - 1e-9) << x.transpose();
+    }
+  }
+}
+
+// Regression, defect (1): pixels inside the initial search rectangle were left out of the base
+// depth, so a small block fully inside it was ignored.
+TEST(PyramidRegressionTest, Defect1_SmallObstacleInsideTheInitialRectangleBoundsTheBase) {
+  Scene scene;
+  scene.intrinsics = RappidsIntrinsics(64, 48);
+  scene.depth.assign(64 * 48, 10.0f);
+  scene.Fill(31, 32, 23, 24, 3.0f);  // a 4-pixel block at 3 m, around the optical axis
+  scene.Build();
+  const double r = 0.1;
+  PyramidChecker checker(scene.image, RadiusOptions(r));
+  const BruteForce truth(scene.image);
+  // Query at 1.5 m right in front of the block.
+  const Vec3 query = scene.image.Deproject(31.5, 23.5, 1.5);
+  int index;
+  ASSERT_EQ(checker.Inflate(query, &index), InflationStatus::kBuilt);
+  const Pyramid& p = checker.pyramids()[index];
+  EXPECT_EQ(p.expanded_depth, 3.0);
+  EXPECT_LE(p.depth, 3.0 - r);
+  EXPECT_FALSE(p.Contains(scene.image.Deproject(31.5, 23.5, 3.2)));  // behind the block
+  // A trajectory whose end is beside the block (still in that first pyramid's rectangle) but
+  // which flies through the block on its way.
+  EXPECT_EQ(checker.Check(StraightTo(query, 2.0)), CollisionLabel::kFree);
+  int through = 0;
+  for (double speed : {1.0, 2.0, 3.0, 4.0}) {
+    for (double du : {-6.0, -4.0, -3.0, -2.0, 2.0, 3.0, 4.0, 6.0}) {
+      const Trajectory traj = Towards(scene.image.Deproject(31.5 + du, 23.5, 3.6),
+                                      Vec3(0, 0, speed), Vec3::Zero(), 2.0);
+      if (truth.SampledClearance(traj, 1.0, 2000) >= r) continue;
+      ++through;
+      EXPECT_NE(checker.Check(traj), CollisionLabel::kFree) << "speed " << speed << " du " << du;
+    }
+  }
+  EXPECT_GT(through, 4);
+}
+
+// Regression, defect (2): no-return pixels were treated as free space.
+TEST(PyramidRegressionTest, Defect2_NoReturnPixelsAreUnknownUnlessTheCallerSaysOtherwise) {
+  for (float code : {0.0f, kNaN, std::numeric_limits<float>::infinity(), 12.0f}) {
+    SCOPED_TRACE(code);
+    Scene scene;
+    scene.intrinsics = RappidsIntrinsics(64, 48);
+    scene.options.max_range = 10;
+    scene.options.min_range = 0.5;
+    scene.depth.assign(64 * 48, 6.0f);
+    scene.Fill(28, 35, 20, 27, code);  // an 8x8 hole around the optical axis
+    scene.Build();
+    const double r = 0.05;
+    const Trajectory through_hole = StraightTo(Vec3(0, 0, 3.0), 2.0);
+    const Trajectory beside_hole = StraightTo(scene.image.Deproject(8, 8, 3.0), 2.0);
+    {
+      PyramidChecker checker(scene.image, RadiusOptions(r));
+      EXPECT_EQ(checker.Check(through_hole), CollisionLabel::kCollides);
+      EXPECT_EQ(checker.Check(beside_hole), CollisionLabel::kFree);
+      EXPECT_EQ(checker.Inflate(Vec3(0, 0, 0.6)), InflationStatus::kQueryOccupied);
+      EXPECT_LT(BruteForce(scene.image).SampledClearance(through_hole, 1.0, 500), r);
+    }
+    scene.options.no_return = DepthOptions::NoReturn::kFreeToMaxRange;
+    scene.Build();
+    PyramidChecker checker(scene.image, RadiusOptions(r));
+    EXPECT_EQ(checker.Check(through_hole), CollisionLabel::kFree);
+  }
+}
+
+// Regression, defect (5): inflation could not be interrupted. With a clock that jumps 1 ms per
+// reading and a 10 ms budget, growing over a large free image stops part-way; afterwards
+// inflation is refused without reading a pixel, and Check answers COLLIDES at once.
+TEST(PyramidRegressionTest, Defect5_InflationIsInterruptedWhenTheBudgetRunsOut) {
+  Scene scene;
+  scene.intrinsics = Camera(400, 400, 200, 200, 200, 200);
+  scene.options.fov_free_within = 5;
+  scene.depth.assign(400 * 400, 10.0f);
+  scene.Build();
+  auto fake_now = std::make_shared<PyramidChecker::Clock::time_point>();
+  PyramidChecker::Options options = RadiusOptions(0.1);
+  options.inflation_budget = std::chrono::milliseconds(10);
+  options.now = [fake_now] { return *fake_now += std::chrono::milliseconds(1); };
+  PyramidChecker checker(scene.image, options);
+  EXPECT_EQ(checker.Inflate(Vec3(0, 0, 2)), InflationStatus::kInterrupted);
+  const uint64_t queries = checker.stats().strip_queries;
+  EXPECT_GT(queries, 0u);
+  EXPECT_LT(queries, 400u);  // a full growth needs ~800
+  EXPECT_EQ(checker.stats().inflations_interrupted, 1u);
+  EXPECT_TRUE(checker.pyramids().empty());
+  EXPECT_EQ(checker.Inflate(Vec3(0, 0, 1)), InflationStatus::kBudgetExhausted);
+  EXPECT_EQ(checker.Check(StraightTo(Vec3(0, 0, 2), 2)), CollisionLabel::kCollides);
+  EXPECT_EQ(checker.stats().strip_queries, queries);
+
+  // The same with a deadline instead of a budget.
+  *fake_now = PyramidChecker::Clock::time_point();
+  options.inflation_budget = PyramidChecker::Clock::duration::zero();
+  options.deadline = *fake_now + std::chrono::milliseconds(5);
+  PyramidChecker late(scene.image, options);
+  EXPECT_EQ(late.Inflate(Vec3(0, 0, 2)), InflationStatus::kInterrupted);
+  EXPECT_EQ(late.Check(StraightTo(Vec3(0, 0, 2), 2)), CollisionLabel::kCollides);
+}
+
+struct PaperRun {
+  Counts counts;
+  int pyramids_max = 0;
+  uint64_t refused = 0;
+};
+
+// Section 6.4 candidates on `scenes` 160x120 strip images; every FREE answer is checked by dense
+// sampling against the brute-force distance.
+PaperRun CheckPaperDistribution(uint64_t seed, int scenes, int candidates, double r,
+                                const PyramidChecker::Options& base, double l = 1.0) {
+  PaperRun run;
+  Random rng(seed);
+  for (int s = 0; s < scenes; ++s) {
+    const SyntheticDepthImage synthetic = RenderStripScene(RappidsIntrinsics(160, 120), rng.Next());
+    DepthImage image;
+    DepthOptions depth_options;
+    depth_options.fov_free_within = l;
+    EXPECT_TRUE(DepthImage::FromFloat32(synthetic.intrinsics, synthetic.depth.data(),
+                                        synthetic.depth.size(), depth_options, &image)
+                    .ok());
+    const BruteForce truth(image);
+    PyramidChecker::Options options = base;
+    options.vehicle_radius = r;
+    PyramidChecker checker(image, options);
+    const VehicleState start = DrawRappidsInitialState(rng);
+    for (int c = 0; c < candidates; ++c) {
+      const RappidsCandidate candidate = DrawRappidsCandidate(synthetic.intrinsics, start, rng);
+      const CollisionLabel label = checker.Check(candidate.trajectory);
+      run.counts.Add(label);
+      if (label == CollisionLabel::kFree) {
+        EXPECT_GE(truth.SampledClearance(candidate.trajectory, r + 0.01, 1000), r - 1e-9)
+            << "scene " << s << " candidate " << c;
+      }
+    }
+    run.pyramids_max = std::max<int>(run.pyramids_max, checker.pyramids().size());
+    run.refused += checker.stats().inflations_refused;
+  }
+  return run;
+}
+
+// The central property on the section 6.4 distribution: FREE is never contradicted. (With
+// l = 1 m and r = 0.25 m almost nothing is FREE: see the l rule in pyramid.h; hence l = 3 there.)
+TEST(PyramidCheckTest, PaperDistributionFreeIsNeverContradicted) {
+  const struct { double r, l; } cases[] = {{0.1, 1.0}, {0.25, 3.0}};
+  for (const auto& c : cases) {
+    const PaperRun run =
+        CheckPaperDistribution(6 + static_cast<uint64_t>(c.r * 100), 20, 60, c.r, {}, c.l);
+    std::printf(
+        "[ paper r=%.2f l=%.1f ] free %d, collides %d, undecided %d, max pyramids per scene %d\n",
+        c.r, c.l, run.counts.free, run.counts.collides, run.counts.undecided, run.pyramids_max);
+    EXPECT_GT(run.counts.free, 150);
+    EXPECT_GT(run.counts.collides, 150);
+  }
+}
+
+// Adversarial trajectories: through small blocks, grazing strip edges, leaving the field of view,
+// through no-return holes.
+TEST(PyramidCheckTest, AdversarialTrajectoriesFreeIsNeverContradicted) {
+  Random rng(99);
+  for (int family = 0; family < 4; ++family) {
+    Counts counts;
+    for (int s = 0; s < 12; ++s) {
+      Scene scene;
+      scene.intrinsics = RandomCamera(rng);
+      scene.options.fov_free_within = 1.5;
+      const int W = 64, H = 48;
+      double target_u = rng.Uniform(8, 56), target_v = rng.Uniform(8, 40);
+      if (family == 0) {  // small blocks (1 to 3 pixels) at 1 to 3 m
+        scene.depth.assign(W * H, 10.0f);
+        for (int b = 0; b < 6; ++b) {
+          const int c = static_cast<int>(rng.Uniform(4, 60)),
+                    rr = static_cast<int>(rng.Uniform(4, 44));
+          const int w = 1 + static_cast<int>(rng.Uniform(0, 3));
+          scene.Fill(c, c + w - 1, rr, rr + w - 1, static_cast<float>(rng.Uniform(1, 3)));
+          if (b == 0) target_u = c, target_v = rr;
+        }
+      } else if (family == 1) {  // strips; aim at their edges
+        scene.depth = RenderStripScene(scene.intrinsics, rng.Next()).depth;
+        for (int tries = 0; tries < 1000; ++tries) {
+          const int c = static_cast<int>(rng.Uniform(1, 63)),
+                    rr = static_cast<int>(rng.Uniform(1, 47));
+          if (scene.at(c, rr) != scene.at(c - 1, rr) || scene.at(c, rr) != scene.at(c, rr - 1)) {
+            target_u = c, target_v = rr;
+            break;
+          }
+        }
+      } else if (family == 2) {  // leaving the field of view: aim at the border, fly sideways
+        scene.depth.assign(W * H, 10.0f);
+        scene.Fill(static_cast<int>(rng.Uniform(0, 50)), 63, 10, 20,
+                   static_cast<float>(rng.Uniform(1.5, 4)));
+        target_u = rng.Uniform() < 0.5 ? rng.Uniform(-0.5, 3) : rng.Uniform(60, 63.5);
+        target_v = rng.Uniform(-0.5, 47.5);
+      } else {  // no-return holes
+        scene.depth.assign(W * H, 8.0f);
+        const int c = static_cast<int>(rng.Uniform(5, 50)),
+                  rr = static_cast<int>(rng.Uniform(5, 35));
+        scene.Fill(c, c + 7, rr, rr + 7, kNaN);
+        target_u = c + 3.5, target_v = rr + 3.5;
+        if (s % 2) {
+          scene.options.no_return = DepthOptions::NoReturn::kFreeToMaxRange;
+        } else {
+          scene.options.min_range = 0.6;
+        }
+      }
+      scene.Build();
+      const double r = rng.Uniform(0.02, 0.2);
+      PyramidChecker checker(scene.image, RadiusOptions(r));
+      const BruteForce truth(scene.image);
+      for (int c = 0; c < 60; ++c) {
+        const double depth = rng.Uniform(0.5, 4.5);
+        const Vec3 end = scene.image.Deproject(target_u + rng.Uniform(-4, 4),
+                                               target_v + rng.Uniform(-4, 4), depth);
+        Vec3 v0(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(0, 3));
+        if (family == 2) v0.x() = rng.Uniform(-3, 3);
+        const Trajectory traj =
+            Towards(end, v0, Vec3(0, rng.Uniform(-3, 3), 0), rng.Uniform(1.5, 3));
+        const CollisionLabel label = checker.Check(traj);
+        counts.Add(label);
+        if (label == CollisionLabel::kFree) {
+          ASSERT_GE(truth.SampledClearance(traj, r + 0.01, 2000), r - 1e-9)
+              << "family " << family << " scene " << s << " candidate " << c;
+        }
+      }
+    }
+    std::printf("[ adversarial family %d ] free %d, collides %d, undecided %d\n", family,
+                counts.free, counts.collides, counts.undecided);
+    EXPECT_GT(counts.free, family == 2 ? 5 : 20) << "family " << family;
+  }
+}
+
+// Caps: with a cap of 1 the checker never holds a second pyramid and stays sound; with 0 (none)
+// it builds as many as it needs.
+TEST(PyramidCheckTest, PyramidCapIsHonouredAndSound) {
+  PyramidChecker::Options capped;
+  capped.max_pyramids = 1;
+  const PaperRun one = CheckPaperDistribution(5, 6, 60, 0.1, capped);
+  EXPECT_LE(one.pyramids_max, 1);
+  EXPECT_GT(one.refused, 0u);
+  const PaperRun none = CheckPaperDistribution(5, 6, 60, 0.1, {});
+  EXPECT_GT(none.pyramids_max, 1);
+  EXPECT_EQ(none.refused, 0u);
+
+  // A start one pyramid can hold (heading into the image): with the cap of 1 some candidates
+  // are FREE, all of them confirmed by sampling.
+  const SyntheticDepthImage synthetic = RenderStripScene(RappidsIntrinsics(160, 120), 21);
+  DepthImage image;
+  ASSERT_TRUE(DepthImage::FromFloat32(synthetic.intrinsics, synthetic.depth.data(),
+                                      synthetic.depth.size(), {}, &image)
+                  .ok());
+  PyramidChecker::Options options = capped;
+  options.vehicle_radius = 0.1;
+  PyramidChecker checker(image, options);
+  const BruteForce truth(image);
+  Random rng(21);
+  const VehicleState start{Vec3::Zero(), Vec3(0, 0, 2), Vec3::Zero()};
+  Counts counts;
+  for (int c = 0; c < 100; ++c) {
+    const Trajectory traj = DrawRappidsCandidate(synthetic.intrinsics, start, rng).trajectory;
+    const CollisionLabel label = checker.Check(traj);
+    counts.Add(label);
+    if (label == CollisionLabel::kFree) {
+      EXPECT_GE(truth.SampledClearance(traj, 0.11, 1000), 0.1 - 1e-9);
+    }
+  }
+  EXPECT_EQ(checker.pyramids().size(), 1u);
+  EXPECT_GT(counts.free, 5);
+  EXPECT_GT(checker.stats().inflations_refused, 0u);
+  std::printf("[ cap ] cap 1: free %d; no cap: free %d, up to %d pyramids\n", one.counts.free,
+              none.counts.free, none.pyramids_max);
+}
+
+// A tiny inflation budget (real clock): at most one inflation runs, later checks read no pixels,
+// and nothing unverified is FREE.
+TEST(PyramidCheckTest, TinyInflationBudgetAnswersPromptlyAndNeverFreeUnverified) {
+  PyramidChecker::Options tiny;
+  tiny.inflation_budget = std::chrono::nanoseconds(1);
+  const PaperRun run = CheckPaperDistribution(8, 6, 60, 0.1, tiny);
+  EXPECT_LE(run.pyramids_max, 1);
+  EXPECT_GT(run.refused, 0u);
+
+  const SyntheticDepthImage synthetic = RenderStripScene(RappidsIntrinsics(160, 120), 3);
+  DepthImage image;
+  ASSERT_TRUE(DepthImage::FromFloat32(synthetic.intrinsics, synthetic.depth.data(),
+                                      synthetic.depth.size(), {}, &image)
+                  .ok());
+  PyramidChecker::Options past;
+  past.vehicle_radius = 0.1;
+  past.deadline = PyramidChecker::Clock::now() - std::chrono::seconds(1);
+  PyramidChecker checker(image, past);
+  Random rng(4);
+  const VehicleState start = DrawRappidsInitialState(rng);
+  for (int c = 0; c < 100; ++c) {
+    EXPECT_NE(checker.Check(DrawRappidsCandidate(synthetic.intrinsics, start, rng).trajectory),
+              CollisionLabel::kFree);
+  }
+  EXPECT_EQ(checker.stats().strip_queries, 0u);
+  EXPECT_TRUE(checker.pyramids().empty());
+}
+
+// Pyramids are reused across candidates: far fewer are built than candidates checked, and a
+// second pass over the same candidates builds fewer still.
+TEST(PyramidCheckTest, PyramidsAreReusedAcrossCandidates) {
+  const SyntheticDepthImage synthetic = RenderStripScene(RappidsIntrinsics(160, 120), 12);
+  DepthImage image;
+  ASSERT_TRUE(DepthImage::FromFloat32(synthetic.intrinsics, synthetic.depth.data(),
+                                      synthetic.depth.size(), {}, &image)
+                  .ok());
+  PyramidChecker checker(image, RadiusOptions(0.1));
+  Random rng(5);
+  const VehicleState start{Vec3::Zero(), Vec3(0.2, -0.1, 2.5), Vec3(0, 1, 0)};
+  std::vector<Trajectory> candidates;
+  for (int c = 0; c < 300; ++c)
+    candidates.push_back(DrawRappidsCandidate(synthetic.intrinsics, start, rng).trajectory);
+  Counts first, second;
+  for (const Trajectory& t : candidates) first.Add(checker.Check(t));
+  const uint64_t built = checker.stats().pyramids_built;
+  for (const Trajectory& t : candidates) second.Add(checker.Check(t));
+  std::printf(
+      "[ reuse ] %d candidates: %d free, %llu pyramids; second pass %d free, %llu more pyramids\n",
+      static_cast<int>(candidates.size()), first.free, static_cast<unsigned long long>(built),
+      second.free, static_cast<unsigned long long>(checker.stats().pyramids_built - built));
+  EXPECT_LT(built, candidates.size() / 3);
+  EXPECT_LT(checker.stats().pyramids_built - built, built);
+  EXPECT_GT(first.free, 30);
+}
+
+}  // namespace
+}  // namespace rapidplan

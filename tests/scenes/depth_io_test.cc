@@ -1,0 +1,239 @@
+#include "scenes/depth_io.h"
+
+#include <png.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "kernels/random.h"
+
+namespace rapidplan {
+namespace {
+
+std::string TempPath(const std::string& name) { return ::testing::TempDir() + "depth_io_test_" + name; }
+
+void WriteBytes(const std::string& path, const std::string& bytes) {
+  std::ofstream(path, std::ios::binary) << bytes;
+}
+
+bool Contains(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+DepthPixels16 RandomPixels16(int width, int height, uint64_t seed) {
+  Random rng(seed);
+  DepthPixels16 image;
+  image.width = width;
+  image.height = height;
+  for (int i = 0; i < width * height; ++i) image.values.push_back(static_cast<uint16_t>(rng.Next()));
+  if (!image.values.empty()) {
+    image.values.front() = 0;
+    image.values.back() = 65535;
+  }
+  return image;
+}
+
+// An 8-bit grayscale PNG, written with libpng directly (DepthIo writes 16-bit only).
+std::string EightBitPng(int width, int height) {
+  std::string bytes;
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+  png_infop info = png_create_info_struct(png);
+  png_set_write_fn(
+      png, &bytes,
+      [](png_structp p, png_bytep data, size_t length) {
+        static_cast<std::string*>(png_get_io_ptr(p))->append(reinterpret_cast<char*>(data), length);
+      },
+      nullptr);
+  png_set_IHDR(png, info, width, height, 8, PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE,
+               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_write_info(png, info);
+  std::vector<png_byte> row(width, 128);
+  for (int r = 0; r < height; ++r) png_write_row(png, row.data());
+  png_write_end(png, nullptr);
+  png_destroy_write_struct(&png, &info);
+  return bytes;
+}
+
+TEST(DepthPng, WritesAndReadsBack16BitValuesAndSizes) {
+  for (const auto& [width, height] : {std::pair{1, 1}, std::pair{3, 5}, std::pair{64, 48}, std::pair{161, 7}}) {
+    const DepthPixels16 image = RandomPixels16(width, height, width * 1000 + height);
+    const std::string path = TempPath("roundtrip.png");
+    ASSERT_TRUE(WriteDepthPng(path, image).ok());
+    DepthPixels16 back;
+    const Status s = ReadDepthPng(path, &back);
+    ASSERT_TRUE(s.ok()) << s.message();
+    EXPECT_EQ(back.width, width);
+    EXPECT_EQ(back.height, height);
+    EXPECT_EQ(back.values, image.values);
+    std::remove(path.c_str());
+  }
+}
+
+TEST(DepthPng, EncodesAndDecodesInMemory) {
+  const DepthPixels16 image = RandomPixels16(20, 10, 3);
+  std::string bytes;
+  ASSERT_TRUE(EncodeDepthPng(image, &bytes).ok());
+  EXPECT_EQ(bytes.substr(1, 3), "PNG");
+  DepthPixels16 back;
+  ASSERT_TRUE(DecodeDepthPng(bytes, "request.depth.image.data", &back).ok());
+  EXPECT_EQ(back.values, image.values);
+  EXPECT_EQ(back.width, 20);
+}
+
+TEST(DepthPng, RejectsAnEightBitPng) {
+  DepthPixels16 out;
+  const Status s = DecodeDepthPng(EightBitPng(4, 3), "gray8.png", &out);
+  EXPECT_EQ(s.code(), Status::Code::kInvalidArgument);
+  EXPECT_EQ(s.message(), "gray8.png: a 8-bit grayscale PNG; expected 16-bit grayscale");
+  EXPECT_EQ(out.width, 0);
+}
+
+TEST(DepthPng, RejectsTruncatedFiles) {
+  std::string bytes;
+  ASSERT_TRUE(EncodeDepthPng(RandomPixels16(64, 48, 4), &bytes).ok());
+  // Cut inside the image data, inside the header chunk, and just before the end chunk's CRC.
+  for (const size_t keep : {bytes.size() / 2, size_t{20}, bytes.size() - 2}) {
+    const std::string path = TempPath("truncated.png");
+    WriteBytes(path, bytes.substr(0, keep));
+    DepthPixels16 out;
+    const Status s = ReadDepthPng(path, &out);
+    EXPECT_EQ(s.code(), Status::Code::kInvalidArgument) << keep;
+    EXPECT_TRUE(Contains(s.message(), path + ": truncated")) << s.message();
+    std::remove(path.c_str());
+  }
+}
+
+TEST(DepthPng, RejectsWhatIsNotAPng) {
+  DepthPixels16 out;
+  Status s = DecodeDepthPng("RPDEPTH1 1 1\n\0\0\0\0", "x.png", &out);
+  EXPECT_EQ(s.message(), "x.png: not a PNG file (no PNG signature)");
+  std::string bytes;
+  ASSERT_TRUE(EncodeDepthPng(RandomPixels16(8, 8, 5), &bytes).ok());
+  bytes[40] ^= 0x5a;  // inside a chunk: its CRC no longer matches
+  s = DecodeDepthPng(bytes, "corrupt.png", &out);
+  EXPECT_EQ(s.code(), Status::Code::kInvalidArgument);
+  EXPECT_TRUE(Contains(s.message(), "corrupt.png: not a valid PNG (libpng: ")) << s.message();
+  s = ReadDepthPng(TempPath("missing.png"), &out);
+  EXPECT_EQ(s.code(), Status::Code::kNotFound);
+}
+
+TEST(DepthPng, EncodeRejectsInconsistentSizes) {
+  DepthPixels16 image = RandomPixels16(4, 4, 6);
+  image.values.pop_back();
+  std::string bytes;
+  const Status s = EncodeDepthPng(image, &bytes);
+  EXPECT_EQ(s.code(), Status::Code::kInvalidArgument);
+  EXPECT_EQ(s.message(), "image: 15 values; width * height is 16");
+  image.width = 0;
+  EXPECT_FALSE(EncodeDepthPng(image, &bytes).ok());
+}
+
+TEST(DepthFloat, RoundTripsEveryFloatIncludingNoReturns) {
+  DepthPixels32 image;
+  image.width = 5;
+  image.height = 3;
+  image.values = {0.0f, 1.5f, std::numeric_limits<float>::quiet_NaN(),
+                  std::numeric_limits<float>::infinity(), 123.456f, -1.0f, 1e-30f, 3.0f, 2.25f,
+                  9.99f, 10.0f, 0.1f, 7.0f, 8.0f, 65.535f};
+  const std::string path = TempPath("roundtrip.rpd");
+  ASSERT_TRUE(WriteDepthFloat(path, image).ok());
+  DepthPixels32 back;
+  const Status s = ReadDepthFloat(path, &back);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(back.width, 5);
+  EXPECT_EQ(back.height, 3);
+  ASSERT_EQ(back.values.size(), image.values.size());
+  for (size_t i = 0; i < image.values.size(); ++i) {
+    EXPECT_EQ(std::memcmp(&back.values[i], &image.values[i], 4), 0) << i;
+  }
+  std::remove(path.c_str());
+}
+
+TEST(DepthFloat, MatchesTheDocumentedByteLayout) {
+  DepthPixels32 image;
+  image.width = 2;
+  image.height = 1;
+  image.values = {1.5f, 0.0f};
+  std::string bytes;
+  ASSERT_TRUE(EncodeDepthFloat(image, &bytes).ok());
+  EXPECT_EQ(bytes, std::string("RPDEPTH1 2 1\n\x00\x00\xc0\x3f\x00\x00\x00\x00", 21));
+}
+
+TEST(DepthFloat, RejectsBadHeadersAndSizes) {
+  const std::string pixel("\x00\x00\xc0\x3f", 4);
+  struct Case {
+    std::string bytes, message;
+  };
+  const Case cases[] = {
+      {"RPDEPTH2 1 1\n" + pixel, "d.rpd: not an RPDEPTH1 file (the header must start with \"RPDEPTH1 \")"},
+      {"RPDEPTH1 01 1\n" + pixel, "d.rpd: bad RPDEPTH1 header"},
+      {"RPDEPTH1 1\n" + pixel, "d.rpd: bad RPDEPTH1 header"},
+      {"RPDEPTH1 1 1" + pixel, "d.rpd: bad RPDEPTH1 header"},
+      {"RPDEPTH1 -1 1\n" + pixel, "d.rpd: bad RPDEPTH1 header"},
+      {"RPDEPTH1 0 1\n", "d.rpd: bad RPDEPTH1 header"},
+      {"RPDEPTH1 40000 1\n", "d.rpd: size 40000 x 1 is out of range"},
+      {"RPDEPTH1 2 1\n" + pixel, "d.rpd: truncated: 4 bytes of pixel data; 2 x 1 needs 8"},
+      {"RPDEPTH1 1 1\n" + pixel + "x", "d.rpd: 1 bytes after the pixel data of a 1 x 1 image"},
+  };
+  for (const Case& c : cases) {
+    DepthPixels32 out;
+    const Status s = DecodeDepthFloat(c.bytes, "d.rpd", &out);
+    EXPECT_EQ(s.code(), Status::Code::kInvalidArgument) << c.message;
+    EXPECT_EQ(s.message().substr(0, c.message.size()), c.message) << s.message();
+    EXPECT_EQ(out.width, 0);
+  }
+}
+
+TEST(LoadDepthImage, ReadsBothFormatsAndChecksTheSize) {
+  CameraIntrinsics in;
+  in.width = 4;
+  in.height = 2;
+  in.fx = in.fy = 3;
+  in.cx = 1.5;
+  in.cy = 0.5;
+  DepthOptions options;
+
+  DepthPixels16 png;
+  png.width = 4;
+  png.height = 2;
+  png.values = {1500, 0, 2000, 3000, 4000, 5000, 6000, 7000};
+  const std::string png_path = TempPath("load.png");
+  ASSERT_TRUE(WriteDepthPng(png_path, png).ok());
+  DepthImage image;
+  Status s = LoadDepthImage(png_path, in, options, &image);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_FLOAT_EQ(image.OccupiedFrom(0, 0), 1.5f);
+  EXPECT_FLOAT_EQ(image.OccupiedFrom(3, 1), 7.0f);
+
+  DepthPixels32 rpd;
+  rpd.width = 4;
+  rpd.height = 2;
+  rpd.values = {2.5f, 1, 1, 1, 1, 1, 1, 1};
+  const std::string rpd_path = TempPath("load.rpd");
+  ASSERT_TRUE(WriteDepthFloat(rpd_path, rpd).ok());
+  s = LoadDepthImage(rpd_path, in, options, &image);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_FLOAT_EQ(image.OccupiedFrom(0, 0), 2.5f);
+
+  in.width = 8;
+  s = LoadDepthImage(png_path, in, options, &image);
+  EXPECT_EQ(s.message(), png_path + ": 4 x 2 pixels; the intrinsics say 8 x 2");
+  s = LoadDepthImage(rpd_path, in, options, &image);
+  EXPECT_EQ(s.message(), rpd_path + ": 4 x 2 pixels; the intrinsics say 8 x 2");
+
+  const std::string other = TempPath("load.txt");
+  WriteBytes(other, "hello");
+  s = LoadDepthImage(other, in, options, &image);
+  EXPECT_EQ(s.message(), other + ": neither a PNG nor an RPDEPTH1 file");
+  for (const std::string& path : {png_path, rpd_path, other}) std::remove(path.c_str());
+}
+
+}  // namespace
+}  // namespace rapidplan
