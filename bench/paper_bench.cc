@@ -18,6 +18,7 @@
 //
 // Times per label are measured by timing each label's group of cases as one loop (a clock read
 // costs about as much as a short check), after a first pass that labels every case.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -29,11 +30,15 @@
 #include <nlohmann/json.hpp>
 
 #include "kernels/convex_obstacle.h"
+#include "kernels/depth_ground_truth.h"
+#include "kernels/depth_image.h"
 #include "kernels/feasibility.h"
 #include "kernels/ground_truth.h"
 #include "kernels/obstacle_index.h"
 #include "kernels/planner.h"
+#include "kernels/pyramid.h"
 #include "kernels/random.h"
+#include "scenes/depth_scenarios.h"
 #include "scenes/scenarios.h"
 
 namespace rapidplan {
@@ -364,6 +369,163 @@ json Forest(uint64_t trials, uint64_t seed, bool cross_check) {
   return out;
 }
 
+// ---------- chapter 6 (RAPPIDS) ----------
+
+// One section 6.4 scene: the synthetic strips image and a state drawn in C.
+struct RappidsScene {
+  PlanProblem problem;  // depth scene, state, limits, sampler
+  std::vector<Trajectory> candidates;
+};
+
+RappidsScene DrawRappidsScene(int width, int height, Random& rng, int candidates) {
+  RappidsScene scene;
+  DrawScenarioProblem(width == 160 ? "rappids-160x120" : "rappids-640x480", rng, &scene.problem);
+  if (width != 160 && width != 640) {
+    // Other sizes: the same scene at this resolution, focal length scaled with the width.
+    const SyntheticDepthImage image = RenderStripScene(RappidsIntrinsics(width, height), rng.Next());
+    auto depth = std::make_shared<DepthImage>();
+    DepthImage::FromFloat32(image.intrinsics, image.depth.data(), image.depth.size(), DepthOptions{},
+                            depth.get());
+    scene.problem.depth->image = depth;
+  }
+  const DepthImage& image = *scene.problem.depth->image;
+  for (int i = 0; i < candidates; ++i) {
+    const double u = rng.Uniform(-0.5, width - 0.5), v = rng.Uniform(-0.5, height - 0.5);
+    const double z = rng.Uniform(1.5, 3.0);
+    scene.candidates.push_back(MinJerkTrajectory(scene.problem.initial,
+                                                 EndState::AtRest(image.Deproject(u, v, z)),
+                                                 rng.Uniform(2.0, 3.0)));
+  }
+  return scene;
+}
+
+// Figure 6.4: the share of COLLIDES labels the ground truth finds free, against the pyramid cap;
+// the same scenes (seeded) for every cap.
+json RappidsConservativeness(uint64_t scenes, uint64_t seed, int width, int height) {
+  const int kTrajectories = 1000;
+  std::vector<int> caps;
+  for (int c = 1; c <= 15; ++c) caps.push_back(c);
+  caps.push_back(0);  // uncapped
+  std::vector<uint64_t> collides(caps.size(), 0), wrongly(caps.size(), 0), contradicted(caps.size(), 0);
+  Random rng(seed);
+  for (uint64_t k = 0; k < scenes; ++k) {
+    const RappidsScene scene = DrawRappidsScene(width, height, rng, kTrajectories);
+    const double radius = scene.problem.limits.radius;
+    std::unique_ptr<DepthGroundTruth> truth;
+    DepthGroundTruth::Create(*scene.problem.depth->image, &truth);
+    std::vector<CollisionLabel> exact;
+    for (const Trajectory& t : scene.candidates) exact.push_back(truth->Check(t, radius, kTolerance).label);
+    for (size_t c = 0; c < caps.size(); ++c) {
+      PyramidChecker::Options options;
+      options.vehicle_radius = radius;
+      options.max_pyramids = caps[c];
+      PyramidChecker checker(*scene.problem.depth->image, options);
+      for (size_t i = 0; i < scene.candidates.size(); ++i) {
+        const CollisionLabel fast = checker.Check(scene.candidates[i]);
+        if (fast != CollisionLabel::kFree) {
+          ++collides[c];
+          wrongly[c] += exact[i] == CollisionLabel::kFree;
+        }
+        contradicted[c] += fast == CollisionLabel::kFree && exact[i] == CollisionLabel::kCollides;
+      }
+    }
+    std::fprintf(stderr, "\rrappids-conservativeness: %llu / %llu scenes", (unsigned long long)k + 1,
+                 (unsigned long long)scenes);
+  }
+  std::fprintf(stderr, "\n");
+  json rows = json::array();
+  uint64_t total_contradicted = 0;
+  for (size_t c = 0; c < caps.size(); ++c) {
+    rows.push_back({{"max_pyramids", caps[c]},
+                    {"collides_labels", collides[c]},
+                    {"ground_truth_free_among_them", wrongly[c]},
+                    {"conservativeness", collides[c] ? double(wrongly[c]) / collides[c] : 0.0},
+                    {"contradicted_free", contradicted[c]}});
+    total_contradicted += contradicted[c];
+  }
+  return {{"experiment", "rappids-conservativeness"}, {"width", width}, {"height", height},
+          {"scenes", scenes}, {"trajectories_per_scene", kTrajectories}, {"caps", rows},
+          {"contradicted_free", total_contradicted},
+          {"paper", {{"conservativeness_range", "4-8 %"}}},
+          {"public_implementation_this_machine", "3-9 % at 160x120"}};
+}
+
+// Table 6.1: collision-check time per trajectory with a 1.81 ms pyramid-generation budget.
+json RappidsCheckTime(uint64_t scenes, uint64_t seed, int width, int height) {
+  const int kTrajectories = 1000;
+  Random rng(seed);
+  double total_us = 0, inflation_us = 0;
+  uint64_t checks = 0, pyramids = 0, contradicted = 0, free = 0;
+  for (uint64_t k = 0; k < scenes; ++k) {
+    const RappidsScene scene = DrawRappidsScene(width, height, rng, kTrajectories);
+    const double radius = scene.problem.limits.radius;
+    PyramidChecker::Options options;
+    options.vehicle_radius = radius;
+    options.inflation_budget = std::chrono::microseconds(1810);
+    PyramidChecker checker(*scene.problem.depth->image, options);
+    std::vector<CollisionLabel> labels(scene.candidates.size());
+    const Clock::time_point start = Clock::now();
+    for (size_t i = 0; i < scene.candidates.size(); ++i) labels[i] = checker.Check(scene.candidates[i]);
+    total_us += Microseconds(Clock::now() - start);
+    inflation_us += Microseconds(checker.stats().inflation_time);
+    pyramids += checker.stats().pyramids_built;
+    checks += scene.candidates.size();
+    std::unique_ptr<DepthGroundTruth> truth;
+    DepthGroundTruth::Create(*scene.problem.depth->image, &truth);
+    for (size_t i = 0; i < scene.candidates.size(); ++i) {
+      free += labels[i] == CollisionLabel::kFree;
+      contradicted += labels[i] == CollisionLabel::kFree &&
+                      truth->Check(scene.candidates[i], radius, kTolerance).label == CollisionLabel::kCollides;
+    }
+  }
+  return {{"experiment", "rappids-check-time"}, {"width", width}, {"height", height},
+          {"scenes", scenes}, {"pyramid_budget_ms", 1.81},
+          {"mean_check_us_including_inflation", total_us / checks},
+          {"mean_check_us_excluding_inflation", (total_us - inflation_us) / checks},
+          {"mean_pyramids_per_scene", double(pyramids) / scenes},
+          {"free_fraction", double(free) / checks},
+          {"contradicted_free", contradicted},
+          {"paper", {{"mean_check_us", 1.20}, {"kd_tree_methods_us", "48-56"}}},
+          {"public_implementation_this_machine_us", 0.5}};
+}
+
+// Figure 6.5: candidates the planner evaluates within a budget, mean and median over scenes.
+json RappidsBudget(uint64_t scenes, uint64_t seed, int width, int height,
+                   const std::vector<double>& budgets_ms) {
+  json rows = json::array();
+  for (double budget : budgets_ms) {
+    Random rng(seed);
+    std::vector<double> counts;
+    uint64_t found = 0, verified = 0;
+    for (uint64_t k = 0; k < scenes; ++k) {
+      RappidsScene scene = DrawRappidsScene(width, height, rng, 0);
+      scene.problem.budget = PlanBudget{budget, 0, rng.Next()};
+      const PlanResult r = Plan(scene.problem);
+      counts.push_back(r.stats.candidates);
+      if (!r.found) continue;
+      ++found;
+      std::unique_ptr<DepthGroundTruth> truth;
+      DepthGroundTruth::Create(*scene.problem.depth->image, &truth);
+      Trajectory s_C = r.best;
+      s_C.initial.position.setZero();
+      verified += truth->Check(s_C, scene.problem.limits.radius + scene.problem.initial.position.norm(),
+                               kTolerance).label == CollisionLabel::kFree;
+    }
+    std::sort(counts.begin(), counts.end());
+    double mean = 0;
+    for (double c : counts) mean += c / counts.size();
+    rows.push_back({{"budget_ms", budget}, {"mean_candidates", mean},
+                    {"median_candidates", counts[counts.size() / 2]},
+                    {"found_fraction", double(found) / scenes},
+                    {"contradicted_free", found - verified}});
+    std::fprintf(stderr, "rappids-budget: %g ms done\n", budget);
+  }
+  return {{"experiment", "rappids-budget"}, {"width", width}, {"height", height},
+          {"scenes", scenes}, {"budgets", rows},
+          {"public_implementation_this_machine",
+           {{"mean", {420, 10000, 29000, 140000, 260000}}, {"median_1_5_10_30_ms", {40, 600, 3900, 117000}}}}};
+}
+
 }  // namespace
 }  // namespace rapidplan
 
@@ -374,21 +536,36 @@ int main(int argc, char** argv) {
   bool no_ground_truth = false;
   std::string json_path;
   CLI::App app{
-      "rapidplan-bench-paper: chapter 5's Monte Carlo experiments on one thread, scalar kernels,\n"
-      "every fast label cross-checked by the Embree ground truth.\n"
+      "rapidplan-bench-paper: chapters 5 and 6's Monte Carlo experiments on one thread, scalar\n"
+      "kernels, every fast label cross-checked by the Embree ground truth.\n"
       "Experiments: random-sphere (Table 5.1), stopping-prisms (section 5.4), projectile\n"
-      "(section 5.6), forest (broad phase, 10 / 100 / 1000 trees), all."};
+      "(section 5.6), forest (broad phase, 10 / 100 / 1000 trees), rappids-conservativeness\n"
+      "(Figure 6.4), rappids-check-time (Table 6.1), rappids-budget (Figure 6.5), all."};
   app.add_option("--experiment", experiment, "which experiment")
-      ->check(CLI::IsMember({"random-sphere", "stopping-prisms", "projectile", "forest", "all"}))
+      ->check(CLI::IsMember({"random-sphere", "stopping-prisms", "projectile", "forest",
+                             "rappids-conservativeness", "rappids-check-time", "rappids-budget",
+                             "all"}))
       ->capture_default_str();
   app.add_option("--trials", trials,
                  "random-sphere: trajectories; stopping-prisms: batches of 100 (a tenth of it); "
-                 "projectile: throws (a thousandth); forest: checks per size (a hundredth)")
+                 "projectile: throws (a thousandth); forest: checks per size (a hundredth); "
+                 "rappids-conservativeness / -check-time: scenes of 1000 trajectories (a "
+                 "thousandth); rappids-budget: scenes per budget (a ten-thousandth)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   app.add_option("--seed", seed, "generator seed")->capture_default_str();
   app.add_flag("--no-ground-truth", no_ground_truth, "skip the ground-truth cross-check (faster)");
   app.add_option("--json", json_path, "also write the results to this JSON file");
+  int width = 0, height = 0;
+  std::vector<double> budgets_ms = {1, 5, 10, 30, 50};
+  app.add_option("--width", width,
+                 "rappids-*: image width (160 or 640 are the paper's; other sizes scale f). "
+                 "Default: 160 for conservativeness and check time, 640 for the budget")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--height", height, "rappids-*: image height (default: 3/4 of the width)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--budgets-ms", budgets_ms, "rappids-budget: planning budgets (ms)")
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   const bool cross_check = !no_ground_truth;
@@ -400,6 +577,25 @@ int main(int argc, char** argv) {
   }
   if (wants("projectile")) results.push_back(rapidplan::Projectile(std::max<uint64_t>(10, trials / 1000), seed));
   if (wants("forest")) results.push_back(rapidplan::Forest(std::max<uint64_t>(100, trials / 100), seed, cross_check));
+  // Chapter 6: scenes of 1000 trajectories each, so --trials / 1000 scenes (at least 10).
+  const uint64_t scenes = std::max<uint64_t>(10, trials / 1000);
+  auto size = [&](int default_width, int* w, int* h) {
+    *w = width ? width : default_width;
+    *h = height ? height : *w * 3 / 4;
+  };
+  int w, h;
+  if (wants("rappids-conservativeness")) {
+    size(160, &w, &h);
+    results.push_back(rapidplan::RappidsConservativeness(scenes, seed, w, h));
+  }
+  if (wants("rappids-check-time")) {
+    size(160, &w, &h);
+    results.push_back(rapidplan::RappidsCheckTime(scenes, seed, w, h));
+  }
+  if (wants("rappids-budget")) {
+    size(640, &w, &h);
+    results.push_back(rapidplan::RappidsBudget(std::max<uint64_t>(10, trials / 10000), seed, w, h, budgets_ms));
+  }
   std::printf("%s\n", results.dump(2).c_str());
   if (!json_path.empty()) {
     std::ofstream out(json_path);
