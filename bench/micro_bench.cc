@@ -18,10 +18,6 @@ namespace {
 
 constexpr int kInputs = 4096;
 
-Vec3 Draw(Random& rng, double lo, double hi) {
-  return Vec3(rng.Uniform(lo, hi), rng.Uniform(lo, hi), rng.Uniform(lo, hi));
-}
-
 struct RandomSphereCase {
   Trajectory traj;
   ConvexObstacle sphere;
@@ -32,13 +28,8 @@ std::vector<RandomSphereCase> RandomSphereCases() {
   Random rng(1);
   std::vector<RandomSphereCase> cases;
   while (cases.size() < kInputs) {
-    EndState end;
-    end.position = Draw(rng, -4, 4);
-    end.velocity = Draw(rng, -4, 4);
-    end.acceleration = Draw(rng, -4, 4);
-    const VehicleState start{Vec3::Zero(), Draw(rng, -4, 4), Draw(rng, -4, 4)};
-    const Trajectory traj = MinJerkTrajectory(start, end, rng.Uniform(0.2, 4));
-    const ConvexObstacle sphere = ConvexObstacle::MakeSphere(Draw(rng, -4, 4), rng.Uniform(0.1, 1.5));
+    const Trajectory traj = DrawRandomSphereTrajectory(rng);
+    const ConvexObstacle sphere = DrawRandomSphereObstacle(rng);
     if (CheckInputFeasibility(traj, Vec3(0, 0, -9.81), VehicleLimits{}) == Feasibility::kFeasible) {
       cases.push_back({traj, sphere});
     }
@@ -64,9 +55,9 @@ void BM_GenerateTrajectory(benchmark::State& state) {
   std::vector<EndState> ends(kInputs);
   std::vector<double> durations(kInputs);
   for (int i = 0; i < kInputs; ++i) {
-    ends[i].position = Draw(rng, -4, 4);
-    ends[i].velocity = Draw(rng, -4, 4);
-    ends[i].acceleration = Draw(rng, -4, 4);
+    ends[i].position = UniformIn(rng, -4, 4);
+    ends[i].velocity = UniformIn(rng, -4, 4);
+    ends[i].acceleration = UniformIn(rng, -4, 4);
     durations[i] = rng.Uniform(0.2, 4);
   }
   const VehicleState start{Vec3::Zero(), Vec3(1, 2, 3), Vec3(-1, 0, 1)};

@@ -51,10 +51,6 @@ constexpr double kTolerance = 1e-6;  // ground-truth contact tolerance (m)
 
 double Microseconds(Clock::duration d) { return std::chrono::duration<double, std::micro>(d).count(); }
 
-Vec3 Draw(Random& rng, double lo, double hi) {
-  return Vec3(rng.Uniform(lo, hi), rng.Uniform(lo, hi), rng.Uniform(lo, hi));
-}
-
 // Keeps the optimiser from dropping a loop whose results are otherwise unused.
 volatile int g_sink = 0;
 
@@ -119,13 +115,8 @@ json RandomSphere(uint64_t trials, uint64_t seed, bool cross_check) {
   for (uint64_t done = 0; done < trials;) {
     cases.clear();
     while (cases.size() < chunk && done + cases.size() < trials) {
-      EndState end;
-      end.position = Draw(rng, -4, 4);
-      end.velocity = Draw(rng, -4, 4);
-      end.acceleration = Draw(rng, -4, 4);
-      const VehicleState start{Vec3::Zero(), Draw(rng, -4, 4), Draw(rng, -4, 4)};
-      const Trajectory traj = MinJerkTrajectory(start, end, rng.Uniform(0.2, 4));
-      const ConvexObstacle sphere = ConvexObstacle::MakeSphere(Draw(rng, -4, 4), rng.Uniform(0.1, 1.5));
+      const Trajectory traj = DrawRandomSphereTrajectory(rng);
+      const ConvexObstacle sphere = DrawRandomSphereObstacle(rng);
       ++drawn;
       if (CheckInputFeasibility(traj, gravity, limits) == Feasibility::kFeasible) {
         cases.push_back({traj, sphere});

@@ -18,10 +18,6 @@ double Milliseconds(Clock::duration d) {
   return std::chrono::duration<double, std::milli>(d).count();
 }
 
-Vec3 UniformIn(const Vec3& lo, const Vec3& hi, Random& rng) {
-  return Vec3(rng.Uniform(lo.x(), hi.x()), rng.Uniform(lo.y(), hi.y()), rng.Uniform(lo.z(), hi.z()));
-}
-
 // Candidates go through the stages a block at a time so each stage is timed once per block rather
 // than once per candidate (a clock read costs about as much as generating a candidate).
 constexpr int kBlock = 16;
@@ -49,7 +45,7 @@ double CostFunction::Evaluate(const Trajectory& traj) const {
 Trajectory DrawCandidate(const VehicleState& initial, const CandidateSampler& sampler,
                          Random& rng) {
   EndState end;
-  end.position = UniformIn(sampler.end_position_min, sampler.end_position_max, rng);
+  end.position = UniformIn(rng, sampler.end_position_min, sampler.end_position_max);
   const double duration = rng.Uniform(sampler.duration_min, sampler.duration_max);
   switch (sampler.end) {
     case EndCondition::kAtRest:
@@ -63,11 +59,11 @@ Trajectory DrawCandidate(const VehicleState& initial, const CandidateSampler& sa
       break;
   }
   if (sampler.sample_end_velocity) {
-    end.velocity = UniformIn(sampler.end_velocity_min, sampler.end_velocity_max, rng);
+    end.velocity = UniformIn(rng, sampler.end_velocity_min, sampler.end_velocity_max);
     end.free_velocity.setConstant(false);
   }
   if (sampler.sample_end_acceleration) {
-    end.acceleration = UniformIn(sampler.end_acceleration_min, sampler.end_acceleration_max, rng);
+    end.acceleration = UniformIn(rng, sampler.end_acceleration_min, sampler.end_acceleration_max);
     end.free_acceleration.setConstant(false);
   }
   return MinJerkTrajectory(initial, end, duration);

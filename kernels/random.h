@@ -5,6 +5,8 @@
 
 #include <cstdint>
 
+#include <Eigen/Core>
+
 namespace rapidplan {
 
 class Random {
@@ -40,5 +42,17 @@ class Random {
   }
   uint64_t s_[4];
 };
+
+// A vector with each coordinate uniform on [lo[i], hi[i]), drawn x, y, z in that order.
+inline Eigen::Vector3d UniformIn(Random& rng, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  const double x = rng.Uniform(lo.x(), hi.x());
+  const double y = rng.Uniform(lo.y(), hi.y());
+  return Eigen::Vector3d(x, y, rng.Uniform(lo.z(), hi.z()));
+}
+
+// Each coordinate uniform on [lo, hi).
+inline Eigen::Vector3d UniformIn(Random& rng, double lo, double hi) {
+  return UniformIn(rng, Eigen::Vector3d::Constant(lo), Eigen::Vector3d::Constant(hi));
+}
 
 }  // namespace rapidplan

@@ -13,10 +13,6 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-Vec3 UniformIn(Random& rng, const Vec3& lo, const Vec3& hi) {
-  return Vec3(rng.Uniform(lo.x(), hi.x()), rng.Uniform(lo.y(), hi.y()), rng.Uniform(lo.z(), hi.z()));
-}
-
 void PaperDefaults(PlanProblem* problem) {
   problem->gravity = Vec3(0, 0, -9.81);
   problem->limits = VehicleLimits{5.0, 30.0, 20.0, 0.0, 0.002};
@@ -144,6 +140,20 @@ bool DrawScenarioProblem(const std::string& name, Random& rng, PlanProblem* prob
     return true;
   }
   return false;
+}
+
+Trajectory DrawRandomSphereTrajectory(Random& rng) {
+  const VehicleState start{Vec3::Zero(), UniformIn(rng, -4, 4), UniformIn(rng, -4, 4)};
+  EndState end;
+  end.position = UniformIn(rng, -4, 4);
+  end.velocity = UniformIn(rng, -4, 4);
+  end.acceleration = UniformIn(rng, -4, 4);
+  return MinJerkTrajectory(start, end, rng.Uniform(0.2, 4));
+}
+
+ConvexObstacle DrawRandomSphereObstacle(Random& rng) {
+  const Vec3 center = UniformIn(rng, -4, 4);
+  return ConvexObstacle::MakeSphere(center, rng.Uniform(0.1, 1.5));
 }
 
 ConvexScene StoppingPrismsScene() {

@@ -39,6 +39,12 @@ std::vector<std::string> ScenarioNames();
 // Draws one problem of the named scenario; false for an unknown name.
 bool DrawScenarioProblem(const std::string& name, Random& rng, PlanProblem* problem);
 
+// One trajectory of the random-sphere distribution (Table 5.1): from the origin with velocity and
+// acceleration ~ U(-4, 4)^3 to an end position, velocity and acceleration ~ U(-4, 4)^3, T ~ U(0.2, 4) s.
+Trajectory DrawRandomSphereTrajectory(Random& rng);
+// Its obstacle: centre ~ U(-4, 4)^3, radius ~ U(0.1, 1.5).
+ConvexObstacle DrawRandomSphereObstacle(Random& rng);
+
 // The fixed scene of the stopping-prisms scenario.
 ConvexScene StoppingPrismsScene();
 

@@ -38,6 +38,18 @@ grpc::Status ToGrpc(const Status& status) {
 
 PlannerService::PlannerService(const ServiceOptions& options) : options_(options) {}
 
+grpc::Status PlannerService::Rejected(const char* rpc, grpc::ServerContext* context,
+                                      const Status& status) {
+  spdlog::warn("{} from {}: {}", rpc, context->peer(), status.message());
+  return ToGrpc(status);
+}
+
+grpc::Status PlannerService::SlotTimeout() {
+  return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                      "the deadline passed while the call waited for one of the " +
+                          std::to_string(options_.threads) + " planning slots");
+}
+
 bool PlannerService::AcquireSlot(grpc::ServerContext* context) {
   std::unique_lock<std::mutex> lock(mutex_);
   while (busy_ >= options_.threads) {
@@ -65,18 +77,9 @@ grpc::Status PlannerService::Plan(grpc::ServerContext* context, const v1::PlanRe
   PlanProblem problem;
   ReplyFrame frame;
   const Status valid = PlanProblemFromProto(*request, options_.limits, &problem, &frame);
-  if (!valid.ok()) {
-    spdlog::warn("Plan from {}: {}", context->peer(), valid.message());
-    return ToGrpc(valid);
-  }
-  if (!AcquireSlot(context)) {
-    return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
-                        "deadline passed while waiting for a planning slot");
-  }
-  struct SlotGuard {
-    PlannerService* service;
-    ~SlotGuard() { service->ReleaseSlot(); }
-  } guard{this};
+  if (!valid.ok()) return Rejected("Plan", context, valid);
+  Slot slot(this, context);
+  if (!slot.acquired()) return SlotTimeout();
 
   // The planning budget ends a reply margin before the call's deadline.
   SystemClock::time_point plan_deadline = SystemClock::time_point::max();
@@ -118,18 +121,9 @@ grpc::Status PlannerService::Check(grpc::ServerContext* context, const v1::Check
   CheckProblem problem;
   ReplyFrame frame;
   const Status valid = CheckProblemFromProto(*request, options_.limits, &problem, &frame);
-  if (!valid.ok()) {
-    spdlog::warn("Check from {}: {}", context->peer(), valid.message());
-    return ToGrpc(valid);
-  }
-  if (!AcquireSlot(context)) {
-    return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
-                        "deadline passed while waiting for a checking slot");
-  }
-  struct SlotGuard {
-    PlannerService* service;
-    ~SlotGuard() { service->ReleaseSlot(); }
-  } guard{this};
+  if (!valid.ok()) return Rejected("Check", context, valid);
+  Slot slot(this, context);
+  if (!slot.acquired()) return SlotTimeout();
   const bool has_deadline = HasDeadline(context);
   int polls = 0;
   std::vector<TrajectoryCheck> results;

@@ -36,9 +36,29 @@ class PlannerService final : public v1::Planner::Service {
                              v1::ServerInfo* response) override;
 
  private:
-  // Waits for a planning slot; false if the call was cancelled or its deadline passed first.
+  // One of the `threads` planning slots, held for the life of the object: acquired() is false
+  // when the call was cancelled or its deadline passed while it waited.
+  class Slot {
+   public:
+    Slot(PlannerService* service, grpc::ServerContext* context)
+        : service_(service), acquired_(service->AcquireSlot(context)) {}
+    ~Slot() {
+      if (acquired_) service_->ReleaseSlot();
+    }
+    Slot(const Slot&) = delete;
+    Slot& operator=(const Slot&) = delete;
+    bool acquired() const { return acquired_; }
+
+   private:
+    PlannerService* service_;
+    bool acquired_;
+  };
+
   bool AcquireSlot(grpc::ServerContext* context);
   void ReleaseSlot();
+  // A request that failed validation: logged, and answered with its status.
+  grpc::Status Rejected(const char* rpc, grpc::ServerContext* context, const Status& status);
+  grpc::Status SlotTimeout();
 
   const ServiceOptions options_;
   std::mutex mutex_;

@@ -6,23 +6,11 @@
 #include <gtest/gtest.h>
 
 #include "kernels/random.h"
+#include "scenes/scenarios.h"
 #include "tests/kernels/shapes.h"
 
 namespace rapidplan {
 namespace {
-
-Vec3 Draw(Random& rng, double lo, double hi) {
-  return Vec3(rng.Uniform(lo, hi), rng.Uniform(lo, hi), rng.Uniform(lo, hi));
-}
-
-Trajectory DrawTrajectory(Random& rng) {
-  const VehicleState start{Vec3::Zero(), Draw(rng, -4, 4), Draw(rng, -4, 4)};
-  EndState end;
-  end.position = Draw(rng, -4, 4);
-  end.velocity = Draw(rng, -4, 4);
-  end.acceleration = Draw(rng, -4, 4);
-  return MinJerkTrajectory(start, end, rng.Uniform(0.2, 4));
-}
 
 Eigen::Matrix3d DrawRotation(Random& rng) {
   return Eigen::Quaterniond(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1),
@@ -84,8 +72,8 @@ TEST(ConvexObstacle, RandomSpheresFreeNeverContradicted) {
   Random rng(21);
   LabelCounts counts, feasible;
   for (int trial = 0; trial < 100000; ++trial) {
-    const Trajectory traj = DrawTrajectory(rng);
-    const ConvexObstacle sphere = ConvexObstacle::MakeSphere(Draw(rng, -4, 4), rng.Uniform(0.1, 1.5));
+    const Trajectory traj = DrawRandomSphereTrajectory(rng);
+    const ConvexObstacle sphere = ConvexObstacle::MakeSphere(UniformIn(rng, -4, 4), rng.Uniform(0.1, 1.5));
     ExpectSound(traj, sphere, 0.0, trial, &counts);
     if (CheckInputFeasibility(traj, Vec3(0, 0, -9.81), VehicleLimits{}) == Feasibility::kFeasible) {
       feasible.Add(CheckCollision(traj, sphere, 0.0, 0.002));
@@ -102,9 +90,9 @@ TEST(ConvexObstacle, RandomOrientedBoxesWithVehicleRadiusFreeNeverContradicted) 
   Random rng(22);
   LabelCounts counts;
   for (int trial = 0; trial < 30000; ++trial) {
-    const Trajectory traj = DrawTrajectory(rng);
+    const Trajectory traj = DrawRandomSphereTrajectory(rng);
     const ConvexObstacle box =
-        ConvexObstacle::MakeBox(Draw(rng, -3, 3), Draw(rng, 0.05, 1.5), DrawRotation(rng));
+        ConvexObstacle::MakeBox(UniformIn(rng, -3, 3), UniformIn(rng, 0.05, 1.5), DrawRotation(rng));
     ExpectSound(traj, box, rng.Uniform(0, 0.5), trial, &counts);
   }
   EXPECT_GT(counts.free, 1000);
@@ -135,11 +123,11 @@ TEST(ConvexObstacle, StraightLinesRelyOnSectionEndPoints) {
   for (int trial = 0; trial < 30000; ++trial) {
     Trajectory line;
     line.duration = rng.Uniform(0.2, 4);
-    line.initial.position = Draw(rng, -4, 4);
-    line.initial.velocity = Draw(rng, -4, 4);
+    line.initial.position = UniformIn(rng, -4, 4);
+    line.initial.velocity = UniformIn(rng, -4, 4);
     const ConvexObstacle o =
-        trial % 2 ? ConvexObstacle::MakeSphere(Draw(rng, -2, 2), rng.Uniform(0.1, 1.5))
-                  : ConvexObstacle::MakeBox(Draw(rng, -2, 2), Draw(rng, 0.05, 1.5), DrawRotation(rng));
+        trial % 2 ? ConvexObstacle::MakeSphere(UniformIn(rng, -2, 2), rng.Uniform(0.1, 1.5))
+                  : ConvexObstacle::MakeBox(UniformIn(rng, -2, 2), UniformIn(rng, 0.05, 1.5), DrawRotation(rng));
     ExpectSound(line, o, rng.Uniform(0, 0.3), trial, &counts);
   }
   EXPECT_GT(counts.free, 1000);
@@ -212,10 +200,10 @@ TEST(ConvexObstacle, MovingSpheresFreeNeverContradicted) {
   Random rng(24);
   LabelCounts counts;
   for (int trial = 0; trial < 20000; ++trial) {
-    const Trajectory traj = DrawTrajectory(rng);
-    ConvexObstacle ball = ConvexObstacle::MakeSphere(Draw(rng, -4, 4), rng.Uniform(0.2, 1.2));
+    const Trajectory traj = DrawRandomSphereTrajectory(rng);
+    ConvexObstacle ball = ConvexObstacle::MakeSphere(UniformIn(rng, -4, 4), rng.Uniform(0.2, 1.2));
     ball.moving = true;
-    ball.motion[0] = Draw(rng, -5, 5);        // throw velocity
+    ball.motion[0] = UniformIn(rng, -5, 5);        // throw velocity
     ball.motion[1] = Vec3(0, 0, -9.81 / 2);  // g t^2 / 2
     ExpectSound(traj, ball, rng.Uniform(0, 0.3), trial, &counts);
   }
@@ -227,10 +215,10 @@ TEST(ConvexObstacle, RandomCylindersFreeNeverContradicted) {
   Random rng(25);
   LabelCounts counts;
   for (int trial = 0; trial < 20000; ++trial) {
-    const Trajectory traj = DrawTrajectory(rng);
-    const Vec3 axis = trial % 3 ? Vec3::UnitZ() : Draw(rng, -1, 1);  // mostly vertical, as trees
+    const Trajectory traj = DrawRandomSphereTrajectory(rng);
+    const Vec3 axis = trial % 3 ? Vec3::UnitZ() : UniformIn(rng, -1, 1);  // mostly vertical, as trees
     const ConvexObstacle cylinder = ConvexObstacle::MakeCylinder(
-        Draw(rng, -3, 3), axis, rng.Uniform(0.05, 1.0), rng.Uniform(0.1, 4));
+        UniformIn(rng, -3, 3), axis, rng.Uniform(0.05, 1.0), rng.Uniform(0.1, 4));
     ExpectSound(traj, cylinder, rng.Uniform(0, 0.5), trial, &counts);
   }
   EXPECT_GT(counts.free, 1000);
@@ -249,7 +237,7 @@ TEST(ConvexObstacle, RandomPolytopesFreeNeverContradicted) {
   Random rng(26);
   LabelCounts counts;
   for (int trial = 0; trial < 8000; ++trial) {
-    const Trajectory traj = DrawTrajectory(rng);
+    const Trajectory traj = DrawRandomSphereTrajectory(rng);
     const testing::PolytopeSpec spec = testing::RandomPolytope(rng);
     auto polytope = std::make_shared<Polytope>();
     ASSERT_TRUE(Polytope::Create(spec.normals, spec.offsets, spec.vertices, polytope.get()).ok());

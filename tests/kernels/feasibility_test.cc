@@ -6,26 +6,14 @@
 #include <gtest/gtest.h>
 
 #include "kernels/random.h"
+#include "scenes/scenarios.h"
 
 namespace rapidplan {
 namespace {
 
 const Vec3 kGravity(0, 0, -9.81);
 
-Vec3 Draw(Random& rng, double lo, double hi) {
-  return Vec3(rng.Uniform(lo, hi), rng.Uniform(lo, hi), rng.Uniform(lo, hi));
-}
-
 // The random-sphere distribution of section 5.4: everything ~ U(-4, 4), T ~ U(0.2, 4).
-Trajectory DrawTrajectory(Random& rng) {
-  const VehicleState start{Vec3::Zero(), Draw(rng, -4, 4), Draw(rng, -4, 4)};
-  EndState end;
-  end.position = Draw(rng, -4, 4);
-  end.velocity = Draw(rng, -4, 4);
-  end.acceleration = Draw(rng, -4, 4);
-  return MinJerkTrajectory(start, end, rng.Uniform(0.2, 4));
-}
-
 struct PointCheck {
   double thrust, rate;
 };
@@ -54,7 +42,7 @@ TEST(Feasibility, FeasibleIsNeverContradictedByDenseSampling) {
   const VehicleLimits limits;  // thrust in [5, 30], body rate <= 20, 2 ms sections
   int counts[3] = {0, 0, 0};
   for (int trial = 0; trial < 100000; ++trial) {
-    const Trajectory traj = DrawTrajectory(rng);
+    const Trajectory traj = DrawRandomSphereTrajectory(rng);
     const Feasibility f = CheckInputFeasibility(traj, kGravity, limits);
     ++counts[static_cast<int>(f)];
     if (f == Feasibility::kFeasible) {
@@ -72,7 +60,7 @@ TEST(Feasibility, InfeasibleIsConfirmedBySampling) {
   const VehicleLimits limits;
   int infeasible = 0;
   for (int trial = 0; trial < 10000; ++trial) {
-    const Trajectory traj = DrawTrajectory(rng);
+    const Trajectory traj = DrawRandomSphereTrajectory(rng);
     if (CheckInputFeasibility(traj, kGravity, limits) != Feasibility::kInfeasible) continue;
     ++infeasible;
     ASSERT_TRUE(AnySampleViolates(traj, limits, 1 << 12)) << "trial " << trial;
@@ -88,7 +76,7 @@ TEST(Feasibility, TighterAndLooserLimits) {
     limits.thrust_max = limits.thrust_min + rng.Uniform(0.5, 40);
     limits.body_rate_max = rng.Uniform(0.5, 40);
     limits.min_section_time = rng.Uniform(0.001, 0.05);
-    const Trajectory traj = DrawTrajectory(rng);
+    const Trajectory traj = DrawRandomSphereTrajectory(rng);
     if (CheckInputFeasibility(traj, kGravity, limits) == Feasibility::kFeasible) {
       ASSERT_FALSE(AnySampleViolates(traj, limits, 512)) << "trial " << trial;
     }
@@ -127,10 +115,10 @@ TEST(PositionBox, AgreesWithDenseSampling) {
   Random rng(14);
   int inside = 0, outside = 0;
   for (int trial = 0; trial < 20000; ++trial) {
-    const Trajectory traj = DrawTrajectory(rng);
+    const Trajectory traj = DrawRandomSphereTrajectory(rng);
     OrientedBox box;
-    box.center = Draw(rng, -1, 1);
-    box.half_extents = Draw(rng, 2, 8);
+    box.center = UniformIn(rng, -1, 1);
+    box.half_extents = UniformIn(rng, 2, 8);
     box.R_WB = Eigen::Quaterniond(Eigen::Vector4d::Random().normalized()).toRotationMatrix();
     if (trial % 2) box.R_WB.setIdentity();
     const bool stays = StaysInBox(traj, box, 0);

@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include "kernels/random.h"
+#include "scenes/scenarios.h"
 #include "tests/kernels/shapes.h"
 
 namespace rapidplan {
@@ -20,25 +21,11 @@ namespace {
 constexpr double kTolerance = 1e-6;
 const Vec3 kGravity(0, 0, -9.81);
 
-Vec3 Draw(Random& rng, double lo, double hi) {
-  return Vec3(rng.Uniform(lo, hi), rng.Uniform(lo, hi), rng.Uniform(lo, hi));
-}
-
 Eigen::Matrix3d DrawRotation(Random& rng) {
   return Eigen::Quaterniond(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1),
                             rng.Uniform(-1, 1))
       .normalized()
       .toRotationMatrix();
-}
-
-// The random-sphere distribution of section 5.4 (scenes/scenarios.h).
-Trajectory DrawTrajectory(Random& rng) {
-  const VehicleState start{Vec3::Zero(), Draw(rng, -4, 4), Draw(rng, -4, 4)};
-  EndState end;
-  end.position = Draw(rng, -4, 4);
-  end.velocity = Draw(rng, -4, 4);
-  end.acceleration = Draw(rng, -4, 4);
-  return MinJerkTrajectory(start, end, rng.Uniform(0.2, 4));
 }
 
 Trajectory StraightLine(const Vec3& start, const Vec3& velocity, double duration) {
@@ -102,17 +89,17 @@ TEST(GroundTruthDistance, MatchesAnalyticDistanceOfRandomShapes) {
   Random rng(11);
   for (int scene_index = 0; scene_index < 20; ++scene_index) {
     ConvexScene scene = SceneOf({
-        ConvexObstacle::MakeSphere(Draw(rng, -2, 2), rng.Uniform(0.1, 1.5)),
-        ConvexObstacle::MakeBox(Draw(rng, -2, 2), Draw(rng, 0.05, 1), DrawRotation(rng)),
-        ConvexObstacle::MakeBox(Draw(rng, -2, 2), Draw(rng, 0.05, 1), DrawRotation(rng)),
-        ConvexObstacle::MakeCylinder(Draw(rng, -2, 2), Draw(rng, -1, 1), rng.Uniform(0.1, 1),
+        ConvexObstacle::MakeSphere(UniformIn(rng, -2, 2), rng.Uniform(0.1, 1.5)),
+        ConvexObstacle::MakeBox(UniformIn(rng, -2, 2), UniformIn(rng, 0.05, 1), DrawRotation(rng)),
+        ConvexObstacle::MakeBox(UniformIn(rng, -2, 2), UniformIn(rng, 0.05, 1), DrawRotation(rng)),
+        ConvexObstacle::MakeCylinder(UniformIn(rng, -2, 2), UniformIn(rng, -1, 1), rng.Uniform(0.1, 1),
                                      rng.Uniform(0.1, 2)),
         RandomPolytopeObstacle(rng),
     });
     const auto truth = Build(scene);
     ASSERT_TRUE(truth);
     for (int k = 0; k < 2000; ++k) {
-      const Vec3 p = Draw(rng, -4, 4);
+      const Vec3 p = UniformIn(rng, -4, 4);
       const double expected = AnalyticClearance(scene, p, 0, 0);
       const double signed_distance = truth->SignedDistance(p, 0);
       ASSERT_NEAR(std::max(0.0, signed_distance), expected, 1e-9)
@@ -133,10 +120,10 @@ TEST(GroundTruthDistance, IsMinusTheDepthInsideABoxAndASphere) {
   const auto sphere_truth = Build(SceneOf({sphere}));
   ASSERT_TRUE(box_truth && sphere_truth);
   for (int k = 0; k < 1000; ++k) {
-    const Vec3 p_B = Draw(rng, -1, 1).cwiseProduct(box.half_extents);
+    const Vec3 p_B = UniformIn(rng, -1, 1).cwiseProduct(box.half_extents);
     const double depth = (box.half_extents - p_B.cwiseAbs()).minCoeff();
     ASSERT_NEAR(box_truth->SignedDistance(box.center + box.R_WB * p_B, 0), -depth, 1e-9);
-    const Vec3 q = sphere.center + Draw(rng, -0.46, 0.46);
+    const Vec3 q = sphere.center + UniformIn(rng, -0.46, 0.46);
     ASSERT_NEAR(sphere_truth->SignedDistance(q, 0), (q - sphere.center).norm() - 0.8, 1e-12);
   }
 }
@@ -152,7 +139,7 @@ TEST(GroundTruthDistance, FollowsMovingObstacles) {
   ASSERT_TRUE(truth);
   for (int k = 0; k < 2000; ++k) {
     const double t = rng.Uniform(0, 2);
-    const Vec3 p = Draw(rng, -4, 6);
+    const Vec3 p = UniformIn(rng, -4, 6);
     ASSERT_NEAR(std::max(0.0, truth->SignedDistance(p, t)), AnalyticClearance(scene, p, t, 0),
                 1e-9);
   }
@@ -235,28 +222,28 @@ TEST(GroundTruthProperty, FastCheckerNeverSaysFreeWhenGroundTruthCollides) {
     // plates), a thrown ball crossing the volume, and sometimes a cylinder or a polytope.
     std::vector<ConvexObstacle> obstacles;
     if (rng.Uniform() < 0.7) {
-      obstacles.push_back(ConvexObstacle::MakeSphere(Draw(rng, -4, 4), rng.Uniform(0.1, 1.5)));
+      obstacles.push_back(ConvexObstacle::MakeSphere(UniformIn(rng, -4, 4), rng.Uniform(0.1, 1.5)));
     }
     if (rng.Uniform() < 0.7) {
-      Vec3 half = Draw(rng, 0.05, 1);
+      Vec3 half = UniformIn(rng, 0.05, 1);
       if (rng.Uniform() < 0.3) half[rng.Next() % 3] = 0.005;
-      obstacles.push_back(ConvexObstacle::MakeBox(Draw(rng, -4, 4), half, DrawRotation(rng)));
+      obstacles.push_back(ConvexObstacle::MakeBox(UniformIn(rng, -4, 4), half, DrawRotation(rng)));
     }
     if (rng.Uniform() < 0.7) {
-      obstacles.push_back(ThrownBall(Draw(rng, -4, 4), Draw(rng, -4, 4), rng.Uniform(0.1, 0.5)));
+      obstacles.push_back(ThrownBall(UniformIn(rng, -4, 4), UniformIn(rng, -4, 4), rng.Uniform(0.1, 0.5)));
     }
     if (rng.Uniform() < 0.2) {
-      obstacles.push_back(ConvexObstacle::MakeCylinder(Draw(rng, -4, 4), Draw(rng, -1, 1),
+      obstacles.push_back(ConvexObstacle::MakeCylinder(UniformIn(rng, -4, 4), UniformIn(rng, -1, 1),
                                                        rng.Uniform(0.1, 1), rng.Uniform(0.2, 3)));
     }
     if (rng.Uniform() < 0.2) obstacles.push_back(RandomPolytopeObstacle(rng));
-    if (obstacles.empty()) obstacles.push_back(ConvexObstacle::MakeSphere(Draw(rng, -4, 4), 1.0));
+    if (obstacles.empty()) obstacles.push_back(ConvexObstacle::MakeSphere(UniformIn(rng, -4, 4), 1.0));
     const ConvexScene scene = SceneOf(obstacles);
     const auto truth = Build(scene);
     ASSERT_TRUE(truth);
 
     for (int trial = 0; trial < 20; ++trial, ++trajectories) {
-      const Trajectory traj = DrawTrajectory(rng);
+      const Trajectory traj = DrawRandomSphereTrajectory(rng);
       const double radius = rng.Uniform(0, 0.5);
       const CollisionLabel fast = CheckCollision(traj, scene, radius, 0.002);
       const auto start = std::chrono::steady_clock::now();
@@ -316,11 +303,11 @@ TEST(GroundTruthProperty, RandomGrazesWithinAMicronAreNeverFree) {
   for (int k = 0; cases < 3000 && k < 100000; ++k) {
     ConvexObstacle obstacle;
     switch (k % 5) {
-      case 0: obstacle = ConvexObstacle::MakeSphere(Draw(rng, -3, 3), rng.Uniform(0.1, 1.5)); break;
-      case 1: obstacle = ConvexObstacle::MakeBox(Draw(rng, -3, 3), Draw(rng, 0.05, 1), DrawRotation(rng)); break;
-      case 2: obstacle = ThrownBall(Draw(rng, -3, 3), Draw(rng, -4, 4), rng.Uniform(0.1, 0.5)); break;
+      case 0: obstacle = ConvexObstacle::MakeSphere(UniformIn(rng, -3, 3), rng.Uniform(0.1, 1.5)); break;
+      case 1: obstacle = ConvexObstacle::MakeBox(UniformIn(rng, -3, 3), UniformIn(rng, 0.05, 1), DrawRotation(rng)); break;
+      case 2: obstacle = ThrownBall(UniformIn(rng, -3, 3), UniformIn(rng, -4, 4), rng.Uniform(0.1, 0.5)); break;
       case 3:
-        obstacle = ConvexObstacle::MakeCylinder(Draw(rng, -3, 3), Draw(rng, -1, 1),
+        obstacle = ConvexObstacle::MakeCylinder(UniformIn(rng, -3, 3), UniformIn(rng, -1, 1),
                                                 rng.Uniform(0.1, 1), rng.Uniform(0.2, 2));
         break;
       default: obstacle = RandomPolytopeObstacle(rng); break;
@@ -328,7 +315,7 @@ TEST(GroundTruthProperty, RandomGrazesWithinAMicronAreNeverFree) {
     const ConvexScene scene = SceneOf({obstacle});
     const auto truth = Build(scene);
     ASSERT_TRUE(truth);
-    const Trajectory traj = DrawTrajectory(rng);
+    const Trajectory traj = DrawRandomSphereTrajectory(rng);
     const double radius = rng.Uniform(0, 0.3);
     const GroundTruthResult free = truth->Check(traj, radius, kTolerance);
     if (free.label != CollisionLabel::kFree || free.clearance > 2.0) continue;
@@ -444,7 +431,7 @@ TEST(GroundTruthAdversarial, FindsEveryFastCrossingOfAThinPlate) {
     const double speed = rng.Uniform(10, 40);
     // A crossing point on the plate, and a direction at least 10 degrees from the plate's plane.
     const Vec3 cross_W = plate.R_WB * Vec3(rng.Uniform(-0.8, 0.8), rng.Uniform(-0.8, 0.8), 0);
-    Vec3 direction = Draw(rng, -1, 1);
+    Vec3 direction = UniformIn(rng, -1, 1);
     direction += normal * (direction.dot(normal) >= 0 ? 0.2 : -0.2) * direction.norm();
     direction.normalize();
     if (std::abs(direction.dot(normal)) < std::sin(10 * M_PI / 180)) continue;
@@ -629,12 +616,12 @@ TEST(GroundTruthCheck, ConcurrentChecksAgreeWithSequentialOnes) {
   TriangleMesh torus = TorusMesh(Vec3(0, 0, 0));
   std::unique_ptr<GroundTruth> truth;
   ASSERT_TRUE(GroundTruth::Create(
-                  SceneOf({ConvexObstacle::MakeBox(Draw(rng, -3, 3), Vec3(0.5, 0.2, 1), DrawRotation(rng)),
-                           ThrownBall(Draw(rng, -3, 3), Draw(rng, -4, 4), 0.3)}),
+                  SceneOf({ConvexObstacle::MakeBox(UniformIn(rng, -3, 3), Vec3(0.5, 0.2, 1), DrawRotation(rng)),
+                           ThrownBall(UniformIn(rng, -3, 3), UniformIn(rng, -4, 4), 0.3)}),
                   {torus}, &truth)
                   .ok());
   std::vector<Trajectory> trajectories;
-  for (int k = 0; k < 400; ++k) trajectories.push_back(DrawTrajectory(rng));
+  for (int k = 0; k < 400; ++k) trajectories.push_back(DrawRandomSphereTrajectory(rng));
   std::vector<GroundTruthResult> sequential, threaded(trajectories.size());
   for (const Trajectory& traj : trajectories) sequential.push_back(truth->Check(traj, 0.1, kTolerance));
   auto run = [&](size_t first) {

@@ -10,15 +10,11 @@
 namespace rapidplan {
 namespace {
 
-Vec3 Draw(Random& rng, double lo, double hi) {
-  return Vec3(rng.Uniform(lo, hi), rng.Uniform(lo, hi), rng.Uniform(lo, hi));
-}
-
 EndState DrawEnd(Random& rng, int free_mask_per_axis[3]) {
   EndState end;
-  end.position = Draw(rng, -4, 4);
-  end.velocity = Draw(rng, -4, 4);
-  end.acceleration = Draw(rng, -4, 4);
+  end.position = UniformIn(rng, -4, 4);
+  end.velocity = UniformIn(rng, -4, 4);
+  end.acceleration = UniformIn(rng, -4, 4);
   for (int i = 0; i < 3; ++i) {
     end.free_position[i] = free_mask_per_axis[i] & 4;
     end.free_velocity[i] = free_mask_per_axis[i] & 2;
@@ -43,7 +39,7 @@ TEST(MinJerk, MeetsBoundaryConditionsForEveryFreeCombination) {
   Random rng(1);
   for (int trial = 0; trial < 20000; ++trial) {
     int mask[3] = {int(rng.Next() % 8), int(rng.Next() % 8), int(rng.Next() % 8)};
-    const VehicleState start{Draw(rng, -4, 4), Draw(rng, -4, 4), Draw(rng, -4, 4)};
+    const VehicleState start{UniformIn(rng, -4, 4), UniformIn(rng, -4, 4), UniformIn(rng, -4, 4)};
     const EndState end = DrawEnd(rng, mask);
     const double T = rng.Uniform(0.2, 4);
     const Trajectory traj = MinJerkTrajectory(start, end, T);
@@ -66,7 +62,7 @@ TEST(MinJerk, ClosedFormMatchesGenericLinearSolve) {
   Random rng(2);
   for (int trial = 0; trial < 5000; ++trial) {
     int mask[3] = {int(rng.Next() % 8), int(rng.Next() % 8), int(rng.Next() % 8)};
-    const VehicleState start{Draw(rng, -4, 4), Draw(rng, -4, 4), Draw(rng, -4, 4)};
+    const VehicleState start{UniformIn(rng, -4, 4), UniformIn(rng, -4, 4), UniformIn(rng, -4, 4)};
     const EndState end = DrawEnd(rng, mask);
     const double T = rng.Uniform(0.2, 4);
     const Trajectory traj = MinJerkTrajectory(start, end, T);
@@ -100,7 +96,7 @@ TEST(MinJerk, CostEqualsNumericalIntegration) {
   Random rng(3);
   for (int trial = 0; trial < 2000; ++trial) {
     int mask[3] = {int(rng.Next() % 8), int(rng.Next() % 8), int(rng.Next() % 8)};
-    const VehicleState start{Draw(rng, -4, 4), Draw(rng, -4, 4), Draw(rng, -4, 4)};
+    const VehicleState start{UniformIn(rng, -4, 4), UniformIn(rng, -4, 4), UniformIn(rng, -4, 4)};
     const Trajectory traj = MinJerkTrajectory(start, DrawEnd(rng, mask), rng.Uniform(0.2, 4));
     const double numerical = NumericalCost(traj);
     ASSERT_NEAR(traj.Cost(), numerical, 1e-8 * (1 + numerical)) << "trial " << trial;
@@ -112,7 +108,7 @@ TEST(MinJerk, PerturbingAFreeEndValueNeverLowersTheCost) {
   Random rng(4);
   for (int trial = 0; trial < 20000; ++trial) {
     int mask[3] = {int(rng.Next() % 8), int(rng.Next() % 8), int(rng.Next() % 8)};
-    const VehicleState start{Draw(rng, -4, 4), Draw(rng, -4, 4), Draw(rng, -4, 4)};
+    const VehicleState start{UniformIn(rng, -4, 4), UniformIn(rng, -4, 4), UniformIn(rng, -4, 4)};
     const EndState end = DrawEnd(rng, mask);
     const double T = rng.Uniform(0.2, 4);
     const Trajectory optimum = MinJerkTrajectory(start, end, T);

@@ -9,25 +9,21 @@
 namespace rapidplan {
 namespace {
 
-Vec3 Draw(Random& rng, double lo, double hi) {
-  return Vec3(rng.Uniform(lo, hi), rng.Uniform(lo, hi), rng.Uniform(lo, hi));
-}
-
 // A scene of every shape, some of them moving.
 ConvexScene MixedScene(Random& rng, int count) {
   ConvexScene scene;
   for (int i = 0; i < count; ++i) {
-    const Vec3 at = Draw(rng, -6, 6);
+    const Vec3 at = UniformIn(rng, -6, 6);
     switch (i % 4) {
       case 0: scene.obstacles.push_back(ConvexObstacle::MakeSphere(at, rng.Uniform(0.1, 0.8))); break;
       case 1:
-        scene.obstacles.push_back(ConvexObstacle::MakeBox(at, Draw(rng, 0.05, 0.8),
+        scene.obstacles.push_back(ConvexObstacle::MakeBox(at, UniformIn(rng, 0.05, 0.8),
             Eigen::Quaterniond(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1),
                                rng.Uniform(-1, 1)).normalized().toRotationMatrix()));
         break;
       case 2:
         scene.obstacles.push_back(
-            ConvexObstacle::MakeCylinder(at, Draw(rng, -1, 1), rng.Uniform(0.05, 0.5), rng.Uniform(0.2, 3)));
+            ConvexObstacle::MakeCylinder(at, UniformIn(rng, -1, 1), rng.Uniform(0.05, 0.5), rng.Uniform(0.2, 3)));
         break;
       case 3: {
         const testing::PolytopeSpec spec = testing::RandomPolytope(rng);
@@ -39,7 +35,7 @@ ConvexScene MixedScene(Random& rng, int count) {
     }
     if (i % 7 == 0) {
       scene.obstacles.back().moving = true;
-      scene.obstacles.back().motion[0] = Draw(rng, -3, 3);
+      scene.obstacles.back().motion[0] = UniformIn(rng, -3, 3);
       scene.obstacles.back().motion[1] = Vec3(0, 0, -4.905);
     }
   }
@@ -55,11 +51,11 @@ TEST(ObstacleIndex, GivesTheSameLabelsAsCheckingEveryObstacle) {
     const ConvexScene scene = MixedScene(rng, 5 + scene_index * 3);
     ObstacleIndex index(scene, radius);
     for (int trial = 0; trial < 300; ++trial) {
-      const VehicleState start{Draw(rng, -3, 3), Draw(rng, -4, 4), Draw(rng, -4, 4)};
+      const VehicleState start{UniformIn(rng, -3, 3), UniformIn(rng, -4, 4), UniformIn(rng, -4, 4)};
       EndState end;
-      end.position = Draw(rng, -5, 5);
-      end.velocity = Draw(rng, -4, 4);
-      end.acceleration = Draw(rng, -4, 4);
+      end.position = UniformIn(rng, -5, 5);
+      end.velocity = UniformIn(rng, -4, 4);
+      end.acceleration = UniformIn(rng, -4, 4);
       const Trajectory traj = MinJerkTrajectory(start, end, rng.Uniform(0.2, 4));
       const CollisionLabel full = CheckCollision(traj, scene, radius, 0.002);
       ASSERT_EQ(index.Check(traj, 0.002), full) << "scene " << scene_index << " trial " << trial;
