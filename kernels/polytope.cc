@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <string>
+
+#include <Eigen/LU>
 
 namespace rapidplan {
 
@@ -58,6 +61,50 @@ Status Polytope::Create(const std::vector<Vec3>& normals, const std::vector<doub
       return Status::InvalidArgument("planes[" + std::to_string(f) + "] touches " +
                                      std::to_string(face_vertex_count[f]) +
                                      " vertices; a face needs 3");
+    }
+  }
+  // The counts above do not prove the two descriptions agree (a cube's planes with two corners
+  // left out pass them). So also rebuild the corners from the planes: every intersection of
+  // three planes that lies in all half-spaces is a corner of the solid the planes describe; that
+  // set must be exactly the given vertices. O(F^3 * F), hence the limit on planes.
+  std::vector<bool> matched(vertices.size(), false);
+  const size_t F = p.normals_.size();
+  for (size_t i = 0; i < F; ++i) {
+    for (size_t j = i + 1; j < F; ++j) {
+      for (size_t k = j + 1; k < F; ++k) {
+        Eigen::Matrix3d A;
+        A.row(0) = p.normals_[i];
+        A.row(1) = p.normals_[j];
+        A.row(2) = p.normals_[k];
+        if (std::abs(A.determinant()) < 1e-9) continue;  // no single meeting point
+        const Vec3 corner = A.inverse() * Vec3(p.offsets_[i], p.offsets_[j], p.offsets_[k]);
+        bool in_solid = true;
+        for (size_t f = 0; f < F && in_solid; ++f) {
+          in_solid = p.normals_[f].dot(corner) - p.offsets_[f] <= 1e3 * p.tolerance_;
+        }
+        if (!in_solid) continue;
+        bool given = false;
+        for (size_t v = 0; v < vertices.size(); ++v) {
+          if ((vertices[v] - corner).norm() <= 1e3 * p.tolerance_) {
+            matched[v] = true;
+            given = true;
+          }
+        }
+        if (!given) {
+          char where[96];
+          std::snprintf(where, sizeof where, "(%.6g, %.6g, %.6g)", corner.x(), corner.y(), corner.z());
+          return Status::InvalidArgument("planes[" + std::to_string(i) + "], planes[" +
+                                         std::to_string(j) + "] and planes[" + std::to_string(k) +
+                                         "] meet at a corner " + where +
+                                         " that is not among the vertices");
+        }
+      }
+    }
+  }
+  for (size_t v = 0; v < vertices.size(); ++v) {
+    if (!matched[v]) {
+      return Status::InvalidArgument("vertices[" + std::to_string(v) +
+                                     "] is not a corner of the solid the planes describe");
     }
   }
   for (size_t a = 0; a < vertices.size(); ++a) {

@@ -1,5 +1,6 @@
 // A convex polytope given both ways: half-spaces (n_i . p <= o_i) and vertices. The two must
-// describe the same solid (Create checks it). Both are kept because the exact closest point needs
+// describe the same solid (Create checks it, down to rebuilding the corners from the planes:
+// O(planes^4), so keep planes to a few dozen). Both are kept because the exact closest point needs
 // them: the half-spaces give the inside test and the face projections, the vertices give the edges
 // (pairs of vertices that share two faces) and corners.
 //

@@ -59,6 +59,24 @@
 // deep as that width allows. The sphere about p can touch the boundary of what (a)-(d) exclude
 // only at distance r' = r + margin, so it stays strictly away at distance r.
 //
+// Failure cache (Options::cache_failures). Inflation from pixel p at depth z (threshold
+// t = z + r') failed with kNoValidPyramid, Grow having returned E with D_E = expanded_depth, and
+// Shrink's rectangle Q before the field-of-view inset (empty if it failed before Q existed) does
+// not contain (u_s, v_s). Then every later query s' with the same nearest pixel p, z' >= z,
+// t' <= D_E and (u', v') outside Q fails too (kNoValidPyramid, as it passes the same O(1)
+// fail-fast checks, which run before the cache), because:
+//  - Grow(p, t') = Grow(p, t) exactly: every strip Grow accepted at t is >= D_E >= t', every
+//    strip it rejected is < t <= t' (t' >= t as z' >= z and rounded addition is monotone), so
+//    each comparison, hence the whole sequence of strips, E and D_E, is the same.
+//  - With E fixed, the rings depend on E only; a ring with D <= r' fails for any z; a ring with
+//    need > 0 widens mu_i at z' whenever it did at z (D < z + r' implies D < z' + r'), so
+//    mu(z') >= mu(z) per face and Q(z') is inside Q(z) (or empty: a failure).
+//  - The final pyramid's rectangle is inside Q(z') (set_rect only moves faces further in), and
+//    kBuilt requires (u', v') in it; (u', v') is outside Q(z), so outside it.
+// Not cached (not monotone in z): failures with the query inside Q (the field-of-view inset
+// depends on Q, which shrinks with z, so a deeper query may need no inset at all). The cache
+// is only ever consulted to fail, never to build or to answer FREE.
+//
 // Cost of one inflation: fail fast O(1) (one pixel read); otherwise growth <= W + H + 4 strip
 // queries, rings <= 4 max(W, H) strip queries (far fewer when the nearest obstacle depth G is
 // large compared with r' f), each O(1) (DepthMinima), plus O(1) arithmetic: O(W + H), never a
@@ -155,34 +173,83 @@ const char* ToString(InflationStatus status) {
 
 // ---- DepthMinima ----
 
-DepthMinima::Lines::Lines(const float* values, int count, int length)
-    : values_(values), count_(count), length_(length) {
-  blocks_ = (length + kBlock - 1) / kBlock;
-  levels_ = FloorLog2(static_cast<unsigned>(blocks_)) + 1;
-  table_.resize(static_cast<size_t>(levels_) * count * blocks_);
-  for (int line = 0; line < count; ++line) {
-    const float* v = values + static_cast<size_t>(line) * length;
-    float* block_min = &table_[static_cast<size_t>(line) * blocks_];
-    for (int b = 0; b < blocks_; ++b) {
-      const int end = std::min(length, (b + 1) * kBlock);
-      float m = v[b * kBlock];
-      for (int i = b * kBlock + 1; i < end; ++i) m = std::min(m, v[i]);
-      block_min[b] = m;
+namespace {
+
+// Per-thread pool of DepthMinima buffers. A buffer keeps its size when given back, so taking it
+// again with a size it already has writes nothing (vector::resize only value-initialises
+// elements it adds): after a thread's first request, no allocation and no page fault.
+constexpr size_t kPoolSize = 8;
+thread_local std::vector<std::vector<float>> buffer_pool;
+
+int BlocksOf(int length) { return (length + DepthMinima::kBlock - 1) / DepthMinima::kBlock; }
+int LevelsOf(int length) { return FloorLog2(static_cast<unsigned>(BlocksOf(length))) + 1; }
+
+}  // namespace
+
+DepthMinima::Lines::Buffer::Buffer(size_t size) {
+  if (size == 0) return;
+  // The smallest pooled buffer that is big enough, else the biggest (grown).
+  int pick = -1;
+  for (int i = 0; i < static_cast<int>(buffer_pool.size()); ++i) {
+    const size_t have = buffer_pool[i].size();
+    if (pick < 0) {
+      pick = i;
+      continue;
     }
+    const size_t best = buffer_pool[pick].size();
+    if (have >= size ? (best < size || have < best) : (best < size && have > best)) pick = i;
+  }
+  if (pick >= 0) {
+    storage = std::move(buffer_pool[pick]);
+    buffer_pool.erase(buffer_pool.begin() + pick);
+  }
+  if (storage.size() < size) storage.resize(size);
+  data = storage.data();
+}
+
+DepthMinima::Lines::Buffer::~Buffer() {
+  if (storage.empty()) return;
+  if (buffer_pool.size() < kPoolSize) buffer_pool.push_back(std::move(storage));
+}
+
+DepthMinima::Lines::Lines(const float* source, int count, int length, int line_step, int step)
+    : source_(source),
+      count_(count),
+      length_(length),
+      line_step_(line_step),
+      step_(step),
+      blocks_(BlocksOf(length)),
+      levels_(LevelsOf(length)),
+      copy_(step != 1 ? static_cast<size_t>(count) * length : 0),
+      table_(static_cast<size_t>(count) * LevelsOf(length) * BlocksOf(length)) {
+  built_.assign(count, 0);
+}
+
+void DepthMinima::Lines::Build(int line) const {
+  if (step_ != 1) {
+    float* out = &copy_[static_cast<size_t>(line) * length_];
+    const float* in = source_ + static_cast<size_t>(line) * line_step_;
+    for (int i = 0; i < length_; ++i) out[i] = in[static_cast<size_t>(i) * step_];
+  }
+  const float* v = Values(line);
+  float* t = &table_[static_cast<size_t>(line) * levels_ * blocks_];
+  for (int b = 0; b < blocks_; ++b) {
+    const int end = std::min(length_, (b + 1) * kBlock);
+    float m = v[b * kBlock];
+    for (int i = b * kBlock + 1; i < end; ++i) m = std::min(m, v[i]);
+    t[b] = m;
   }
   for (int level = 1; level < levels_; ++level) {
     const int half = 1 << (level - 1);
-    for (int line = 0; line < count; ++line) {
-      const float* below = &table_[(static_cast<size_t>(level - 1) * count + line) * blocks_];
-      float* here = &table_[(static_cast<size_t>(level) * count + line) * blocks_];
-      for (int b = 0; b + (1 << level) <= blocks_; ++b)
-        here[b] = std::min(below[b], below[b + half]);
-    }
+    const float* below = t + static_cast<size_t>(level - 1) * blocks_;
+    float* here = t + static_cast<size_t>(level) * blocks_;
+    for (int b = 0; b + (1 << level) <= blocks_; ++b) here[b] = std::min(below[b], below[b + half]);
   }
+  built_[line] = 1;
 }
 
-float DepthMinima::Lines::Min(int line, int lo, int hi) const {
-  const float* v = values_ + static_cast<size_t>(line) * length_;
+float DepthMinima::Lines::MinBuilt(int line, int lo, int hi) const {
+  const float* v = Values(line);
   auto scan = [v](int from, int to, float m) {
     for (int i = from; i <= to; ++i) m = std::min(m, v[i]);
     return m;
@@ -193,40 +260,25 @@ float DepthMinima::Lines::Min(int line, int lo, int hi) const {
   m = scan(block_hi * kBlock, hi, m);
   const int inner = block_hi - block_lo - 1;
   const int level = FloorLog2(static_cast<unsigned>(inner));
-  const float* t = &table_[(static_cast<size_t>(level) * count_ + line) * blocks_];
+  const float* t = &table_[(static_cast<size_t>(line) * levels_ + level) * blocks_];
   return std::min(m, std::min(t[block_lo + 1], t[block_hi - (1 << level)]));
 }
 
-namespace {
-
-std::vector<float> Transposed(const DepthImage& image) {
-  const int width = image.width(), height = image.height();
-  std::vector<float> v(static_cast<size_t>(width) * height);
-  // In tiles, so that both the reads and the writes stay in cache.
-  constexpr int kTile = 16;
-  for (int row0 = 0; row0 < height; row0 += kTile) {
-    for (int col0 = 0; col0 < width; col0 += kTile) {
-      for (int row = row0; row < std::min(height, row0 + kTile); ++row) {
-        const float* in = image.OccupiedFromRow(row);
-        for (int col = col0; col < std::min(width, col0 + kTile); ++col) {
-          v[static_cast<size_t>(col) * height + row] = in[col];
-        }
-      }
-    }
-  }
-  return v;
-}
-
-}  // namespace
-
 DepthMinima::DepthMinima(const DepthImage& image)
-    : transposed_(Transposed(image)),
-      rows_(image.OccupiedFromRow(0), image.height(), image.width()),
-      columns_(transposed_.data(), image.width(), image.height()) {
-  global_min_ = std::numeric_limits<float>::infinity();
-  for (int row = 0; row < image.height(); ++row) {
-    global_min_ = std::min(global_min_, RowMin(row, 0, image.width() - 1));
+    : image_(image),
+      rows_(image.OccupiedFromRow(0), image.height(), image.width(), image.width(), 1),
+      columns_(image.OccupiedFromRow(0), image.width(), image.height(), 1, image.width()) {}
+
+float DepthMinima::GlobalMin() const {
+  if (!global_min_known_) {
+    const float* v = image_.OccupiedFromRow(0);
+    const size_t n = static_cast<size_t>(image_.width()) * image_.height();
+    float m = std::numeric_limits<float>::infinity();
+    for (size_t i = 0; i < n; ++i) m = std::min(m, v[i]);
+    global_min_ = m;
+    global_min_known_ = true;
   }
+  return global_min_;
 }
 
 float DepthMinima::RectMin(int col_lo, int col_hi, int row_lo, int row_hi) const {
@@ -315,7 +367,11 @@ InflationStatus PyramidChecker::Grow(int col, int row, double threshold, Clock::
 }
 
 InflationStatus PyramidChecker::Shrink(const Vec3& s, const int rect[4], double expanded_depth,
-                                       Pyramid* out) const {
+                                       Pyramid* out, double bound[4]) const {
+  // bound: the rectangle Q before the field-of-view inset, or empty while it is not known (see
+  // "Failure cache" below for why a failure with the query outside it is repeated deeper).
+  bound[0] = bound[2] = std::numeric_limits<double>::infinity();
+  bound[1] = bound[3] = -std::numeric_limits<double>::infinity();
   const CameraIntrinsics& k = image_.intrinsics();
   const int width = image_.width(), height = image_.height();
   const double r = options_.vehicle_radius + kClearanceMargin;
@@ -383,6 +439,10 @@ InflationStatus PyramidChecker::Shrink(const Vec3& s, const int rect[4], double 
     return std::sqrt(1 + std::pow((u - k.cx) / k.fx, 2) + std::pow((v - k.cy) / k.fy, 2));
   };
   if (!set_rect(0)) return InflationStatus::kNoValidPyramid;
+  bound[0] = p.u_min;
+  bound[1] = p.u_max;
+  bound[2] = p.v_min;
+  bound[3] = p.v_max;
   double corner = 0;
   for (double u : {p.u_min, p.u_max}) {
     for (double v : {p.v_min, p.v_max}) corner = std::max(corner, ray_length(u, v));
@@ -483,6 +543,17 @@ InflationStatus PyramidChecker::Inflate(const Vec3& s, int* index) {
   const double threshold = s.z() + options_.vehicle_radius + kClearanceMargin;
   if (!(image_.OccupiedFrom(col, row) >= threshold)) return fail(InflationStatus::kQueryOccupied);
   if (!RayCanBeValid(u, v, s.z())) return fail(InflationStatus::kNoValidPyramid);
+  if (options_.cache_failures && !failures_.empty()) {
+    const auto found = failures_.find(row * image_.width() + col);
+    if (found != failures_.end()) {
+      const Failure& f = found->second;
+      if (s.z() >= f.z && threshold <= f.grow_limit &&
+          !(u >= f.bound[0] && u <= f.bound[1] && v >= f.bound[2] && v <= f.bound[3])) {
+        ++stats_.failure_cache_hits;
+        return fail(InflationStatus::kNoValidPyramid);
+      }
+    }
+  }
 
   const Clock::time_point start = Now();
   if (OutOfTime(start, start)) {
@@ -493,8 +564,22 @@ InflationStatus PyramidChecker::Inflate(const Vec3& s, int* index) {
   double expanded_depth;
   InflationStatus status = Grow(col, row, threshold, start, rect, &expanded_depth);
   Pyramid pyramid;
-  if (status == InflationStatus::kBuilt) status = Shrink(s, rect, expanded_depth, &pyramid);
+  double bound[4];
+  if (status == InflationStatus::kBuilt) status = Shrink(s, rect, expanded_depth, &pyramid, bound);
   stats_.inflation_time += Now() - start;
+  if (status == InflationStatus::kNoValidPyramid && options_.cache_failures &&
+      !(u >= bound[0] && u <= bound[1] && v >= bound[2] && v <= bound[3])) {
+    const int key = row * image_.width() + col;
+    auto found = failures_.find(key);
+    // One entry per pixel; the newest replaces an older one unless that covers this query
+    // (it cannot have: it would have been hit), so this keeps the entry that missed least.
+    const Failure failure{s.z(), expanded_depth, {bound[0], bound[1], bound[2], bound[3]}};
+    if (found == failures_.end()) {
+      failures_.emplace(key, failure);
+    } else {
+      found->second = failure;
+    }
+  }
   switch (status) {
     case InflationStatus::kBuilt: {
       // A point on a cached pyramid's face can grow the same pyramid again; keep one copy.

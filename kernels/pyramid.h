@@ -45,6 +45,8 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <memory>
+#include <unordered_map>
 #include <vector>
 
 #include <Eigen/Core>
@@ -59,8 +61,17 @@ namespace rapidplan {
 // column, a sparse table over blocks of kBlock pixels (the minimum of every run of 2^k blocks);
 // a query reads two table entries for the whole blocks it covers and scans the partial blocks
 // at its ends (at most 2 kBlock - 1 contiguous values). Rows are read from the image itself,
-// columns from a transposed copy. Build O(width * height) time; memory about 1.7 floats per
-// pixel (0.13 MB at 160x120, 2 MB at 640x480). Built once per request; `image` must outlive it.
+// columns from a transposed copy.
+//
+// Built lazily, one line at a time: the constructor only takes two buffers from a per-thread
+// pool, and each row's or column's table (and a column's transposed copy) is built on the line's
+// first query, O(length); GlobalMin scans the image on its first call. Measured at 640x480 on
+// this machine: the constructor costs < 1 us from a thread's second request on (it was ~5 ms,
+// mostly page faults on 3.2 MB of fresh buffers, every request); a thread's first request still
+// pays the buffers' first touch once. The first 16 section 6.4 checks of a request, lazy builds
+// included, take ~0.9 ms.
+// Memory when every line is built: about 1.7 floats per pixel (0.13 MB at 160x120, 2 MB at
+// 640x480). `image` must outlive it. The const queries fill the lazy tables: not thread-safe.
 class DepthMinima {
  public:
   static constexpr int kBlock = 16;
@@ -77,25 +88,51 @@ class DepthMinima {
   }
   // Minimum over a rectangle of pixels, bounds inclusive: O(rows) strip queries.
   float RectMin(int col_lo, int col_hi, int row_lo, int row_hi) const;
-  // Minimum over the whole image.
-  float GlobalMin() const { return global_min_; }
+  // Minimum over the whole image (O(width * height) on the first call, then O(1)).
+  float GlobalMin() const;
 
  private:
-  // `count` lines of `length` values each, line-major, held elsewhere.
+  // `count` lines of `length` values each; line i's value j is source[i * line_step + j * step].
+  // step == 1: read in place; otherwise copied into a contiguous buffer when the line is built.
   class Lines {
    public:
-    Lines(const float* values, int count, int length);
-    float Min(int line, int lo, int hi) const;
+    Lines(const float* source, int count, int length, int line_step, int step);
+    float Min(int line, int lo, int hi) const {
+      if (!built_[line]) Build(line);
+      return MinBuilt(line, lo, hi);
+    }
 
    private:
-    const float* values_;
-    int count_, length_, blocks_, levels_;
-    std::vector<float> table_;  // [level][line][block]: min over blocks [block, block + 2^level)
+    void Build(int line) const;
+    float MinBuilt(int line, int lo, int hi) const;
+    const float* Values(int line) const {
+      return step_ == 1 ? source_ + static_cast<size_t>(line) * line_step_
+                        : &copy_[static_cast<size_t>(line) * length_];
+    }
+
+    const float* source_;
+    int count_, length_, line_step_, step_, blocks_, levels_;
+    // A buffer taken from a per-thread pool and given back on destruction, so that requests
+    // after the first on a thread reuse pages already faulted in (no per-request heap churn).
+    struct Buffer {
+      explicit Buffer(size_t size);
+      ~Buffer();
+      Buffer(const Buffer&) = delete;
+      Buffer& operator=(const Buffer&) = delete;
+      float& operator[](size_t i) const { return data[i]; }
+      std::vector<float> storage;
+      float* data = nullptr;
+    };
+    // Lazily filled (the contents are not part of the logical state).
+    Buffer copy_;   // [line][index], only when step_ != 1 (else empty)
+    Buffer table_;  // [line][level][block]: min over blocks [block, block + 2^level)
+    mutable std::vector<uint8_t> built_;
   };
 
-  std::vector<float> transposed_;  // column-major copy of the image
+  const DepthImage& image_;
   Lines rows_, columns_;
-  float global_min_;
+  mutable bool global_min_known_ = false;
+  mutable float global_min_ = 0;
 };
 
 // A rectangular pyramid with its apex at the origin of C. Inside iff normal[i] . p_C >= 0 for
@@ -152,6 +189,11 @@ class PyramidChecker {
     double min_section_time = 0.002;
     // The clock for budget and deadline; tests inject a fake one. Empty = Clock::now.
     std::function<Clock::time_point()> now;
+    // Remember, per query pixel, inflations that failed in a way every deeper query in that
+    // pixel would repeat, and fail those in O(1) (pyramid.cc, "Failure cache"). Only failures
+    // are cached, so it never makes anything FREE; with no budget and no deadline the labels are
+    // identical with and without it (tests/kernels/pyramid_test.cc checks this).
+    bool cache_failures = true;
   };
 
   struct Stats {
@@ -162,6 +204,8 @@ class PyramidChecker {
     uint64_t inflations_refused = 0;  // kCapReached, kBudgetExhausted
     uint64_t inflations_interrupted = 0;
     uint64_t strip_queries = 0;  // DepthMinima strip queries made while growing
+    // Inflations answered kNoValidPyramid by the failure cache (also in inflations_failed).
+    uint64_t failure_cache_hits = 0;
     // Wall-clock time in inflations that passed the O(1) fail-fast checks.
     Clock::duration inflation_time = Clock::duration::zero();
   };
@@ -202,13 +246,21 @@ class PyramidChecker {
   bool RayCanBeValid(double u, double v, double z) const;
   InflationStatus Grow(int col, int row, double threshold, Clock::time_point start, int rect[4],
                        double* expanded_depth);
-  InflationStatus Shrink(const Vec3& p_C, const int rect[4], double expanded_depth,
-                         Pyramid* out) const;
+  InflationStatus Shrink(const Vec3& p_C, const int rect[4], double expanded_depth, Pyramid* out,
+                         double bound[4]) const;
+
+  // A failed inflation from query pixel `key` at depth `z` (see pyramid.cc, "Failure cache").
+  struct Failure {
+    double z;            // the query depth
+    double grow_limit;   // Grow's result is the same for every threshold in [threshold(z), this]
+    double bound[4];     // u_min, u_max, v_min, v_max: no deeper query's pyramid leaves it
+  };
 
   const DepthImage& image_;
   Options options_;
   DepthMinima minima_;
   std::vector<Pyramid> pyramids_;
+  std::unordered_map<int, Failure> failures_;  // by query pixel, row * width + col
   Stats stats_;
   bool out_of_time_ = false;
 };

@@ -91,6 +91,9 @@ Status ReadPolytope(const json& j, const std::string& path, ConvexObstacle* obst
   const json* vertices = Field(j, "vertices");
   if (!planes || !planes->is_array()) return Invalid(path + ".planes", "must be an array");
   if (!vertices || !vertices->is_array()) return Invalid(path + ".vertices", "must be an array");
+  if (planes->size() > 64 || vertices->size() > 64) {
+    return Invalid(path, "has more than 64 planes or vertices (the limit)");
+  }
   std::vector<Vec3> normals, points;
   std::vector<double> offsets;
   for (size_t i = 0; i < planes->size(); ++i) {

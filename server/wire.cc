@@ -75,8 +75,9 @@ class Checker {
   Status status_;
 };
 
-// Most planes, and most vertices, of one polytope (validation is quadratic in the vertices).
-constexpr int kMaxPolytopeElements = 256;
+// Most planes, and most vertices, of one polytope (validation rebuilds the corners from every
+// triple of planes: O(planes^4)).
+constexpr int kMaxPolytopeElements = 64;
 
 OrientedBox BoxFromProto(const v1::Box& box, const std::string& path, Checker& check) {
   OrientedBox b;

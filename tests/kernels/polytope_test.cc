@@ -33,6 +33,21 @@ TEST(Polytope, CreateRejectsInconsistentDescriptions) {
 
   s = Polytope::Create({cube.normals.begin(), cube.normals.begin() + 3}, {1, 1, 1}, cube.vertices, &p);
   EXPECT_NE(s.message().find("at least 4"), std::string::npos) << s.message();
+
+  // Found in review: the cube's planes with the corners (1, 1, 1) and (-1, -1, -1) left out. Every
+  // face still has 3 vertices and every vertex 3 planes, but the closest point from the vertices'
+  // edges was wrong by 1.6 m and the fast checker said FREE through the missing corner.
+  std::vector<Vec3> two_missing;
+  for (const Vec3& v : cube.vertices) {
+    if (v != Vec3(1, 1, 1) && v != Vec3(-1, -1, -1)) two_missing.push_back(v);
+  }
+  s = Polytope::Create(cube.normals, cube.offsets, two_missing, &p);
+  EXPECT_NE(s.message().find("that is not among the vertices"), std::string::npos) << s.message();
+  // An extra vertex inside a face is not a corner.
+  std::vector<Vec3> extra = cube.vertices;
+  extra.push_back(Vec3(1, 0, 0));
+  s = Polytope::Create(cube.normals, cube.offsets, extra, &p);
+  EXPECT_FALSE(s.ok());
 }
 
 // q is the closest point of a convex set to x iff q is in the set and (x - q).(v - q) <= 0 for

@@ -842,5 +842,111 @@ TEST(PyramidCheckTest, PyramidsAreReusedAcrossCandidates) {
   EXPECT_GT(first.free, 30);
 }
 
+// The failure cache only short-cuts inflations that would fail again: on section 6.4 trajectories
+// (no budget, no deadline, so nothing depends on time) every label and every pyramid is the same
+// with and without it, and it never costs strip queries.
+TEST(PyramidFailureCacheTest, LabelsAndPyramidsAreIdenticalWithAndWithoutTheCache) {
+  Random rng(64);
+  uint64_t hits = 0, queries_cached = 0, queries_uncached = 0, checks = 0;
+  double seconds_cached = 0, seconds_uncached = 0;
+  for (int s = 0; s < 12; ++s) {
+    const SyntheticDepthImage synthetic = RenderStripScene(RappidsIntrinsics(160, 120), rng.Next());
+    DepthImage image;
+    ASSERT_TRUE(DepthImage::FromFloat32(synthetic.intrinsics, synthetic.depth.data(),
+                                        synthetic.depth.size(), {}, &image)
+                    .ok());
+    const VehicleState start = DrawRappidsInitialState(rng);
+    std::vector<Trajectory> candidates;
+    for (int c = 0; c < 300; ++c)
+      candidates.push_back(DrawRappidsCandidate(synthetic.intrinsics, start, rng).trajectory);
+    PyramidChecker::Options with = RadiusOptions(0.2), without = RadiusOptions(0.2);
+    without.cache_failures = false;
+    PyramidChecker cached(image, with), uncached(image, without);
+    std::vector<CollisionLabel> a, b;
+    auto t0 = std::chrono::steady_clock::now();
+    for (const Trajectory& t : candidates) a.push_back(cached.Check(t));
+    auto t1 = std::chrono::steady_clock::now();
+    for (const Trajectory& t : candidates) b.push_back(uncached.Check(t));
+    auto t2 = std::chrono::steady_clock::now();
+    seconds_cached += std::chrono::duration<double>(t1 - t0).count();
+    seconds_uncached += std::chrono::duration<double>(t2 - t1).count();
+    for (size_t i = 0; i < candidates.size(); ++i) {
+      ASSERT_EQ(a[i], b[i]) << "scene " << s << " candidate " << i;
+    }
+    ASSERT_EQ(cached.pyramids().size(), uncached.pyramids().size()) << "scene " << s;
+    for (size_t i = 0; i < cached.pyramids().size(); ++i) {
+      const Pyramid &p = cached.pyramids()[i], &q = uncached.pyramids()[i];
+      ASSERT_TRUE(p.u_min == q.u_min && p.u_max == q.u_max && p.v_min == q.v_min &&
+                  p.v_max == q.v_max && p.depth == q.depth)
+          << "scene " << s << " pyramid " << i;
+    }
+    EXPECT_EQ(cached.stats().inflations_failed, uncached.stats().inflations_failed);
+    EXPECT_EQ(cached.stats().sections, uncached.stats().sections);
+    EXPECT_EQ(uncached.stats().failure_cache_hits, 0u);
+    hits += cached.stats().failure_cache_hits;
+    queries_cached += cached.stats().strip_queries;
+    queries_uncached += uncached.stats().strip_queries;
+    checks += candidates.size();
+  }
+  std::printf(
+      "[ failure cache ] %llu checks: %llu hits; strip queries %llu with, %llu without "
+      "(%.2f / %.2f us per check, one noisy run each)\n",
+      static_cast<unsigned long long>(checks), static_cast<unsigned long long>(hits),
+      static_cast<unsigned long long>(queries_cached),
+      static_cast<unsigned long long>(queries_uncached), 1e6 * seconds_cached / checks,
+      1e6 * seconds_uncached / checks);
+  // Few hits here: the deepest points of section 6.4 candidates rarely fall in a pixel that
+  // already failed (the next test hits the cache on purpose).
+  EXPECT_LE(queries_cached, queries_uncached);
+}
+
+// A failure that went through growth is cached: the same query, and deeper ones in the same
+// pixel, fail again in O(1) (no strip query), and a checker without the cache agrees on each.
+TEST(PyramidFailureCacheTest, DeeperQueriesInAFailedPixelHitTheCacheAndReallyFail) {
+  Random rng(65);
+  int cached_failures = 0, deeper_hits = 0;
+  for (int s = 0; s < 6; ++s) {
+    const SyntheticDepthImage synthetic = RenderStripScene(RappidsIntrinsics(160, 120), rng.Next());
+    DepthImage image;
+    ASSERT_TRUE(DepthImage::FromFloat32(synthetic.intrinsics, synthetic.depth.data(),
+                                        synthetic.depth.size(), {}, &image)
+                    .ok());
+    PyramidChecker::Options without = RadiusOptions(0.2);
+    without.cache_failures = false;
+    PyramidChecker checker(image, RadiusOptions(0.2)), reference(image, without);
+    for (int q = 0; q < 400; ++q) {
+      const double u = rng.Uniform(-0.5, 159.5), v = rng.Uniform(-0.5, 119.5);
+      const Vec3 p = image.Deproject(u, v, rng.Uniform(0.3, 6));
+      const uint64_t queries = checker.stats().strip_queries;
+      if (checker.Inflate(p) != InflationStatus::kNoValidPyramid) continue;
+      if (checker.stats().strip_queries == queries) continue;  // failed fast, nothing to cache
+      const uint64_t hits = checker.stats().failure_cache_hits;
+      const uint64_t after = checker.stats().strip_queries;
+      EXPECT_EQ(checker.Inflate(p), InflationStatus::kNoValidPyramid);
+      if (checker.stats().failure_cache_hits == hits) continue;  // not provably repeated
+      ++cached_failures;
+      EXPECT_EQ(checker.stats().strip_queries, after);
+      // Deeper points anywhere in the same pixel: a hit must be a real failure.
+      const double col = std::floor(u + 0.5), row = std::floor(v + 0.5);
+      for (int k = 0; k < 20; ++k) {
+        const Vec3 deeper = image.Deproject(
+            std::clamp(col + rng.Uniform(-0.5, 0.5), -0.5, 159.49),
+            std::clamp(row + rng.Uniform(-0.5, 0.5), -0.5, 119.49), p.z() * rng.Uniform(1, 1.5));
+        const uint64_t before_hits = checker.stats().failure_cache_hits;
+        const InflationStatus status = checker.Inflate(deeper);
+        if (checker.stats().failure_cache_hits == before_hits) continue;
+        ++deeper_hits;
+        EXPECT_EQ(status, InflationStatus::kNoValidPyramid);
+        EXPECT_EQ(reference.Inflate(deeper), InflationStatus::kNoValidPyramid)
+            << "scene " << s << " query " << q << " deeper " << k;
+      }
+    }
+  }
+  std::printf("[ failure cache ] %d cached failures, %d deeper queries answered by the cache\n",
+              cached_failures, deeper_hits);
+  EXPECT_GT(cached_failures, 10);
+  EXPECT_GT(deeper_hits, 10);
+}
+
 }  // namespace
 }  // namespace rapidplan
