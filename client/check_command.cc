@@ -128,11 +128,14 @@ int RunCheckCommand(const CheckCommandOptions& options) {
     std::fprintf(stderr, "error: %s\n", FormatRpcError(status).c_str());
     return 1;
   }
-  int contradicted = 0, fast_free = 0, truth_collides = 0;
+  int contradicted = 0, fast_free = 0, truth_collides = 0, unsettled = 0;
   for (const v1::CheckResult& r : response.results()) {
     fast_free += r.fast() == v1::LABEL_FREE;
     truth_collides += r.ground_truth() == v1::LABEL_COLLIDES;
-    contradicted += r.fast() == v1::LABEL_FREE && r.ground_truth() == v1::LABEL_COLLIDES;
+    // A COLLIDES from a spent query budget is a "could not settle", not a contact.
+    contradicted += r.fast() == v1::LABEL_FREE && r.ground_truth() == v1::LABEL_COLLIDES &&
+                    !r.ground_truth_query_limit_reached();
+    unsettled += r.ground_truth_query_limit_reached();
   }
   if (options.json) {
     std::printf("{\"results\": [");
@@ -147,8 +150,8 @@ int RunCheckCommand(const CheckCommandOptions& options) {
                   r.first_contact_time(), r.fast_us(), r.ground_truth_us());
     }
     std::printf("\n], \"count\": %d, \"fast_free\": %d, \"ground_truth_collides\": %d, "
-                "\"contradicted_free\": %d}\n",
-                response.results_size(), fast_free, truth_collides, contradicted);
+                "\"contradicted_free\": %d, \"ground_truth_query_limit_reached\": %d}\n",
+                response.results_size(), fast_free, truth_collides, contradicted, unsettled);
   } else {
     std::printf("%5s  %-10s  %-9s  %-12s  %-9s  %12s  %10s  %9s  %9s\n", "item", "inputs", "fast",
                 "ground truth", "bounds", "clearance m", "contact s", "fast us", "truth us");
@@ -169,6 +172,10 @@ int RunCheckCommand(const CheckCommandOptions& options) {
     }
     std::printf("\n%d trajectories: fast FREE %d, ground truth COLLIDES %d, contradicted FREE %d\n",
                 response.results_size(), fast_free, truth_collides, contradicted);
+    if (unsettled > 0) {
+      std::printf("%d ground-truth labels are COLLIDES only because its query budget ran out\n",
+                  unsettled);
+    }
   }
   return contradicted > 0 ? 1 : 0;
 }

@@ -72,8 +72,11 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
     }
     if (truth || depth_truth) {
       const Clock::time_point start = Clock::now();
-      r.ground_truth = truth ? truth->Check(traj, limits.radius, options.tolerance)
-                             : depth_truth->Check(s_C, radius, options.tolerance);
+      // The depth ground truth with this item's own enlarged radius: exact for it, whatever the
+      // other items are (the pyramids share the largest).
+      r.ground_truth =
+          truth ? truth->Check(traj, limits.radius, options.tolerance)
+                : depth_truth->Check(s_C, limits.radius + traj.initial.position.norm(), options.tolerance);
       r.ground_truth_us = Microseconds(Clock::now() - start);
       r.ground_truth_checked = true;
     }

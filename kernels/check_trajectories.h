@@ -33,8 +33,9 @@ struct CheckProblem {
   std::vector<TriangleMesh> meshes;  // ground truth only
   // Depth scenes: when set, `scene` and `meshes` are not used, and the trajectories are in the
   // image's camera frame C. Each is checked as the focal point's path s_C(t) (its start moved to
-  // the focal point) with the radius enlarged by the largest |start| of the request (section 6.2;
-  // one radius, so the pyramids are shared by all items).
+  // the focal point) with the radius enlarged by its start's offset (section 6.2): the ground
+  // truth with each item's own, the fast checker with the largest of the request (one radius, so
+  // the pyramids are shared by all items; conservative for the others).
   std::optional<DepthPlanScene> depth;
   std::vector<Trajectory> trajectories;
   CheckOptions options;

@@ -178,6 +178,11 @@ std::string ColourTypeName(int colour_type) {
 }  // namespace
 
 Status DecodeDepthPng(std::string_view bytes, std::string_view source_name, DepthPixels16* out) {
+  return DecodeDepthPng(bytes, source_name, 0, 0, out);
+}
+
+Status DecodeDepthPng(std::string_view bytes, std::string_view source_name, int expected_width,
+                      int expected_height, DepthPixels16* out) {
   if (!HasPngSignature(bytes)) {
     return Status::InvalidArgument(Prefix(source_name) + "not a PNG file (no PNG signature)");
   }
@@ -194,6 +199,15 @@ Status DecodeDepthPng(std::string_view bytes, std::string_view source_name, Dept
                                    " PNG; expected 16-bit grayscale");
   }
   if (Status s = CheckSize(state.width, state.height, source_name); !s.ok()) return s;
+  // Before any pixel is decoded: a small file can declare a huge image.
+  if (expected_width > 0 &&
+      (state.width != static_cast<png_uint_32>(expected_width) ||
+       state.height != static_cast<png_uint_32>(expected_height))) {
+    return Status::InvalidArgument(Prefix(source_name) + "a " + std::to_string(state.width) + " x " +
+                                   std::to_string(state.height) + " PNG; expected " +
+                                   std::to_string(expected_width) + " x " +
+                                   std::to_string(expected_height));
+  }
   const size_t row_bytes = 2 * static_cast<size_t>(state.width);
   state.buffer.resize(row_bytes * state.height);
   state.rows.resize(state.height);

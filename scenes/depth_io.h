@@ -61,6 +61,10 @@ struct DepthPixels32 {
 // PNG from memory (`source_name` prefixes errors, e.g. "request.depth.image.data") and files.
 // *out is replaced on success only.
 Status DecodeDepthPng(std::string_view bytes, std::string_view source_name, DepthPixels16* out);
+// The same, refusing (from the header, before decoding any pixel) a PNG that is not
+// expected_width x expected_height: a few hundred bytes can declare a 2^26-pixel image.
+Status DecodeDepthPng(std::string_view bytes, std::string_view source_name, int expected_width,
+                      int expected_height, DepthPixels16* out);
 Status ReadDepthPng(const std::string& path, DepthPixels16* out);
 // Fails (InvalidArgument) when values.size() != width * height or a size is out of range.
 Status EncodeDepthPng(const DepthPixels16& image, std::string* bytes);

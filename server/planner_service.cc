@@ -125,12 +125,16 @@ grpc::Status PlannerService::Check(grpc::ServerContext* context, const v1::Check
   Slot slot(this, context);
   if (!slot.acquired()) return SlotTimeout();
   const bool has_deadline = HasDeadline(context);
-  int polls = 0;
+  auto next_cancel_poll = std::chrono::steady_clock::now();
   std::vector<TrajectoryCheck> results;
   const Status status = CheckTrajectories(problem, &results, [&] {
-    // IsCancelled costs ~10 us: look every 32 trajectories.
-    if (++polls % 32 != 0) return false;
-    return context->IsCancelled() || (has_deadline && MillisecondsUntil(context->deadline()) <= 0);
+    // Before every item: the deadline (a clock read), and cancellation at most every 100 us
+    // (IsCancelled costs ~10 us).
+    if (has_deadline && MillisecondsUntil(context->deadline()) <= 0) return true;
+    const auto now = std::chrono::steady_clock::now();
+    if (now < next_cancel_poll) return false;
+    next_cancel_poll = now + std::chrono::microseconds(100);
+    return context->IsCancelled();
   });
   if (context->IsCancelled()) return grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled");
   if (!status.ok()) {

@@ -17,6 +17,8 @@ namespace {
 // conversion reads as a straight list of rules.
 class Checker {
  public:
+  static constexpr double kMaxMagnitude = 1e12;
+
   bool ok() const { return status_.ok(); }
   const Status& status() const { return status_; }
 
@@ -27,9 +29,16 @@ class Checker {
     if (ok()) status_ = Status::Unimplemented(message);
   }
 
+  // Finite, and below kMaxMagnitude: no quantity of this service comes near it (the largest are a
+  // very short trajectory's alpha, ~1e10), and far larger ones overflow inside the kernels (a
+  // squared 1e200 is inf).
   double Finite(double value, const std::string& path) {
     if (std::isnan(value)) Fail(path + " is NaN");
     else if (std::isinf(value)) Fail(path + " is infinite");
+    else if (std::abs(value) > kMaxMagnitude) {
+      Fail(path + " is " + Format(value) + "; magnitudes above " + Format(kMaxMagnitude) +
+           " are rejected");
+    }
     return value;
   }
   double Positive(double value, const std::string& path) {
@@ -74,6 +83,8 @@ class Checker {
  private:
   Status status_;
 };
+
+constexpr double kMinSectionTimeFloor = 1e-4;  // s
 
 // Most planes, and most vertices, of one polytope (validation rebuilds the corners from every
 // triple of planes: O(planes^4)).
@@ -163,8 +174,8 @@ void ObstacleFromProto(const v1::Obstacle& o, const std::string& path, Checker& 
 }
 
 // `depth`: the request's depth scene, whose sampler draws pixels (null for convex scenes).
-void SamplerFromProto(const v1::CandidateSampler& s, Checker& check, CandidateSampler* out,
-                      DepthPlanScene* depth) {
+void SamplerFromProto(const v1::CandidateSampler& s, const WireLimits& limits, Checker& check,
+                      CandidateSampler* out, DepthPlanScene* depth) {
   switch (s.end_position_case()) {
     case v1::CandidateSampler::kBox:
       if (depth) {
@@ -199,6 +210,10 @@ void SamplerFromProto(const v1::CandidateSampler& s, Checker& check, CandidateSa
   out->duration_max = check.Positive(s.duration().max(), "sampler.duration.max");
   if (check.ok() && out->duration_min > out->duration_max) {
     check.Fail("sampler.duration.min exceeds sampler.duration.max");
+  }
+  if (check.ok() && out->duration_max > limits.max_duration_s) {
+    check.Fail("sampler.duration.max is " + Checker::Format(out->duration_max) + " s; the limit is " +
+               Checker::Format(limits.max_duration_s) + " s");
   }
   switch (s.end()) {
     case v1::END_CONDITION_UNSPECIFIED:
@@ -433,13 +448,7 @@ std::shared_ptr<const DepthImage> DepthImageFromProto(const v1::DepthScene& scen
     }
     case v1::DEPTH_ENCODING_PNG16: {
       DepthPixels16 png;
-      status = DecodeDepthPng(data, "depth.image.data", &png);
-      if (status.ok() && (png.width != intrinsics.width || png.height != intrinsics.height)) {
-        check.Fail("depth.image.data is a " + std::to_string(png.width) + " x " +
-                   std::to_string(png.height) + " PNG; the intrinsics say " +
-                   std::to_string(in.width()) + " x " + std::to_string(in.height()));
-        return nullptr;
-      }
+      status = DecodeDepthPng(data, "depth.image.data", intrinsics.width, intrinsics.height, &png);
       if (status.ok()) {
         status = DepthImage::FromUint16(intrinsics, png.values.data(), png.values.size(), options, out.get());
       }
@@ -507,6 +516,12 @@ VehicleLimits LimitsFromProto(bool present, const v1::VehicleLimits& l, Checker&
   out.body_rate_max = check.Positive(l.body_rate_max(), "limits.body_rate_max");
   out.radius = check.NonNegative(l.radius(), "limits.radius");
   out.min_section_time = check.Positive(l.min_section_time(), "limits.min_section_time");
+  // The checks split sections down to this length, so their work grows like T / min_section_time.
+  if (check.ok() && out.min_section_time < kMinSectionTimeFloor) {
+    check.Fail("limits.min_section_time is " + Checker::Format(out.min_section_time) +
+               " s; at least " + Checker::Format(kMinSectionTimeFloor) +
+               " s (a check's work grows like duration / min_section_time)");
+  }
   return out;
 }
 
@@ -576,7 +591,7 @@ Status PlanProblemFromProto(const v1::PlanRequest& request, const WireLimits& li
   }
 
   if (!request.has_sampler()) check.Fail("sampler is missing");
-  SamplerFromProto(request.sampler(), check, &p.sampler, p.depth ? &*p.depth : nullptr);
+  SamplerFromProto(request.sampler(), limits, check, &p.sampler, p.depth ? &*p.depth : nullptr);
   CostFromProto(request, check, &p.cost);
   if (check.ok() && frame.to_world) {
     // The planner works in C: the state, gravity and the cost's vectors go there.
@@ -730,6 +745,7 @@ void CheckResultsToProto(const v1::CheckRequest& request, const CheckProblem& pr
         out->set_first_contact_time(r.ground_truth.first_contact_time);
       }
       out->set_ground_truth_us(r.ground_truth_us);
+      out->set_ground_truth_query_limit_reached(r.ground_truth.query_limit_reached);
     }
     out->set_bounds(!r.bounds_checked ? v1::LABEL_NOT_CHECKED
                     : r.in_bounds     ? v1::LABEL_FREE

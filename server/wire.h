@@ -27,7 +27,7 @@ struct WireLimits {
   uint32_t max_sample_points = 10000;
   uint32_t max_check_items = 100000;
   uint64_t max_mesh_triangles = 1000000;  // over all meshes of one scene
-  double max_duration_s = 60.0;           // of a trajectory given to Check
+  double max_duration_s = 60.0;           // of a trajectory: Check items, Plan's sampler.duration.max
   uint64_t max_image_pixels = 1u << 22;   // of a depth image (2048 x 2048)
 };
 

@@ -87,6 +87,19 @@ TEST(DepthPng, EncodesAndDecodesInMemory) {
   EXPECT_EQ(back.width, 20);
 }
 
+// Found in review: a 130 KB PNG declaring 8192 x 8192 was decoded in full (~256 MB) before its
+// size was compared with the request's intrinsics. The expected size is now checked first.
+TEST(DepthPng, AnUnexpectedSizeIsRefusedFromTheHeader) {
+  std::string bytes;
+  ASSERT_TRUE(EncodeDepthPng(RandomPixels16(64, 48, 4), &bytes).ok());
+  DepthPixels16 out;
+  const Status s = DecodeDepthPng(bytes, "depth.png", 32, 24, &out);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("a 64 x 48 PNG; expected 32 x 24"), std::string::npos) << s.message();
+  EXPECT_TRUE(out.values.empty());
+  EXPECT_TRUE(DecodeDepthPng(bytes, "depth.png", 64, 48, &out).ok());
+}
+
 TEST(DepthPng, RejectsAnEightBitPng) {
   DepthPixels16 out;
   const Status s = DecodeDepthPng(EightBitPng(4, 3), "gray8.png", &out);

@@ -185,6 +185,8 @@ TEST_F(ServerTest, MalformedRequestsAreRejectedWithTheFieldNamed) {
       {"duration order",
        [](auto* r) { r->mutable_sampler()->mutable_duration()->set_min(3); },
        grpc::StatusCode::INVALID_ARGUMENT, "sampler.duration.min exceeds sampler.duration.max"},
+      {"endless duration", [](auto* r) { r->mutable_sampler()->mutable_duration()->set_max(1e9); },
+       grpc::StatusCode::INVALID_ARGUMENT, "sampler.duration.max is 1e+09 s; the limit is 60 s"},
       {"zero duration", [](auto* r) { r->mutable_sampler()->mutable_duration()->set_min(0); },
        grpc::StatusCode::INVALID_ARGUMENT, "sampler.duration.min must be positive"},
       {"box order", [](auto* r) { r->mutable_sampler()->mutable_box()->mutable_min()->set_y(9); },
@@ -204,8 +206,18 @@ TEST_F(ServerTest, MalformedRequestsAreRejectedWithTheFieldNamed) {
          r->mutable_budget()->set_max_candidates(0);
        },
        grpc::StatusCode::INVALID_ARGUMENT, "budget: set time_ms or max_candidates"},
-      {"huge budget", [](auto* r) { r->mutable_budget()->set_time_ms(1e9); },
-       grpc::StatusCode::INVALID_ARGUMENT, "budget.time_ms is 1e+09; the limit is"},
+      {"huge budget", [](auto* r) { r->mutable_budget()->set_time_ms(1e5); },
+       grpc::StatusCode::INVALID_ARGUMENT, "budget.time_ms is 100000; the limit is 10000"},
+      {"absurd magnitude", [](auto* r) { r->mutable_state()->mutable_position()->set_y(1e200); },
+       grpc::StatusCode::INVALID_ARGUMENT, "state.position.y is 1e+200; magnitudes above 1e+12"},
+      {"huge quaternion",
+       [](auto* r) {
+         auto* q = r->mutable_convex()->mutable_obstacles(0)->mutable_box()->mutable_orientation();
+         q->set_w(1e200), q->set_x(1e200);
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[0].box.orientation.w is 1e+200"},
+      {"tiny section time", [](auto* r) { r->mutable_limits()->set_min_section_time(1e-9); },
+       grpc::StatusCode::INVALID_ARGUMENT, "limits.min_section_time is 1e-09 s; at least 0.0001 s"},
       {"nan budget", [&](auto* r) { r->mutable_budget()->set_time_ms(nan); },
        grpc::StatusCode::INVALID_ARGUMENT, "budget.time_ms is NaN"},
       {"zero exploration direction",
