@@ -53,6 +53,26 @@ CLI::Option* AddVec3(CLI::App* app, const std::string& name, std::vector<double>
 
 Vec3 ToVec3(const std::vector<double>& v) { return Vec3(v[0], v[1], v[2]); }
 
+// The flags that describe a depth image given with --depth (plan and check).
+void AddDepthImageFlags(CLI::App* app, rapidplan::DepthImageOptions* depth, bool* no_return_free) {
+  app->add_option("--intrinsics", depth->intrinsics, "with --depth: width height fx fy cx cy (pixels)")
+      ->expected(6);
+  app->add_option("--depth-scale", depth->options.depth_scale, "with a PNG --depth: metres per unit")
+      ->capture_default_str();
+  app->add_option("--min-range", depth->options.min_range,
+                  "with --depth: no-return pixels are unknown from this depth (m)")
+      ->capture_default_str();
+  app->add_option("--max-range", depth->options.max_range,
+                  "with --depth: everything beyond is unknown (m)")
+      ->capture_default_str();
+  app->add_option("--fov-free-within", depth->options.fov_free_within,
+                  "with --depth: outside the field of view, free only within this distance of the "
+                  "camera (m; the paper's l)")
+      ->capture_default_str();
+  app->add_flag("--no-return-free", *no_return_free,
+                "with --depth: no-return pixels are free out to --max-range (default: unknown)");
+}
+
 void Check(const std::string& problem) {
   if (!problem.empty()) throw CLI::ValidationError(problem);
 }
@@ -89,22 +109,8 @@ int main(int argc, char** argv) {
       "point at the origin)")
       ->check(CLI::ExistingFile);
   scene_option->excludes(depth_option);
-  plan_cmd->add_option("--intrinsics", plan.depth.intrinsics,
-                       "with --depth: width height fx fy cx cy (pixels)")
-      ->expected(6);
-  plan_cmd->add_option("--depth-scale", plan.depth.options.depth_scale,
-                       "with a PNG --depth: metres per unit")->capture_default_str();
-  plan_cmd->add_option("--min-range", plan.depth.options.min_range,
-                       "with --depth: no-return pixels are unknown from this depth (m)")
-      ->capture_default_str();
-  plan_cmd->add_option("--max-range", plan.depth.options.max_range,
-                       "with --depth: everything beyond is unknown (m)")->capture_default_str();
-  plan_cmd->add_option("--fov-free-within", plan.depth.options.fov_free_within,
-                       "with --depth: outside the field of view, free only within this distance "
-                       "of the camera (m; the paper's l)")->capture_default_str();
   bool no_return_free = false;
-  plan_cmd->add_flag("--no-return-free", no_return_free,
-                     "with --depth: no-return pixels are free out to --max-range (default: unknown)");
+  AddDepthImageFlags(plan_cmd, &plan.depth, &no_return_free);
   plan_cmd->add_option("--target-depth-min", plan.depth.target_depth_min,
                        "with --depth: candidates end at a pixel deprojected to a depth from here (m)")
       ->capture_default_str();
@@ -240,18 +246,8 @@ int main(int argc, char** argv) {
       "instead of --scene: a depth image (16-bit PNG or RPDEPTH1); trajectories are then in the "
       "camera frame")->check(CLI::ExistingFile);
   check_scene->excludes(check_depth);
-  check_cmd->add_option("--intrinsics", check.depth.intrinsics,
-                        "with --depth: width height fx fy cx cy (pixels)")->expected(6);
-  check_cmd->add_option("--depth-scale", check.depth.options.depth_scale,
-                        "with a PNG --depth: metres per unit")->capture_default_str();
-  check_cmd->add_option("--min-range", check.depth.options.min_range,
-                        "with --depth: no-return pixels are unknown from this depth (m)")
-      ->capture_default_str();
-  check_cmd->add_option("--max-range", check.depth.options.max_range,
-                        "with --depth: everything beyond is unknown (m)")->capture_default_str();
-  check_cmd->add_option("--fov-free-within", check.depth.options.fov_free_within,
-                        "with --depth: outside the field of view, free within this distance (m)")
-      ->capture_default_str();
+  bool check_no_return_free = false;
+  AddDepthImageFlags(check_cmd, &check.depth, &check_no_return_free);
   check_cmd->add_option("--trajectories", check.trajectories_path,
                         "trajectory list JSON file (scenes/README.md)")
       ->required()
@@ -289,6 +285,9 @@ int main(int argc, char** argv) {
     }
     if (check_depth->count() && check.depth.intrinsics.empty()) {
       throw CLI::ValidationError("--depth needs --intrinsics width height fx fy cx cy");
+    }
+    if (check_no_return_free) {
+      check.depth.options.no_return = rapidplan::DepthOptions::NoReturn::kFreeToMaxRange;
     }
     if (!check.mesh_paths.empty() && !check.skip_fast) {
       throw CLI::ValidationError("--mesh needs --skip-fast: the fast checker cannot check meshes");

@@ -71,6 +71,16 @@ struct Trajectory {
   // Mean squared jerk over [0, duration], summed over the axes.
   double Cost() const;
 
+  // The straight line from `position` at constant `velocity` (alpha = beta = gamma = 0, no
+  // acceleration): handy for tests and for probing a scene.
+  static Trajectory ConstantVelocity(const Vec3& position, const Vec3& velocity, double duration) {
+    Trajectory traj;
+    traj.initial.position = position;
+    traj.initial.velocity = velocity;
+    traj.duration = duration;
+    return traj;
+  }
+
   // Monomial coefficients of the position, c[k] is the coefficient of t^k (k = 0..5).
   void PositionCoefficients(Vec3 c[6]) const {
     c[0] = initial.position;

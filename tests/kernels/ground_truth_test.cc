@@ -28,14 +28,6 @@ Eigen::Matrix3d DrawRotation(Random& rng) {
       .toRotationMatrix();
 }
 
-Trajectory StraightLine(const Vec3& start, const Vec3& velocity, double duration) {
-  Trajectory traj;
-  traj.initial.position = start;
-  traj.initial.velocity = velocity;
-  traj.duration = duration;
-  return traj;
-}
-
 // A ball thrown at t = 0 from `release` with velocity `v0`, falling under gravity (5.9).
 ConvexObstacle ThrownBall(const Vec3& release, const Vec3& v0, double radius) {
   ConvexObstacle ball = ConvexObstacle::MakeSphere(release, radius);
@@ -190,12 +182,12 @@ TEST(GroundTruthDistance, ClosedNonConvexMeshHasAnInsideByRayParity) {
   }
   EXPECT_GT(inside, 1000);
   // Through the hole is free; through the tube collides; starting inside the tube collides at 0.
-  const Trajectory hole = StraightLine(center + Vec3(0, 0, -1), Vec3(0, 0, 2), 1);
+  const Trajectory hole = Trajectory::ConstantVelocity(center + Vec3(0, 0, -1), Vec3(0, 0, 2), 1);
   EXPECT_EQ(truth->Check(hole, 0.3, kTolerance).label, CollisionLabel::kFree);
-  const Trajectory tube = StraightLine(center + Vec3(1, 0, -1), Vec3(0, 0, 2), 1);
+  const Trajectory tube = Trajectory::ConstantVelocity(center + Vec3(1, 0, -1), Vec3(0, 0, 2), 1);
   EXPECT_EQ(truth->Check(tube, 0, kTolerance).label, CollisionLabel::kCollides);
   const GroundTruthResult start_inside =
-      truth->Check(StraightLine(center + Vec3(0, 1, 0), Vec3(1, 0, 0), 0.1), 0, kTolerance);
+      truth->Check(Trajectory::ConstantVelocity(center + Vec3(0, 1, 0), Vec3(1, 0, 0), 0.1), 0, kTolerance);
   EXPECT_EQ(start_inside.label, CollisionLabel::kCollides);
   EXPECT_EQ(start_inside.first_contact_time, 0);
 }
@@ -342,7 +334,7 @@ TEST(GroundTruthProperty, RandomGrazesWithinAMicronAreNeverFree) {
 // p_closest in time: it passes p_closest at t = duration / 2.
 Trajectory LineThrough(const Vec3& p_closest, const Vec3& direction, double speed,
                        double duration) {
-  return StraightLine(p_closest - direction * speed * duration / 2, direction * speed, duration);
+  return Trajectory::ConstantVelocity(p_closest - direction * speed * duration / 2, direction * speed, duration);
 }
 
 struct Graze {
@@ -465,13 +457,13 @@ TEST(GroundTruthAdversarial, StartInsideAnObstacleCollidesAtTimeZero) {
   ASSERT_TRUE(truth);
   const double radius = 0.1;
 
-  const GroundTruthResult in_box = truth->Check(StraightLine(box.center, Vec3(0, 0, 9), 1), radius, kTolerance);
+  const GroundTruthResult in_box = truth->Check(Trajectory::ConstantVelocity(box.center, Vec3(0, 0, 9), 1), radius, kTolerance);
   EXPECT_EQ(in_box.label, CollisionLabel::kCollides);
   EXPECT_EQ(in_box.first_contact_time, 0);
   EXPECT_NEAR(in_box.clearance, -0.5 - radius, 1e-9);
 
   const GroundTruthResult in_sphere =
-      truth->Check(StraightLine(sphere.center + Vec3(0.2, 0, 0), Vec3(0, 1, 0), 1), radius, kTolerance);
+      truth->Check(Trajectory::ConstantVelocity(sphere.center + Vec3(0.2, 0, 0), Vec3(0, 1, 0), 1), radius, kTolerance);
   EXPECT_EQ(in_sphere.label, CollisionLabel::kCollides);
   EXPECT_EQ(in_sphere.first_contact_time, 0);
   EXPECT_NEAR(in_sphere.clearance, -0.7 - radius, 1e-12);
@@ -484,14 +476,14 @@ TEST(GroundTruthAdversarial, EndInsideAnObstacleCollidesWhereThePathEntersIt) {
   ASSERT_TRUE(truth);
   const double speed = 2, duration = 1;
   // Along -x, ending 1 mm deep in the sphere: enters at T - 1e-3 / speed.
-  const Trajectory into_sphere = StraightLine(Vec3(2.999, 0, 0), Vec3(-speed, 0, 0), duration);
+  const Trajectory into_sphere = Trajectory::ConstantVelocity(Vec3(2.999, 0, 0), Vec3(-speed, 0, 0), duration);
   const GroundTruthResult a = truth->Check(into_sphere, 0, kTolerance);
   EXPECT_EQ(a.label, CollisionLabel::kCollides);
   EXPECT_LE(a.first_contact_time, duration - 1e-3 / speed + 1e-12);
   EXPECT_GE(a.first_contact_time, duration - 1e-3 / speed - kTolerance / speed - 1e-12);
   // Along +x, ending in the box's middle: enters where x = 4.5 - r, at t = 0.5 - r / speed.
   const double radius = 0.2;
-  const Trajectory into_box = StraightLine(Vec3(3, 0, 0), Vec3(speed, 0, 0), duration);
+  const Trajectory into_box = Trajectory::ConstantVelocity(Vec3(3, 0, 0), Vec3(speed, 0, 0), duration);
   const GroundTruthResult b = truth->Check(into_box, radius, kTolerance);
   EXPECT_EQ(b.label, CollisionLabel::kCollides);
   EXPECT_NEAR(b.first_contact_time, 0.75 - radius / speed, kTolerance / speed + 1e-12);
@@ -504,7 +496,7 @@ TEST(GroundTruthAdversarial, FirstContactTimeIsBracketed) {
   ASSERT_TRUE(truth);
   const double speed = 7, radius = 0.3;
   const GroundTruthResult r =
-      truth->Check(StraightLine(Vec3(-3, 0, 0), Vec3(speed, 0, 0), 1), radius, kTolerance);
+      truth->Check(Trajectory::ConstantVelocity(Vec3(-3, 0, 0), Vec3(speed, 0, 0), 1), radius, kTolerance);
   const double t_touch = (3 - 0.5 - radius) / speed;
   EXPECT_EQ(r.label, CollisionLabel::kCollides);
   EXPECT_LE(r.first_contact_time, t_touch + 1e-12);
@@ -514,7 +506,7 @@ TEST(GroundTruthAdversarial, FirstContactTimeIsBracketed) {
 // The vehicle flies along x through the origin at t = 1 s; a ball is thrown so that its centre
 // passes the origin at t_ball.
 TEST(GroundTruthAdversarial, ThrownBallCrossingThePath) {
-  const Trajectory traj = StraightLine(Vec3(-2, 0, 0), Vec3(2, 0, 0), 2);
+  const Trajectory traj = Trajectory::ConstantVelocity(Vec3(-2, 0, 0), Vec3(2, 0, 0), 2);
   const double radius = 0.1, ball_radius = 0.2;
   const Vec3 v0(0, 3, 5);
   for (double t_ball : {1.0, 1.2}) {
@@ -547,7 +539,7 @@ TEST(GroundTruthAdversarial, ThrownBallCrossingThePath) {
 }
 
 TEST(GroundTruthAdversarial, MovingBoxCrossingThePath) {
-  const Trajectory traj = StraightLine(Vec3(-2, 0, 0), Vec3(2, 0, 0), 2);
+  const Trajectory traj = Trajectory::ConstantVelocity(Vec3(-2, 0, 0), Vec3(2, 0, 0), 2);
   ConvexObstacle box = ConvexObstacle::MakeBox(Vec3(0, -3, 0), Vec3(0.05, 0.3, 0.3));
   box.moving = true;
   box.motion[0] = Vec3(0, 3, 0);  // centre at the origin at t = 1
@@ -582,7 +574,7 @@ TEST(GroundTruthCheck, AnswersCollidesWhenTheQueryBudgetRunsOut) {
 TEST(GroundTruthCheck, RejectsInvalidInputsConservatively) {
   const auto truth = Build(SceneOf({ConvexObstacle::MakeSphere(Vec3(5, 5, 5), 1)}));
   ASSERT_TRUE(truth);
-  const Trajectory traj = StraightLine(Vec3::Zero(), Vec3(1, 0, 0), 1);
+  const Trajectory traj = Trajectory::ConstantVelocity(Vec3::Zero(), Vec3(1, 0, 0), 1);
   Trajectory nan_traj = traj;
   nan_traj.alpha.x() = NAN;
   for (const GroundTruthResult& r :
@@ -597,15 +589,15 @@ TEST(GroundTruthCheck, RejectsInvalidInputsConservatively) {
 TEST(GroundTruthCheck, EmptySceneIsFreeAndZeroDurationIsChecked) {
   const auto empty = Build(ConvexScene{});
   ASSERT_TRUE(empty);
-  const GroundTruthResult r = empty->Check(StraightLine(Vec3::Zero(), Vec3(1, 0, 0), 1), 0, kTolerance);
+  const GroundTruthResult r = empty->Check(Trajectory::ConstantVelocity(Vec3::Zero(), Vec3(1, 0, 0), 1), 0, kTolerance);
   EXPECT_EQ(r.label, CollisionLabel::kFree);
   EXPECT_EQ(r.clearance, INFINITY);
 
   const auto truth = Build(SceneOf({ConvexObstacle::MakeSphere(Vec3::Zero(), 1)}));
   ASSERT_TRUE(truth);
-  EXPECT_EQ(truth->Check(StraightLine(Vec3(0.5, 0, 0), Vec3::Zero(), 0), 0, kTolerance).label,
+  EXPECT_EQ(truth->Check(Trajectory::ConstantVelocity(Vec3(0.5, 0, 0), Vec3::Zero(), 0), 0, kTolerance).label,
             CollisionLabel::kCollides);
-  EXPECT_EQ(truth->Check(StraightLine(Vec3(2, 0, 0), Vec3::Zero(), 0), 0, kTolerance).label,
+  EXPECT_EQ(truth->Check(Trajectory::ConstantVelocity(Vec3(2, 0, 0), Vec3::Zero(), 0), 0, kTolerance).label,
             CollisionLabel::kFree);
 }
 

@@ -40,14 +40,6 @@ const char kCubeObj[] =
     "f 1 5 7 3 # x = -1\n"
     "f 2 4 8 6\n";                  // x = +1
 
-Trajectory StraightLine(const Vec3& start, const Vec3& velocity, double duration) {
-  Trajectory traj;
-  traj.initial.position = start;
-  traj.initial.velocity = velocity;
-  traj.duration = duration;
-  return traj;
-}
-
 TEST(ObjMesh, ParsesQuadsNegativeIndicesAndIgnoresTheRest) {
   TriangleMesh mesh;
   const Status s = ParseObjMesh(kCubeObj, "cube.obj", &mesh);
@@ -138,17 +130,17 @@ TEST(ObjMeshGroundTruth, TrajectoryThroughTheCubeCollidesAndPastItIsFree) {
   const double radius = 0.1;
 
   const GroundTruthResult through =
-      truth->Check(StraightLine(Vec3(0, 0.2, 0.1), Vec3(3, 0, 0), 2), radius, 1e-6);
+      truth->Check(Trajectory::ConstantVelocity(Vec3(0, 0.2, 0.1), Vec3(3, 0, 0), 2), radius, 1e-6);
   EXPECT_EQ(through.label, CollisionLabel::kCollides);
   EXPECT_NEAR(through.first_contact_time, (2.5 - radius) / 3, 1e-6);
 
   const GroundTruthResult past =
-      truth->Check(StraightLine(Vec3(0, 1.0, 0.1), Vec3(3, 0, 0), 2), radius, 1e-6);
+      truth->Check(Trajectory::ConstantVelocity(Vec3(0, 1.0, 0.1), Vec3(3, 0, 0), 2), radius, 1e-6);
   EXPECT_EQ(past.label, CollisionLabel::kFree);
   EXPECT_NEAR(past.clearance, 0.5 - radius, 1e-9);
 
   const GroundTruthResult from_inside =
-      truth->Check(StraightLine(Vec3(3.1, 0, 0), Vec3(0, 0, 1), 1), radius, 1e-6);
+      truth->Check(Trajectory::ConstantVelocity(Vec3(3.1, 0, 0), Vec3(0, 0, 1), 1), radius, 1e-6);
   EXPECT_EQ(from_inside.label, CollisionLabel::kCollides);
   EXPECT_EQ(from_inside.first_contact_time, 0);
   EXPECT_NEAR(from_inside.clearance, -0.4 - radius, 1e-9);
@@ -164,14 +156,14 @@ TEST(ObjMeshGroundTruth, OpenMeshesAreSurfacesOnly) {
   EXPECT_FALSE(truth->MeshIsClosed(0));
   const double radius = 0.1;
   const GroundTruthResult inside =
-      truth->Check(StraightLine(Vec3(3, 0, -0.2), Vec3(0, 0, 0.5), 1), radius, 1e-6);
+      truth->Check(Trajectory::ConstantVelocity(Vec3(3, 0, -0.2), Vec3(0, 0, 0.5), 1), radius, 1e-6);
   EXPECT_EQ(inside.label, CollisionLabel::kFree);
   EXPECT_NEAR(inside.clearance, 0.3 - radius, 1e-9);  // at t = 0, 0.3 m above the floor
   const GroundTruthResult out_the_top =
-      truth->Check(StraightLine(Vec3(3, 0, 0), Vec3(0, 0, 2), 1), radius, 1e-6);
+      truth->Check(Trajectory::ConstantVelocity(Vec3(3, 0, 0), Vec3(0, 0, 2), 1), radius, 1e-6);
   EXPECT_EQ(out_the_top.label, CollisionLabel::kFree);
   const GroundTruthResult through_a_wall =
-      truth->Check(StraightLine(Vec3(3, 0, 0), Vec3(2, 0, 0), 1), radius, 1e-6);
+      truth->Check(Trajectory::ConstantVelocity(Vec3(3, 0, 0), Vec3(2, 0, 0), 1), radius, 1e-6);
   EXPECT_EQ(through_a_wall.label, CollisionLabel::kCollides);
 }
 
