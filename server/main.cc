@@ -14,6 +14,17 @@
 
 #include "server/planner_service.h"
 
+namespace {
+
+// host:port with host 127.x.y.z, localhost, [::1] (or the unix: scheme, local by definition).
+bool IsLoopback(const std::string& address) {
+  if (address.rfind("unix:", 0) == 0) return true;
+  const std::string host = address.substr(0, address.rfind(':'));
+  return host == "localhost" || host == "[::1]" || host.rfind("127.", 0) == 0;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   std::string listen = "127.0.0.1:50051";
   rapidplan::ServiceOptions options;
@@ -23,9 +34,14 @@ int main(int argc, char** argv) {
       "rapidplan-server: plans minimum-jerk quadcopter trajectories through convex obstacles.\n"
       "Serves rapidplan.v1.Planner (Plan, Check, GetServerInfo) with gRPC health checking and\n"
       "server reflection. Stops gracefully on SIGINT / SIGTERM: calls in flight finish first."};
+  bool allow_remote = false;
   app.add_option("--listen", listen,
-                 "address to listen on, host:port; port 0 picks a free port (printed at start)")
+                 "address to listen on, host:port; port 0 picks a free port (printed at start). "
+                 "Only loopback addresses unless --allow-remote")
       ->capture_default_str();
+  app.add_flag("--allow-remote", allow_remote,
+               "allow a --listen address other than loopback (127.0.0.0/8, [::1], localhost): "
+               "the service has no authentication yet, so anyone who can reach the port can use it");
   app.add_option("--threads", options.threads, "planning calls that run at once")
       ->check(CLI::Range(1u, 1024u))
       ->capture_default_str();
@@ -43,6 +59,13 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(uint64_t{1024}, uint64_t{1} << 30))
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+  if (!allow_remote && !IsLoopback(listen)) {
+    std::fprintf(stderr,
+                 "rapidplan-server: --listen %s is not a loopback address; pass --allow-remote to "
+                 "serve other hosts (there is no authentication yet)\n",
+                 listen.c_str());
+    return 2;
+  }
 
   spdlog::set_default_logger(spdlog::stderr_color_mt("rapidplan-server"));
   spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ %v");

@@ -159,6 +159,7 @@ grpc::Status PlannerService::GetServerInfo(grpc::ServerContext*, const v1::GetSe
   limits->set_max_obstacles(options_.limits.max_obstacles);
   limits->set_max_budget_ms(options_.limits.max_budget_ms);
   limits->set_max_check_items(options_.limits.max_check_items);
+  limits->set_max_image_pixels(static_cast<uint32_t>(options_.limits.max_image_pixels));
   return grpc::Status::OK;
 }
 

@@ -537,6 +537,7 @@ TEST_F(ServerTest, HealthAndServerInfo) {
   EXPECT_EQ(info.threads(), 2u);
   EXPECT_FALSE(info.version().empty());
   EXPECT_EQ(info.limits().max_obstacles(), 10000u);
+  EXPECT_EQ(info.limits().max_image_pixels(), 1u << 22);
 
   grpc::ClientContext health_context;
   // grpc.health.v1.HealthCheckRequest{service: ""} is the empty message.
@@ -558,6 +559,19 @@ TEST_F(ServerTest, HealthAndServerInfo) {
   std::string bytes;
   for (const auto& s : slices) bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
   EXPECT_EQ(bytes, std::string("\x08\x01", 2));  // status: SERVING
+}
+
+// The server listens on loopback unless told otherwise (it has no authentication yet).
+TEST(ServerStart, NonLoopbackAddressNeedsAllowRemote) {
+  const std::string command = std::string(RAPIDPLAN_SERVER_BINARY) + " --listen 0.0.0.0:0 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  std::string output;
+  char buffer[256];
+  while (std::fgets(buffer, sizeof buffer, pipe)) output += buffer;
+  const int status = pclose(pipe);
+  EXPECT_EQ(WEXITSTATUS(status), 2);
+  EXPECT_NE(output.find("pass --allow-remote"), std::string::npos) << output;
 }
 
 // SIGTERM while a call is in flight: the call finishes with its answer, then the server exits 0.
