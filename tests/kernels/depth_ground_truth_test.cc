@@ -21,19 +21,8 @@ constexpr double kTolerance = 1e-6;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
-CameraIntrinsics Intrinsics(int width, int height, double fx, double fy, double cx, double cy) {
-  CameraIntrinsics in;
-  in.width = width;
-  in.height = height;
-  in.fx = fx;
-  in.fy = fy;
-  in.cx = cx;
-  in.cy = cy;
-  return in;
-}
-
 // A centred 64 x 48 camera, about 77 x 62 degrees.
-CameraIntrinsics SmallCamera() { return Intrinsics(64, 48, 40, 40, 31.5, 23.5); }
+CameraIntrinsics SmallCamera() { return CameraIntrinsics{64, 48, 40, 40, 31.5, 23.5}; }
 
 DepthImage MakeImage(const CameraIntrinsics& in, const std::vector<float>& metres,
                      const DepthOptions& options) {
@@ -359,7 +348,7 @@ TEST(DepthGroundTruthSignedDistance, MatchesBruteForceWithoutFreeSpaceOutsideThe
 
 TEST(DepthGroundTruthSignedDistance, MatchesBruteForceWithAnOffCentreCamera) {
   // fx != fy and the principal point off centre: the field-of-view planes are not symmetric.
-  const CameraIntrinsics in = Intrinsics(40, 30, 30, 45, 12.25, 20.5);
+  const CameraIntrinsics in = CameraIntrinsics{40, 30, 30, 45, 12.25, 20.5};
   Random rng(40);
   DepthOptions options;
   options.fov_free_within = 1.5;
@@ -369,7 +358,7 @@ TEST(DepthGroundTruthSignedDistance, MatchesBruteForceWithAnOffCentreCamera) {
 
 TEST(DepthGroundTruthSignedDistance, MatchesBruteForceWhenEveryPixelDiffers) {
   // No merging possible: every pixel its own patch and both its walls.
-  const CameraIntrinsics in = Intrinsics(16, 12, 10, 10, 7.5, 5.5);
+  const CameraIntrinsics in = CameraIntrinsics{16, 12, 10, 10, 7.5, 5.5};
   Random rng(50);
   std::vector<float> metres(16 * 12);
   for (float& d : metres) d = static_cast<float>(rng.Uniform(0.5, 4));
@@ -582,7 +571,7 @@ TEST(DepthGroundTruthCheck, StayingInFrontOfEverythingIsFreeWithTheBruteForceCle
 // has no sample in contact and its certified lower bound is below every sample; a COLLIDES answer
 // is in contact at first_contact_time and no sample before it is.
 TEST(DepthGroundTruthCheck, RandomTrajectoriesAgreeWithDenseBruteForceSamples) {
-  const CameraIntrinsics in = Intrinsics(64, 48, 38.66, 38.66, 31.5, 23.5);
+  const CameraIntrinsics in = CameraIntrinsics{64, 48, 38.66, 38.66, 31.5, 23.5};
   Random rng(90);
   DepthOptions options;
   options.min_range = 0.5;
@@ -703,10 +692,10 @@ TEST(DepthGroundTruthSize, ReportsQuadsAndBuildTime) {
     CameraIntrinsics in;
     bool floor;
   };
-  const Case cases[] = {{"160x120 slanted floor", Intrinsics(160, 120, 96.66, 96.66, 79.5, 59.5), true},
-                        {"160x120 two strips", Intrinsics(160, 120, 96.66, 96.66, 79.5, 59.5), false},
-                        {"640x480 slanted floor", Intrinsics(640, 480, 386, 386, 320, 240), true},
-                        {"640x480 two strips", Intrinsics(640, 480, 386, 386, 320, 240), false}};
+  const Case cases[] = {{"160x120 slanted floor", CameraIntrinsics{160, 120, 96.66, 96.66, 79.5, 59.5}, true},
+                        {"160x120 two strips", CameraIntrinsics{160, 120, 96.66, 96.66, 79.5, 59.5}, false},
+                        {"640x480 slanted floor", CameraIntrinsics{640, 480, 386, 386, 320, 240}, true},
+                        {"640x480 two strips", CameraIntrinsics{640, 480, 386, 386, 320, 240}, false}};
   for (const Case& c : cases) {
     Random rng(70);
     const DepthImage image = MakeImage(c.in, c.floor ? SlantedFloor(c.in) : TwoStrips(c.in, rng, 10), DepthOptions());
@@ -730,7 +719,7 @@ TEST(DepthGroundTruthSize, ReportsQuadsAndBuildTime) {
 }
 
 TEST(DepthGroundTruthSpeed, ReportsTimePerCheckAt160x120) {
-  const CameraIntrinsics in = Intrinsics(160, 120, 96.66, 96.66, 79.5, 59.5);
+  const CameraIntrinsics in = CameraIntrinsics{160, 120, 96.66, 96.66, 79.5, 59.5};
   Random rng(80);
   const auto truth = MakeTruth(MakeImage(in, TwoStrips(in, rng, 10), DepthOptions()));
   constexpr int kTrajectories = 200;

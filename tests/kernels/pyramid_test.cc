@@ -185,22 +185,11 @@ struct Scene {
   }
 };
 
-CameraIntrinsics Camera(int width, int height, double fx, double fy, double cx, double cy) {
-  CameraIntrinsics k;
-  k.width = width;
-  k.height = height;
-  k.fx = fx;
-  k.fy = fy;
-  k.cx = cx;
-  k.cy = cy;
-  return k;
-}
-
 // A 64x48 camera, sometimes with fx != fy and an off-centre principal point.
 CameraIntrinsics RandomCamera(Random& rng) {
   if (rng.Uniform() < 0.5) return RappidsIntrinsics(64, 48);
-  return Camera(64, 48, rng.Uniform(30, 60), rng.Uniform(30, 60), rng.Uniform(20, 44),
-                rng.Uniform(14, 34));
+  return CameraIntrinsics{64, 48, rng.Uniform(30, 60), rng.Uniform(30, 60), rng.Uniform(20, 44),
+                rng.Uniform(14, 34)};
 }
 
 // kind 0: the section 6.4 strips; 1: random blocks; 2: blocks and no-return holes.
@@ -309,7 +298,7 @@ TEST(DepthMinimaTest, StripAndRectangleMinimaMatchBruteForce) {
     std::vector<float> data(static_cast<size_t>(W) * H);
     for (float& d : data) d = static_cast<float>(rng.Uniform(0.2, 9.0));
     DepthImage image;
-    ASSERT_TRUE(DepthImage::FromFloat32(Camera(W, H, 50, 50, W / 2.0, H / 2.0), data.data(),
+    ASSERT_TRUE(DepthImage::FromFloat32(CameraIntrinsics{W, H, 50, 50, W / 2.0, H / 2.0}, data.data(),
                                         data.size(), {}, &image)
                     .ok());
     const DepthMinima minima(image);
@@ -588,7 +577,7 @@ TEST(PyramidRegressionTest, Defect2_NoReturnPixelsAreUnknownUnlessTheCallerSaysO
 // inflation is refused without reading a pixel, and Check answers COLLIDES at once.
 TEST(PyramidRegressionTest, Defect5_InflationIsInterruptedWhenTheBudgetRunsOut) {
   Scene scene;
-  scene.intrinsics = Camera(400, 400, 200, 200, 200, 200);
+  scene.intrinsics = CameraIntrinsics{400, 400, 200, 200, 200, 200};
   scene.options.fov_free_within = 5;
   scene.depth.assign(400 * 400, 10.0f);
   scene.Build();
