@@ -372,6 +372,21 @@ Trajectory CheckItemFromProto(const v1::CheckItem& item, const WireLimits& limit
   return traj;
 }
 
+// Row-major little-endian pixels of type T (the host's byte order), exactly `pixels` of them.
+template <typename T>
+bool RawPixels(const std::string& data, uint64_t pixels, const v1::CameraIntrinsics& in,
+               const char* type, Checker& check, std::vector<T>* values) {
+  if (data.size() != sizeof(T) * pixels) {
+    check.Fail("depth.image.data has " + std::to_string(data.size()) + " bytes; " +
+               std::to_string(in.width()) + " x " + std::to_string(in.height()) + " " + type +
+               " pixels need " + std::to_string(sizeof(T) * pixels));
+    return false;
+  }
+  values->resize(pixels);
+  std::memcpy(values->data(), data.data(), data.size());
+  return true;
+}
+
 // A depth scene: the image decoded and validated, its options, and the camera's pose in W when
 // the state is given there.
 std::shared_ptr<const DepthImage> DepthImageFromProto(const v1::DepthScene& scene,
@@ -423,26 +438,14 @@ std::shared_ptr<const DepthImage> DepthImageFromProto(const v1::DepthScene& scen
   Status status;
   switch (image.encoding()) {
     case v1::DEPTH_ENCODING_UINT16: {
-      if (data.size() != 2 * pixels) {
-        check.Fail("depth.image.data has " + std::to_string(data.size()) + " bytes; " +
-                   std::to_string(in.width()) + " x " + std::to_string(in.height()) +
-                   " uint16 pixels need " + std::to_string(2 * pixels));
-        return nullptr;
-      }
-      std::vector<uint16_t> values(pixels);
-      std::memcpy(values.data(), data.data(), data.size());  // little-endian, as the host
+      std::vector<uint16_t> values;
+      if (!RawPixels(data, pixels, in, "uint16", check, &values)) return nullptr;
       status = DepthImage::FromUint16(intrinsics, values.data(), values.size(), options, out.get());
       break;
     }
     case v1::DEPTH_ENCODING_FLOAT32: {
-      if (data.size() != 4 * pixels) {
-        check.Fail("depth.image.data has " + std::to_string(data.size()) + " bytes; " +
-                   std::to_string(in.width()) + " x " + std::to_string(in.height()) +
-                   " float32 pixels need " + std::to_string(4 * pixels));
-        return nullptr;
-      }
-      std::vector<float> values(pixels);
-      std::memcpy(values.data(), data.data(), data.size());
+      std::vector<float> values;
+      if (!RawPixels(data, pixels, in, "float32", check, &values)) return nullptr;
       status = DepthImage::FromFloat32(intrinsics, values.data(), values.size(), options, out.get());
       break;
     }
