@@ -39,15 +39,8 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
   std::optional<ObstacleIndex> index;
   std::optional<PyramidChecker> pyramids;
   if (options.fast && problem.depth) {
-    PyramidChecker::Options pyramid_options;
-    pyramid_options.vehicle_radius = radius;
-    pyramid_options.max_pyramids = problem.depth->max_pyramids;
-    pyramid_options.min_section_time = limits.min_section_time;
-    if (problem.depth->max_pyramid_time_ms > 0) {
-      pyramid_options.inflation_budget = std::chrono::duration_cast<Clock::duration>(
-          std::chrono::duration<double, std::milli>(problem.depth->max_pyramid_time_ms));
-    }
-    pyramids.emplace(*problem.depth->image, pyramid_options);
+    pyramids.emplace(*problem.depth->image,
+                     PyramidOptionsFor(*problem.depth, radius, limits.min_section_time));
   } else if (options.fast) {
     index.emplace(problem.scene, limits.radius);
   }

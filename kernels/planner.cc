@@ -30,6 +30,19 @@ constexpr std::chrono::microseconds kPollInterval(100);
 
 }  // namespace
 
+PyramidChecker::Options PyramidOptionsFor(const DepthPlanScene& depth, double vehicle_radius,
+                                          double min_section_time) {
+  PyramidChecker::Options options;
+  options.vehicle_radius = vehicle_radius;
+  options.max_pyramids = depth.max_pyramids;
+  options.min_section_time = min_section_time;
+  if (depth.max_pyramid_time_ms > 0) {
+    options.inflation_budget = std::chrono::duration_cast<PyramidChecker::Clock::duration>(
+        std::chrono::duration<double, std::milli>(depth.max_pyramid_time_ms));
+  }
+  return options;
+}
+
 double CostFunction::Evaluate(const Trajectory& traj) const {
   switch (kind) {
     case Kind::kMinJerk:
@@ -89,14 +102,8 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
   std::optional<ObstacleIndex> index;
   std::optional<PyramidChecker> pyramids;
   if (problem.depth) {
-    PyramidChecker::Options options;
-    options.vehicle_radius = limits.radius + problem.initial.position.norm();
-    options.max_pyramids = problem.depth->max_pyramids;
-    options.min_section_time = limits.min_section_time;
-    if (problem.depth->max_pyramid_time_ms > 0) {
-      options.inflation_budget = std::chrono::duration_cast<Clock::duration>(
-          std::chrono::duration<double, std::milli>(problem.depth->max_pyramid_time_ms));
-    }
+    PyramidChecker::Options options = PyramidOptionsFor(
+        *problem.depth, limits.radius + problem.initial.position.norm(), limits.min_section_time);
     if (timed) options.deadline = deadline;
     pyramids.emplace(*problem.depth->image, options);
   } else if (problem.scene.obstacles.size() > kBroadPhaseThreshold) {

@@ -21,6 +21,7 @@
 #include "kernels/depth_image.h"
 #include "kernels/labels.h"
 #include "kernels/min_jerk.h"
+#include "kernels/pyramid.h"
 #include "kernels/random.h"
 
 namespace rapidplan {
@@ -76,6 +77,11 @@ struct DepthPlanScene {
   size_t max_pyramids = 0;          // 0: no cap
   double max_pyramid_time_ms = 0;   // 0: no limit of its own (the planning budget still applies)
 };
+
+// The pyramid checker's options for a depth scene: its caps, and the given (enlarged) radius and
+// section time. Shared by the planner and batch labelling.
+PyramidChecker::Options PyramidOptionsFor(const DepthPlanScene& depth, double vehicle_radius,
+                                          double min_section_time);
 
 struct PlanProblem {
   VehicleState initial;
