@@ -390,9 +390,14 @@ RappidsScene DrawRappidsScene(int width, int height, Random& rng, int candidates
   return scene;
 }
 
+// The pyramid checker's additions to the paper's method, off for comparison.
+struct PyramidExtras {
+  bool near_ball = true, near_cut = true;
+};
+
 // Figure 6.4: the share of COLLIDES labels the ground truth finds free, against the pyramid cap;
 // the same scenes (seeded) for every cap.
-json RappidsConservativeness(uint64_t scenes, uint64_t seed, int width, int height) {
+json RappidsConservativeness(uint64_t scenes, uint64_t seed, int width, int height, const PyramidExtras& extras) {
   const int kTrajectories = 1000;
   std::vector<int> caps;
   for (int c = 1; c <= 15; ++c) caps.push_back(c);
@@ -410,6 +415,8 @@ json RappidsConservativeness(uint64_t scenes, uint64_t seed, int width, int heig
       PyramidChecker::Options options;
       options.vehicle_radius = radius;
       options.max_pyramids = caps[c];
+      options.near_ball = extras.near_ball;
+    options.near_cut = extras.near_cut;
       PyramidChecker checker(*scene.problem.depth->image, options);
       for (size_t i = 0; i < scene.candidates.size(); ++i) {
         const CollisionLabel fast = checker.Check(scene.candidates[i]);
@@ -435,6 +442,7 @@ json RappidsConservativeness(uint64_t scenes, uint64_t seed, int width, int heig
     total_contradicted += contradicted[c];
   }
   return {{"experiment", "rappids-conservativeness"}, {"width", width}, {"height", height},
+          {"near_ball", extras.near_ball}, {"near_cut", extras.near_cut},
           {"scenes", scenes}, {"trajectories_per_scene", kTrajectories}, {"caps", rows},
           {"contradicted_free", total_contradicted},
           {"paper", {{"conservativeness_range", "4-8 %"}}},
@@ -442,7 +450,7 @@ json RappidsConservativeness(uint64_t scenes, uint64_t seed, int width, int heig
 }
 
 // Table 6.1: collision-check time per trajectory with a 1.81 ms pyramid-generation budget.
-json RappidsCheckTime(uint64_t scenes, uint64_t seed, int width, int height) {
+json RappidsCheckTime(uint64_t scenes, uint64_t seed, int width, int height, const PyramidExtras& extras) {
   const int kTrajectories = 1000;
   Random rng(seed);
   double total_us = 0, inflation_us = 0;
@@ -453,6 +461,8 @@ json RappidsCheckTime(uint64_t scenes, uint64_t seed, int width, int height) {
     PyramidChecker::Options options;
     options.vehicle_radius = radius;
     options.inflation_budget = std::chrono::microseconds(1810);
+    options.near_ball = extras.near_ball;
+    options.near_cut = extras.near_cut;
     PyramidChecker checker(*scene.problem.depth->image, options);
     std::vector<CollisionLabel> labels(scene.candidates.size());
     const Clock::time_point start = Clock::now();
@@ -470,7 +480,7 @@ json RappidsCheckTime(uint64_t scenes, uint64_t seed, int width, int height) {
     }
   }
   return {{"experiment", "rappids-check-time"}, {"width", width}, {"height", height},
-          {"scenes", scenes}, {"pyramid_budget_ms", 1.81},
+          {"scenes", scenes}, {"near_ball", extras.near_ball}, {"near_cut", extras.near_cut}, {"pyramid_budget_ms", 1.81},
           {"mean_check_us_including_inflation", total_us / checks},
           {"mean_check_us_excluding_inflation", (total_us - inflation_us) / checks},
           {"mean_pyramids_per_scene", double(pyramids) / scenes},
@@ -546,6 +556,13 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--seed", seed, "generator seed")->capture_default_str();
   app.add_flag("--no-ground-truth", no_ground_truth, "skip the ground-truth cross-check (faster)");
+  bool no_near_ball = false, no_near_cut = false;
+  app.add_flag("--no-near-ball", no_near_ball,
+               "rappids-conservativeness / -check-time: without the near ball (kernels/pyramid.cc), "
+               "for comparison");
+  app.add_flag("--no-near-cut", no_near_cut,
+               "rappids-conservativeness / -check-time: whole pyramids only, no near-cut ones "
+               "(kernels/pyramid.cc), for comparison");
   app.add_option("--json", json_path, "also write the results to this JSON file");
   int width = 0, height = 0;
   std::vector<double> budgets_ms = {1, 5, 10, 30, 50};
@@ -577,11 +594,11 @@ int main(int argc, char** argv) {
   int w, h;
   if (wants("rappids-conservativeness")) {
     size(160, &w, &h);
-    results.push_back(rapidplan::RappidsConservativeness(scenes, seed, w, h));
+    results.push_back(rapidplan::RappidsConservativeness(scenes, seed, w, h, {!no_near_ball, !no_near_cut}));
   }
   if (wants("rappids-check-time")) {
     size(160, &w, &h);
-    results.push_back(rapidplan::RappidsCheckTime(scenes, seed, w, h));
+    results.push_back(rapidplan::RappidsCheckTime(scenes, seed, w, h, {!no_near_ball, !no_near_cut}));
   }
   if (wants("rappids-budget")) {
     size(640, &w, &h);

@@ -77,6 +77,34 @@
 // depends on Q, which shrinks with z, so a deeper query may need no inset at all). The cache
 // is only ever consulted to fail, never to build or to answer FREE.
 //
+// Near-cut pyramids. (c) asks a whole pyramid's rays to be safe at every depth from the apex,
+// and the worst depth is the smallest one where the sphere can reach past l, (l - r') / k: there
+// a ray needs a >= rho k, rho = r' / (l - r') (0.25 at r' = 0.2 m, l = 1 m: about 30 pixels in
+// from each border at 160x120), although at depth z the sphere only needs z a >= r'. A pyramid
+// cut by a near plane z = z_n (a frustum: its points have z in [z_n, d]) is safe for the field of
+// view when every ray of Q has a >= r' / z_n: for z >= z_n, z a >= r'. Its other conditions are
+// (a), (b), (d) unchanged (they hold for every z in [0, d], so on the frustum). When the whole
+// pyramid misses the query s (z_s, ray with a_s), and z_min = r' / a_s < z_s, Shrink builds the
+// frustum with z_n = (z_min + z_s) / 2: the query's ray passes with slack, and the inset for the
+// other rays comes by the same bisection as above (min over faces of an affine a: concave, so
+// the corners decide). Its validity is computed for z >= z_n (1 - 1e-9), below the plane that
+// Contains and Algorithm 2 use, so rounding in depth-monotone sections cannot slip under it.
+// In Algorithm 2 a section walking from its deepest point can now also leave through the near
+// plane; z is monotone on the section, so that crossing is found by bisection (kept on the
+// inside) and bounds the lateral-face search. What remains starts at depth ~z_n and is held by
+// another pyramid, frustum or the near ball.
+//
+// The near ball. Let G be the image minimum of OccupiedFrom and R0 = min(l, G). Every point p
+// with |p| < R0 is known free: inside the field of view it lies in some pixel's frustum at depth
+// z <= |p| < G <= D_j; outside it (behind the camera included) it is within l of the focal point.
+// So the sphere of radius r about any point within R0 - r' of the focal point stays in known free
+// space (strictly: r' = r + margin). Pyramids lie inside the field of view, so a trajectory that
+// starts at the apex heading out of the image, or swings out of it near the camera, is in no
+// pyramid there; Algorithm 2 then tries the ball before giving up on a section: the section's
+// Bernstein control points (per axis, on the section's time interval) lie in the ball, hence so
+// does the curve (convex hull); inconclusive halves are subdivided up to kNearBallDepth times.
+// Cost: ~60 flops per piece, spent only on sections the pyramids could not settle.
+//
 // Cost of one inflation: fail fast O(1) (one pixel read); otherwise growth <= W + H + 4 strip
 // queries, rings <= 4 max(W, H) strip queries (far fewer when the nearest obstacle depth G is
 // large compared with r' f), each O(1) (DepthMinima), plus O(1) arithmetic: O(W + H), never a
@@ -147,6 +175,54 @@ double FaceExit(const double q[5], double deep, double shallow) {
   }
   if (current != shallow && EvaluatePolynomial(q, 4, 0.5 * (current + shallow)) < 0) return current;
   return shallow;
+}
+
+// True when the quintic p(t) = sum_k c[k] t^k stays within `radius` of the origin on [lo, hi],
+// shown by its Bernstein control points on pieces of the interval (see "The near ball").
+constexpr int kNearBallDepth = 3;
+bool InBall(const Eigen::Vector3d c[6], double lo, double hi, double radius, int depth = 0) {
+  // e(w) = p(lo + (hi - lo) w), w in [0, 1], per axis; then beta_i = sum_{k<=i} C(i,k)/C(5,k) e_k.
+  static constexpr double kWeight[6][6] = {
+      {1, 0, 0, 0, 0, 0},
+      {1, 1.0 / 5, 0, 0, 0, 0},
+      {1, 2.0 / 5, 1.0 / 10, 0, 0, 0},
+      {1, 3.0 / 5, 3.0 / 10, 1.0 / 10, 0, 0},
+      {1, 4.0 / 5, 6.0 / 10, 4.0 / 10, 1.0 / 5, 0},
+      {1, 1, 1, 1, 1, 1},
+  };
+  const double h = hi - lo;
+  double beta[6][3];
+  double magnitude = 0;
+  for (int axis = 0; axis < 3; ++axis) {
+    double e[6];
+    for (int k = 0; k < 6; ++k) e[k] = c[k][axis];
+    for (int i = 0; i < 5; ++i) {
+      for (int j = 4; j >= i; --j) e[j] += lo * e[j + 1];
+    }
+    double scale = 1;
+    for (int k = 0; k < 6; ++k) {
+      e[k] *= scale;
+      magnitude += std::abs(e[k]);
+      scale *= h;
+    }
+    for (int i = 0; i < 6; ++i) {
+      double b = 0;
+      for (int k = 0; k <= i; ++k) b += kWeight[i][k] * e[k];
+      beta[i][axis] = b;
+    }
+  }
+  // Rounding in the shift and the weights is far below this margin.
+  const double limit = radius - 1e-12 * (1 + magnitude);
+  bool inside = limit > 0;
+  for (int i = 0; i < 6 && inside; ++i) {
+    inside = beta[i][0] * beta[i][0] + beta[i][1] * beta[i][1] + beta[i][2] * beta[i][2] <
+             limit * limit;
+  }
+  if (inside) return true;
+  if (depth >= kNearBallDepth || !(limit > 0)) return false;
+  // Both ends must be inside for any piece containing them to pass; test them before splitting.
+  const double mid = 0.5 * (lo + hi);
+  return InBall(c, lo, mid, radius, depth + 1) && InBall(c, mid, hi, radius, depth + 1);
 }
 
 }  // namespace
@@ -291,6 +367,14 @@ float DepthMinima::RectMin(int col_lo, int col_hi, int row_lo, int row_hi) const
 
 PyramidChecker::PyramidChecker(const DepthImage& image, const Options& options)
     : image_(image), options_(options), minima_(image) {}
+
+double PyramidChecker::NearBallRadius() {
+  if (near_ball_radius_ < 0) {
+    const double reach = std::min<double>(image_.options().fov_free_within, minima_.GlobalMin());
+    near_ball_radius_ = std::max(0.0, reach - (options_.vehicle_radius + kClearanceMargin));
+  }
+  return near_ball_radius_;
+}
 
 bool PyramidChecker::OutOfTime(Clock::time_point now, Clock::time_point start) const {
   if (now >= options_.deadline) return true;
@@ -448,6 +532,13 @@ InflationStatus PyramidChecker::Shrink(const Vec3& s, const int rect[4], double 
     for (double v : {p.v_min, p.v_max}) corner = std::max(corner, ray_length(u, v));
   }
   const double depth_fov = (l - r) / corner;
+  auto fov_distance = [&](double u, double v) {  // a(u, v): per unit depth, by (*)
+    return std::min(
+        std::min((u - image_face[0]) / image_norm[0], (image_face[1] - u) / image_norm[1]),
+        std::min((v - image_face[2]) / image_norm[2], (image_face[3] - v) / image_norm[3]));
+  };
+  const Pyramid whole_q = p;  // Q before the field-of-view inset
+  bool whole = true;
   if (z_s <= depth_fov) {
     depth = std::min(depth, depth_fov);
   } else {
@@ -457,19 +548,21 @@ InflationStatus PyramidChecker::Shrink(const Vec3& s, const int rect[4], double 
     // at a corner: the four corners decide. Rays of a smaller Q are a subset, so the smallest
     // uniform inset that passes is found by bisection; rho * corner passes by the bound above.
     const double rho = r / (l - r);
-    auto corners_pass = [&]() {
-      for (double u : {p.u_min, p.u_max}) {
-        for (double v : {p.v_min, p.v_max}) {
-          const double a = std::min(
-              std::min((u - image_face[0]) / image_norm[0], (image_face[1] - u) / image_norm[1]),
-              std::min((v - image_face[2]) / image_norm[2], (image_face[3] - v) / image_norm[3]));
-          if (!(a >= rho * ray_length(u, v))) return false;
+    // needed(u, v): the a the ray through (u, v) must reach (rho k for a whole pyramid).
+    auto inset_until = [&](double hi, auto needed) {
+      auto corners_pass = [&]() {
+        for (double u : {p.u_min, p.u_max}) {
+          for (double v : {p.v_min, p.v_max}) {
+            if (!(fov_distance(u, v) >= needed(u, v))) return false;
+          }
         }
-      }
-      return true;
-    };
-    double lo = 0, hi = rho * corner;
-    if (!corners_pass()) {
+        return true;
+      };
+      if (set_rect(0) && corners_pass()) return true;
+      // `hi` passes in exact arithmetic, possibly with equality at a corner: widen it by a
+      // rounding's worth so that it passes in floating point too.
+      hi = hi * (1 + 1e-9) + 1e-12;
+      double lo = 0;
       for (int i = 0; i < 40; ++i) {
         const double mid = 0.5 * (lo + hi);
         if (set_rect(mid) && corners_pass()) {
@@ -478,11 +571,31 @@ InflationStatus PyramidChecker::Shrink(const Vec3& s, const int rect[4], double 
           lo = mid;
         }
       }
-      if (!set_rect(hi) || !corners_pass()) return InflationStatus::kNoValidPyramid;
+      return set_rect(hi) && corners_pass();
+    };
+    const bool built =
+        inset_until(rho * corner, [&](double u, double v) { return rho * ray_length(u, v); });
+    const bool holds_query = built && u_s >= p.u_min && u_s <= p.u_max && v_s >= p.v_min &&
+                             v_s <= p.v_max;
+    const double a_s = fov_distance(u_s, v_s);
+    const double z_min = a_s > 0 ? r / a_s : std::numeric_limits<double>::infinity();
+    if (!holds_query && options_.near_cut && z_min < z_s) {
+      // Near-cut pyramid ("Near-cut pyramids" above): Q again, inset for a >= r' / z_valid.
+      p = whole_q;
+      const double z_near = 0.5 * (z_min + z_s);
+      const double needed = r / (z_near * (1 - 1e-9));
+      if (!inset_until(needed, [&](double, double) { return needed; })) {
+        return InflationStatus::kNoValidPyramid;
+      }
+      p.near = z_near;
+      whole = false;
+    } else if (!built) {
+      return InflationStatus::kNoValidPyramid;
     }
   }
+  if (whole) p.near = 0;
   p.depth = depth;
-  if (!(z_s <= depth)) return InflationStatus::kNoValidPyramid;
+  if (!(z_s <= depth) || !(z_s >= p.near)) return InflationStatus::kNoValidPyramid;
   if (!(u_s >= p.u_min && u_s <= p.u_max && v_s >= p.v_min && v_s <= p.v_max)) {
     return InflationStatus::kNoValidPyramid;
   }
@@ -500,8 +613,9 @@ InflationStatus PyramidChecker::Shrink(const Vec3& s, const int rect[4], double 
 
 // Condition (c) for the query's own ray, O(1). A pyramid containing s contains the segment from
 // the apex to s, and Shrink only succeeds if that ray passes (c): either z <= (l - r') / k on it,
-// or a >= rho k. So this rejects, before any growth, exactly query points Shrink would reject
-// for the field of view, the common failure for deep points near the image border.
+// or a >= rho k; a near-cut pyramid (when enabled) only needs z a > r'. So this rejects, before
+// any growth, exactly query points Shrink would reject for the field of view, the common failure
+// for deep points near the image border.
 bool PyramidChecker::RayCanBeValid(double u, double v, double z) const {
   const CameraIntrinsics& k = image_.intrinsics();
   const double r = options_.vehicle_radius + kClearanceMargin;
@@ -515,7 +629,9 @@ bool PyramidChecker::RayCanBeValid(double u, double v, double z) const {
                (image_.width() - 0.5 - u) / std::hypot(k.fx, image_.width() - 0.5 - k.cx)),
       std::min((v + 0.5) / std::hypot(k.fy, -0.5 - k.cy),
                (image_.height() - 0.5 - v) / std::hypot(k.fy, image_.height() - 0.5 - k.cy)));
-  return a >= r / (l - r) * length;
+  if (a >= r / (l - r) * length) return true;
+  // A near-cut pyramid needs z_min = r' / a < z (see "Near-cut pyramids").
+  return options_.near_cut && a * z > r;
 }
 
 InflationStatus PyramidChecker::Inflate(const Vec3& s, int* index) {
@@ -585,12 +701,13 @@ InflationStatus PyramidChecker::Inflate(const Vec3& s, int* index) {
       // A point on a cached pyramid's face can grow the same pyramid again; keep one copy.
       auto same = [&](const Pyramid& q) {
         return q.u_min == pyramid.u_min && q.u_max == pyramid.u_max && q.v_min == pyramid.v_min &&
-               q.v_max == pyramid.v_max && q.depth == pyramid.depth;
+               q.v_max == pyramid.v_max && q.depth == pyramid.depth && q.near == pyramid.near;
       };
       const auto found = std::find_if(pyramids_.begin(), pyramids_.end(), same);
       const int at = static_cast<int>(found - pyramids_.begin());
       if (found == pyramids_.end()) {
         ++stats_.pyramids_built;
+        stats_.near_cut_pyramids += pyramid.near > 0;
         pyramids_.push_back(pyramid);
       }
       if (index) *index = at;
@@ -657,6 +774,18 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
   // n . (c1 + c2 t + ... + c5 t^4) (the root t = 0 factored out, as s(0) = 0).
   auto exit_time = [&](const Pyramid& pyramid, const Section& section) {
     double exit = section.shallow;
+    if (pyramid.near > 0 && depth_at(section.shallow) < pyramid.near) {
+      // The near plane: z is monotone on the section and z(deep) >= near (deep is inside), so
+      // bisect, keeping `inside` where z >= near.
+      double inside = section.deep, outside = section.shallow;
+      for (int i = 0; i < 60 && inside != outside; ++i) {
+        const double mid = 0.5 * (inside + outside);
+        if (mid == inside || mid == outside) break;
+        (depth_at(mid) >= pyramid.near ? inside : outside) = mid;
+      }
+      exit = inside;
+      if (exit == section.deep) return exit;
+    }
     for (const Vec3& n : pyramid.normal) {
       const double q[5] = {n.dot(c[1]), n.dot(c[2]), n.dot(c[3]), n.dot(c[4]), n.dot(c[5])};
       // Only the part up to the best exit so far matters.
@@ -684,6 +813,18 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
       }
     }
     if (used < 0) {
+      // No cached pyramid: the near ball may hold the whole section (both ends inside it is
+      // necessary, and cheap to test first).
+      if (options_.near_ball) {
+        const double radius = NearBallRadius();
+        if (deepest.squaredNorm() < radius * radius &&
+            position(section.shallow).squaredNorm() < radius * radius &&
+            InBall(c, std::min(section.deep, section.shallow),
+                   std::max(section.deep, section.shallow), radius)) {
+          ++stats_.near_ball_sections;
+          continue;
+        }
+      }
       // A remainder this short that no cached pyramid covers is typically the tail of a
       // trajectory leaving the field of view at the apex, shrinking with every pyramid.
       if (section.skip >= 0 &&

@@ -135,14 +135,17 @@ class DepthMinima {
   mutable float global_min_ = 0;
 };
 
-// A rectangular pyramid with its apex at the origin of C. Inside iff normal[i] . p_C >= 0 for
-// all four lateral planes and p_C.z() <= depth (the lateral planes already exclude z < 0).
+// A rectangular pyramid with its apex at the origin of C, possibly cut by a near plane (a
+// frustum). Inside iff normal[i] . p_C >= 0 for all four lateral planes and
+// near <= p_C.z() <= depth (the lateral planes already exclude z < 0).
 struct Pyramid {
   using Vec3 = Eigen::Vector3d;
   enum Face { kLeft = 0, kRight = 1, kTop = 2, kBottom = 3 };
 
   Vec3 normal[4];  // inward unit normals, indexed by Face; planes pass through the apex
   double depth = 0;
+  // 0 for a whole pyramid; > 0 for a near-cut one (pyramid.cc, "Near-cut pyramids").
+  double near = 0;
   // The lateral planes in pixel coordinates: u = u_min, u = u_max, v = v_min, v = v_max.
   double u_min = 0, u_max = 0, v_min = 0, v_max = 0;
   // Bookkeeping: the expanded pixel rectangle it was shrunk from (inclusive) and that
@@ -151,7 +154,7 @@ struct Pyramid {
   double expanded_depth = 0;
 
   bool Contains(const Vec3& p_C) const {
-    return p_C.z() <= depth && normal[0].dot(p_C) >= 0 && normal[1].dot(p_C) >= 0 &&
+    return p_C.z() <= depth && p_C.z() >= near && normal[0].dot(p_C) >= 0 && normal[1].dot(p_C) >= 0 &&
            normal[2].dot(p_C) >= 0 && normal[3].dot(p_C) >= 0;
   }
 };
@@ -194,6 +197,13 @@ class PyramidChecker {
     // are cached, so it never makes anything FREE; with no budget and no deadline the labels are
     // identical with and without it (tests/kernels/pyramid_test.cc checks this).
     bool cache_failures = true;
+    // Also accept sections that stay in the near ball (pyramid.cc, "The near ball"): the free
+    // ball about the focal point that holds trajectories leaving the field of view near the
+    // camera, which no pyramid can. Only ever adds FREE where the space is known free.
+    bool near_ball = true;
+    // When no whole pyramid can hold a query point for the field of view (a deep point near the
+    // image border), build one cut by a near plane (pyramid.cc, "Near-cut pyramids").
+    bool near_cut = false;
   };
 
   struct Stats {
@@ -206,6 +216,10 @@ class PyramidChecker {
     uint64_t strip_queries = 0;  // DepthMinima strip queries made while growing
     // Inflations answered kNoValidPyramid by the failure cache (also in inflations_failed).
     uint64_t failure_cache_hits = 0;
+    // Sections no pyramid settled that the near ball did.
+    uint64_t near_ball_sections = 0;
+    // Pyramids built with a near plane (also in pyramids_built).
+    uint64_t near_cut_pyramids = 0;
     // Wall-clock time in inflations that passed the O(1) fail-fast checks.
     Clock::duration inflation_time = Clock::duration::zero();
   };
@@ -217,8 +231,8 @@ class PyramidChecker {
   // Algorithm 2 for s_C(t), t in [0, duration], given in frame C.
   // Pre-conditions: s_C(0) = 0 (the trajectory starts at the focal point; the lateral-face
   // crossings rely on it), duration > 0, finite coefficients; violated, the answer is COLLIDES.
-  //   FREE      - every point of s_C lies in a cached pyramid (so the sphere of radius r about
-  //               it stays in known free space for all t in [0, duration]);
+  //   FREE      - every point of s_C lies in a cached pyramid or the near ball (so the sphere of
+  //               radius r about it stays in known free space for all t in [0, duration]);
   //   COLLIDES  - some section's deepest point is in no pyramid and none could be built (occupied,
   //               unknown, outside the field of view, or cap / budget / deadline reached);
   //   UNDECIDED - a remainder section shorter than min_section_time is in no cached pyramid, or
@@ -259,6 +273,8 @@ class PyramidChecker {
   const DepthImage& image_;
   Options options_;
   DepthMinima minima_;
+  double near_ball_radius_ = -1;  // R0 - r' (pyramid.cc, "The near ball"); < 0 until computed
+  double NearBallRadius();
   std::vector<Pyramid> pyramids_;
   std::unordered_map<int, Failure> failures_;  // by query pixel, row * width + col
   Stats stats_;

@@ -236,11 +236,12 @@ void RandomScene(Random& rng, int kind, Scene* scene) {
 // Points of a pyramid: interior, on each lateral face, on the base, on edges and corners, near
 // and at the apex.
 std::vector<Vec3> SamplePyramid(const Pyramid& p, const DepthImage& image, Random& rng, int n) {
+  // Points of the pyramid, or of the frustum z in [near, depth] for a near-cut one.
   std::vector<Vec3> points;
-  points.push_back(Vec3::Zero());
+  if (p.near == 0) points.push_back(Vec3::Zero());
   for (int i = 0; i < n; ++i) {
     double u = rng.Uniform(p.u_min, p.u_max), v = rng.Uniform(p.v_min, p.v_max);
-    double z = rng.Uniform(0, p.depth);
+    double z = rng.Uniform(p.near, p.depth);
     switch (i % 6) {
       case 0:
         break;
@@ -258,8 +259,8 @@ std::vector<Vec3> SamplePyramid(const Pyramid& p, const DepthImage& image, Rando
         v = rng.Uniform() < 0.5 ? p.v_min : p.v_max;
         if (rng.Uniform() < 0.3) z = p.depth;
         break;
-      default:
-        z = p.depth * std::pow(rng.Uniform(), 4);
+      default:  // many points near the apex, or the near plane
+        z = p.near + (p.depth - p.near) * std::pow(rng.Uniform(), 4);
         break;
     }
     points.push_back(image.Deproject(u, v, z));
@@ -351,8 +352,14 @@ TEST(PyramidTest, FreeSpaceAheadIsFreeAndAWallIsNot) {
   EXPECT_EQ(checker.Check(StraightTo(Vec3(0, 0, 3.5), 2.0)), CollisionLabel::kCollides);
   // Sideways out of the field of view (2 m to the right at 1 m depth): never FREE.
   EXPECT_NE(checker.Check(StraightTo(Vec3(2, 0, 1), 2.0)), CollisionLabel::kFree);
-  // Backwards, behind the camera.
-  EXPECT_NE(checker.Check(StraightTo(Vec3(0, 0, -0.5), 2.0)), CollisionLabel::kFree);
+  // Backwards, behind the camera: free within the near ball (l - r = 0.8 m; the wall is farther),
+  // never beyond it.
+  EXPECT_EQ(checker.Check(StraightTo(Vec3(0, 0, -0.5), 2.0)), CollisionLabel::kFree);
+  EXPECT_NE(checker.Check(StraightTo(Vec3(0, 0, -0.85), 2.0)), CollisionLabel::kFree);
+  PyramidChecker::Options no_ball = RadiusOptions(0.2);
+  no_ball.near_ball = false;
+  PyramidChecker pyramids_only(scene.image, no_ball);
+  EXPECT_NE(pyramids_only.Check(StraightTo(Vec3(0, 0, -0.5), 2.0)), CollisionLabel::kFree);
   // Pre-condition violated (not starting at the focal point): conservative.
   Trajectory offset = StraightTo(Vec3(0.1, 0.05, 2.5), 2.0);
   offset.initial.position = Vec3(0, 0, 0.1);
@@ -379,12 +386,14 @@ TEST(PyramidTest, InflationFailsFastOnAnOccupiedQueryPixel) {
 // radii and l. Also: the query point is inside, and the base comes from the whole rectangle.
 TEST(PyramidTest, EveryPyramidKeepsTheVehicleRadiusFromOccupiedOrUnknownSpace) {
   Random rng(2024);
-  int built = 0, checked_points = 0;
+  int built = 0, near_cut = 0, checked_points = 0;
   for (int image_index = 0; image_index < 90; ++image_index) {
     Scene scene;
     RandomScene(rng, image_index % 3, &scene);
     const double r = std::vector<double>{0.0, 0.05, 0.15, 0.3}[image_index % 4];
-    PyramidChecker checker(scene.image, RadiusOptions(r));
+    PyramidChecker::Options options = RadiusOptions(r);
+    options.near_cut = image_index % 3 != 0;  // near-cut frusta where whole pyramids fail
+    PyramidChecker checker(scene.image, options);
     const BruteForce truth(scene.image);
     for (int q = 0; q < 40; ++q) {
       const double u = rng.Uniform(-0.5, 63.5), v = rng.Uniform(-0.5, 47.5);
@@ -395,6 +404,7 @@ TEST(PyramidTest, EveryPyramidKeepsTheVehicleRadiusFromOccupiedOrUnknownSpace) {
       int index = -1;
       if (checker.Inflate(s, &index) != InflationStatus::kBuilt) continue;
       ++built;
+      near_cut += checker.pyramids()[index].near > 0;
       const Pyramid& p = checker.pyramids()[index];
       SCOPED_TRACE(::testing::Message()
                    << "image " << image_index << " query " << s.transpose() << " r " << r
@@ -417,9 +427,11 @@ TEST(PyramidTest, EveryPyramidKeepsTheVehicleRadiusFromOccupiedOrUnknownSpace) {
     }
   }
   std::printf(
-      "[ validity ] %d pyramids, %d sampled points, all >= r from occupied-or-unknown space\n",
-      built, checked_points);
+      "[ validity ] %d pyramids (%d near-cut), %d sampled points, all >= r from "
+      "occupied-or-unknown space\n",
+      built, near_cut, checked_points);
   EXPECT_GT(built, 800);
+  EXPECT_GT(near_cut, 50);
 }
 
 // Mirror images give mirror pyramids: every face gets its own side's shrink.
@@ -593,7 +605,8 @@ TEST(PyramidRegressionTest, Defect5_InflationIsInterruptedWhenTheBudgetRunsOut) 
   EXPECT_EQ(checker.stats().inflations_interrupted, 1u);
   EXPECT_TRUE(checker.pyramids().empty());
   EXPECT_EQ(checker.Inflate(Vec3(0, 0, 1)), InflationStatus::kBudgetExhausted);
-  EXPECT_EQ(checker.Check(StraightTo(Vec3(0, 0, 2), 2)), CollisionLabel::kCollides);
+  // (Beyond the near ball, 5 - 0.1 m: only a pyramid could hold it.)
+  EXPECT_EQ(checker.Check(StraightTo(Vec3(0, 0, 6), 2)), CollisionLabel::kCollides);
   EXPECT_EQ(checker.stats().strip_queries, queries);
 
   // The same with a deadline instead of a budget.
@@ -602,7 +615,7 @@ TEST(PyramidRegressionTest, Defect5_InflationIsInterruptedWhenTheBudgetRunsOut) 
   options.deadline = *fake_now + std::chrono::milliseconds(5);
   PyramidChecker late(scene.image, options);
   EXPECT_EQ(late.Inflate(Vec3(0, 0, 2)), InflationStatus::kInterrupted);
-  EXPECT_EQ(late.Check(StraightTo(Vec3(0, 0, 2), 2)), CollisionLabel::kCollides);
+  EXPECT_EQ(late.Check(StraightTo(Vec3(0, 0, 6), 2)), CollisionLabel::kCollides);
 }
 
 struct PaperRun {
@@ -648,13 +661,18 @@ PaperRun CheckPaperDistribution(uint64_t seed, int scenes, int candidates, doubl
 // The central property on the section 6.4 distribution: FREE is never contradicted. (With
 // l = 1 m and r = 0.25 m almost nothing is FREE: see the l rule in pyramid.h; hence l = 3 there.)
 TEST(PyramidCheckTest, PaperDistributionFreeIsNeverContradicted) {
-  const struct { double r, l; } cases[] = {{0.1, 1.0}, {0.25, 3.0}};
+  const struct { double r, l; bool near_cut; } cases[] = {
+      {0.1, 1.0, false}, {0.25, 3.0, false}, {0.2, 1.0, true}};
   for (const auto& c : cases) {
+    PyramidChecker::Options options;
+    options.near_cut = c.near_cut;
     const PaperRun run =
-        CheckPaperDistribution(6 + static_cast<uint64_t>(c.r * 100), 20, 60, c.r, {}, c.l);
+        CheckPaperDistribution(6 + static_cast<uint64_t>(c.r * 100), 20, 60, c.r, options, c.l);
     std::printf(
-        "[ paper r=%.2f l=%.1f ] free %d, collides %d, undecided %d, max pyramids per scene %d\n",
-        c.r, c.l, run.counts.free, run.counts.collides, run.counts.undecided, run.pyramids_max);
+        "[ paper r=%.2f l=%.1f near-cut %d ] free %d, collides %d, undecided %d, max pyramids per "
+        "scene %d\n",
+        c.r, c.l, c.near_cut, run.counts.free, run.counts.collides, run.counts.undecided,
+        run.pyramids_max);
     EXPECT_GT(run.counts.free, 150);
     EXPECT_GT(run.counts.collides, 150);
   }
