@@ -19,3 +19,6 @@ target_sources(rapidplan_kernels PRIVATE depth_ground_truth.cc)
 # Depth images and pyramids (chapter 6, Algorithm 2).
 target_sources(rapidplan_kernels PRIVATE depth_image.cc pyramid.cc)
 target_sources(rapidplan_kernels PRIVATE conservative_advancement.cc embree_device.cc embree_closest_point.cc)
+# Depth rendering of 3-D worlds (depth_render.h) and the obstacle meshes it shares with the
+# ground truth.
+target_sources(rapidplan_kernels PRIVATE depth_render.cc obstacle_mesh.cc)

@@ -12,6 +12,7 @@
 #include "kernels/conservative_advancement.h"
 #include "kernels/embree_closest_point.h"
 #include "kernels/embree_device.h"
+#include "kernels/obstacle_mesh.h"
 
 namespace rapidplan {
 namespace {
@@ -71,53 +72,15 @@ struct MeshGeometry {
   Vec3 upper = Vec3::Constant(-kInf);
 };
 
-MeshGeometry BoxGeometry(const ConvexObstacle& box) {
+MeshGeometry FromObstacleMesh(ObstacleMesh mesh) {
   MeshGeometry g;
-  for (int corner = 0; corner < 8; ++corner) {
-    const Vec3 sign((corner & 1) ? 1 : -1, (corner & 2) ? 1 : -1, (corner & 4) ? 1 : -1);
-    g.vertices.push_back(box.center + box.R_WB * sign.cwiseProduct(box.half_extents));
-  }
-  // Two triangles per face; faces are the corner sets with one sign bit fixed.
-  const int faces[6][4] = {{0, 2, 6, 4}, {1, 5, 7, 3}, {0, 4, 5, 1},
-                           {2, 3, 7, 6}, {0, 1, 3, 2}, {4, 6, 7, 5}};
-  for (const auto& f : faces) {
-    g.triangles.emplace_back(f[0], f[1], f[2]);
-    g.triangles.emplace_back(f[0], f[2], f[3]);
-  }
+  g.vertices = std::move(mesh.vertices_W);
+  g.triangles = std::move(mesh.triangles);
   return g;
 }
-
-// A polytope's faces, each the fan over its vertices ordered by angle about their centroid (a
-// convex polygon, so the fan covers it exactly). A vertex is on a face when it satisfies the face's
-// plane to within the tolerance Polytope::Create validated against.
+MeshGeometry BoxGeometry(const ConvexObstacle& box) { return FromObstacleMesh(BoxMesh(box)); }
 MeshGeometry PolytopeGeometry(const Polytope& polytope) {
-  MeshGeometry g;
-  g.vertices = polytope.vertices();
-  double scale = 0;
-  for (const Vec3& v : g.vertices) scale = std::max(scale, v.cwiseAbs().maxCoeff());
-  const double on_plane = 1e-9 * std::max(1.0, scale);
-  for (size_t f = 0; f < polytope.normals().size(); ++f) {
-    const Vec3& n = polytope.normals()[f];
-    std::vector<int> face;
-    Vec3 centroid = Vec3::Zero();
-    for (size_t v = 0; v < g.vertices.size(); ++v) {
-      if (std::abs(n.dot(g.vertices[v]) - polytope.offsets()[f]) <= on_plane) {
-        face.push_back(static_cast<int>(v));
-        centroid += g.vertices[v];
-      }
-    }
-    if (face.size() < 3) continue;
-    centroid /= static_cast<double>(face.size());
-    const Vec3 u = n.unitOrthogonal();
-    const Vec3 w = n.cross(u);
-    auto angle = [&](int v) {
-      const Vec3 d = g.vertices[v] - centroid;
-      return std::atan2(d.dot(w), d.dot(u));
-    };
-    std::sort(face.begin(), face.end(), [&](int a, int b) { return angle(a) < angle(b); });
-    for (size_t k = 1; k + 1 < face.size(); ++k) g.triangles.emplace_back(face[0], face[k], face[k + 1]);
-  }
-  return g;
+  return FromObstacleMesh(PolytopeMesh(polytope));
 }
 
 // Closed: every edge of a non-degenerate triangle is shared by exactly two such triangles.

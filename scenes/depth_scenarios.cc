@@ -1,5 +1,7 @@
 #include "scenes/depth_scenarios.h"
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <cmath>
 
@@ -95,6 +97,40 @@ RappidsCandidate DrawRappidsCandidate(const CameraIntrinsics& intrinsics,
   c.duration = rng.Uniform(2, 3);
   c.trajectory = MinJerkTrajectory(initial_C, EndState::AtRest(c.end.position_C), c.duration);
   return c;
+}
+
+CameraPose ForwardCamera(const Vec3& p_WC) {
+  CameraPose camera;
+  camera.R_WC.col(0) = -Vec3::UnitY();  // x_C: right
+  camera.R_WC.col(1) = -Vec3::UnitZ();  // y_C: down
+  camera.R_WC.col(2) = Vec3::UnitX();   // z_C: forward
+  camera.p_WC = p_WC;
+  return camera;
+}
+
+RenderedWorld RenderForestWorld(const CameraIntrinsics& intrinsics, uint64_t seed,
+                                const RenderOptions& options) {
+  Random rng(seed);
+  RenderedWorld out;
+  out.camera = ForwardCamera(Vec3::Zero());
+  out.intrinsics = intrinsics;
+  while (out.world_W.obstacles.size() < 25) {
+    const Vec3 base(rng.Uniform(1.2, 10), rng.Uniform(-6, 6), -3);
+    const double radius = rng.Uniform(0.1, 0.3);
+    if (base.head<2>().norm() - radius < 1.2) continue;
+    out.world_W.obstacles.push_back(ConvexObstacle::MakeCylinder(base, Vec3::UnitZ(), radius, 6));
+  }
+  while (out.world_W.obstacles.size() < 29) {
+    const Vec3 center(rng.Uniform(1.5, 6), rng.Uniform(-2, 2), rng.Uniform(-1, 1));
+    const Vec3 half(rng.Uniform(0.1, 0.5), rng.Uniform(0.1, 0.5), rng.Uniform(0.1, 0.5));
+    if (center.norm() - half.norm() < 1.2) continue;
+    const Eigen::Matrix3d R_WB =
+        Eigen::AngleAxisd(rng.Uniform(0, M_PI), Vec3::UnitZ()).toRotationMatrix();
+    out.world_W.obstacles.push_back(ConvexObstacle::MakeBox(center, half, R_WB));
+  }
+  const Status s = RenderDepth(out.world_W, {}, out.camera, intrinsics, options, &out.depth);
+  if (!s.ok()) std::abort();  // the generator's own worlds and cameras are always valid
+  return out;
 }
 
 }  // namespace rapidplan

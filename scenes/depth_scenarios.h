@@ -33,7 +33,10 @@
 
 #include <Eigen/Core>
 
+#include "kernels/camera_frame.h"
+#include "kernels/convex_obstacle.h"
 #include "kernels/depth_image.h"
+#include "kernels/depth_render.h"
 #include "kernels/min_jerk.h"
 #include "kernels/random.h"
 
@@ -82,5 +85,23 @@ struct RappidsCandidate {
 };
 RappidsCandidate DrawRappidsCandidate(const CameraIntrinsics& intrinsics,
                                       const VehicleState& initial_C, Random& rng);
+
+// A rendered world (kernels/depth_render.h) for the depth planner, with the world kept as its
+// ground truth. "Forest": 25 vertical trunks (radius U(0.1, 0.3) m, from z = -3 m, 6 m tall) at
+// x ~ U(1.2, 10), y ~ U(-6, 6) m and 4 boxes (half extents U(0.1, 0.5) m, yaw U(0, pi)) at
+// x ~ U(1.5, 6), y ~ U(-2, 2), z ~ U(-1, 1) m, none within 1.2 m of the camera, which sits at the
+// origin of W looking along +x_W (ForwardCamera). Rendered with `options` (one ray per pixel,
+// background at 10 m: free to max range, as in section 6.4, unless the options say otherwise).
+struct RenderedWorld {
+  ConvexScene world_W;
+  CameraPose camera;
+  CameraIntrinsics intrinsics;
+  std::vector<float> depth;  // metres, row-major, float32 as REP 118
+};
+RenderedWorld RenderForestWorld(const CameraIntrinsics& intrinsics, uint64_t seed,
+                                const RenderOptions& options = {});
+
+// A camera at p_WC looking along +x_W, image right along -y_W and down along -z_W.
+CameraPose ForwardCamera(const Vec3& p_WC);
 
 }  // namespace rapidplan

@@ -98,10 +98,22 @@ void DrawRappids(int width, int height, Random& rng, PlanProblem* problem) {
   problem->budget.seed = rng.Next();
 }
 
+// Section 6.4's state and candidates, in a rendered forest (scenes/depth_scenarios.h).
+void DrawRenderedForest(int width, int height, Random& rng, PlanProblem* problem) {
+  DrawRappids(width, height, rng, problem);
+  const RenderedWorld world = RenderForestWorld(RappidsIntrinsics(width, height), rng.Next());
+  auto image = std::make_shared<DepthImage>();
+  const Status s = DepthImage::FromFloat32(world.intrinsics, world.depth.data(), world.depth.size(),
+                                           DepthOptions{}, image.get());
+  if (!s.ok()) std::abort();
+  problem->depth->image = image;
+}
+
 }  // namespace
 
 std::vector<std::string> ScenarioNames() {
-  return {"stopping-prisms", "random-sphere", "forest", "rappids-160x120", "rappids-640x480"};
+  return {"stopping-prisms", "random-sphere",   "forest",
+          "rappids-160x120", "rappids-640x480", "rendered-forest-160x120"};
 }
 
 ConvexScene ForestScene(int trees, Random& rng) {
@@ -137,6 +149,10 @@ bool DrawScenarioProblem(const std::string& name, Random& rng, PlanProblem* prob
   }
   if (name == "rappids-640x480") {
     DrawRappids(640, 480, rng, problem);
+    return true;
+  }
+  if (name == "rendered-forest-160x120") {
+    DrawRenderedForest(160, 120, rng, problem);
     return true;
   }
   return false;

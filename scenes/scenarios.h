@@ -18,6 +18,8 @@
 //    m/s^2, gravity (0, 9.81, 0) (y_C down); candidates end at rest at a pixel drawn uniformly,
 //    deprojected to U(1.5, 3) m, after T ~ U(2, 3) s; vehicle radius kRappidsVehicleRadius (the
 //    dissertation does not give one).
+//  - "rendered-forest-160x120": the same state and candidates in front of a forest of trunks and
+//    boxes rendered by ray casting (RenderForestWorld in scenes/depth_scenarios.h).
 // All: thrust in [5, 30] m/s^2, body rate <= 20 rad/s, t_min = 2 ms, a point vehicle (radius 0)
 // as in the paper (forest: 0.25 m), gravity (0, 0, -9.81), a budget of 100 candidates (the
 // paper's batch size).
