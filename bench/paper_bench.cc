@@ -22,6 +22,7 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -392,7 +393,7 @@ RappidsScene DrawRappidsScene(int width, int height, Random& rng, int candidates
 
 // The pyramid checker's additions to the paper's method, off for comparison.
 struct PyramidExtras {
-  bool near_ball = true, near_cut = true;
+  bool near_ball = true, near_cut = false;
 };
 
 // Figure 6.4: the share of COLLIDES labels the ground truth finds free, against the pyramid cap;
@@ -490,6 +491,76 @@ json RappidsCheckTime(uint64_t scenes, uint64_t seed, int width, int height, con
           {"public_implementation_this_machine_us", 0.5}};
 }
 
+// Rendered worlds (not in the paper): section 6.4's state and candidates in front of forests of
+// trunks and boxes rendered by ray casting (scenes/depth_scenarios.h), under four sensor models.
+// Every FREE label is checked against the image (the checker's contract: must be 0) and against
+// the world it was rendered from (what the image's sampling and noise cost: reported).
+json RappidsRendered(uint64_t scenes, uint64_t seed, int width, int height) {
+  const int kTrajectories = 1000;
+  struct Model {
+    const char* name;
+    int samples;
+    double sigma0, sigma2, dropout;
+  };
+  const Model models[] = {{"centre ray", 1, 0, 0, 0},
+                          {"3x3 rays, nearest", 3, 0, 0, 0},
+                          {"centre ray + noise 1 mm + 2 mm/m^2, 0.1 % dropout", 1, 0.001, 0.002, 0.001},
+                          {"centre ray + noise 5 mm + 5 mm/m^2", 1, 0.005, 0.005, 0}};
+  const CameraIntrinsics camera = RappidsIntrinsics(width, height);
+  const double radius = kRappidsVehicleRadius;
+  json rows = json::array();
+  uint64_t total_contradicted_image = 0;
+  for (const Model& model : models) {
+    uint64_t checks = 0, free = 0, contradicted_image = 0, collides_world = 0;
+    double worst_clearance = std::numeric_limits<double>::infinity();
+    Random rng(seed);
+    for (uint64_t k = 0; k < scenes; ++k) {
+      RenderOptions options;
+      options.samples_per_axis = model.samples;
+      options.noise_sigma0 = model.sigma0;
+      options.noise_sigma2 = model.sigma2;
+      options.dropout = model.dropout;
+      options.seed = rng.Next();
+      const RenderedWorld world = RenderForestWorld(camera, rng.Next(), options);
+      DepthImage image;
+      DepthImage::FromFloat32(camera, world.depth.data(), world.depth.size(), DepthOptions{}, &image);
+      std::unique_ptr<DepthGroundTruth> image_truth;
+      DepthGroundTruth::Create(image, &image_truth);
+      std::unique_ptr<GroundTruth> world_truth;
+      GroundTruth::Create(world.world_W, {}, &world_truth);
+      PyramidChecker::Options checker_options;
+      checker_options.vehicle_radius = radius;
+      PyramidChecker checker(image, checker_options);
+      const VehicleState start = DrawRappidsInitialState(rng);
+      for (int i = 0; i < kTrajectories; ++i) {
+        const Trajectory s_C = DrawRappidsCandidate(camera, start, rng).trajectory;
+        ++checks;
+        if (checker.Check(s_C) != CollisionLabel::kFree) continue;
+        ++free;
+        contradicted_image +=
+            image_truth->Check(s_C, radius, kTolerance).label == CollisionLabel::kCollides;
+        const GroundTruthResult in_world =
+            world_truth->Check(ToWorld(s_C, world.camera), radius, kTolerance);
+        collides_world += in_world.label == CollisionLabel::kCollides;
+        worst_clearance = std::min(worst_clearance, in_world.clearance);
+      }
+      std::fprintf(stderr, "\rrappids-rendered (%s): %llu / %llu scenes", model.name,
+                   (unsigned long long)k + 1, (unsigned long long)scenes);
+    }
+    std::fprintf(stderr, "\n");
+    total_contradicted_image += contradicted_image;
+    rows.push_back({{"sensor_model", model.name},
+                    {"checks", checks},
+                    {"free_fraction", double(free) / checks},
+                    {"contradicted_free_by_image", contradicted_image},
+                    {"contradicted_free_by_world", collides_world},
+                    {"worst_world_clearance_of_free_m", free ? worst_clearance : 0.0}});
+  }
+  return {{"experiment", "rappids-rendered"}, {"width", width}, {"height", height},
+          {"scenes", scenes}, {"trajectories_per_scene", kTrajectories}, {"vehicle_radius", radius},
+          {"models", rows}, {"contradicted_free", total_contradicted_image}};
+}
+
 // Figure 6.5: candidates the planner evaluates within a budget, mean and median over scenes.
 json RappidsBudget(uint64_t scenes, uint64_t seed, int width, int height,
                    const std::vector<double>& budgets_ms) {
@@ -541,28 +612,30 @@ int main(int argc, char** argv) {
       "kernels, every fast label cross-checked by the Embree ground truth.\n"
       "Experiments: random-sphere (Table 5.1), stopping-prisms (section 5.4), projectile\n"
       "(section 5.6), forest (broad phase, 10 / 100 / 1000 trees), rappids-conservativeness\n"
-      "(Figure 6.4), rappids-check-time (Table 6.1), rappids-budget (Figure 6.5), all."};
+      "(Figure 6.4), rappids-check-time (Table 6.1), rappids-budget (Figure 6.5),\n"
+      "rappids-rendered (ray-cast forests under four sensor models, labels against the image\n"
+      "and the world), all."};
   app.add_option("--experiment", experiment, "which experiment")
       ->check(CLI::IsMember({"random-sphere", "stopping-prisms", "projectile", "forest",
                              "rappids-conservativeness", "rappids-check-time", "rappids-budget",
-                             "all"}))
+                             "rappids-rendered", "all"}))
       ->capture_default_str();
   app.add_option("--trials", trials,
                  "random-sphere: trajectories; stopping-prisms: batches of 100 (a tenth of it); "
                  "projectile: throws (a thousandth); forest: checks per size (a hundredth); "
-                 "rappids-conservativeness / -check-time: scenes of 1000 trajectories (a "
+                 "rappids-conservativeness / -check-time / -rendered: scenes of 1000 trajectories (a "
                  "thousandth); rappids-budget: scenes per budget (a ten-thousandth)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   app.add_option("--seed", seed, "generator seed")->capture_default_str();
   app.add_flag("--no-ground-truth", no_ground_truth, "skip the ground-truth cross-check (faster)");
-  bool no_near_ball = false, no_near_cut = false;
+  bool no_near_ball = false, near_cut = false;
   app.add_flag("--no-near-ball", no_near_ball,
                "rappids-conservativeness / -check-time: without the near ball (kernels/pyramid.cc), "
                "for comparison");
-  app.add_flag("--no-near-cut", no_near_cut,
-               "rappids-conservativeness / -check-time: whole pyramids only, no near-cut ones "
-               "(kernels/pyramid.cc), for comparison");
+  app.add_flag("--near-cut", near_cut,
+               "rappids-conservativeness / -check-time: also near-cut pyramids (kernels/pyramid.cc; "
+               "off by default), for comparison");
   app.add_option("--json", json_path, "also write the results to this JSON file");
   int width = 0, height = 0;
   std::vector<double> budgets_ms = {1, 5, 10, 30, 50};
@@ -594,11 +667,15 @@ int main(int argc, char** argv) {
   int w, h;
   if (wants("rappids-conservativeness")) {
     size(160, &w, &h);
-    results.push_back(rapidplan::RappidsConservativeness(scenes, seed, w, h, {!no_near_ball, !no_near_cut}));
+    results.push_back(rapidplan::RappidsConservativeness(scenes, seed, w, h, {!no_near_ball, near_cut}));
   }
   if (wants("rappids-check-time")) {
     size(160, &w, &h);
-    results.push_back(rapidplan::RappidsCheckTime(scenes, seed, w, h, {!no_near_ball, !no_near_cut}));
+    results.push_back(rapidplan::RappidsCheckTime(scenes, seed, w, h, {!no_near_ball, near_cut}));
+  }
+  if (wants("rappids-rendered")) {
+    size(160, &w, &h);
+    results.push_back(rapidplan::RappidsRendered(scenes, seed, w, h));
   }
   if (wants("rappids-budget")) {
     size(640, &w, &h);
