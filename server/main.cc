@@ -1,7 +1,11 @@
 // rapidplan-server: the gRPC planning service. See README.md for the flags and the contract.
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <thread>
 
@@ -9,9 +13,12 @@
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
 #include <grpcpp/grpcpp.h>
+#include <grpcpp/security/auth_metadata_processor.h>
+#include <grpcpp/security/server_credentials.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include "server/metrics_http.h"
 #include "server/planner_service.h"
 
 namespace {
@@ -23,27 +30,93 @@ bool IsLoopback(const std::string& address) {
   return host == "localhost" || host == "[::1]" || host.rfind("127.", 0) == 0;
 }
 
+bool ReadFile(const std::string& path, std::string* contents) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return false;
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  *contents = buffer.str();
+  return static_cast<bool>(in) || in.eof();
+}
+
+std::string Trimmed(const std::string& s) {
+  const size_t begin = s.find_first_not_of(" \t\r\n");
+  if (begin == std::string::npos) return "";
+  return s.substr(begin, s.find_last_not_of(" \t\r\n") - begin + 1);
+}
+
+// Checks "authorization: Bearer <token>" on every call except the health service's.
+class BearerTokenProcessor final : public grpc::AuthMetadataProcessor {
+ public:
+  explicit BearerTokenProcessor(std::string token) : expected_("Bearer " + std::move(token)) {}
+  bool IsBlocking() const override { return false; }
+
+  grpc::Status Process(const InputMetadata& metadata, grpc::AuthContext*, OutputMetadata* consumed,
+                       OutputMetadata*) override {
+    const auto path = metadata.find(":path");
+    if (path != metadata.end() &&
+        std::string(path->second.data(), path->second.size()).rfind("/grpc.health.v1.Health/", 0) == 0) {
+      return grpc::Status::OK;
+    }
+    const auto found = metadata.find("authorization");
+    if (found == metadata.end()) {
+      return grpc::Status(grpc::StatusCode::UNAUTHENTICATED,
+                          "missing bearer token: send metadata \"authorization: Bearer <token>\"");
+    }
+    const std::string given(found->second.data(), found->second.size());
+    // Constant time in the token's length: no early exit on the first differing byte.
+    unsigned char diff = given.size() == expected_.size() ? 0 : 1;
+    for (size_t i = 0; i < expected_.size(); ++i) {
+      diff |= static_cast<unsigned char>(expected_[i] ^ (i < given.size() ? given[i] : 0));
+    }
+    if (diff != 0) return grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "wrong bearer token");
+    consumed->insert({"authorization", given});  // handlers never see the token
+    return grpc::Status::OK;
+  }
+
+ private:
+  const std::string expected_;
+};
+
+int UsageError(const std::string& message) {
+  std::fprintf(stderr, "rapidplan-server: %s\n", message.c_str());
+  return 2;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   std::string listen = "127.0.0.1:50051";
+  std::string metrics_listen;
+  std::string tls_cert, tls_key, tls_client_ca, token_file;
   rapidplan::ServiceOptions options;
   options.threads = std::max(1u, std::thread::hardware_concurrency());
+  int64_t max_queued_calls = -1;
 
   CLI::App app{
-      "rapidplan-server: plans minimum-jerk quadcopter trajectories through convex obstacles.\n"
-      "Serves rapidplan.v1.Planner (Plan, Check, GetServerInfo) with gRPC health checking and\n"
-      "server reflection. Stops gracefully on SIGINT / SIGTERM: calls in flight finish first."};
+      "rapidplan-server: plans minimum-jerk quadcopter trajectories through convex obstacles and\n"
+      "depth images. Serves rapidplan.v1.Planner (Plan, PlanBatch, PlanStream, Check,\n"
+      "GetServerInfo, GetStats) with gRPC health checking and server reflection. Stops gracefully\n"
+      "on SIGINT / SIGTERM: calls in flight finish first (up to 10 s).\n"
+      "A bearer token is read from --token-file or the environment variable RAPIDPLAN_TOKEN."};
   bool allow_remote = false;
   app.add_option("--listen", listen,
                  "address to listen on, host:port; port 0 picks a free port (printed at start). "
                  "Only loopback addresses unless --allow-remote")
       ->capture_default_str();
   app.add_flag("--allow-remote", allow_remote,
-               "allow a --listen address other than loopback (127.0.0.0/8, [::1], localhost): "
-               "the service has no authentication yet, so anyone who can reach the port can use it");
-  app.add_option("--threads", options.threads, "planning calls that run at once")
+               "allow --listen / --metrics-listen addresses other than loopback (127.0.0.0/8, "
+               "[::1], localhost); use TLS and a token when you do");
+  app.add_option("--threads", options.threads, "planning slots: calls (or batch workers) that run at once")
       ->check(CLI::Range(1u, 1024u))
+      ->capture_default_str();
+  app.add_option("--max-queued-calls", max_queued_calls,
+                 "calls that may wait for a planning slot; more are refused with "
+                 "RESOURCE_EXHAUSTED at once (default 4 x --threads)")
+      ->check(CLI::Range(int64_t{0}, int64_t{1} << 20));
+  app.add_option("--max-batch-problems", options.max_batch_problems,
+                 "most problems in one PlanBatch call")
+      ->check(CLI::Range(1u, 1u << 20))
       ->capture_default_str();
   app.add_option("--max-obstacles", options.limits.max_obstacles, "most obstacles in one scene")
       ->check(CLI::PositiveNumber)
@@ -58,13 +131,68 @@ int main(int argc, char** argv) {
   app.add_option("--max-message-bytes", options.max_message_bytes, "largest request accepted")
       ->check(CLI::Range(uint64_t{1024}, uint64_t{1} << 30))
       ->capture_default_str();
+  app.add_option("--metrics-listen", metrics_listen,
+                 "serve Prometheus text exposition at http://HOST:PORT/metrics (port 0 picks one, "
+                 "printed as `metrics on HOST:PORT`); loopback only unless --allow-remote");
+  app.add_option("--tls-cert", tls_cert, "PEM server certificate chain: serve TLS (needs --tls-key)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--tls-key", tls_key, "PEM private key of --tls-cert")->check(CLI::ExistingFile);
+  app.add_option("--tls-client-ca", tls_client_ca,
+                 "PEM CA bundle: require client certificates signed by it (mutual TLS)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--token-file", token_file,
+                 "file holding the bearer token every call must send as metadata "
+                 "\"authorization: Bearer <token>\" (needs TLS); RAPIDPLAN_TOKEN works too")
+      ->check(CLI::ExistingFile);
   CLI11_PARSE(app, argc, argv);
+  options.max_queued_calls = max_queued_calls >= 0 ? static_cast<uint32_t>(max_queued_calls)
+                                                   : 4 * options.threads;
   if (!allow_remote && !IsLoopback(listen)) {
-    std::fprintf(stderr,
-                 "rapidplan-server: --listen %s is not a loopback address; pass --allow-remote to "
-                 "serve other hosts (there is no authentication yet)\n",
-                 listen.c_str());
-    return 2;
+    return UsageError("--listen " + listen +
+                      " is not a loopback address; pass --allow-remote to serve other hosts");
+  }
+  if (!metrics_listen.empty() && !allow_remote && !IsLoopback(metrics_listen)) {
+    return UsageError("--metrics-listen " + metrics_listen +
+                      " is not a loopback address; pass --allow-remote to serve other hosts");
+  }
+  if (tls_cert.empty() != tls_key.empty()) {
+    return UsageError("--tls-cert and --tls-key go together");
+  }
+  const bool tls = !tls_cert.empty();
+  if (!tls_client_ca.empty() && !tls) return UsageError("--tls-client-ca needs --tls-cert and --tls-key");
+  std::string token;
+  if (!token_file.empty()) {
+    if (!ReadFile(token_file, &token)) return UsageError("--token-file " + token_file + ": cannot read");
+    token = Trimmed(token);
+    if (token.empty()) return UsageError("--token-file " + token_file + " is empty");
+  } else if (const char* env = std::getenv("RAPIDPLAN_TOKEN"); env && *env) {
+    token = Trimmed(env);
+  }
+  if (!token.empty() && !tls) {
+    return UsageError(
+        "a bearer token (--token-file or RAPIDPLAN_TOKEN) needs TLS (--tls-cert, --tls-key): over "
+        "plaintext anyone on the path could read it");
+  }
+
+  std::shared_ptr<grpc::ServerCredentials> credentials;
+  if (tls) {
+    grpc::SslServerCredentialsOptions ssl(GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE);
+    grpc::SslServerCredentialsOptions::PemKeyCertPair pair;
+    if (!ReadFile(tls_cert, &pair.cert_chain)) return UsageError("--tls-cert " + tls_cert + ": cannot read");
+    if (!ReadFile(tls_key, &pair.private_key)) return UsageError("--tls-key " + tls_key + ": cannot read");
+    ssl.pem_key_cert_pairs.push_back(pair);
+    if (!tls_client_ca.empty()) {
+      if (!ReadFile(tls_client_ca, &ssl.pem_root_certs)) {
+        return UsageError("--tls-client-ca " + tls_client_ca + ": cannot read");
+      }
+      ssl.client_certificate_request = GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
+    }
+    credentials = grpc::SslServerCredentials(ssl);
+    if (!token.empty()) {
+      credentials->SetAuthMetadataProcessor(std::make_shared<BearerTokenProcessor>(token));
+    }
+  } else {
+    credentials = grpc::InsecureServerCredentials();
   }
 
   spdlog::set_default_logger(spdlog::stderr_color_mt("rapidplan-server"));
@@ -82,7 +210,7 @@ int main(int argc, char** argv) {
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   int port = 0;
-  builder.AddListeningPort(listen, grpc::InsecureServerCredentials(), &port);
+  builder.AddListeningPort(listen, credentials, &port);
   builder.SetMaxReceiveMessageSize(static_cast<int>(options.max_message_bytes));
   builder.RegisterService(&service);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
@@ -91,8 +219,26 @@ int main(int argc, char** argv) {
     return 1;
   }
   const std::string host = listen.substr(0, listen.rfind(':'));
-  spdlog::info("rapidplan-server {} listening on {}:{} ({} planning threads, simd scalar)",
-               RAPIDPLAN_VERSION, host, port, options.threads);
+
+  // The metrics line comes before the `listening on` line, which tells readers start-up is done.
+  rapidplan::MetricsHttpServer metrics([&service] { return service.PrometheusText(); });
+  if (!metrics_listen.empty()) {
+    std::string error;
+    if (!metrics.Start(metrics_listen, &error)) {
+      spdlog::error("{}", error);
+      server->Shutdown();
+      return 1;
+    }
+    const std::string metrics_host = metrics_listen.substr(0, metrics_listen.rfind(':'));
+    spdlog::info("metrics on http://{}:{}/metrics", metrics_host, metrics.port());
+    std::printf("metrics on %s:%d\n", metrics_host.c_str(), metrics.port());
+  }
+  spdlog::info(
+      "rapidplan-server {} listening on {}:{} ({}; {} planning threads, queue {}, simd scalar)",
+      RAPIDPLAN_VERSION, host, port,
+      !tls ? "plaintext" : tls_client_ca.empty() ? "TLS" : "mutual TLS",
+      options.threads, options.max_queued_calls);
+  if (!token.empty()) spdlog::info("bearer token required (health checks excepted)");
   std::printf("listening on %s:%d\n", host.c_str(), port);
   std::fflush(stdout);
 
@@ -101,6 +247,7 @@ int main(int argc, char** argv) {
   spdlog::info("{} received: finishing calls in flight, then stopping", strsignal(signal_number));
   server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(10));
   server->Wait();
+  metrics.Stop();
   spdlog::info("rapidplan-server stopped");
   return 0;
 }

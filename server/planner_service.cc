@@ -1,7 +1,14 @@
 #include "server/planner_service.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <condition_variable>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <thread>
+#include <vector>
 
 #include <spdlog/spdlog.h>
 
@@ -11,6 +18,7 @@ namespace rapidplan {
 namespace {
 
 using SystemClock = std::chrono::system_clock;
+using SteadyClock = std::chrono::steady_clock;
 
 double MillisecondsUntil(SystemClock::time_point t) {
   return std::chrono::duration<double, std::milli>(t - SystemClock::now()).count();
@@ -18,6 +26,19 @@ double MillisecondsUntil(SystemClock::time_point t) {
 
 bool HasDeadline(const grpc::ServerContext* context) {
   return context->deadline() != SystemClock::time_point::max();
+}
+
+grpc::Status CountOnlyCutShort(const PlanProblem& problem, const PlanResult& result,
+                               const std::string& where) {
+  return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                      "deadline reached after " + std::to_string(result.stats.candidates) +
+                          " of " + where + "budget.max_candidates = " +
+                          std::to_string(problem.budget.max_candidates));
+}
+
+bool CountOnlyWasCut(const PlanProblem& problem, const PlanResult& result, bool cut_short) {
+  return cut_short && problem.budget.time_ms == 0 &&
+         result.stats.candidates < problem.budget.max_candidates;
 }
 
 }  // namespace
@@ -36,7 +57,24 @@ grpc::Status ToGrpc(const Status& status) {
   return grpc::Status(grpc::StatusCode::UNKNOWN, status.message());
 }
 
-PlannerService::PlannerService(const ServiceOptions& options) : options_(options) {}
+PlanResult SolveUntil(PlanProblem problem, SystemClock::time_point plan_deadline,
+                      const std::function<bool()>& stop, bool* cut_short) {
+  *cut_short = false;
+  if (plan_deadline != SystemClock::time_point::max() && problem.budget.time_ms > 0) {
+    problem.budget.time_ms = std::min(problem.budget.time_ms, MillisecondsUntil(plan_deadline));
+    if (problem.budget.time_ms <= 0) {
+      *cut_short = true;
+      return PlanResult{};
+    }
+  }
+  return rapidplan::Plan(problem, [&] {
+    *cut_short = (stop && stop()) || SystemClock::now() >= plan_deadline;
+    return *cut_short;
+  });
+}
+
+PlannerService::PlannerService(const ServiceOptions& options)
+    : options_(options), admission_(options.threads, options.max_queued_calls) {}
 
 grpc::Status PlannerService::Rejected(const char* rpc, grpc::ServerContext* context,
                                       const Status& status) {
@@ -44,94 +82,222 @@ grpc::Status PlannerService::Rejected(const char* rpc, grpc::ServerContext* cont
   return ToGrpc(status);
 }
 
-grpc::Status PlannerService::SlotTimeout() {
-  return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
-                      "the deadline passed while the call waited for one of the " +
-                          std::to_string(options_.threads) + " planning slots");
+grpc::Status PlannerService::Finished(const char* rpc, SteadyClock::time_point start,
+                                      grpc::Status status) {
+  const double ms = std::chrono::duration<double, std::milli>(SteadyClock::now() - start).count();
+  stats_.RecordCall(rpc, StatusCodeName(status.error_code()), ms);
+  return status;
 }
 
-bool PlannerService::AcquireSlot(grpc::ServerContext* context) {
-  std::unique_lock<std::mutex> lock(mutex_);
-  while (busy_ >= options_.threads) {
-    // Woken by a freed slot, or every 10 ms to notice cancellation and the deadline.
-    slot_freed_.wait_for(lock, std::chrono::milliseconds(10));
-    if (context->IsCancelled() ||
-        (HasDeadline(context) && MillisecondsUntil(context->deadline()) <= 0)) {
-      return false;
-    }
-  }
-  ++busy_;
-  return true;
+ServerStatistics::Gauges PlannerService::Gauges() const {
+  ServerStatistics::Gauges g;
+  g.queued_calls = admission_.queued();
+  g.running_calls = admission_.running();
+  g.threads = options_.threads;
+  g.max_queued_calls = options_.max_queued_calls;
+  return g;
 }
 
-void PlannerService::ReleaseSlot() {
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    --busy_;
+std::string PlannerService::PrometheusText() const { return stats_.PrometheusText(Gauges()); }
+
+grpc::Status PlannerService::Admit(grpc::ServerContext* context, AdmissionSlots* slots) {
+  switch (admission_.Acquire(context->deadline(), [context] { return context->IsCancelled(); })) {
+    case Admission::Result::kAdmitted: slots->Add(1); return grpc::Status::OK;
+    case Admission::Result::kQueueFull:
+      return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                          "server busy: all " + std::to_string(options_.threads) +
+                              " planning slots are in use and " +
+                              std::to_string(options_.max_queued_calls) +
+                              " calls are already queued (--max-queued-calls " +
+                              std::to_string(options_.max_queued_calls) + "); retry later");
+    case Admission::Result::kDeadline:
+      return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                          "the deadline passed while the call waited for one of the " +
+                              std::to_string(options_.threads) + " planning slots");
+    case Admission::Result::kCancelled:
+      return grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled while queued");
   }
-  slot_freed_.notify_one();
+  return grpc::Status(grpc::StatusCode::INTERNAL, "admission");
 }
+
+grpc::Status PlannerService::PlanDeadline(grpc::ServerContext* context,
+                                          TimePoint* plan_deadline) const {
+  *plan_deadline = SystemClock::time_point::max();
+  if (!HasDeadline(context)) return grpc::Status::OK;
+  const double until_deadline_ms = MillisecondsUntil(context->deadline());
+  const double margin_ms =
+      options_.reply_margin_ms + options_.reply_margin_fraction * std::max(0.0, until_deadline_ms);
+  const double left_ms = until_deadline_ms - margin_ms;
+  if (left_ms <= 0) {
+    return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                        "the call's deadline leaves no time to plan (" +
+                            std::to_string(until_deadline_ms) + " ms left, reply margin " +
+                            std::to_string(margin_ms) + " ms)");
+  }
+  *plan_deadline = SystemClock::now() + std::chrono::duration_cast<SystemClock::duration>(
+                                            std::chrono::duration<double, std::milli>(left_ms));
+  return grpc::Status::OK;
+}
+
+// ---------- Plan ----------
 
 grpc::Status PlannerService::Plan(grpc::ServerContext* context, const v1::PlanRequest* request,
                                   v1::PlanResponse* response) {
+  const auto start = SteadyClock::now();
+  return Finished("Plan", start, PlanImpl(context, request, response));
+}
+
+grpc::Status PlannerService::PlanImpl(grpc::ServerContext* context,
+                                      const v1::PlanRequest* request, v1::PlanResponse* response) {
   PlanProblem problem;
   ReplyFrame frame;
   const Status valid = PlanProblemFromProto(*request, options_.limits, &problem, &frame);
   if (!valid.ok()) return Rejected("Plan", context, valid);
-  Slot slot(this, context);
-  if (!slot.acquired()) return SlotTimeout();
-
-  // The planning budget ends a reply margin before the call's deadline.
-  SystemClock::time_point plan_deadline = SystemClock::time_point::max();
-  if (HasDeadline(context)) {
-    const double until_deadline_ms = MillisecondsUntil(context->deadline());
-    const double margin_ms =
-        options_.reply_margin_ms + options_.reply_margin_fraction * std::max(0.0, until_deadline_ms);
-    const double left_ms = until_deadline_ms - margin_ms;
-    if (left_ms <= 0) {
-      return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
-                          "the call's deadline leaves no time to plan (" +
-                              std::to_string(until_deadline_ms) + " ms left, reply margin " +
-                              std::to_string(margin_ms) + " ms)");
-    }
-    if (problem.budget.time_ms > 0) problem.budget.time_ms = std::min(problem.budget.time_ms, left_ms);
-    plan_deadline = SystemClock::now() + std::chrono::duration_cast<SystemClock::duration>(
-                                             std::chrono::duration<double, std::milli>(left_ms));
-  }
+  AdmissionSlots slots(&admission_);
+  if (grpc::Status s = Admit(context, &slots); !s.ok()) return s;
+  TimePoint plan_deadline;
+  if (grpc::Status s = PlanDeadline(context, &plan_deadline); !s.ok()) return s;
   bool cut_short = false;
-  const PlanResult result = rapidplan::Plan(problem, [&] {
-    cut_short = context->IsCancelled() || SystemClock::now() >= plan_deadline;
-    return cut_short;
-  });
+  const PlanResult result =
+      SolveUntil(problem, plan_deadline, [context] { return context->IsCancelled(); }, &cut_short);
+  stats_.AddCandidates(result.stats.candidates);
   if (context->IsCancelled()) return grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled");
-  if (cut_short && problem.budget.time_ms == 0 &&
-      result.stats.candidates < problem.budget.max_candidates) {
-    return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
-                        "deadline reached after " + std::to_string(result.stats.candidates) +
-                            " of budget.max_candidates = " +
-                            std::to_string(problem.budget.max_candidates));
-  }
+  if (CountOnlyWasCut(problem, result, cut_short)) return CountOnlyCutShort(problem, result, "");
   PlanResultToProto(result, request->sample_points(), frame, response);
   response->set_frame_id(request->frame_id());
   return grpc::Status::OK;
 }
 
+// ---------- PlanBatch ----------
+
+grpc::Status PlannerService::PlanBatch(grpc::ServerContext* context,
+                                       const v1::PlanBatchRequest* request,
+                                       v1::PlanBatchResponse* response) {
+  const auto start = SteadyClock::now();
+  return Finished("PlanBatch", start, PlanBatchImpl(context, request, response));
+}
+
+grpc::Status PlannerService::PlanBatchImpl(grpc::ServerContext* context,
+                                           const v1::PlanBatchRequest* request,
+                                           v1::PlanBatchResponse* response) {
+  const size_t n = static_cast<size_t>(request->problems_size());
+  if (n == 0) {
+    return Rejected("PlanBatch", context,
+                    Status(Status::Code::kInvalidArgument, "problems is empty: nothing to plan"));
+  }
+  if (n > options_.max_batch_problems) {
+    return Rejected("PlanBatch", context,
+                    Status(Status::Code::kInvalidArgument,
+                           "problems has " + std::to_string(n) + " entries; the limit is " +
+                               std::to_string(options_.max_batch_problems) +
+                               " (--max-batch-problems)"));
+  }
+  std::vector<PlanProblem> problems(n);
+  std::vector<ReplyFrame> frames(n);
+  for (size_t i = 0; i < n; ++i) {
+    const Status valid =
+        PlanProblemFromProto(request->problems(static_cast<int>(i)), options_.limits, &problems[i],
+                             &frames[i]);
+    if (!valid.ok()) {
+      return Rejected("PlanBatch", context,
+                      Status(valid.code(), "problems[" + std::to_string(i) + "]." + valid.message()));
+    }
+  }
+  AdmissionSlots slots(&admission_);
+  if (grpc::Status s = Admit(context, &slots); !s.ok()) return s;
+  TimePoint plan_deadline;
+  if (grpc::Status s = PlanDeadline(context, &plan_deadline); !s.ok()) return s;
+
+  // The team: this call's slot plus any slots free right now, never more than the problems.
+  const uint32_t wanted = static_cast<uint32_t>(std::min<size_t>(options_.threads, n));
+  if (wanted > 1) slots.Add(admission_.TryAcquireMore(wanted - 1));
+  const uint32_t team = slots.count();
+
+  std::vector<PlanResult> results(n);
+  std::vector<char> done(n, 0), cut(n, 0);
+  std::atomic<size_t> next{0};
+  std::atomic<bool> cancelled{false};
+  std::mutex mutex;
+  std::condition_variable finished;
+  uint32_t running = team;
+  auto work = [&] {
+    for (;;) {
+      const size_t i = next.fetch_add(1);
+      if (i >= n || cancelled.load() || SystemClock::now() >= plan_deadline) break;
+      bool cut_short = false;
+      results[i] = SolveUntil(problems[i], plan_deadline, [&] { return cancelled.load(); },
+                              &cut_short);
+      cut[i] = cut_short;
+      done[i] = 1;
+    }
+    std::lock_guard<std::mutex> lock(mutex);
+    if (--running == 0) finished.notify_all();
+  };
+  std::vector<std::thread> workers;
+  workers.reserve(team);
+  for (uint32_t k = 0; k < team; ++k) workers.emplace_back(work);
+  {
+    // This thread only watches for cancellation (IsCancelled from one thread, every 5 ms).
+    std::unique_lock<std::mutex> lock(mutex);
+    while (running > 0) {
+      finished.wait_for(lock, std::chrono::milliseconds(5));
+      if (running > 0 && context->IsCancelled()) cancelled = true;
+    }
+  }
+  for (std::thread& w : workers) w.join();
+
+  uint64_t candidates = 0;
+  for (const PlanResult& r : results) candidates += r.stats.candidates;
+  stats_.AddCandidates(candidates);
+  if (cancelled || context->IsCancelled()) {
+    return grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled");
+  }
+  for (size_t i = 0; i < n; ++i) {
+    if (!done[i]) {
+      const size_t solved = static_cast<size_t>(std::count(done.begin(), done.end(), 1));
+      return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                          "deadline reached with " + std::to_string(solved) + " of " +
+                              std::to_string(n) + " problems solved (problems[" +
+                              std::to_string(i) + "] was not started)");
+    }
+    if (CountOnlyWasCut(problems[i], results[i], cut[i])) {
+      return CountOnlyCutShort(problems[i], results[i], "problems[" + std::to_string(i) + "].");
+    }
+  }
+  for (size_t i = 0; i < n; ++i) {
+    const v1::PlanRequest& problem = request->problems(static_cast<int>(i));
+    v1::PlanResponse* out = response->add_results();
+    PlanResultToProto(results[i], problem.sample_points(), frames[i], out);
+    out->set_frame_id(problem.frame_id());
+  }
+  return grpc::Status::OK;
+}
+
+// ---------- Check ----------
+
 grpc::Status PlannerService::Check(grpc::ServerContext* context, const v1::CheckRequest* request,
                                    v1::CheckResponse* response) {
+  const auto start = SteadyClock::now();
+  return Finished("Check", start, CheckImpl(context, request, response));
+}
+
+grpc::Status PlannerService::CheckImpl(grpc::ServerContext* context,
+                                       const v1::CheckRequest* request,
+                                       v1::CheckResponse* response) {
   CheckProblem problem;
   ReplyFrame frame;
   const Status valid = CheckProblemFromProto(*request, options_.limits, &problem, &frame);
   if (!valid.ok()) return Rejected("Check", context, valid);
-  Slot slot(this, context);
-  if (!slot.acquired()) return SlotTimeout();
+  AdmissionSlots slots(&admission_);
+  if (grpc::Status s = Admit(context, &slots); !s.ok()) return s;
   const bool has_deadline = HasDeadline(context);
-  auto next_cancel_poll = std::chrono::steady_clock::now();
+  auto next_cancel_poll = SteadyClock::now();
   std::vector<TrajectoryCheck> results;
   const Status status = CheckTrajectories(problem, &results, [&] {
     // Before every item: the deadline (a clock read), and cancellation at most every 100 us
     // (IsCancelled costs ~10 us).
     if (has_deadline && MillisecondsUntil(context->deadline()) <= 0) return true;
-    const auto now = std::chrono::steady_clock::now();
+    const auto now = SteadyClock::now();
     if (now < next_cancel_poll) return false;
     next_cancel_poll = now + std::chrono::microseconds(100);
     return context->IsCancelled();
@@ -149,8 +315,131 @@ grpc::Status PlannerService::Check(grpc::ServerContext* context, const v1::Check
   return grpc::Status::OK;
 }
 
+// ---------- PlanStream ----------
+
+grpc::Status PlannerService::PlanStream(
+    grpc::ServerContext* context,
+    grpc::ServerReaderWriter<v1::PlanResponse, v1::PlanRequest>* stream) {
+  const auto start = SteadyClock::now();
+  return Finished("PlanStream", start, PlanStreamImpl(context, stream));
+}
+
+grpc::Status PlannerService::PlanStreamImpl(
+    grpc::ServerContext* context,
+    grpc::ServerReaderWriter<v1::PlanResponse, v1::PlanRequest>* stream) {
+  // A session holds one planning slot for its life (frames arrive at camera rate; waiting in the
+  // queue per frame would only add latency).
+  AdmissionSlots slots(&admission_);
+  if (grpc::Status s = Admit(context, &slots); !s.ok()) return s;
+
+  // The reader thread validates each frame as it arrives and keeps only the newest pending one
+  // (latest frame wins); frames it replaces are counted and reported in the next reply. An
+  // invalid frame ends the reading, and the session ends with its error once the frame being
+  // planned is answered.
+  struct Frame {
+    PlanProblem problem;
+    ReplyFrame reply_frame;
+    uint64_t frame_id = 0;
+    uint32_t sample_points = 0;
+  };
+  struct Shared {
+    std::mutex mutex;
+    std::condition_variable changed;
+    std::optional<Frame> pending;
+    uint64_t dropped = 0;  // since the last reply
+    bool ended = false;
+    std::optional<grpc::Status> error;
+  } shared;
+  std::thread reader([&] {
+    v1::PlanRequest request;
+    uint64_t index = 0;
+    while (stream->Read(&request)) {
+      Frame frame;
+      const Status valid =
+          PlanProblemFromProto(request, options_.limits, &frame.problem, &frame.reply_frame);
+      if (!valid.ok()) {
+        std::lock_guard<std::mutex> lock(shared.mutex);
+        shared.error = Rejected(
+            "PlanStream", context,
+            Status(valid.code(), "frame " + std::to_string(index) + " (frame_id " +
+                                     std::to_string(request.frame_id()) + "): " + valid.message()));
+        break;
+      }
+      frame.frame_id = request.frame_id();
+      frame.sample_points = request.sample_points();
+      ++index;
+      std::lock_guard<std::mutex> lock(shared.mutex);
+      if (shared.pending) ++shared.dropped;
+      shared.pending = std::move(frame);
+      shared.changed.notify_all();
+    }
+    std::lock_guard<std::mutex> lock(shared.mutex);
+    shared.ended = true;
+    shared.changed.notify_all();
+  });
+
+  std::optional<v1::Trajectory> fallback;
+  uint64_t fallback_frame_id = 0;
+  bool write_failed = false;
+  for (;;) {
+    Frame frame;
+    uint64_t dropped = 0;
+    {
+      std::unique_lock<std::mutex> lock(shared.mutex);
+      shared.changed.wait(lock, [&] { return shared.pending || shared.ended || shared.error; });
+      if (!shared.pending) break;  // ended, or an invalid frame with nothing left to answer
+      frame = std::move(*shared.pending);
+      shared.pending.reset();
+      dropped = shared.dropped;
+      shared.dropped = 0;
+    }
+    stats_.AddFramesDropped(dropped);
+    TimePoint plan_deadline;
+    if (!PlanDeadline(context, &plan_deadline).ok()) break;  // the call's deadline is over
+    bool cut_short = false;
+    const PlanResult result = SolveUntil(frame.problem, plan_deadline,
+                                         [context] { return context->IsCancelled(); }, &cut_short);
+    stats_.AddCandidates(result.stats.candidates);
+    if (context->IsCancelled()) break;
+    v1::PlanResponse response;
+    PlanResultToProto(result, frame.sample_points, frame.reply_frame, &response);
+    response.set_frame_id(frame.frame_id);
+    response.set_frames_dropped(dropped);
+    if (result.found) {
+      fallback = response.trajectory();
+      fallback_frame_id = frame.frame_id;
+    } else if (fallback) {
+      *response.mutable_trajectory() = *fallback;
+      response.set_fallback(true);
+      response.set_fallback_frame_id(fallback_frame_id);
+    }
+    if (!stream->Write(response)) {
+      write_failed = true;
+      break;
+    }
+  }
+  // The reader must be done with the stream before the handler returns. It is, once the client
+  // half-closes or the call ends; stop it from waiting on a client that will send no more.
+  bool reader_done;
+  {
+    std::lock_guard<std::mutex> lock(shared.mutex);
+    reader_done = shared.ended || shared.error;
+  }
+  if (!reader_done) context->TryCancel();
+  reader.join();
+  if (shared.error) return *shared.error;
+  if (context->IsCancelled()) {
+    return grpc::Status(grpc::StatusCode::CANCELLED, "stream cancelled");
+  }
+  if (write_failed) return grpc::Status(grpc::StatusCode::UNAVAILABLE, "the client went away");
+  return grpc::Status::OK;
+}
+
+// ---------- info and statistics ----------
+
 grpc::Status PlannerService::GetServerInfo(grpc::ServerContext*, const v1::GetServerInfoRequest*,
                                            v1::ServerInfo* response) {
+  const auto start = SteadyClock::now();
   response->set_version(RAPIDPLAN_VERSION);
   response->set_simd_target("scalar");
   response->set_threads(options_.threads);
@@ -160,7 +449,17 @@ grpc::Status PlannerService::GetServerInfo(grpc::ServerContext*, const v1::GetSe
   limits->set_max_budget_ms(options_.limits.max_budget_ms);
   limits->set_max_check_items(options_.limits.max_check_items);
   limits->set_max_image_pixels(static_cast<uint32_t>(options_.limits.max_image_pixels));
-  return grpc::Status::OK;
+  limits->set_max_batch_problems(options_.max_batch_problems);
+  limits->set_max_queued_calls(options_.max_queued_calls);
+  return Finished("GetServerInfo", start, grpc::Status::OK);
+}
+
+grpc::Status PlannerService::GetStats(grpc::ServerContext*, const v1::GetStatsRequest*,
+                                      v1::ServerStats* response) {
+  // This call itself is counted after the snapshot, so the numbers are the calls before it.
+  const auto start = SteadyClock::now();
+  stats_.ToProto(Gauges(), response);
+  return Finished("GetStats", start, grpc::Status::OK);
 }
 
 }  // namespace rapidplan

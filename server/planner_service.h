@@ -1,20 +1,26 @@
 // The gRPC service rapidplan.v1.Planner: validates each request (server/wire.h), runs the kernels,
-// converts back. It holds no math. Planning calls run on gRPC's threads, at most `threads` at a
-// time; the others wait for a slot within their deadline.
+// converts back. It holds no math. Planning work runs in at most `threads` planning slots
+// (server/admission.h); up to `max_queued_calls` further calls wait for one within their
+// deadline, and any beyond that are refused at once with RESOURCE_EXHAUSTED. Every finished call
+// is counted in the statistics (server/stats.h).
 #pragma once
 
-#include <condition_variable>
+#include <chrono>
 #include <cstdint>
-#include <mutex>
+#include <functional>
 #include <string>
 
 #include "rapidplan/v1/planner.grpc.pb.h"
+#include "server/admission.h"
+#include "server/stats.h"
 #include "server/wire.h"
 
 namespace rapidplan {
 
 struct ServiceOptions {
-  uint32_t threads = 1;                 // planning calls that run at once
+  uint32_t threads = 1;            // planning slots: calls (or batch workers) that run at once
+  uint32_t max_queued_calls = 4;   // calls that may wait for a slot; beyond: RESOURCE_EXHAUSTED
+  uint32_t max_batch_problems = 1024;
   uint64_t max_message_bytes = 64u << 20;
   WireLimits limits;
   // Taken off the time a call's deadline leaves before planning: a fixed part for serialising and
@@ -30,43 +36,57 @@ class PlannerService final : public v1::Planner::Service {
 
   grpc::Status Plan(grpc::ServerContext* context, const v1::PlanRequest* request,
                     v1::PlanResponse* response) override;
+  grpc::Status PlanBatch(grpc::ServerContext* context, const v1::PlanBatchRequest* request,
+                         v1::PlanBatchResponse* response) override;
   grpc::Status Check(grpc::ServerContext* context, const v1::CheckRequest* request,
                      v1::CheckResponse* response) override;
+  grpc::Status PlanStream(
+      grpc::ServerContext* context,
+      grpc::ServerReaderWriter<v1::PlanResponse, v1::PlanRequest>* stream) override;
   grpc::Status GetServerInfo(grpc::ServerContext* context, const v1::GetServerInfoRequest* request,
                              v1::ServerInfo* response) override;
+  grpc::Status GetStats(grpc::ServerContext* context, const v1::GetStatsRequest* request,
+                        v1::ServerStats* response) override;
+
+  // The Prometheus exposition text (for the metrics HTTP endpoint).
+  std::string PrometheusText() const;
 
  private:
-  // One of the `threads` planning slots, held for the life of the object: acquired() is false
-  // when the call was cancelled or its deadline passed while it waited.
-  class Slot {
-   public:
-    Slot(PlannerService* service, grpc::ServerContext* context)
-        : service_(service), acquired_(service->AcquireSlot(context)) {}
-    ~Slot() {
-      if (acquired_) service_->ReleaseSlot();
-    }
-    Slot(const Slot&) = delete;
-    Slot& operator=(const Slot&) = delete;
-    bool acquired() const { return acquired_; }
+  using TimePoint = std::chrono::system_clock::time_point;
 
-   private:
-    PlannerService* service_;
-    bool acquired_;
-  };
+  grpc::Status PlanImpl(grpc::ServerContext* context, const v1::PlanRequest* request,
+                        v1::PlanResponse* response);
+  grpc::Status PlanBatchImpl(grpc::ServerContext* context, const v1::PlanBatchRequest* request,
+                             v1::PlanBatchResponse* response);
+  grpc::Status CheckImpl(grpc::ServerContext* context, const v1::CheckRequest* request,
+                         v1::CheckResponse* response);
+  grpc::Status PlanStreamImpl(grpc::ServerContext* context,
+                              grpc::ServerReaderWriter<v1::PlanResponse, v1::PlanRequest>* stream);
 
-  bool AcquireSlot(grpc::ServerContext* context);
-  void ReleaseSlot();
+  // Waits for one planning slot (the call's queue place); a status other than OK when refused.
+  grpc::Status Admit(grpc::ServerContext* context, AdmissionSlots* slots);
+  // The time planning must end by: the call's deadline minus the reply margin (max() without a
+  // deadline). DEADLINE_EXCEEDED when that leaves no time.
+  grpc::Status PlanDeadline(grpc::ServerContext* context, TimePoint* plan_deadline) const;
   // A request that failed validation: logged, and answered with its status.
   grpc::Status Rejected(const char* rpc, grpc::ServerContext* context, const Status& status);
-  grpc::Status SlotTimeout();
+  // Counts a finished call.
+  grpc::Status Finished(const char* rpc, std::chrono::steady_clock::time_point start,
+                        grpc::Status status);
+  ServerStatistics::Gauges Gauges() const;
 
   const ServiceOptions options_;
-  std::mutex mutex_;
-  std::condition_variable slot_freed_;
-  uint32_t busy_ = 0;
+  Admission admission_;
+  ServerStatistics stats_;
 };
 
 // Maps a rapidplan status to the gRPC one.
 grpc::Status ToGrpc(const Status& status);
+
+// Plans one validated problem on the calling thread until its budget, `plan_deadline` or
+// `stop()`; `cut_short` is set when the deadline or stop() ended it. The budget's time is cut to
+// what the deadline leaves. Shared by Plan, PlanBatch and PlanStream.
+PlanResult SolveUntil(PlanProblem problem, std::chrono::system_clock::time_point plan_deadline,
+                      const std::function<bool()>& stop, bool* cut_short);
 
 }  // namespace rapidplan

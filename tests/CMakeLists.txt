@@ -10,6 +10,7 @@ endfunction()
 
 rapidplan_test(polynomial_roots_test kernels/polynomial_roots_test.cc LIBS rapidplan_kernels)
 add_subdirectory(client)
+add_subdirectory(server)
 rapidplan_test(min_jerk_test kernels/min_jerk_test.cc LIBS rapidplan_kernels)
 rapidplan_test(feasibility_test kernels/feasibility_test.cc LIBS rapidplan_scenes)
 rapidplan_test(convex_obstacle_test kernels/convex_obstacle_test.cc LIBS rapidplan_scenes)

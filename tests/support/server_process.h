@@ -18,7 +18,21 @@ namespace rapidplan::testing {
 class ServerProcess {
  public:
   // Runs `binary --listen 127.0.0.1:0 extra_args...` and waits for its `listening on` line.
-  explicit ServerProcess(const std::string& binary, const std::vector<std::string>& extra_args = {}) {
+  // `environment` entries ("NAME=value") are set in the server's environment only. A
+  // `metrics on 127.0.0.1:PORT` line before it (--metrics-listen) is kept as metrics_address().
+  explicit ServerProcess(const std::string& binary, const std::vector<std::string>& extra_args = {},
+                         const std::vector<std::string>& environment = {}) {
+    // Everything the child needs is built before fork: after it, only async-signal-safe calls.
+    std::vector<std::string> args = {binary, "--listen", "127.0.0.1:0"};
+    args.insert(args.end(), extra_args.begin(), extra_args.end());
+    std::vector<char*> argv;
+    for (std::string& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    std::vector<std::string> env = environment;  // first, so they win over inherited ones
+    for (char** e = environ; *e; ++e) env.emplace_back(*e);
+    std::vector<char*> envp;
+    for (std::string& e : env) envp.push_back(e.data());
+    envp.push_back(nullptr);
     int out[2];
     if (pipe(out) != 0) return;
     pid_ = fork();
@@ -26,12 +40,7 @@ class ServerProcess {
       dup2(out[1], STDOUT_FILENO);
       close(out[0]);
       close(out[1]);
-      std::vector<std::string> args = {binary, "--listen", "127.0.0.1:0"};
-      args.insert(args.end(), extra_args.begin(), extra_args.end());
-      std::vector<char*> argv;
-      for (std::string& a : args) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      execv(binary.c_str(), argv.data());
+      execve(binary.c_str(), argv.data(), envp.data());
       _exit(127);
     }
     close(out[1]);
@@ -39,6 +48,10 @@ class ServerProcess {
     char line[256];
     while (stream && std::fgets(line, sizeof line, stream)) {
       int port = 0;
+      if (std::sscanf(line, "metrics on 127.0.0.1:%d", &port) == 1) {
+        metrics_address_ = "127.0.0.1:" + std::to_string(port);
+        continue;
+      }
       if (std::sscanf(line, "listening on 127.0.0.1:%d", &port) == 1) {
         address_ = "127.0.0.1:" + std::to_string(port);
         break;
@@ -60,6 +73,8 @@ class ServerProcess {
 
   // "127.0.0.1:PORT", or empty when the server did not start.
   const std::string& address() const { return address_; }
+  // "127.0.0.1:PORT" of the metrics endpoint, or empty without --metrics-listen.
+  const std::string& metrics_address() const { return metrics_address_; }
   pid_t pid() const { return pid_; }
 
   // Waits for the process to exit; true if it did in time (its status is then exit_status()).
@@ -80,6 +95,7 @@ class ServerProcess {
   pid_t pid_ = -1;
   FILE* stdout_ = nullptr;
   std::string address_;
+  std::string metrics_address_;
   bool exited_ = false;
   int status_ = 0;
 };
