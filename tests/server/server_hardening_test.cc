@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 
 #include <atomic>
+#include <cstdio>
 #include <cstdlib>
 #include <map>
 #include <mutex>
@@ -408,6 +409,7 @@ TEST(Faults, SigtermDuringLoadFinishesOrFailsEveryCallCleanly) {
   EXPECT_TRUE(WIFEXITED(server.exit_status()));
   EXPECT_EQ(WEXITSTATUS(server.exit_status()), 0);
   for (const auto& [code, count] : codes) {
+    std::printf("after SIGTERM under load: status %d x %d\n", static_cast<int>(code), count);
     EXPECT_TRUE(code == grpc::StatusCode::OK || code == grpc::StatusCode::UNAVAILABLE ||
                 code == grpc::StatusCode::CANCELLED)
         << "code " << code << " x" << count;
