@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 
 namespace rapidplan {
 namespace {
@@ -10,7 +11,10 @@ namespace {
 std::string Number(double v) {
   if (std::isinf(v)) return v > 0 ? "+Inf" : "-Inf";
   char buffer[64];
-  std::snprintf(buffer, sizeof buffer, "%.17g", v);
+  for (int precision = 6; precision <= 17; ++precision) {  // the shortest that reads back exactly
+    std::snprintf(buffer, sizeof buffer, "%.*g", precision, v);
+    if (std::strtod(buffer, nullptr) == v) break;
+  }
   return buffer;
 }
 

@@ -6,6 +6,7 @@
 #include <spawn.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <cstdlib>
@@ -276,6 +277,39 @@ TEST(PlanBatch, ResultsEqualIndividualPlanCallsInRequestOrder) {
   EXPECT_EQ(CallCount(stats, "PlanBatch/OK"), 1u);
   EXPECT_EQ(stats.candidates_evaluated(), 2u * 9 * 100);
   EXPECT_EQ(stats.running_calls(), 0u);
+}
+
+// The team is min(--threads, problems) slots: with 3 slots and 2 time-budgeted problems, 2 run at
+// once and never 3; time budgets are each problem's own.
+TEST(PlanBatch, TeamUsesFreeSlotsUpToTheProblemCount) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "3"});
+  ASSERT_FALSE(server.address().empty());
+  Connection c(server);
+  v1::PlanBatchRequest batch;
+  *batch.add_problems() = TimedRequest(1, 600);
+  *batch.add_problems() = TimedRequest(2, 600);
+  v1::PlanBatchResponse response;
+  grpc::Status status;
+  std::thread call([&] {
+    grpc::ClientContext context;
+    context.set_deadline(testing::In(30s));
+    status = c.stub->PlanBatch(&context, batch, &response);
+  });
+  uint32_t most = 0;
+  const bool two = Eventually([&] {
+    most = std::max(most, GetStats(c.stub.get()).running_calls());
+    return most >= 2;
+  });
+  call.join();
+  EXPECT_TRUE(two);
+  EXPECT_EQ(most, 2u);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_EQ(response.results_size(), 2);
+  for (const v1::PlanResponse& r : response.results()) {
+    EXPECT_GT(r.stats().candidates(), 0u);
+    EXPECT_LT(r.stats().time_ms(), 1200);  // its own 600 ms, not the two summed
+  }
+  EXPECT_EQ(GetStats(c.stub.get()).running_calls(), 0u);
 }
 
 TEST(PlanBatch, BadProblemsAndLimitsAreNamed) {

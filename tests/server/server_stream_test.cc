@@ -183,6 +183,12 @@ TEST_F(StreamTest, AnInvalidFrameEndsTheSessionWithItsFieldNamed) {
   EXPECT_TRUE(testing::CallPlan(stub_.get(), testing::ScenarioRequest(1), &response).ok());
 }
 
+TEST_F(StreamTest, AnEmptySessionEndsCleanly) {
+  const StreamRun run = OfferFrames(stub_.get(), 30, 0, 5);
+  EXPECT_TRUE(run.status.ok()) << run.status.error_message();
+  EXPECT_TRUE(run.replies.empty());
+}
+
 TEST_F(StreamTest, ACancelledSessionFreesItsSlot) {
   ServerProcess one(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
   ASSERT_FALSE(one.address().empty());
