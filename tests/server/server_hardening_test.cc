@@ -312,6 +312,45 @@ TEST(PlanBatch, TeamUsesFreeSlotsUpToTheProblemCount) {
   EXPECT_EQ(GetStats(c.stub.get()).running_calls(), 0u);
 }
 
+// A measurement, not a test (no timing assertions on a shared machine): run with
+// --gtest_also_run_disabled_tests --gtest_filter='*BatchThroughput*'. Prints problems/s for
+// separate Plan calls from one client, and for one PlanBatch with --threads 1 and 2.
+TEST(PlanBatch, DISABLED_BatchThroughput) {
+  for (uint64_t candidates : {100u, 2000u}) {
+    std::vector<v1::PlanRequest> problems;
+    for (uint64_t seed = 1; seed <= 200; ++seed) {
+      v1::PlanRequest r = ScenarioRequest(seed);
+      r.mutable_budget()->set_max_candidates(candidates);
+      problems.push_back(r);
+    }
+    for (const char* threads : {"1", "2"}) {
+      ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", threads});
+      ASSERT_FALSE(server.address().empty());
+      Connection c(server);
+      auto start = std::chrono::steady_clock::now();
+      for (const v1::PlanRequest& r : problems) {
+        v1::PlanResponse response;
+        ASSERT_TRUE(CallPlan(c.stub.get(), r, &response).ok());
+      }
+      const double plan_s =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      v1::PlanBatchRequest batch;
+      for (const v1::PlanRequest& r : problems) *batch.add_problems() = r;
+      start = std::chrono::steady_clock::now();
+      grpc::ClientContext context;
+      context.set_deadline(testing::In(120s));
+      v1::PlanBatchResponse response;
+      ASSERT_TRUE(c.stub->PlanBatch(&context, batch, &response).ok());
+      const double batch_s =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      std::printf("%llu candidates, --threads %s: Plan one by one %.0f problems/s, PlanBatch %.0f "
+                  "problems/s (x%.2f)\n",
+                  static_cast<unsigned long long>(candidates), threads, 200 / plan_s, 200 / batch_s,
+                  plan_s / batch_s);
+    }
+  }
+}
+
 TEST(PlanBatch, BadProblemsAndLimitsAreNamed) {
   ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--max-batch-problems", "4"});
   ASSERT_FALSE(server.address().empty());
