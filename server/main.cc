@@ -180,10 +180,19 @@ int main(int argc, char** argv) {
     grpc::SslServerCredentialsOptions::PemKeyCertPair pair;
     if (!ReadFile(tls_cert, &pair.cert_chain)) return UsageError("--tls-cert " + tls_cert + ": cannot read");
     if (!ReadFile(tls_key, &pair.private_key)) return UsageError("--tls-key " + tls_key + ": cannot read");
+    if (pair.cert_chain.find("-----BEGIN CERTIFICATE-----") == std::string::npos) {
+      return UsageError("--tls-cert " + tls_cert + " holds no PEM certificate");
+    }
+    if (pair.private_key.find("PRIVATE KEY-----") == std::string::npos) {
+      return UsageError("--tls-key " + tls_key + " holds no PEM private key");
+    }
     ssl.pem_key_cert_pairs.push_back(pair);
     if (!tls_client_ca.empty()) {
       if (!ReadFile(tls_client_ca, &ssl.pem_root_certs)) {
         return UsageError("--tls-client-ca " + tls_client_ca + ": cannot read");
+      }
+      if (ssl.pem_root_certs.find("-----BEGIN CERTIFICATE-----") == std::string::npos) {
+        return UsageError("--tls-client-ca " + tls_client_ca + " holds no PEM certificate");
       }
       ssl.client_certificate_request = GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
     }
@@ -215,7 +224,10 @@ int main(int argc, char** argv) {
   builder.RegisterService(&service);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (!server || port == 0) {
-    spdlog::error("cannot listen on {}", listen);
+    spdlog::error("cannot listen on {}{}", listen,
+                  tls ? " (or the TLS credentials are unusable: are --tls-cert and --tls-key a "
+                        "matching PEM certificate chain and key?)"
+                      : "");
     return 1;
   }
   const std::string host = listen.substr(0, listen.rfind(':'));

@@ -208,6 +208,15 @@ TEST_F(TlsTest, InconsistentSecurityFlagsAreRefusedAtStart) {
   std::tie(code, out) = RunRefused("--tls-client-ca " + certificates_->Path("ca.pem"));
   EXPECT_EQ(code, 2);
   EXPECT_NE(out.find("--tls-client-ca needs --tls-cert"), std::string::npos) << out;
+  std::tie(code, out) = RunRefused("--tls-cert " + certificates_->Path("token") + " --tls-key " +
+                                   certificates_->Path("server.key"));
+  EXPECT_EQ(code, 2);
+  EXPECT_NE(out.find("holds no PEM certificate"), std::string::npos) << out;
+  // A key that does not match the certificate: gRPC cannot build the credentials.
+  std::tie(code, out) = RunRefused("--tls-cert " + certificates_->Path("server.pem") +
+                                   " --tls-key " + certificates_->Path("client.key"));
+  EXPECT_EQ(code, 1);
+  EXPECT_NE(out.find("matching PEM certificate chain and key"), std::string::npos) << out;
   // TLS does not lift the loopback rule.
   std::tie(code, out) = RunRefused("--listen 0.0.0.0:0 --tls-cert " +
                                    certificates_->Path("server.pem") + " --tls-key " +
