@@ -217,6 +217,15 @@ TEST(Statistics, GetStatsAndMetricsCountTheCallsMade) {
   EXPECT_EQ(m.at("rapidplan_threads"), 2);
   EXPECT_EQ(m.at("rapidplan_max_queued_calls"), 8);
   EXPECT_GT(m.at("rapidplan_uptime_seconds"), 0);
+  // And the reference parser (Debian's python3-prometheus-client, hence /usr/bin/python3) reads it
+  // the same way.
+  const std::string command = "/usr/bin/python3 " RAPIDPLAN_SOURCE_DIR
+                              "/tests/server/check_exposition.py 5 2 500";
+  FILE* parser = popen(command.c_str(), "w");
+  ASSERT_NE(parser, nullptr);
+  std::fwrite(body.data(), 1, body.size(), parser);
+  const int parsed = pclose(parser);
+  EXPECT_TRUE(WIFEXITED(parsed) && WEXITSTATUS(parsed) == 0) << "check_exposition.py refused it";
   EXPECT_EQ(testing::HttpExchange(server.metrics_address(), "GET /other HTTP/1.1\r\n\r\n")
                 .rfind("HTTP/1.1 404", 0),
             0u);
