@@ -80,26 +80,103 @@ std::string LoadtestReportToJson(const LoadtestReport& r) {
   j["count"] = r.count;
   j["total_s"] = r.total_s;
   j["rps"] = r.rps;
+  const LatencySummary& l = r.latency;
+  j["latency_ms"] = {{"min", l.min_ms},   {"mean", l.mean_ms}, {"p10", l.p10_ms},
+                     {"p25", l.p25_ms},   {"p50", l.p50_ms},   {"p75", l.p75_ms},
+                     {"p90", l.p90_ms},   {"p95", l.p95_ms},   {"p99", l.p99_ms},
+                     {"p999", l.p999_ms}, {"max", l.max_ms}};
+  // The log-bucketed histogram itself (non-empty buckets): [low_ms, high_ms, count].
+  ordered_json buckets = ordered_json::array();
+  const LogHistogram& h = r.latency_histogram;
+  for (std::size_t b = 0; b < h.counts().size(); ++b) {
+    if (h.counts()[b] == 0) continue;
+    buckets.push_back({LogHistogram::BucketLow(b), LogHistogram::BucketHigh(b), h.counts()[b]});
+  }
+  j["latency_histogram_ms"] = std::move(buckets);
   j["status_codes"] = ordered_json::object();
   for (const auto& [code, count] : r.status_codes) j["status_codes"][code] = count;
+  j["targets"] = ordered_json::object();
+  for (const auto& [peer, count] : r.targets) j["targets"][peer] = count;
   j["errors"] = ordered_json::array();
   for (const auto& [message, count] : r.errors) {
     j["errors"].push_back({{"message", message}, {"count", count}});
   }
   j["errors_not_listed"] = r.errors_not_listed;
-  const LatencySummary& l = r.latency;
-  j["latency_ms"] = {{"min", l.min_ms}, {"mean", l.mean_ms}, {"p50", l.p50_ms},
-                     {"p90", l.p90_ms}, {"p99", l.p99_ms},   {"max", l.max_ms}};
+  if (r.settings.open_loop) {
+    j["open_loop"] = {{"offered_rps", r.offered_rps},
+                      {"late", r.late},
+                      {"not_sent", r.not_sent},
+                      {"max_lateness_ms", r.max_lateness_ms}};
+    ordered_json steps = ordered_json::array();
+    for (const StepReport& s : r.steps) {
+      steps.push_back({{"start_s", s.start_s},
+                       {"duration_s", s.duration_s},
+                       {"target_rps", s.target_rps},
+                       {"achieved_rps", s.achieved_rps},
+                       {"sent", s.sent},
+                       {"done", s.done},
+                       {"errors", s.errors},
+                       {"late", s.late},
+                       {"not_sent", s.not_sent},
+                       {"p50_ms", s.p50_ms},
+                       {"p99_ms", s.p99_ms}});
+    }
+    j["steps"] = std::move(steps);
+  }
+  ordered_json timeline = ordered_json::array();
+  for (const TimelinePoint& p : r.timeline) {
+    timeline.push_back({{"start_s", p.start_s},
+                        {"width_s", p.width_s},
+                        {"done", p.done},
+                        {"errors", p.errors},
+                        {"p50_ms", p.p50_ms},
+                        {"p99_ms", p.p99_ms},
+                        {"max_ms", p.max_ms}});
+  }
+  j["timeline"] = std::move(timeline);
   const PlannerSummary& p = r.planner;
+  const LogHistogram& c = r.candidates_histogram;
   j["planner"] = {{"ok_responses", p.ok},
                   {"mean_candidates", p.mean_candidates},
+                  {"candidates_p50", c.Percentile(50)},
+                  {"candidates_p99", c.Percentile(99)},
+                  {"candidates_max", c.max()},
+                  {"mean_pyramids", p.mean_pyramids},
                   {"found_fraction", p.found_fraction},
                   {"mean_plan_ms", p.mean_plan_ms}};
+  ordered_json& v = j["verification"];
+  v["enabled"] = r.verified;
+  const VerificationSummary& vs = r.verification;
+  v["submitted"] = vs.submitted;
+  v["checked"] = vs.checked;
+  v["skipped_queue_full"] = vs.skipped_queue_full;
+  v["max_queue_depth"] = vs.max_queue_depth;
+  v["drain_s"] = vs.drain_s;
+  v["failed_answers"] = vs.failed_answers;
+  v["violations"] = ordered_json::object();
+  for (const std::string& kind : VerificationKinds()) {
+    const auto it = vs.violations.find(kind);
+    v["violations"][kind] = it == vs.violations.end() ? 0 : it->second;
+  }
+  v["examples"] = vs.examples;
   const LoadtestOptions& s = r.settings;
   ordered_json& settings = j["settings"];
   settings["target"] = s.target;
   settings["scenario"] = s.scenario;
   settings["seed"] = s.seed;
+  ordered_json& model = settings["load_model"];
+  model["kind"] = s.open_loop ? "open" : "closed";
+  model["description"] = DescribeLoadModel(s);
+  model["concurrency"] = s.concurrency;
+  if (s.open_loop) {
+    model["arrivals"] = s.poisson ? "poisson" : "constant";
+    model["schedule"] = LoadSchedule::KindName(s.schedule.kind);
+    model["rate"] = s.schedule.start;
+    model["step"] = s.schedule.step;
+    model["end"] = s.schedule.end;
+    model["step_duration_s"] = s.schedule.step_duration;
+    model["late_ms"] = s.late_ms;
+  }
   settings["concurrency"] = s.concurrency;
   if (s.requests > 0) settings["requests"] = s.requests;
   else settings["duration_s"] = s.duration_s;
@@ -109,6 +186,7 @@ std::string LoadtestReportToJson(const LoadtestReport& r) {
   settings["budget"] = {{"time_ms", r.budget_ms},
                         {"max_candidates", r.budget_candidates},
                         {"source", s.override_budget ? "flags" : "scenario"}};
+  settings["verify"] = s.verify;
   settings["connections"] = "one per worker";
   return j.dump(2);
 }

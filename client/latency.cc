@@ -1,5 +1,7 @@
 #include "client/latency.h"
 
+#include "client/histogram.h"
+
 #include <algorithm>
 #include <cmath>
 #include <iterator>
@@ -32,6 +34,29 @@ LatencySummary SummarizeLatencies(std::vector<double> samples_ms) {
   s.p50_ms = NearestRankPercentile(samples_ms, 50);
   s.p90_ms = NearestRankPercentile(samples_ms, 90);
   s.p99_ms = NearestRankPercentile(samples_ms, 99);
+  s.p10_ms = NearestRankPercentile(samples_ms, 10);
+  s.p25_ms = NearestRankPercentile(samples_ms, 25);
+  s.p75_ms = NearestRankPercentile(samples_ms, 75);
+  s.p95_ms = NearestRankPercentile(samples_ms, 95);
+  s.p999_ms = NearestRankPercentile(samples_ms, 99.9);
+  return s;
+}
+
+LatencySummary SummarizeHistogram(const LogHistogram& h) {
+  LatencySummary s;
+  s.count = h.count();
+  if (s.count == 0) return s;
+  s.min_ms = h.min();
+  s.max_ms = h.max();
+  s.mean_ms = h.mean();
+  s.p10_ms = h.Percentile(10);
+  s.p25_ms = h.Percentile(25);
+  s.p50_ms = h.Percentile(50);
+  s.p75_ms = h.Percentile(75);
+  s.p90_ms = h.Percentile(90);
+  s.p95_ms = h.Percentile(95);
+  s.p99_ms = h.Percentile(99);
+  s.p999_ms = h.Percentile(99.9);
   return s;
 }
 

@@ -22,7 +22,13 @@ namespace rapidplan {
 struct LatencySummary {
   std::size_t count = 0;  // all other fields are 0 when count is 0
   double min_ms = 0, mean_ms = 0, p50_ms = 0, p90_ms = 0, p99_ms = 0, max_ms = 0;
+  double p10_ms = 0, p25_ms = 0, p75_ms = 0, p95_ms = 0, p999_ms = 0;
 };
+
+class LogHistogram;
+// The same summary from a log-bucketed histogram (client/histogram.h): min, max and mean exact,
+// percentiles within 1%. This is what the load test reports.
+LatencySummary SummarizeHistogram(const LogHistogram& histogram);
 
 // Nearest-rank percentile of `sorted` (ascending, non-empty), percent in (0, 100].
 double NearestRankPercentile(const std::vector<double>& sorted, double percent);
@@ -35,8 +41,7 @@ std::vector<double> MergeLatencies(std::vector<std::vector<double>>&& per_worker
 
 // A fixed, log-spaced histogram that any number of threads record into while another reads
 // quantiles: cheap enough to read four times a second whatever the sample count, at the cost of
-// precision (buckets grow by 2%, from 1 us to about 48 min). For display only; summaries use the
-// exact samples.
+// precision (buckets grow by 2%, from 1 us to about 48 min). For the live progress line only.
 class LiveLatencyHistogram {
  public:
   void Record(double latency_ms);

@@ -5,14 +5,17 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdarg>
 #include <cstdio>
 #include <fstream>
 #include <memory>
+#include <mutex>
 #include <thread>
 
 #include <grpcpp/grpcpp.h>
 
+#include "client/html_report.h"
 #include "client/json_output.h"
 #include "client/progress.h"
 #include "client/rpc.h"
@@ -28,6 +31,7 @@ using Clock = std::chrono::steady_clock;
 
 // Distinct error messages kept per worker and in the report; the rest are only counted.
 constexpr std::size_t kListedErrors = 10;
+constexpr std::size_t kDepthExamples = 3;
 constexpr auto kConnectTimeout = std::chrono::seconds(5);
 
 // splitmix64's output function: a bijection on 64 bits that spreads every input bit.
@@ -48,22 +52,75 @@ void Appendf(std::string* out, const char* format, ...) {
   *out += buffer;
 }
 
+double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+
+// Counts of one time window or one schedule step.
+struct Bucket {
+  uint64_t sent = 0, done = 0, errors = 0, late = 0, not_sent = 0;
+  LogHistogram latency;
+  void Merge(const Bucket& o) {
+    sent += o.sent;
+    done += o.done;
+    errors += o.errors;
+    late += o.late;
+    not_sent += o.not_sent;
+    latency.Merge(o.latency);
+  }
+};
+
+Bucket& At(std::vector<Bucket>* buckets, std::size_t index) {
+  if (buckets->size() <= index) buckets->resize(index + 1);
+  return (*buckets)[index];
+}
+
+// Completions per time window. Windows start 10 ms wide and double (merging neighbours) whenever
+// the run outgrows kMaxWindows of them, so memory stays bounded and a chart gets 64..128 points
+// whatever the run's length.
+struct Timeline {
+  static constexpr std::size_t kMaxWindows = 128;
+  double width_s = 0.01;
+  std::vector<Bucket> windows;
+
+  Bucket& At(double t_s) {
+    while (t_s / width_s >= kMaxWindows) Coarsen();
+    return rapidplan::At(&windows, static_cast<std::size_t>(t_s / width_s));
+  }
+  void Coarsen() {
+    std::vector<Bucket> merged((windows.size() + 1) / 2);
+    for (std::size_t i = 0; i < windows.size(); ++i) merged[i / 2].Merge(windows[i]);
+    windows = std::move(merged);
+    width_s *= 2;
+  }
+  void Merge(Timeline& other) {
+    while (other.width_s < width_s) other.Coarsen();
+    while (width_s < other.width_s) Coarsen();
+    for (std::size_t i = 0; i < other.windows.size(); ++i) {
+      rapidplan::At(&windows, i).Merge(other.windows[i]);
+    }
+  }
+};
+
 // What one worker saw; merged once the workers have stopped, so no locks.
 struct WorkerTally {
-  std::vector<double> latencies_ms;
-  std::map<std::string, uint64_t> status_codes;
-  std::map<std::string, uint64_t> errors;
+  LogHistogram latency, candidates;
+  std::map<std::string, uint64_t> status_codes, targets, errors;
   uint64_t errors_not_listed = 0;
-  uint64_t ok = 0, found = 0, candidates = 0;
-  double plan_ms = 0;
+  uint64_t ok = 0, found = 0, candidate_sum = 0, pyramids = 0, late = 0, not_sent = 0;
+  double plan_ms = 0, max_lateness_ms = 0;
+  Timeline timeline;
+  std::vector<Bucket> steps;
 
-  void Record(const grpc::Status& status, const v1::PlanResponse& response, double latency_ms) {
-    latencies_ms.push_back(latency_ms);
+  void Record(const grpc::Status& status, const v1::PlanResponse& response, double latency_ms,
+              const std::string& peer) {
+    latency.Record(latency_ms);
     ++status_codes[StatusCodeName(status.error_code())];
+    if (!peer.empty()) ++targets[peer];
     if (status.ok()) {
       ++ok;
       found += response.found() ? 1 : 0;
-      candidates += response.stats().candidates();
+      candidate_sum += response.stats().candidates();
+      candidates.Record(static_cast<double>(std::max<uint64_t>(1, response.stats().candidates())));
+      pyramids += response.stats().pyramids();
       plan_ms += response.stats().time_ms();
       return;
     }
@@ -75,23 +132,31 @@ struct WorkerTally {
   }
 };
 
+// "ipv4:127.0.0.1:5000" -> "127.0.0.1:5000"; "ipv6:[::1]:5000" -> "[::1]:5000".
+std::string PeerAddress(const std::string& peer) {
+  for (const char* prefix : {"ipv4:", "ipv6:"}) {
+    if (peer.rfind(prefix, 0) == 0) return peer.substr(std::string(prefix).size());
+  }
+  return peer;
+}
+
 // One phase of the run: warmup (stream 1) or the counted requests (stream 0).
 struct Phase {
   uint64_t stream = 0;
-  uint64_t requests = 0;          // > 0: stop after this many requests ...
-  Clock::time_point end;          // ... otherwise stop sending at this time
+  bool counted = false;
+  uint64_t requests = 0;   // > 0: stop after this many requests ...
+  double duration_s = 0;   // ... otherwise stop sending after this long
+  bool open_loop = false;
+  LoadSchedule schedule;   // open loop
 };
 
 class Runner {
  public:
   explicit Runner(const LoadtestOptions& options) : options_(options) {}
 
-  // One channel, and so one TCP connection, per worker: each worker stands for an independent
-  // client (a vehicle or ground station with its own connection), so C workers load the server
-  // the way C real clients would, and one HTTP/2 connection, whose frames each side processes in
-  // turn, cannot become the limit at high C. gRPC would otherwise put every channel to the target
-  // on one shared connection (see MakeChannel). On a 2-core machine both measured the same within
-  // noise; the choice is about what the numbers mean, not about speed.
+  // One channel, and so one TCP connection per server, per worker: each worker stands for an
+  // independent client (a vehicle or ground station with its own connection). Several targets
+  // are balanced by gRPC itself (round_robin, see MakeChannel).
   bool Connect(std::string* error) {
     for (int i = 0; i < options_.concurrency; ++i) {
       std::shared_ptr<grpc::Channel> channel = MakeChannel(options_.target, /*own_connection=*/true);
@@ -105,38 +170,98 @@ class Runner {
     return true;
   }
 
+  void set_verifier(Verifier* verifier) { verifier_ = verifier; }
+
   // Runs the phase on every worker; returns its wall-clock length in seconds.
-  double RunPhase(const Phase& phase, ProgressCounters* progress, std::vector<WorkerTally>* tallies) {
+  double RunPhase(const Phase& phase, ProgressCounters* progress, std::vector<WorkerTally>* tallies,
+                  double* offered_rps) {
     tallies->assign(stubs_.size(), WorkerTally{});
     std::atomic<uint64_t> next_index{0};
-    const Clock::time_point start = Clock::now();
+    std::unique_ptr<ArrivalSchedule> arrivals;
+    if (phase.open_loop) {
+      arrivals = std::make_unique<ArrivalSchedule>(phase.schedule, options_.poisson,
+                                                   Mix64(options_.seed ^ (0x5eedULL + phase.stream)));
+    }
+    start_ = Clock::now();
     std::vector<std::thread> workers;
     for (std::size_t w = 0; w < stubs_.size(); ++w) {
       workers.emplace_back([&, w] {
-        RunWorker(*stubs_[w], phase, next_index, progress, &(*tallies)[w]);
+        RunWorker(*stubs_[w], phase, next_index, arrivals.get(), progress, &(*tallies)[w]);
       });
     }
     for (std::thread& worker : workers) worker.join();
-    return std::chrono::duration<double>(Clock::now() - start).count();
+    const double length = Seconds(Clock::now() - start_);
+    if (offered_rps) {
+      // Arrivals inside the run (answered or not sent) over the run's scheduled length.
+      *offered_rps = 0;
+      if (phase.open_loop) {
+        const double span = phase.duration_s > 0 ? phase.duration_s : length;
+        uint64_t inside = 0;
+        for (const WorkerTally& t : *tallies) inside += t.latency.count() + t.not_sent;
+        *offered_rps = span > 0 ? inside / span : 0;
+      }
+    }
+    return length;
+  }
+
+  std::vector<DepthExample> TakeDepthExamples() {
+    std::lock_guard<std::mutex> lock(examples_mutex_);
+    std::sort(examples_.begin(), examples_.end(),
+              [](const DepthExample& a, const DepthExample& b) { return a.index < b.index; });
+    return std::move(examples_);
   }
 
  private:
   void RunWorker(v1::Planner::Stub& stub, const Phase& phase, std::atomic<uint64_t>& next_index,
-                 ProgressCounters* progress, WorkerTally* tally) const {
+                 ArrivalSchedule* arrivals, ProgressCounters* progress, WorkerTally* tally) {
     for (;;) {
-      if (phase.requests == 0 && Clock::now() >= phase.end) return;
-      const uint64_t index = next_index.fetch_add(1);
+      uint64_t index = 0;
+      double arrival_s = 0;
+      if (arrivals) {
+        // The schedule hands out arrival times in order; the index is taken under the same order.
+        std::lock_guard<std::mutex> lock(arrival_mutex_);
+        index = next_index.fetch_add(1);
+        arrival_s = arrivals->Next();
+      } else {
+        index = next_index.fetch_add(1);
+      }
       if (phase.requests > 0 && index >= phase.requests) return;
+      const double now_s = Seconds(Clock::now() - start_);
+      if (phase.requests == 0) {
+        if (arrivals ? arrival_s >= phase.duration_s : now_s >= phase.duration_s) return;
+      }
+      const std::size_t step = arrivals && phase.schedule.kind != LoadSchedule::Kind::kConst
+                                   ? static_cast<std::size_t>(arrival_s / phase.schedule.step_duration)
+                                   : 0;
+      if (arrivals) {
+        if (phase.requests == 0 && now_s >= phase.duration_s) {
+          // Due inside the run, but no sender was free before it ended.
+          ++tally->not_sent;
+          if (phase.counted) ++At(&tally->steps, step).not_sent;
+          continue;
+        }
+        if (arrival_s > now_s) {
+          std::this_thread::sleep_until(start_ + std::chrono::duration_cast<Clock::duration>(
+                                                     std::chrono::duration<double>(arrival_s)));
+        } else {
+          const double lateness_ms = (now_s - arrival_s) * 1000.0;
+          if (lateness_ms > options_.late_ms) {
+            ++tally->late;
+            if (phase.counted) ++At(&tally->steps, step).late;
+            tally->max_lateness_ms = std::max(tally->max_lateness_ms, lateness_ms);
+          }
+        }
+      }
 
       Random rng(RequestSeed(options_.seed, phase.stream, index));
-      PlanProblem problem;
-      DrawScenarioProblem(options_.scenario, rng, &problem);
+      auto problem = std::make_shared<PlanProblem>();
+      DrawScenarioProblem(options_.scenario, rng, problem.get());
       if (options_.override_budget) {
-        problem.budget.time_ms = options_.budget_ms;
-        problem.budget.max_candidates = options_.candidates;
+        problem->budget.time_ms = options_.budget_ms;
+        problem->budget.max_candidates = options_.candidates;
       }
       v1::PlanRequest request;
-      PlanProblemToProto(problem, &request);
+      PlanProblemToProto(*problem, &request);
 
       v1::PlanResponse response;
       grpc::ClientContext context;
@@ -144,39 +269,108 @@ class Runner {
       if (progress) ++progress->sent;
       const Clock::time_point sent = Clock::now();
       const grpc::Status status = stub.Plan(&context, request, &response);
-      const double latency_ms =
-          std::chrono::duration<double, std::milli>(Clock::now() - sent).count();
-      tally->Record(status, response, latency_ms);
+      const Clock::time_point done = Clock::now();
+      const double latency_ms = std::chrono::duration<double, std::milli>(done - sent).count();
+      tally->Record(status, response, latency_ms, PeerAddress(context.peer()));
+      if (phase.counted) {
+        Bucket& window = tally->timeline.At(Seconds(done - start_));
+        ++window.done;
+        window.errors += status.ok() ? 0 : 1;
+        window.latency.Record(latency_ms);
+        Bucket& s = At(&tally->steps, step);
+        ++s.sent;
+        ++s.done;
+        s.errors += status.ok() ? 0 : 1;
+        s.latency.Record(latency_ms);
+      }
       if (progress) {
         progress->latency.Record(latency_ms);
         if (!status.ok()) ++progress->errors;
         ++progress->done;
       }
+      if (phase.counted && status.ok() && response.found()) {
+        const Trajectory traj = TrajectoryFromProto(response.trajectory());
+        if (verifier_) verifier_->Submit(problem, traj);
+        if (problem->depth) KeepDepthExample(problem, traj, index);
+      }
     }
+  }
+
+  void KeepDepthExample(const std::shared_ptr<PlanProblem>& problem, const Trajectory& traj,
+                        uint64_t index) {
+    std::lock_guard<std::mutex> lock(examples_mutex_);
+    if (examples_.size() >= kDepthExamples) return;
+    examples_.push_back(DepthExample{problem, traj, index});
   }
 
   const LoadtestOptions& options_;
   std::vector<std::unique_ptr<v1::Planner::Stub>> stubs_;
+  Verifier* verifier_ = nullptr;
+  Clock::time_point start_;
+  std::mutex arrival_mutex_, examples_mutex_;
+  std::vector<DepthExample> examples_;
 };
 
-void MergeTallies(std::vector<WorkerTally>&& tallies, LoadtestReport* report) {
-  std::vector<std::vector<double>> latencies;
+void MergeTallies(std::vector<WorkerTally>&& tallies, const Phase& phase, LoadtestReport* report) {
   std::map<std::string, uint64_t> errors;
-  uint64_t found = 0, candidates = 0;
+  uint64_t found = 0, candidates = 0, pyramids = 0;
   double plan_ms = 0;
+  Timeline timeline;
+  std::vector<Bucket> steps;
   for (WorkerTally& tally : tallies) {
-    latencies.push_back(std::move(tally.latencies_ms));
+    report->latency_histogram.Merge(tally.latency);
+    report->candidates_histogram.Merge(tally.candidates);
     for (const auto& [code, count] : tally.status_codes) report->status_codes[code] += count;
+    for (const auto& [peer, count] : tally.targets) report->targets[peer] += count;
     for (const auto& [message, count] : tally.errors) errors[message] += count;
     report->errors_not_listed += tally.errors_not_listed;
     report->planner.ok += tally.ok;
+    report->late += tally.late;
+    report->not_sent += tally.not_sent;
+    report->max_lateness_ms = std::max(report->max_lateness_ms, tally.max_lateness_ms);
     found += tally.found;
-    candidates += tally.candidates;
+    candidates += tally.candidate_sum;
+    pyramids += tally.pyramids;
     plan_ms += tally.plan_ms;
+    timeline.Merge(tally.timeline);
+    for (std::size_t i = 0; i < tally.steps.size(); ++i) At(&steps, i).Merge(tally.steps[i]);
   }
-  std::vector<double> merged = MergeLatencies(std::move(latencies));
-  report->count = merged.size();
-  report->latency = SummarizeLatencies(std::move(merged));
+  report->count = report->latency_histogram.count();
+  report->latency = SummarizeHistogram(report->latency_histogram);
+
+  const std::vector<Bucket>& windows = timeline.windows;
+  for (std::size_t i = 0; i < windows.size(); ++i) {
+    TimelinePoint p;
+    p.start_s = i * timeline.width_s;
+    p.width_s = timeline.width_s;
+    p.done = windows[i].done;
+    p.errors = windows[i].errors;
+    p.p50_ms = windows[i].latency.Percentile(50);
+    p.p99_ms = windows[i].latency.Percentile(99);
+    p.max_ms = windows[i].latency.max();
+    report->timeline.push_back(p);
+  }
+  if (phase.open_loop) {
+    const bool stepped = phase.schedule.kind != LoadSchedule::Kind::kConst;
+    for (std::size_t i = 0; i < steps.size(); ++i) {
+      StepReport s;
+      s.duration_s = stepped ? phase.schedule.step_duration : report->total_s;
+      s.start_s = stepped ? i * phase.schedule.step_duration : 0;
+      if (stepped && phase.duration_s > 0) {
+        s.duration_s = std::max(0.0, std::min(s.duration_s, phase.duration_s - s.start_s));
+      }
+      s.target_rps = phase.schedule.RateAt(s.start_s);
+      s.sent = steps[i].sent;
+      s.done = steps[i].done;
+      s.errors = steps[i].errors;
+      s.late = steps[i].late;
+      s.not_sent = steps[i].not_sent;
+      s.achieved_rps = s.duration_s > 0 ? s.done / s.duration_s : 0;
+      s.p50_ms = steps[i].latency.Percentile(50);
+      s.p99_ms = steps[i].latency.Percentile(99);
+      report->steps.push_back(s);
+    }
+  }
 
   report->errors.assign(errors.begin(), errors.end());
   std::stable_sort(report->errors.begin(), report->errors.end(),
@@ -193,6 +387,7 @@ void MergeTallies(std::vector<WorkerTally>&& tallies, LoadtestReport* report) {
     report->planner.mean_candidates = static_cast<double>(candidates) / ok;
     report->planner.found_fraction = static_cast<double>(found) / ok;
     report->planner.mean_plan_ms = plan_ms / ok;
+    report->planner.mean_pyramids = static_cast<double>(pyramids) / ok;
   }
 }
 
@@ -207,8 +402,43 @@ std::string DescribeBudget(double time_ms, uint64_t candidates) {
 
 }  // namespace
 
+std::string DescribeLoadModel(const LoadtestOptions& s) {
+  std::string out;
+  if (!s.open_loop) {
+    Appendf(&out, "closed loop, concurrency %d (one connection per worker)", s.concurrency);
+    return out;
+  }
+  const LoadSchedule& l = s.schedule;
+  Appendf(&out, "open loop, %s arrivals, ", s.poisson ? "Poisson" : "constant");
+  if (l.kind == LoadSchedule::Kind::kConst) {
+    Appendf(&out, "%g requests/s", l.start);
+  } else {
+    Appendf(&out, "%s schedule from %g requests/s by %+g per %g s", LoadSchedule::KindName(l.kind),
+            l.start, l.step, l.step_duration);
+    if (l.end > 0) Appendf(&out, " up to %g", l.end);
+  }
+  Appendf(&out, ", %d senders", s.concurrency);
+  return out;
+}
+
 uint64_t RequestSeed(uint64_t seed, uint64_t stream, uint64_t index) {
   return Mix64(Mix64(Mix64(seed) ^ stream) + index);
+}
+
+std::vector<std::string> SplitTargets(const std::string& target) {
+  std::vector<std::string> out;
+  if (target.find("://") != std::string::npos || target.rfind("dns:", 0) == 0 ||
+      target.rfind("ipv4:", 0) == 0 || target.rfind("ipv6:", 0) == 0) {
+    out.push_back(target);
+    return out;
+  }
+  std::size_t begin = 0;
+  while (begin <= target.size()) {
+    const std::size_t comma = std::min(target.find(',', begin), target.size());
+    out.push_back(target.substr(begin, comma - begin));
+    begin = comma + 1;
+  }
+  return out;
 }
 
 std::string KnownScenarios() {
@@ -228,19 +458,31 @@ std::string ValidateLoadtestOptions(const LoadtestOptions& options) {
     return "--scenario: unknown scenario '" + options.scenario + "'; known scenarios: " +
            KnownScenarios();
   }
+  for (const std::string& t : SplitTargets(options.target)) {
+    if (t.empty()) return "--target: an empty address in '" + options.target + "'";
+  }
   if (options.concurrency < 1) {
     return "--concurrency must be at least 1, got " + std::to_string(options.concurrency);
   }
+  if (options.open_loop) {
+    const std::string schedule = options.schedule.Validate();
+    if (!schedule.empty()) return schedule;
+    if (!(options.late_ms >= 0)) return "--late-ms must not be negative";
+  } else if (options.schedule.kind != LoadSchedule::Kind::kConst) {
+    return "--load-schedule needs an open-loop rate: give --rate (or --load-start)";
+  }
   const bool by_count = options.requests > 0, by_time = options.duration_s > 0;
-  if (by_count == by_time) {
-    return by_count ? "give --requests N or --duration S, not both"
-                    : "give one of --requests N or --duration S";
+  if (by_count && by_time) return "give --requests N or --duration S, not both";
+  if (!by_count && !by_time && !(options.open_loop && options.schedule.NaturalDuration() > 0)) {
+    return "give one of --requests N or --duration S";
   }
   if (!(options.deadline_ms > 0)) return "--deadline-ms must be positive";
   if (options.warmup_s < 0) return "--warmup must not be negative";
   if (options.override_budget && options.budget_ms == 0 && options.candidates == 0) {
     return "--budget-ms 0 with --candidates 0 would plan forever: set one of them above 0";
   }
+  if (options.verify && options.verify_threads < 1) return "--verify-threads must be at least 1";
+  if (options.verify && options.verify_queue < 1) return "--verify-queue must be at least 1";
   return "";
 }
 
@@ -262,27 +504,47 @@ bool RunLoadtest(const LoadtestOptions& options, LoadtestReport* report, std::st
     if (!options.quiet) std::fprintf(stderr, "warming up for %g s\n", options.warmup_s);
     Phase warmup;
     warmup.stream = 1;
-    warmup.end = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                    std::chrono::duration<double>(options.warmup_s));
-    runner.RunPhase(warmup, nullptr, &tallies);
-    for (const WorkerTally& tally : tallies) report->warmup_count += tally.latencies_ms.size();
+    warmup.duration_s = options.warmup_s;
+    warmup.open_loop = options.open_loop;
+    warmup.schedule = options.schedule;
+    warmup.schedule.kind = LoadSchedule::Kind::kConst;
+    runner.RunPhase(warmup, nullptr, &tallies, nullptr);
+    for (const WorkerTally& tally : tallies) report->warmup_count += tally.latency.count();
   }
 
   Phase counted;
   counted.stream = 0;
+  counted.counted = true;
   counted.requests = options.requests;
-  counted.end = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                   std::chrono::duration<double>(options.duration_s));
+  counted.duration_s = options.duration_s;
+  if (counted.requests == 0 && counted.duration_s == 0) {
+    counted.duration_s = options.schedule.NaturalDuration();
+  }
+  counted.open_loop = options.open_loop;
+  counted.schedule = options.schedule;
+  report->settings.duration_s = options.requests > 0 ? 0 : counted.duration_s;
+
+  std::unique_ptr<Verifier> verifier;
+  if (options.verify) {
+    verifier = std::make_unique<Verifier>(options.verify_threads, options.verify_queue);
+    runner.set_verifier(verifier.get());
+  }
   ProgressCounters progress;
   std::unique_ptr<ProgressDisplay> display;
   if (!options.quiet) {
     display = std::make_unique<ProgressDisplay>(progress, stderr, isatty(STDERR_FILENO) == 1);
   }
-  report->total_s = runner.RunPhase(counted, &progress, &tallies);
+  report->total_s = runner.RunPhase(counted, &progress, &tallies, &report->offered_rps);
   if (display) display->Stop();
+  if (verifier) {
+    if (!options.quiet) std::fprintf(stderr, "verifying the answers still queued ...\n");
+    report->verification = verifier->Finish();
+    report->verified = true;
+  }
 
-  MergeTallies(std::move(tallies), report);
+  MergeTallies(std::move(tallies), counted, report);
   report->rps = report->total_s > 0 ? report->count / report->total_s : 0.0;
+  report->depth_examples = runner.TakeDepthExamples();
   return true;
 }
 
@@ -295,27 +557,77 @@ std::string FormatLoadtestSummary(const LoadtestReport& r) {
           static_cast<unsigned long long>(s.seed));
   Appendf(&out, "  Budget:       %s%s\n", DescribeBudget(r.budget_ms, r.budget_candidates).c_str(),
           s.override_budget ? "" : " (the scenario's)");
-  Appendf(&out, "  Concurrency:  %d (closed loop, one connection per worker)\n", s.concurrency);
+  Appendf(&out, "  Load model:   %s\n", DescribeLoadModel(s).c_str());
   if (r.warmup_count > 0) {
     Appendf(&out, "  Warmup:       %llu requests in %g s, not counted\n",
             static_cast<unsigned long long>(r.warmup_count), s.warmup_s);
   }
+  const LatencySummary& l = r.latency;
   Appendf(&out, "  Count:        %llu\n", static_cast<unsigned long long>(r.count));
   Appendf(&out, "  Total:        %.3f s\n", r.total_s);
+  Appendf(&out, "  Slowest:      %.3f ms\n", l.max_ms);
+  Appendf(&out, "  Fastest:      %.3f ms\n", l.min_ms);
+  Appendf(&out, "  Average:      %.3f ms\n", l.mean_ms);
   Appendf(&out, "  Requests/s:   %.1f\n", r.rps);
+  if (s.open_loop) {
+    Appendf(&out, "  Offered:      %.1f requests/s (arrivals inside the run)\n", r.offered_rps);
+    Appendf(&out, "  Late:         %llu sent more than %g ms after their arrival (worst %.1f ms)\n",
+            static_cast<unsigned long long>(r.late), s.late_ms, r.max_lateness_ms);
+    Appendf(&out, "  Not sent:     %llu due inside the run, no sender free before it ended\n",
+            static_cast<unsigned long long>(r.not_sent));
+  }
 
-  const LatencySummary& l = r.latency;
-  Appendf(&out, "\nLatency (ms, nearest rank over %llu requests):\n",
-          static_cast<unsigned long long>(l.count));
-  Appendf(&out, "  min   %9.3f\n  mean  %9.3f\n  p50   %9.3f\n  p90   %9.3f\n  p99   %9.3f\n"
-          "  max   %9.3f\n",
-          l.min_ms, l.mean_ms, l.p50_ms, l.p90_ms, l.p99_ms, l.max_ms);
+  // ghz's histogram: ten equal-width bins from the fastest to the slowest.
+  const LogHistogram& h = r.latency_histogram;
+  if (h.count() > 0) {
+    Appendf(&out, "\nResponse time histogram (ms):\n");
+    const int bins = 10;
+    const double lo = h.min(), hi = h.max(), width = (hi - lo) / bins;
+    std::vector<uint64_t> counts(bins, 0);
+    for (std::size_t b = 0; b < h.counts().size(); ++b) {
+      if (h.counts()[b] == 0) continue;
+      const double centre = std::clamp(std::sqrt(LogHistogram::BucketLow(b) *
+                                                 LogHistogram::BucketHigh(b)), lo, hi);
+      const int bin = width > 0 ? std::min(bins - 1, static_cast<int>((centre - lo) / width)) : 0;
+      counts[bin] += h.counts()[b];
+    }
+    const uint64_t most = *std::max_element(counts.begin(), counts.end());
+    for (int i = 0; i < bins; ++i) {
+      const int bar = most ? static_cast<int>(40.0 * counts[i] / most + 0.5) : 0;
+      Appendf(&out, "  %9.3f [%llu]\t|%s\n", lo + width * (i + 1),
+              static_cast<unsigned long long>(counts[i]), std::string(bar, '#').c_str());
+    }
+  }
+
+  Appendf(&out, "\nLatency distribution (ms, nearest rank, log-bucketed within 1%%):\n");
+  const std::pair<const char*, double> pcts[] = {
+      {"10", l.p10_ms}, {"25", l.p25_ms}, {"50", l.p50_ms}, {"75", l.p75_ms},
+      {"90", l.p90_ms}, {"95", l.p95_ms}, {"99", l.p99_ms}, {"99.9", l.p999_ms}};
+  for (const auto& [name, value] : pcts) Appendf(&out, "  %5s %% in %9.3f ms\n", name, value);
+
+  if (!r.steps.empty() && s.schedule.kind != LoadSchedule::Kind::kConst) {
+    Appendf(&out, "\nSchedule steps (by arrival time):\n");
+    Appendf(&out, "  %8s %10s %10s %8s %8s %8s %10s %10s\n", "start_s", "target/s", "achieved/s",
+            "late", "not_sent", "errors", "p50_ms", "p99_ms");
+    for (const StepReport& st : r.steps) {
+      Appendf(&out, "  %8.2f %10.1f %10.1f %8llu %8llu %8llu %10.3f %10.3f\n", st.start_s,
+              st.target_rps, st.achieved_rps, static_cast<unsigned long long>(st.late),
+              static_cast<unsigned long long>(st.not_sent),
+              static_cast<unsigned long long>(st.errors), st.p50_ms, st.p99_ms);
+    }
+  }
 
   Appendf(&out, "\nStatus code distribution:\n");
   for (const auto& [code, count] : r.status_codes) {
     Appendf(&out, "  [%s]%*s%llu responses\n", code.c_str(),
             std::max(1, 20 - static_cast<int>(code.size())), "",
             static_cast<unsigned long long>(count));
+  }
+  if (!r.targets.empty()) {
+    Appendf(&out, "\nServed by (ClientContext::peer):\n");
+    for (const auto& [peer, count] : r.targets) {
+      Appendf(&out, "  %-24s %llu\n", peer.c_str(), static_cast<unsigned long long>(count));
+    }
   }
 
   if (!r.errors.empty()) {
@@ -332,8 +644,29 @@ std::string FormatLoadtestSummary(const LoadtestReport& r) {
   const PlannerSummary& p = r.planner;
   Appendf(&out, "\nPlanner (over %llu OK responses):\n", static_cast<unsigned long long>(p.ok));
   Appendf(&out, "  mean candidates evaluated   %.1f\n", p.mean_candidates);
+  if (r.candidates_histogram.count() > 0) {
+    Appendf(&out, "  candidates p50 / p99        %.0f / %.0f\n",
+            r.candidates_histogram.Percentile(50), r.candidates_histogram.Percentile(99));
+  }
+  Appendf(&out, "  mean pyramids               %.1f\n", p.mean_pyramids);
   Appendf(&out, "  found a trajectory          %.1f %%\n", 100.0 * p.found_fraction);
   Appendf(&out, "  mean planning time          %.3f ms (server side)\n", p.mean_plan_ms);
+
+  if (r.verified) {
+    const VerificationSummary& v = r.verification;
+    Appendf(&out, "\nVerification (local, off the request path):\n");
+    Appendf(&out, "  checked %llu of %llu trajectories returned; %llu skipped (queue full); "
+            "deepest queue %llu; %.2f s to drain after the load\n",
+            static_cast<unsigned long long>(v.checked),
+            static_cast<unsigned long long>(v.submitted),
+            static_cast<unsigned long long>(v.skipped_queue_full),
+            static_cast<unsigned long long>(v.max_queue_depth), v.drain_s);
+    if (v.skipped_queue_full > 0) Appendf(&out, "  THE VERIFIER FELL BEHIND THE LOAD\n");
+    for (const auto& [kind, count] : v.violations) {
+      Appendf(&out, "  %-20s %llu\n", kind.c_str(), static_cast<unsigned long long>(count));
+    }
+    for (const std::string& example : v.examples) Appendf(&out, "  e.g. %s\n", example.c_str());
+  }
   return out;
 }
 
@@ -346,16 +679,30 @@ int RunLoadtestCommand(const LoadtestOptions& options) {
   }
   std::fputs(FormatLoadtestSummary(report).c_str(), stdout);
   std::fflush(stdout);
+  int code = report.AllOk() ? 0 : 1;
+  if (report.verified &&
+      (report.verification.total_violations() > 0 || report.verification.skipped_queue_full > 0)) {
+    code = 1;
+  }
   if (!options.report_json.empty()) {
     std::ofstream file(options.report_json);
     file << LoadtestReportToJson(report) << '\n';
     file.close();
     if (!file) {
       std::fprintf(stderr, "error: cannot write the report to %s\n", options.report_json.c_str());
-      return 1;
+      code = 1;
     }
   }
-  return report.AllOk() ? 0 : 1;
+  if (!options.report_html.empty()) {
+    std::ofstream file(options.report_html);
+    file << LoadtestReportToHtml(report);
+    file.close();
+    if (!file) {
+      std::fprintf(stderr, "error: cannot write the report to %s\n", options.report_html.c_str());
+      code = 1;
+    }
+  }
+  return code;
 }
 
 }  // namespace rapidplan

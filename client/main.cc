@@ -10,9 +10,10 @@
 //    loadtest, any counted request did not return OK; 2 a usage error (bad flags, unreadable scene).
 //  - plan: the cost is the mean squared jerk. Without --end-min / --end-max, end positions are
 //    drawn from the scene's bounds (their axis-aligned hull) if it has them, else [-2.5, 2.5]^3.
-//  - loadtest is closed-loop: each of the C workers waits for its answer before sending again, so
-//    the request rate is what the server sustains at that concurrency, not an offered rate.
-//    Each worker has its own channel and TCP connection (like C independent clients).
+//  - loadtest is closed-loop by default: each of the C workers waits for its answer before sending
+//    again, so the request rate is what the server sustains at that concurrency. With --rate it is
+//    open loop (client/loadtest.h: late and not-sent requests are counted). Each worker has its
+//    own channel and TCP connection (like C independent clients).
 //  - Request i is drawn from a generator seeded from (--seed, i) only: the same --seed and
 //    --requests send the same problems whatever --concurrency is; a --duration run sends a
 //    prefix of that sequence. Warmup requests come from a separate stream and are not counted.
@@ -20,8 +21,8 @@
 //    limit). Giving either replaces that budget with exactly the flags' values, 0 meaning no limit
 //    of that kind (so `--budget-ms 5` alone plans for 5 ms with no candidate limit).
 //  - Latency is the wall time of the blocking call (serialisation, network, queueing, planning);
-//    percentiles are nearest-rank over every counted request. The progress line's p50 / p99 are
-//    approximate (2% buckets); the summary's are exact. In --duration mode requests in flight at
+//    percentiles are nearest-rank over every counted request, from a log-bucketed histogram
+//    (within 1%; min, mean and max exact). The progress line's p50 / p99 are approximate too. In --duration mode requests in flight at
 //    the end are awaited and counted.
 //  - Planner statistics average over OK responses: found_fraction is the share of OK responses
 //    that found a trajectory.
@@ -185,12 +186,18 @@ int main(int argc, char** argv) {
   rapidplan::LoadtestOptions load;
   CLI::App* load_cmd = app.add_subcommand(
       "loadtest",
-      "Closed-loop load test of Plan: --concurrency workers each send a request, wait for the\n"
-      "answer and send the next. Every request is a problem drawn from a built-in Monte Carlo\n"
-      "scenario, seeded from (--seed, request index), so a run is repeatable exactly. Prints a\n"
-      "summary (rate, latency percentiles, status codes, errors, planner statistics) on stdout.\n"
-      "Exit code 0 when every counted request returned OK, else 1.");
-  load_cmd->add_option("--target", load.target, "server address, host:port")->required();
+      "Load test of Plan. Closed loop (default): --concurrency workers each send a request, wait\n"
+      "for the answer and send the next. Open loop (--rate R): requests arrive at R per second\n"
+      "(Poisson or constant gaps, or a step / line --load-schedule) whether or not earlier ones\n"
+      "have been answered. Every request is a problem drawn from a built-in Monte Carlo scenario,\n"
+      "seeded from (--seed, request index), so a run is repeatable exactly. --verify re-checks\n"
+      "every returned trajectory locally. Prints a ghz-style summary on stdout. Exit code 0 when\n"
+      "every counted request returned OK and verification found nothing, else 1.");
+  load_cmd->add_option("--target", load.target,
+                       "server address host:port; several as a comma list of ip:port (gRPC "
+                       "round_robin over them), or a gRPC target such as dns:///name:port "
+                       "(round_robin over its records)")
+      ->required();
   load_cmd->add_option("--scenario", load.scenario,
                        "Monte Carlo scenario: " + rapidplan::KnownScenarios())
       ->required();
@@ -198,12 +205,41 @@ int main(int argc, char** argv) {
       "--requests", load.requests, "send this many counted requests (give this or --duration)")
       ->check(CLI::PositiveNumber);
   CLI::Option* duration = load_cmd->add_option(
-      "--duration", load.duration_s, "send for this many seconds (give this or --requests)")
+      "--duration", load.duration_s,
+      "send for this many seconds (give this or --requests; a step / line schedule with "
+      "--load-end may give neither: it runs until one step past the end rate)")
       ->check(CLI::PositiveNumber);
-  load_cmd->add_option("--concurrency", load.concurrency,
-                       "workers, each with its own connection and one request in flight")
+  CLI::Option* concurrency = load_cmd->add_option(
+      "--concurrency", load.concurrency,
+      "closed loop: workers, each with its own connection and one request in flight; open loop: "
+      "sender threads, i.e. the most requests in flight (default 1 closed, 16 open)");
+  load_cmd->add_option("--seed", load.seed, "seed of the request sequence and of the arrivals")
       ->capture_default_str();
-  load_cmd->add_option("--seed", load.seed, "seed of the request sequence")->capture_default_str();
+  double rate = 0;
+  CLI::Option* rate_option = load_cmd->add_option(
+      "--rate,--load-start", rate,
+      "open loop: requests per second (the start rate of a --load-schedule)")
+      ->check(CLI::PositiveNumber);
+  std::string arrivals = "poisson";
+  load_cmd->add_option("--arrivals", arrivals, "open loop: poisson or constant inter-arrival gaps")
+      ->check(CLI::IsMember({"poisson", "constant"}))
+      ->capture_default_str();
+  std::string schedule = "const";
+  load_cmd->add_option("--load-schedule", schedule,
+                       "open loop: const, step (rate + load-step every load-step-duration) or "
+                       "line (rate growing by load-step per load-step-duration, continuously)")
+      ->check(CLI::IsMember({"const", "step", "line"}))
+      ->capture_default_str();
+  load_cmd->add_option("--load-step", load.schedule.step,
+                       "step / line: rate change per --load-step-duration (requests/s)");
+  load_cmd->add_option("--load-end", load.schedule.end,
+                       "step / line: the rate stops changing here (0: never)");
+  load_cmd->add_option("--load-step-duration", load.schedule.step_duration,
+                       "step / line: seconds per step")
+      ->capture_default_str();
+  load_cmd->add_option("--late-ms", load.late_ms,
+                       "open loop: a request sent this long after its arrival time counts as late")
+      ->capture_default_str();
   CLI::Option* budget_ms = load_cmd->add_option(
       "--budget-ms", load.budget_ms,
       "planning time budget per request (ms; 0 = no time limit). Default: the scenario's budget "
@@ -213,18 +249,35 @@ int main(int argc, char** argv) {
   CLI::Option* candidates = load_cmd->add_option(
       "--candidates", load.candidates,
       "most candidates per request (0 = no count limit). Default: the scenario's (100)");
-  load_cmd->add_option("--deadline-ms", load.deadline_ms, "deadline of each call (ms)")
+  load_cmd->add_option("--deadline-ms,--deadline", load.deadline_ms, "deadline of each call (ms)")
       ->capture_default_str();
   load_cmd->add_option("--warmup", load.warmup_s,
                        "seconds of uncounted requests (a separate request stream) before the run")
       ->capture_default_str();
+  load_cmd->add_flag("--verify", load.verify,
+                     "re-check every returned trajectory locally (boundary conditions, thrust and "
+                     "body-rate limits, exact ground-truth collision label, field of view) off the "
+                     "request path; any violation makes the exit code 1");
+  load_cmd->add_option("--verify-threads", load.verify_threads, "verifier threads")
+      ->capture_default_str();
+  load_cmd->add_option("--verify-queue", load.verify_queue,
+                       "answers waiting for the verifier at most; beyond it they are skipped and "
+                       "reported (the verifier fell behind)")
+      ->capture_default_str();
   load_cmd->add_option("--report-json", load.report_json,
-                       "also write the summary as JSON to this file");
+                       "also write the report as JSON to this file");
+  load_cmd->add_option("--report-html", load.report_html,
+                       "also write a self-contained HTML report with SVG charts to this file");
   load_cmd->add_flag("--quiet", load.quiet, "no progress line on stderr");
   load_cmd->callback([&] {
     load.override_budget = budget_ms->count() > 0 || candidates->count() > 0;
     if (requests->count() == 0) load.requests = 0;
     if (duration->count() == 0) load.duration_s = 0;
+    load.open_loop = rate_option->count() > 0;
+    load.schedule.start = rate;
+    load.poisson = arrivals == "poisson";
+    rapidplan::LoadSchedule::ParseKind(schedule, &load.schedule.kind);
+    if (concurrency->count() == 0) load.concurrency = load.open_loop ? 16 : 1;
     Check(rapidplan::ValidateLoadtestOptions(load));
   });
 

@@ -8,10 +8,25 @@
 
 namespace rapidplan {
 
+std::string ChannelTarget(const std::string& target, bool* balanced) {
+  *balanced = false;
+  if (target.rfind("dns:", 0) == 0) {
+    *balanced = true;  // every resolved address, round robin
+    return target;
+  }
+  if (target.find(',') == std::string::npos) return target;
+  *balanced = true;
+  if (target.rfind("ipv4:", 0) == 0 || target.rfind("ipv6:", 0) == 0) return target;
+  return (target[0] == '[' ? "ipv6:" : "ipv4:") + target;
+}
+
 std::shared_ptr<grpc::Channel> MakeChannel(const std::string& target, bool own_connection) {
   grpc::ChannelArguments args;
   if (own_connection) args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
-  return grpc::CreateCustomChannel(target, grpc::InsecureChannelCredentials(), args);
+  bool balanced = false;
+  const std::string channel_target = ChannelTarget(target, &balanced);
+  if (balanced) args.SetServiceConfigJSON(R"({"loadBalancingConfig":[{"round_robin":{}}]})");
+  return grpc::CreateCustomChannel(channel_target, grpc::InsecureChannelCredentials(), args);
 }
 
 void SetDeadlineFromNow(grpc::ClientContext* context, double deadline_ms) {

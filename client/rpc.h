@@ -21,7 +21,16 @@ namespace rapidplan {
 // Insecure channel to `target` (host:port or any gRPC target URI). With `own_connection`, the
 // channel gets its own subchannel pool, so it opens its own TCP connection instead of sharing
 // the process-wide one that gRPC otherwise gives every channel to the same target.
+//
+// Several servers: a comma list of numeric addresses ("127.0.0.1:5001,127.0.0.1:5002") becomes
+// the target "ipv4:127.0.0.1:5001,127.0.0.1:5002" ("ipv6:" when it starts with '['), and it and
+// any "dns:" target get the service config {"loadBalancingConfig":[{"round_robin":{}}]}: gRPC
+// itself connects to every address and spreads the calls round robin (a DNS name with many
+// records included).
 std::shared_ptr<grpc::Channel> MakeChannel(const std::string& target, bool own_connection);
+
+// The gRPC target for `target` as above; *balanced tells whether round_robin applies.
+std::string ChannelTarget(const std::string& target, bool* balanced);
 
 // Sets the call's deadline `deadline_ms` milliseconds from now.
 void SetDeadlineFromNow(grpc::ClientContext* context, double deadline_ms);
