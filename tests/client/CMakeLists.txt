@@ -11,3 +11,7 @@ target_compile_definitions(client_e2e_test PRIVATE
   RAPIDPLAN_CLIENT_BINARY="$<TARGET_FILE:rapidplan-client>"
   RAPIDPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(client_e2e_test rapidplan-server rapidplan-client)
+
+rapidplan_test(histogram_test histogram_test.cc LIBS rapidplan_client)
+rapidplan_test(load_model_test load_model_test.cc LIBS rapidplan_client)
+rapidplan_test(verify_test verify_test.cc LIBS rapidplan_client rapidplan_scenes)

@@ -1,6 +1,8 @@
 // The load test's pieces that need no server: option checks and the request seeds.
 #include "client/loadtest.h"
 
+#include "client/rpc.h"
+
 #include <set>
 
 #include <gtest/gtest.h>
@@ -60,6 +62,48 @@ TEST(RequestSeed, DependsOnSeedStreamAndIndexOnly) {
     }
   }
   EXPECT_EQ(seen.size(), 4u * 2u * 100u);
+}
+
+TEST(ValidateLoadtestOptions, OpenLoopSchedules) {
+  LoadtestOptions o = Valid();
+  o.schedule.kind = LoadSchedule::Kind::kStep;
+  EXPECT_NE(ValidateLoadtestOptions(o).find("--rate"), std::string::npos);  // closed loop
+  o.open_loop = true;
+  o.schedule.start = 100;
+  EXPECT_NE(ValidateLoadtestOptions(o).find("--load-step"), std::string::npos);
+  o.schedule.step = 100;
+  EXPECT_EQ(ValidateLoadtestOptions(o), "");
+  // A schedule with an end needs neither --requests nor --duration.
+  o.requests = 0;
+  EXPECT_NE(ValidateLoadtestOptions(o).find("one of"), std::string::npos);
+  o.schedule.end = 300;
+  EXPECT_EQ(ValidateLoadtestOptions(o), "");
+}
+
+TEST(ValidateLoadtestOptions, EmptyTargetInAList) {
+  LoadtestOptions o = Valid();
+  o.target = "127.0.0.1:1,,127.0.0.1:2";
+  EXPECT_NE(ValidateLoadtestOptions(o).find("--target"), std::string::npos);
+}
+
+TEST(SplitTargets, CommaListsAndUris) {
+  EXPECT_EQ(SplitTargets("a:1"), std::vector<std::string>({"a:1"}));
+  EXPECT_EQ(SplitTargets("127.0.0.1:1,127.0.0.1:2"),
+            std::vector<std::string>({"127.0.0.1:1", "127.0.0.1:2"}));
+  EXPECT_EQ(SplitTargets("dns:///planner.local:50051"),
+            std::vector<std::string>({"dns:///planner.local:50051"}));
+}
+
+TEST(ChannelTarget, SeveralAddressesUseGrpcRoundRobin) {
+  bool balanced = true;
+  EXPECT_EQ(ChannelTarget("127.0.0.1:5000", &balanced), "127.0.0.1:5000");
+  EXPECT_FALSE(balanced);
+  EXPECT_EQ(ChannelTarget("127.0.0.1:5000,127.0.0.1:5001", &balanced),
+            "ipv4:127.0.0.1:5000,127.0.0.1:5001");
+  EXPECT_TRUE(balanced);
+  EXPECT_EQ(ChannelTarget("[::1]:5000,[::1]:5001", &balanced), "ipv6:[::1]:5000,[::1]:5001");
+  EXPECT_EQ(ChannelTarget("dns:///planner:50051", &balanced), "dns:///planner:50051");
+  EXPECT_TRUE(balanced);
 }
 
 }  // namespace
