@@ -15,3 +15,12 @@ add_dependencies(client_e2e_test rapidplan-server rapidplan-client)
 rapidplan_test(histogram_test histogram_test.cc LIBS rapidplan_client)
 rapidplan_test(load_model_test load_model_test.cc LIBS rapidplan_client)
 rapidplan_test(verify_test verify_test.cc LIBS rapidplan_client rapidplan_scenes)
+
+# Two real servers and the real client; the HTML report rendered by headless chromium.
+find_package(PNG REQUIRED)
+rapidplan_test(loadtest_e2e_test loadtest_e2e_test.cc LIBS nlohmann_json::nlohmann_json PNG::PNG)
+target_include_directories(loadtest_e2e_test PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(loadtest_e2e_test PRIVATE
+  RAPIDPLAN_SERVER_BINARY="$<TARGET_FILE:rapidplan-server>"
+  RAPIDPLAN_CLIENT_BINARY="$<TARGET_FILE:rapidplan-client>")
+add_dependencies(loadtest_e2e_test rapidplan-server rapidplan-client)

@@ -1,0 +1,291 @@
+// The load test end to end: the real rapidplan-client against two real rapidplan-server processes
+// on loopback ports, balanced by gRPC's round_robin, every answer verified; the JSON report's
+// fields; the HTML report rendered by headless Chromium (Debian's `chromium`, installed by
+// scripts/install-deps; the rendering test skips, saying so, only when it is absent).
+#include <fcntl.h>
+#include <png.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "tests/support/server_process.h"
+
+extern char** environ;
+
+namespace rapidplan {
+namespace {
+
+using nlohmann::json;
+
+struct ProcessResult {
+  int exit_code = -1;  // -1: killed by a signal or by the timeout
+  std::string out, err;
+};
+
+std::string TempPath(const std::string& name) {
+  const ::testing::TestInfo* test = ::testing::UnitTest::GetInstance()->current_test_info();
+  return ::testing::TempDir() + "rapidplan-loadtest-" + std::to_string(getpid()) + "-" +
+         test->name() + "-" + name;
+}
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream file(path);
+  std::stringstream text;
+  text << file.rdbuf();
+  return text.str();
+}
+
+// Runs `binary args...`, stdout and stderr through files; killed after `timeout`.
+ProcessResult RunProcess(const std::string& binary, const std::vector<std::string>& args,
+                  std::chrono::seconds timeout = std::chrono::seconds(180)) {
+  const std::string out_path = TempPath("stdout"), err_path = TempPath("stderr");
+  posix_spawn_file_actions_t files;
+  posix_spawn_file_actions_init(&files);
+  posix_spawn_file_actions_addopen(&files, STDOUT_FILENO, out_path.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&files, STDERR_FILENO, err_path.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  std::vector<std::string> argv_strings = {binary};
+  argv_strings.insert(argv_strings.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& a : argv_strings) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  ProcessResult result;
+  pid_t pid = -1;
+  const int spawned = posix_spawnp(&pid, binary.c_str(), &files, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&files);
+  if (spawned != 0) {
+    result.err = "posix_spawn failed: " + std::string(strerror(spawned));
+    return result;
+  }
+  int status = 0;
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  while (waitpid(pid, &status, WNOHANG) == 0) {
+    if (std::chrono::steady_clock::now() > until) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (WIFEXITED(status)) result.exit_code = WEXITSTATUS(status);
+  result.out = ReadFile(out_path);
+  result.err = ReadFile(err_path);
+  std::remove(out_path.c_str());
+  std::remove(err_path.c_str());
+  return result;
+}
+
+ProcessResult RunClient(const std::vector<std::string>& args) {
+  return RunProcess(RAPIDPLAN_CLIENT_BINARY, args);
+}
+
+// Every field the interface names, with sane values.
+void ExpectReportFields(const json& r, uint64_t count) {
+  ASSERT_FALSE(r.is_discarded()) << "the report is not JSON";
+  EXPECT_EQ(r["count"], count);
+  EXPECT_GT(r["total_s"].get<double>(), 0);
+  EXPECT_GT(r["rps"].get<double>(), 0);
+  const json& l = r["latency_ms"];
+  for (const char* k : {"min", "mean", "p50", "p90", "p99", "p999", "max"}) {
+    EXPECT_TRUE(l.contains(k)) << k;
+  }
+  EXPECT_LE(l["min"].get<double>(), l["p50"].get<double>());
+  EXPECT_LE(l["p50"].get<double>(), l["p90"].get<double>());
+  EXPECT_LE(l["p90"].get<double>(), l["p99"].get<double>());
+  EXPECT_LE(l["p99"].get<double>(), l["p999"].get<double>());
+  EXPECT_LE(l["p999"].get<double>(), l["max"].get<double>());
+  EXPECT_EQ(r["status_codes"]["OK"], count);
+  EXPECT_TRUE(r["targets"].is_object());
+  EXPECT_TRUE(r["verification"].contains("checked"));
+  EXPECT_TRUE(r["verification"]["violations"].is_object());
+  for (const char* k : {"scenario", "seed", "load_model"}) EXPECT_TRUE(r["settings"].contains(k)) << k;
+  for (const char* k : {"mean_candidates", "mean_pyramids", "found_fraction"}) {
+    EXPECT_TRUE(r["planner"].contains(k)) << k;
+  }
+}
+
+class LoadtestE2E : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_FALSE(a_.address().empty()) << "the first rapidplan-server did not start";
+    ASSERT_FALSE(b_.address().empty()) << "the second rapidplan-server did not start";
+  }
+  std::string Targets() const { return a_.address() + "," + b_.address(); }
+
+  testing::ServerProcess a_{RAPIDPLAN_SERVER_BINARY, {"--threads", "1"}};
+  testing::ServerProcess b_{RAPIDPLAN_SERVER_BINARY, {"--threads", "1"}};
+};
+
+TEST_F(LoadtestE2E, ClosedLoopAcrossTwoServersEveryAnswerVerified) {
+  const std::string report = TempPath("report.json"), html = TempPath("report.html");
+  const ProcessResult run = RunClient(
+      {"loadtest", "--target", Targets(), "--scenario", "stopping-prisms", "--requests", "300",
+       "--concurrency", "2", "--verify", "--report-json", report, "--report-html", html,
+       "--quiet"});
+  EXPECT_EQ(run.exit_code, 0) << run.out << run.err;
+  const json r = json::parse(ReadFile(report), nullptr, false);
+  ExpectReportFields(r, 300);
+  // Both servers served: gRPC's round_robin, counted from ClientContext::peer().
+  ASSERT_EQ(r["targets"].size(), 2u) << r["targets"].dump();
+  EXPECT_GT(r["targets"][a_.address()].get<uint64_t>(), 0u);
+  EXPECT_GT(r["targets"][b_.address()].get<uint64_t>(), 0u);
+  EXPECT_EQ(r["targets"][a_.address()].get<uint64_t>() + r["targets"][b_.address()].get<uint64_t>(),
+            300u);
+  // Every returned trajectory verified, none wrong.
+  const json& v = r["verification"];
+  EXPECT_TRUE(v["enabled"].get<bool>());
+  EXPECT_GT(v["checked"].get<uint64_t>(), 250u);  // stopping-prisms finds one almost always
+  EXPECT_EQ(v["checked"], v["submitted"]);
+  EXPECT_EQ(v["skipped_queue_full"], 0);
+  for (const auto& [kind, count] : v["violations"].items()) EXPECT_EQ(count, 0) << kind;
+  EXPECT_EQ(r["settings"]["load_model"]["kind"], "closed");
+  EXPECT_EQ(r["settings"]["scenario"], "stopping-prisms");
+  const std::string page = ReadFile(html);
+  for (const char* id : {"latency-histogram", "latency-over-time", "throughput-over-time",
+                         "candidates-distribution"}) {
+    EXPECT_NE(page.find(std::string("<svg id=\"") + id + "\""), std::string::npos) << id;
+  }
+  EXPECT_EQ(page.find("<script"), std::string::npos);
+  EXPECT_NE(run.out.find("Verification"), std::string::npos) << run.out;
+  std::remove(report.c_str());
+  std::remove(html.c_str());
+}
+
+TEST_F(LoadtestE2E, OpenLoopOnADepthScenarioAcrossTwoServers) {
+  const std::string report = TempPath("report.json"), html = TempPath("report.html");
+  const ProcessResult run = RunClient(
+      {"loadtest", "--target", Targets(), "--scenario", "rappids-160x120", "--rate", "50",
+       "--arrivals", "constant", "--requests", "60", "--verify", "--report-json", report,
+       "--report-html", html, "--quiet"});
+  EXPECT_EQ(run.exit_code, 0) << run.out << run.err;
+  const json r = json::parse(ReadFile(report), nullptr, false);
+  ExpectReportFields(r, 60);
+  EXPECT_EQ(r["targets"].size(), 2u) << r["targets"].dump();
+  EXPECT_EQ(r["settings"]["load_model"]["kind"], "open");
+  EXPECT_EQ(r["settings"]["load_model"]["arrivals"], "constant");
+  EXPECT_TRUE(r["open_loop"].contains("late"));
+  EXPECT_TRUE(r["open_loop"].contains("not_sent"));
+  EXPECT_GT(r["planner"]["mean_pyramids"].get<double>(), 0);
+  for (const auto& [kind, count] : r["verification"]["violations"].items()) {
+    EXPECT_EQ(count, 0) << kind;
+  }
+  EXPECT_NE(ReadFile(html).find("<svg id=\"depth-example-0\""), std::string::npos);
+  std::remove(report.c_str());
+  std::remove(html.c_str());
+}
+
+TEST_F(LoadtestE2E, StepScheduleReportsEachStep) {
+  const std::string report = TempPath("report.json");
+  const ProcessResult run = RunClient(
+      {"loadtest", "--target", Targets(), "--scenario", "stopping-prisms", "--rate", "50",
+       "--load-schedule", "step", "--load-step", "50", "--load-end", "150",
+       "--load-step-duration", "0.5", "--report-json", report, "--quiet"});
+  EXPECT_EQ(run.exit_code, 0) << run.out << run.err;
+  const json r = json::parse(ReadFile(report), nullptr, false);
+  ASSERT_FALSE(r.is_discarded());
+  ASSERT_EQ(r["steps"].size(), 3u) << r["steps"].dump();
+  EXPECT_EQ(r["steps"][0]["target_rps"], 50);
+  EXPECT_EQ(r["steps"][2]["target_rps"], 150);
+  // 25, 50 and 75 arrivals (constant would be exact; Poisson varies), each step answered.
+  uint64_t total = 0;
+  for (const json& s : r["steps"]) {
+    EXPECT_GT(s["done"].get<uint64_t>(), 0u);
+    EXPECT_TRUE(s.contains("p99_ms"));
+    total += s["done"].get<uint64_t>() + s["not_sent"].get<uint64_t>();
+  }
+  EXPECT_EQ(total, r["count"].get<uint64_t>() + r["open_loop"]["not_sent"].get<uint64_t>());
+  // Later steps carry more load: compare ratios, never times.
+  EXPECT_GT(r["steps"][2]["sent"].get<double>(), r["steps"][0]["sent"].get<double>());
+  std::remove(report.c_str());
+}
+
+TEST(LoadtestUsage, BadFlagsNameTheFlag) {
+  ProcessResult run = RunClient({"loadtest", "--target", "127.0.0.1:1", "--scenario",
+                                 "stopping-prisms", "--duration", "1", "--load-schedule", "step"});
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("--rate"), std::string::npos) << run.err;
+  run = RunClient({"loadtest", "--target", "127.0.0.1:1", "--scenario", "stopping-prisms",
+                   "--duration", "1", "--rate", "100", "--load-schedule", "step"});
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("--load-step"), std::string::npos) << run.err;
+  run = RunClient({"loadtest", "--target", "127.0.0.1:1,", "--scenario", "stopping-prisms",
+                   "--duration", "1"});
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("--target"), std::string::npos) << run.err;
+  run = RunClient({"loadtest", "--target", "127.0.0.1:1", "--scenario", "stopping-prisms",
+                   "--duration", "1", "--arrivals", "bursty"});
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("--arrivals"), std::string::npos) << run.err;
+}
+
+// ---------- the HTML report in a real browser ----------
+
+bool HaveChromium() { return RunProcess("sh", {"-c", "command -v chromium"}).exit_code == 0; }
+
+// Fraction of pixels of a PNG that are not (near) white; -1 if it cannot be read.
+double InkFraction(const std::string& path) {
+  png_image image;
+  std::memset(&image, 0, sizeof image);
+  image.version = PNG_IMAGE_VERSION;
+  if (!png_image_begin_read_from_file(&image, path.c_str())) return -1;
+  image.format = PNG_FORMAT_GRAY;
+  std::vector<png_byte> pixels(PNG_IMAGE_SIZE(image));
+  if (!png_image_finish_read(&image, nullptr, pixels.data(), 0, nullptr)) return -1;
+  std::size_t ink = 0;
+  for (png_byte p : pixels) ink += p < 200 ? 1 : 0;
+  return pixels.empty() ? -1 : static_cast<double>(ink) / pixels.size();
+}
+
+TEST_F(LoadtestE2E, TheHtmlReportRendersInHeadlessChromium) {
+  if (!HaveChromium()) {
+    GTEST_SKIP() << "chromium is not installed (scripts/install-deps installs it): the HTML "
+                    "report was not rendered";
+  }
+  const std::string html = TempPath("report.html"), shot = TempPath("shot.png");
+  const ProcessResult run = RunClient(
+      {"loadtest", "--target", Targets(), "--scenario", "rappids-160x120", "--requests", "40",
+       "--concurrency", "2", "--report-html", html, "--quiet"});
+  ASSERT_EQ(run.exit_code, 0) << run.out << run.err;
+  const std::vector<std::string> common = {"--headless", "--no-sandbox", "--disable-gpu",
+                                           "--virtual-time-budget=3000"};
+  std::vector<std::string> dump = common;
+  dump.insert(dump.end(), {"--dump-dom", "file://" + html});
+  const ProcessResult dom = RunProcess("chromium", dump);
+  ASSERT_EQ(dom.exit_code, 0) << dom.err;
+  // The DOM as the browser parsed it: every chart is an SVG element with drawn content.
+  for (const char* id : {"latency-histogram", "latency-over-time", "throughput-over-time",
+                         "candidates-distribution", "depth-example-0"}) {
+    EXPECT_NE(dom.out.find(std::string("<svg id=\"") + id + "\""), std::string::npos) << id;
+  }
+  EXPECT_NE(dom.out.find("<rect class=\"bar\""), std::string::npos);
+  EXPECT_NE(dom.out.find("<polyline class=\"series\""), std::string::npos);
+  EXPECT_NE(dom.out.find("<polyline class=\"trajectory\""), std::string::npos);
+  EXPECT_NE(dom.out.find("data:image/png;base64,"), std::string::npos);
+
+  std::vector<std::string> screenshot = common;
+  screenshot.insert(screenshot.end(),
+                    {"--window-size=900,3000", "--screenshot=" + shot, "file://" + html});
+  const ProcessResult png = RunProcess("chromium", screenshot);
+  ASSERT_EQ(png.exit_code, 0) << png.err;
+  const double ink = InkFraction(shot);
+  // Text, axes, bars and three mostly dark depth images: far from a blank page.
+  EXPECT_GT(ink, 0.05) << "the screenshot " << shot << " looks blank";
+  std::remove(html.c_str());
+  if (ink > 0.05) std::remove(shot.c_str());
+}
+
+}  // namespace
+}  // namespace rapidplan
