@@ -13,6 +13,7 @@ add_library(rapidplan_client STATIC
   plan_command.cc
   progress.cc
   rpc.cc
+  scenario_file.cc
   verify.cc
 )
 target_link_libraries(rapidplan_client

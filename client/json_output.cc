@@ -163,6 +163,7 @@ std::string LoadtestReportToJson(const LoadtestReport& r) {
   ordered_json& settings = j["settings"];
   settings["target"] = s.target;
   settings["scenario"] = s.scenario;
+  if (!s.scenario_file.empty()) settings["scenario_file"] = s.scenario_file;
   settings["seed"] = s.seed;
   ordered_json& model = settings["load_model"];
   model["kind"] = s.open_loop ? "open" : "closed";

@@ -152,7 +152,8 @@ struct Phase {
 
 class Runner {
  public:
-  explicit Runner(const LoadtestOptions& options) : options_(options) {}
+  Runner(const LoadtestOptions& options, const ScenarioSpec* spec)
+      : options_(options), spec_(spec) {}
 
   // One channel, and so one TCP connection per server, per worker: each worker stands for an
   // independent client (a vehicle or ground station with its own connection). Several targets
@@ -255,7 +256,8 @@ class Runner {
 
       Random rng(RequestSeed(options_.seed, phase.stream, index));
       auto problem = std::make_shared<PlanProblem>();
-      DrawScenarioProblem(options_.scenario, rng, problem.get());
+      if (spec_) DrawSpecProblem(*spec_, index, rng, problem.get());
+      else DrawScenarioProblem(options_.scenario, rng, problem.get());
       if (options_.override_budget) {
         problem->budget.time_ms = options_.budget_ms;
         problem->budget.max_candidates = options_.candidates;
@@ -304,6 +306,7 @@ class Runner {
   }
 
   const LoadtestOptions& options_;
+  const ScenarioSpec* spec_;
   std::vector<std::unique_ptr<v1::Planner::Stub>> stubs_;
   Verifier* verifier_ = nullptr;
   Clock::time_point start_;
@@ -454,7 +457,14 @@ bool LoadtestReport::AllOk() const {
 
 std::string ValidateLoadtestOptions(const LoadtestOptions& options) {
   const std::vector<std::string> names = ScenarioNames();
-  if (std::find(names.begin(), names.end(), options.scenario) == names.end()) {
+  if (!options.scenario.empty() && !options.scenario_file.empty()) {
+    return "give --scenario or --scenario-file, not both";
+  }
+  if (options.scenario.empty() && options.scenario_file.empty()) {
+    return "give --scenario NAME (" + KnownScenarios() + ") or --scenario-file SPEC.json";
+  }
+  if (options.scenario_file.empty() &&
+      std::find(names.begin(), names.end(), options.scenario) == names.end()) {
     return "--scenario: unknown scenario '" + options.scenario + "'; known scenarios: " +
            KnownScenarios();
   }
@@ -486,17 +496,24 @@ std::string ValidateLoadtestOptions(const LoadtestOptions& options) {
   return "";
 }
 
-bool RunLoadtest(const LoadtestOptions& options, LoadtestReport* report, std::string* error) {
+bool RunLoadtest(const LoadtestOptions& options, LoadtestReport* report, std::string* error,
+                 const ScenarioSpec* spec) {
   *report = LoadtestReport{};
   report->settings = options;
+  if (!options.scenario_file.empty() && !spec) {
+    *error = "the scenario file was not loaded";
+    return false;
+  }
+  if (spec) report->settings.scenario = "file:" + spec->name;
   PlanProblem probe;
   Random probe_rng(0);
-  DrawScenarioProblem(options.scenario, probe_rng, &probe);
+  if (spec) DrawSpecProblem(*spec, 0, probe_rng, &probe);
+  else DrawScenarioProblem(options.scenario, probe_rng, &probe);
   report->budget_ms = options.override_budget ? options.budget_ms : probe.budget.time_ms;
   report->budget_candidates =
       options.override_budget ? options.candidates : probe.budget.max_candidates;
 
-  Runner runner(options);
+  Runner runner(options, spec);
   if (!runner.Connect(error)) return false;
   std::vector<WorkerTally> tallies;
 
@@ -673,7 +690,15 @@ std::string FormatLoadtestSummary(const LoadtestReport& r) {
 int RunLoadtestCommand(const LoadtestOptions& options) {
   LoadtestReport report;
   std::string error;
-  if (!RunLoadtest(options, &report, &error)) {
+  ScenarioSpec spec;
+  if (!options.scenario_file.empty()) {
+    error = LoadScenarioSpec(options.scenario_file, &spec);
+    if (!error.empty()) {
+      std::fprintf(stderr, "error: --scenario-file: %s\n", error.c_str());
+      return 2;
+    }
+  }
+  if (!RunLoadtest(options, &report, &error, options.scenario_file.empty() ? nullptr : &spec)) {
     std::fprintf(stderr, "error: %s\n", error.c_str());
     return 1;
   }

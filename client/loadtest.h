@@ -35,6 +35,7 @@
 #include "client/histogram.h"
 #include "client/latency.h"
 #include "client/load_model.h"
+#include "client/scenario_file.h"
 #include "client/verify.h"
 #include "kernels/planner.h"
 
@@ -42,7 +43,8 @@ namespace rapidplan {
 
 struct LoadtestOptions {
   std::string target;  // one address, a comma list of ip:port, or a gRPC target URI (dns:...)
-  std::string scenario;
+  std::string scenario;       // a built-in scenario, or
+  std::string scenario_file;  // a scenario spec file (client/scenario_file.h)
   uint64_t seed = 1;
   int concurrency = 1;      // closed loop: workers; open loop: sender threads (most in flight)
   uint64_t requests = 0;    // > 0: send this many requests ...
@@ -143,8 +145,9 @@ struct LoadtestReport {
 };
 
 // Runs the load test. Returns false (with `error` set) only when it cannot start, e.g. when the
-// target cannot be reached.
-bool RunLoadtest(const LoadtestOptions& options, LoadtestReport* report, std::string* error);
+// target cannot be reached. With options.scenario_file, `spec` is the loaded spec.
+bool RunLoadtest(const LoadtestOptions& options, LoadtestReport* report, std::string* error,
+                 const ScenarioSpec* spec = nullptr);
 
 // The ghz-like summary printed on stdout.
 std::string FormatLoadtestSummary(const LoadtestReport& report);

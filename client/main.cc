@@ -199,8 +199,11 @@ int main(int argc, char** argv) {
                        "(round_robin over its records)")
       ->required();
   load_cmd->add_option("--scenario", load.scenario,
-                       "Monte Carlo scenario: " + rapidplan::KnownScenarios())
-      ->required();
+                       "built-in Monte Carlo scenario: " + rapidplan::KnownScenarios());
+  load_cmd->add_option("--scenario-file", load.scenario_file,
+                       "instead of --scenario: a JSON spec naming a convex scene file or depth "
+                       "images and the state distribution (README.md, \"Scenario files\")")
+      ->check(CLI::ExistingFile);
   CLI::Option* requests = load_cmd->add_option(
       "--requests", load.requests, "send this many counted requests (give this or --duration)")
       ->check(CLI::PositiveNumber);

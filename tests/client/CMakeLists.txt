@@ -22,5 +22,7 @@ rapidplan_test(loadtest_e2e_test loadtest_e2e_test.cc LIBS nlohmann_json::nlohma
 target_include_directories(loadtest_e2e_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(loadtest_e2e_test PRIVATE
   RAPIDPLAN_SERVER_BINARY="$<TARGET_FILE:rapidplan-server>"
-  RAPIDPLAN_CLIENT_BINARY="$<TARGET_FILE:rapidplan-client>")
+  RAPIDPLAN_CLIENT_BINARY="$<TARGET_FILE:rapidplan-client>"
+  RAPIDPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(loadtest_e2e_test rapidplan-server rapidplan-client)
+rapidplan_test(scenario_file_test scenario_file_test.cc LIBS rapidplan_client rapidplan_scenes)

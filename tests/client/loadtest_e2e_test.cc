@@ -212,6 +212,30 @@ TEST_F(LoadtestE2E, StepScheduleReportsEachStep) {
   std::remove(report.c_str());
 }
 
+TEST_F(LoadtestE2E, ScenarioFilesConvexAndDepthFolder) {
+  for (const char* spec : {"room-spec.json", "depth-frames-spec.json"}) {
+    const std::string report = TempPath("report.json");
+    const ProcessResult run = RunClient(
+        {"loadtest", "--target", Targets(), "--scenario-file",
+         std::string(RAPIDPLAN_SOURCE_DIR) + "/client/examples/" + spec, "--requests", "60",
+         "--concurrency", "2", "--verify", "--report-json", report, "--quiet"});
+    EXPECT_EQ(run.exit_code, 0) << spec << run.out << run.err;
+    const json r = json::parse(ReadFile(report), nullptr, false);
+    ExpectReportFields(r, 60);
+    EXPECT_EQ(r["settings"]["scenario"].get<std::string>().rfind("file:", 0), 0u);
+    EXPECT_GT(r["verification"]["checked"].get<uint64_t>(), 0u) << spec;
+    for (const auto& [kind, count] : r["verification"]["violations"].items()) {
+      EXPECT_EQ(count, 0) << spec << " " << kind;
+    }
+    std::remove(report.c_str());
+  }
+  const ProcessResult bad = RunClient({"loadtest", "--target", Targets(), "--scenario-file",
+                                       std::string(RAPIDPLAN_SOURCE_DIR) + "/README.md",
+                                       "--requests", "1"});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("--scenario-file"), std::string::npos) << bad.err;
+}
+
 TEST(LoadtestUsage, BadFlagsNameTheFlag) {
   ProcessResult run = RunClient({"loadtest", "--target", "127.0.0.1:1", "--scenario",
                                  "stopping-prisms", "--duration", "1", "--load-schedule", "step"});
