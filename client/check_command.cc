@@ -121,7 +121,7 @@ int RunCheckCommand(const CheckCommandOptions& options) {
   }
   auto stub = v1::Planner::NewStub(MakeChannel(options.target, /*own_connection=*/false));
   grpc::ClientContext context;
-  SetDeadlineFromNow(&context, options.deadline_ms);
+  PrepareCall(&context, options.deadline_ms);
   v1::CheckResponse response;
   const grpc::Status status = stub->Check(&context, request, &response);
   if (!status.ok()) {

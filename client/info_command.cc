@@ -21,7 +21,7 @@ void PrintLimit(const char* name, double value, const char* unit) {
 int RunInfoCommand(const InfoOptions& options) {
   auto stub = v1::Planner::NewStub(MakeChannel(options.target, /*own_connection=*/false));
   grpc::ClientContext context;
-  SetDeadlineFromNow(&context, options.deadline_ms);
+  PrepareCall(&context, options.deadline_ms);
   v1::ServerInfo info;
   const grpc::Status status = stub->GetServerInfo(&context, v1::GetServerInfoRequest(), &info);
   if (!status.ok()) {

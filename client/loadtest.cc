@@ -267,7 +267,7 @@ class Runner {
 
       v1::PlanResponse response;
       grpc::ClientContext context;
-      SetDeadlineFromNow(&context, options_.deadline_ms);
+      PrepareCall(&context, options_.deadline_ms);
       if (progress) ++progress->sent;
       const Clock::time_point sent = Clock::now();
       const grpc::Status status = stub.Plan(&context, request, &response);

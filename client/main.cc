@@ -37,6 +37,7 @@
 #include "client/info_command.h"
 #include "client/loadtest.h"
 #include "client/plan_command.h"
+#include "client/rpc.h"
 
 namespace {
 
@@ -72,6 +73,25 @@ void AddDepthImageFlags(CLI::App* app, rapidplan::DepthImageOptions* depth, bool
       ->capture_default_str();
   app->add_flag("--no-return-free", *no_return_free,
                 "with --depth: no-return pixels are free out to --max-range (default: unknown)");
+}
+
+// TLS and token flags, on every subcommand (client/rpc.h).
+struct SecurityFlags {
+  std::string ca, cert, key, token_file;
+};
+void AddSecurityFlags(CLI::App* app, SecurityFlags* flags) {
+  app->add_option("--tls-ca", flags->ca,
+                  "PEM root certificates: connect with TLS trusting them (default: plaintext)")
+      ->check(CLI::ExistingFile);
+  app->add_option("--tls-cert", flags->cert,
+                  "PEM client certificate for mutual TLS (with --tls-key)")
+      ->check(CLI::ExistingFile);
+  app->add_option("--tls-key", flags->key, "PEM private key of --tls-cert")
+      ->check(CLI::ExistingFile);
+  app->add_option("--token-file", flags->token_file,
+                  "send its contents as \"authorization: Bearer <token>\" on every call "
+                  "(default: the RAPIDPLAN_TOKEN environment variable, if set)")
+      ->check(CLI::ExistingFile);
 }
 
 void Check(const std::string& problem) {
@@ -359,11 +379,24 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
 
+  SecurityFlags security;
+  for (CLI::App* command : {plan_cmd, load_cmd, check_cmd, info_cmd}) {
+    AddSecurityFlags(command, &security);
+  }
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
+  rapidplan::ClientSecurity loaded;
+  const std::string security_error = rapidplan::LoadClientSecurity(
+      security.ca, security.cert, security.key, security.token_file, &loaded);
+  if (!security_error.empty()) {
+    std::fprintf(stderr, "error: %s\n", security_error.c_str());
+    return 2;
+  }
+  rapidplan::SetClientSecurity(loaded);
   if (*plan_cmd) return rapidplan::RunPlanCommand(plan);
   if (*load_cmd) return rapidplan::RunLoadtestCommand(load);
   if (*check_cmd) return rapidplan::RunCheckCommand(check);

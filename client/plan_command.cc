@@ -167,7 +167,7 @@ int RunPlanCommand(const PlanOptions& options) {
 
   auto stub = v1::Planner::NewStub(MakeChannel(options.target, /*own_connection=*/false));
   grpc::ClientContext context;
-  SetDeadlineFromNow(&context, options.deadline_ms);
+  PrepareCall(&context, options.deadline_ms);
   v1::PlanResponse response;
   const grpc::Status status = stub->Plan(&context, request, &response);
   if (!status.ok()) {

@@ -1,6 +1,9 @@
 #include "client/rpc.h"
 
 #include <chrono>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
 
 #include <grpcpp/create_channel.h>
 #include <grpcpp/security/credentials.h>
@@ -20,12 +23,87 @@ std::string ChannelTarget(const std::string& target, bool* balanced) {
   return (target[0] == '[' ? "ipv6:" : "ipv4:") + target;
 }
 
+namespace {
+
+ClientSecurity& Security() {
+  static ClientSecurity security;
+  return security;
+}
+
+// The file's bytes; false when it cannot be read.
+bool ReadAll(const std::string& path, std::string* out) {
+  std::ifstream file(path, std::ios::binary);
+  if (!file) return false;
+  std::stringstream text;
+  text << file.rdbuf();
+  *out = text.str();
+  return static_cast<bool>(file) || file.eof();
+}
+
+std::string Trim(const std::string& s) {
+  const auto begin = s.find_first_not_of(" \t\r\n");
+  if (begin == std::string::npos) return "";
+  const auto end = s.find_last_not_of(" \t\r\n");
+  return s.substr(begin, end - begin + 1);
+}
+
+}  // namespace
+
+std::string LoadClientSecurity(const std::string& ca_file, const std::string& cert_file,
+                               const std::string& key_file, const std::string& token_file,
+                               ClientSecurity* out) {
+  *out = ClientSecurity{};
+  if (cert_file.empty() != key_file.empty()) {
+    return cert_file.empty() ? "--tls-key needs --tls-cert" : "--tls-cert needs --tls-key";
+  }
+  const std::pair<const char*, std::pair<const std::string*, std::string*>> files[] = {
+      {"--tls-ca", {&ca_file, &out->ca_pem}},
+      {"--tls-cert", {&cert_file, &out->cert_pem}},
+      {"--tls-key", {&key_file, &out->key_pem}}};
+  for (const auto& [flag, io] : files) {
+    if (io.first->empty()) continue;
+    if (!ReadAll(*io.first, io.second)) return std::string(flag) + ": cannot read " + *io.first;
+    if (io.second->find("-----BEGIN") == std::string::npos) {
+      return std::string(flag) + ": " + *io.first + " is not a PEM file";
+    }
+  }
+  if (!token_file.empty()) {
+    std::string text;
+    if (!ReadAll(token_file, &text)) return "--token-file: cannot read " + token_file;
+    out->token = Trim(text);
+    if (out->token.empty()) return "--token-file: " + token_file + " is empty";
+  } else if (const char* env = std::getenv("RAPIDPLAN_TOKEN")) {
+    out->token = Trim(env);
+  }
+  if (out->token.find_first_of("\r\n") != std::string::npos) {
+    return "the token must be one line";
+  }
+  return "";
+}
+
+void SetClientSecurity(const ClientSecurity& security) { Security() = security; }
+const ClientSecurity& GetClientSecurity() { return Security(); }
+
+void PrepareCall(grpc::ClientContext* context, double deadline_ms) {
+  SetDeadlineFromNow(context, deadline_ms);
+  const std::string& token = Security().token;
+  if (!token.empty()) context->AddMetadata("authorization", "Bearer " + token);
+}
+
 std::shared_ptr<grpc::Channel> MakeChannel(const std::string& target, bool own_connection) {
   grpc::ChannelArguments args;
   if (own_connection) args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
   bool balanced = false;
   const std::string channel_target = ChannelTarget(target, &balanced);
   if (balanced) args.SetServiceConfigJSON(R"({"loadBalancingConfig":[{"round_robin":{}}]})");
+  const ClientSecurity& security = Security();
+  if (security.tls()) {
+    grpc::SslCredentialsOptions ssl;
+    ssl.pem_root_certs = security.ca_pem;
+    ssl.pem_cert_chain = security.cert_pem;
+    ssl.pem_private_key = security.key_pem;
+    return grpc::CreateCustomChannel(channel_target, grpc::SslCredentials(ssl), args);
+  }
   return grpc::CreateCustomChannel(channel_target, grpc::InsecureChannelCredentials(), args);
 }
 

@@ -18,7 +18,7 @@
 
 namespace rapidplan {
 
-// Insecure channel to `target` (host:port or any gRPC target URI). With `own_connection`, the
+// Channel to `target` (plaintext, or TLS per SetClientSecurity) (host:port or any gRPC target URI). With `own_connection`, the
 // channel gets its own subchannel pool, so it opens its own TCP connection instead of sharing
 // the process-wide one that gRPC otherwise gives every channel to the same target.
 //
@@ -32,7 +32,35 @@ std::shared_ptr<grpc::Channel> MakeChannel(const std::string& target, bool own_c
 // The gRPC target for `target` as above; *balanced tells whether round_robin applies.
 std::string ChannelTarget(const std::string& target, bool* balanced);
 
-// Sets the call's deadline `deadline_ms` milliseconds from now.
+// Transport security and authentication of every channel and call the process makes (the server
+// side follows the same convention):
+//  - ca_pem set: TLS (grpc::SslCredentials) trusting these root certificates; cert/key set:
+//    mutual TLS with this client certificate (with no CA given, the system roots are trusted);
+//    neither: plaintext (InsecureChannelCredentials).
+//  - token set: every call carries the metadata "authorization: Bearer <token>" (also over a
+//    plaintext channel, where anyone on the path can read it).
+struct ClientSecurity {
+  std::string ca_pem, cert_pem, key_pem;
+  std::string token;
+  bool tls() const { return !ca_pem.empty() || !cert_pem.empty(); }
+};
+
+// Reads the files of --tls-ca, --tls-cert, --tls-key and --token-file (any may be ""; without
+// --token-file the environment variable RAPIDPLAN_TOKEN is used when set). Returns "" or a
+// message naming the flag, e.g. "--tls-cert needs --tls-key" or "--token-file: x is empty".
+std::string LoadClientSecurity(const std::string& ca_file, const std::string& cert_file,
+                               const std::string& key_file, const std::string& token_file,
+                               ClientSecurity* out);
+
+// Sets the process-wide security used by MakeChannel and PrepareCall (before any channel).
+void SetClientSecurity(const ClientSecurity& security);
+const ClientSecurity& GetClientSecurity();
+
+// Prepares a call: its deadline `deadline_ms` milliseconds from now and, with a token, the
+// authorization metadata.
+void PrepareCall(grpc::ClientContext* context, double deadline_ms);
+
+// Sets the call's deadline `deadline_ms` milliseconds from now (only; see PrepareCall).
 void SetDeadlineFromNow(grpc::ClientContext* context, double deadline_ms);
 
 // The canonical name of a gRPC status code, e.g. "DEADLINE_EXCEEDED".

@@ -26,3 +26,9 @@ target_compile_definitions(loadtest_e2e_test PRIVATE
   RAPIDPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(loadtest_e2e_test rapidplan-server rapidplan-client)
 rapidplan_test(scenario_file_test scenario_file_test.cc LIBS rapidplan_client rapidplan_scenes)
+
+# Client TLS / token flags against a TLS gRPC server started in the test (certificates by openssl).
+rapidplan_test(client_tls_test client_tls_test.cc LIBS rapidplan_client)
+target_compile_definitions(client_tls_test PRIVATE
+  RAPIDPLAN_CLIENT_BINARY="$<TARGET_FILE:rapidplan-client>")
+add_dependencies(client_tls_test rapidplan-client)
