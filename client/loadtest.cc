@@ -32,6 +32,8 @@ using Clock = std::chrono::steady_clock;
 // Distinct error messages kept per worker and in the report; the rest are only counted.
 constexpr std::size_t kListedErrors = 10;
 constexpr std::size_t kDepthExamples = 3;
+constexpr int kMaxConcurrency = 4096;
+constexpr double kMaxSteps = 10000;  // schedule steps reported (later arrivals join the last)
 constexpr auto kConnectTimeout = std::chrono::seconds(5);
 
 // splitmix64's output function: a bijection on 64 bits that spreads every input bit.
@@ -231,9 +233,11 @@ class Runner {
       if (phase.requests == 0) {
         if (arrivals ? arrival_s >= phase.duration_s : now_s >= phase.duration_s) return;
       }
-      const std::size_t step = arrivals && phase.schedule.kind != LoadSchedule::Kind::kConst
-                                   ? static_cast<std::size_t>(arrival_s / phase.schedule.step_duration)
-                                   : 0;
+      const std::size_t step =
+          arrivals && phase.schedule.kind != LoadSchedule::Kind::kConst
+              ? static_cast<std::size_t>(
+                    std::min(arrival_s / phase.schedule.step_duration, kMaxSteps - 1))
+              : 0;
       if (arrivals) {
         if (phase.requests == 0 && now_s >= phase.duration_s) {
           // Due inside the run, but no sender was free before it ended.
@@ -471,13 +475,24 @@ std::string ValidateLoadtestOptions(const LoadtestOptions& options) {
   for (const std::string& t : SplitTargets(options.target)) {
     if (t.empty()) return "--target: an empty address in '" + options.target + "'";
   }
-  if (options.concurrency < 1) {
-    return "--concurrency must be at least 1, got " + std::to_string(options.concurrency);
+  if (options.concurrency < 1 || options.concurrency > kMaxConcurrency) {
+    return "--concurrency must be in 1.." + std::to_string(kMaxConcurrency) + ", got " +
+           std::to_string(options.concurrency);
   }
   if (options.open_loop) {
     const std::string schedule = options.schedule.Validate();
     if (!schedule.empty()) return schedule;
     if (!(options.late_ms >= 0)) return "--late-ms must not be negative";
+    if (options.schedule.kind != LoadSchedule::Kind::kConst) {
+      if (!(options.schedule.step_duration >= 0.01)) return "--load-step-duration must be at least 0.01 s";
+      const double length = options.duration_s > 0 ? options.duration_s : options.schedule.NaturalDuration();
+      if (length / options.schedule.step_duration > kMaxSteps) {
+        return "--load-step-duration: the run would have more than 10000 steps";
+      }
+    }
+    if (options.schedule.start > 1e7 || options.schedule.end > 1e7) {
+      return "--rate / --load-end: at most 1e7 requests/s";
+    }
   } else if (options.schedule.kind != LoadSchedule::Kind::kConst) {
     return "--load-schedule needs an open-loop rate: give --rate (or --load-start)";
   }
@@ -486,8 +501,11 @@ std::string ValidateLoadtestOptions(const LoadtestOptions& options) {
   if (!by_count && !by_time && !(options.open_loop && options.schedule.NaturalDuration() > 0)) {
     return "give one of --requests N or --duration S";
   }
-  if (!(options.deadline_ms > 0)) return "--deadline-ms must be positive";
-  if (options.warmup_s < 0) return "--warmup must not be negative";
+  if (!(options.deadline_ms > 0) || options.deadline_ms > 3.6e6) {
+    return "--deadline-ms must be in (0, 3600000]";
+  }
+  if (options.warmup_s < 0 || options.warmup_s > 3600) return "--warmup must be in [0, 3600] s";
+  if (options.duration_s > 7 * 86400) return "--duration: at most a week";
   if (options.override_budget && options.budget_ms == 0 && options.candidates == 0) {
     return "--budget-ms 0 with --candidates 0 would plan forever: set one of them above 0";
   }

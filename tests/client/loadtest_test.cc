@@ -80,6 +80,37 @@ TEST(ValidateLoadtestOptions, OpenLoopSchedules) {
   EXPECT_EQ(ValidateLoadtestOptions(o), "");
 }
 
+TEST(ValidateLoadtestOptions, BoundsThatKeepTheClientSmall) {
+  LoadtestOptions o = Valid();
+  o.concurrency = 100000;
+  EXPECT_NE(ValidateLoadtestOptions(o).find("--concurrency must be in 1..4096"), std::string::npos);
+  o = Valid();
+  o.open_loop = true;
+  o.schedule.start = 1e9;
+  EXPECT_NE(ValidateLoadtestOptions(o).find("--rate"), std::string::npos);
+  o.schedule.start = 100;
+  o.schedule.kind = LoadSchedule::Kind::kStep;
+  o.schedule.step = 10;
+  o.schedule.step_duration = 0.001;
+  EXPECT_NE(ValidateLoadtestOptions(o).find("--load-step-duration"), std::string::npos);
+  o.schedule.step_duration = 0.01;
+  o.requests = 0;
+  o.duration_s = 1000;  // 100000 steps
+  EXPECT_NE(ValidateLoadtestOptions(o).find("10000 steps"), std::string::npos);
+  o = Valid();
+  o.deadline_ms = 0;
+  EXPECT_NE(ValidateLoadtestOptions(o).find("--deadline-ms"), std::string::npos);
+  o = Valid();
+  o.warmup_s = -1;
+  EXPECT_NE(ValidateLoadtestOptions(o).find("--warmup"), std::string::npos);
+  o = Valid();
+  o.scenario = "";
+  EXPECT_NE(ValidateLoadtestOptions(o).find("--scenario-file"), std::string::npos);
+  o.scenario = "forest";
+  o.scenario_file = "x.json";
+  EXPECT_NE(ValidateLoadtestOptions(o).find("not both"), std::string::npos);
+}
+
 TEST(ValidateLoadtestOptions, EmptyTargetInAList) {
   LoadtestOptions o = Valid();
   o.target = "127.0.0.1:1,,127.0.0.1:2";
