@@ -11,3 +11,24 @@ target_compile_definitions(client_e2e_test PRIVATE
   RAPIDPLAN_CLIENT_BINARY="$<TARGET_FILE:rapidplan-client>"
   RAPIDPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(client_e2e_test rapidplan-server rapidplan-client)
+
+rapidplan_test(histogram_test histogram_test.cc LIBS rapidplan_client)
+rapidplan_test(load_model_test load_model_test.cc LIBS rapidplan_client)
+rapidplan_test(verify_test verify_test.cc LIBS rapidplan_client rapidplan_scenes)
+
+# Two real servers and the real client; the HTML report rendered by headless chromium.
+find_package(PNG REQUIRED)
+rapidplan_test(loadtest_e2e_test loadtest_e2e_test.cc LIBS nlohmann_json::nlohmann_json PNG::PNG)
+target_include_directories(loadtest_e2e_test PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(loadtest_e2e_test PRIVATE
+  RAPIDPLAN_SERVER_BINARY="$<TARGET_FILE:rapidplan-server>"
+  RAPIDPLAN_CLIENT_BINARY="$<TARGET_FILE:rapidplan-client>"
+  RAPIDPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(loadtest_e2e_test rapidplan-server rapidplan-client)
+rapidplan_test(scenario_file_test scenario_file_test.cc LIBS rapidplan_client rapidplan_scenes)
+
+# Client TLS / token flags against a TLS gRPC server started in the test (certificates by openssl).
+rapidplan_test(client_tls_test client_tls_test.cc LIBS rapidplan_client)
+target_compile_definitions(client_tls_test PRIVATE
+  RAPIDPLAN_CLIENT_BINARY="$<TARGET_FILE:rapidplan-client>")
+add_dependencies(client_tls_test rapidplan-client)

@@ -1,6 +1,8 @@
 // The load test's pieces that need no server: option checks and the request seeds.
 #include "client/loadtest.h"
 
+#include "client/rpc.h"
+
 #include <set>
 
 #include <gtest/gtest.h>
@@ -60,6 +62,79 @@ TEST(RequestSeed, DependsOnSeedStreamAndIndexOnly) {
     }
   }
   EXPECT_EQ(seen.size(), 4u * 2u * 100u);
+}
+
+TEST(ValidateLoadtestOptions, OpenLoopSchedules) {
+  LoadtestOptions o = Valid();
+  o.schedule.kind = LoadSchedule::Kind::kStep;
+  EXPECT_NE(ValidateLoadtestOptions(o).find("--rate"), std::string::npos);  // closed loop
+  o.open_loop = true;
+  o.schedule.start = 100;
+  EXPECT_NE(ValidateLoadtestOptions(o).find("--load-step"), std::string::npos);
+  o.schedule.step = 100;
+  EXPECT_EQ(ValidateLoadtestOptions(o), "");
+  // A schedule with an end needs neither --requests nor --duration.
+  o.requests = 0;
+  EXPECT_NE(ValidateLoadtestOptions(o).find("one of"), std::string::npos);
+  o.schedule.end = 300;
+  EXPECT_EQ(ValidateLoadtestOptions(o), "");
+}
+
+TEST(ValidateLoadtestOptions, BoundsThatKeepTheClientSmall) {
+  LoadtestOptions o = Valid();
+  o.concurrency = 100000;
+  EXPECT_NE(ValidateLoadtestOptions(o).find("--concurrency must be in 1..4096"), std::string::npos);
+  o = Valid();
+  o.open_loop = true;
+  o.schedule.start = 1e9;
+  EXPECT_NE(ValidateLoadtestOptions(o).find("--rate"), std::string::npos);
+  o.schedule.start = 100;
+  o.schedule.kind = LoadSchedule::Kind::kStep;
+  o.schedule.step = 10;
+  o.schedule.step_duration = 0.001;
+  EXPECT_NE(ValidateLoadtestOptions(o).find("--load-step-duration"), std::string::npos);
+  o.schedule.step_duration = 0.01;
+  o.requests = 0;
+  o.duration_s = 1000;  // 100000 steps
+  EXPECT_NE(ValidateLoadtestOptions(o).find("10000 steps"), std::string::npos);
+  o = Valid();
+  o.deadline_ms = 0;
+  EXPECT_NE(ValidateLoadtestOptions(o).find("--deadline-ms"), std::string::npos);
+  o = Valid();
+  o.warmup_s = -1;
+  EXPECT_NE(ValidateLoadtestOptions(o).find("--warmup"), std::string::npos);
+  o = Valid();
+  o.scenario = "";
+  EXPECT_NE(ValidateLoadtestOptions(o).find("--scenario-file"), std::string::npos);
+  o.scenario = "forest";
+  o.scenario_file = "x.json";
+  EXPECT_NE(ValidateLoadtestOptions(o).find("not both"), std::string::npos);
+}
+
+TEST(ValidateLoadtestOptions, EmptyTargetInAList) {
+  LoadtestOptions o = Valid();
+  o.target = "127.0.0.1:1,,127.0.0.1:2";
+  EXPECT_NE(ValidateLoadtestOptions(o).find("--target"), std::string::npos);
+}
+
+TEST(SplitTargets, CommaListsAndUris) {
+  EXPECT_EQ(SplitTargets("a:1"), std::vector<std::string>({"a:1"}));
+  EXPECT_EQ(SplitTargets("127.0.0.1:1,127.0.0.1:2"),
+            std::vector<std::string>({"127.0.0.1:1", "127.0.0.1:2"}));
+  EXPECT_EQ(SplitTargets("dns:///planner.local:50051"),
+            std::vector<std::string>({"dns:///planner.local:50051"}));
+}
+
+TEST(ChannelTarget, SeveralAddressesUseGrpcRoundRobin) {
+  bool balanced = true;
+  EXPECT_EQ(ChannelTarget("127.0.0.1:5000", &balanced), "127.0.0.1:5000");
+  EXPECT_FALSE(balanced);
+  EXPECT_EQ(ChannelTarget("127.0.0.1:5000,127.0.0.1:5001", &balanced),
+            "ipv4:127.0.0.1:5000,127.0.0.1:5001");
+  EXPECT_TRUE(balanced);
+  EXPECT_EQ(ChannelTarget("[::1]:5000,[::1]:5001", &balanced), "ipv6:[::1]:5000,[::1]:5001");
+  EXPECT_EQ(ChannelTarget("dns:///planner:50051", &balanced), "dns:///planner:50051");
+  EXPECT_TRUE(balanced);
 }
 
 }  // namespace
