@@ -18,6 +18,13 @@ endif()
 # (see ../shared/BUILD-NOTES.md), so one binary runs on every x86-64 machine.
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
+# libFuzzer targets (fuzz/, run by scripts/fuzz): clang only, every library instrumented with
+# ASan + UBSan. Off in the normal build.
+option(RAPIDPLAN_FUZZ "Build the libFuzzer targets in fuzz/ (clang; ASan + UBSan everywhere)" OFF)
+if(RAPIDPLAN_FUZZ)
+  include(fuzz/instrument.cmake)
+endif()
+
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
 find_package(Protobuf REQUIRED)
@@ -38,4 +45,7 @@ add_subdirectory(client)
 add_subdirectory(bench)
 if(BUILD_TESTING)
   add_subdirectory(tests)
+endif()
+if(RAPIDPLAN_FUZZ)
+  add_subdirectory(fuzz)
 endif()
