@@ -19,3 +19,12 @@ target_sources(rapidplan_kernels PRIVATE depth_ground_truth.cc)
 # Depth images and pyramids (chapter 6, Algorithm 2).
 target_sources(rapidplan_kernels PRIVATE depth_image.cc pyramid.cc)
 target_sources(rapidplan_kernels PRIVATE conservative_advancement.cc embree_device.cc embree_closest_point.cc)
+# Batched SIMD kernels (kernels/batch/): Highway dynamic dispatch over every attainable x86 target,
+# no -march flags. No fused multiply-add contraction there: the lanes must round like the scalar
+# kernels.
+find_package(hwy REQUIRED)
+target_sources(rapidplan_kernels PRIVATE batch/batch_kernels.cc)
+set_source_files_properties(batch/batch_kernels.cc PROPERTIES
+  COMPILE_OPTIONS "-ffp-contract=off"
+  COMPILE_DEFINITIONS "HWY_COMPILE_ALL_ATTAINABLE")
+target_link_libraries(rapidplan_kernels PUBLIC hwy::hwy)

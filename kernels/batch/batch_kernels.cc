@@ -1,0 +1,666 @@
+// Highway dynamic dispatch: this file is compiled once per target by foreach_target.h. Compiled
+// with -ffp-contract=off (kernels/CMakeLists.txt): a fused multiply-add would round differently
+// from the scalar kernels, and the coefficients and costs must be bitwise theirs.
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "kernels/batch/batch_kernels.cc"
+#include "hwy/foreach_target.h"  // must come before highway.h
+#include "hwy/highway.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "kernels/batch/batch_kernels.h"
+#include "kernels/convex_obstacle.h"
+#include "kernels/feasibility.h"
+
+HWY_BEFORE_NAMESPACE();
+namespace rapidplan {
+namespace HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+using D = hn::ScalableTag<double>;
+using V = hn::Vec<D>;
+using M = hn::Mask<D>;
+
+// Lane outcome codes, stored as doubles next to the lanes: kOpen is still to decide, kFallback
+// goes to the scalar kernel.
+constexpr double kOpen = 0, kGood = 1, kBad = 2, kUndecidedCode = 3, kFallback = 4;
+
+// Relative safety margin of every lane decision: the lanes compute what the scalar kernel computes
+// in the same order, and any rounding difference left is ~1e-16 of the magnitudes of the terms, so
+// a decision clear by 1e-12 of them (error bounds propagated below) is the decision the scalar
+// kernel takes.
+constexpr double kSafety = 1e-12;
+
+HWY_INLINE V Sum3(V x, V y, V z) { return hn::Add(hn::Add(x, y), z); }
+
+// ---------------------------------------------------------------- generation and cost
+
+void GenerateBlockImpl(const VehicleState& initial, const EndBlock& ends, TrajectoryBlock* out) {
+  const D d;
+  const size_t N = hn::Lanes(d);
+  out->count = ends.count;
+  for (size_t i = 0; i < static_cast<size_t>(kBatchBlock); i += N) {
+    const V T = hn::Load(d, ends.duration + i);
+    hn::Store(T, d, out->duration + i);
+    const V T2 = hn::Mul(T, T);
+    const V T3 = hn::Mul(T2, T);
+    const V T4 = hn::Mul(T3, T);
+    const V T5 = hn::Mul(T4, T);
+    for (int k = 0; k < 3; ++k) {
+      const V p0 = hn::Set(d, initial.position[k]);
+      const V v0 = hn::Set(d, initial.velocity[k]);
+      const V a0 = hn::Set(d, initial.acceleration[k]);
+      hn::Store(p0, d, out->p0[k] + i);
+      hn::Store(v0, d, out->v0[k] + i);
+      hn::Store(a0, d, out->a0[k] + i);
+      // As MinJerkTrajectory / SolveAxis (kernels/min_jerk.cc), operation for operation.
+      const V dp = hn::Sub(hn::Sub(hn::Sub(hn::Load(d, ends.position[k] + i), p0), hn::Mul(v0, T)),
+                           hn::Div(hn::Mul(hn::Mul(a0, T), T), hn::Set(d, 2.0)));
+      const V dv = hn::Sub(hn::Sub(hn::Load(d, ends.velocity[k] + i), v0), hn::Mul(a0, T));
+      const V da = hn::Sub(hn::Load(d, ends.acceleration[k] + i), a0);
+      const int which = (ends.free_position[k] ? 4 : 0) | (ends.free_velocity[k] ? 2 : 0) |
+                        (ends.free_acceleration[k] ? 1 : 0);
+      auto c = [&](double x) { return hn::Set(d, x); };
+      const V zero = hn::Zero(d);
+      V alpha = zero, beta = zero, gamma = zero;
+      switch (which) {
+        case 0: {
+          const V T2da = hn::Mul(T2, da);
+          alpha = hn::Div(hn::Mul(c(60), hn::Add(hn::Sub(T2da, hn::Mul(hn::Mul(c(6), T), dv)),
+                                                  hn::Mul(c(12), dp))), T5);
+          beta = hn::Div(hn::Mul(c(-24), hn::Add(hn::Sub(T2da, hn::Mul(hn::Mul(c(7), T), dv)),
+                                                  hn::Mul(c(15), dp))), T4);
+          gamma = hn::Div(hn::Mul(c(3), hn::Add(hn::Sub(T2da, hn::Mul(hn::Mul(c(8), T), dv)),
+                                                 hn::Mul(c(20), dp))), T3);
+          break;
+        }
+        case 1:
+          alpha = hn::Div(hn::Mul(c(-40), hn::Sub(hn::Mul(hn::Mul(c(3), T), dv), hn::Mul(c(8), dp))), T5);
+          beta = hn::Div(hn::Mul(c(8), hn::Sub(hn::Mul(hn::Mul(c(9), T), dv), hn::Mul(c(25), dp))), T4);
+          gamma = hn::Div(hn::Mul(c(-4), hn::Sub(hn::Mul(hn::Mul(c(3), T), dv), hn::Mul(c(10), dp))), T3);
+          break;
+        case 2: {
+          const V T2da = hn::Mul(T2, da);
+          alpha = hn::Div(hn::Mul(c(-7.5), hn::Sub(T2da, hn::Mul(c(6), dp))), T5);
+          beta = hn::Div(hn::Mul(c(7.5), hn::Sub(T2da, hn::Mul(c(6), dp))), T4);
+          gamma = hn::Div(hn::Mul(c(-1.5), hn::Sub(T2da, hn::Mul(c(10), dp))), T3);
+          break;
+        }
+        case 3:
+          alpha = hn::Div(hn::Mul(c(20), dp), T5);
+          beta = hn::Div(hn::Mul(c(-20), dp), T4);
+          gamma = hn::Div(hn::Mul(c(10), dp), T3);
+          break;
+        case 4:
+          beta = hn::Div(hn::Mul(c(6), hn::Sub(hn::Mul(T, da), hn::Mul(c(2), dv))), T3);
+          gamma = hn::Div(hn::Mul(c(-2), hn::Sub(hn::Mul(T, da), hn::Mul(c(3), dv))), T2);
+          break;
+        case 5:
+          beta = hn::Div(hn::Mul(c(-3), dv), T3);
+          gamma = hn::Div(hn::Mul(c(3), dv), T2);
+          break;
+        case 6:
+          gamma = hn::Div(da, T);
+          break;
+        default:
+          break;
+      }
+      hn::Store(alpha, d, out->alpha[k] + i);
+      hn::Store(beta, d, out->beta[k] + i);
+      hn::Store(gamma, d, out->gamma[k] + i);
+    }
+  }
+}
+
+void MinJerkCostBlockImpl(const TrajectoryBlock& block, double* cost) {
+  const D d;
+  const size_t N = hn::Lanes(d);
+  for (size_t i = 0; i < static_cast<size_t>(kBatchBlock); i += N) {
+    V a[3], b[3], c[3];
+    for (int k = 0; k < 3; ++k) {
+      a[k] = hn::Load(d, block.alpha[k] + i);
+      b[k] = hn::Load(d, block.beta[k] + i);
+      c[k] = hn::Load(d, block.gamma[k] + i);
+    }
+    auto dot = [&](const V* x, const V* y) {
+      return Sum3(hn::Mul(x[0], y[0]), hn::Mul(x[1], y[1]), hn::Mul(x[2], y[2]));
+    };
+    const V T = hn::Load(d, block.duration + i);
+    // As Trajectory::Cost (kernels/min_jerk.cc), left to right.
+    V sum = hn::Add(dot(c, c), hn::Mul(dot(b, c), T));
+    sum = hn::Add(sum, hn::Div(hn::Mul(hn::Mul(dot(b, b), T), T), hn::Set(d, 3.0)));
+    sum = hn::Add(sum, hn::Div(hn::Mul(hn::Mul(dot(a, c), T), T), hn::Set(d, 3.0)));
+    sum = hn::Add(sum, hn::Div(hn::Mul(hn::Mul(hn::Mul(dot(a, b), T), T), T), hn::Set(d, 4.0)));
+    sum = hn::Add(sum, hn::Div(hn::Mul(hn::Mul(hn::Mul(hn::Mul(dot(a, a), T), T), T), T),
+                               hn::Set(d, 20.0)));
+    hn::StoreU(sum, d, cost + i);
+  }
+}
+
+// ---------------------------------------------------------------- input feasibility
+
+// Subdivision levels the lanes follow (1, 2, ..., 64 sections), the scalar recursion's first levels.
+constexpr int kFeasibilityLevels = 7;
+
+struct FeasibilityLanes {
+  V a0[3], alpha[3], beta[3], gamma[3], g[3];
+  V f_min, f_max, f_min_sq, f_max_sq, rate;
+  // Bounds on how far a thrust or jerk component computed here can be from the scalar kernel's
+  // (kSafety times the magnitude of its terms), and the margins they give on the squared
+  // thrust's comparisons with the limits.
+  V delta_f, delta_j, j_scale_abs;
+  V margin_min, margin_max, margin_positive;
+};
+
+HWY_INLINE V Acceleration(const D d, const FeasibilityLanes& L, int k, V t) {
+  // a0 + t (gamma + t (beta / 2 + t alpha / 6)), as Trajectory::Acceleration.
+  const V inner = hn::Add(hn::Div(L.beta[k], hn::Set(d, 2.0)),
+                          hn::Div(hn::Mul(t, L.alpha[k]), hn::Set(d, 6.0)));
+  return hn::Add(L.a0[k], hn::Mul(t, hn::Add(L.gamma[k], hn::Mul(t, inner))));
+}
+
+HWY_INLINE V Jerk(const D d, const FeasibilityLanes& L, int k, V t) {
+  return hn::Add(L.gamma[k],
+                 hn::Mul(t, hn::Add(L.beta[k], hn::Div(hn::Mul(t, L.alpha[k]), hn::Set(d, 2.0)))));
+}
+
+// Point test at t: kGood when clearly feasible, kBad when clearly infeasible, else kOpen.
+HWY_INLINE V PointStatus(const D d, const FeasibilityLanes& L, V t) {
+  V f[3], j[3];
+  for (int k = 0; k < 3; ++k) {
+    f[k] = hn::Sub(Acceleration(d, L, k, t), L.g[k]);
+    j[k] = Jerk(d, L, k, t);
+  }
+  const V f_sq = Sum3(hn::Mul(f[0], f[0]), hn::Mul(f[1], f[1]), hn::Mul(f[2], f[2]));
+  const V cx = hn::Sub(hn::Mul(j[1], f[2]), hn::Mul(j[2], f[1]));
+  const V cy = hn::Sub(hn::Mul(j[2], f[0]), hn::Mul(j[0], f[2]));
+  const V cz = hn::Sub(hn::Mul(j[0], f[1]), hn::Mul(j[1], f[0]));
+  const V cross = hn::Sqrt(Sum3(hn::Mul(cx, cx), hn::Mul(cy, cy), hn::Mul(cz, cz)));
+  const M thrust_out = hn::Or(hn::Lt(f_sq, hn::Sub(L.f_min_sq, L.margin_min)),
+                              hn::Gt(f_sq, hn::Add(L.f_max_sq, L.margin_max)));
+  const M thrust_in = hn::And(hn::Ge(f_sq, hn::Add(L.f_min_sq, L.margin_min)),
+                              hn::And(hn::Le(f_sq, hn::Sub(L.f_max_sq, L.margin_max)),
+                                      hn::Gt(f_sq, L.margin_positive)));
+  // |omega| = |j x f| / f^2 against the limit: |j x f| against rate f^2, each side's error
+  // bounded through the components' (|j| <= j_scale, |f| <= f_scale).
+  const V four = hn::Set(d, 4.0);
+  const V f_norm = hn::Sqrt(f_sq);
+  const V error_cross = hn::Mul(four, hn::Add(hn::Mul(hn::Add(f_norm, L.delta_f), L.delta_j),
+                                              hn::Mul(L.j_scale_abs, L.delta_f)));
+  const V error_rhs = hn::Mul(L.rate, hn::Mul(four, hn::Mul(L.delta_f, hn::Add(f_norm, L.delta_f))));
+  const V rate_rhs = hn::Mul(L.rate, f_sq);
+  const V rate_margin = hn::Mul(hn::Set(d, 2.0), hn::Add(error_cross, error_rhs));
+  const M rate_ok = hn::Le(cross, hn::Sub(rate_rhs, rate_margin));
+  const M rate_bad = hn::Gt(cross, hn::Add(rate_rhs, rate_margin));
+  const M good = hn::And(thrust_in, rate_ok);
+  const M bad = hn::Or(thrust_out, hn::And(thrust_in, rate_bad));
+  return hn::IfThenElse(good, hn::Set(d, kGood), hn::IfThenElseZero(bad, hn::Set(d, kBad)));
+}
+
+// The section bound of the scalar CheckSection on [t1, t2]: kGood when it clearly shows the
+// section feasible, kBad when it clearly shows it infeasible, else kOpen.
+HWY_INLINE V SectionStatus(const D d, const FeasibilityLanes& L, V t1, V t2) {
+  const V zero = hn::Zero(d);
+  V f_hi_sq = zero, f_lo_sq = zero, j_hi_sq = zero;
+  for (int k = 0; k < 3; ++k) {
+    const V th1 = hn::Sub(Acceleration(d, L, k, t1), L.g[k]);
+    const V th2 = hn::Sub(Acceleration(d, L, k, t2), L.g[k]);
+    V lo = hn::Min(th1, th2), hi = hn::Max(th1, th2);
+    V j_abs = hn::Max(hn::Abs(Jerk(d, L, k, t1)), hn::Abs(Jerk(d, L, k, t2)));
+    // Roots of the jerk q2 t^2 + q1 t + q0 inside (t1, t2): the acceleration's extrema.
+    const V q2 = hn::Div(L.alpha[k], hn::Set(d, 2.0));
+    const V q1 = L.beta[k], q0 = L.gamma[k];
+    const M linear = hn::Eq(q2, zero);
+    const V disc = hn::Sub(hn::Mul(q1, q1), hn::Mul(hn::Mul(hn::Set(d, 4.0), q2), q0));
+    const M real = hn::And(hn::Not(linear), hn::Ge(disc, zero));
+    const V sq = hn::Sqrt(hn::Max(disc, zero));
+    const V q = hn::Mul(hn::Set(d, -0.5), hn::Add(q1, hn::CopySign(sq, q1)));
+    const V root_a = hn::IfThenElse(linear, hn::Div(hn::Neg(q0), q1), hn::Div(q, q2));
+    const M valid_a = hn::Or(hn::And(linear, hn::Ne(q1, zero)), real);
+    const V root_b = hn::Div(q0, q);
+    const M valid_b = hn::And(real, hn::Ne(q, zero));
+    const V roots[2] = {root_a, root_b};
+    const M valid[2] = {valid_a, valid_b};
+    for (int r = 0; r < 2; ++r) {
+      const M inside = hn::And(valid[r], hn::And(hn::Gt(roots[r], t1), hn::Lt(roots[r], t2)));
+      const V value = hn::Sub(Acceleration(d, L, k, roots[r]), L.g[k]);
+      lo = hn::IfThenElse(inside, hn::Min(lo, value), lo);
+      hi = hn::IfThenElse(inside, hn::Max(hi, value), hi);
+    }
+    // The jerk's vertex.
+    const V t_vertex = hn::Div(hn::Neg(L.beta[k]), L.alpha[k]);
+    const M vertex_inside = hn::And(hn::Ne(L.alpha[k], zero),
+                                    hn::And(hn::Gt(t_vertex, t1), hn::Lt(t_vertex, t2)));
+    j_abs = hn::IfThenElse(vertex_inside, hn::Max(j_abs, hn::Abs(Jerk(d, L, k, t_vertex))), j_abs);
+    f_hi_sq = hn::Add(f_hi_sq, hn::Max(hn::Mul(lo, lo), hn::Mul(hi, hi)));
+    const V lo_sq = hn::IfThenElse(hn::Gt(lo, zero), hn::Mul(lo, lo),
+                                   hn::IfThenElseZero(hn::Lt(hi, zero), hn::Mul(hi, hi)));
+    f_lo_sq = hn::Add(f_lo_sq, lo_sq);
+    j_hi_sq = hn::Add(j_hi_sq, hn::Mul(j_abs, j_abs));
+  }
+  const M bad = hn::Or(hn::Gt(f_lo_sq, hn::Add(L.f_max_sq, L.margin_max)),
+                       hn::Lt(f_hi_sq, hn::Sub(L.f_min_sq, L.margin_min)));
+  // omega <= J_hi / F_lo, as sqrt(J_hi^2) <= rate sqrt(F_lo^2), each within 2 delta.
+  const V two = hn::Set(d, 2.0);
+  const M rate_ok = hn::Le(hn::Add(hn::Sqrt(j_hi_sq), hn::Mul(two, hn::Add(L.delta_j, hn::Mul(L.rate, L.delta_f)))),
+                           hn::Mul(L.rate, hn::Sqrt(f_lo_sq)));
+  const M good = hn::And(
+      hn::And(hn::Le(f_hi_sq, hn::Sub(L.f_max_sq, L.margin_max)),
+              hn::Ge(f_lo_sq, hn::Add(L.f_min_sq, L.margin_min))),
+      hn::And(hn::Gt(f_lo_sq, L.margin_positive), rate_ok));
+  return hn::IfThenElse(good, hn::Set(d, kGood), hn::IfThenElseZero(bad, hn::Set(d, kBad)));
+}
+
+// Sets the open lanes of `status` to `code` where `mask` holds.
+HWY_INLINE V Settle(const D d, V status, M mask, double code) {
+  return hn::IfThenElse(hn::And(mask, hn::Eq(status, hn::Zero(d))), hn::Set(d, code), status);
+}
+
+// Lane outcomes of the feasibility test (kGood, kBad, kFallback) for block lanes [i, i + N).
+void FeasibilityLaneCodes(const D d, const TrajectoryBlock& block, size_t i, const Vec3& gravity,
+                          const VehicleLimits& limits, double* codes) {
+  FeasibilityLanes L;
+  const V T = hn::Load(d, block.duration + i);
+  V f_scale = hn::Zero(d), j_scale = hn::Zero(d);
+  for (int k = 0; k < 3; ++k) {
+    L.a0[k] = hn::Load(d, block.a0[k] + i);
+    L.alpha[k] = hn::Load(d, block.alpha[k] + i);
+    L.beta[k] = hn::Load(d, block.beta[k] + i);
+    L.gamma[k] = hn::Load(d, block.gamma[k] + i);
+    L.g[k] = hn::Set(d, gravity[k]);
+    // Magnitudes of the terms of the thrust and the jerk: the scale of their rounding.
+    const V ga = hn::Abs(L.gamma[k]), be = hn::Mul(hn::Abs(L.beta[k]), T),
+            al = hn::Mul(hn::Mul(hn::Abs(L.alpha[k]), T), T);
+    j_scale = hn::Add(j_scale, hn::Add(ga, hn::Add(be, al)));
+    f_scale = hn::Add(f_scale, hn::Add(hn::Add(hn::Abs(L.a0[k]), hn::Abs(L.g[k])),
+                                       hn::Mul(hn::Add(ga, hn::Add(be, al)), T)));
+  }
+  L.f_min = hn::Set(d, limits.thrust_min);
+  L.f_max = hn::Set(d, limits.thrust_max);
+  L.f_min_sq = hn::Set(d, limits.thrust_min * limits.thrust_min);
+  L.f_max_sq = hn::Set(d, limits.thrust_max * limits.thrust_max);
+  L.rate = hn::Set(d, limits.body_rate_max);
+  // A component off by at most delta (per axis) moves a norm by at most 2 delta, its square near
+  // X^2 by at most 4 X delta + 4 delta^2; twice that is the margin.
+  L.delta_f = hn::Mul(hn::Set(d, kSafety), f_scale);
+  L.delta_j = hn::Mul(hn::Set(d, kSafety), j_scale);
+  L.j_scale_abs = j_scale;
+  const V four = hn::Set(d, 4.0), eight = hn::Set(d, 8.0);
+  const V delta_sq = hn::Mul(L.delta_f, L.delta_f);
+  L.margin_min = hn::Add(hn::Mul(eight, hn::Mul(L.f_min, L.delta_f)), hn::Mul(eight, delta_sq));
+  L.margin_max = hn::Add(hn::Mul(eight, hn::Mul(L.f_max, L.delta_f)), hn::Mul(eight, delta_sq));
+  L.margin_positive = hn::Mul(four, hn::Mul(four, delta_sq));
+  const V min_section = hn::Set(d, limits.min_section_time);
+
+  V status = hn::Zero(d);
+  const V zero = hn::Zero(d);
+  const V s0 = PointStatus(d, L, zero), sT = PointStatus(d, L, T);
+  status = Settle(d, status, hn::Or(hn::Eq(s0, hn::Set(d, kBad)), hn::Eq(sT, hn::Set(d, kBad))), kBad);
+  status = Settle(d, status, hn::Or(hn::Eq(s0, zero), hn::Eq(sT, zero)), kFallback);
+
+  // Sections of the current level, their boundaries as the scalar recursion computes them, and
+  // per section the lanes where it or an ancestor passed the bound (the scalar code stops there).
+  constexpr int kMaxSections = 1 << (kFeasibilityLevels - 1);
+  V bounds[kMaxSections + 1];
+  M resolved[kMaxSections];
+  bounds[0] = zero;
+  bounds[1] = T;
+  const M none = hn::Lt(zero, zero);
+  resolved[0] = none;
+  int sections = 1;
+  M reach = hn::Eq(zero, zero);  // every node above this level is at least min_section long
+  const V bad = hn::Set(d, kBad), good = hn::Set(d, kGood);
+  for (int level = 0;; ++level) {
+    M all_resolved = reach, any_bad = none;
+    for (int s = 0; s < sections; ++s) {
+      if (!hn::AllTrue(d, resolved[s])) {
+        const V st = SectionStatus(d, L, bounds[s], bounds[s + 1]);
+        const M open = hn::And(reach, hn::Not(resolved[s]));
+        any_bad = hn::Or(any_bad, hn::And(open, hn::Eq(st, bad)));
+        resolved[s] = hn::Or(resolved[s], hn::Eq(st, good));
+      }
+      all_resolved = hn::And(all_resolved, resolved[s]);
+    }
+    status = Settle(d, status, any_bad, kBad);
+    status = Settle(d, status, all_resolved, kGood);
+    if (hn::AllFalse(d, hn::Eq(status, zero)) || level + 1 == kFeasibilityLevels) break;
+    // Split the unresolved sections. The scalar code checks a failing node's midpoint before its
+    // length, so a clearly infeasible midpoint of a reached node settles the lane.
+    V next[kMaxSections + 1];
+    M next_resolved[kMaxSections];
+    M next_reach = reach, mid_bad = none;
+    for (int s = 0; s < sections; ++s) {
+      const V mid = hn::Mul(hn::Set(d, 0.5), hn::Add(bounds[s], bounds[s + 1]));
+      next[2 * s] = bounds[s];
+      next[2 * s + 1] = mid;
+      next_resolved[2 * s] = next_resolved[2 * s + 1] = resolved[s];
+      if (hn::AllTrue(d, resolved[s])) continue;
+      const M open = hn::And(reach, hn::Not(resolved[s]));
+      mid_bad = hn::Or(mid_bad, hn::And(open, hn::Eq(PointStatus(d, L, mid), bad)));
+      next_reach = hn::And(next_reach, hn::Or(resolved[s], hn::Not(hn::Lt(hn::Sub(bounds[s + 1], bounds[s]), min_section))));
+    }
+    next[2 * sections] = bounds[sections];
+    status = Settle(d, status, mid_bad, kBad);
+    sections *= 2;
+    for (int s = 0; s <= sections; ++s) bounds[s] = next[s];
+    for (int s = 0; s < sections; ++s) resolved[s] = next_resolved[s];
+    reach = next_reach;
+  }
+  status = Settle(d, status, hn::Eq(status, zero), kFallback);
+  hn::Store(status, d, codes);
+}
+
+void FeasibilityCodesImpl(const TrajectoryBlock& block, const Vec3& gravity,
+                          const VehicleLimits& limits, double* codes) {
+  const D d;
+  const size_t N = hn::Lanes(d);
+  for (size_t i = 0; i < static_cast<size_t>(kBatchBlock); i += N) {
+    FeasibilityLaneCodes(d, block, i, gravity, limits, codes + i);
+  }
+}
+
+// ---------------------------------------------------------------- spheres and boxes
+
+struct ObstacleLanes {
+  bool box;
+  V center[3];
+  V half[3];
+  double R[3][3];  // R_WB
+};
+
+// The closest point of the un-inflated core to x, as ConvexObstacle::CoreClosestPoint.
+HWY_INLINE void CoreClosest(const D d, const ObstacleLanes& o, const V x[3], V q[3]) {
+  if (!o.box) {
+    for (int k = 0; k < 3; ++k) q[k] = o.center[k];
+    return;
+  }
+  V rel[3], qb[3];
+  for (int k = 0; k < 3; ++k) rel[k] = hn::Sub(x[k], o.center[k]);
+  for (int j = 0; j < 3; ++j) {
+    const V xb = Sum3(hn::Mul(hn::Set(d, o.R[0][j]), rel[0]), hn::Mul(hn::Set(d, o.R[1][j]), rel[1]),
+                      hn::Mul(hn::Set(d, o.R[2][j]), rel[2]));
+    qb[j] = hn::Min(hn::Max(xb, hn::Neg(o.half[j])), o.half[j]);
+  }
+  for (int k = 0; k < 3; ++k) {
+    q[k] = hn::Add(o.center[k], Sum3(hn::Mul(hn::Set(d, o.R[k][0]), qb[0]),
+                                     hn::Mul(hn::Set(d, o.R[k][1]), qb[1]),
+                                     hn::Mul(hn::Set(d, o.R[k][2]), qb[2])));
+  }
+}
+
+HWY_INLINE V DistanceSq(const D d, const ObstacleLanes& o, const V x[3], V diff[3]) {
+  V q[3];
+  CoreClosest(d, o, x, q);
+  for (int k = 0; k < 3; ++k) diff[k] = hn::Sub(x[k], q[k]);
+  return Sum3(hn::Mul(diff[0], diff[0]), hn::Mul(diff[1], diff[1]), hn::Mul(diff[2], diff[2]));
+}
+
+// Lane outcomes (kGood = FREE, kBad = COLLIDES, kUndecidedCode, kFallback) of Algorithm 1 against
+// one sphere or box for block lanes [i, i + N): the end points, then the first section's midpoint,
+// separating plane, Taylor excursion bound and Bernstein bound.
+void ConvexLaneCodes(const D d, const TrajectoryBlock& block, size_t i, const ConvexObstacle& ob,
+                     const ObstacleLanes& o, double inflation_s, double min_section_time,
+                     double* codes) {
+  const V T = hn::Load(d, block.duration + i);
+  const V zero = hn::Zero(d);
+  // The path's monomial coefficients, as Trajectory::PositionCoefficients minus the motion.
+  V c[6][3];
+  for (int k = 0; k < 3; ++k) {
+    c[0][k] = hn::Load(d, block.p0[k] + i);
+    c[1][k] = hn::Load(d, block.v0[k] + i);
+    c[2][k] = hn::Div(hn::Load(d, block.a0[k] + i), hn::Set(d, 2.0));
+    c[3][k] = hn::Div(hn::Load(d, block.gamma[k] + i), hn::Set(d, 6.0));
+    c[4][k] = hn::Div(hn::Load(d, block.beta[k] + i), hn::Set(d, 24.0));
+    c[5][k] = hn::Div(hn::Load(d, block.alpha[k] + i), hn::Set(d, 120.0));
+    if (ob.moving) {
+      for (int m = 0; m < 5; ++m) c[m + 1][k] = hn::Sub(c[m + 1][k], hn::Set(d, ob.motion[m][k]));
+    }
+  }
+  const V inflation = hn::Set(d, inflation_s);
+  // Scale of the positions: sum of |c_k| T^k plus the obstacle's own size and place.
+  V scale = hn::Set(d, inflation_s + ob.center.cwiseAbs().sum() +
+                           (o.box ? ob.half_extents.cwiseAbs().sum() : 0.0));
+  {
+    V power = hn::Set(d, 1.0);
+    for (int m = 0; m < 6; ++m) {
+      scale = hn::Add(scale, hn::Mul(power, Sum3(hn::Abs(c[m][0]), hn::Abs(c[m][1]), hn::Abs(c[m][2]))));
+      power = hn::Mul(power, T);
+    }
+  }
+  // Positions here are within delta_x of the scalar kernel's, distances within 4 delta_x.
+  const V eps = hn::Set(d, kSafety);
+  const V delta_x = hn::Mul(eps, scale);
+  const V four_delta = hn::Mul(hn::Set(d, 4.0), delta_x);
+  const V in_gap = hn::Max(hn::Sub(inflation, four_delta), zero);
+  const V in_lo = hn::IfThenElseZero(hn::Gt(in_gap, zero), hn::Mul(in_gap, in_gap));
+  const V in_hi = hn::Mul(hn::Add(inflation, four_delta), hn::Add(inflation, four_delta));
+
+  V status = zero;
+  V x[3], diff[3];
+  for (int k = 0; k < 3; ++k) x[k] = c[0][k];
+  const V d0_sq = DistanceSq(d, o, x, diff);
+  for (int k = 0; k < 3; ++k) {
+    V p = c[5][k];
+    for (int m = 4; m >= 0; --m) p = hn::Add(hn::Mul(p, T), c[m][k]);
+    x[k] = p;
+  }
+  const V dT_sq = DistanceSq(d, o, x, diff);
+  status = Settle(d, status, hn::Or(hn::Lt(d0_sq, in_lo), hn::Lt(dT_sq, in_lo)), kBad);
+  status = Settle(d, status, hn::Not(hn::And(hn::Gt(d0_sq, in_hi), hn::Gt(dT_sq, in_hi))), kFallback);
+
+  // The first section [0, T] about its midpoint: x(t_split + s) = sum_k b[k] s^k.
+  const V t_split = hn::Mul(hn::Set(d, 0.5), T);
+  const V h = hn::Mul(hn::Set(d, 0.5), T);
+  V b[6][3];
+  for (int m = 0; m < 6; ++m)
+    for (int k = 0; k < 3; ++k) b[m][k] = c[m][k];
+  for (int a = 0; a < 5; ++a) {
+    for (int j = 4; j >= a; --j) {
+      for (int k = 0; k < 3; ++k) b[j][k] = hn::Add(b[j][k], hn::Mul(t_split, b[j + 1][k]));
+    }
+  }
+  const V dm_sq = DistanceSq(d, o, b[0], diff);
+  status = Settle(d, status, hn::Lt(dm_sq, in_lo), kBad);
+  status = Settle(d, status, hn::Not(hn::Gt(dm_sq, in_hi)), kFallback);
+  status = Settle(d, status, hn::Lt(T, hn::Set(d, min_section_time)), kUndecidedCode);
+  if (hn::AllFalse(d, hn::Eq(status, zero))) {
+    hn::Store(status, d, codes);
+    return;
+  }
+  // Separating plane through q0 + inflation n: d(s) = n . (x(t_split + s) - q).
+  const V dist = hn::Sqrt(hn::Max(dm_sq, hn::Set(d, 1e-300)));
+  V n[3];
+  for (int k = 0; k < 3; ++k) n[k] = hn::Div(diff[k], dist);
+  V dd[6];
+  dd[0] = hn::Sub(dist, inflation);
+  for (int m = 1; m < 6; ++m) dd[m] = Sum3(hn::Mul(n[0], b[m][0]), hn::Mul(n[1], b[m][1]), hn::Mul(n[2], b[m][2]));
+  // Margin: the plane's normal is within 8 delta_x / dist of the scalar kernel's, so each d_k
+  // within that times |b_k| (plus rounding), d_0 within 4 delta_x; a change of the d_k by e_k
+  // moves the excursion bound and the Bernstein coefficients by at most sum_k e_k (3h)^k.
+  V margin;
+  {
+    const V h3 = hn::Mul(hn::Set(d, 3.0), h);
+    V power = hn::Set(d, 1.0), sum = zero;
+    for (int m = 1; m < 6; ++m) {
+      power = hn::Mul(power, h3);
+      sum = hn::Add(sum, hn::Mul(power, Sum3(hn::Abs(b[m][0]), hn::Abs(b[m][1]), hn::Abs(b[m][2]))));
+    }
+    const V normal_error = hn::Add(hn::Div(hn::Mul(hn::Set(d, 8.0), delta_x), dist), eps);
+    margin = hn::Mul(hn::Set(d, 2.0), hn::Add(four_delta, hn::Mul(normal_error, sum)));
+  }
+  // Taylor excursion bound.
+  V excursion = zero, h_power = hn::Set(d, 1.0);
+  for (int m = 1; m < 6; ++m) {
+    h_power = hn::Mul(h_power, h);
+    excursion = hn::Add(excursion, hn::Mul(hn::Abs(dd[m]), h_power));
+  }
+  const M free_taylor = hn::Gt(dd[0], hn::Add(hn::Mul(excursion, hn::Set(d, 1 + 1e-12)), margin));
+  // Bernstein bound, as PositiveOnSection in kernels/convex_obstacle.cc.
+  V e[6];
+  for (int m = 0; m < 6; ++m) e[m] = dd[m];
+  for (int a = 0; a < 5; ++a) {
+    for (int j = 4; j >= a; --j) e[j] = hn::Sub(e[j], hn::Mul(h, e[j + 1]));
+  }
+  V sc = hn::Set(d, 1.0), magnitude = zero;
+  const V two_h = hn::Mul(hn::Set(d, 2.0), h);
+  for (int m = 0; m < 6; ++m) {
+    e[m] = hn::Mul(e[m], sc);
+    magnitude = hn::Add(magnitude, hn::Abs(e[m]));
+    sc = hn::Mul(sc, two_h);
+  }
+  static constexpr double kWeight[6][6] = {
+      {1, 0, 0, 0, 0, 0},
+      {1, 1.0 / 5, 0, 0, 0, 0},
+      {1, 2.0 / 5, 1.0 / 10, 0, 0, 0},
+      {1, 3.0 / 5, 3.0 / 10, 1.0 / 10, 0, 0},
+      {1, 4.0 / 5, 6.0 / 10, 4.0 / 10, 1.0 / 5, 0},
+      {1, 1, 1, 1, 1, 1},
+  };
+  const V threshold = hn::Add(hn::Mul(hn::Set(d, 1e-12 * (1 + 1e-6)), magnitude), margin);
+  M free_bernstein = hn::Eq(zero, zero);
+  for (int r = 0; r < 6; ++r) {
+    V beta = zero;
+    for (int m = 0; m <= r; ++m) beta = hn::Add(beta, hn::Mul(hn::Set(d, kWeight[r][m]), e[m]));
+    free_bernstein = hn::And(free_bernstein, hn::Gt(beta, threshold));
+  }
+  status = Settle(d, status, hn::Or(free_taylor, free_bernstein), kGood);
+  status = Settle(d, status, hn::Eq(status, zero), kFallback);
+  hn::Store(status, d, codes);
+}
+
+void ConvexCodesImpl(const TrajectoryBlock& block, const ConvexObstacle& obstacle,
+                     double inflation, double min_section_time, double* codes) {
+  const D d;
+  const size_t N = hn::Lanes(d);
+  ObstacleLanes o;
+  o.box = obstacle.kind == ConvexObstacle::Kind::kBox;
+  for (int k = 0; k < 3; ++k) {
+    o.center[k] = hn::Set(d, obstacle.center[k]);
+    o.half[k] = hn::Set(d, obstacle.half_extents[k]);
+    for (int j = 0; j < 3; ++j) o.R[k][j] = obstacle.R_WB(k, j);
+  }
+  for (size_t i = 0; i < static_cast<size_t>(kBatchBlock); i += N) {
+    ConvexLaneCodes(d, block, i, obstacle, o, inflation, min_section_time, codes + i);
+  }
+}
+
+const char* TargetNameImpl() { return hwy::TargetName(HWY_TARGET); }
+
+}  // namespace HWY_NAMESPACE
+}  // namespace rapidplan
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+namespace rapidplan {
+
+HWY_EXPORT(GenerateBlockImpl);
+HWY_EXPORT(MinJerkCostBlockImpl);
+HWY_EXPORT(FeasibilityCodesImpl);
+HWY_EXPORT(ConvexCodesImpl);
+HWY_EXPORT(TargetNameImpl);
+
+namespace {
+constexpr double kGoodCode = 1, kBadCode = 2, kUndecidedLaneCode = 3;
+
+bool Active(const TrajectoryBlock& block, const uint8_t* active, int i) {
+  return i < block.count && (active == nullptr || active[i] != 0);
+}
+}  // namespace
+
+const char* SimdTargetName() { return HWY_DYNAMIC_DISPATCH(TargetNameImpl)(); }
+
+std::vector<int64_t> AvailableSimdTargets() { return hwy::SupportedAndGeneratedTargets(); }
+
+std::string SimdTargetName(int64_t target) { return hwy::TargetName(target); }
+
+void ForceSimdTargetForTest(int64_t target) { hwy::SetSupportedTargetsForTest(target); }
+
+void GenerateBlock(const VehicleState& initial, const EndBlock& ends, TrajectoryBlock* out) {
+  HWY_DYNAMIC_DISPATCH(GenerateBlockImpl)(initial, ends, out);
+}
+
+void MinJerkCostBlock(const TrajectoryBlock& block, double cost[kBatchBlock]) {
+  HWY_DYNAMIC_DISPATCH(MinJerkCostBlockImpl)(block, cost);
+}
+
+void CheckInputFeasibilityBlock(const TrajectoryBlock& block, const Vec3& gravity,
+                                const VehicleLimits& limits, const uint8_t* active,
+                                Feasibility out[kBatchBlock], BatchCounters* counters) {
+  alignas(64) double codes[kBatchBlock];
+  HWY_DYNAMIC_DISPATCH(FeasibilityCodesImpl)(block, gravity, limits, codes);
+  for (int i = 0; i < kBatchBlock; ++i) {
+    if (!Active(block, active, i)) continue;
+    if (counters) ++counters->feasibility_lanes;
+    if (codes[i] == kGoodCode) {
+      out[i] = Feasibility::kFeasible;
+    } else if (codes[i] == kBadCode) {
+      out[i] = Feasibility::kInfeasible;
+    } else {
+      if (counters) ++counters->feasibility_fallbacks;
+      out[i] = CheckInputFeasibility(block.Get(i), gravity, limits);
+    }
+  }
+}
+
+void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexObstacle& obstacle,
+                         double vehicle_radius, double min_section_time, const uint8_t* active,
+                         CollisionLabel out[kBatchBlock], BatchCounters* counters) {
+  const bool in_lanes = obstacle.kind == ConvexObstacle::Kind::kSphere ||
+                        obstacle.kind == ConvexObstacle::Kind::kBox;
+  alignas(64) double codes[kBatchBlock] = {};
+  if (in_lanes) {
+    HWY_DYNAMIC_DISPATCH(ConvexCodesImpl)(
+        block, obstacle, obstacle.CoreInflation() + vehicle_radius + kContactMargin,
+        min_section_time, codes);
+  }
+  for (int i = 0; i < kBatchBlock; ++i) {
+    if (!Active(block, active, i)) continue;
+    if (counters) ++counters->collision_lanes;
+    if (codes[i] == kGoodCode) {
+      out[i] = CollisionLabel::kFree;
+    } else if (codes[i] == kBadCode) {
+      out[i] = CollisionLabel::kCollides;
+    } else if (codes[i] == kUndecidedLaneCode) {
+      out[i] = CollisionLabel::kUndecided;
+    } else {
+      if (counters) ++counters->collision_fallbacks;
+      out[i] = CheckCollision(block.Get(i), obstacle, vehicle_radius, min_section_time);
+    }
+  }
+}
+
+void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
+                         double vehicle_radius, double min_section_time, const uint8_t* active,
+                         CollisionLabel out[kBatchBlock], BatchCounters* counters) {
+  uint8_t open[kBatchBlock];
+  bool undecided[kBatchBlock];
+  int open_count = 0;
+  for (int i = 0; i < kBatchBlock; ++i) {
+    open[i] = Active(block, active, i) ? 1 : 0;
+    open_count += open[i];
+    undecided[i] = false;
+    if (open[i]) out[i] = CollisionLabel::kFree;
+  }
+  CollisionLabel label[kBatchBlock];
+  for (const ConvexObstacle& obstacle : scene.obstacles) {
+    if (open_count == 0) break;
+    CheckCollisionBlock(block, obstacle, vehicle_radius, min_section_time, open, label, counters);
+    for (int i = 0; i < kBatchBlock; ++i) {
+      if (!open[i]) continue;
+      if (label[i] == CollisionLabel::kCollides) {
+        out[i] = CollisionLabel::kCollides;
+        open[i] = 0;
+        --open_count;
+      } else if (label[i] == CollisionLabel::kUndecided) {
+        undecided[i] = true;
+      }
+    }
+  }
+  for (int i = 0; i < kBatchBlock; ++i) {
+    if (open[i] && undecided[i]) out[i] = CollisionLabel::kUndecided;
+  }
+}
+
+}  // namespace rapidplan
+#endif  // HWY_ONCE

@@ -1,0 +1,90 @@
+// Batched SIMD kernels: the scalar kernels' steps over a TrajectoryBlock at once, with Highway
+// dynamic dispatch (one binary; AVX-512, AVX2, SSE4, SSSE3 or the EMU128 scalar fallback chosen at
+// run time, never -march=native).
+//
+// Contract: every label here equals the scalar kernel's label for the same trajectory, candidate
+// for candidate (tests/kernels/batch_kernels_test.cc holds each target to it). The lanes run the
+// common case: coefficients and cost exactly as the scalar code computes them (same operations in
+// the same order, no fused multiply-add: bitwise equal), and for the labels the scalar algorithm's
+// first decisions (end points, the whole-interval bounds of the feasibility test, the midpoint and
+// the separating-plane / Bernstein bounds of Algorithm 1's first section) with a safety margin far
+// above rounding, so a lane decides only where the scalar code is certain to decide the same way.
+// Every other lane is sent to the scalar kernel ("fallback"), and the fallbacks are counted.
+//
+// Example:
+//   TrajectoryBlock block;  block.Assign(trajs, n);
+//   Feasibility feasible[kBatchBlock];
+//   BatchCounters counters;
+//   CheckInputFeasibilityBlock(block, g_W, limits, nullptr, feasible, &counters);
+//   printf("%s, %.3f of lanes fell back\n", SimdTargetName(), counters.FeasibilityFallbackFraction());
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "kernels/batch/trajectory_block.h"
+#include "kernels/convex_obstacle.h"
+#include "kernels/labels.h"
+
+namespace rapidplan {
+
+// How many lanes the batched kernels settled and how many they sent to the scalar kernels.
+struct BatchCounters {
+  uint64_t feasibility_lanes = 0, feasibility_fallbacks = 0;
+  // Per (candidate, obstacle) pair.
+  uint64_t collision_lanes = 0, collision_fallbacks = 0;
+
+  double FeasibilityFallbackFraction() const {
+    return feasibility_lanes ? double(feasibility_fallbacks) / double(feasibility_lanes) : 0.0;
+  }
+  double CollisionFallbackFraction() const {
+    return collision_lanes ? double(collision_fallbacks) / double(collision_lanes) : 0.0;
+  }
+  void Add(const BatchCounters& o) {
+    feasibility_lanes += o.feasibility_lanes;
+    feasibility_fallbacks += o.feasibility_fallbacks;
+    collision_lanes += o.collision_lanes;
+    collision_fallbacks += o.collision_fallbacks;
+  }
+};
+
+// Name of the instruction set the dispatch uses on this machine (Highway's name: "AVX3" is
+// AVX-512, then "AVX2", "SSE4", "SSSE3", "EMU128" the portable scalar fallback).
+const char* SimdTargetName();
+
+// Every target compiled in and supported by this CPU, best first, as Highway target bits; for
+// tests and benchmarks that run each.
+std::vector<int64_t> AvailableSimdTargets();
+std::string SimdTargetName(int64_t target);
+// Restricts the dispatch to `target` (one of AvailableSimdTargets()); 0 restores the default.
+// Affects the whole process: for tests and benchmarks only, not while other threads dispatch.
+void ForceSimdTargetForTest(int64_t target);
+
+// MinJerkTrajectory for every lane: `out` gets the initial state, durations and coefficients.
+// Pre-condition: ends.count in [1, kBatchBlock], lanes padded (EndBlock::PadLanes).
+void GenerateBlock(const VehicleState& initial, const EndBlock& ends, TrajectoryBlock* out);
+
+// Trajectory::Cost() of every lane.
+void MinJerkCostBlock(const TrajectoryBlock& block, double cost[kBatchBlock]);
+
+// CheckInputFeasibility of every lane with active[i] != 0 (all lanes below block.count when
+// `active` is null); inactive lanes are left as they are.
+void CheckInputFeasibilityBlock(const TrajectoryBlock& block, const Vec3& gravity,
+                                const VehicleLimits& limits, const uint8_t* active,
+                                Feasibility out[kBatchBlock], BatchCounters* counters);
+
+// CheckCollision(traj, obstacle, ...) of every active lane. Spheres and oriented boxes (static or
+// moving) run in lanes; cylinders and polytopes run the scalar kernel per lane (counted as
+// fallbacks).
+void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexObstacle& obstacle,
+                         double vehicle_radius, double min_section_time, const uint8_t* active,
+                         CollisionLabel out[kBatchBlock], BatchCounters* counters);
+
+// CheckCollision(traj, scene, ...) of every active lane: obstacle after obstacle, lanes that
+// collide leave the block early.
+void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
+                         double vehicle_radius, double min_section_time, const uint8_t* active,
+                         CollisionLabel out[kBatchBlock], BatchCounters* counters);
+
+}  // namespace rapidplan

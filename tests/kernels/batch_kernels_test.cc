@@ -1,0 +1,268 @@
+// The batched SIMD kernels against the scalar kernels, candidate for candidate, on every SIMD
+// target this machine has and on the portable scalar fallback (each forced in turn): bitwise equal
+// coefficients and costs, equal labels on 10^5 random cases per checker.
+#include "kernels/batch/batch_kernels.h"
+
+#include <algorithm>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+
+#include "kernels/convex_obstacle.h"
+#include "kernels/feasibility.h"
+#include "kernels/planner.h"
+#include "kernels/random.h"
+#include "scenes/scenarios.h"
+#include "tests/kernels/shapes.h"
+
+namespace rapidplan {
+namespace {
+
+constexpr int kCases = 100000;
+
+class BatchKernels : public ::testing::TestWithParam<int64_t> {
+ protected:
+  void SetUp() override { ForceSimdTargetForTest(GetParam()); }
+  void TearDown() override { ForceSimdTargetForTest(0); }
+};
+
+std::string TargetParamName(const ::testing::TestParamInfo<int64_t>& info) {
+  return SimdTargetName(info.param);
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryTarget, BatchKernels, ::testing::ValuesIn(AvailableSimdTargets()),
+                         TargetParamName);
+
+TEST_P(BatchKernels, DispatchUsesTheForcedTarget) {
+  EXPECT_EQ(std::string(SimdTargetName()), SimdTargetName(GetParam()));
+}
+
+TEST(BatchKernelsTargets, TheScalarFallbackIsAmongTheTargets) {
+  const std::vector<int64_t> targets = AvailableSimdTargets();
+  std::vector<std::string> names;
+  for (int64_t t : targets) names.push_back(SimdTargetName(t));
+  EXPECT_TRUE(std::find(names.begin(), names.end(), "EMU128") != names.end() ||
+              std::find(names.begin(), names.end(), "SCALAR") != names.end());
+  EXPECT_STRNE(SimdTargetName(), "");
+}
+
+bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+// Every combination of free end values (the planner's three and the other five), random values.
+TEST_P(BatchKernels, GenerationAndCostAreBitwiseTheScalarOnes) {
+  Random rng(11);
+  int checked = 0;
+  for (int round = 0; round < kCases / kBatchBlock; ++round) {
+    const int which = round % 8;
+    const VehicleState initial{UniformIn(rng, -4, 4), UniformIn(rng, -4, 4), UniformIn(rng, -4, 4)};
+    EndBlock ends;
+    ends.count = 1 + static_cast<int>(rng.Next() % kBatchBlock);
+    EndState flags;
+    flags.free_position.setConstant(which & 4);
+    flags.free_velocity.setConstant(which & 2);
+    flags.free_acceleration.setConstant(which & 1);
+    if (round % 16 >= 8) flags.free_velocity[1] = !flags.free_velocity[1];  // mixed per axis
+    ends.SetFlags(flags);
+    std::vector<EndState> end(ends.count, flags);
+    std::vector<double> T(ends.count);
+    for (int i = 0; i < ends.count; ++i) {
+      end[i].position = UniformIn(rng, -4, 4);
+      end[i].velocity = UniformIn(rng, -4, 4);
+      end[i].acceleration = UniformIn(rng, -4, 4);
+      T[i] = rng.Uniform(0.05, 5);
+      ends.Set(i, end[i], T[i]);
+    }
+    ends.PadLanes();
+    TrajectoryBlock block;
+    GenerateBlock(initial, ends, &block);
+    double cost[kBatchBlock];
+    MinJerkCostBlock(block, cost);
+    ASSERT_EQ(block.count, ends.count);
+    for (int i = 0; i < ends.count; ++i) {
+      const Trajectory expected = MinJerkTrajectory(initial, end[i], T[i]);
+      const Trajectory got = block.Get(i);
+      for (int k = 0; k < 3; ++k) {
+        ASSERT_TRUE(SameBits(got.alpha[k], expected.alpha[k])) << "case " << which << " lane " << i;
+        ASSERT_TRUE(SameBits(got.beta[k], expected.beta[k])) << "case " << which << " lane " << i;
+        ASSERT_TRUE(SameBits(got.gamma[k], expected.gamma[k])) << "case " << which << " lane " << i;
+        ASSERT_TRUE(SameBits(got.initial.position[k], expected.initial.position[k]));
+      }
+      ASSERT_TRUE(SameBits(got.duration, expected.duration));
+      ASSERT_TRUE(SameBits(cost[i], expected.Cost())) << cost[i] << " vs " << expected.Cost();
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, kCases / 3);
+}
+
+// Candidates from the papers' distributions and wider ones, so every label occurs.
+std::vector<Trajectory> MixedTrajectories(uint64_t seed, int count) {
+  Random rng(seed);
+  std::vector<Trajectory> out;
+  PlanProblem problem;
+  while (static_cast<int>(out.size()) < count) {
+    switch (out.size() / 100 % 3) {
+      case 0:
+        out.push_back(DrawRandomSphereTrajectory(rng));
+        break;
+      case 1:
+        DrawScenarioProblem("stopping-prisms", rng, &problem);
+        for (int i = 0; i < 100; ++i) out.push_back(DrawCandidate(problem.initial, problem.sampler, rng));
+        break;
+      default: {
+        const VehicleState start{UniformIn(rng, -1, 1), UniformIn(rng, -6, 6), UniformIn(rng, -8, 8)};
+        EndState end = EndState::AtRest(UniformIn(rng, -3, 3));
+        if (rng.Next() % 2) end.free_acceleration.setConstant(true);
+        out.push_back(MinJerkTrajectory(start, end, rng.Uniform(0.01, 3)));
+        break;
+      }
+    }
+  }
+  out.resize(count);
+  return out;
+}
+
+TEST_P(BatchKernels, FeasibilityLabelsAreTheScalarLabels) {
+  const std::vector<Trajectory> trajs = MixedTrajectories(21, kCases);
+  Random rng(22);
+  BatchCounters counters;
+  int counts[3] = {0, 0, 0};
+  for (int start = 0; start < kCases; start += kBatchBlock) {
+    const int n = std::min(kBatchBlock, kCases - start);
+    TrajectoryBlock block;
+    block.Assign(&trajs[start], n);
+    VehicleLimits limits;
+    if (start / kBatchBlock % 4 == 1) limits.thrust_min = 0;
+    if (start / kBatchBlock % 4 == 2) limits.body_rate_max = 5;
+    if (start / kBatchBlock % 4 == 3) limits.min_section_time = rng.Uniform(0.001, 0.5);
+    const Vec3 gravity = start / kBatchBlock % 5 == 4 ? Vec3(0, 9.81, 0) : Vec3(0, 0, -9.81);
+    uint8_t active[kBatchBlock];
+    for (int i = 0; i < kBatchBlock; ++i) active[i] = (rng.Next() % 8) != 0;
+    Feasibility got[kBatchBlock];
+    CheckInputFeasibilityBlock(block, gravity, limits, active, got, &counters);
+    for (int i = 0; i < n; ++i) {
+      if (!active[i]) continue;
+      const Feasibility expected = CheckInputFeasibility(trajs[start + i], gravity, limits);
+      ASSERT_EQ(got[i], expected) << "case " << start + i << ": " << ToString(got[i]) << " vs "
+                                  << ToString(expected);
+      ++counts[static_cast<int>(expected)];
+    }
+  }
+  EXPECT_GT(counts[0], 1000);
+  EXPECT_GT(counts[1], 1000);
+  EXPECT_LT(counters.FeasibilityFallbackFraction(), 0.5);
+  RecordProperty("feasibility_fallback_fraction", std::to_string(counters.FeasibilityFallbackFraction()));
+}
+
+// Collision labels of one block against `obstacle` compared with the scalar kernel.
+void ExpectSameCollisionLabels(const std::vector<Trajectory>& trajs, int start,
+                               const ConvexObstacle& obstacle, double radius, double t_min,
+                               BatchCounters* counters, int counts[3]) {
+  const int n = std::min<int>(kBatchBlock, static_cast<int>(trajs.size()) - start);
+  TrajectoryBlock block;
+  block.Assign(&trajs[start], n);
+  CollisionLabel got[kBatchBlock];
+  CheckCollisionBlock(block, obstacle, radius, t_min, nullptr, got, counters);
+  for (int i = 0; i < n; ++i) {
+    const CollisionLabel expected = CheckCollision(trajs[start + i], obstacle, radius, t_min);
+    ASSERT_EQ(got[i], expected) << "case " << start + i << ": " << ToString(got[i]) << " vs "
+                                << ToString(expected);
+    ++counts[static_cast<int>(expected)];
+  }
+}
+
+TEST_P(BatchKernels, RandomSphereLabelsAreTheScalarLabels) {
+  Random rng(31);
+  std::vector<Trajectory> trajs;
+  std::vector<ConvexObstacle> spheres;
+  for (int i = 0; i < kCases / kBatchBlock; ++i) spheres.push_back(DrawRandomSphereObstacle(rng));
+  for (int i = 0; i < kCases; ++i) trajs.push_back(DrawRandomSphereTrajectory(rng));
+  BatchCounters counters;
+  int counts[3] = {0, 0, 0};
+  for (int b = 0; b < kCases / kBatchBlock; ++b) {
+    ConvexObstacle sphere = spheres[b];
+    if (b % 3 == 1) {  // a thrown ball
+      sphere.moving = true;
+      sphere.motion[0] = UniformIn(rng, -3, 3);
+      sphere.motion[1] = Vec3(0, 0, -4.905);
+    }
+    const double radius = b % 2 ? 0.0 : rng.Uniform(0, 0.5);
+    const double t_min = b % 7 == 6 ? rng.Uniform(0.1, 3) : 0.002;
+    ExpectSameCollisionLabels(trajs, b * kBatchBlock, sphere, radius, t_min, &counters, counts);
+    if (HasFatalFailure()) return;
+  }
+  EXPECT_GT(counts[0], 1000);
+  EXPECT_GT(counts[1], 1000);
+  EXPECT_LT(counters.CollisionFallbackFraction(), 0.5);
+  RecordProperty("sphere_fallback_fraction", std::to_string(counters.CollisionFallbackFraction()));
+}
+
+TEST_P(BatchKernels, OrientedBoxLabelsAreTheScalarLabels) {
+  Random rng(41);
+  const std::vector<Trajectory> trajs = MixedTrajectories(42, kCases);
+  BatchCounters counters;
+  int counts[3] = {0, 0, 0};
+  for (int b = 0; b < kCases / kBatchBlock; ++b) {
+    const Eigen::Matrix3d R = Eigen::Quaterniond(rng.Uniform(-1, 1), rng.Uniform(-1, 1),
+                                                 rng.Uniform(-1, 1), rng.Uniform(-1, 1))
+                                  .normalized()
+                                  .toRotationMatrix();
+    ConvexObstacle box = ConvexObstacle::MakeBox(UniformIn(rng, -3, 3), UniformIn(rng, 0.05, 1.5),
+                                                 b % 4 == 0 ? Eigen::Matrix3d::Identity() : R);
+    if (b % 5 == 2) {
+      box.moving = true;
+      box.motion[0] = UniformIn(rng, -2, 2);
+    }
+    const double radius = b % 2 ? 0.0 : rng.Uniform(0, 0.5);
+    ExpectSameCollisionLabels(trajs, b * kBatchBlock, box, radius, 0.002, &counters, counts);
+    if (HasFatalFailure()) return;
+  }
+  EXPECT_GT(counts[0], 1000);
+  EXPECT_GT(counts[1], 1000);
+  EXPECT_LT(counters.CollisionFallbackFraction(), 0.5);
+}
+
+// The five-prism scene and a mixed scene (boxes, spheres, a cylinder and a polytope, which run the
+// scalar kernel per lane), with inactive lanes.
+TEST_P(BatchKernels, SceneLabelsAreTheScalarLabels) {
+  Random rng(51);
+  const std::vector<Trajectory> trajs = MixedTrajectories(52, kCases);
+  const ConvexScene prisms = StoppingPrismsScene();
+  ConvexScene mixed;
+  mixed.obstacles.push_back(ConvexObstacle::MakeSphere(Vec3(1, 0.5, 0), 0.6));
+  mixed.obstacles.push_back(ConvexObstacle::MakeBox(Vec3(-1, 0, 1), Vec3(0.3, 2, 0.4)));
+  mixed.obstacles.push_back(ConvexObstacle::MakeCylinder(Vec3(0, -2, -1), Vec3(0, 0.2, 1), 0.3, 3));
+  const testing::PolytopeSpec spec = testing::RandomPolytope(rng);
+  auto polytope = std::make_shared<Polytope>();
+  ASSERT_TRUE(Polytope::Create(spec.normals, spec.offsets, spec.vertices, polytope.get()).ok());
+  mixed.obstacles.push_back(ConvexObstacle::MakePolytope(polytope));
+  BatchCounters counters;
+  int counts[3] = {0, 0, 0};
+  for (int start = 0; start < kCases; start += kBatchBlock) {
+    const bool use_prisms = start / kBatchBlock % 4 != 3;
+    const ConvexScene& scene = use_prisms ? prisms : mixed;
+    const int n = std::min(kBatchBlock, kCases - start);
+    TrajectoryBlock block;
+    block.Assign(&trajs[start], n);
+    uint8_t active[kBatchBlock];
+    for (int i = 0; i < kBatchBlock; ++i) active[i] = (rng.Next() % 8) != 0;
+    const double radius = start / kBatchBlock % 2 ? 0.0 : 0.1;
+    CollisionLabel got[kBatchBlock];
+    CheckCollisionBlock(block, scene, radius, 0.002, active, got, &counters);
+    for (int i = 0; i < n; ++i) {
+      if (!active[i]) continue;
+      const CollisionLabel expected = CheckCollision(trajs[start + i], scene, radius, 0.002);
+      ASSERT_EQ(got[i], expected) << "case " << start + i;
+      ++counts[static_cast<int>(expected)];
+    }
+  }
+  EXPECT_GT(counts[0], 1000);
+  EXPECT_GT(counts[1], 1000);
+}
+
+}  // namespace
+}  // namespace rapidplan
