@@ -5,6 +5,7 @@
 #include <limits>
 #include <optional>
 
+#include "kernels/batch/batch_kernels.h"
 #include "kernels/feasibility.h"
 #include "kernels/obstacle_index.h"
 #include "kernels/pyramid.h"
@@ -20,11 +21,15 @@ double Milliseconds(Clock::duration d) {
 
 // Candidates go through the stages a block at a time so each stage is timed once per block rather
 // than once per candidate (a clock read costs about as much as generating a candidate).
-constexpr int kBlock = 16;
+constexpr int kBlock = kBatchBlock;
 // Scenes with more obstacles than this go through the broad phase (kernels/obstacle_index.h):
 // it already makes the five-prism check 2.4x faster (bench/RESULTS.md); a lone obstacle gains
 // nothing from it.
 constexpr size_t kBroadPhaseThreshold = 1;
+// Scenes up to this many obstacles run the batched collision kernel over all of them (the lanes
+// settle a (candidate, obstacle) pair in a few dozen flops); bigger ones go through the broad phase
+// per candidate.
+constexpr size_t kBatchedSceneLimit = 16;
 // How often the caller's should_stop is polled: bounds how late a cancelled call stops.
 constexpr std::chrono::microseconds kPollInterval(100);
 
@@ -55,11 +60,12 @@ double CostFunction::Evaluate(const Trajectory& traj) const {
   return traj.Cost();
 }
 
-Trajectory DrawCandidate(const VehicleState& initial, const CandidateSampler& sampler,
-                         Random& rng) {
-  EndState end;
+void DrawCandidateEnd(const CandidateSampler& sampler, Random& rng, EndState* end_out,
+                      double* duration) {
+  EndState& end = *end_out;
+  end = EndState();
   end.position = UniformIn(rng, sampler.end_position_min, sampler.end_position_max);
-  const double duration = rng.Uniform(sampler.duration_min, sampler.duration_max);
+  *duration = rng.Uniform(sampler.duration_min, sampler.duration_max);
   switch (sampler.end) {
     case EndCondition::kAtRest:
       break;
@@ -79,6 +85,13 @@ Trajectory DrawCandidate(const VehicleState& initial, const CandidateSampler& sa
     end.acceleration = UniformIn(rng, sampler.end_acceleration_min, sampler.end_acceleration_max);
     end.free_acceleration.setConstant(false);
   }
+}
+
+Trajectory DrawCandidate(const VehicleState& initial, const CandidateSampler& sampler,
+                         Random& rng) {
+  EndState end;
+  double duration;
+  DrawCandidateEnd(sampler, rng, &end, &duration);
   return MinJerkTrajectory(initial, end, duration);
 }
 
@@ -118,18 +131,35 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
     if (index) return index->Check(candidate, limits.min_section_time);
     return CheckCollision(candidate, problem.scene, limits.radius, limits.min_section_time);
   };
-  auto draw = [&]() {
-    if (!problem.depth) return DrawCandidate(problem.initial, problem.sampler, rng);
+  // One candidate's end state and duration, in the order of the generator's draws.
+  auto draw = [&](EndState* end, double* duration) {
+    if (!problem.depth) {
+      DrawCandidateEnd(problem.sampler, rng, end, duration);
+      return;
+    }
     const DepthImage& image = *problem.depth->image;
     const double u = rng.Uniform(-0.5, image.width() - 0.5);
     const double v = rng.Uniform(-0.5, image.height() - 0.5);
     const double z = rng.Uniform(problem.depth->target_depth_min, problem.depth->target_depth_max);
-    const double duration = rng.Uniform(problem.sampler.duration_min, problem.sampler.duration_max);
+    *duration = rng.Uniform(problem.sampler.duration_min, problem.sampler.duration_max);
     // The focal point comes to rest at the target; the centre, offset from it, with it.
-    return MinJerkTrajectory(problem.initial,
-                             EndState::AtRest(image.Deproject(u, v, z) + problem.initial.position),
-                             duration);
+    *end = EndState::AtRest(image.Deproject(u, v, z) + problem.initial.position);
   };
+
+  // The batched path works on structure-of-arrays blocks; both paths take the same decisions in
+  // the same order, so results and statistics agree.
+  const bool batched = !problem.use_scalar_path;
+  stats.simd_target = batched ? SimdTargetName() : "scalar";
+  const bool batched_collision = batched && !problem.depth &&
+                                 problem.scene.obstacles.size() <= kBatchedSceneLimit;
+  BatchCounters counters;
+  TrajectoryBlock block;
+  EndBlock ends;
+  uint8_t active[kBlock];
+  Feasibility feasibility_label[kBlock];
+  CollisionLabel collision_label[kBlock];
+  bool in_bounds[kBlock];
+
   Clock::time_point next_poll = start;
   Trajectory candidate[kBlock];
   double cost[kBlock];
@@ -141,24 +171,75 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
       if (n == 0) break;
     }
     const Clock::time_point t0 = Clock::now();
-    for (int i = 0; i < n; ++i) {
-      candidate[i] = draw();
-      cost[i] = problem.cost.Evaluate(candidate[i]);
+    if (batched) {
+      ends.count = n;
+      for (int i = 0; i < n; ++i) {
+        EndState end;
+        double duration;
+        draw(&end, &duration);
+        if (i == 0) ends.SetFlags(end);
+        ends.Set(i, end, duration);
+      }
+      ends.PadLanes();
+      GenerateBlock(problem.initial, ends, &block);
+      if (problem.cost.kind == CostFunction::Kind::kMinJerk) {
+        MinJerkCostBlock(block, cost);
+      } else {
+        for (int i = 0; i < n; ++i) cost[i] = problem.cost.Evaluate(block.Get(i));
+      }
+    } else {
+      for (int i = 0; i < n; ++i) {
+        EndState end;
+        double duration;
+        draw(&end, &duration);
+        candidate[i] = MinJerkTrajectory(problem.initial, end, duration);
+        cost[i] = problem.cost.Evaluate(candidate[i]);
+      }
     }
     const Clock::time_point t1 = Clock::now();
     for (int i = 0; i < n; ++i) {
-      feasible[i] = false;
-      if (!(cost[i] < best_cost)) {
-        ++stats.rejected_by_cost;
-        continue;
+      active[i] = cost[i] < best_cost;
+      if (!active[i]) ++stats.rejected_by_cost;
+    }
+    if (batched) {
+      CheckInputFeasibilityBlock(block, problem.gravity, limits, active, feasibility_label,
+                                 &counters);
+    } else {
+      for (int i = 0; i < n; ++i) {
+        if (active[i]) {
+          feasibility_label[i] = CheckInputFeasibility(candidate[i], problem.gravity, limits);
+        }
       }
-      switch (CheckInputFeasibility(candidate[i], problem.gravity, limits)) {
+    }
+    for (int i = 0; i < n; ++i) {
+      feasible[i] = false;
+      if (!active[i]) continue;
+      switch (feasibility_label[i]) {
         case Feasibility::kFeasible: feasible[i] = true; break;
         case Feasibility::kInfeasible: ++stats.infeasible; break;
         case Feasibility::kUndecided: ++stats.feasibility_undecided; break;
       }
     }
     const Clock::time_point t2 = Clock::now();
+    if (batched) {
+      for (int i = 0; i < n; ++i) {
+        if (feasible[i]) candidate[i] = block.Get(i);
+      }
+    }
+    if (batched_collision) {
+      // Labels of every candidate the sequential pass below may check (the best cost only falls
+      // within a block, so this is a superset), in one batched call.
+      for (int i = 0; i < kBlock; ++i) {
+        active[i] = i < n && feasible[i] && cost[i] < best_cost;
+        if (active[i]) {
+          in_bounds[i] = !problem.scene.has_bounds ||
+                         StaysInBox(candidate[i], problem.scene.bounds, limits.radius);
+          active[i] = in_bounds[i];
+        }
+      }
+      CheckCollisionBlock(block, problem.scene, limits.radius, limits.min_section_time, active,
+                          collision_label, &counters);
+    }
     for (int i = 0; i < n; ++i) {
       if (!feasible[i]) continue;
       // Compared again: an earlier candidate of this block may have lowered the best cost.
@@ -166,12 +247,15 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
         ++stats.rejected_by_cost;
         continue;
       }
-      if (problem.scene.has_bounds &&
-          !StaysInBox(candidate[i], problem.scene.bounds, limits.radius)) {
+      const bool stays = batched_collision ? in_bounds[i]
+                                           : !problem.scene.has_bounds ||
+                                                 StaysInBox(candidate[i], problem.scene.bounds,
+                                                            limits.radius);
+      if (!stays) {
         ++stats.out_of_bounds;
         continue;
       }
-      switch (check_collision(candidate[i])) {
+      switch (batched_collision ? collision_label[i] : check_collision(candidate[i])) {
         case CollisionLabel::kFree:
           ++stats.collision_free;
           best_cost = cost[i];
@@ -195,6 +279,8 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
       next_poll = t3 + kPollInterval;
     }
   }
+  stats.feasibility_fallbacks = counters.feasibility_fallbacks;
+  stats.collision_fallbacks = counters.collision_fallbacks;
   stats.generate_ms = Milliseconds(generate);
   stats.feasibility_ms = Milliseconds(feasibility);
   stats.collision_ms = Milliseconds(collision);

@@ -16,6 +16,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <string>
 
 #include "kernels/convex_obstacle.h"
 #include "kernels/depth_image.h"
@@ -92,6 +93,10 @@ struct PlanProblem {
   CandidateSampler sampler;             // depth scenes: only the durations are used
   CostFunction cost;
   PlanBudget budget;
+  // The batched SIMD kernels (kernels/batch/) run by default; true forces the scalar reference
+  // path, for comparison. Both give the same result and statistics for the same problem (the
+  // batched labels equal the scalar ones; tests/kernels/batch_planner_test.cc).
+  bool use_scalar_path = false;
 };
 
 struct PlanStats {
@@ -105,6 +110,13 @@ struct PlanStats {
   uint64_t collision_free = 0;
   uint32_t pyramids = 0;  // depth scenes: pyramids built
   double time_ms = 0, generate_ms = 0, feasibility_ms = 0, collision_ms = 0, pyramid_ms = 0;
+  // The SIMD target the batched kernels ran on (SimdTargetName(), e.g. "AVX3"), or "scalar" when
+  // the scalar path was forced.
+  std::string simd_target;
+  // Batched path: candidates whose feasibility, and (candidate, obstacle) pairs whose collision
+  // check, the lanes left to the scalar kernels.
+  uint64_t feasibility_fallbacks = 0;
+  uint64_t collision_fallbacks = 0;
 };
 
 struct PlanResult {
@@ -117,6 +129,9 @@ struct PlanResult {
 // Draws one candidate from the sampler (the planner's own draw, exposed for tests and benchmarks).
 Trajectory DrawCandidate(const VehicleState& initial, const CandidateSampler& sampler,
                          Random& rng);
+// The same draw as its end state and duration (what DrawCandidate hands to MinJerkTrajectory).
+void DrawCandidateEnd(const CandidateSampler& sampler, Random& rng, EndState* end,
+                      double* duration);
 
 // Algorithm 3 on the problem's convex or depth scene. `should_stop`, when given, is polled between
 // blocks of candidates, at most every 100 us (for cancelled calls and deadlines).

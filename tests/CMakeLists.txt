@@ -32,3 +32,4 @@ rapidplan_test(depth_io_test scenes/depth_io_test.cc LIBS rapidplan_scenes PNG::
 rapidplan_test(depth_image_test kernels/depth_image_test.cc LIBS rapidplan_kernels)
 rapidplan_test(pyramid_test kernels/pyramid_test.cc LIBS rapidplan_kernels rapidplan_scenes)
 rapidplan_test(batch_kernels_test kernels/batch_kernels_test.cc LIBS rapidplan_kernels rapidplan_scenes)
+rapidplan_test(batch_planner_test kernels/batch_planner_test.cc LIBS rapidplan_kernels rapidplan_scenes)

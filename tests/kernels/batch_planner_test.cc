@@ -1,0 +1,94 @@
+// The planner on its batched path against its scalar reference path: the same result, bitwise,
+// and the same statistics, for fixed seeds and candidate counts, on every scenario kind (convex
+// scenes batched in lanes, the forest through the broad phase, depth images) and every SIMD target.
+#include <cstring>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "kernels/batch/batch_kernels.h"
+#include "kernels/planner.h"
+#include "scenes/scenarios.h"
+
+namespace rapidplan {
+namespace {
+
+bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+void ExpectSameResult(const PlanResult& a, const PlanResult& b, const std::string& what) {
+  ASSERT_EQ(a.found, b.found) << what;
+  EXPECT_TRUE(SameBits(a.cost, b.cost)) << what << ": " << a.cost << " vs " << b.cost;
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_TRUE(SameBits(a.best.alpha[k], b.best.alpha[k])) << what;
+    EXPECT_TRUE(SameBits(a.best.beta[k], b.best.beta[k])) << what;
+    EXPECT_TRUE(SameBits(a.best.gamma[k], b.best.gamma[k])) << what;
+  }
+  EXPECT_TRUE(SameBits(a.best.duration, b.best.duration)) << what;
+}
+
+void ExpectSameStats(const PlanStats& a, const PlanStats& b, const std::string& what) {
+  EXPECT_EQ(a.candidates, b.candidates) << what;
+  EXPECT_EQ(a.rejected_by_cost, b.rejected_by_cost) << what;
+  EXPECT_EQ(a.infeasible, b.infeasible) << what;
+  EXPECT_EQ(a.feasibility_undecided, b.feasibility_undecided) << what;
+  EXPECT_EQ(a.out_of_bounds, b.out_of_bounds) << what;
+  EXPECT_EQ(a.colliding, b.colliding) << what;
+  EXPECT_EQ(a.collision_undecided, b.collision_undecided) << what;
+  EXPECT_EQ(a.collision_free, b.collision_free) << what;
+}
+
+PlanProblem Problem(const std::string& scenario, uint64_t seed, uint64_t candidates) {
+  Random rng(seed);
+  PlanProblem problem;
+  EXPECT_TRUE(DrawScenarioProblem(scenario, rng, &problem));
+  problem.budget.max_candidates = candidates;
+  problem.budget.time_ms = 0;
+  problem.budget.seed = seed;
+  return problem;
+}
+
+class BatchPlanner : public ::testing::TestWithParam<int64_t> {
+ protected:
+  void SetUp() override { ForceSimdTargetForTest(GetParam()); }
+  void TearDown() override { ForceSimdTargetForTest(0); }
+};
+
+INSTANTIATE_TEST_SUITE_P(EveryTarget, BatchPlanner, ::testing::ValuesIn(AvailableSimdTargets()),
+                         [](const ::testing::TestParamInfo<int64_t>& info) {
+                           return SimdTargetName(info.param);
+                         });
+
+TEST_P(BatchPlanner, BatchedPathGivesTheScalarPathsResultAndStatistics) {
+  int found = 0;
+  uint64_t collision_checks = 0;
+  for (const char* scenario : {"stopping-prisms", "random-sphere", "forest", "rappids-160x120"}) {
+    const int problems = std::string(scenario) == "rappids-160x120" ? 2 : 8;
+    for (int seed = 1; seed <= problems; ++seed) {
+      PlanProblem problem = Problem(scenario, seed, seed % 2 ? 1000 : 237);
+      if (seed == 3) problem.cost.kind = CostFunction::Kind::kGoalDistance;
+      problem.use_scalar_path = true;
+      const PlanResult scalar = Plan(problem);
+      problem.use_scalar_path = false;
+      const PlanResult batched = Plan(problem);
+      const std::string what = std::string(scenario) + " seed " + std::to_string(seed);
+      ExpectSameResult(scalar, batched, what);
+      ExpectSameStats(scalar.stats, batched.stats, what);
+      EXPECT_EQ(scalar.stats.simd_target, "scalar");
+      EXPECT_EQ(batched.stats.simd_target, SimdTargetName(GetParam()));
+      EXPECT_EQ(batched.stats.candidates, problem.budget.max_candidates);
+      found += batched.found;
+      collision_checks += batched.stats.colliding + batched.stats.collision_free;
+    }
+  }
+  EXPECT_GT(found, 20);
+  EXPECT_GT(collision_checks, 200u);
+}
+
+TEST(BatchPlannerDefaults, TheBatchedPathIsTheDefault) {
+  const PlanProblem problem = Problem("stopping-prisms", 4, 100);
+  EXPECT_FALSE(problem.use_scalar_path);
+  EXPECT_EQ(Plan(problem).stats.simd_target, SimdTargetName());
+}
+
+}  // namespace
+}  // namespace rapidplan
