@@ -140,38 +140,53 @@ void MinJerkCostBlockImpl(const TrajectoryBlock& block, double* cost) {
 
 // ---------------------------------------------------------------- input feasibility
 
-// Subdivision levels the lanes follow (1, 2, ..., 64 sections), the scalar recursion's first levels.
-constexpr int kFeasibilityLevels = 7;
+// Subdivision levels the lanes follow (1, 2, ..., 32 sections), the scalar recursion's first
+// levels; deeper lanes fall back.
+constexpr int kFeasibilityLevels = 3;
+constexpr int kMaxSections = 1 << (kFeasibilityLevels - 1);
 
+// Per lane: the polynomial pieces, and the section-independent parts of the scalar section bound
+// (the jerk's roots, where the acceleration has its extrema, and its vertex), computed once.
 struct FeasibilityLanes {
-  V a0[3], alpha[3], beta[3], gamma[3], g[3];
+  V thrust0[3], gamma[3], beta[3], b2[3], a6[3], a2[3];  // thrust = a0 - g + t (gamma + t (b2 + t a6))
+  V root[3][2], root_thrust[3][2];
+  M root_valid[3][2];
+  V vertex[3], vertex_jerk[3];
+  M vertex_valid[3];
   V f_min, f_max, f_min_sq, f_max_sq, rate;
   // Bounds on how far a thrust or jerk component computed here can be from the scalar kernel's
   // (kSafety times the magnitude of its terms), and the margins they give on the squared
   // thrust's comparisons with the limits.
-  V delta_f, delta_j, j_scale_abs;
+  V delta_f, delta_j, j_scale;
   V margin_min, margin_max, margin_positive;
 };
 
-HWY_INLINE V Acceleration(const D d, const FeasibilityLanes& L, int k, V t) {
-  // a0 + t (gamma + t (beta / 2 + t alpha / 6)), as Trajectory::Acceleration.
-  const V inner = hn::Add(hn::Div(L.beta[k], hn::Set(d, 2.0)),
-                          hn::Div(hn::Mul(t, L.alpha[k]), hn::Set(d, 6.0)));
-  return hn::Add(L.a0[k], hn::Mul(t, hn::Add(L.gamma[k], hn::Mul(t, inner))));
+// Thrust and jerk at one instant.
+struct LanePoint {
+  V thrust[3], jerk[3];
+};
+
+HWY_INLINE V ThrustAt(const FeasibilityLanes& L, int k, V t) {
+  return hn::Add(L.thrust0[k], hn::Mul(t, hn::Add(L.gamma[k], hn::Mul(t, hn::Add(L.b2[k], hn::Mul(t, L.a6[k]))))));
+}
+HWY_INLINE V JerkAt(const FeasibilityLanes& L, int k, V t) {
+  return hn::Add(L.gamma[k], hn::Mul(t, hn::Add(L.beta[k], hn::Mul(t, L.a2[k]))));
 }
 
-HWY_INLINE V Jerk(const D d, const FeasibilityLanes& L, int k, V t) {
-  return hn::Add(L.gamma[k],
-                 hn::Mul(t, hn::Add(L.beta[k], hn::Div(hn::Mul(t, L.alpha[k]), hn::Set(d, 2.0)))));
-}
-
-// Point test at t: kGood when clearly feasible, kBad when clearly infeasible, else kOpen.
-HWY_INLINE V PointStatus(const D d, const FeasibilityLanes& L, V t) {
-  V f[3], j[3];
+HWY_INLINE LanePoint PointAt(const FeasibilityLanes& L, V t) {
+  LanePoint p;
   for (int k = 0; k < 3; ++k) {
-    f[k] = hn::Sub(Acceleration(d, L, k, t), L.g[k]);
-    j[k] = Jerk(d, L, k, t);
+    p.thrust[k] = ThrustAt(L, k, t);
+    p.jerk[k] = JerkAt(L, k, t);
   }
+  return p;
+}
+
+// Point test (the scalar PointFeasible): kGood when clearly feasible, kBad when clearly
+// infeasible, else kOpen.
+HWY_INLINE V PointStatus(const D d, const FeasibilityLanes& L, const LanePoint& p) {
+  const V* f = p.thrust;
+  const V* j = p.jerk;
   const V f_sq = Sum3(hn::Mul(f[0], f[0]), hn::Mul(f[1], f[1]), hn::Mul(f[2], f[2]));
   const V cx = hn::Sub(hn::Mul(j[1], f[2]), hn::Mul(j[2], f[1]));
   const V cy = hn::Sub(hn::Mul(j[2], f[0]), hn::Mul(j[0], f[2]));
@@ -183,11 +198,11 @@ HWY_INLINE V PointStatus(const D d, const FeasibilityLanes& L, V t) {
                               hn::And(hn::Le(f_sq, hn::Sub(L.f_max_sq, L.margin_max)),
                                       hn::Gt(f_sq, L.margin_positive)));
   // |omega| = |j x f| / f^2 against the limit: |j x f| against rate f^2, each side's error
-  // bounded through the components' (|j| <= j_scale, |f| <= f_scale).
+  // bounded through the components' (|j| <= j_scale, |f| <= |f| + delta).
   const V four = hn::Set(d, 4.0);
   const V f_norm = hn::Sqrt(f_sq);
   const V error_cross = hn::Mul(four, hn::Add(hn::Mul(hn::Add(f_norm, L.delta_f), L.delta_j),
-                                              hn::Mul(L.j_scale_abs, L.delta_f)));
+                                              hn::Mul(L.j_scale, L.delta_f)));
   const V error_rhs = hn::Mul(L.rate, hn::Mul(four, hn::Mul(L.delta_f, hn::Add(f_norm, L.delta_f))));
   const V rate_rhs = hn::Mul(L.rate, f_sq);
   const V rate_margin = hn::Mul(hn::Set(d, 2.0), hn::Add(error_cross, error_rhs));
@@ -198,41 +213,22 @@ HWY_INLINE V PointStatus(const D d, const FeasibilityLanes& L, V t) {
   return hn::IfThenElse(good, hn::Set(d, kGood), hn::IfThenElseZero(bad, hn::Set(d, kBad)));
 }
 
-// The section bound of the scalar CheckSection on [t1, t2]: kGood when it clearly shows the
-// section feasible, kBad when it clearly shows it infeasible, else kOpen.
-HWY_INLINE V SectionStatus(const D d, const FeasibilityLanes& L, V t1, V t2) {
+// The scalar CheckSection's bound on [t1, t2] from the end points' values: kGood when it clearly
+// shows the section feasible, kBad when it clearly shows it infeasible, else kOpen.
+HWY_INLINE V SectionStatus(const D d, const FeasibilityLanes& L, V t1, V t2, const LanePoint& p1,
+                           const LanePoint& p2) {
   const V zero = hn::Zero(d);
   V f_hi_sq = zero, f_lo_sq = zero, j_hi_sq = zero;
   for (int k = 0; k < 3; ++k) {
-    const V th1 = hn::Sub(Acceleration(d, L, k, t1), L.g[k]);
-    const V th2 = hn::Sub(Acceleration(d, L, k, t2), L.g[k]);
-    V lo = hn::Min(th1, th2), hi = hn::Max(th1, th2);
-    V j_abs = hn::Max(hn::Abs(Jerk(d, L, k, t1)), hn::Abs(Jerk(d, L, k, t2)));
-    // Roots of the jerk q2 t^2 + q1 t + q0 inside (t1, t2): the acceleration's extrema.
-    const V q2 = hn::Div(L.alpha[k], hn::Set(d, 2.0));
-    const V q1 = L.beta[k], q0 = L.gamma[k];
-    const M linear = hn::Eq(q2, zero);
-    const V disc = hn::Sub(hn::Mul(q1, q1), hn::Mul(hn::Mul(hn::Set(d, 4.0), q2), q0));
-    const M real = hn::And(hn::Not(linear), hn::Ge(disc, zero));
-    const V sq = hn::Sqrt(hn::Max(disc, zero));
-    const V q = hn::Mul(hn::Set(d, -0.5), hn::Add(q1, hn::CopySign(sq, q1)));
-    const V root_a = hn::IfThenElse(linear, hn::Div(hn::Neg(q0), q1), hn::Div(q, q2));
-    const M valid_a = hn::Or(hn::And(linear, hn::Ne(q1, zero)), real);
-    const V root_b = hn::Div(q0, q);
-    const M valid_b = hn::And(real, hn::Ne(q, zero));
-    const V roots[2] = {root_a, root_b};
-    const M valid[2] = {valid_a, valid_b};
+    V lo = hn::Min(p1.thrust[k], p2.thrust[k]), hi = hn::Max(p1.thrust[k], p2.thrust[k]);
+    V j_abs = hn::Max(hn::Abs(p1.jerk[k]), hn::Abs(p2.jerk[k]));
     for (int r = 0; r < 2; ++r) {
-      const M inside = hn::And(valid[r], hn::And(hn::Gt(roots[r], t1), hn::Lt(roots[r], t2)));
-      const V value = hn::Sub(Acceleration(d, L, k, roots[r]), L.g[k]);
-      lo = hn::IfThenElse(inside, hn::Min(lo, value), lo);
-      hi = hn::IfThenElse(inside, hn::Max(hi, value), hi);
+      const M inside = hn::And(L.root_valid[k][r], hn::And(hn::Gt(L.root[k][r], t1), hn::Lt(L.root[k][r], t2)));
+      lo = hn::IfThenElse(inside, hn::Min(lo, L.root_thrust[k][r]), lo);
+      hi = hn::IfThenElse(inside, hn::Max(hi, L.root_thrust[k][r]), hi);
     }
-    // The jerk's vertex.
-    const V t_vertex = hn::Div(hn::Neg(L.beta[k]), L.alpha[k]);
-    const M vertex_inside = hn::And(hn::Ne(L.alpha[k], zero),
-                                    hn::And(hn::Gt(t_vertex, t1), hn::Lt(t_vertex, t2)));
-    j_abs = hn::IfThenElse(vertex_inside, hn::Max(j_abs, hn::Abs(Jerk(d, L, k, t_vertex))), j_abs);
+    const M vertex_inside = hn::And(L.vertex_valid[k], hn::And(hn::Gt(L.vertex[k], t1), hn::Lt(L.vertex[k], t2)));
+    j_abs = hn::IfThenElse(vertex_inside, hn::Max(j_abs, L.vertex_jerk[k]), j_abs);
     f_hi_sq = hn::Add(f_hi_sq, hn::Max(hn::Mul(lo, lo), hn::Mul(hi, hi)));
     const V lo_sq = hn::IfThenElse(hn::Gt(lo, zero), hn::Mul(lo, lo),
                                    hn::IfThenElseZero(hn::Lt(hi, zero), hn::Mul(hi, hi)));
@@ -258,23 +254,49 @@ HWY_INLINE V Settle(const D d, V status, M mask, double code) {
 }
 
 // Lane outcomes of the feasibility test (kGood, kBad, kFallback) for block lanes [i, i + N).
+// Follows the scalar recursion level by level: a section is resolved in a lane when it or an
+// ancestor passed the bound (the scalar code stops there); a lane is FEASIBLE when every section
+// of a level is resolved and every unresolved node above was at least min_section long (else the
+// scalar code would have said UNDECIDED); INFEASIBLE when an end point, a reached section's bound
+// or a reached node's midpoint clearly breaks a limit.
 void FeasibilityLaneCodes(const D d, const TrajectoryBlock& block, size_t i, const Vec3& gravity,
                           const VehicleLimits& limits, double* codes) {
   FeasibilityLanes L;
+  const V zero = hn::Zero(d);
   const V T = hn::Load(d, block.duration + i);
   V f_scale = hn::Zero(d), j_scale = hn::Zero(d);
   for (int k = 0; k < 3; ++k) {
-    L.a0[k] = hn::Load(d, block.a0[k] + i);
-    L.alpha[k] = hn::Load(d, block.alpha[k] + i);
-    L.beta[k] = hn::Load(d, block.beta[k] + i);
-    L.gamma[k] = hn::Load(d, block.gamma[k] + i);
-    L.g[k] = hn::Set(d, gravity[k]);
+    const V a0 = hn::Load(d, block.a0[k] + i);
+    const V alpha = hn::Load(d, block.alpha[k] + i);
+    const V beta = hn::Load(d, block.beta[k] + i);
+    const V gamma = hn::Load(d, block.gamma[k] + i);
+    const V g = hn::Set(d, gravity[k]);
+    L.thrust0[k] = hn::Sub(a0, g);
+    L.gamma[k] = gamma;
+    L.beta[k] = beta;
+    L.b2[k] = hn::Mul(beta, hn::Set(d, 0.5));
+    L.a6[k] = hn::Div(alpha, hn::Set(d, 6.0));
+    L.a2[k] = hn::Mul(alpha, hn::Set(d, 0.5));
     // Magnitudes of the terms of the thrust and the jerk: the scale of their rounding.
-    const V ga = hn::Abs(L.gamma[k]), be = hn::Mul(hn::Abs(L.beta[k]), T),
-            al = hn::Mul(hn::Mul(hn::Abs(L.alpha[k]), T), T);
+    const V ga = hn::Abs(gamma), be = hn::Mul(hn::Abs(beta), T), al = hn::Mul(hn::Mul(hn::Abs(alpha), T), T);
     j_scale = hn::Add(j_scale, hn::Add(ga, hn::Add(be, al)));
-    f_scale = hn::Add(f_scale, hn::Add(hn::Add(hn::Abs(L.a0[k]), hn::Abs(L.g[k])),
-                                       hn::Mul(hn::Add(ga, hn::Add(be, al)), T)));
+    f_scale = hn::Add(f_scale, hn::Add(hn::Add(hn::Abs(a0), hn::Abs(g)), hn::Mul(hn::Add(ga, hn::Add(be, al)), T)));
+    // Roots of the jerk q2 t^2 + q1 t + q0 (as the scalar JerkRoots), before the interval filter.
+    const V q2 = L.a2[k], q1 = beta, q0 = gamma;
+    const M linear = hn::Eq(q2, zero);
+    const V disc = hn::Sub(hn::Mul(q1, q1), hn::Mul(hn::Mul(hn::Set(d, 4.0), q2), q0));
+    const M real = hn::And(hn::Not(linear), hn::Ge(disc, zero));
+    const V q = hn::Mul(hn::Set(d, -0.5), hn::Add(q1, hn::CopySign(hn::Sqrt(hn::Max(disc, zero)), q1)));
+    L.root[k][0] = hn::IfThenElse(linear, hn::Div(hn::Neg(q0), q1), hn::Div(q, q2));
+    L.root_valid[k][0] = hn::Or(hn::And(linear, hn::Ne(q1, zero)), real);
+    L.root[k][1] = hn::Div(q0, q);
+    L.root_valid[k][1] = hn::And(real, hn::Ne(q, zero));
+    L.vertex[k] = hn::Div(hn::Neg(beta), alpha);
+    L.vertex_valid[k] = hn::Ne(alpha, zero);
+  }
+  for (int k = 0; k < 3; ++k) {
+    for (int r = 0; r < 2; ++r) L.root_thrust[k][r] = ThrustAt(L, k, L.root[k][r]);
+    L.vertex_jerk[k] = hn::Abs(JerkAt(L, k, L.vertex[k]));
   }
   L.f_min = hn::Set(d, limits.thrust_min);
   L.f_max = hn::Set(d, limits.thrust_max);
@@ -285,37 +307,39 @@ void FeasibilityLaneCodes(const D d, const TrajectoryBlock& block, size_t i, con
   // X^2 by at most 4 X delta + 4 delta^2; twice that is the margin.
   L.delta_f = hn::Mul(hn::Set(d, kSafety), f_scale);
   L.delta_j = hn::Mul(hn::Set(d, kSafety), j_scale);
-  L.j_scale_abs = j_scale;
+  L.j_scale = j_scale;
   const V four = hn::Set(d, 4.0), eight = hn::Set(d, 8.0);
   const V delta_sq = hn::Mul(L.delta_f, L.delta_f);
   L.margin_min = hn::Add(hn::Mul(eight, hn::Mul(L.f_min, L.delta_f)), hn::Mul(eight, delta_sq));
   L.margin_max = hn::Add(hn::Mul(eight, hn::Mul(L.f_max, L.delta_f)), hn::Mul(eight, delta_sq));
   L.margin_positive = hn::Mul(four, hn::Mul(four, delta_sq));
   const V min_section = hn::Set(d, limits.min_section_time);
+  const V good = hn::Set(d, kGood), bad = hn::Set(d, kBad);
+  const M none = hn::Lt(zero, zero);
 
-  V status = hn::Zero(d);
-  const V zero = hn::Zero(d);
-  const V s0 = PointStatus(d, L, zero), sT = PointStatus(d, L, T);
-  status = Settle(d, status, hn::Or(hn::Eq(s0, hn::Set(d, kBad)), hn::Eq(sT, hn::Set(d, kBad))), kBad);
-  status = Settle(d, status, hn::Or(hn::Eq(s0, zero), hn::Eq(sT, zero)), kFallback);
-
-  // Sections of the current level, their boundaries as the scalar recursion computes them, and
-  // per section the lanes where it or an ancestor passed the bound (the scalar code stops there).
-  constexpr int kMaxSections = 1 << (kFeasibilityLevels - 1);
+  // Sections of the current level: boundaries (as the scalar recursion computes them), the
+  // boundaries' thrust and jerk, and per section the lanes where it is resolved.
   V bounds[kMaxSections + 1];
+  LanePoint points[kMaxSections + 1];
   M resolved[kMaxSections];
   bounds[0] = zero;
   bounds[1] = T;
-  const M none = hn::Lt(zero, zero);
+  points[0] = PointAt(L, zero);
+  points[1] = PointAt(L, T);
   resolved[0] = none;
+
+  V status = zero;
+  const V s0 = PointStatus(d, L, points[0]), sT = PointStatus(d, L, points[1]);
+  status = Settle(d, status, hn::Or(hn::Eq(s0, bad), hn::Eq(sT, bad)), kBad);
+  status = Settle(d, status, hn::Or(hn::Eq(s0, zero), hn::Eq(sT, zero)), kFallback);
+
   int sections = 1;
-  M reach = hn::Eq(zero, zero);  // every node above this level is at least min_section long
-  const V bad = hn::Set(d, kBad), good = hn::Set(d, kGood);
+  M reach = hn::Eq(zero, zero);  // every unresolved node above this level is >= min_section long
   for (int level = 0;; ++level) {
     M all_resolved = reach, any_bad = none;
     for (int s = 0; s < sections; ++s) {
       if (!hn::AllTrue(d, resolved[s])) {
-        const V st = SectionStatus(d, L, bounds[s], bounds[s + 1]);
+        const V st = SectionStatus(d, L, bounds[s], bounds[s + 1], points[s], points[s + 1]);
         const M open = hn::And(reach, hn::Not(resolved[s]));
         any_bad = hn::Or(any_bad, hn::And(open, hn::Eq(st, bad)));
         resolved[s] = hn::Or(resolved[s], hn::Eq(st, good));
@@ -325,25 +349,33 @@ void FeasibilityLaneCodes(const D d, const TrajectoryBlock& block, size_t i, con
     status = Settle(d, status, any_bad, kBad);
     status = Settle(d, status, all_resolved, kGood);
     if (hn::AllFalse(d, hn::Eq(status, zero)) || level + 1 == kFeasibilityLevels) break;
-    // Split the unresolved sections. The scalar code checks a failing node's midpoint before its
-    // length, so a clearly infeasible midpoint of a reached node settles the lane.
+    // Split. The scalar code checks a failing node's midpoint before its length, so a clearly
+    // infeasible midpoint of a reached node settles the lane.
     V next[kMaxSections + 1];
+    LanePoint next_points[kMaxSections + 1];
     M next_resolved[kMaxSections];
     M next_reach = reach, mid_bad = none;
     for (int s = 0; s < sections; ++s) {
       const V mid = hn::Mul(hn::Set(d, 0.5), hn::Add(bounds[s], bounds[s + 1]));
       next[2 * s] = bounds[s];
       next[2 * s + 1] = mid;
+      next_points[2 * s] = points[s];
       next_resolved[2 * s] = next_resolved[2 * s + 1] = resolved[s];
       if (hn::AllTrue(d, resolved[s])) continue;
+      next_points[2 * s + 1] = PointAt(L, mid);
       const M open = hn::And(reach, hn::Not(resolved[s]));
-      mid_bad = hn::Or(mid_bad, hn::And(open, hn::Eq(PointStatus(d, L, mid), bad)));
-      next_reach = hn::And(next_reach, hn::Or(resolved[s], hn::Not(hn::Lt(hn::Sub(bounds[s + 1], bounds[s]), min_section))));
+      mid_bad = hn::Or(mid_bad, hn::And(open, hn::Eq(PointStatus(d, L, next_points[2 * s + 1]), bad)));
+      const M too_short = hn::Lt(hn::Sub(bounds[s + 1], bounds[s]), min_section);
+      next_reach = hn::And(next_reach, hn::Or(resolved[s], hn::Not(too_short)));
     }
     next[2 * sections] = bounds[sections];
+    next_points[2 * sections] = points[sections];
     status = Settle(d, status, mid_bad, kBad);
     sections *= 2;
-    for (int s = 0; s <= sections; ++s) bounds[s] = next[s];
+    for (int s = 0; s <= sections; ++s) {
+      bounds[s] = next[s];
+      points[s] = next_points[s];
+    }
     for (int s = 0; s < sections; ++s) resolved[s] = next_resolved[s];
     reach = next_reach;
   }

@@ -1,0 +1,565 @@
+// rapidplan-bench-batch: the batched SIMD kernels against the scalar ones, in one run, and their
+// scaling from 1 to N threads.
+//
+// For each kernel (generation, cost, input feasibility, the random-sphere check, the five-prism
+// check, the depth-image check at 160x120, and the planner's candidates evaluated in 1 / 5 / 10 /
+// 30 ms at 640x480) it prints and writes scalar_ns_per_candidate, batched_ns_per_candidate, their
+// ratio, the SIMD target, the fallback fraction and the thread scaling. Scalar and batched are
+// timed alternately in slices (a shared machine's noise hits both), and the median of the
+// repetitions is reported. Kernels that are not batched report batched = scalar.
+//
+//   rapidplan-bench-batch [--json FILE] [--seconds S] [--threads N] [--verify-cases N]
+//
+// --seconds bounds the run (default 30; the planner rows take what is left), --threads the
+// scaling run (default: the hardware threads), --verify-cases first compares batched and scalar
+// labels on N random cases per checker (default 0).
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "kernels/batch/batch_kernels.h"
+#include "kernels/convex_obstacle.h"
+#include "kernels/feasibility.h"
+#include "kernels/obstacle_index.h"
+#include "kernels/planner.h"
+#include "kernels/pyramid.h"
+#include "kernels/random.h"
+#include "scenes/scenarios.h"
+
+namespace rapidplan {
+namespace {
+
+using json = nlohmann::ordered_json;
+using Clock = std::chrono::steady_clock;
+
+constexpr int kInputs = 4096;  // per kernel; a multiple of kBatchBlock
+constexpr int kBlocks = kInputs / kBatchBlock;
+constexpr int kRepetitions = 5;
+
+double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+
+// Runs `pass` (which processes some candidates and returns how many) until `seconds` passed;
+// returns ns per candidate.
+double NsPerCandidate(const std::function<uint64_t()>& pass, double seconds) {
+  const Clock::time_point start = Clock::now();
+  uint64_t done = 0;
+  double elapsed = 0;
+  do {
+    done += pass();
+    elapsed = Seconds(Clock::now() - start);
+  } while (elapsed < seconds);
+  return 1e9 * elapsed / double(done);
+}
+
+// The same over `threads` threads at once, each running its own pass: ns per candidate of the
+// combined throughput.
+double NsPerCandidateThreads(const std::function<uint64_t()>& pass, double seconds, int threads) {
+  std::atomic<uint64_t> done{0};
+  const Clock::time_point start = Clock::now();
+  std::vector<std::thread> workers;
+  for (int t = 0; t < threads; ++t) {
+    workers.emplace_back([&] {
+      uint64_t mine = 0;
+      while (Seconds(Clock::now() - start) < seconds) mine += pass();
+      done += mine;
+    });
+  }
+  for (std::thread& w : workers) w.join();
+  return 1e9 * Seconds(Clock::now() - start) / double(done.load());
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[v.size() / 2];
+}
+
+struct Row {
+  std::string kernel;
+  bool batched = true;
+  double scalar_ns = 0, batched_ns = 0, ratio = 0;
+  double fallback_fraction = 0;
+  double scalar_ns_n = 0, batched_ns_n = 0;  // with N threads
+  std::string note;
+};
+
+volatile double g_sink = 0;  // keeps results alive
+
+// Times scalar and batched passes alternately, then the thread scaling of both.
+Row Compare(const std::string& kernel, const std::function<uint64_t()>& scalar,
+            const std::function<uint64_t()>& batched, double seconds, int threads) {
+  Row row;
+  row.kernel = kernel;
+  const double slice = seconds / (2 * kRepetitions + 4);
+  std::vector<double> s, b, r;
+  for (int k = 0; k < kRepetitions; ++k) {
+    s.push_back(NsPerCandidate(scalar, slice));
+    b.push_back(NsPerCandidate(batched, slice));
+    r.push_back(s.back() / b.back());
+  }
+  row.scalar_ns = Median(s);
+  row.batched_ns = Median(b);
+  row.ratio = Median(r);
+  row.scalar_ns_n = NsPerCandidateThreads(scalar, 2 * slice, threads);
+  row.batched_ns_n = NsPerCandidateThreads(batched, 2 * slice, threads);
+  return row;
+}
+
+// ------------------------------------------------------------------ inputs
+
+struct GenerationInputs {
+  VehicleState start{Vec3::Zero(), Vec3(1, 2, 3), Vec3(-1, 0, 1)};
+  std::vector<EndState> ends;
+  std::vector<double> durations;
+  std::vector<EndBlock> blocks;
+};
+
+GenerationInputs MakeGenerationInputs() {
+  GenerationInputs in;
+  Random rng(3);
+  in.ends.resize(kInputs);
+  in.durations.resize(kInputs);
+  in.blocks.resize(kBlocks);
+  for (int i = 0; i < kInputs; ++i) {
+    in.ends[i].position = UniformIn(rng, -4, 4);
+    in.ends[i].velocity = UniformIn(rng, -4, 4);
+    in.ends[i].acceleration = UniformIn(rng, -4, 4);
+    in.durations[i] = rng.Uniform(0.2, 4);
+    EndBlock& b = in.blocks[i / kBatchBlock];
+    b.count = kBatchBlock;
+    b.Set(i % kBatchBlock, in.ends[i], in.durations[i]);
+  }
+  return in;
+}
+
+std::vector<Trajectory> StoppingCandidates(uint64_t seed, int count) {
+  Random rng(seed);
+  std::vector<Trajectory> out;
+  PlanProblem problem;
+  while (static_cast<int>(out.size()) < count) {
+    DrawScenarioProblem("stopping-prisms", rng, &problem);
+    for (int i = 0; i < 100 && static_cast<int>(out.size()) < count; ++i) {
+      out.push_back(DrawCandidate(problem.initial, problem.sampler, rng));
+    }
+  }
+  return out;
+}
+
+// Table 5.1's distribution, input-feasible trajectories only (as the paper and the micro
+// benchmark do); one sphere per block of kBatchBlock trajectories (the batched kernel checks a
+// block against one obstacle, as the planner does), the scalar kernel checks the same pairs.
+void RandomSphereCases(uint64_t seed, int count, std::vector<Trajectory>* trajs,
+                       std::vector<ConvexObstacle>* spheres) {
+  Random rng(seed);
+  while (static_cast<int>(trajs->size()) < count) {
+    const Trajectory traj = DrawRandomSphereTrajectory(rng);
+    if (trajs->size() % kBatchBlock == 0) spheres->push_back(DrawRandomSphereObstacle(rng));
+    if (CheckInputFeasibility(traj, Vec3(0, 0, -9.81), VehicleLimits{}) == Feasibility::kFeasible) {
+      trajs->push_back(traj);
+    }
+  }
+}
+
+std::vector<TrajectoryBlock> Blocks(const std::vector<Trajectory>& trajs) {
+  std::vector<TrajectoryBlock> blocks(trajs.size() / kBatchBlock);
+  for (size_t b = 0; b < blocks.size(); ++b) blocks[b].Assign(&trajs[b * kBatchBlock], kBatchBlock);
+  return blocks;
+}
+
+// ------------------------------------------------------------------ verification
+
+json Verify(uint64_t cases) {
+  const uint64_t rounds = (cases + kInputs - 1) / kInputs;
+  uint64_t checked[4] = {0, 0, 0, 0}, mismatches[4] = {0, 0, 0, 0};
+  BatchCounters counters;
+  const Vec3 g(0, 0, -9.81);
+  const VehicleLimits limits;
+  const ConvexScene prisms = StoppingPrismsScene();
+  for (uint64_t r = 0; r < rounds; ++r) {
+    // Generation, bitwise.
+    {
+      Random rng(1000 + r);
+      const VehicleState start{UniformIn(rng, -4, 4), UniformIn(rng, -4, 4), UniformIn(rng, -4, 4)};
+      for (int b = 0; b < kBlocks; ++b) {
+        EndState flags;
+        flags.free_position.setConstant(b & 4);
+        flags.free_velocity.setConstant(b & 2);
+        flags.free_acceleration.setConstant(b & 1);
+        EndBlock ends;
+        ends.count = kBatchBlock;
+        ends.SetFlags(flags);
+        std::vector<EndState> e(kBatchBlock, flags);
+        for (int i = 0; i < kBatchBlock; ++i) {
+          e[i].position = UniformIn(rng, -4, 4);
+          e[i].velocity = UniformIn(rng, -4, 4);
+          e[i].acceleration = UniformIn(rng, -4, 4);
+          ends.Set(i, e[i], rng.Uniform(0.05, 5));
+        }
+        TrajectoryBlock out;
+        GenerateBlock(start, ends, &out);
+        double cost[kBatchBlock];
+        MinJerkCostBlock(out, cost);
+        for (int i = 0; i < kBatchBlock; ++i) {
+          const Trajectory want = MinJerkTrajectory(start, e[i], ends.duration[i]);
+          const Trajectory got = out.Get(i);
+          const double want_cost = want.Cost();
+          ++checked[0];
+          mismatches[0] += want.alpha != got.alpha || want.beta != got.beta ||
+                           want.gamma != got.gamma || std::memcmp(&want_cost, &cost[i], 8) != 0;
+        }
+      }
+    }
+    const std::vector<Trajectory> trajs = StoppingCandidates(2000 + r, kInputs);
+    std::vector<Trajectory> sphere_trajs;
+    std::vector<ConvexObstacle> spheres;
+    RandomSphereCases(3000 + r, kInputs, &sphere_trajs, &spheres);
+    for (int b = 0; b < kBlocks; ++b) {
+      TrajectoryBlock block;
+      block.Assign(&trajs[b * kBatchBlock], kBatchBlock);
+      Feasibility f[kBatchBlock];
+      CheckInputFeasibilityBlock(block, g, limits, nullptr, f, &counters);
+      CollisionLabel prism[kBatchBlock], sphere[kBatchBlock];
+      CheckCollisionBlock(block, prisms, 0.0, 0.002, nullptr, prism, &counters);
+      TrajectoryBlock sblock;
+      sblock.Assign(&sphere_trajs[b * kBatchBlock], kBatchBlock);
+      CheckCollisionBlock(sblock, spheres[b], 0.0, 0.002, nullptr, sphere, &counters);
+      for (int i = 0; i < kBatchBlock; ++i) {
+        const Trajectory& t = trajs[b * kBatchBlock + i];
+        ++checked[1];
+        mismatches[1] += f[i] != CheckInputFeasibility(t, g, limits);
+        ++checked[2];
+        mismatches[2] += sphere[i] != CheckCollision(sphere_trajs[b * kBatchBlock + i], spheres[b], 0.0, 0.002);
+        ++checked[3];
+        mismatches[3] += prism[i] != CheckCollision(t, prisms, 0.0, 0.002);
+      }
+    }
+  }
+  const char* names[4] = {"generation_and_cost_bitwise", "feasibility", "random_sphere", "five_prism"};
+  json out = json::object();
+  for (int k = 0; k < 4; ++k) {
+    out[names[k]] = {{"cases", checked[k]}, {"mismatches", mismatches[k]}};
+    std::printf("verify %-28s %10llu cases, %llu mismatches\n", names[k],
+                (unsigned long long)checked[k], (unsigned long long)mismatches[k]);
+  }
+  out["feasibility_fallback_fraction"] = counters.FeasibilityFallbackFraction();
+  out["collision_fallback_fraction"] = counters.CollisionFallbackFraction();
+  return out;
+}
+
+// ------------------------------------------------------------------ planner rows
+
+struct PlannerFigures {
+  double mean = 0, median = 0;
+  int scenes = 0;
+};
+
+PlannerFigures PlannerCandidates(double budget_ms, bool scalar, int scenes, uint64_t seed) {
+  Random rng(seed);
+  std::vector<double> counts;
+  for (int k = 0; k < scenes; ++k) {
+    PlanProblem problem;
+    DrawScenarioProblem("rappids-640x480", rng, &problem);
+    problem.budget = PlanBudget{budget_ms, 0, rng.Next()};
+    problem.use_scalar_path = scalar;
+    counts.push_back(double(Plan(problem).stats.candidates));
+  }
+  PlannerFigures f;
+  f.scenes = scenes;
+  for (double c : counts) f.mean += c / counts.size();
+  f.median = Median(counts);
+  return f;
+}
+
+}  // namespace
+}  // namespace rapidplan
+
+int main(int argc, char** argv) {
+  using namespace rapidplan;
+  std::string json_path;
+  double seconds = 30;
+  int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  uint64_t verify_cases = 0;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "%s needs a value\n", arg.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (arg == "--json") json_path = value();
+    else if (arg == "--seconds") seconds = std::stod(value());
+    else if (arg == "--threads") threads = std::stoi(value());
+    else if (arg == "--verify-cases") verify_cases = std::stoull(value());
+    else {
+      std::fprintf(stderr,
+                   "usage: rapidplan-bench-batch [--json FILE] [--seconds S] [--threads N] "
+                   "[--verify-cases N]\n");
+      return arg == "--help" || arg == "-h" ? 0 : 2;
+    }
+  }
+  if (seconds <= 0 || threads < 1) {
+    std::fprintf(stderr, "--seconds must be positive and --threads at least 1\n");
+    return 2;
+  }
+  const Clock::time_point run_start = Clock::now();
+  json out;
+  out["simd_target"] = SimdTargetName();
+  json targets = json::array();
+  for (int64_t t : AvailableSimdTargets()) targets.push_back(SimdTargetName(t));
+  out["available_targets"] = targets;
+  out["threads"] = threads;
+  out["block"] = kBatchBlock;
+  std::printf("SIMD target %s, %d threads for the scaling columns, block of %d candidates\n",
+              SimdTargetName(), threads, kBatchBlock);
+  if (verify_cases > 0) out["verify"] = Verify(verify_cases);
+
+  // Time shares: the kernel rows and the depth row take 60 %, the planner rows the rest.
+  const double kernel_seconds = 0.6 * seconds / 6;
+  std::vector<Row> rows;
+  const Vec3 g(0, 0, -9.81);
+  const VehicleLimits limits;
+
+  {
+    const GenerationInputs in = MakeGenerationInputs();
+    auto scalar = [&]() -> uint64_t {
+      double sum = 0;
+      for (int i = 0; i < kInputs; ++i) sum += MinJerkTrajectory(in.start, in.ends[i], in.durations[i]).alpha.x();
+      g_sink = g_sink + sum;
+      return kInputs;
+    };
+    auto batched = [&]() -> uint64_t {
+      TrajectoryBlock block;
+      double sum = 0;
+      for (const EndBlock& e : in.blocks) {
+        GenerateBlock(in.start, e, &block);
+        sum += block.alpha[0][0];
+      }
+      g_sink = g_sink + sum;
+      return kInputs;
+    };
+    rows.push_back(Compare("generate", scalar, batched, kernel_seconds, threads));
+  }
+  const std::vector<Trajectory> stopping = StoppingCandidates(2, kInputs);
+  const std::vector<TrajectoryBlock> stopping_blocks = Blocks(stopping);
+  {
+    auto scalar = [&]() -> uint64_t {
+      double sum = 0;
+      for (const Trajectory& t : stopping) sum += t.Cost();
+      g_sink = g_sink + sum;
+      return kInputs;
+    };
+    auto batched = [&]() -> uint64_t {
+      double cost[kBatchBlock], sum = 0;
+      for (const TrajectoryBlock& b : stopping_blocks) {
+        MinJerkCostBlock(b, cost);
+        sum += cost[0];
+      }
+      g_sink = g_sink + sum;
+      return kInputs;
+    };
+    rows.push_back(Compare("cost", scalar, batched, kernel_seconds / 2, threads));
+  }
+  {
+    BatchCounters counters;
+    auto scalar = [&]() -> uint64_t {
+      int feasible = 0;
+      for (const Trajectory& t : stopping) feasible += CheckInputFeasibility(t, g, limits) == Feasibility::kFeasible;
+      g_sink = g_sink + feasible;
+      return kInputs;
+    };
+    auto batched = [&]() -> uint64_t {
+      Feasibility f[kBatchBlock];
+      int feasible = 0;
+      BatchCounters local;
+      for (const TrajectoryBlock& b : stopping_blocks) {
+        CheckInputFeasibilityBlock(b, g, limits, nullptr, f, &local);
+        feasible += f[0] == Feasibility::kFeasible;
+      }
+      g_sink = g_sink + feasible;
+      return kInputs;
+    };
+    Row row = Compare("feasibility", scalar, batched, kernel_seconds, threads);
+    Feasibility f[kBatchBlock];
+    for (const TrajectoryBlock& b : stopping_blocks) CheckInputFeasibilityBlock(b, g, limits, nullptr, f, &counters);
+    row.fallback_fraction = counters.FeasibilityFallbackFraction();
+    row.note = "stopping-prisms candidates";
+    rows.push_back(row);
+  }
+  {
+    std::vector<Trajectory> trajs;
+    std::vector<ConvexObstacle> spheres;
+    RandomSphereCases(1, kInputs, &trajs, &spheres);
+    const std::vector<TrajectoryBlock> blocks = Blocks(trajs);
+    auto scalar = [&]() -> uint64_t {
+      int free = 0;
+      for (int i = 0; i < kInputs; ++i) {
+        free += CheckCollision(trajs[i], spheres[i / kBatchBlock], 0.0, 0.002) == CollisionLabel::kFree;
+      }
+      g_sink = g_sink + free;
+      return kInputs;
+    };
+    auto batched = [&]() -> uint64_t {
+      CollisionLabel l[kBatchBlock];
+      int free = 0;
+      for (int b = 0; b < kBlocks; ++b) {
+        CheckCollisionBlock(blocks[b], spheres[b], 0.0, 0.002, nullptr, l, nullptr);
+        free += l[0] == CollisionLabel::kFree;
+      }
+      g_sink = g_sink + free;
+      return kInputs;
+    };
+    Row row = Compare("random_sphere", scalar, batched, kernel_seconds, threads);
+    BatchCounters counters;
+    CollisionLabel l[kBatchBlock];
+    for (int b = 0; b < kBlocks; ++b) CheckCollisionBlock(blocks[b], spheres[b], 0.0, 0.002, nullptr, l, &counters);
+    row.fallback_fraction = counters.CollisionFallbackFraction();
+    row.note = "Table 5.1 cases, input-feasible; one sphere per block of 16";
+    rows.push_back(row);
+  }
+  {
+    const ConvexScene prisms = StoppingPrismsScene();
+    ObstacleIndex index(prisms, 0.0);
+    auto scalar = [&]() -> uint64_t {
+      int free = 0;
+      for (const Trajectory& t : stopping) free += CheckCollision(t, prisms, 0.0, 0.002) == CollisionLabel::kFree;
+      g_sink = g_sink + free;
+      return kInputs;
+    };
+    auto batched = [&]() -> uint64_t {
+      CollisionLabel l[kBatchBlock];
+      int free = 0;
+      for (const TrajectoryBlock& b : stopping_blocks) {
+        CheckCollisionBlock(b, prisms, 0.0, 0.002, nullptr, l, nullptr);
+        free += l[0] == CollisionLabel::kFree;
+      }
+      g_sink = g_sink + free;
+      return kInputs;
+    };
+    Row row = Compare("five_prism", scalar, batched, kernel_seconds, threads);
+    BatchCounters counters;
+    CollisionLabel l[kBatchBlock];
+    for (const TrajectoryBlock& b : stopping_blocks) CheckCollisionBlock(b, prisms, 0.0, 0.002, nullptr, l, &counters);
+    row.fallback_fraction = counters.CollisionFallbackFraction();
+    // The scalar broad phase (what the scalar planner runs for this scene), for reference.
+    auto broad = [&]() -> uint64_t {
+      int free = 0;
+      for (const Trajectory& t : stopping) free += index.Check(t, 0.002) == CollisionLabel::kFree;
+      g_sink = g_sink + free;
+      return kInputs;
+    };
+    const double broad_ns = NsPerCandidate(broad, kernel_seconds / 4);
+    char note[160];
+    std::snprintf(note, sizeof note,
+                  "every obstacle; the scalar broad phase takes %.0f ns (batched is %.1fx faster)",
+                  broad_ns, broad_ns / row.batched_ns);
+    row.note = note;
+    rows.push_back(row);
+  }
+  {
+    // Table 6.1's setting: 1000 candidates per scene, pyramids built within 1.81 ms; the check is
+    // the scalar one on both sides (not batched yet).
+    Random rng(7);
+    PlanProblem problem;
+    DrawScenarioProblem("rappids-160x120", rng, &problem);
+    const DepthImage& image = *problem.depth->image;
+    std::vector<Trajectory> trajs;
+    for (int i = 0; i < 1000; ++i) {
+      const double u = rng.Uniform(-0.5, image.width() - 0.5), v = rng.Uniform(-0.5, image.height() - 0.5);
+      const double z = rng.Uniform(1.5, 3.0);
+      VehicleState s = problem.initial;
+      s.position.setZero();
+      trajs.push_back(MinJerkTrajectory(s, EndState::AtRest(image.Deproject(u, v, z)), rng.Uniform(2.0, 3.0)));
+    }
+    PyramidChecker::Options options = PyramidOptionsFor(
+        *problem.depth, problem.limits.radius + problem.initial.position.norm(), problem.limits.min_section_time);
+    options.inflation_budget = std::chrono::microseconds(1810);
+    auto scalar = [&]() -> uint64_t {
+      PyramidChecker checker(image, options);
+      int free = 0;
+      for (const Trajectory& t : trajs) free += checker.Check(t) == CollisionLabel::kFree;
+      g_sink = g_sink + free;
+      return trajs.size();
+    };
+    Row row = Compare("depth_160x120", scalar, scalar, kernel_seconds, threads);
+    row.batched = false;
+    row.batched_ns = row.scalar_ns;
+    row.batched_ns_n = row.scalar_ns_n;
+    row.ratio = 1.0;
+    row.note = "not batched: batched = scalar (each pass builds its pyramids, 1.81 ms budget)";
+    rows.push_back(row);
+  }
+
+  json kernels = json::array();
+  std::printf("\n%-15s %12s %12s %8s %9s %14s %14s  %s\n", "kernel", "scalar_ns", "batched_ns",
+              "ratio", "fallback", "scalar_xN", "batched_xN", "note");
+  for (const Row& r : rows) {
+    const double s_scale = r.scalar_ns / r.scalar_ns_n, b_scale = r.batched_ns / r.batched_ns_n;
+    std::printf("%-15s %12.1f %12.1f %7.2fx %8.4f %6.1f ns %4.2fx %6.1f ns %4.2fx  %s\n",
+                r.kernel.c_str(), r.scalar_ns, r.batched_ns, r.ratio, r.fallback_fraction,
+                r.scalar_ns_n, s_scale, r.batched_ns_n, b_scale, r.note.c_str());
+    kernels.push_back({{"kernel", r.kernel},
+                       {"batched", r.batched},
+                       {"scalar_ns_per_candidate", r.scalar_ns},
+                       {"batched_ns_per_candidate", r.batched_ns},
+                       {"ratio", r.ratio},
+                       {"simd_target", r.batched ? SimdTargetName() : "scalar"},
+                       {"fallback_fraction", r.fallback_fraction},
+                       {"threads",
+                        {{"n", threads},
+                         {"scalar_ns_per_candidate_1", r.scalar_ns},
+                         {"scalar_ns_per_candidate_n", r.scalar_ns_n},
+                         {"scalar_speedup", s_scale},
+                         {"batched_ns_per_candidate_1", r.batched_ns},
+                         {"batched_ns_per_candidate_n", r.batched_ns_n},
+                         {"batched_speedup", b_scale}}},
+                       {"note", r.note}});
+  }
+  out["kernels"] = kernels;
+
+  // Planner rows: scenes alternate between the paths; as many as the remaining time allows.
+  const double left = seconds - Seconds(Clock::now() - run_start);
+  const double budgets[4] = {1, 5, 10, 30};
+  const double total_budget_ms = 2 * (1 + 5 + 10 + 30);
+  const int scenes = std::max(3, static_cast<int>(1000 * left / (total_budget_ms * 1.3)));
+  json planner = json::array();
+  std::printf("\nplanner at 640x480 (rappids-640x480), %d scenes per budget and path\n", scenes);
+  std::printf("%-8s %14s %14s %14s %14s %8s\n", "budget", "scalar_mean", "scalar_median",
+              "batched_mean", "batched_median", "ratio");
+  for (double budget : budgets) {
+    const PlannerFigures s = PlannerCandidates(budget, true, scenes, 11);
+    const PlannerFigures b = PlannerCandidates(budget, false, scenes, 11);
+    std::printf("%5.0f ms %14.0f %14.0f %14.0f %14.0f %7.2fx\n", budget, s.mean, s.median, b.mean,
+                b.median, b.mean / s.mean);
+    planner.push_back({{"budget_ms", budget},
+                       {"scenes", scenes},
+                       {"scalar_mean_candidates", s.mean},
+                       {"scalar_median_candidates", s.median},
+                       {"batched_mean_candidates", b.mean},
+                       {"batched_median_candidates", b.median},
+                       {"scalar_ns_per_candidate", 1e6 * budget / s.mean},
+                       {"batched_ns_per_candidate", 1e6 * budget / b.mean},
+                       {"ratio", b.mean / s.mean},
+                       {"simd_target", SimdTargetName()}});
+  }
+  out["planner_640x480"] = planner;
+  out["seconds"] = Seconds(Clock::now() - run_start);
+  if (!json_path.empty()) {
+    std::ofstream f(json_path);
+    f << out.dump(2) << "\n";
+    if (!f) {
+      std::fprintf(stderr, "cannot write %s\n", json_path.c_str());
+      return 1;
+    }
+  }
+  return 0;
+}
