@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "kernels/batch/batch_kernels.h"
 #include "kernels/convex_obstacle.h"
@@ -140,19 +141,13 @@ void MinJerkCostBlockImpl(const TrajectoryBlock& block, double* cost) {
 
 // ---------------------------------------------------------------- input feasibility
 
-// Subdivision levels the lanes follow (1, 2, ..., 32 sections), the scalar recursion's first
-// levels; deeper lanes fall back.
-constexpr int kFeasibilityLevels = 3;
-constexpr int kMaxSections = 1 << (kFeasibilityLevels - 1);
-
 // Per lane: the polynomial pieces, and the section-independent parts of the scalar section bound
 // (the jerk's roots, where the acceleration has its extrema, and its vertex), computed once.
 struct FeasibilityLanes {
   V thrust0[3], gamma[3], beta[3], b2[3], a6[3], a2[3];  // thrust = a0 - g + t (gamma + t (b2 + t a6))
+  // Roots and vertex that do not exist are NaN, so every interval test on them is false.
   V root[3][2], root_thrust[3][2];
-  M root_valid[3][2];
   V vertex[3], vertex_jerk[3];
-  M vertex_valid[3];
   V f_min, f_max, f_min_sq, f_max_sq, rate;
   // Bounds on how far a thrust or jerk component computed here can be from the scalar kernel's
   // (kSafety times the magnitude of its terms), and the margins they give on the squared
@@ -223,11 +218,11 @@ HWY_INLINE V SectionStatus(const D d, const FeasibilityLanes& L, V t1, V t2, con
     V lo = hn::Min(p1.thrust[k], p2.thrust[k]), hi = hn::Max(p1.thrust[k], p2.thrust[k]);
     V j_abs = hn::Max(hn::Abs(p1.jerk[k]), hn::Abs(p2.jerk[k]));
     for (int r = 0; r < 2; ++r) {
-      const M inside = hn::And(L.root_valid[k][r], hn::And(hn::Gt(L.root[k][r], t1), hn::Lt(L.root[k][r], t2)));
+      const M inside = hn::And(hn::Gt(L.root[k][r], t1), hn::Lt(L.root[k][r], t2));
       lo = hn::IfThenElse(inside, hn::Min(lo, L.root_thrust[k][r]), lo);
       hi = hn::IfThenElse(inside, hn::Max(hi, L.root_thrust[k][r]), hi);
     }
-    const M vertex_inside = hn::And(L.vertex_valid[k], hn::And(hn::Gt(L.vertex[k], t1), hn::Lt(L.vertex[k], t2)));
+    const M vertex_inside = hn::And(hn::Gt(L.vertex[k], t1), hn::Lt(L.vertex[k], t2));
     j_abs = hn::IfThenElse(vertex_inside, hn::Max(j_abs, L.vertex_jerk[k]), j_abs);
     f_hi_sq = hn::Add(f_hi_sq, hn::Max(hn::Mul(lo, lo), hn::Mul(hi, hi)));
     const V lo_sq = hn::IfThenElse(hn::Gt(lo, zero), hn::Mul(lo, lo),
@@ -253,15 +248,10 @@ HWY_INLINE V Settle(const D d, V status, M mask, double code) {
   return hn::IfThenElse(hn::And(mask, hn::Eq(status, hn::Zero(d))), hn::Set(d, code), status);
 }
 
-// Lane outcomes of the feasibility test (kGood, kBad, kFallback) for block lanes [i, i + N).
-// Follows the scalar recursion level by level: a section is resolved in a lane when it or an
-// ancestor passed the bound (the scalar code stops there); a lane is FEASIBLE when every section
-// of a level is resolved and every unresolved node above was at least min_section long (else the
-// scalar code would have said UNDECIDED); INFEASIBLE when an end point, a reached section's bound
-// or a reached node's midpoint clearly breaks a limit.
-void FeasibilityLaneCodes(const D d, const TrajectoryBlock& block, size_t i, const Vec3& gravity,
-                          const VehicleLimits& limits, double* codes) {
-  FeasibilityLanes L;
+// The per-candidate data of the feasibility test for block lanes [i, i + N).
+HWY_INLINE void LoadFeasibilityLanes(const D d, const TrajectoryBlock& block, size_t i,
+                                     const Vec3& gravity, const VehicleLimits& limits,
+                                     FeasibilityLanes& L) {
   const V zero = hn::Zero(d);
   const V T = hn::Load(d, block.duration + i);
   V f_scale = hn::Zero(d), j_scale = hn::Zero(d);
@@ -287,12 +277,11 @@ void FeasibilityLaneCodes(const D d, const TrajectoryBlock& block, size_t i, con
     const V disc = hn::Sub(hn::Mul(q1, q1), hn::Mul(hn::Mul(hn::Set(d, 4.0), q2), q0));
     const M real = hn::And(hn::Not(linear), hn::Ge(disc, zero));
     const V q = hn::Mul(hn::Set(d, -0.5), hn::Add(q1, hn::CopySign(hn::Sqrt(hn::Max(disc, zero)), q1)));
-    L.root[k][0] = hn::IfThenElse(linear, hn::Div(hn::Neg(q0), q1), hn::Div(q, q2));
-    L.root_valid[k][0] = hn::Or(hn::And(linear, hn::Ne(q1, zero)), real);
-    L.root[k][1] = hn::Div(q0, q);
-    L.root_valid[k][1] = hn::And(real, hn::Ne(q, zero));
-    L.vertex[k] = hn::Div(hn::Neg(beta), alpha);
-    L.vertex_valid[k] = hn::Ne(alpha, zero);
+    const V nan = hn::Set(d, std::numeric_limits<double>::quiet_NaN());
+    const V root0 = hn::IfThenElse(linear, hn::Div(hn::Neg(q0), q1), hn::Div(q, q2));
+    L.root[k][0] = hn::IfThenElse(hn::Or(hn::And(linear, hn::Ne(q1, zero)), real), root0, nan);
+    L.root[k][1] = hn::IfThenElse(hn::And(real, hn::Ne(q, zero)), hn::Div(q0, q), nan);
+    L.vertex[k] = hn::IfThenElse(hn::Ne(alpha, zero), hn::Div(hn::Neg(beta), alpha), nan);
   }
   for (int k = 0; k < 3; ++k) {
     for (int r = 0; r < 2; ++r) L.root_thrust[k][r] = ThrustAt(L, k, L.root[k][r]);
@@ -313,82 +302,178 @@ void FeasibilityLaneCodes(const D d, const TrajectoryBlock& block, size_t i, con
   L.margin_min = hn::Add(hn::Mul(eight, hn::Mul(L.f_min, L.delta_f)), hn::Mul(eight, delta_sq));
   L.margin_max = hn::Add(hn::Mul(eight, hn::Mul(L.f_max, L.delta_f)), hn::Mul(eight, delta_sq));
   L.margin_positive = hn::Mul(four, hn::Mul(four, delta_sq));
-  const V min_section = hn::Set(d, limits.min_section_time);
-  const V good = hn::Set(d, kGood), bad = hn::Set(d, kBad);
-  const M none = hn::Lt(zero, zero);
-
-  // Sections of the current level: boundaries (as the scalar recursion computes them), the
-  // boundaries' thrust and jerk, and per section the lanes where it is resolved.
-  V bounds[kMaxSections + 1];
-  LanePoint points[kMaxSections + 1];
-  M resolved[kMaxSections];
-  bounds[0] = zero;
-  bounds[1] = T;
-  points[0] = PointAt(L, zero);
-  points[1] = PointAt(L, T);
-  resolved[0] = none;
-
-  V status = zero;
-  const V s0 = PointStatus(d, L, points[0]), sT = PointStatus(d, L, points[1]);
-  status = Settle(d, status, hn::Or(hn::Eq(s0, bad), hn::Eq(sT, bad)), kBad);
-  status = Settle(d, status, hn::Or(hn::Eq(s0, zero), hn::Eq(sT, zero)), kFallback);
-
-  int sections = 1;
-  M reach = hn::Eq(zero, zero);  // every unresolved node above this level is >= min_section long
-  for (int level = 0;; ++level) {
-    M all_resolved = reach, any_bad = none;
-    for (int s = 0; s < sections; ++s) {
-      if (!hn::AllTrue(d, resolved[s])) {
-        const V st = SectionStatus(d, L, bounds[s], bounds[s + 1], points[s], points[s + 1]);
-        const M open = hn::And(reach, hn::Not(resolved[s]));
-        any_bad = hn::Or(any_bad, hn::And(open, hn::Eq(st, bad)));
-        resolved[s] = hn::Or(resolved[s], hn::Eq(st, good));
-      }
-      all_resolved = hn::And(all_resolved, resolved[s]);
-    }
-    status = Settle(d, status, any_bad, kBad);
-    status = Settle(d, status, all_resolved, kGood);
-    if (hn::AllFalse(d, hn::Eq(status, zero)) || level + 1 == kFeasibilityLevels) break;
-    // Split. The scalar code checks a failing node's midpoint before its length, so a clearly
-    // infeasible midpoint of a reached node settles the lane.
-    V next[kMaxSections + 1];
-    LanePoint next_points[kMaxSections + 1];
-    M next_resolved[kMaxSections];
-    M next_reach = reach, mid_bad = none;
-    for (int s = 0; s < sections; ++s) {
-      const V mid = hn::Mul(hn::Set(d, 0.5), hn::Add(bounds[s], bounds[s + 1]));
-      next[2 * s] = bounds[s];
-      next[2 * s + 1] = mid;
-      next_points[2 * s] = points[s];
-      next_resolved[2 * s] = next_resolved[2 * s + 1] = resolved[s];
-      if (hn::AllTrue(d, resolved[s])) continue;
-      next_points[2 * s + 1] = PointAt(L, mid);
-      const M open = hn::And(reach, hn::Not(resolved[s]));
-      mid_bad = hn::Or(mid_bad, hn::And(open, hn::Eq(PointStatus(d, L, next_points[2 * s + 1]), bad)));
-      const M too_short = hn::Lt(hn::Sub(bounds[s + 1], bounds[s]), min_section);
-      next_reach = hn::And(next_reach, hn::Or(resolved[s], hn::Not(too_short)));
-    }
-    next[2 * sections] = bounds[sections];
-    next_points[2 * sections] = points[sections];
-    status = Settle(d, status, mid_bad, kBad);
-    sections *= 2;
-    for (int s = 0; s <= sections; ++s) {
-      bounds[s] = next[s];
-      points[s] = next_points[s];
-    }
-    for (int s = 0; s < sections; ++s) resolved[s] = next_resolved[s];
-    reach = next_reach;
-  }
-  status = Settle(d, status, hn::Eq(status, zero), kFallback);
-  hn::Store(status, d, codes);
 }
 
+// The candidates' FeasibilityLanes stored per field, so a vector of sections from different
+// candidates can gather what it needs.
+enum FeasibilityField {
+  kThrust0, kGamma, kBeta, kA6, kA2, kRoot0, kRoot1, kRootThrust0, kRootThrust1, kVertex,
+  kVertexJerk, kAxisFields,
+  kDeltaF = 3 * kAxisFields, kDeltaJ, kJScale, kMarginMin, kMarginMax, kMarginPositive, kFieldCount
+};
+struct alignas(64) FeasibilityTable {
+  alignas(64) double f[kFieldCount][kBatchBlock];
+};
+
+HWY_INLINE void StoreFeasibilityLanes(const D d, const FeasibilityLanes& L, size_t i,
+                                      FeasibilityTable* t) {
+  for (int k = 0; k < 3; ++k) {
+    double(*f)[kBatchBlock] = t->f + k * kAxisFields;
+    hn::Store(L.thrust0[k], d, f[kThrust0] + i);
+    hn::Store(L.gamma[k], d, f[kGamma] + i);
+    hn::Store(L.beta[k], d, f[kBeta] + i);
+    hn::Store(L.a6[k], d, f[kA6] + i);
+    hn::Store(L.a2[k], d, f[kA2] + i);
+    hn::Store(L.root[k][0], d, f[kRoot0] + i);
+    hn::Store(L.root[k][1], d, f[kRoot1] + i);
+    hn::Store(L.root_thrust[k][0], d, f[kRootThrust0] + i);
+    hn::Store(L.root_thrust[k][1], d, f[kRootThrust1] + i);
+    hn::Store(L.vertex[k], d, f[kVertex] + i);
+    hn::Store(L.vertex_jerk[k], d, f[kVertexJerk] + i);
+  }
+  hn::Store(L.delta_f, d, t->f[kDeltaF] + i);
+  hn::Store(L.delta_j, d, t->f[kDeltaJ] + i);
+  hn::Store(L.j_scale, d, t->f[kJScale] + i);
+  hn::Store(L.margin_min, d, t->f[kMarginMin] + i);
+  hn::Store(L.margin_max, d, t->f[kMarginMax] + i);
+  hn::Store(L.margin_positive, d, t->f[kMarginPositive] + i);
+}
+
+using DI = hn::RebindToSigned<D>;
+using VI = hn::Vec<DI>;
+
+HWY_INLINE void GatherFeasibilityLanes(const D d, const FeasibilityTable& t, VI index,
+                                       const VehicleLimits& limits, FeasibilityLanes& L) {
+  auto g = [&](int field) { return hn::GatherIndex(d, t.f[field], index); };
+  for (int k = 0; k < 3; ++k) {
+    const int o = k * kAxisFields;
+    L.thrust0[k] = g(o + kThrust0);
+    L.gamma[k] = g(o + kGamma);
+    L.beta[k] = g(o + kBeta);
+    L.b2[k] = hn::Mul(L.beta[k], hn::Set(d, 0.5));
+    L.a6[k] = g(o + kA6);
+    L.a2[k] = g(o + kA2);
+    L.root[k][0] = g(o + kRoot0);
+    L.root[k][1] = g(o + kRoot1);
+    L.root_thrust[k][0] = g(o + kRootThrust0);
+    L.root_thrust[k][1] = g(o + kRootThrust1);
+    L.vertex[k] = g(o + kVertex);
+    L.vertex_jerk[k] = g(o + kVertexJerk);
+  }
+  L.delta_f = g(kDeltaF);
+  L.delta_j = g(kDeltaJ);
+  L.j_scale = g(kJScale);
+  L.margin_min = g(kMarginMin);
+  L.margin_max = g(kMarginMax);
+  L.margin_positive = g(kMarginPositive);
+  L.f_min = hn::Set(d, limits.thrust_min);
+  L.f_max = hn::Set(d, limits.thrust_max);
+  L.f_min_sq = hn::Set(d, limits.thrust_min * limits.thrust_min);
+  L.f_max_sq = hn::Set(d, limits.thrust_max * limits.thrust_max);
+  L.rate = hn::Set(d, limits.body_rate_max);
+}
+
+// Deepest recursion level the lanes follow (T / 2^14 is below any min_section_time the server
+// accepts for durations up to 1.6 s), and the sections one level may hold.
+constexpr int kMaxFeasibilityDepth = 14;
+constexpr int kSectionQueue = 4096;
+
+// Lane outcomes of the feasibility test (kGood, kBad, kFallback) for a whole block.
+//
+// The end points are tested in lanes per candidate. Then the scalar recursion is followed breadth
+// first, with the sections of every candidate of the block packed into vectors (gathering each
+// section's candidate data), so a candidate that needs deep recursion does not hold up the others:
+//  - a section whose bound clearly passes is resolved (the scalar code stops there);
+//  - a reached section whose bound or midpoint clearly breaks a limit makes its candidate
+//    INFEASIBLE (the scalar code answers INFEASIBLE whenever it reaches such a node);
+//  - otherwise it is split, unless shorter than min_section_time (the scalar code would answer
+//    UNDECIDED or find an infeasible point elsewhere: the scalar kernel decides) or too deep;
+//  - a candidate with no section left open is FEASIBLE.
 void FeasibilityCodesImpl(const TrajectoryBlock& block, const Vec3& gravity,
                           const VehicleLimits& limits, double* codes) {
   const D d;
+  const DI di;
   const size_t N = hn::Lanes(d);
+  FeasibilityTable table;
   for (size_t i = 0; i < static_cast<size_t>(kBatchBlock); i += N) {
-    FeasibilityLaneCodes(d, block, i, gravity, limits, codes + i);
+    FeasibilityLanes L;
+    LoadFeasibilityLanes(d, block, i, gravity, limits, L);
+    StoreFeasibilityLanes(d, L, i, &table);
+    const V zero = hn::Zero(d), bad = hn::Set(d, kBad);
+    const V T = hn::Load(d, block.duration + i);
+    const V s0 = PointStatus(d, L, PointAt(L, zero)), sT = PointStatus(d, L, PointAt(L, T));
+    V status = Settle(d, zero, hn::Or(hn::Eq(s0, bad), hn::Eq(sT, bad)), kBad);
+    status = Settle(d, status, hn::Or(hn::Eq(s0, zero), hn::Eq(sT, zero)), kFallback);
+    hn::Store(status, d, codes + i);
+  }
+
+  // Sections of the current and the next level, as (candidate, t1, t2).
+  struct Level {
+    alignas(64) int64_t candidate[kSectionQueue + 8];
+    alignas(64) double t1[kSectionQueue + 8];
+    alignas(64) double t2[kSectionQueue + 8];
+    int size = 0;
+  };
+  static thread_local Level levels[2];
+  Level* current = &levels[0];
+  Level* next = &levels[1];
+  current->size = 0;
+  int open_sections[kBatchBlock] = {};
+  for (int c = 0; c < kBatchBlock; ++c) {
+    if (codes[c] != kOpen) continue;
+    current->candidate[current->size] = c;
+    current->t1[current->size] = 0.0;
+    current->t2[current->size] = block.duration[c];
+    ++current->size;
+    open_sections[c] = 1;
+  }
+  alignas(64) double section_status[kSectionQueue + 8];
+  alignas(64) double mid_status[kSectionQueue + 8];
+  alignas(64) double mids[kSectionQueue + 8];
+  for (int depth = 0; current->size > 0; ++depth) {
+    // Pad to a whole vector with copies of the last section (their results are not read).
+    for (size_t k = current->size; k % N != 0; ++k) {
+      current->candidate[k] = current->candidate[current->size - 1];
+      current->t1[k] = current->t1[current->size - 1];
+      current->t2[k] = current->t2[current->size - 1];
+    }
+    for (int k = 0; k < current->size; k += static_cast<int>(N)) {
+      const VI index = hn::Load(di, current->candidate + k);
+      FeasibilityLanes L;
+      GatherFeasibilityLanes(d, table, index, limits, L);
+      const V t1 = hn::Load(d, current->t1 + k), t2 = hn::Load(d, current->t2 + k);
+      hn::Store(SectionStatus(d, L, t1, t2, PointAt(L, t1), PointAt(L, t2)), d, section_status + k);
+      const V mid = hn::Mul(hn::Set(d, 0.5), hn::Add(t1, t2));
+      hn::Store(mid, d, mids + k);
+      hn::Store(PointStatus(d, L, PointAt(L, mid)), d, mid_status + k);
+    }
+    next->size = 0;
+    for (int k = 0; k < current->size; ++k) {
+      const int c = static_cast<int>(current->candidate[k]);
+      --open_sections[c];
+      if (codes[c] != kOpen) continue;
+      if (section_status[k] == kGood) continue;
+      if (section_status[k] == kBad || mid_status[k] == kBad) {
+        codes[c] = kBad;
+        continue;
+      }
+      if (current->t2[k] - current->t1[k] < limits.min_section_time ||
+          depth + 1 >= kMaxFeasibilityDepth || next->size + 2 > kSectionQueue) {
+        codes[c] = kFallback;
+        continue;
+      }
+      for (int half = 0; half < 2; ++half) {
+        next->candidate[next->size] = c;
+        next->t1[next->size] = half ? mids[k] : current->t1[k];
+        next->t2[next->size] = half ? current->t2[k] : mids[k];
+        ++next->size;
+      }
+      open_sections[c] += 2;
+    }
+    for (int c = 0; c < kBatchBlock; ++c) {
+      if (codes[c] == kOpen && open_sections[c] == 0) codes[c] = kGood;
+    }
+    std::swap(current, next);
   }
 }
 
