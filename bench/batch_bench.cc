@@ -69,7 +69,9 @@ double NsPerCandidateThreads(const std::function<uint64_t()>& pass, double secon
   for (int t = 0; t < threads; ++t) {
     workers.emplace_back([&] {
       uint64_t mine = 0;
-      while (Seconds(Clock::now() - start) < seconds) mine += pass();
+      do {
+        mine += pass();
+      } while (Seconds(Clock::now() - start) < seconds);
       done += mine;
     });
   }

@@ -513,6 +513,33 @@ HWY_INLINE V DistanceSq(const D d, const ObstacleLanes& o, const V x[3], V diff[
   return Sum3(hn::Mul(diff[0], diff[0]), hn::Mul(diff[1], diff[1]), hn::Mul(diff[2], diff[2]));
 }
 
+// Lanes where the degree-5 polynomial with Bernstein coefficients p on a piece is shown above
+// `threshold` on the whole piece, splitting the piece in halves (de Casteljau) up to `depth` times.
+// The halves' coefficients are averages of the piece's, so the margin in `threshold` still holds.
+constexpr int kSubdivisionDepth = 4;
+M PositivePieces(const D d, const V p[6], V threshold, int depth) {
+  M positive = hn::Gt(p[0], threshold);
+  for (int r = 1; r < 6; ++r) positive = hn::And(positive, hn::Gt(p[r], threshold));
+  // A piece whose end values are not clearly positive cannot be shown positive by splitting.
+  const M hopeful = hn::And(hn::Not(positive),
+                            hn::And(hn::Gt(p[0], threshold), hn::Gt(p[5], threshold)));
+  if (depth == 0 || hn::AllFalse(d, hopeful)) return positive;
+  V w[6], left[6], right[6];
+  for (int r = 0; r < 6; ++r) w[r] = p[r];
+  left[0] = w[0];
+  right[5] = w[5];
+  const V half = hn::Set(d, 0.5);
+  for (int r = 1; r < 6; ++r) {
+    for (int k = 0; k + r < 6; ++k) w[k] = hn::Mul(hn::Add(w[k], w[k + 1]), half);
+    left[r] = w[0];
+    right[5 - r] = w[5 - r];
+  }
+  const M left_positive = PositivePieces(d, left, threshold, depth - 1);
+  if (hn::AllFalse(d, hn::And(hopeful, left_positive))) return positive;
+  return hn::Or(positive, hn::And(hopeful, hn::And(left_positive,
+                                                   PositivePieces(d, right, threshold, depth - 1))));
+}
+
 // Lane outcomes (kGood = FREE, kBad = COLLIDES, kUndecidedCode, kFallback) of Algorithm 1 against
 // one sphere or box for block lanes [i, i + N): the end points, then the first section's midpoint,
 // separating plane, Taylor excursion bound and Bernstein bound.
@@ -641,7 +668,19 @@ void ConvexLaneCodes(const D d, const TrajectoryBlock& block, size_t i, const Co
     for (int m = 0; m <= r; ++m) beta = hn::Add(beta, hn::Mul(hn::Set(d, kWeight[r][m]), e[m]));
     free_bernstein = hn::And(free_bernstein, hn::Gt(beta, threshold));
   }
-  status = Settle(d, status, hn::Or(free_taylor, free_bernstein), kGood);
+  M free = hn::Or(free_taylor, free_bernstein);
+  // Where both bounds are inconclusive, de Casteljau subdivision of the Bernstein polygon: when
+  // d > 0 on all of [-h, h] the scalar scan over the critical points finds no point on the
+  // obstacle's side and answers FREE without recursing.
+  if (!hn::AllTrue(d, hn::Or(free, hn::Ne(status, zero)))) {
+    V beta[6];
+    for (int r = 0; r < 6; ++r) {
+      beta[r] = zero;
+      for (int m = 0; m <= r; ++m) beta[r] = hn::Add(beta[r], hn::Mul(hn::Set(d, kWeight[r][m]), e[m]));
+    }
+    free = hn::Or(free, PositivePieces(d, beta, threshold, kSubdivisionDepth));
+  }
+  status = Settle(d, status, free, kGood);
   status = Settle(d, status, hn::Eq(status, zero), kFallback);
   hn::Store(status, d, codes);
 }
