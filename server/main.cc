@@ -257,6 +257,7 @@ int main(int argc, char** argv) {
   int signal_number = 0;
   sigwait(&stop_signals, &signal_number);
   spdlog::info("{} received: finishing calls in flight, then stopping", strsignal(signal_number));
+  service.BeginShutdown();
   server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(10));
   server->Wait();
   metrics.Stop();

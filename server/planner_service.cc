@@ -386,8 +386,11 @@ grpc::Status PlannerService::PlanStreamImpl(
     uint64_t dropped = 0;
     {
       std::unique_lock<std::mutex> lock(shared.mutex);
-      shared.changed.wait(lock, [&] { return shared.pending || shared.ended || shared.error; });
-      if (!shared.pending) break;  // ended, or an invalid frame with nothing left to answer
+      // Woken by a frame or the end of reading; every 50 ms to notice a server shutdown.
+      while (!shared.pending && !shared.ended && !shared.error && !stopping_) {
+        shared.changed.wait_for(lock, std::chrono::milliseconds(50));
+      }
+      if (!shared.pending) break;  // ended, an invalid frame, or shutting down
       frame = std::move(*shared.pending);
       shared.pending.reset();
       dropped = shared.dropped;
@@ -417,6 +420,7 @@ grpc::Status PlannerService::PlanStreamImpl(
       write_failed = true;
       break;
     }
+    if (stopping_) break;
   }
   // The reader must be done with the stream before the handler returns. It is, once the client
   // half-closes or the call ends; stop it from waiting on a client that will send no more.
@@ -428,6 +432,9 @@ grpc::Status PlannerService::PlanStreamImpl(
   if (!reader_done) context->TryCancel();
   reader.join();
   if (shared.error) return *shared.error;
+  if (stopping_) {
+    return grpc::Status(grpc::StatusCode::UNAVAILABLE, "server shutting down: session ended");
+  }
   if (context->IsCancelled()) {
     return grpc::Status(grpc::StatusCode::CANCELLED, "stream cancelled");
   }

@@ -5,6 +5,7 @@
 // is counted in the statistics (server/stats.h).
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <functional>
@@ -51,6 +52,10 @@ class PlannerService final : public v1::Planner::Service {
   // The Prometheus exposition text (for the metrics HTTP endpoint).
   std::string PrometheusText() const;
 
+  // Called before grpc::Server::Shutdown: PlanStream sessions end after the frame they are
+  // planning (UNAVAILABLE), rather than keeping the shutdown waiting for their clients.
+  void BeginShutdown() { stopping_ = true; }
+
  private:
   using TimePoint = std::chrono::system_clock::time_point;
 
@@ -78,6 +83,7 @@ class PlannerService final : public v1::Planner::Service {
   const ServiceOptions options_;
   Admission admission_;
   ServerStatistics stats_;
+  std::atomic<bool> stopping_{false};
 };
 
 // Maps a rapidplan status to the gRPC one.

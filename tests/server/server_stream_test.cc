@@ -1,6 +1,9 @@
 // PlanStream end to end, the real server on loopback: frames offered at 30 Hz and at 200 Hz (the
 // latter beyond what a 20 ms frame budget can serve), latest-frame-wins dropping that loses no frame
 // silently, the section 6.5 fallback, and an invalid frame ending the session with its error.
+#include <signal.h>
+#include <sys/wait.h>
+
 #include <atomic>
 #include <cstdio>
 #include <thread>
@@ -187,6 +190,28 @@ TEST_F(StreamTest, AnEmptySessionEndsCleanly) {
   const StreamRun run = OfferFrames(stub_.get(), 30, 0, 5);
   EXPECT_TRUE(run.status.ok()) << run.status.error_message();
   EXPECT_TRUE(run.replies.empty());
+}
+
+// SIGTERM with a session open and idle: the session ends (not OK), the server exits 0.
+TEST_F(StreamTest, SigtermEndsOpenSessions) {
+  grpc::ClientContext context;
+  context.set_deadline(testing::In(60s));
+  auto stream = stub_->PlanStream(&context);
+  v1::PlanRequest frame = testing::ScenarioRequest(4);
+  frame.set_frame_id(1);
+  v1::PlanResponse reply;
+  ASSERT_TRUE(stream->Write(frame));
+  ASSERT_TRUE(stream->Read(&reply));
+  EXPECT_EQ(reply.frame_id(), 1u);
+  kill(server_.pid(), SIGTERM);
+  EXPECT_FALSE(stream->Read(&reply));
+  const grpc::Status status = stream->Finish();
+  EXPECT_FALSE(status.ok());
+  std::printf("session at SIGTERM ended with %d: %s\n", static_cast<int>(status.error_code()),
+              status.error_message().c_str());
+  ASSERT_TRUE(server_.WaitForExit(std::chrono::seconds(15)));
+  EXPECT_TRUE(WIFEXITED(server_.exit_status()));
+  EXPECT_EQ(WEXITSTATUS(server_.exit_status()), 0);
 }
 
 TEST_F(StreamTest, ACancelledSessionFreesItsSlot) {
