@@ -233,7 +233,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     Fail("the broad phase says COLLIDES where no obstacle does", traj, 0, 0, radius);
   }
 
+  // Soundness first (every sample), then the kernel's distance against the reference.
   constexpr int kSamples = 400;
+  bool distance_mismatch = false;
+  double mismatch_t = 0, mismatch_kernel = 0, mismatch_reference = 0;
+  Vec3 mismatch_point = Vec3::Zero();
+  size_t mismatch_obstacle = 0;
   for (int i = 0; i <= kSamples; ++i) {
     const double t = traj.duration * i / kSamples;
     const Vec3 x = traj.Position(t);
@@ -244,9 +249,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       const double scale = rel.norm() + s.obstacle.center.norm() + s.size + 1;
       const double tolerance = 1e-11 * scale;
       const double kernel_distance = s.obstacle.Distance(rel);
-      if (std::fabs(kernel_distance - distance) > 1e-9 * scale) {
-        Fail("ConvexObstacle::Distance differs from the reference distance", traj, t,
-             kernel_distance, distance);
+      if (!distance_mismatch && std::fabs(kernel_distance - distance) > 1e-9 * scale) {
+        distance_mismatch = true;
+        mismatch_t = t;
+        mismatch_kernel = kernel_distance;
+        mismatch_reference = distance;
+        mismatch_point = rel;
+        mismatch_obstacle = k;
       }
       const double needed = radius + 0.5 * rapidplan::kContactMargin - tolerance;
       if (labels[k] == CollisionLabel::kFree && distance < needed) {
@@ -262,6 +271,20 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
              distance, radius);
       }
     }
+  }
+  if (distance_mismatch) {
+    const Shape& s = shapes[mismatch_obstacle];
+    std::fprintf(stderr, "fuzz_convex: ConvexObstacle::Distance differs from the reference "
+                 "distance\n  obstacle %zu (kind %d) at t = %.17g, point (%.17g, %.17g, %.17g): "
+                 "kernel %.17g, reference %.17g\n", mismatch_obstacle,
+                 static_cast<int>(s.obstacle.kind), mismatch_t, mismatch_point.x(),
+                 mismatch_point.y(), mismatch_point.z(), mismatch_kernel, mismatch_reference);
+    if (s.obstacle.kind == ConvexObstacle::Kind::kPolytope) {
+      for (const Vec3& c : s.corners) {
+        std::fprintf(stderr, "  corner (%.17g, %.17g, %.17g)\n", c.x(), c.y(), c.z());
+      }
+    }
+    std::abort();
   }
   return 0;
 }

@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 
 #include "fuzz/fuzz_bytes.h"
 #include "kernels/polynomial_roots.h"
@@ -76,12 +77,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     }
   }
   constexpr long double kUnit = 0x1p-53L;
+  // Subnormal arithmetic rounds to multiples of denorm_min, not relatively: an absolute floor.
+  constexpr long double kSubnormalFloor = 1e3L * std::numeric_limits<double>::denorm_min();
   for (int i = 0; i < r.count; ++i) {
     if (!std::isfinite(r.t[i])) Fail("a non-finite root", c, degree, lo, hi);
     if (r.t[i] < lo || r.t[i] > hi) Fail("a root outside [lo, hi]", c, degree, lo, hi);
     if (i > 0 && !(r.t[i] > r.t[i - 1])) Fail("roots not strictly ascending", c, degree, lo, hi);
     long double p, s;
-    if (Evaluate(c, degree, r.t[i], &p, &s) && std::fabs(p) > 1e-6L * s + 64 * kUnit * m) {
+    if (Evaluate(c, degree, r.t[i], &p, &s) && std::fabs(p) > 1e-6L * s + 64 * kUnit * m + kSubnormalFloor) {
       Fail("a reported root is not a root", c, degree, lo, hi);
     }
   }
@@ -92,7 +95,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   constexpr long double kClear = 1e-9L;  // |p| above this times its rounding scale
   double prev_t = lo;
   long double prev_p = 0, prev_s = 0;
-  const long double clear_floor = 1e6L * kUnit * m;
+  const long double clear_floor = 1e6L * kUnit * m + kSubnormalFloor;
   bool prev_ok = Evaluate(c, degree, lo, &prev_p, &prev_s) &&
                  std::fabs(prev_p) > kClear * prev_s + clear_floor;
   for (int i = 1; i <= kCells; ++i) {
