@@ -31,3 +31,4 @@ set_source_files_properties(batch/batch_kernels.cc PROPERTIES
   COMPILE_OPTIONS "-ffp-contract=off"
   COMPILE_DEFINITIONS "HWY_COMPILE_ALL_ATTAINABLE")
 target_link_libraries(rapidplan_kernels PUBLIC hwy::hwy)
+target_link_libraries(rapidplan_kernels PUBLIC Threads::Threads)

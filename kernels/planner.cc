@@ -2,8 +2,12 @@
 
 #include <algorithm>
 #include <chrono>
+#include <condition_variable>
 #include <limits>
+#include <mutex>
 #include <optional>
+#include <thread>
+#include <vector>
 
 #include "kernels/batch/batch_kernels.h"
 #include "kernels/feasibility.h"
@@ -95,6 +99,76 @@ Trajectory DrawCandidate(const VehicleState& initial, const CandidateSampler& sa
   return MinJerkTrajectory(initial, end, duration);
 }
 
+namespace {
+
+// One thread's share of the search: its statistics, its best candidate so far, its scratch.
+struct SearchState {
+  PlanStats stats;
+  BatchCounters counters;
+  Clock::duration generate{0}, feasibility{0}, collision{0};
+  double best_cost = std::numeric_limits<double>::infinity();
+  bool found = false;
+  Trajectory best;
+  uint64_t best_index = 0;  // the candidate's number in the draw order (ties between threads)
+  std::optional<ObstacleIndex> index;
+};
+
+// threads - 1 workers that run job(t) once per Run() (the caller runs job(0)); they wait on a
+// condition variable between rounds (passive: no spinning on a shared machine).
+class RoundPool {
+ public:
+  RoundPool(int threads, std::function<void(int)> job) : job_(std::move(job)) {
+    for (int t = 1; t < threads; ++t) workers_.emplace_back([this, t] { Work(t); });
+  }
+  ~RoundPool() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    start_.notify_all();
+    for (std::thread& w : workers_) w.join();
+  }
+  void Run() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++round_;
+      pending_ = static_cast<int>(workers_.size());
+    }
+    start_.notify_all();
+    job_(0);
+    std::unique_lock<std::mutex> lock(mutex_);
+    done_.wait(lock, [this] { return pending_ == 0; });
+  }
+
+ private:
+  void Work(int t) {
+    uint64_t seen = 0;
+    for (;;) {
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        start_.wait(lock, [&] { return stop_ || round_ != seen; });
+        if (stop_) return;
+        seen = round_;
+      }
+      job_(t);
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (--pending_ == 0) done_.notify_one();
+    }
+  }
+  std::function<void(int)> job_;
+  std::vector<std::thread> workers_;
+  std::mutex mutex_;
+  std::condition_variable start_, done_;
+  uint64_t round_ = 0;
+  int pending_ = 0;
+  bool stop_ = false;
+};
+
+// Blocks each thread evaluates per round of the multi-threaded search.
+constexpr int kBlocksPerThread = 4;
+
+}  // namespace
+
 PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_stop) {
   const Clock::time_point start = Clock::now();
   const bool timed = problem.budget.time_ms > 0;
@@ -103,32 +177,32 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
                   std::chrono::duration<double, std::milli>(timed ? problem.budget.time_ms : 0));
   const uint64_t max_candidates = problem.budget.max_candidates;
   const VehicleLimits& limits = problem.limits;
+  const int threads = problem.depth ? 1 : std::max(1, problem.threads);
 
   Random rng(problem.budget.seed);
   PlanResult result;
-  PlanStats& stats = result.stats;
-  double best_cost = std::numeric_limits<double>::infinity();
-  Clock::duration generate{0}, feasibility{0}, collision{0};
 
   // The collision check of a candidate: Algorithm 1 (through the broad phase for bigger scenes) or
   // Algorithm 2 on the focal point's trajectory.
-  std::optional<ObstacleIndex> index;
   std::optional<PyramidChecker> pyramids;
+  const bool broad_phase = !problem.depth && problem.scene.obstacles.size() > kBroadPhaseThreshold;
   if (problem.depth) {
     PyramidChecker::Options options = PyramidOptionsFor(
         *problem.depth, limits.radius + problem.initial.position.norm(), limits.min_section_time);
     if (timed) options.deadline = deadline;
     pyramids.emplace(*problem.depth->image, options);
-  } else if (problem.scene.obstacles.size() > kBroadPhaseThreshold) {
-    index.emplace(problem.scene, limits.radius);
   }
-  auto check_collision = [&](const Trajectory& candidate) {
+  std::vector<SearchState> states(threads);
+  if (broad_phase) {
+    for (SearchState& s : states) s.index.emplace(problem.scene, limits.radius);
+  }
+  auto check_collision = [&](SearchState& s, const Trajectory& candidate) {
     if (pyramids) {
       Trajectory s_C = candidate;
       s_C.initial.position.setZero();
       return pyramids->Check(s_C);
     }
-    if (index) return index->Check(candidate, limits.min_section_time);
+    if (s.index) return s.index->Check(candidate, limits.min_section_time);
     return CheckCollision(candidate, problem.scene, limits.radius, limits.min_section_time);
   };
   // One candidate's end state and duration, in the order of the generator's draws.
@@ -145,42 +219,46 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
     // The focal point comes to rest at the target; the centre, offset from it, with it.
     *end = EndState::AtRest(image.Deproject(u, v, z) + problem.initial.position);
   };
+  // Draws the next block (up to kBlock candidates, fewer at the count limit); false when the
+  // count is reached.
+  uint64_t drawn = 0;
+  auto draw_block = [&](EndBlock* ends) {
+    int n = kBlock;
+    if (max_candidates > 0) n = static_cast<int>(std::min<uint64_t>(kBlock, max_candidates - drawn));
+    if (n == 0) return false;
+    ends->count = n;
+    for (int i = 0; i < n; ++i) {
+      EndState end;
+      double duration;
+      draw(&end, &duration);
+      if (i == 0) ends->SetFlags(end);
+      ends->Set(i, end, duration);
+    }
+    ends->PadLanes();
+    drawn += n;
+    return true;
+  };
 
   // The batched path works on structure-of-arrays blocks; both paths take the same decisions in
   // the same order, so results and statistics agree.
   const bool batched = !problem.use_scalar_path;
-  stats.simd_target = batched ? SimdTargetName() : "scalar";
   const bool batched_collision = batched && !problem.depth &&
                                  problem.scene.obstacles.size() <= kBatchedSceneLimit;
-  BatchCounters counters;
-  TrajectoryBlock block;
-  EndBlock ends;
-  uint8_t active[kBlock];
-  Feasibility feasibility_label[kBlock];
-  CollisionLabel collision_label[kBlock];
-  bool in_bounds[kBlock];
 
-  Clock::time_point next_poll = start;
-  Trajectory candidate[kBlock];
-  double cost[kBlock];
-  bool feasible[kBlock];
-  for (;;) {
-    int n = kBlock;
-    if (max_candidates > 0) {
-      n = static_cast<int>(std::min<uint64_t>(kBlock, max_candidates - stats.candidates));
-      if (n == 0) break;
-    }
+  // Evaluates one block of candidates numbered first_index.. against s's best so far.
+  auto process_block = [&](const EndBlock& ends, uint64_t first_index, SearchState& s) {
+    const int n = ends.count;
+    PlanStats& stats = s.stats;
+    TrajectoryBlock block;
+    Trajectory candidate[kBlock];
+    double cost[kBlock];
+    bool feasible[kBlock];
+    uint8_t active[kBlock];
+    Feasibility feasibility_label[kBlock];
+    CollisionLabel collision_label[kBlock];
+    bool in_bounds[kBlock];
     const Clock::time_point t0 = Clock::now();
     if (batched) {
-      ends.count = n;
-      for (int i = 0; i < n; ++i) {
-        EndState end;
-        double duration;
-        draw(&end, &duration);
-        if (i == 0) ends.SetFlags(end);
-        ends.Set(i, end, duration);
-      }
-      ends.PadLanes();
       GenerateBlock(problem.initial, ends, &block);
       if (problem.cost.kind == CostFunction::Kind::kMinJerk) {
         MinJerkCostBlock(block, cost);
@@ -189,21 +267,18 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
       }
     } else {
       for (int i = 0; i < n; ++i) {
-        EndState end;
-        double duration;
-        draw(&end, &duration);
-        candidate[i] = MinJerkTrajectory(problem.initial, end, duration);
+        candidate[i] = MinJerkTrajectory(problem.initial, ends.Get(i), ends.duration[i]);
         cost[i] = problem.cost.Evaluate(candidate[i]);
       }
     }
     const Clock::time_point t1 = Clock::now();
     for (int i = 0; i < n; ++i) {
-      active[i] = cost[i] < best_cost;
+      active[i] = cost[i] < s.best_cost;
       if (!active[i]) ++stats.rejected_by_cost;
     }
     if (batched) {
       CheckInputFeasibilityBlock(block, problem.gravity, limits, active, feasibility_label,
-                                 &counters);
+                                 &s.counters);
     } else {
       for (int i = 0; i < n; ++i) {
         if (active[i]) {
@@ -230,7 +305,7 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
       // Labels of every candidate the sequential pass below may check (the best cost only falls
       // within a block, so this is a superset), in one batched call.
       for (int i = 0; i < kBlock; ++i) {
-        active[i] = i < n && feasible[i] && cost[i] < best_cost;
+        active[i] = i < n && feasible[i] && cost[i] < s.best_cost;
         if (active[i]) {
           in_bounds[i] = !problem.scene.has_bounds ||
                          StaysInBox(candidate[i], problem.scene.bounds, limits.radius);
@@ -238,12 +313,12 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
         }
       }
       CheckCollisionBlock(block, problem.scene, limits.radius, limits.min_section_time, active,
-                          collision_label, &counters);
+                          collision_label, &s.counters);
     }
     for (int i = 0; i < n; ++i) {
       if (!feasible[i]) continue;
       // Compared again: an earlier candidate of this block may have lowered the best cost.
-      if (!(cost[i] < best_cost)) {
+      if (!(cost[i] < s.best_cost)) {
         ++stats.rejected_by_cost;
         continue;
       }
@@ -255,30 +330,111 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
         ++stats.out_of_bounds;
         continue;
       }
-      switch (batched_collision ? collision_label[i] : check_collision(candidate[i])) {
+      switch (batched_collision ? collision_label[i] : check_collision(s, candidate[i])) {
         case CollisionLabel::kFree:
           ++stats.collision_free;
-          best_cost = cost[i];
-          result.found = true;
-          result.best = candidate[i];
-          result.cost = cost[i];
+          s.best_cost = cost[i];
+          s.found = true;
+          s.best = candidate[i];
+          s.best_index = first_index + i;
           break;
         case CollisionLabel::kCollides: ++stats.colliding; break;
         case CollisionLabel::kUndecided: ++stats.collision_undecided; break;
       }
     }
     const Clock::time_point t3 = Clock::now();
-    generate += t1 - t0;
-    feasibility += t2 - t1;
-    collision += t3 - t2;
+    s.generate += t1 - t0;
+    s.feasibility += t2 - t1;
+    s.collision += t3 - t2;
     stats.candidates += n;
-    if (timed && t3 >= deadline) break;
-    // should_stop may be costly (gRPC's IsCancelled takes ~10 us): poll it every kPollInterval.
-    if (should_stop && t3 >= next_poll) {
-      if (should_stop()) break;
-      next_poll = t3 + kPollInterval;
+    return t3;
+  };
+
+  Clock::time_point next_poll = start;
+  // should_stop may be costly (gRPC's IsCancelled takes ~10 us): poll it every kPollInterval.
+  auto stop_requested = [&](Clock::time_point now) {
+    if (timed && now >= deadline) return true;
+    if (should_stop && now >= next_poll) {
+      if (should_stop()) return true;
+      next_poll = now + kPollInterval;
+    }
+    return false;
+  };
+  SearchState& first = states[0];
+  if (threads == 1) {
+    EndBlock ends;
+    for (;;) {
+      const uint64_t first_index = drawn;
+      if (!draw_block(&ends)) break;
+      if (stop_requested(process_block(ends, first_index, first))) break;
+    }
+  } else {
+    // Rounds: the calling thread draws threads * kBlocksPerThread blocks in order, each thread
+    // evaluates every threads-th of them against the best found before the round (and its own
+    // since), and the round's best joins the overall best, earlier candidates winning ties.
+    std::vector<EndBlock> round(threads * kBlocksPerThread);
+    std::vector<uint64_t> first_index(round.size());
+    int blocks = 0;
+    double best_cost = std::numeric_limits<double>::infinity();
+    uint64_t best_index = 0;
+    RoundPool pool(threads, [&](int t) {
+      for (int b = t; b < blocks; b += threads) {
+        const Clock::time_point now = process_block(round[b], first_index[b], states[t]);
+        if (timed && now >= deadline) break;
+      }
+    });
+    for (;;) {
+      blocks = 0;
+      while (blocks < static_cast<int>(round.size())) {
+        first_index[blocks] = drawn;
+        if (!draw_block(&round[blocks])) break;
+        ++blocks;
+      }
+      if (blocks == 0) break;
+      for (SearchState& s : states) {
+        s.best_cost = best_cost;
+        s.found = false;
+      }
+      pool.Run();
+      for (SearchState& s : states) {
+        if (!s.found) continue;
+        if (!result.found || s.best_cost < best_cost ||
+            (s.best_cost == best_cost && s.best_index < best_index)) {
+          result.found = true;
+          best_cost = s.best_cost;
+          best_index = s.best_index;
+          result.best = s.best;
+          result.cost = s.best_cost;
+        }
+      }
+      if (stop_requested(Clock::now())) break;
     }
   }
+  if (threads == 1) {
+    result.found = first.found;
+    result.best = first.best;
+    result.cost = first.best_cost;
+  }
+  if (!result.found) result.cost = 0.0;
+  PlanStats& stats = result.stats;
+  Clock::duration generate{0}, feasibility{0}, collision{0};
+  BatchCounters counters;
+  for (const SearchState& s : states) {
+    const PlanStats& t = s.stats;
+    stats.candidates += t.candidates;
+    stats.rejected_by_cost += t.rejected_by_cost;
+    stats.infeasible += t.infeasible;
+    stats.feasibility_undecided += t.feasibility_undecided;
+    stats.out_of_bounds += t.out_of_bounds;
+    stats.colliding += t.colliding;
+    stats.collision_undecided += t.collision_undecided;
+    stats.collision_free += t.collision_free;
+    generate += s.generate;
+    feasibility += s.feasibility;
+    collision += s.collision;
+    counters.Add(s.counters);
+  }
+  stats.simd_target = batched ? SimdTargetName() : "scalar";
   stats.feasibility_fallbacks = counters.feasibility_fallbacks;
   stats.collision_fallbacks = counters.collision_fallbacks;
   stats.generate_ms = Milliseconds(generate);

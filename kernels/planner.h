@@ -97,6 +97,12 @@ struct PlanProblem {
   // path, for comparison. Both give the same result and statistics for the same problem (the
   // batched labels equal the scalar ones; tests/kernels/batch_planner_test.cc).
   bool use_scalar_path = false;
+  // Threads the search may use (convex scenes; a depth scene's search uses one, since its
+  // pyramids are built lazily and shared by the candidates in order). Candidates are drawn in
+  // order on the calling thread and evaluated a block per thread; the result for a fixed seed and
+  // candidate count does not depend on the thread count (ties go to the earlier candidate), the
+  // statistics do (how many a thread rejected by cost depends on what the others had found).
+  int threads = 1;
 };
 
 struct PlanStats {

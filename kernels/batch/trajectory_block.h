@@ -98,6 +98,19 @@ struct alignas(64) EndBlock {
       free_acceleration[k] = end.free_acceleration[k];
     }
   }
+  // Lane i as an EndState (the block's flags).
+  EndState Get(int i) const {
+    EndState end;
+    for (int k = 0; k < 3; ++k) {
+      end.position[k] = position[k][i];
+      end.velocity[k] = velocity[k][i];
+      end.acceleration[k] = acceleration[k][i];
+      end.free_position[k] = free_position[k];
+      end.free_velocity[k] = free_velocity[k];
+      end.free_acceleration[k] = free_acceleration[k];
+    }
+    return end;
+  }
   // Fills lanes [count, kBatchBlock) with copies of lane 0. Pre-condition: count >= 1.
   void PadLanes() {
     for (int i = count; i < kBatchBlock; ++i) {

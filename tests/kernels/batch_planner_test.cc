@@ -92,3 +92,43 @@ TEST(BatchPlannerDefaults, TheBatchedPathIsTheDefault) {
 
 }  // namespace
 }  // namespace rapidplan
+
+namespace rapidplan {
+namespace {
+
+// The result for a fixed seed and candidate count is the same on 1, 2 and 3 threads, on both
+// paths (the statistics may differ: what a thread rejects by cost depends on the others).
+TEST(BatchPlannerThreads, ResultDoesNotDependOnTheThreadCount) {
+  int found = 0;
+  for (const char* scenario : {"stopping-prisms", "random-sphere", "forest"}) {
+    for (int seed = 1; seed <= 6; ++seed) {
+      PlanProblem problem = Problem(scenario, seed, seed % 2 ? 3000 : 1117);
+      const PlanResult one = Plan(problem);
+      found += one.found;
+      for (int threads : {2, 3}) {
+        for (bool scalar : {false, true}) {
+          problem.threads = threads;
+          problem.use_scalar_path = scalar;
+          const PlanResult many = Plan(problem);
+          const std::string what = std::string(scenario) + " seed " + std::to_string(seed) +
+                                   " threads " + std::to_string(threads) +
+                                   (scalar ? " scalar" : " batched");
+          ExpectSameResult(one, many, what);
+          EXPECT_EQ(many.stats.candidates, problem.budget.max_candidates) << what;
+        }
+      }
+    }
+  }
+  EXPECT_GT(found, 10);
+}
+
+TEST(BatchPlannerThreads, TimeBudgetStopsEveryThread) {
+  PlanProblem problem = Problem("stopping-prisms", 9, 0);
+  problem.budget.time_ms = 5;
+  problem.threads = 2;
+  const PlanResult r = Plan(problem);
+  EXPECT_GT(r.stats.candidates, 0u);
+}
+
+}  // namespace
+}  // namespace rapidplan
