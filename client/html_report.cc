@@ -419,6 +419,15 @@ std::string LoadtestReportToHtml(const LoadtestReport& r) {
                           "time %.3f ms (server side)",
                           p.mean_candidates, p.mean_pyramids, 100 * p.found_fraction,
                           p.mean_plan_ms));
+  if (r.settings.rpc == "check") {
+    const CheckSummary& k = r.check;
+    out += Row("check", F("%u trajectories a call, %.0f labelled per second; FREE %llu, COLLIDES "
+                          "%llu, UNDECIDED %llu; %.3f us per fast check (server side)",
+                          r.settings.trajectories_per_call, k.trajectories_per_s,
+                          static_cast<unsigned long long>(k.free),
+                          static_cast<unsigned long long>(k.collides),
+                          static_cast<unsigned long long>(k.undecided), k.mean_fast_us));
+  }
   out += "</table>\n";
   if (!r.errors.empty()) {
     out += "<h2>Errors</h2>\n<table>\n";

@@ -144,6 +144,17 @@ std::string LoadtestReportToJson(const LoadtestReport& r) {
                   {"mean_pyramids", p.mean_pyramids},
                   {"found_fraction", p.found_fraction},
                   {"mean_plan_ms", p.mean_plan_ms}};
+  if (r.settings.rpc == "check") {
+    const CheckSummary& k = r.check;
+    j["check"] = {{"trajectories_per_call", r.settings.trajectories_per_call},
+                  {"trajectories", k.trajectories},
+                  {"trajectories_per_s", k.trajectories_per_s},
+                  {"free", k.free},
+                  {"collides", k.collides},
+                  {"undecided", k.undecided},
+                  {"infeasible", k.infeasible},
+                  {"mean_fast_us", k.mean_fast_us}};
+  }
   ordered_json& v = j["verification"];
   v["enabled"] = r.verified;
   const VerificationSummary& vs = r.verification;
@@ -165,6 +176,7 @@ std::string LoadtestReportToJson(const LoadtestReport& r) {
   settings["scenario"] = s.scenario;
   if (!s.scenario_file.empty()) settings["scenario_file"] = s.scenario_file;
   settings["seed"] = s.seed;
+  settings["rpc"] = s.rpc;
   ordered_json& model = settings["load_model"];
   model["kind"] = s.open_loop ? "open" : "closed";
   model["description"] = DescribeLoadModel(s);

@@ -35,6 +35,8 @@ constexpr std::size_t kDepthExamples = 3;
 constexpr int kMaxConcurrency = 4096;
 constexpr double kMaxSteps = 10000;  // schedule steps reported (later arrivals join the last)
 constexpr auto kConnectTimeout = std::chrono::seconds(5);
+// --rpc check: the server's default max_check_items (server/wire.h) is the useful ceiling.
+constexpr uint32_t kMaxTrajectoriesPerCall = 100000;
 
 // splitmix64's output function: a bijection on 64 bits that spreads every input bit.
 uint64_t Mix64(uint64_t z) {
@@ -112,25 +114,49 @@ struct WorkerTally {
   Timeline timeline;
   std::vector<Bucket> steps;
 
+  // --rpc check: the labels (CheckSummary's fields, fast_us summed).
+  CheckSummary check;
+  double fast_us = 0;
+
   void Record(const grpc::Status& status, const v1::PlanResponse& response, double latency_ms,
               const std::string& peer) {
+    if (!RecordCall(status, latency_ms, peer)) return;
+    found += response.found() ? 1 : 0;
+    candidate_sum += response.stats().candidates();
+    candidates.Record(static_cast<double>(std::max<uint64_t>(1, response.stats().candidates())));
+    pyramids += response.stats().pyramids();
+    plan_ms += response.stats().time_ms();
+  }
+
+  void Record(const grpc::Status& status, const v1::CheckResponse& response, double latency_ms,
+              const std::string& peer) {
+    if (!RecordCall(status, latency_ms, peer)) return;
+    check.trajectories += response.results_size();
+    for (const v1::CheckResult& r : response.results()) {
+      check.free += r.fast() == v1::LABEL_FREE ? 1 : 0;
+      check.collides += r.fast() == v1::LABEL_COLLIDES ? 1 : 0;
+      check.undecided += r.fast() == v1::LABEL_UNDECIDED ? 1 : 0;
+      check.infeasible += r.feasibility() == v1::FEASIBILITY_INFEASIBLE ? 1 : 0;
+      fast_us += r.fast_us();
+    }
+  }
+
+ private:
+  // The parts common to every RPC; true when the call returned OK.
+  bool RecordCall(const grpc::Status& status, double latency_ms, const std::string& peer) {
     latency.Record(latency_ms);
     ++status_codes[StatusCodeName(status.error_code())];
     if (!peer.empty()) ++targets[peer];
     if (status.ok()) {
       ++ok;
-      found += response.found() ? 1 : 0;
-      candidate_sum += response.stats().candidates();
-      candidates.Record(static_cast<double>(std::max<uint64_t>(1, response.stats().candidates())));
-      pyramids += response.stats().pyramids();
-      plan_ms += response.stats().time_ms();
-      return;
+      return true;
     }
     const std::string message = FormatRpcError(status);
     auto it = errors.find(message);
     if (it != errors.end()) ++it->second;
     else if (errors.size() < kListedErrors) errors.emplace(message, 1);
     else ++errors_not_listed;
+    return false;
   }
 };
 
@@ -155,7 +181,7 @@ struct Phase {
 class Runner {
  public:
   Runner(const LoadtestOptions& options, const ScenarioSpec* spec)
-      : options_(options), spec_(spec) {}
+      : options_(options), spec_(spec), check_rpc_(options.rpc == "check") {}
 
   // One channel, and so one TCP connection per server, per worker: each worker stands for an
   // independent client (a vehicle or ground station with its own connection). Several targets
@@ -267,17 +293,30 @@ class Runner {
         problem->budget.max_candidates = options_.candidates;
       }
       v1::PlanRequest request;
-      PlanProblemToProto(*problem, &request);
+      v1::CheckRequest check_request;
+      std::vector<Trajectory> candidates;
+      if (check_rpc_) {
+        BuildCheckRequest(*problem, rng, &check_request, &candidates);
+      } else {
+        PlanProblemToProto(*problem, &request);
+      }
 
       v1::PlanResponse response;
+      v1::CheckResponse check_response;
       grpc::ClientContext context;
       PrepareCall(&context, options_.deadline_ms);
       if (progress) ++progress->sent;
       const Clock::time_point sent = Clock::now();
-      const grpc::Status status = stub.Plan(&context, request, &response);
+      const grpc::Status status = check_rpc_
+                                      ? stub.Check(&context, check_request, &check_response)
+                                      : stub.Plan(&context, request, &response);
       const Clock::time_point done = Clock::now();
       const double latency_ms = std::chrono::duration<double, std::milli>(done - sent).count();
-      tally->Record(status, response, latency_ms, PeerAddress(context.peer()));
+      if (check_rpc_) {
+        tally->Record(status, check_response, latency_ms, PeerAddress(context.peer()));
+      } else {
+        tally->Record(status, response, latency_ms, PeerAddress(context.peer()));
+      }
       if (phase.counted) {
         Bucket& window = tally->timeline.At(Seconds(done - start_));
         ++window.done;
@@ -294,11 +333,45 @@ class Runner {
         if (!status.ok()) ++progress->errors;
         ++progress->done;
       }
+      if (check_rpc_) {
+        // Every FREE label of a feasible candidate inside the room is a claim the verifier checks
+        // (exact ground truth, limits, boundary conditions against the sampler).
+        if (phase.counted && status.ok() && verifier_ &&
+            check_response.results_size() == static_cast<int>(candidates.size())) {
+          for (int i = 0; i < check_response.results_size(); ++i) {
+            const v1::CheckResult& r = check_response.results(i);
+            if (r.fast() == v1::LABEL_FREE && r.feasibility() == v1::FEASIBILITY_FEASIBLE &&
+                r.bounds() != v1::LABEL_COLLIDES) {
+              verifier_->Submit(problem, candidates[i]);
+            }
+          }
+        }
+        continue;
+      }
       if (phase.counted && status.ok() && response.found()) {
         const Trajectory traj = TrajectoryFromProto(response.trajectory());
         if (verifier_) verifier_->Submit(problem, traj);
         if (problem->depth) KeepDepthExample(problem, traj, index);
       }
+    }
+  }
+
+  // A CheckRequest labelling trajectories_per_call candidates of the (convex) problem, drawn from
+  // its sampler with the request's own generator after the problem (so a run is repeatable).
+  void BuildCheckRequest(const PlanProblem& problem, Random& rng, v1::CheckRequest* request,
+                         std::vector<Trajectory>* candidates) const {
+    v1::PlanRequest plan;
+    PlanProblemToProto(problem, &plan);
+    request->set_state_frame(plan.state_frame());
+    *request->mutable_gravity() = plan.gravity();
+    *request->mutable_limits() = plan.limits();
+    *request->mutable_convex() = plan.convex();
+    candidates->clear();
+    for (uint32_t i = 0; i < options_.trajectories_per_call; ++i) {
+      candidates->push_back(DrawCandidate(problem.initial, problem.sampler, rng));
+      v1::Trajectory* item = request->add_items()->mutable_explicit_();
+      *item = TrajectoryToProto(candidates->back());
+      item->set_frame(v1::FRAME_WORLD);
     }
   }
 
@@ -311,6 +384,7 @@ class Runner {
 
   const LoadtestOptions& options_;
   const ScenarioSpec* spec_;
+  const bool check_rpc_;
   std::vector<std::unique_ptr<v1::Planner::Stub>> stubs_;
   Verifier* verifier_ = nullptr;
   Clock::time_point start_;
@@ -321,7 +395,7 @@ class Runner {
 void MergeTallies(std::vector<WorkerTally>&& tallies, const Phase& phase, LoadtestReport* report) {
   std::map<std::string, uint64_t> errors;
   uint64_t found = 0, candidates = 0, pyramids = 0;
-  double plan_ms = 0;
+  double plan_ms = 0, fast_us = 0;
   Timeline timeline;
   std::vector<Bucket> steps;
   for (WorkerTally& tally : tallies) {
@@ -335,6 +409,12 @@ void MergeTallies(std::vector<WorkerTally>&& tallies, const Phase& phase, Loadte
     report->late += tally.late;
     report->not_sent += tally.not_sent;
     report->max_lateness_ms = std::max(report->max_lateness_ms, tally.max_lateness_ms);
+    report->check.trajectories += tally.check.trajectories;
+    report->check.free += tally.check.free;
+    report->check.collides += tally.check.collides;
+    report->check.undecided += tally.check.undecided;
+    report->check.infeasible += tally.check.infeasible;
+    fast_us += tally.fast_us;
     found += tally.found;
     candidates += tally.candidate_sum;
     pyramids += tally.pyramids;
@@ -396,6 +476,7 @@ void MergeTallies(std::vector<WorkerTally>&& tallies, const Phase& phase, Loadte
     report->planner.mean_plan_ms = plan_ms / ok;
     report->planner.mean_pyramids = static_cast<double>(pyramids) / ok;
   }
+  if (report->check.trajectories > 0) report->check.mean_fast_us = fast_us / report->check.trajectories;
 }
 
 std::string DescribeBudget(double time_ms, uint64_t candidates) {
@@ -509,6 +590,14 @@ std::string ValidateLoadtestOptions(const LoadtestOptions& options) {
   if (options.override_budget && options.budget_ms == 0 && options.candidates == 0) {
     return "--budget-ms 0 with --candidates 0 would plan forever: set one of them above 0";
   }
+  if (options.rpc != "plan" && options.rpc != "check") {
+    return "--rpc must be plan or check, got '" + options.rpc + "'";
+  }
+  if (options.rpc == "check" &&
+      (options.trajectories_per_call < 1 || options.trajectories_per_call > kMaxTrajectoriesPerCall)) {
+    return "--trajectories-per-call must be in 1.." + std::to_string(kMaxTrajectoriesPerCall) +
+           ", got " + std::to_string(options.trajectories_per_call);
+  }
   if (options.verify && options.verify_threads < 1) return "--verify-threads must be at least 1";
   if (options.verify && options.verify_queue < 1) return "--verify-queue must be at least 1";
   return "";
@@ -527,6 +616,11 @@ bool RunLoadtest(const LoadtestOptions& options, LoadtestReport* report, std::st
   Random probe_rng(0);
   if (spec) DrawSpecProblem(*spec, 0, probe_rng, &probe);
   else DrawScenarioProblem(options.scenario, probe_rng, &probe);
+  if (options.rpc == "check" && probe.depth) {
+    *error = "--rpc check: labels trajectories in convex scenes only; " + report->settings.scenario +
+             " is a depth scenario (use --rpc plan)";
+    return false;
+  }
   report->budget_ms = options.override_budget ? options.budget_ms : probe.budget.time_ms;
   report->budget_candidates =
       options.override_budget ? options.candidates : probe.budget.max_candidates;
@@ -579,6 +673,8 @@ bool RunLoadtest(const LoadtestOptions& options, LoadtestReport* report, std::st
 
   MergeTallies(std::move(tallies), counted, report);
   report->rps = report->total_s > 0 ? report->count / report->total_s : 0.0;
+  report->check.trajectories_per_s =
+      report->total_s > 0 ? report->check.trajectories / report->total_s : 0.0;
   report->depth_examples = runner.TakeDepthExamples();
   return true;
 }
@@ -677,6 +773,18 @@ std::string FormatLoadtestSummary(const LoadtestReport& r) {
   }
 
   const PlannerSummary& p = r.planner;
+  if (s.rpc == "check") {
+    const CheckSummary& c = r.check;
+    Appendf(&out, "\nCheck (over %llu OK responses, %u trajectories a call):\n",
+            static_cast<unsigned long long>(p.ok), s.trajectories_per_call);
+    Appendf(&out, "  trajectories labelled       %llu (%.0f per second)\n",
+            static_cast<unsigned long long>(c.trajectories), c.trajectories_per_s);
+    Appendf(&out, "  FREE / COLLIDES / UNDECIDED %llu / %llu / %llu\n",
+            static_cast<unsigned long long>(c.free), static_cast<unsigned long long>(c.collides),
+            static_cast<unsigned long long>(c.undecided));
+    Appendf(&out, "  infeasible                  %llu\n", static_cast<unsigned long long>(c.infeasible));
+    Appendf(&out, "  fast check, server side     %.3f us per trajectory\n", c.mean_fast_us);
+  } else {
   Appendf(&out, "\nPlanner (over %llu OK responses):\n", static_cast<unsigned long long>(p.ok));
   Appendf(&out, "  mean candidates evaluated   %.1f\n", p.mean_candidates);
   if (r.candidates_histogram.count() > 0) {
@@ -686,6 +794,7 @@ std::string FormatLoadtestSummary(const LoadtestReport& r) {
   Appendf(&out, "  mean pyramids               %.1f\n", p.mean_pyramids);
   Appendf(&out, "  found a trajectory          %.1f %%\n", 100.0 * p.found_fraction);
   Appendf(&out, "  mean planning time          %.3f ms (server side)\n", p.mean_plan_ms);
+  }
 
   if (r.verified) {
     const VerificationSummary& v = r.verification;

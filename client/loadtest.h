@@ -67,6 +67,11 @@ struct LoadtestOptions {
   std::string report_json;  // "" for none
   std::string report_html;  // "" for none
   bool quiet = false;
+  // What each request is: "plan" (a PlanRequest for the drawn problem) or "check" (a
+  // CheckRequest labelling `trajectories_per_call` candidates drawn from the problem's sampler on
+  // its convex scene: batch labelling). Convex scenarios only for "check".
+  std::string rpc = "plan";
+  uint32_t trajectories_per_call = 1000;
 };
 
 // The built-in scenarios' names, comma-separated, for help and error messages.
@@ -90,6 +95,15 @@ struct PlannerSummary {
   double found_fraction = 0;   // fraction of OK responses with a solution
   double mean_plan_ms = 0;     // server-side planning time per request
   double mean_pyramids = 0;    // depth scenes: pyramids built per request
+};
+
+// --rpc check: the labels of the OK responses.
+struct CheckSummary {
+  uint64_t trajectories = 0;    // labelled, over all OK responses
+  uint64_t free = 0, collides = 0, undecided = 0;  // the fast checker's labels
+  uint64_t infeasible = 0;      // the server's feasibility test said INFEASIBLE
+  double trajectories_per_s = 0;  // trajectories / total_s
+  double mean_fast_us = 0;      // server-side fast-check time per trajectory
 };
 
 // One time window of the counted phase (by completion time).
@@ -137,6 +151,7 @@ struct LoadtestReport {
   std::vector<std::pair<std::string, uint64_t>> errors;      // "CODE: message" -> count, most first
   uint64_t errors_not_listed = 0;  // failed requests whose message is beyond the listed ones
   PlannerSummary planner;
+  CheckSummary check;          // --rpc check
   bool verified = false;
   VerificationSummary verification;
   std::vector<DepthExample> depth_examples;

@@ -206,7 +206,7 @@ int main(int argc, char** argv) {
   rapidplan::LoadtestOptions load;
   CLI::App* load_cmd = app.add_subcommand(
       "loadtest",
-      "Load test of Plan. Closed loop (default): --concurrency workers each send a request, wait\n"
+      "Load test of Plan (or of Check with --rpc check). Closed loop (default): --concurrency workers each send a request, wait\n"
       "for the answer and send the next. Open loop (--rate R): requests arrive at R per second\n"
       "(Poisson or constant gaps, or a step / line --load-schedule) whether or not earlier ones\n"
       "have been answered. Every request is a problem drawn from a built-in Monte Carlo scenario,\n"
@@ -276,6 +276,16 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   load_cmd->add_option("--warmup", load.warmup_s,
                        "seconds of uncounted requests (a separate request stream) before the run")
+      ->capture_default_str();
+  load_cmd->add_option("--rpc", load.rpc,
+                       "plan: each request is a Plan of the drawn problem; check: each request is "
+                       "a Check labelling --trajectories-per-call candidates drawn from the "
+                       "problem's sampler on its convex scene (batch labelling; --verify then "
+                       "re-checks every FREE label of a feasible candidate)")
+      ->check(CLI::IsMember({"plan", "check"}))
+      ->capture_default_str();
+  load_cmd->add_option("--trajectories-per-call", load.trajectories_per_call,
+                       "--rpc check: trajectories labelled per call")
       ->capture_default_str();
   load_cmd->add_flag("--verify", load.verify,
                      "re-check every returned trajectory locally (boundary conditions, thrust and "

@@ -187,6 +187,50 @@ TEST_F(LoadtestE2E, OpenLoopOnADepthScenarioAcrossTwoServers) {
   std::remove(html.c_str());
 }
 
+// Batch labelling through Check: every FREE label of a feasible candidate is re-checked by the
+// exact ground truth; both servers served; the JSON report holds the labels.
+TEST_F(LoadtestE2E, CheckLoadEveryFreeLabelVerified) {
+  const std::string report = TempPath("report.json");
+  const ProcessResult run = RunClient(
+      {"loadtest", "--target", Targets(), "--scenario", "random-sphere", "--rpc", "check",
+       "--trajectories-per-call", "200", "--requests", "40", "--concurrency", "2", "--verify",
+       "--verify-threads", "2", "--report-json", report, "--quiet"});
+  EXPECT_EQ(run.exit_code, 0) << run.out << run.err;
+  const json r = json::parse(ReadFile(report), nullptr, false);
+  ExpectReportFields(r, 40);
+  EXPECT_EQ(r["settings"]["rpc"], "check");
+  EXPECT_EQ(r["targets"].size(), 2u) << r["targets"].dump();
+  const json& c = r["check"];
+  EXPECT_EQ(c["trajectories"], 8000);
+  EXPECT_EQ(c["free"].get<uint64_t>() + c["collides"].get<uint64_t>() +
+                c["undecided"].get<uint64_t>(),
+            8000u);
+  EXPECT_GT(c["free"].get<uint64_t>(), 0u);
+  EXPECT_GT(c["collides"].get<uint64_t>(), 0u);
+  const json& v = r["verification"];
+  EXPECT_GT(v["checked"].get<uint64_t>(), 1000u);
+  EXPECT_EQ(v["checked"], v["submitted"]);
+  for (const auto& [kind, count] : v["violations"].items()) EXPECT_EQ(count, 0) << kind;
+  EXPECT_NE(run.out.find("trajectories labelled"), std::string::npos) << run.out;
+  std::remove(report.c_str());
+}
+
+// A rendered world (a ray-cast forest) as the depth scenario, every answer verified.
+TEST_F(LoadtestE2E, RenderedForestScenarioVerified) {
+  const std::string report = TempPath("report.json");
+  const ProcessResult run = RunClient(
+      {"loadtest", "--target", Targets(), "--scenario", "rendered-forest-160x120", "--requests",
+       "30", "--concurrency", "2", "--verify", "--report-json", report, "--quiet"});
+  EXPECT_EQ(run.exit_code, 0) << run.out << run.err;
+  const json r = json::parse(ReadFile(report), nullptr, false);
+  ExpectReportFields(r, 30);
+  EXPECT_GT(r["planner"]["mean_pyramids"].get<double>(), 0);
+  for (const auto& [kind, count] : r["verification"]["violations"].items()) {
+    EXPECT_EQ(count, 0) << kind;
+  }
+  std::remove(report.c_str());
+}
+
 TEST_F(LoadtestE2E, StepScheduleReportsEachStep) {
   const std::string report = TempPath("report.json");
   const ProcessResult run = RunClient(
@@ -253,6 +297,14 @@ TEST(LoadtestUsage, BadFlagsNameTheFlag) {
                    "--duration", "1", "--arrivals", "bursty"});
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("--arrivals"), std::string::npos) << run.err;
+  run = RunClient({"loadtest", "--target", "127.0.0.1:1", "--scenario", "random-sphere",
+                   "--duration", "1", "--rpc", "check", "--trajectories-per-call", "0"});
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("--trajectories-per-call"), std::string::npos) << run.err;
+  run = RunClient({"loadtest", "--target", "127.0.0.1:1", "--scenario", "random-sphere",
+                   "--duration", "1", "--rpc", "label"});
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("--rpc"), std::string::npos) << run.err;
 }
 
 // ---------- the HTML report in a real browser ----------
