@@ -394,7 +394,27 @@ RappidsScene DrawRappidsScene(int width, int height, Random& rng, int candidates
 // The pyramid checker's additions to the paper's method, off for comparison.
 struct PyramidExtras {
   bool near_ball = true, near_cut = false;
+  double fov_free_within = 0;  // > 0: the scenes' l (m) instead of the default 1 m
 };
+
+// The same image with l = fov_free_within (the paper does not state its l; this measures how much
+// of the conservativeness is the field-of-view rule).
+std::shared_ptr<const DepthImage> WithFovFreeWithin(const DepthImage& image, double l) {
+  const CameraIntrinsics& k = image.intrinsics();
+  std::vector<float> depth;
+  for (int row = 0; row < k.height; ++row) {
+    depth.insert(depth.end(), image.OccupiedFromRow(row), image.OccupiedFromRow(row) + k.width);
+  }
+  DepthOptions options = image.options();
+  options.fov_free_within = l;
+  auto out = std::make_shared<DepthImage>();
+  const Status status = DepthImage::FromFloat32(k, depth.data(), depth.size(), options, out.get());
+  if (!status.ok()) {
+    std::fprintf(stderr, "--fov-free-within: %s\n", status.message().c_str());
+    std::exit(2);
+  }
+  return out;
+}
 
 // Figure 6.4: the share of COLLIDES labels the ground truth finds free, against the pyramid cap;
 // the same scenes (seeded) for every cap.
@@ -406,7 +426,10 @@ json RappidsConservativeness(uint64_t scenes, uint64_t seed, int width, int heig
   std::vector<uint64_t> collides(caps.size(), 0), wrongly(caps.size(), 0), contradicted(caps.size(), 0);
   Random rng(seed);
   for (uint64_t k = 0; k < scenes; ++k) {
-    const RappidsScene scene = DrawRappidsScene(width, height, rng, kTrajectories);
+    RappidsScene scene = DrawRappidsScene(width, height, rng, kTrajectories);
+    if (extras.fov_free_within > 0) {
+      scene.problem.depth->image = WithFovFreeWithin(*scene.problem.depth->image, extras.fov_free_within);
+    }
     const double radius = scene.problem.limits.radius;
     std::unique_ptr<DepthGroundTruth> truth;
     DepthGroundTruth::Create(*scene.problem.depth->image, &truth);
@@ -444,6 +467,7 @@ json RappidsConservativeness(uint64_t scenes, uint64_t seed, int width, int heig
   }
   return {{"experiment", "rappids-conservativeness"}, {"width", width}, {"height", height},
           {"near_ball", extras.near_ball}, {"near_cut", extras.near_cut},
+          {"fov_free_within_m", scenes > 0 && extras.fov_free_within > 0 ? extras.fov_free_within : 1.0},
           {"scenes", scenes}, {"trajectories_per_scene", kTrajectories}, {"caps", rows},
           {"contradicted_free", total_contradicted},
           {"paper", {{"conservativeness_range", "4-8 %"}}},
@@ -636,6 +660,11 @@ int main(int argc, char** argv) {
   app.add_flag("--near-cut", near_cut,
                "rappids-conservativeness / -check-time: also near-cut pyramids (kernels/pyramid.cc; "
                "off by default), for comparison");
+  double fov_free_within = 0;
+  app.add_option("--fov-free-within", fov_free_within,
+                 "rappids-conservativeness: the scenes' l in m (free space outside the field of "
+                 "view within l of the camera; default 1 m; the paper does not state its l)")
+      ->check(CLI::PositiveNumber);
   app.add_option("--json", json_path, "also write the results to this JSON file");
   int width = 0, height = 0;
   std::vector<double> budgets_ms = {1, 5, 10, 30, 50};
@@ -667,7 +696,8 @@ int main(int argc, char** argv) {
   int w, h;
   if (wants("rappids-conservativeness")) {
     size(160, &w, &h);
-    results.push_back(rapidplan::RappidsConservativeness(scenes, seed, w, h, {!no_near_ball, near_cut}));
+    results.push_back(rapidplan::RappidsConservativeness(scenes, seed, w, h,
+                                                         {!no_near_ball, near_cut, fov_free_within}));
   }
   if (wants("rappids-check-time")) {
     size(160, &w, &h);
