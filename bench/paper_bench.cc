@@ -393,7 +393,7 @@ RappidsScene DrawRappidsScene(int width, int height, Random& rng, int candidates
 
 // The pyramid checker's additions to the paper's method, off for comparison.
 struct PyramidExtras {
-  bool near_ball = true, near_cut = false;
+  bool near_ball = true, near_cut = true;
   double fov_free_within = 0;  // > 0: the scenes' l (m) instead of the default 1 m
 };
 
@@ -653,13 +653,13 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--seed", seed, "generator seed")->capture_default_str();
   app.add_flag("--no-ground-truth", no_ground_truth, "skip the ground-truth cross-check (faster)");
-  bool no_near_ball = false, near_cut = false;
+  bool no_near_ball = false, no_near_cut = false;
   app.add_flag("--no-near-ball", no_near_ball,
                "rappids-conservativeness / -check-time: without the near ball (kernels/pyramid.cc), "
                "for comparison");
-  app.add_flag("--near-cut", near_cut,
-               "rappids-conservativeness / -check-time: also near-cut pyramids (kernels/pyramid.cc; "
-               "off by default), for comparison");
+  app.add_flag("--no-near-cut", no_near_cut,
+               "rappids-conservativeness / -check-time: whole pyramids only, without the near-cut "
+               "ones (kernels/pyramid.cc), for comparison");
   double fov_free_within = 0;
   app.add_option("--fov-free-within", fov_free_within,
                  "rappids-conservativeness: the scenes' l in m (free space outside the field of "
@@ -697,11 +697,11 @@ int main(int argc, char** argv) {
   if (wants("rappids-conservativeness")) {
     size(160, &w, &h);
     results.push_back(rapidplan::RappidsConservativeness(scenes, seed, w, h,
-                                                         {!no_near_ball, near_cut, fov_free_within}));
+                                                         {!no_near_ball, !no_near_cut, fov_free_within}));
   }
   if (wants("rappids-check-time")) {
     size(160, &w, &h);
-    results.push_back(rapidplan::RappidsCheckTime(scenes, seed, w, h, {!no_near_ball, near_cut}));
+    results.push_back(rapidplan::RappidsCheckTime(scenes, seed, w, h, {!no_near_ball, !no_near_cut}));
   }
   if (wants("rappids-rendered")) {
     size(160, &w, &h);

@@ -125,8 +125,10 @@ class LoadtestE2E : public ::testing::Test {
   }
   std::string Targets() const { return a_.address() + "," + b_.address(); }
 
-  testing::ServerProcess a_{RAPIDPLAN_SERVER_BINARY, {"--threads", "1"}};
-  testing::ServerProcess b_{RAPIDPLAN_SERVER_BINARY, {"--threads", "1"}};
+  // A deep queue: these tests are about the client; an open-loop burst on a loaded machine must
+  // not meet the servers' backpressure (RESOURCE_EXHAUSTED, tested in tests/server).
+  testing::ServerProcess a_{RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--max-queued-calls", "256"}};
+  testing::ServerProcess b_{RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--max-queued-calls", "256"}};
 };
 
 TEST_F(LoadtestE2E, ClosedLoopAcrossTwoServersEveryAnswerVerified) {

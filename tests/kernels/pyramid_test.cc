@@ -830,7 +830,11 @@ TEST(PyramidCheckTest, PyramidsAreReusedAcrossCandidates) {
   ASSERT_TRUE(DepthImage::FromFloat32(synthetic.intrinsics, synthetic.depth.data(),
                                       synthetic.depth.size(), {}, &image)
                   .ok());
-  PyramidChecker checker(image, RadiusOptions(0.1));
+  // Whole pyramids (the paper's): near-cut frusta are smaller, so more of them are built (about
+  // 0.4 per candidate here), which the budget figures in bench/RESULTS.md account for.
+  PyramidChecker::Options options = RadiusOptions(0.1);
+  options.near_cut = false;
+  PyramidChecker checker(image, options);
   Random rng(5);
   const VehicleState start{Vec3::Zero(), Vec3(0.2, -0.1, 2.5), Vec3(0, 1, 0)};
   std::vector<Trajectory> candidates;
@@ -953,6 +957,53 @@ TEST(PyramidFailureCacheTest, DeeperQueriesInAFailedPixelHitTheCacheAndReallyFai
               cached_failures, deeper_hits);
   EXPECT_GT(cached_failures, 10);
   EXPECT_GT(deeper_hits, 10);
+}
+
+}  // namespace
+}  // namespace rapidplan
+
+namespace rapidplan {
+namespace {
+
+// The tile index only changes how pyramids are found: every label, every pyramid and every
+// section is the same with and without it, with whole and near-cut pyramids, at both sizes.
+TEST(PyramidLookupIndexTest, LabelsAndPyramidsAreIdenticalWithAndWithoutTheIndex) {
+  Random rng(65);
+  uint64_t checks = 0, pyramids = 0;
+  for (int s = 0; s < 16; ++s) {
+    const int width = s % 4 == 3 ? 640 : 160;
+    const SyntheticDepthImage synthetic =
+        RenderStripScene(RappidsIntrinsics(width, width * 3 / 4), rng.Next());
+    DepthImage image;
+    ASSERT_TRUE(DepthImage::FromFloat32(synthetic.intrinsics, synthetic.depth.data(),
+                                        synthetic.depth.size(), {}, &image)
+                    .ok());
+    const VehicleState start = DrawRappidsInitialState(rng);
+    std::vector<Trajectory> candidates;
+    for (int c = 0; c < 400; ++c)
+      candidates.push_back(DrawRappidsCandidate(synthetic.intrinsics, start, rng).trajectory);
+    PyramidChecker::Options with = RadiusOptions(0.2), without = RadiusOptions(0.2);
+    with.near_cut = without.near_cut = s % 2 == 1;
+    without.index_pyramids = false;
+    PyramidChecker indexed(image, with), scanned(image, without);
+    for (size_t i = 0; i < candidates.size(); ++i) {
+      ASSERT_EQ(indexed.Check(candidates[i]), scanned.Check(candidates[i]))
+          << "scene " << s << " candidate " << i;
+    }
+    ASSERT_EQ(indexed.pyramids().size(), scanned.pyramids().size()) << "scene " << s;
+    for (size_t i = 0; i < indexed.pyramids().size(); ++i) {
+      const Pyramid &p = indexed.pyramids()[i], &q = scanned.pyramids()[i];
+      ASSERT_TRUE(p.u_min == q.u_min && p.u_max == q.u_max && p.v_min == q.v_min &&
+                  p.v_max == q.v_max && p.depth == q.depth && p.near == q.near)
+          << "scene " << s << " pyramid " << i;
+    }
+    EXPECT_EQ(indexed.stats().sections, scanned.stats().sections) << "scene " << s;
+    checks += candidates.size();
+    pyramids += indexed.pyramids().size();
+  }
+  std::printf("[ lookup index ] %llu checks, %llu pyramids, labels identical\n",
+              static_cast<unsigned long long>(checks), static_cast<unsigned long long>(pyramids));
+  EXPECT_GT(pyramids, 16u * 9);  // more than kIndexAfter a scene on average: the index was used
 }
 
 }  // namespace
