@@ -587,7 +587,7 @@ json RappidsRendered(uint64_t scenes, uint64_t seed, int width, int height) {
 
 // Figure 6.5: candidates the planner evaluates within a budget, mean and median over scenes.
 json RappidsBudget(uint64_t scenes, uint64_t seed, int width, int height,
-                   const std::vector<double>& budgets_ms) {
+                   const std::vector<double>& budgets_ms, bool near_cut) {
   json rows = json::array();
   for (double budget : budgets_ms) {
     Random rng(seed);
@@ -595,6 +595,7 @@ json RappidsBudget(uint64_t scenes, uint64_t seed, int width, int height,
     uint64_t found = 0, verified = 0;
     for (uint64_t k = 0; k < scenes; ++k) {
       RappidsScene scene = DrawRappidsScene(width, height, rng, 0);
+      scene.problem.depth->near_cut = near_cut;
       scene.problem.budget = PlanBudget{budget, 0, rng.Next()};
       const PlanResult r = Plan(scene.problem);
       counts.push_back(r.stats.candidates);
@@ -616,7 +617,7 @@ json RappidsBudget(uint64_t scenes, uint64_t seed, int width, int height,
                     {"contradicted_free", found - verified}});
     std::fprintf(stderr, "rappids-budget: %g ms done\n", budget);
   }
-  return {{"experiment", "rappids-budget"}, {"width", width}, {"height", height},
+  return {{"experiment", "rappids-budget"}, {"width", width}, {"height", height}, {"near_cut", near_cut},
           {"scenes", scenes}, {"budgets", rows},
           {"public_implementation_this_machine",
            {{"mean", {420, 10000, 29000, 140000, 260000}}, {"median_1_5_10_30_ms", {40, 600, 3900, 117000}}}}};
@@ -658,7 +659,7 @@ int main(int argc, char** argv) {
                "rappids-conservativeness / -check-time: without the near ball (kernels/pyramid.cc), "
                "for comparison");
   app.add_flag("--no-near-cut", no_near_cut,
-               "rappids-conservativeness / -check-time: whole pyramids only, without the near-cut "
+               "rappids-conservativeness / -check-time / -budget: whole pyramids only, without the near-cut "
                "ones (kernels/pyramid.cc), for comparison");
   double fov_free_within = 0;
   app.add_option("--fov-free-within", fov_free_within,
@@ -709,7 +710,7 @@ int main(int argc, char** argv) {
   }
   if (wants("rappids-budget")) {
     size(640, &w, &h);
-    results.push_back(rapidplan::RappidsBudget(std::max<uint64_t>(10, trials / 10000), seed, w, h, budgets_ms));
+    results.push_back(rapidplan::RappidsBudget(std::max<uint64_t>(10, trials / 10000), seed, w, h, budgets_ms, !no_near_cut));
   }
   std::printf("%s\n", results.dump(2).c_str());
   if (!json_path.empty()) {

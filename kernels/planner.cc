@@ -45,6 +45,7 @@ PyramidChecker::Options PyramidOptionsFor(const DepthPlanScene& depth, double ve
   options.vehicle_radius = vehicle_radius;
   options.max_pyramids = depth.max_pyramids;
   options.min_section_time = min_section_time;
+  options.near_cut = depth.near_cut;
   if (depth.max_pyramid_time_ms > 0) {
     options.inflation_budget = std::chrono::duration_cast<PyramidChecker::Clock::duration>(
         std::chrono::duration<double, std::milli>(depth.max_pyramid_time_ms));

@@ -77,6 +77,7 @@ struct DepthPlanScene {
   double target_depth_min = 1.5, target_depth_max = 3.0;
   size_t max_pyramids = 0;          // 0: no cap
   double max_pyramid_time_ms = 0;   // 0: no limit of its own (the planning budget still applies)
+  bool near_cut = true;             // PyramidChecker::Options::near_cut (false: the paper's pyramids)
 };
 
 // The pyramid checker's options for a depth scene: its caps, and the given (enlarged) radius and
