@@ -853,6 +853,25 @@ TEST(PyramidCheckTest, PyramidsAreReusedAcrossCandidates) {
   EXPECT_GT(first.free, 30);
 }
 
+// A section 6.4 scene at width x 3/4 width (the strips image, default depth options) and
+// `candidates` trajectories from one initial state.
+struct PaperScene {
+  DepthImage image;
+  std::vector<Trajectory> candidates;
+};
+PaperScene DrawPaperScene(int width, int candidates, Random& rng) {
+  PaperScene scene;
+  const SyntheticDepthImage synthetic =
+      RenderStripScene(RappidsIntrinsics(width, width * 3 / 4), rng.Next());
+  EXPECT_TRUE(DepthImage::FromFloat32(synthetic.intrinsics, synthetic.depth.data(),
+                                      synthetic.depth.size(), {}, &scene.image)
+                  .ok());
+  const VehicleState start = DrawRappidsInitialState(rng);
+  for (int c = 0; c < candidates; ++c)
+    scene.candidates.push_back(DrawRappidsCandidate(synthetic.intrinsics, start, rng).trajectory);
+  return scene;
+}
+
 // The failure cache only short-cuts inflations that would fail again: on section 6.4 trajectories
 // (no budget, no deadline, so nothing depends on time) every label and every pyramid is the same
 // with and without it, and it never costs strip queries.
@@ -861,15 +880,9 @@ TEST(PyramidFailureCacheTest, LabelsAndPyramidsAreIdenticalWithAndWithoutTheCach
   uint64_t hits = 0, queries_cached = 0, queries_uncached = 0, checks = 0;
   double seconds_cached = 0, seconds_uncached = 0;
   for (int s = 0; s < 12; ++s) {
-    const SyntheticDepthImage synthetic = RenderStripScene(RappidsIntrinsics(160, 120), rng.Next());
-    DepthImage image;
-    ASSERT_TRUE(DepthImage::FromFloat32(synthetic.intrinsics, synthetic.depth.data(),
-                                        synthetic.depth.size(), {}, &image)
-                    .ok());
-    const VehicleState start = DrawRappidsInitialState(rng);
-    std::vector<Trajectory> candidates;
-    for (int c = 0; c < 300; ++c)
-      candidates.push_back(DrawRappidsCandidate(synthetic.intrinsics, start, rng).trajectory);
+    const PaperScene scene = DrawPaperScene(160, 300, rng);
+    const DepthImage& image = scene.image;
+    const std::vector<Trajectory>& candidates = scene.candidates;
     PyramidChecker::Options with = RadiusOptions(0.2), without = RadiusOptions(0.2);
     without.cache_failures = false;
     PyramidChecker cached(image, with), uncached(image, without);
@@ -971,17 +984,9 @@ TEST(PyramidLookupIndexTest, LabelsAndPyramidsAreIdenticalWithAndWithoutTheIndex
   Random rng(65);
   uint64_t checks = 0, pyramids = 0;
   for (int s = 0; s < 16; ++s) {
-    const int width = s % 4 == 3 ? 640 : 160;
-    const SyntheticDepthImage synthetic =
-        RenderStripScene(RappidsIntrinsics(width, width * 3 / 4), rng.Next());
-    DepthImage image;
-    ASSERT_TRUE(DepthImage::FromFloat32(synthetic.intrinsics, synthetic.depth.data(),
-                                        synthetic.depth.size(), {}, &image)
-                    .ok());
-    const VehicleState start = DrawRappidsInitialState(rng);
-    std::vector<Trajectory> candidates;
-    for (int c = 0; c < 400; ++c)
-      candidates.push_back(DrawRappidsCandidate(synthetic.intrinsics, start, rng).trajectory);
+    const PaperScene scene = DrawPaperScene(s % 4 == 3 ? 640 : 160, 400, rng);
+    const DepthImage& image = scene.image;
+    const std::vector<Trajectory>& candidates = scene.candidates;
     PyramidChecker::Options with = RadiusOptions(0.2), without = RadiusOptions(0.2);
     with.near_cut = without.near_cut = s % 2 == 1;
     without.index_pyramids = false;
