@@ -6,6 +6,7 @@
 #include <limits>
 #include <string>
 
+#include <Eigen/Geometry>
 #include <Eigen/LU>
 
 namespace rapidplan {
@@ -107,6 +108,27 @@ Status Polytope::Create(const std::vector<Vec3>& normals, const std::vector<doub
                                      "] is not a corner of the solid the planes describe");
     }
   }
+  // Each face's vertices in counter-clockwise order about its normal, by the angle about their
+  // mean in the face's plane: ClosestPoint's fan of triangles then covers the face's polygon.
+  p.face_vertices_.assign(F, {});
+  for (size_t v = 0; v < vertices.size(); ++v) {
+    for (int f : vertex_faces[v]) p.face_vertices_[f].push_back(static_cast<int>(v));
+  }
+  for (size_t f = 0; f < F; ++f) {
+    std::vector<int>& fv = p.face_vertices_[f];
+    const Vec3& n = p.normals_[f];
+    const Vec3 u = n.unitOrthogonal(), w = n.cross(u);
+    Vec3 mean = Vec3::Zero();
+    for (int v : fv) mean += vertices[v];
+    mean /= static_cast<double>(fv.size());
+    std::vector<std::pair<double, int>> by_angle;
+    for (int v : fv) {
+      const Vec3 r = vertices[v] - mean;
+      by_angle.emplace_back(std::atan2(r.dot(w), r.dot(u)), v);
+    }
+    std::sort(by_angle.begin(), by_angle.end());
+    for (size_t i = 0; i < fv.size(); ++i) fv[i] = by_angle[i].second;
+  }
   for (size_t a = 0; a < vertices.size(); ++a) {
     for (size_t b = a + 1; b < vertices.size(); ++b) {
       int shared = 0;
@@ -127,10 +149,40 @@ bool Polytope::Contains(const Vec3& x) const {
   return true;
 }
 
+bool Polytope::OnFace(size_t f, const Vec3& p) const {
+  // p is on the polygon when it is in one triangle of the fan from the first vertex. Each triangle
+  // is made of corners of the solid, so it lies in the solid; together they cover the polygon.
+  // The test is in the face's plane, with tolerance_ as a distance in that plane (edges of the
+  // fan inside the polygon need it: a point on one is in both triangles only up to rounding).
+  const std::vector<int>& fv = face_vertices_[f];
+  const Vec3& a = vertices_[fv[0]];
+  for (size_t i = 1; i + 1 < fv.size(); ++i) {
+    const Vec3& b = vertices_[fv[i]];
+    const Vec3& c = vertices_[fv[i + 1]];
+    const Vec3 n = (b - a).cross(c - a);
+    if (!(n.dot(normals_[f]) > 0)) continue;  // degenerate (corners that nearly coincide)
+    const double n_norm = n.norm();
+    // ((v - u) x (p - u)) . n / (|v - u| |n|): the signed distance of p inside the side u -> v.
+    auto inside_side = [&](const Vec3& u, const Vec3& v) {
+      const Vec3 side = v - u;
+      return side.cross(p - u).dot(n) >= -tolerance_ * side.norm() * n_norm;
+    };
+    if (inside_side(a, b) && inside_side(b, c) && inside_side(c, a)) return true;
+  }
+  return false;
+}
+
 Polytope::Vec3 Polytope::ClosestPoint(const Vec3& x) const {
   if (Contains(x)) return x;
-  // A face whose plane x is in front of, and whose projection of x lies in the solid, holds the
+  // A face whose plane x is in front of, and whose projection of x lies on the face, holds the
   // closest point. Otherwise the closest point is on an edge (or a corner, an edge's end).
+  //
+  // "On the face" is decided in the face's plane (OnFace), not by the other half-spaces with a
+  // tolerance: a tolerance on the distance to plane g lets the projection run over the edge it
+  // shares with g by tolerance / sin(angle between the planes), unbounded for a sliver whose two
+  // large faces meet at a tiny angle (fuzz/regressions/fuzz_convex/sliver-tetrahedron-closest-point:
+  // 9 mm past the edge, the distance 0.2 mm short). The half-space test stays as a cheap filter:
+  // a point on the face is inside every other half-space up to rounding.
   for (size_t f = 0; f < normals_.size(); ++f) {
     const double excess = normals_[f].dot(x) - offsets_[f];
     if (excess <= 0) continue;
@@ -139,7 +191,7 @@ Polytope::Vec3 Polytope::ClosestPoint(const Vec3& x) const {
     for (size_t g = 0; g < normals_.size() && inside; ++g) {
       inside = g == f || normals_[g].dot(projection) - offsets_[g] <= tolerance_;
     }
-    if (inside) return projection;
+    if (inside && OnFace(f, projection)) return projection;
   }
   Vec3 best = vertices_[0];
   double best_sq = std::numeric_limits<double>::infinity();

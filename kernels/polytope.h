@@ -2,7 +2,8 @@
 // describe the same solid (Create checks it, down to rebuilding the corners from the planes:
 // O(planes^4), so keep planes to a few dozen). Both are kept because the exact closest point needs
 // them: the half-spaces give the inside test and the face projections, the vertices give the edges
-// (pairs of vertices that share two faces) and corners.
+// (pairs of vertices that share two faces), the corners and each face's polygon (which decides
+// whether a face projection lies on the face).
 //
 // Example: the unit cube
 //   std::vector<Vec3> normals = {{1,0,0}, {-1,0,0}, {0,1,0}, {0,-1,0}, {0,0,1}, {0,0,-1}};
@@ -41,10 +42,17 @@ class Polytope {
   Vec3 Centroid() const;
 
  private:
+  // Whether p, a point on face f's plane, lies on the face's polygon (to within tolerance_ in the
+  // plane).
+  bool OnFace(size_t f, const Vec3& p) const;
+
   std::vector<Vec3> normals_;
   std::vector<double> offsets_;
   std::vector<Vec3> vertices_;
   std::vector<std::pair<int, int>> edges_;
+  // Per face, the vertices on its plane in counter-clockwise order about its outward normal (a
+  // fan from the first covers the face's polygon).
+  std::vector<std::vector<int>> face_vertices_;
   double tolerance_ = 0;  // for "on a plane", scaled to the polytope's size
 };
 

@@ -1,5 +1,9 @@
 #include "kernels/polytope.h"
 
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
@@ -76,6 +80,69 @@ TEST(Polytope, ClosestPointSatisfiesTheOptimalityCondition) {
     }
   }
   EXPECT_GT(outside, 10000);
+}
+
+// From fuzz/regressions/fuzz_convex/sliver-tetrahedron-closest-point: corners 2 and 3 are 6e-8 m
+// apart, so faces 2 (corners 3, 0, 1) and 3 (corners 0, 1, 2) meet at edge 0-1 at an angle of
+// about 1e-7 rad. The projection of x onto face 2's plane is 9 mm past edge 0-1, yet within
+// 1e-9 m of face 3's plane; ClosestPoint took it, and the distance came out 0.17191 m. The exact
+// distance (in rational arithmetic, from the corners as given) is that to edge 0-1.
+TEST(Polytope, SliverTetrahedronClosestPointIsOnTheEdge) {
+  const Vec3 corners[4] = {{0.020000004982575773, 0.34117642146096938, 8.2189217209815989e-09},
+                           {-0.22218759565665097, 0.60682559074061571, -0.9999999324092641},
+                           {-0.97999993564561005, -0.65882354943520016, -0.9999999324092641},
+                           {-0.97999993564561005, -0.65882360903984494, -0.99999999201390888}};
+  const Vec3 x(0.14565637989734226, 0.28540948251621473, -0.13175409765338983);
+  const double exact = 0.17213803116204357;
+  // The planes as fuzz_convex builds them: face f has the three corners other than f.
+  const Vec3 centroid = (corners[0] + corners[1] + corners[2] + corners[3]) / 4;
+  std::vector<Vec3> normals, vertices(corners, corners + 4);
+  std::vector<double> offsets;
+  for (int f = 0; f < 4; ++f) {
+    const Vec3& a = corners[(f + 1) % 4];
+    Vec3 n = (corners[(f + 2) % 4] - a).cross(corners[(f + 3) % 4] - a);
+    if (n.dot(centroid - a) > 0) n = -n;
+    normals.push_back(n);
+    offsets.push_back(n.dot(a));
+  }
+  Polytope p;
+  ASSERT_TRUE(Polytope::Create(normals, offsets, vertices, &p).ok());
+  ASSERT_FALSE(p.Contains(x));
+  const Vec3 q = p.ClosestPoint(x);
+  EXPECT_NEAR((x - q).norm(), exact, 1e-12);
+  // q is on edge 0-1.
+  const Vec3 d = corners[1] - corners[0];
+  EXPECT_LT(d.cross(q - corners[0]).norm() / d.norm(), 1e-12);
+
+  // Points about the sliver, against the distance to its four triangles (each triangle's plane
+  // when the projection is inside it, otherwise its nearest side).
+  auto segment = [](const Vec3& y, const Vec3& a, const Vec3& b) {
+    const Vec3 ab = b - a;
+    const double s = std::clamp((y - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+    return (y - (a + s * ab)).norm();
+  };
+  auto triangle = [&](const Vec3& y, const Vec3& a, const Vec3& b, const Vec3& c) {
+    const Vec3 n = (b - a).cross(c - a);
+    const double along = (y - a).dot(n) / n.squaredNorm();
+    const Vec3 r = y - along * n;
+    if ((b - r).cross(c - r).dot(n) >= 0 && (c - r).cross(a - r).dot(n) >= 0 &&
+        (a - r).cross(b - r).dot(n) >= 0) {
+      return std::fabs(along) * n.norm();
+    }
+    return std::min({segment(y, a, b), segment(y, b, c), segment(y, c, a)});
+  };
+  Random rng(7);
+  for (int k = 0; k < 20000; ++k) {
+    const Vec3 y = centroid + Vec3(rng.Uniform(-1.5, 1.5), rng.Uniform(-1.5, 1.5),
+                                   rng.Uniform(-1.5, 1.5));
+    if (p.Contains(y)) continue;
+    double reference = HUGE_VAL;
+    for (int f = 0; f < 4; ++f) {
+      reference = std::min(reference, triangle(y, corners[(f + 1) % 4], corners[(f + 2) % 4],
+                                               corners[(f + 3) % 4]));
+    }
+    ASSERT_NEAR((y - p.ClosestPoint(y)).norm(), reference, 1e-9) << "point " << k;
+  }
 }
 
 }  // namespace
