@@ -8,8 +8,15 @@
 //  - the pyramid invariant, independently of pyramid.cc: every sampled point p of every pyramid
 //    (and of every FREE trajectory) is at distance >= r from the occupied part of every pixel's
 //    frustum, approximated from inside by its centre and corner rays from depth
-//    min(OccupiedFrom, max_range) on, and projects into the image;
-//  - FREE trajectories lie in the union of the cached pyramids at dense samples;
+//    min(OccupiedFrom, max_range) on, and projects into the image (or, outside it, see below);
+//  - FREE trajectories lie in the union of the cached pyramids and the near ball at dense
+//    samples (the near ball, pyramid.cc: |p| < min(l, G) - r', G the least occupied depth, here
+//    computed from the image);
+//  - outside the field of view (behind the camera included) a point is fine when the whole sphere
+//    about it is within l of the focal point (and within max_range): that space is known free.
+//    The near ball makes such points FREE (pyramid.h, Options::near_ball); this oracle predates
+//    it and called every one a violation (fuzz/regressions/fuzz_pyramid/near-ball-behind-camera:
+//    p = (-5e-6, -5e-6, -5e-6) with r = 3.8e-6, a FREE trajectory leaving backwards, in the ball);
 //  - Check's own preconditions (start at the focal point, duration > 0, finite coefficients):
 //    violated (mode bit 2), the answer must be COLLIDES.
 // No time budget or deadline is set, so every run is deterministic.
@@ -67,15 +74,24 @@ struct Reference {
     const rapidplan::CameraIntrinsics& k = image.intrinsics();
     *distance = 0;
     if (p.norm() < 1e-9) return nullptr;  // the apex: every ray meets there
-    if (!(p.z() > 0)) return "a point behind the focal plane";
-    double u, v;
-    image.Project(p, &u, &v);
-    const double slack = 1e-9 * (1 + std::fabs(u) + std::fabs(v));
-    if (u < -0.5 - slack || u > k.width - 0.5 + slack || v < -0.5 - slack ||
-        v > k.height - 0.5 + slack) {
-      return "a point outside the field of view";
-    }
     const double tolerance = 1e-9 * (1 + p.norm());
+    // Outside the field of view, known free space is that within l of the focal point (and
+    // within max_range). The field of view is a cone from the focal point, so the sphere about
+    // an outside point reaches |p| + r from it along p's own direction, still outside.
+    const double outside_reach =
+        std::min(image.options().fov_free_within, image.options().max_range);
+    const bool sphere_within_l = p.norm() + radius <= outside_reach + tolerance;
+    if (!(p.z() > 0)) {
+      if (!sphere_within_l) return "a point behind the focal plane";
+    } else {
+      double u, v;
+      image.Project(p, &u, &v);
+      const double slack = 1e-9 * (1 + std::fabs(u) + std::fabs(v));
+      if ((u < -0.5 - slack || u > k.width - 0.5 + slack || v < -0.5 - slack ||
+           v > k.height - 0.5 + slack) && !sphere_within_l) {
+        return "a point outside the field of view";
+      }
+    }
     const double max_range = image.options().max_range;
     for (int row = 0; row < k.height; ++row) {
       for (int col = 0; col < k.width; ++col) {
@@ -152,6 +168,16 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   opts.cache_failures = in.Bool();
   rapidplan::PyramidChecker checker(image, opts);
   const Reference reference{image, opts.vehicle_radius};
+  // The near ball's radius, from the image: min(l, G) - r', G the least min(OccupiedFrom,
+  // max_range) over the pixels.
+  double least_depth = image.options().max_range;
+  for (int row = 0; row < k.height; ++row) {
+    for (int col = 0; col < k.width; ++col) {
+      least_depth = std::min<double>(least_depth, image.OccupiedFrom(col, row));
+    }
+  }
+  const double near_ball = std::min(image.options().fov_free_within, least_depth) -
+                           (opts.vehicle_radius + rapidplan::PyramidChecker::kClearanceMargin);
 
   const int count = in.Int(1, 4);
   for (int i = 0; i < count; ++i) {
@@ -201,7 +227,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       const Vec3 p = traj.Position(traj.duration * s / kSamples);
       bool inside = false;
       for (const Pyramid& pyramid : checker.pyramids()) inside = inside || ContainsLoosely(pyramid, p);
-      if (!inside && p.norm() > 1e-9) Fail("FREE, but a sample is in no pyramid", p, 0, opts.vehicle_radius);
+      inside = inside || p.norm() < near_ball + 1e-9 * (1 + p.norm());
+      if (!inside && p.norm() > 1e-9) {
+        Fail("FREE, but a sample is in no pyramid and not in the near ball", p, 0,
+             opts.vehicle_radius);
+      }
       double distance;
       if (const char* why = reference.Violation(p, &distance)) {
         Fail(why, p, distance, opts.vehicle_radius);
