@@ -1,5 +1,6 @@
 #include "kernels/depth_image.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -61,6 +62,27 @@ Status Validate(const CameraIntrinsics& k, size_t count, const DepthOptions& o) 
   if (!(std::isfinite(o.fov_free_within) && o.fov_free_within >= 0)) {
     return Status::InvalidArgument("fov_free_within: " + Format(o.fov_free_within) +
                                    " is not non-negative and finite");
+  }
+  // The field of view at max_range must stay within kMaxFieldOfViewExtent of the axis: the
+  // ground truth builds it as geometry, and no real camera comes near (a focal length of a few
+  // 1e-38 pixels does).
+  const struct {
+    const char* focal_name;
+    const char* centre_name;
+    double focal, centre;
+    int size;
+  } axes[] = {{"fx", "cx", k.fx, k.cx, k.width}, {"fy", "cy", k.fy, k.cy, k.height}};
+  for (const auto& a : axes) {
+    const double extent =
+        std::max(std::abs(-0.5 - a.centre), std::abs(a.size - 0.5 - a.centre)) / a.focal *
+        o.max_range;
+    if (!(extent <= kMaxFieldOfViewExtent)) {
+      return Status::InvalidArgument(
+          std::string(a.focal_name) + ": " + Format(a.focal) + " with " + a.centre_name + " " +
+          Format(a.centre) + " makes the field of view at max_range " + Format(extent) +
+          " m wide, beyond " + Format(kMaxFieldOfViewExtent) + " m (intrinsics too wide for the "
+          "image size)");
+    }
   }
   return Status::Ok();
 }

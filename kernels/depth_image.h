@@ -32,6 +32,9 @@ struct CameraIntrinsics {
   double fx = 0, fy = 0, cx = 0, cy = 0;
 };
 
+// The largest distance from the optical axis the field of view may reach at max_range (m).
+constexpr double kMaxFieldOfViewExtent = 1e9;
+
 struct DepthOptions {
   enum class NoReturn { kUnknown, kFreeToMaxRange };
   double depth_scale = 0.001;    // m per unit, uint16 images (REP 118: millimetres)

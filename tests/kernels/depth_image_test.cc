@@ -138,6 +138,12 @@ TEST(DepthImageTest, ValidationErrorsNameTheQuantity) {
       "negative l", [](BadCase& c) { c.options.fov_free_within = -1; }, 12, "fov_free_within: -1");
   add(
       "zero scale", [](BadCase& c) { c.options.depth_scale = 0; }, 12, "depth_scale: 0");
+  add(
+      "field of view beyond 1e9 m (fuzz: fy = 1.76e-38)",
+      [](BadCase& c) { c.intrinsics.fy = 1.76e-38; }, 12, "fy: 1.76e-38 with cy");
+  add(
+      "field of view beyond 1e9 m, x", [](BadCase& c) { c.intrinsics.fx = 1e-9; }, 12,
+      "makes the field of view at max_range");
   const std::vector<float> f(12, 1.0f);
   const std::vector<uint16_t> u(12, 1000);
   for (const BadCase& c : cases) {

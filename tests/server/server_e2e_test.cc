@@ -477,6 +477,8 @@ TEST_F(ServerTest, DepthCheckAgreesWithTheGroundTruthAndRejectsBadImages) {
        "depth.image.data has 100 bytes; 160 x 120 float32 pixels need 76800"},
       {[](auto* r) { r->mutable_depth()->mutable_image()->mutable_intrinsics()->set_fx(std::nan("")); },
        "depth.image.intrinsics.fx is NaN"},
+      {[](auto* r) { r->mutable_depth()->mutable_image()->mutable_intrinsics()->set_fy(1e-30); },
+       "depth: fy: 1e-30 with cy 60 makes the field of view at max_range"},
       {[](auto* r) { r->mutable_depth()->mutable_image()->set_encoding(v1::DEPTH_ENCODING_UNSPECIFIED); },
        "depth.image.encoding is unspecified"},
       {[](auto* r) { r->mutable_depth()->mutable_image()->set_encoding(v1::DEPTH_ENCODING_PNG16); },
