@@ -144,6 +144,10 @@ int main(int argc, char** argv) {
                  "file holding the bearer token every call must send as metadata "
                  "\"authorization: Bearer <token>\" (needs TLS); RAPIDPLAN_TOKEN works too")
       ->check(CLI::ExistingFile);
+  app.add_flag("--scalar-path", options.use_scalar_path,
+               "plan every request with the scalar reference kernels instead of the batched SIMD "
+               "ones (same answers, slower; for comparison). GetServerInfo and each reply's "
+               "stats.simd_target then say \"scalar (forced)\" instead of the SIMD target");
   CLI11_PARSE(app, argc, argv);
   options.max_queued_calls = max_queued_calls >= 0 ? static_cast<uint32_t>(max_queued_calls)
                                                    : 4 * options.threads;
@@ -246,10 +250,10 @@ int main(int argc, char** argv) {
     std::printf("metrics on %s:%d\n", metrics_host.c_str(), metrics.port());
   }
   spdlog::info(
-      "rapidplan-server {} listening on {}:{} ({}; {} planning threads, queue {}, simd scalar)",
+      "rapidplan-server {} listening on {}:{} ({}; {} planning threads, queue {}, simd {})",
       RAPIDPLAN_VERSION, host, port,
       !tls ? "plaintext" : tls_client_ca.empty() ? "TLS" : "mutual TLS",
-      options.threads, options.max_queued_calls);
+      options.threads, options.max_queued_calls, rapidplan::ServedSimdTarget(options.use_scalar_path));
   if (!token.empty()) spdlog::info("bearer token required (health checks excepted)");
   std::printf("listening on %s:%d\n", host.c_str(), port);
   std::fflush(stdout);

@@ -76,6 +76,13 @@ PlanResult SolveUntil(PlanProblem problem, SystemClock::time_point plan_deadline
 PlannerService::PlannerService(const ServiceOptions& options)
     : options_(options), admission_(options.threads, options.max_queued_calls) {}
 
+Status PlannerService::ProblemFromProto(const v1::PlanRequest& request, PlanProblem* problem,
+                                        ReplyFrame* reply_frame) const {
+  const Status valid = PlanProblemFromProto(request, options_.limits, problem, reply_frame);
+  problem->use_scalar_path = options_.use_scalar_path;
+  return valid;
+}
+
 grpc::Status PlannerService::Rejected(const char* rpc, grpc::ServerContext* context,
                                       const Status& status) {
   spdlog::warn("{} from {}: {}", rpc, context->peer(), status.message());
@@ -151,7 +158,7 @@ grpc::Status PlannerService::PlanImpl(grpc::ServerContext* context,
                                       const v1::PlanRequest* request, v1::PlanResponse* response) {
   PlanProblem problem;
   ReplyFrame frame;
-  const Status valid = PlanProblemFromProto(*request, options_.limits, &problem, &frame);
+  const Status valid = ProblemFromProto(*request, &problem, &frame);
   if (!valid.ok()) return Rejected("Plan", context, valid);
   AdmissionSlots slots(&admission_);
   if (grpc::Status s = Admit(context, &slots); !s.ok()) return s;
@@ -196,8 +203,7 @@ grpc::Status PlannerService::PlanBatchImpl(grpc::ServerContext* context,
   std::vector<ReplyFrame> frames(n);
   for (size_t i = 0; i < n; ++i) {
     const Status valid =
-        PlanProblemFromProto(request->problems(static_cast<int>(i)), options_.limits, &problems[i],
-                             &frames[i]);
+        ProblemFromProto(request->problems(static_cast<int>(i)), &problems[i], &frames[i]);
     if (!valid.ok()) {
       return Rejected("PlanBatch", context,
                       Status(valid.code(), "problems[" + std::to_string(i) + "]." + valid.message()));
@@ -356,7 +362,7 @@ grpc::Status PlannerService::PlanStreamImpl(
     while (stream->Read(&request)) {
       Frame frame;
       const Status valid =
-          PlanProblemFromProto(request, options_.limits, &frame.problem, &frame.reply_frame);
+          ProblemFromProto(request, &frame.problem, &frame.reply_frame);
       if (!valid.ok()) {
         std::lock_guard<std::mutex> lock(shared.mutex);
         shared.error = Rejected(
@@ -448,7 +454,7 @@ grpc::Status PlannerService::GetServerInfo(grpc::ServerContext*, const v1::GetSe
                                            v1::ServerInfo* response) {
   const auto start = SteadyClock::now();
   response->set_version(RAPIDPLAN_VERSION);
-  response->set_simd_target("scalar");
+  response->set_simd_target(ServedSimdTarget(options_.use_scalar_path));
   response->set_threads(options_.threads);
   v1::ServerLimits* limits = response->mutable_limits();
   limits->set_max_message_bytes(options_.max_message_bytes);

@@ -24,6 +24,9 @@ struct ServiceOptions {
   uint32_t max_batch_problems = 1024;
   uint64_t max_message_bytes = 64u << 20;
   WireLimits limits;
+  // Every problem runs the scalar reference kernels (PlanProblem::use_scalar_path) instead of the
+  // batched SIMD ones (--scalar-path): same answers, for comparison and as a way out.
+  bool use_scalar_path = false;
   // Taken off the time a call's deadline leaves before planning: a fixed part for serialising and
   // sending the reply, and a fraction for the stragglers (the last block of candidates, a busy
   // core).
@@ -68,6 +71,9 @@ class PlannerService final : public v1::Planner::Service {
   grpc::Status PlanStreamImpl(grpc::ServerContext* context,
                               grpc::ServerReaderWriter<v1::PlanResponse, v1::PlanRequest>* stream);
 
+  // PlanProblemFromProto, then the service's choice of kernels.
+  Status ProblemFromProto(const v1::PlanRequest& request, PlanProblem* problem,
+                          ReplyFrame* reply_frame) const;
   // Waits for one planning slot (the call's queue place); a status other than OK when refused.
   grpc::Status Admit(grpc::ServerContext* context, AdmissionSlots* slots);
   // The time planning must end by: the call's deadline minus the reply margin (max() without a

@@ -8,6 +8,7 @@
 
 #include <Eigen/Geometry>
 
+#include "kernels/batch/batch_kernels.h"
 #include "scenes/depth_io.h"
 
 namespace rapidplan {
@@ -760,6 +761,10 @@ void CheckResultsToProto(const v1::CheckRequest& request, const CheckProblem& pr
   }
 }
 
+std::string ServedSimdTarget(bool scalar_path) {
+  return scalar_path ? kForcedScalarSimdTarget : SimdTargetName();
+}
+
 void PlanResultToProto(const PlanResult& result, uint32_t sample_points, const ReplyFrame& frame,
                        v1::PlanResponse* response) {
   response->set_found(result.found);
@@ -789,7 +794,9 @@ void PlanResultToProto(const PlanResult& result, uint32_t sample_points, const R
   stats->set_collision_ms(s.collision_ms);
   stats->set_pyramids(s.pyramids);
   stats->set_pyramid_ms(s.pyramid_ms);
-  stats->set_simd_target("scalar");
+  // PlanStats names the forced scalar path "scalar"; the wire says "forced" so that it cannot be
+  // read as Highway's own scalar target (EMU128).
+  stats->set_simd_target(s.simd_target == "scalar" ? kForcedScalarSimdTarget : s.simd_target);
   stats->set_threads(1);
 }
 

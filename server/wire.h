@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "kernels/camera_frame.h"
@@ -44,7 +45,15 @@ struct ReplyFrame {
 Status PlanProblemFromProto(const v1::PlanRequest& request, const WireLimits& limits,
                             PlanProblem* problem, ReplyFrame* reply_frame = nullptr);
 
+// The SIMD target a server reports (ServerInfo.simd_target, PlanStats.simd_target): the Highway
+// target the batched kernels dispatch to on this machine (SimdTargetName(), e.g. "AVX3_ZEN4"), or
+// "scalar (forced)" when the scalar reference path is forced (rapidplan-server --scalar-path).
+inline constexpr char kForcedScalarSimdTarget[] = "scalar (forced)";
+std::string ServedSimdTarget(bool scalar_path);
+
 // Fills `response` (found, trajectory, cost, stats, `sample_points` samples) from a result.
+// stats.simd_target is the target the search ran on (PlanStats::simd_target), "scalar (forced)"
+// for the scalar path.
 void PlanResultToProto(const PlanResult& result, uint32_t sample_points, const ReplyFrame& frame,
                        v1::PlanResponse* response);
 

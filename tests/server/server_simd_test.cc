@@ -1,0 +1,129 @@
+// End to end: the SIMD target the real rapidplan-server reports, and --scalar-path. Two servers on
+// loopback, one batched (the default) and one with --scalar-path, get the same seeded requests:
+// the reports name the kernels' dispatched target or the forced scalar path, and the answers are
+// the same trajectories.
+#include <cstdio>
+#include <string>
+
+#include <google/protobuf/util/message_differencer.h>
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+
+#include "kernels/batch/batch_kernels.h"
+#include "rapidplan/v1/planner.grpc.pb.h"
+#include "server/wire.h"
+#include "tests/server/e2e_helpers.h"
+#include "tests/support/server_process.h"
+
+namespace rapidplan {
+namespace {
+
+using google::protobuf::util::MessageDifferencer;
+using testing::CallPlan;
+using testing::ScenarioRequest;
+using testing::ServerProcess;
+
+struct Connection {
+  explicit Connection(const ServerProcess& server)
+      : stub(v1::Planner::NewStub(
+            grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials()))) {}
+  v1::ServerInfo Info() {
+    grpc::ClientContext context;
+    context.set_deadline(testing::In(std::chrono::seconds(10)));
+    v1::ServerInfo info;
+    EXPECT_TRUE(stub->GetServerInfo(&context, v1::GetServerInfoRequest(), &info).ok());
+    return info;
+  }
+  std::unique_ptr<v1::Planner::Stub> stub;
+};
+
+class ServerSimd : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_FALSE(batched_server_.address().empty()) << "rapidplan-server did not start";
+    ASSERT_FALSE(scalar_server_.address().empty()) << "rapidplan-server --scalar-path did not start";
+  }
+
+  ServerProcess batched_server_{RAPIDPLAN_SERVER_BINARY, {"--threads", "1"}};
+  ServerProcess scalar_server_{RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--scalar-path"}};
+};
+
+TEST_F(ServerSimd, ServerInfoNamesTheKernelsDispatchedTarget) {
+  Connection batched(batched_server_), scalar(scalar_server_);
+  const std::string target = batched.Info().simd_target();
+  EXPECT_FALSE(target.empty());
+  // This test links the same kernels and runs on the same CPU, so Highway picks the same target.
+  EXPECT_EQ(target, SimdTargetName());
+  EXPECT_NE(target, "scalar");
+  EXPECT_EQ(scalar.Info().simd_target(), kForcedScalarSimdTarget);
+}
+
+// Convex (boxes in lanes) and depth-image requests, count-only budgets: the same answer from both
+// servers, and each reply's statistics name the path that ran.
+TEST_F(ServerSimd, ScalarPathGivesTheSameTrajectoriesAndSaysSo) {
+  Connection batched(batched_server_), scalar(scalar_server_);
+  int found = 0;
+  for (const char* scenario : {"stopping-prisms", "random-sphere", "rappids-160x120"}) {
+    for (uint64_t seed = 1; seed <= 8; ++seed) {
+      SCOPED_TRACE(std::string(scenario) + " seed " + std::to_string(seed));
+      v1::PlanRequest request = ScenarioRequest(seed, scenario);
+      request.mutable_budget()->set_time_ms(0);
+      request.mutable_budget()->set_max_candidates(200);
+      request.set_sample_points(5);
+      v1::PlanResponse a, b;
+      const grpc::Status sa = CallPlan(batched.stub.get(), request, &a);
+      const grpc::Status sb = CallPlan(scalar.stub.get(), request, &b);
+      ASSERT_TRUE(sa.ok()) << sa.error_message();
+      ASSERT_TRUE(sb.ok()) << sb.error_message();
+      EXPECT_EQ(a.stats().simd_target(), SimdTargetName());
+      EXPECT_EQ(b.stats().simd_target(), kForcedScalarSimdTarget);
+      ASSERT_EQ(a.found(), b.found());
+      EXPECT_EQ(a.stats().candidates(), 200u);
+      EXPECT_EQ(b.stats().candidates(), 200u);
+      EXPECT_EQ(a.stats().collision_free(), b.stats().collision_free());
+      EXPECT_EQ(a.stats().infeasible(), b.stats().infeasible());
+      if (!a.found()) continue;
+      ++found;
+      // Bitwise: the batched coefficients and costs are the scalar ones, not merely close.
+      EXPECT_TRUE(MessageDifferencer::Equals(a.trajectory(), b.trajectory()))
+          << a.trajectory().DebugString() << "\nvs\n" << b.trajectory().DebugString();
+      EXPECT_EQ(a.cost(), b.cost());
+      ASSERT_EQ(a.samples_size(), b.samples_size());
+      for (int i = 0; i < a.samples_size(); ++i) {
+        EXPECT_TRUE(MessageDifferencer::Equals(a.samples(i), b.samples(i)));
+      }
+    }
+  }
+  EXPECT_GT(found, 10);  // the comparison compared something
+}
+
+TEST_F(ServerSimd, PlanBatchRepliesNameThePath) {
+  Connection batched(batched_server_), scalar(scalar_server_);
+  v1::PlanBatchRequest request;
+  for (uint64_t seed = 1; seed <= 4; ++seed) *request.add_problems() = ScenarioRequest(seed);
+  for (Connection* c : {&batched, &scalar}) {
+    grpc::ClientContext context;
+    context.set_deadline(testing::In(std::chrono::seconds(20)));
+    v1::PlanBatchResponse response;
+    const grpc::Status status = c->stub->PlanBatch(&context, request, &response);
+    ASSERT_TRUE(status.ok()) << status.error_message();
+    ASSERT_EQ(response.results_size(), 4);
+    for (const v1::PlanResponse& r : response.results()) {
+      EXPECT_EQ(r.stats().simd_target(),
+                c == &scalar ? std::string(kForcedScalarSimdTarget) : std::string(SimdTargetName()));
+    }
+  }
+}
+
+TEST(ServerSimdFlags, HelpDocumentsScalarPath) {
+  FILE* pipe = popen(RAPIDPLAN_SERVER_BINARY " --help", "r");
+  ASSERT_NE(pipe, nullptr);
+  std::string text;
+  char buffer[4096];
+  while (size_t n = std::fread(buffer, 1, sizeof buffer, pipe)) text.append(buffer, n);
+  EXPECT_EQ(pclose(pipe), 0);
+  EXPECT_NE(text.find("--scalar-path"), std::string::npos) << text;
+}
+
+}  // namespace
+}  // namespace rapidplan
