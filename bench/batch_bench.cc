@@ -8,11 +8,15 @@
 // timed alternately in slices (a shared machine's noise hits both), and the median of the
 // repetitions is reported. Kernels that are not batched report batched = scalar.
 //
-//   rapidplan-bench-batch [--json FILE] [--seconds S] [--threads N] [--verify-cases N]
+//   rapidplan-bench-batch [--json FILE] [--seconds S] [--threads N]
+//                         [--verify-cases N [--verify-target NAME] [--verify-only]]
 //
 // --seconds bounds the run (default 30; the planner rows take what is left), --threads the
-// scaling run (default: the hardware threads), --verify-cases first compares batched and scalar
-// labels on N random cases per checker (default 0).
+// scaling run (default: the hardware threads). --verify-cases first compares batched and scalar
+// labels (and generation / cost bitwise) on N random cases per checker, on every SIMD target this
+// machine has, each forced in turn, EMU128 (Highway's portable scalar fallback) included; the
+// scalar answers are computed once per case. --verify-target NAME (e.g. AVX2) verifies that target
+// only; --verify-only stops after the verification, with exit code 1 on any mismatch.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -178,81 +182,142 @@ std::vector<TrajectoryBlock> Blocks(const std::vector<Trajectory>& trajs) {
 
 // ------------------------------------------------------------------ verification
 
-json Verify(uint64_t cases) {
-  const uint64_t rounds = (cases + kInputs - 1) / kInputs;
+// Per SIMD target: cases compared and mismatches per checker, and the fallback counters.
+struct TargetTally {
   uint64_t checked[4] = {0, 0, 0, 0}, mismatches[4] = {0, 0, 0, 0};
   BatchCounters counters;
+};
+
+// One round's cases and their scalar answers, computed once and compared with every target.
+struct VerifyRound {
+  VehicleState start;
+  std::vector<EndBlock> ends;
+  std::vector<Trajectory> generated;  // MinJerkTrajectory, per candidate
+  std::vector<double> costs;
+  std::vector<TrajectoryBlock> stopping, sphere;
+  std::vector<ConvexObstacle> spheres;  // one per sphere block
+  std::vector<Feasibility> feasibility;
+  std::vector<CollisionLabel> prism_labels, sphere_labels;
+};
+
+VerifyRound MakeVerifyRound(uint64_t r, const ConvexScene& prisms, const Vec3& g,
+                            const VehicleLimits& limits) {
+  VerifyRound round;
+  Random rng(1000 + r);
+  round.start = VehicleState{UniformIn(rng, -4, 4), UniformIn(rng, -4, 4), UniformIn(rng, -4, 4)};
+  round.ends.resize(kBlocks);
+  for (int b = 0; b < kBlocks; ++b) {
+    // Every combination of free end position / velocity / acceleration, block by block.
+    EndState flags;
+    flags.free_position.setConstant(b & 4);
+    flags.free_velocity.setConstant(b & 2);
+    flags.free_acceleration.setConstant(b & 1);
+    EndBlock& ends = round.ends[b];
+    ends.count = kBatchBlock;
+    ends.SetFlags(flags);
+    for (int i = 0; i < kBatchBlock; ++i) {
+      EndState e = flags;
+      e.position = UniformIn(rng, -4, 4);
+      e.velocity = UniformIn(rng, -4, 4);
+      e.acceleration = UniformIn(rng, -4, 4);
+      ends.Set(i, e, rng.Uniform(0.05, 5));
+      round.generated.push_back(MinJerkTrajectory(round.start, ends.Get(i), ends.duration[i]));
+      round.costs.push_back(round.generated.back().Cost());
+    }
+  }
+  const std::vector<Trajectory> trajs = StoppingCandidates(2000 + r, kInputs);
+  std::vector<Trajectory> sphere_trajs;
+  RandomSphereCases(3000 + r, kInputs, &sphere_trajs, &round.spheres);
+  round.stopping = Blocks(trajs);
+  round.sphere = Blocks(sphere_trajs);
+  for (int i = 0; i < kInputs; ++i) {
+    round.feasibility.push_back(CheckInputFeasibility(trajs[i], g, limits));
+    round.prism_labels.push_back(CheckCollision(trajs[i], prisms, 0.0, 0.002));
+    round.sphere_labels.push_back(
+        CheckCollision(sphere_trajs[i], round.spheres[i / kBatchBlock], 0.0, 0.002));
+  }
+  return round;
+}
+
+// The batched kernels on the target the dispatch uses now, against the round's scalar answers.
+void VerifyOnTarget(const VerifyRound& round, const ConvexScene& prisms, const Vec3& g,
+                    const VehicleLimits& limits, TargetTally* tally) {
+  for (int b = 0; b < kBlocks; ++b) {
+    TrajectoryBlock out;
+    GenerateBlock(round.start, round.ends[b], &out);
+    double cost[kBatchBlock];
+    MinJerkCostBlock(out, cost);
+    Feasibility f[kBatchBlock];
+    CheckInputFeasibilityBlock(round.stopping[b], g, limits, nullptr, f, &tally->counters);
+    CollisionLabel prism[kBatchBlock], sphere[kBatchBlock];
+    CheckCollisionBlock(round.stopping[b], prisms, 0.0, 0.002, nullptr, prism, &tally->counters);
+    CheckCollisionBlock(round.sphere[b], round.spheres[b], 0.0, 0.002, nullptr, sphere,
+                        &tally->counters);
+    for (int i = 0; i < kBatchBlock; ++i) {
+      const int n = b * kBatchBlock + i;
+      const Trajectory& want = round.generated[n];
+      const Trajectory got = out.Get(i);
+      ++tally->checked[0];
+      tally->mismatches[0] += want.alpha != got.alpha || want.beta != got.beta ||
+                              want.gamma != got.gamma ||
+                              std::memcmp(&round.costs[n], &cost[i], sizeof(double)) != 0;
+      ++tally->checked[1];
+      tally->mismatches[1] += f[i] != round.feasibility[n];
+      ++tally->checked[2];
+      tally->mismatches[2] += sphere[i] != round.sphere_labels[n];
+      ++tally->checked[3];
+      tally->mismatches[3] += prism[i] != round.prism_labels[n];
+    }
+  }
+}
+
+// Batched against scalar labels on `cases` random cases per checker, on every SIMD target compiled
+// in and supported here (each forced in turn, EMU128 the portable fallback included), or on
+// `only_target` alone when it is not empty.
+json Verify(uint64_t cases, const std::string& only_target, uint64_t* total_mismatches) {
+  const uint64_t rounds = (cases + kInputs - 1) / kInputs;
   const Vec3 g(0, 0, -9.81);
   const VehicleLimits limits;
   const ConvexScene prisms = StoppingPrismsScene();
+  std::vector<int64_t> targets;
+  for (int64_t t : AvailableSimdTargets()) {
+    if (only_target.empty() || SimdTargetName(t) == only_target) targets.push_back(t);
+  }
+  if (targets.empty()) {
+    std::fprintf(stderr, "--verify-target %s is not among this machine's targets\n",
+                 only_target.c_str());
+    std::exit(2);
+  }
+  std::vector<TargetTally> tallies(targets.size());
+  const Clock::time_point start = Clock::now();
   for (uint64_t r = 0; r < rounds; ++r) {
-    // Generation, bitwise.
-    {
-      Random rng(1000 + r);
-      const VehicleState start{UniformIn(rng, -4, 4), UniformIn(rng, -4, 4), UniformIn(rng, -4, 4)};
-      for (int b = 0; b < kBlocks; ++b) {
-        EndState flags;
-        flags.free_position.setConstant(b & 4);
-        flags.free_velocity.setConstant(b & 2);
-        flags.free_acceleration.setConstant(b & 1);
-        EndBlock ends;
-        ends.count = kBatchBlock;
-        ends.SetFlags(flags);
-        std::vector<EndState> e(kBatchBlock, flags);
-        for (int i = 0; i < kBatchBlock; ++i) {
-          e[i].position = UniformIn(rng, -4, 4);
-          e[i].velocity = UniformIn(rng, -4, 4);
-          e[i].acceleration = UniformIn(rng, -4, 4);
-          ends.Set(i, e[i], rng.Uniform(0.05, 5));
-        }
-        TrajectoryBlock out;
-        GenerateBlock(start, ends, &out);
-        double cost[kBatchBlock];
-        MinJerkCostBlock(out, cost);
-        for (int i = 0; i < kBatchBlock; ++i) {
-          const Trajectory want = MinJerkTrajectory(start, e[i], ends.duration[i]);
-          const Trajectory got = out.Get(i);
-          const double want_cost = want.Cost();
-          ++checked[0];
-          mismatches[0] += want.alpha != got.alpha || want.beta != got.beta ||
-                           want.gamma != got.gamma || std::memcmp(&want_cost, &cost[i], 8) != 0;
-        }
-      }
+    const VerifyRound round = MakeVerifyRound(r, prisms, g, limits);
+    for (size_t t = 0; t < targets.size(); ++t) {
+      ForceSimdTargetForTest(targets[t]);
+      VerifyOnTarget(round, prisms, g, limits, &tallies[t]);
     }
-    const std::vector<Trajectory> trajs = StoppingCandidates(2000 + r, kInputs);
-    std::vector<Trajectory> sphere_trajs;
-    std::vector<ConvexObstacle> spheres;
-    RandomSphereCases(3000 + r, kInputs, &sphere_trajs, &spheres);
-    for (int b = 0; b < kBlocks; ++b) {
-      TrajectoryBlock block;
-      block.Assign(&trajs[b * kBatchBlock], kBatchBlock);
-      Feasibility f[kBatchBlock];
-      CheckInputFeasibilityBlock(block, g, limits, nullptr, f, &counters);
-      CollisionLabel prism[kBatchBlock], sphere[kBatchBlock];
-      CheckCollisionBlock(block, prisms, 0.0, 0.002, nullptr, prism, &counters);
-      TrajectoryBlock sblock;
-      sblock.Assign(&sphere_trajs[b * kBatchBlock], kBatchBlock);
-      CheckCollisionBlock(sblock, spheres[b], 0.0, 0.002, nullptr, sphere, &counters);
-      for (int i = 0; i < kBatchBlock; ++i) {
-        const Trajectory& t = trajs[b * kBatchBlock + i];
-        ++checked[1];
-        mismatches[1] += f[i] != CheckInputFeasibility(t, g, limits);
-        ++checked[2];
-        mismatches[2] += sphere[i] != CheckCollision(sphere_trajs[b * kBatchBlock + i], spheres[b], 0.0, 0.002);
-        ++checked[3];
-        mismatches[3] += prism[i] != CheckCollision(t, prisms, 0.0, 0.002);
-      }
-    }
+    ForceSimdTargetForTest(0);
   }
   const char* names[4] = {"generation_and_cost_bitwise", "feasibility", "random_sphere", "five_prism"};
-  json out = json::object();
-  for (int k = 0; k < 4; ++k) {
-    out[names[k]] = {{"cases", checked[k]}, {"mismatches", mismatches[k]}};
-    std::printf("verify %-28s %10llu cases, %llu mismatches\n", names[k],
-                (unsigned long long)checked[k], (unsigned long long)mismatches[k]);
+  json out = json::array();
+  *total_mismatches = 0;
+  for (size_t t = 0; t < targets.size(); ++t) {
+    const TargetTally& tally = tallies[t];
+    json entry = {{"simd_target", SimdTargetName(targets[t])}};
+    for (int k = 0; k < 4; ++k) {
+      entry[names[k]] = {{"cases", tally.checked[k]}, {"mismatches", tally.mismatches[k]}};
+      *total_mismatches += tally.mismatches[k];
+      std::printf("verify %-10s %-28s %10llu cases, %llu mismatches\n",
+                  SimdTargetName(targets[t]).c_str(), names[k],
+                  (unsigned long long)tally.checked[k], (unsigned long long)tally.mismatches[k]);
+    }
+    entry["feasibility_fallback_fraction"] = tally.counters.FeasibilityFallbackFraction();
+    entry["collision_fallback_fraction"] = tally.counters.CollisionFallbackFraction();
+    out.push_back(entry);
   }
-  out["feasibility_fallback_fraction"] = counters.FeasibilityFallbackFraction();
-  out["collision_fallback_fraction"] = counters.CollisionFallbackFraction();
+  std::printf("verify: %llu mismatches in all, %.0f s\n", (unsigned long long)*total_mismatches,
+              Seconds(Clock::now() - start));
+  std::fflush(stdout);
   return out;
 }
 
@@ -289,6 +354,8 @@ int main(int argc, char** argv) {
   double seconds = 30;
   int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   uint64_t verify_cases = 0;
+  std::string verify_target;
+  bool verify_only = false;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&]() -> std::string {
@@ -302,10 +369,12 @@ int main(int argc, char** argv) {
     else if (arg == "--seconds") seconds = std::stod(value());
     else if (arg == "--threads") threads = std::stoi(value());
     else if (arg == "--verify-cases") verify_cases = std::stoull(value());
+    else if (arg == "--verify-target") verify_target = value();
+    else if (arg == "--verify-only") verify_only = true;
     else {
       std::fprintf(stderr,
                    "usage: rapidplan-bench-batch [--json FILE] [--seconds S] [--threads N] "
-                   "[--verify-cases N]\n");
+                   "[--verify-cases N [--verify-target NAME] [--verify-only]]\n");
       return arg == "--help" || arg == "-h" ? 0 : 2;
     }
   }
@@ -323,7 +392,15 @@ int main(int argc, char** argv) {
   out["block"] = kBatchBlock;
   std::printf("SIMD target %s, %d threads for the scaling columns, block of %d candidates\n",
               SimdTargetName(), threads, kBatchBlock);
-  if (verify_cases > 0) out["verify"] = Verify(verify_cases);
+  uint64_t mismatches = 0;
+  if (verify_cases > 0) out["verify"] = Verify(verify_cases, verify_target, &mismatches);
+  if (verify_only) {
+    if (!json_path.empty()) {
+      std::ofstream f(json_path);
+      f << out.dump(2) << "\n";
+    }
+    return mismatches == 0 ? 0 : 1;
+  }
 
   // Time shares: the kernel rows and the depth row take 60 %, the planner rows the rest.
   const double kernel_seconds = 0.6 * seconds / 6;
@@ -563,5 +640,5 @@ int main(int argc, char** argv) {
       return 1;
     }
   }
-  return 0;
+  return mismatches == 0 ? 0 : 1;
 }
