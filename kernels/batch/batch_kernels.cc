@@ -342,9 +342,52 @@ HWY_INLINE void StoreFeasibilityLanes(const D d, const FeasibilityLanes& L, size
 using DI = hn::RebindToSigned<D>;
 using VI = hn::Vec<DI>;
 
-HWY_INLINE void GatherFeasibilityLanes(const D d, const FeasibilityTable& t, VI index,
+// Vectors one table field of a block takes (2 with AVX-512, 4 with AVX2, ...).
+constexpr size_t kTableVectors = static_cast<size_t>(kBatchBlock) / hn::MaxLanes(D());
+
+// Where the sections' candidates are in the table: with few table vectors, a field is picked by
+// in-register permutes (one per table vector, then blends), far cheaper than a memory gather
+// (which took most of the feasibility test's time with AVX-512); with many, by a gather.
+constexpr bool kPermuteTable = kTableVectors <= 4;
+struct TableIndex {
+  VI candidate;
+  decltype(hn::IndicesFromVec(D(), hn::Zero(DI()))) lane;  // candidate mod N
+  M in_vector[kTableVectors];                               // candidate in table vector j
+};
+
+HWY_INLINE TableIndex MakeTableIndex(const D d, VI candidate) {
+  const DI di;
+  TableIndex index;
+  index.candidate = candidate;
+  if constexpr (kPermuteTable) {
+    const size_t N = hn::MaxLanes(d);
+    index.lane = hn::IndicesFromVec(d, hn::And(candidate, hn::Set(di, static_cast<int64_t>(N - 1))));
+    const VI first = hn::AndNot(hn::Set(di, static_cast<int64_t>(N - 1)), candidate);
+    for (size_t j = 0; j < kTableVectors; ++j) {
+      index.in_vector[j] = hn::RebindMask(d, hn::Eq(first, hn::Set(di, static_cast<int64_t>(j * N))));
+    }
+  }
+  return index;
+}
+
+// The field's values of the sections' candidates; bitwise what a gather would load.
+HWY_INLINE V PickField(const D d, const double* field, const TableIndex& index) {
+  if constexpr (kPermuteTable) {
+    const size_t N = hn::MaxLanes(d);
+    V out = hn::TableLookupLanes(hn::Load(d, field), index.lane);
+    for (size_t j = 1; j < kTableVectors; ++j) {
+      out = hn::IfThenElse(index.in_vector[j], hn::TableLookupLanes(hn::Load(d, field + j * N), index.lane), out);
+    }
+    return out;
+  } else {
+    return hn::GatherIndex(d, field, index.candidate);
+  }
+}
+
+HWY_INLINE void GatherFeasibilityLanes(const D d, const FeasibilityTable& t, VI candidate,
                                        const VehicleLimits& limits, FeasibilityLanes& L) {
-  auto g = [&](int field) { return hn::GatherIndex(d, t.f[field], index); };
+  const TableIndex index = MakeTableIndex(d, candidate);
+  auto g = [&](int field) { return PickField(d, t.f[field], index); };
   for (int k = 0; k < 3; ++k) {
     const int o = k * kAxisFields;
     L.thrust0[k] = g(o + kThrust0);
