@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include "kernels/batch/batch_kernels.h"
 #include "kernels/convex_obstacle.h"
@@ -802,33 +803,49 @@ void CheckInputFeasibilityBlock(const TrajectoryBlock& block, const Vec3& gravit
   }
 }
 
-void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexObstacle& obstacle,
-                         double vehicle_radius, double min_section_time, const uint8_t* active,
-                         CollisionLabel out[kBatchBlock], BatchCounters* counters) {
-  const bool in_lanes = obstacle.kind == ConvexObstacle::Kind::kSphere ||
-                        obstacle.kind == ConvexObstacle::Kind::kBox;
-  alignas(64) double codes[kBatchBlock] = {};
-  if (in_lanes) {
+namespace {
+
+// The lanes' outcome codes for one obstacle, every lane of the block (kOpen where the obstacle's
+// kind does not run in lanes: the scalar kernel decides those).
+void ObstacleCodes(const TrajectoryBlock& block, const ConvexObstacle& obstacle,
+                   double vehicle_radius, double min_section_time, double codes[kBatchBlock]) {
+  std::fill(codes, codes + kBatchBlock, 0.0);
+  if (obstacle.kind == ConvexObstacle::Kind::kSphere || obstacle.kind == ConvexObstacle::Kind::kBox) {
     HWY_DYNAMIC_DISPATCH(ConvexCodesImpl)(
         block, obstacle, obstacle.CoreInflation() + vehicle_radius + kContactMargin,
         min_section_time, codes);
   }
+}
+
+// Lane i's label from its code, from the scalar kernel where the lanes left it.
+CollisionLabel Resolve(double code, const TrajectoryBlock& block, int i,
+                       const ConvexObstacle& obstacle, double vehicle_radius,
+                       double min_section_time, BatchCounters* counters) {
+  if (counters) ++counters->collision_lanes;
+  if (code == kGoodCode) return CollisionLabel::kFree;
+  if (code == kBadCode) return CollisionLabel::kCollides;
+  if (code == kUndecidedLaneCode) return CollisionLabel::kUndecided;
+  if (counters) ++counters->collision_fallbacks;
+  return CheckCollision(block.Get(i), obstacle, vehicle_radius, min_section_time);
+}
+
+}  // namespace
+
+void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexObstacle& obstacle,
+                         double vehicle_radius, double min_section_time, const uint8_t* active,
+                         CollisionLabel out[kBatchBlock], BatchCounters* counters) {
+  alignas(64) double codes[kBatchBlock];
+  ObstacleCodes(block, obstacle, vehicle_radius, min_section_time, codes);
   for (int i = 0; i < kBatchBlock; ++i) {
     if (!Active(block, active, i)) continue;
-    if (counters) ++counters->collision_lanes;
-    if (codes[i] == kGoodCode) {
-      out[i] = CollisionLabel::kFree;
-    } else if (codes[i] == kBadCode) {
-      out[i] = CollisionLabel::kCollides;
-    } else if (codes[i] == kUndecidedLaneCode) {
-      out[i] = CollisionLabel::kUndecided;
-    } else {
-      if (counters) ++counters->collision_fallbacks;
-      out[i] = CheckCollision(block.Get(i), obstacle, vehicle_radius, min_section_time);
-    }
+    out[i] = Resolve(codes[i], block, i, obstacle, vehicle_radius, min_section_time, counters);
   }
 }
 
+// A scene's label is COLLIDES when one obstacle's is, whichever: so the lanes run against every
+// obstacle first, and a candidate they show colliding with any of them needs no scalar check at
+// all; the scalar kernel then takes the pairs the lanes left, obstacle by obstacle, for the other
+// candidates (which leave once one obstacle is found COLLIDES).
 void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
                          double vehicle_radius, double min_section_time, const uint8_t* active,
                          CollisionLabel out[kBatchBlock], BatchCounters* counters) {
@@ -841,17 +858,33 @@ void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
     undecided[i] = false;
     if (open[i]) out[i] = CollisionLabel::kFree;
   }
-  CollisionLabel label[kBatchBlock];
-  for (const ConvexObstacle& obstacle : scene.obstacles) {
-    if (open_count == 0) break;
-    CheckCollisionBlock(block, obstacle, vehicle_radius, min_section_time, open, label, counters);
+  struct alignas(64) Codes {
+    double lane[kBatchBlock];
+  };
+  static thread_local std::vector<Codes> codes;
+  codes.resize(scene.obstacles.size());
+  for (size_t j = 0; j < scene.obstacles.size() && open_count > 0; ++j) {
+    ObstacleCodes(block, scene.obstacles[j], vehicle_radius, min_section_time, codes[j].lane);
     for (int i = 0; i < kBatchBlock; ++i) {
-      if (!open[i]) continue;
-      if (label[i] == CollisionLabel::kCollides) {
+      if (open[i] && codes[j].lane[i] == kBadCode) {
+        if (counters) ++counters->collision_lanes;
         out[i] = CollisionLabel::kCollides;
         open[i] = 0;
         --open_count;
-      } else if (label[i] == CollisionLabel::kUndecided) {
+      }
+    }
+  }
+  // Every obstacle's codes are in when a lane is still open.
+  for (size_t j = 0; j < scene.obstacles.size() && open_count > 0; ++j) {
+    for (int i = 0; i < kBatchBlock; ++i) {
+      if (!open[i]) continue;
+      const CollisionLabel label = Resolve(codes[j].lane[i], block, i, scene.obstacles[j],
+                                           vehicle_radius, min_section_time, counters);
+      if (label == CollisionLabel::kCollides) {
+        out[i] = CollisionLabel::kCollides;
+        open[i] = 0;
+        --open_count;
+      } else if (label == CollisionLabel::kUndecided) {
         undecided[i] = true;
       }
     }
