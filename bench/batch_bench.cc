@@ -14,8 +14,8 @@
 // --seconds bounds the run (default 30; the planner rows take what is left), --threads the
 // scaling run (default: the hardware threads). --verify-cases first compares batched and scalar
 // labels (and generation / cost bitwise) on N random cases per checker, on every SIMD target this
-// machine has, each forced in turn, EMU128 (Highway's portable scalar fallback) included; the
-// scalar answers are computed once per case. --verify-target NAME (e.g. AVX2) verifies that target
+// machine has, each forced in turn, Highway's portable scalar fallback (SCALAR or EMU128)
+// included; the scalar answers are computed once per case. --verify-target NAME (e.g. AVX2) verifies that target
 // only; --verify-only stops after the verification, with exit code 1 on any mismatch.
 #include <algorithm>
 #include <atomic>
@@ -272,7 +272,7 @@ void VerifyOnTarget(const VerifyRound& round, const ConvexScene& prisms, const V
 }
 
 // Batched against scalar labels on `cases` random cases per checker, on every SIMD target compiled
-// in and supported here (each forced in turn, EMU128 the portable fallback included), or on
+// in and supported here (each forced in turn, the portable scalar fallback included), or on
 // `only_target` alone when it is not empty.
 json Verify(uint64_t cases, const std::string& only_target, uint64_t* total_mismatches) {
   const uint64_t rounds = (cases + kInputs - 1) / kInputs;

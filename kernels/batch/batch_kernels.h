@@ -1,6 +1,6 @@
 // Batched SIMD kernels: the scalar kernels' steps over a TrajectoryBlock at once, with Highway
-// dynamic dispatch (one binary; AVX-512, AVX2, SSE4, SSSE3 or the EMU128 scalar fallback chosen at
-// run time, never -march=native).
+// dynamic dispatch (one binary; AVX-512, AVX2, SSE4, SSSE3 or the portable scalar fallback chosen
+// at run time, never -march=native).
 //
 // Contract: every label here equals the scalar kernel's label for the same trajectory, candidate
 // for candidate (tests/kernels/batch_kernels_test.cc holds each target to it). The lanes run the
@@ -50,7 +50,8 @@ struct BatchCounters {
 };
 
 // Name of the instruction set the dispatch uses on this machine (Highway's name: "AVX3" is
-// AVX-512, then "AVX2", "SSE4", "SSSE3", "EMU128" the portable scalar fallback).
+// AVX-512, then "AVX2", "SSE4", "SSSE3", and "SCALAR" the portable scalar fallback; EMU128 in
+// builds that compile that one instead).
 const char* SimdTargetName();
 
 // Every target compiled in and supported by this CPU, best first, as Highway target bits; for
@@ -81,8 +82,10 @@ void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexObstacle& obs
                          double vehicle_radius, double min_section_time, const uint8_t* active,
                          CollisionLabel out[kBatchBlock], BatchCounters* counters);
 
-// CheckCollision(traj, scene, ...) of every active lane: obstacle after obstacle, lanes that
-// collide leave the block early.
+// CheckCollision(traj, scene, ...) of every active lane: the lanes against every obstacle first
+// (a candidate they show colliding with any obstacle is COLLIDES, with no scalar check), then the
+// scalar kernel for the pairs they left, obstacle after obstacle, candidates leaving at their
+// first collision.
 void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
                          double vehicle_radius, double min_section_time, const uint8_t* active,
                          CollisionLabel out[kBatchBlock], BatchCounters* counters);
