@@ -418,15 +418,18 @@ HWY_INLINE void GatherFeasibilityLanes(const D d, const FeasibilityTable& t, VI 
 }
 
 // Deepest recursion level the lanes follow (T / 2^14 is below any min_section_time the server
-// accepts for durations up to 1.6 s), and the sections one level may hold.
+// accepts for durations up to 1.6 s), and the open sections a block may have at once.
 constexpr int kMaxFeasibilityDepth = 14;
 constexpr int kSectionQueue = 4096;
 
 // Lane outcomes of the feasibility test (kGood, kBad, kFallback) for a whole block.
 //
-// The end points are tested in lanes per candidate. Then the scalar recursion is followed breadth
-// first, with the sections of every candidate of the block packed into vectors (gathering each
-// section's candidate data), so a candidate that needs deep recursion does not hold up the others:
+// The end points are tested in lanes per candidate. Then the scalar recursion's tree is followed,
+// with the sections of every candidate of the block packed into vectors (gathering each section's
+// candidate data), so a candidate that needs deep recursion does not hold up the others. The
+// order of the sections does not matter: the scalar code reaches every child of a section it
+// cannot decide (stopping only once INFEASIBLE), so its label is INFEASIBLE when any reached
+// section is, FEASIBLE when all leaves pass:
 //  - a section whose bound clearly passes is resolved (the scalar code stops there);
 //  - a reached section whose bound or midpoint clearly breaks a limit makes its candidate
 //    INFEASIBLE (the scalar code answers INFEASIBLE whenever it reaches such a node);
@@ -451,73 +454,79 @@ void FeasibilityCodesImpl(const TrajectoryBlock& block, const Vec3& gravity,
     hn::Store(status, d, codes + i);
   }
 
-  // Sections of the current and the next level, as (candidate, t1, t2).
-  struct Level {
-    alignas(64) int64_t candidate[kSectionQueue + 8];
-    alignas(64) double t1[kSectionQueue + 8];
-    alignas(64) double t2[kSectionQueue + 8];
+  // The open sections of the block's candidates, as (candidate, t1, t2, depth), on a stack taken a
+  // whole vector at a time: sections of different candidates and depths share vectors, so only the
+  // last vector of the block runs part empty. The order does not change a label (see above).
+  struct Sections {
+    alignas(64) int64_t candidate[kSectionQueue];
+    alignas(64) double t1[kSectionQueue];
+    alignas(64) double t2[kSectionQueue];
+    int depth[kSectionQueue];
     int size = 0;
   };
-  static thread_local Level levels[2];
-  Level* current = &levels[0];
-  Level* next = &levels[1];
-  current->size = 0;
+  static thread_local Sections open;
+  open.size = 0;
   int open_sections[kBatchBlock] = {};
   for (int c = 0; c < kBatchBlock; ++c) {
     if (codes[c] != kOpen) continue;
-    current->candidate[current->size] = c;
-    current->t1[current->size] = 0.0;
-    current->t2[current->size] = block.duration[c];
-    ++current->size;
+    open.candidate[open.size] = c;
+    open.t1[open.size] = 0.0;
+    open.t2[open.size] = block.duration[c];
+    open.depth[open.size] = 0;
+    ++open.size;
     open_sections[c] = 1;
   }
-  alignas(64) double section_status[kSectionQueue + 8];
-  alignas(64) double mid_status[kSectionQueue + 8];
-  alignas(64) double mids[kSectionQueue + 8];
-  for (int depth = 0; current->size > 0; ++depth) {
-    // Pad to a whole vector with copies of the last section (their results are not read).
-    for (size_t k = current->size; k % N != 0; ++k) {
-      current->candidate[k] = current->candidate[current->size - 1];
-      current->t1[k] = current->t1[current->size - 1];
-      current->t2[k] = current->t2[current->size - 1];
+  // One vector of sections (N <= kBatchBlock lanes).
+  alignas(64) int64_t candidate[kBatchBlock];
+  alignas(64) double t1s[kBatchBlock], t2s[kBatchBlock];
+  int depths[kBatchBlock];
+  alignas(64) double section_status[kBatchBlock], mid_status[kBatchBlock], mids[kBatchBlock];
+  while (open.size > 0) {
+    const int take = std::min(open.size, static_cast<int>(N));
+    open.size -= take;
+    for (int k = 0; k < static_cast<int>(N); ++k) {
+      // Padding lanes repeat the last section taken (their results are not read).
+      const int from = open.size + std::min(k, take - 1);
+      candidate[k] = open.candidate[from];
+      t1s[k] = open.t1[from];
+      t2s[k] = open.t2[from];
+      depths[k] = open.depth[from];
     }
-    for (int k = 0; k < current->size; k += static_cast<int>(N)) {
-      const VI index = hn::Load(di, current->candidate + k);
+    {
+      const VI index = hn::Load(di, candidate);
       FeasibilityLanes L;
       GatherFeasibilityLanes(d, table, index, limits, L);
-      const V t1 = hn::Load(d, current->t1 + k), t2 = hn::Load(d, current->t2 + k);
-      hn::Store(SectionStatus(d, L, t1, t2, PointAt(L, t1), PointAt(L, t2)), d, section_status + k);
+      const V t1 = hn::Load(d, t1s), t2 = hn::Load(d, t2s);
+      hn::Store(SectionStatus(d, L, t1, t2, PointAt(L, t1), PointAt(L, t2)), d, section_status);
       const V mid = hn::Mul(hn::Set(d, 0.5), hn::Add(t1, t2));
-      hn::Store(mid, d, mids + k);
-      hn::Store(PointStatus(d, L, PointAt(L, mid)), d, mid_status + k);
+      hn::Store(mid, d, mids);
+      hn::Store(PointStatus(d, L, PointAt(L, mid)), d, mid_status);
     }
-    next->size = 0;
-    for (int k = 0; k < current->size; ++k) {
-      const int c = static_cast<int>(current->candidate[k]);
+    for (int k = 0; k < take; ++k) {
+      const int c = static_cast<int>(candidate[k]);
       --open_sections[c];
       if (codes[c] != kOpen) continue;
-      if (section_status[k] == kGood) continue;
-      if (section_status[k] == kBad || mid_status[k] == kBad) {
-        codes[c] = kBad;
-        continue;
+      if (section_status[k] != kGood) {
+        if (section_status[k] == kBad || mid_status[k] == kBad) {
+          codes[c] = kBad;
+          continue;
+        }
+        if (t2s[k] - t1s[k] < limits.min_section_time || depths[k] + 1 >= kMaxFeasibilityDepth ||
+            open.size + 2 > kSectionQueue) {
+          codes[c] = kFallback;
+          continue;
+        }
+        for (int half = 0; half < 2; ++half) {
+          open.candidate[open.size] = c;
+          open.t1[open.size] = half ? mids[k] : t1s[k];
+          open.t2[open.size] = half ? t2s[k] : mids[k];
+          open.depth[open.size] = depths[k] + 1;
+          ++open.size;
+        }
+        open_sections[c] += 2;
       }
-      if (current->t2[k] - current->t1[k] < limits.min_section_time ||
-          depth + 1 >= kMaxFeasibilityDepth || next->size + 2 > kSectionQueue) {
-        codes[c] = kFallback;
-        continue;
-      }
-      for (int half = 0; half < 2; ++half) {
-        next->candidate[next->size] = c;
-        next->t1[next->size] = half ? mids[k] : current->t1[k];
-        next->t2[next->size] = half ? current->t2[k] : mids[k];
-        ++next->size;
-      }
-      open_sections[c] += 2;
+      if (open_sections[c] == 0) codes[c] = kGood;
     }
-    for (int c = 0; c < kBatchBlock; ++c) {
-      if (codes[c] == kOpen && open_sections[c] == 0) codes[c] = kGood;
-    }
-    std::swap(current, next);
   }
 }
 
