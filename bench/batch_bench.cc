@@ -11,7 +11,7 @@
 //   rapidplan-bench-batch [--json FILE] [--seconds S] [--threads N]
 //                         [--verify-cases N [--verify-target NAME] [--verify-only]]
 //
-// --seconds bounds the run (default 30; the planner rows take what is left), --threads the
+// --seconds bounds the timing (default 30; the planner rows take what is left), --threads the
 // scaling run (default: the hardware threads). --verify-cases first compares batched and scalar
 // labels (and generation / cost bitwise) on N random cases per checker, on every SIMD target this
 // machine has, each forced in turn, Highway's portable scalar fallback (SCALAR or EMU128)
@@ -382,7 +382,6 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "--seconds must be positive and --threads at least 1\n");
     return 2;
   }
-  const Clock::time_point run_start = Clock::now();
   json out;
   out["simd_target"] = SimdTargetName();
   json targets = json::array();
@@ -402,6 +401,8 @@ int main(int argc, char** argv) {
     return mismatches == 0 ? 0 : 1;
   }
 
+  // --seconds bounds the timing rows; the verification above does not count against it.
+  const Clock::time_point run_start = Clock::now();
   // Time shares: the kernel rows and the depth row take 60 %, the planner rows the rest.
   const double kernel_seconds = 0.6 * seconds / 6;
   std::vector<Row> rows;
