@@ -454,26 +454,35 @@ void FeasibilityCodesImpl(const TrajectoryBlock& block, const Vec3& gravity,
     hn::Store(status, d, codes + i);
   }
 
-  // The open sections of the block's candidates, as (candidate, t1, t2, depth), on a stack taken a
-  // whole vector at a time: sections of different candidates and depths share vectors, so only the
-  // last vector of the block runs part empty. The order does not change a label (see above).
+  // The open sections of the block's candidates, as (candidate, t1, t2, depth), in a first-in
+  // first-out ring taken a whole vector at a time: sections of different candidates and depths
+  // share vectors, so only the last vector of the block runs part empty. The order does not change
+  // a label (see above); first-in first-out keeps it close to level by level, so that a shallow
+  // section showing a candidate INFEASIBLE comes before a deep one too short to split, which would
+  // send the candidate to the scalar kernel.
+  static_assert((kSectionQueue & (kSectionQueue - 1)) == 0, "the ring's size is a power of 2");
   struct Sections {
     alignas(64) int64_t candidate[kSectionQueue];
     alignas(64) double t1[kSectionQueue];
     alignas(64) double t2[kSectionQueue];
     int depth[kSectionQueue];
-    int size = 0;
+    int head = 0, size = 0;
+    int Slot(int k) const { return (head + k) & (kSectionQueue - 1); }
+    void Push(int64_t c, double from, double to, int level) {
+      const int slot = Slot(size++);
+      candidate[slot] = c;
+      t1[slot] = from;
+      t2[slot] = to;
+      depth[slot] = level;
+    }
   };
   static thread_local Sections open;
+  open.head = 0;
   open.size = 0;
   int open_sections[kBatchBlock] = {};
   for (int c = 0; c < kBatchBlock; ++c) {
     if (codes[c] != kOpen) continue;
-    open.candidate[open.size] = c;
-    open.t1[open.size] = 0.0;
-    open.t2[open.size] = block.duration[c];
-    open.depth[open.size] = 0;
-    ++open.size;
+    open.Push(c, 0.0, block.duration[c], 0);
     open_sections[c] = 1;
   }
   // One vector of sections (N <= kBatchBlock lanes).
@@ -483,15 +492,16 @@ void FeasibilityCodesImpl(const TrajectoryBlock& block, const Vec3& gravity,
   alignas(64) double section_status[kBatchBlock], mid_status[kBatchBlock], mids[kBatchBlock];
   while (open.size > 0) {
     const int take = std::min(open.size, static_cast<int>(N));
-    open.size -= take;
     for (int k = 0; k < static_cast<int>(N); ++k) {
       // Padding lanes repeat the last section taken (their results are not read).
-      const int from = open.size + std::min(k, take - 1);
+      const int from = open.Slot(std::min(k, take - 1));
       candidate[k] = open.candidate[from];
       t1s[k] = open.t1[from];
       t2s[k] = open.t2[from];
       depths[k] = open.depth[from];
     }
+    open.head = open.Slot(take);
+    open.size -= take;
     {
       const VI index = hn::Load(di, candidate);
       FeasibilityLanes L;
@@ -516,13 +526,8 @@ void FeasibilityCodesImpl(const TrajectoryBlock& block, const Vec3& gravity,
           codes[c] = kFallback;
           continue;
         }
-        for (int half = 0; half < 2; ++half) {
-          open.candidate[open.size] = c;
-          open.t1[open.size] = half ? mids[k] : t1s[k];
-          open.t2[open.size] = half ? t2s[k] : mids[k];
-          open.depth[open.size] = depths[k] + 1;
-          ++open.size;
-        }
+        open.Push(c, t1s[k], mids[k], depths[k] + 1);
+        open.Push(c, mids[k], t2s[k], depths[k] + 1);
         open_sections[c] += 2;
       }
       if (open_sections[c] == 0) codes[c] = kGood;
