@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include "kernels/batch/batch_kernels.h"
 #include "kernels/convex_obstacle.h"
@@ -342,9 +343,52 @@ HWY_INLINE void StoreFeasibilityLanes(const D d, const FeasibilityLanes& L, size
 using DI = hn::RebindToSigned<D>;
 using VI = hn::Vec<DI>;
 
-HWY_INLINE void GatherFeasibilityLanes(const D d, const FeasibilityTable& t, VI index,
+// Vectors one table field of a block takes (2 with AVX-512, 4 with AVX2, ...).
+constexpr size_t kTableVectors = static_cast<size_t>(kBatchBlock) / hn::MaxLanes(D());
+
+// Where the sections' candidates are in the table: with few table vectors, a field is picked by
+// in-register permutes (one per table vector, then blends), far cheaper than a memory gather
+// (which took most of the feasibility test's time with AVX-512); with many, by a gather.
+constexpr bool kPermuteTable = kTableVectors <= 4;
+struct TableIndex {
+  VI candidate;
+  decltype(hn::IndicesFromVec(D(), hn::Zero(DI()))) lane;  // candidate mod N
+  M in_vector[kTableVectors];                               // candidate in table vector j
+};
+
+HWY_INLINE TableIndex MakeTableIndex(const D d, VI candidate) {
+  const DI di;
+  TableIndex index;
+  index.candidate = candidate;
+  if constexpr (kPermuteTable) {
+    const size_t N = hn::MaxLanes(d);
+    index.lane = hn::IndicesFromVec(d, hn::And(candidate, hn::Set(di, static_cast<int64_t>(N - 1))));
+    const VI first = hn::AndNot(hn::Set(di, static_cast<int64_t>(N - 1)), candidate);
+    for (size_t j = 0; j < kTableVectors; ++j) {
+      index.in_vector[j] = hn::RebindMask(d, hn::Eq(first, hn::Set(di, static_cast<int64_t>(j * N))));
+    }
+  }
+  return index;
+}
+
+// The field's values of the sections' candidates; bitwise what a gather would load.
+HWY_INLINE V PickField(const D d, const double* field, const TableIndex& index) {
+  if constexpr (kPermuteTable) {
+    const size_t N = hn::MaxLanes(d);
+    V out = hn::TableLookupLanes(hn::Load(d, field), index.lane);
+    for (size_t j = 1; j < kTableVectors; ++j) {
+      out = hn::IfThenElse(index.in_vector[j], hn::TableLookupLanes(hn::Load(d, field + j * N), index.lane), out);
+    }
+    return out;
+  } else {
+    return hn::GatherIndex(d, field, index.candidate);
+  }
+}
+
+HWY_INLINE void GatherFeasibilityLanes(const D d, const FeasibilityTable& t, VI candidate,
                                        const VehicleLimits& limits, FeasibilityLanes& L) {
-  auto g = [&](int field) { return hn::GatherIndex(d, t.f[field], index); };
+  const TableIndex index = MakeTableIndex(d, candidate);
+  auto g = [&](int field) { return PickField(d, t.f[field], index); };
   for (int k = 0; k < 3; ++k) {
     const int o = k * kAxisFields;
     L.thrust0[k] = g(o + kThrust0);
@@ -374,15 +418,18 @@ HWY_INLINE void GatherFeasibilityLanes(const D d, const FeasibilityTable& t, VI 
 }
 
 // Deepest recursion level the lanes follow (T / 2^14 is below any min_section_time the server
-// accepts for durations up to 1.6 s), and the sections one level may hold.
+// accepts for durations up to 1.6 s), and the open sections a block may have at once.
 constexpr int kMaxFeasibilityDepth = 14;
 constexpr int kSectionQueue = 4096;
 
 // Lane outcomes of the feasibility test (kGood, kBad, kFallback) for a whole block.
 //
-// The end points are tested in lanes per candidate. Then the scalar recursion is followed breadth
-// first, with the sections of every candidate of the block packed into vectors (gathering each
-// section's candidate data), so a candidate that needs deep recursion does not hold up the others:
+// The end points are tested in lanes per candidate. Then the scalar recursion's tree is followed,
+// with the sections of every candidate of the block packed into vectors (gathering each section's
+// candidate data), so a candidate that needs deep recursion does not hold up the others. The
+// order of the sections does not matter: the scalar code reaches every child of a section it
+// cannot decide (stopping only once INFEASIBLE), so its label is INFEASIBLE when any reached
+// section is, FEASIBLE when all leaves pass:
 //  - a section whose bound clearly passes is resolved (the scalar code stops there);
 //  - a reached section whose bound or midpoint clearly breaks a limit makes its candidate
 //    INFEASIBLE (the scalar code answers INFEASIBLE whenever it reaches such a node);
@@ -407,73 +454,84 @@ void FeasibilityCodesImpl(const TrajectoryBlock& block, const Vec3& gravity,
     hn::Store(status, d, codes + i);
   }
 
-  // Sections of the current and the next level, as (candidate, t1, t2).
-  struct Level {
-    alignas(64) int64_t candidate[kSectionQueue + 8];
-    alignas(64) double t1[kSectionQueue + 8];
-    alignas(64) double t2[kSectionQueue + 8];
-    int size = 0;
+  // The open sections of the block's candidates, as (candidate, t1, t2, depth), in a first-in
+  // first-out ring taken a whole vector at a time: sections of different candidates and depths
+  // share vectors, so only the last vector of the block runs part empty. The order does not change
+  // a label (see above); first-in first-out keeps it close to level by level, so that a shallow
+  // section showing a candidate INFEASIBLE comes before a deep one too short to split, which would
+  // send the candidate to the scalar kernel.
+  static_assert((kSectionQueue & (kSectionQueue - 1)) == 0, "the ring's size is a power of 2");
+  struct Sections {
+    alignas(64) int64_t candidate[kSectionQueue];
+    alignas(64) double t1[kSectionQueue];
+    alignas(64) double t2[kSectionQueue];
+    int depth[kSectionQueue];
+    int head = 0, size = 0;
+    int Slot(int k) const { return (head + k) & (kSectionQueue - 1); }
+    void Push(int64_t c, double from, double to, int level) {
+      const int slot = Slot(size++);
+      candidate[slot] = c;
+      t1[slot] = from;
+      t2[slot] = to;
+      depth[slot] = level;
+    }
   };
-  static thread_local Level levels[2];
-  Level* current = &levels[0];
-  Level* next = &levels[1];
-  current->size = 0;
+  static thread_local Sections open;
+  open.head = 0;
+  open.size = 0;
   int open_sections[kBatchBlock] = {};
   for (int c = 0; c < kBatchBlock; ++c) {
     if (codes[c] != kOpen) continue;
-    current->candidate[current->size] = c;
-    current->t1[current->size] = 0.0;
-    current->t2[current->size] = block.duration[c];
-    ++current->size;
+    open.Push(c, 0.0, block.duration[c], 0);
     open_sections[c] = 1;
   }
-  alignas(64) double section_status[kSectionQueue + 8];
-  alignas(64) double mid_status[kSectionQueue + 8];
-  alignas(64) double mids[kSectionQueue + 8];
-  for (int depth = 0; current->size > 0; ++depth) {
-    // Pad to a whole vector with copies of the last section (their results are not read).
-    for (size_t k = current->size; k % N != 0; ++k) {
-      current->candidate[k] = current->candidate[current->size - 1];
-      current->t1[k] = current->t1[current->size - 1];
-      current->t2[k] = current->t2[current->size - 1];
+  // One vector of sections (N <= kBatchBlock lanes).
+  alignas(64) int64_t candidate[kBatchBlock];
+  alignas(64) double t1s[kBatchBlock], t2s[kBatchBlock];
+  int depths[kBatchBlock];
+  alignas(64) double section_status[kBatchBlock], mid_status[kBatchBlock], mids[kBatchBlock];
+  while (open.size > 0) {
+    const int take = std::min(open.size, static_cast<int>(N));
+    for (int k = 0; k < static_cast<int>(N); ++k) {
+      // Padding lanes repeat the last section taken (their results are not read).
+      const int from = open.Slot(std::min(k, take - 1));
+      candidate[k] = open.candidate[from];
+      t1s[k] = open.t1[from];
+      t2s[k] = open.t2[from];
+      depths[k] = open.depth[from];
     }
-    for (int k = 0; k < current->size; k += static_cast<int>(N)) {
-      const VI index = hn::Load(di, current->candidate + k);
+    open.head = open.Slot(take);
+    open.size -= take;
+    {
+      const VI index = hn::Load(di, candidate);
       FeasibilityLanes L;
       GatherFeasibilityLanes(d, table, index, limits, L);
-      const V t1 = hn::Load(d, current->t1 + k), t2 = hn::Load(d, current->t2 + k);
-      hn::Store(SectionStatus(d, L, t1, t2, PointAt(L, t1), PointAt(L, t2)), d, section_status + k);
+      const V t1 = hn::Load(d, t1s), t2 = hn::Load(d, t2s);
+      hn::Store(SectionStatus(d, L, t1, t2, PointAt(L, t1), PointAt(L, t2)), d, section_status);
       const V mid = hn::Mul(hn::Set(d, 0.5), hn::Add(t1, t2));
-      hn::Store(mid, d, mids + k);
-      hn::Store(PointStatus(d, L, PointAt(L, mid)), d, mid_status + k);
+      hn::Store(mid, d, mids);
+      hn::Store(PointStatus(d, L, PointAt(L, mid)), d, mid_status);
     }
-    next->size = 0;
-    for (int k = 0; k < current->size; ++k) {
-      const int c = static_cast<int>(current->candidate[k]);
+    for (int k = 0; k < take; ++k) {
+      const int c = static_cast<int>(candidate[k]);
       --open_sections[c];
       if (codes[c] != kOpen) continue;
-      if (section_status[k] == kGood) continue;
-      if (section_status[k] == kBad || mid_status[k] == kBad) {
-        codes[c] = kBad;
-        continue;
+      if (section_status[k] != kGood) {
+        if (section_status[k] == kBad || mid_status[k] == kBad) {
+          codes[c] = kBad;
+          continue;
+        }
+        if (t2s[k] - t1s[k] < limits.min_section_time || depths[k] + 1 >= kMaxFeasibilityDepth ||
+            open.size + 2 > kSectionQueue) {
+          codes[c] = kFallback;
+          continue;
+        }
+        open.Push(c, t1s[k], mids[k], depths[k] + 1);
+        open.Push(c, mids[k], t2s[k], depths[k] + 1);
+        open_sections[c] += 2;
       }
-      if (current->t2[k] - current->t1[k] < limits.min_section_time ||
-          depth + 1 >= kMaxFeasibilityDepth || next->size + 2 > kSectionQueue) {
-        codes[c] = kFallback;
-        continue;
-      }
-      for (int half = 0; half < 2; ++half) {
-        next->candidate[next->size] = c;
-        next->t1[next->size] = half ? mids[k] : current->t1[k];
-        next->t2[next->size] = half ? current->t2[k] : mids[k];
-        ++next->size;
-      }
-      open_sections[c] += 2;
+      if (open_sections[c] == 0) codes[c] = kGood;
     }
-    for (int c = 0; c < kBatchBlock; ++c) {
-      if (codes[c] == kOpen && open_sections[c] == 0) codes[c] = kGood;
-    }
-    std::swap(current, next);
   }
 }
 
@@ -759,33 +817,49 @@ void CheckInputFeasibilityBlock(const TrajectoryBlock& block, const Vec3& gravit
   }
 }
 
-void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexObstacle& obstacle,
-                         double vehicle_radius, double min_section_time, const uint8_t* active,
-                         CollisionLabel out[kBatchBlock], BatchCounters* counters) {
-  const bool in_lanes = obstacle.kind == ConvexObstacle::Kind::kSphere ||
-                        obstacle.kind == ConvexObstacle::Kind::kBox;
-  alignas(64) double codes[kBatchBlock] = {};
-  if (in_lanes) {
+namespace {
+
+// The lanes' outcome codes for one obstacle, every lane of the block (kOpen where the obstacle's
+// kind does not run in lanes: the scalar kernel decides those).
+void ObstacleCodes(const TrajectoryBlock& block, const ConvexObstacle& obstacle,
+                   double vehicle_radius, double min_section_time, double codes[kBatchBlock]) {
+  std::fill(codes, codes + kBatchBlock, 0.0);
+  if (obstacle.kind == ConvexObstacle::Kind::kSphere || obstacle.kind == ConvexObstacle::Kind::kBox) {
     HWY_DYNAMIC_DISPATCH(ConvexCodesImpl)(
         block, obstacle, obstacle.CoreInflation() + vehicle_radius + kContactMargin,
         min_section_time, codes);
   }
+}
+
+// Lane i's label from its code, from the scalar kernel where the lanes left it.
+CollisionLabel Resolve(double code, const TrajectoryBlock& block, int i,
+                       const ConvexObstacle& obstacle, double vehicle_radius,
+                       double min_section_time, BatchCounters* counters) {
+  if (counters) ++counters->collision_lanes;
+  if (code == kGoodCode) return CollisionLabel::kFree;
+  if (code == kBadCode) return CollisionLabel::kCollides;
+  if (code == kUndecidedLaneCode) return CollisionLabel::kUndecided;
+  if (counters) ++counters->collision_fallbacks;
+  return CheckCollision(block.Get(i), obstacle, vehicle_radius, min_section_time);
+}
+
+}  // namespace
+
+void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexObstacle& obstacle,
+                         double vehicle_radius, double min_section_time, const uint8_t* active,
+                         CollisionLabel out[kBatchBlock], BatchCounters* counters) {
+  alignas(64) double codes[kBatchBlock];
+  ObstacleCodes(block, obstacle, vehicle_radius, min_section_time, codes);
   for (int i = 0; i < kBatchBlock; ++i) {
     if (!Active(block, active, i)) continue;
-    if (counters) ++counters->collision_lanes;
-    if (codes[i] == kGoodCode) {
-      out[i] = CollisionLabel::kFree;
-    } else if (codes[i] == kBadCode) {
-      out[i] = CollisionLabel::kCollides;
-    } else if (codes[i] == kUndecidedLaneCode) {
-      out[i] = CollisionLabel::kUndecided;
-    } else {
-      if (counters) ++counters->collision_fallbacks;
-      out[i] = CheckCollision(block.Get(i), obstacle, vehicle_radius, min_section_time);
-    }
+    out[i] = Resolve(codes[i], block, i, obstacle, vehicle_radius, min_section_time, counters);
   }
 }
 
+// A scene's label is COLLIDES when one obstacle's is, whichever: so the lanes run against every
+// obstacle first, and a candidate they show colliding with any of them needs no scalar check at
+// all; the scalar kernel then takes the pairs the lanes left, obstacle by obstacle, for the other
+// candidates (which leave once one obstacle is found COLLIDES).
 void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
                          double vehicle_radius, double min_section_time, const uint8_t* active,
                          CollisionLabel out[kBatchBlock], BatchCounters* counters) {
@@ -798,17 +872,33 @@ void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
     undecided[i] = false;
     if (open[i]) out[i] = CollisionLabel::kFree;
   }
-  CollisionLabel label[kBatchBlock];
-  for (const ConvexObstacle& obstacle : scene.obstacles) {
-    if (open_count == 0) break;
-    CheckCollisionBlock(block, obstacle, vehicle_radius, min_section_time, open, label, counters);
+  struct alignas(64) Codes {
+    double lane[kBatchBlock];
+  };
+  static thread_local std::vector<Codes> codes;
+  codes.resize(scene.obstacles.size());
+  for (size_t j = 0; j < scene.obstacles.size() && open_count > 0; ++j) {
+    ObstacleCodes(block, scene.obstacles[j], vehicle_radius, min_section_time, codes[j].lane);
     for (int i = 0; i < kBatchBlock; ++i) {
-      if (!open[i]) continue;
-      if (label[i] == CollisionLabel::kCollides) {
+      if (open[i] && codes[j].lane[i] == kBadCode) {
+        if (counters) ++counters->collision_lanes;
         out[i] = CollisionLabel::kCollides;
         open[i] = 0;
         --open_count;
-      } else if (label[i] == CollisionLabel::kUndecided) {
+      }
+    }
+  }
+  // Every obstacle's codes are in when a lane is still open.
+  for (size_t j = 0; j < scene.obstacles.size() && open_count > 0; ++j) {
+    for (int i = 0; i < kBatchBlock; ++i) {
+      if (!open[i]) continue;
+      const CollisionLabel label = Resolve(codes[j].lane[i], block, i, scene.obstacles[j],
+                                           vehicle_radius, min_section_time, counters);
+      if (label == CollisionLabel::kCollides) {
+        out[i] = CollisionLabel::kCollides;
+        open[i] = 0;
+        --open_count;
+      } else if (label == CollisionLabel::kUndecided) {
         undecided[i] = true;
       }
     }
