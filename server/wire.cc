@@ -9,6 +9,7 @@
 #include <Eigen/Geometry>
 
 #include "kernels/batch/batch_kernels.h"
+#include "kernels/embree_closest_point.h"
 #include "scenes/depth_io.h"
 
 namespace rapidplan {
@@ -59,6 +60,29 @@ class Checker {
     return Vec3(Positive(v.x(), path + ".x"), Positive(v.y(), path + ".y"),
                 Positive(v.z(), path + ".z"));
   }
+  // Obstacle coordinates and sizes: finite and within kMaxGeometryCoordinate (1e9 m), the bound
+  // of the ground truth, which holds geometry as Embree floats; so a scene the wire accepts is
+  // one every checker takes.
+  double Geometry(double value, const std::string& path) {
+    Finite(value, path);
+    if (ok() && std::abs(value) > kMaxGeometryCoordinate) {
+      Fail(path + " is " + Format(value) + "; obstacle coordinates and sizes beyond " +
+           Format(kMaxGeometryCoordinate) + " m are rejected");
+    }
+    return value;
+  }
+  double GeometryPositive(double value, const std::string& path) {
+    Positive(value, path);
+    return Geometry(value, path);
+  }
+  Vec3 GeometryVector(const v1::Vec3& v, const std::string& path) {
+    return Vec3(Geometry(v.x(), path + ".x"), Geometry(v.y(), path + ".y"),
+                Geometry(v.z(), path + ".z"));
+  }
+  Vec3 GeometryPositiveVector(const v1::Vec3& v, const std::string& path) {
+    return Vec3(GeometryPositive(v.x(), path + ".x"), GeometryPositive(v.y(), path + ".y"),
+                GeometryPositive(v.z(), path + ".z"));
+  }
   Eigen::Matrix3d Rotation(bool present, const v1::Quaternion& q, const std::string& path) {
     if (!present) return Eigen::Matrix3d::Identity();
     const double w = Finite(q.w(), path + ".w"), x = Finite(q.x(), path + ".x"),
@@ -93,8 +117,8 @@ constexpr int kMaxPolytopeElements = 64;
 
 OrientedBox BoxFromProto(const v1::Box& box, const std::string& path, Checker& check) {
   OrientedBox b;
-  b.center = check.Vector(box.center(), path + ".center");
-  b.half_extents = check.PositiveVector(box.half_extents(), path + ".half_extents");
+  b.center = check.GeometryVector(box.center(), path + ".center");
+  b.half_extents = check.GeometryPositiveVector(box.half_extents(), path + ".half_extents");
   b.R_WB = check.Rotation(box.has_orientation(), box.orientation(), path + ".orientation");
   return b;
 }
@@ -103,8 +127,9 @@ void ObstacleFromProto(const v1::Obstacle& o, const std::string& path, Checker& 
                        ConvexObstacle* out) {
   switch (o.shape_case()) {
     case v1::Obstacle::kSphere:
-      *out = ConvexObstacle::MakeSphere(check.Vector(o.sphere().center(), path + ".sphere.center"),
-                                        check.Positive(o.sphere().radius(), path + ".sphere.radius"));
+      *out = ConvexObstacle::MakeSphere(
+          check.GeometryVector(o.sphere().center(), path + ".sphere.center"),
+          check.GeometryPositive(o.sphere().radius(), path + ".sphere.radius"));
       break;
     case v1::Obstacle::kBox: {
       const OrientedBox b = BoxFromProto(o.box(), path + ".box", check);
@@ -114,11 +139,11 @@ void ObstacleFromProto(const v1::Obstacle& o, const std::string& path, Checker& 
     case v1::Obstacle::kCylinder: {
       const v1::Cylinder& c = o.cylinder();
       const std::string p = path + ".cylinder";
-      const Vec3 base = check.Vector(c.base_center(), p + ".base_center");
+      const Vec3 base = check.GeometryVector(c.base_center(), p + ".base_center");
       const Vec3 axis = check.Vector(c.axis(), p + ".axis");
       if (check.ok() && !(axis.norm() > 1e-12)) check.Fail(p + ".axis must be non-zero");
-      const double radius = check.Positive(c.radius(), p + ".radius");
-      const double height = check.Positive(c.height(), p + ".height");
+      const double radius = check.GeometryPositive(c.radius(), p + ".radius");
+      const double height = check.GeometryPositive(c.height(), p + ".height");
       if (check.ok()) *out = ConvexObstacle::MakeCylinder(base, axis, radius, height);
       break;
     }
@@ -139,7 +164,8 @@ void ObstacleFromProto(const v1::Obstacle& o, const std::string& path, Checker& 
         offsets.push_back(check.Finite(poly.planes(i).offset(), plane + ".offset"));
       }
       for (int i = 0; i < poly.vertices_size() && check.ok(); ++i) {
-        vertices.push_back(check.Vector(poly.vertices(i), p + ".vertices[" + std::to_string(i) + "]"));
+        vertices.push_back(
+            check.GeometryVector(poly.vertices(i), p + ".vertices[" + std::to_string(i) + "]"));
       }
       if (!check.ok()) return;
       auto polytope = std::make_shared<Polytope>();
@@ -298,7 +324,8 @@ TriangleMesh MeshFromProto(const v1::Mesh& mesh, const std::string& path, Checke
   }
   out.vertices_W.reserve(mesh.vertices_size());
   for (int i = 0; i < mesh.vertices_size() && check.ok(); ++i) {
-    out.vertices_W.push_back(check.Vector(mesh.vertices(i), path + ".vertices[" + std::to_string(i) + "]"));
+    out.vertices_W.push_back(
+        check.GeometryVector(mesh.vertices(i), path + ".vertices[" + std::to_string(i) + "]"));
   }
   for (int i = 0; i < mesh.indices_size() && check.ok(); ++i) {
     if (mesh.indices(i) >= static_cast<uint32_t>(mesh.vertices_size())) {

@@ -131,6 +131,10 @@ TEST_F(ServerTest, MalformedRequestsAreRejectedWithTheFieldNamed) {
       {"box extents",
        [](auto* r) { r->mutable_convex()->mutable_obstacles(3)->mutable_box()->mutable_half_extents()->set_y(-1); },
        grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[3].box.half_extents.y must be positive"},
+      {"an obstacle size beyond the ground truth's geometry bound",
+       [](auto* r) { r->mutable_convex()->mutable_obstacles(3)->mutable_box()->mutable_half_extents()->set_z(6.4e9); },
+       grpc::StatusCode::INVALID_ARGUMENT,
+       "convex.obstacles[3].box.half_extents.z is 6.4e+09; obstacle coordinates and sizes beyond 1e+09 m are rejected"},
       {"zero quaternion",
        [](auto* r) {
          auto* q = r->mutable_convex()->mutable_obstacles(0)->mutable_box()->mutable_orientation();
