@@ -90,6 +90,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     problem.depth->max_pyramid_time_ms = 0;
   }
 
+  // Beyond room scale the soundness contract is not asserted (below), and the ground truth on a
+  // trajectory spanning ~1e10 m spends its whole query budget (10^6 distance queries: about 1 s
+  // in a release build, a minute under the sanitizers, past the fuzzer's timeout); the server
+  // bounds that by the call's deadline. Here the ground truth runs at room scale only.
+  const bool room_scale = Extent(problem) <= 1e3 && problem.options.tolerance <= 1e-6;
+  if (!room_scale) problem.options.ground_truth = false;
+
   std::vector<rapidplan::TrajectoryCheck> results;
   const rapidplan::Status checked = rapidplan::CheckTrajectories(problem, &results);
   if (!checked.ok()) {
@@ -103,7 +110,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
                  problem.trajectories.size());
     std::abort();
   }
-  const bool room_scale = Extent(problem) <= 1e3 && problem.options.tolerance <= 1e-6;
   for (size_t i = 0; i < results.size() && room_scale; ++i) {
     const rapidplan::TrajectoryCheck& r = results[i];
     if (r.fast_checked && r.fast == rapidplan::CollisionLabel::kFree && r.ground_truth_checked &&
