@@ -709,16 +709,6 @@ InflationStatus PyramidChecker::Inflate(const Vec3& s, int* index) {
         ++stats_.pyramids_built;
         stats_.near_cut_pyramids += pyramid.near > 0;
         pyramids_.push_back(pyramid);
-        if (!tiles_.empty()) {
-          IndexPyramid(static_cast<int>(pyramids_.size()) - 1);
-        } else if (options_.index_pyramids && pyramids_.size() > kIndexAfter) {
-          tile_w_ = (image_.width() + kTilesPerSide - 1) / kTilesPerSide;
-          tile_h_ = (image_.height() + kTilesPerSide - 1) / kTilesPerSide;
-          tiles_x_ = (image_.width() + tile_w_ - 1) / tile_w_;
-          tiles_y_ = (image_.height() + tile_h_ - 1) / tile_h_;
-          tiles_.assign(static_cast<size_t>(tiles_x_) * tiles_y_, {});
-          for (int i = 0; i < static_cast<int>(pyramids_.size()); ++i) IndexPyramid(i);
-        }
       }
       if (index) *index = at;
       return status;
@@ -733,40 +723,6 @@ InflationStatus PyramidChecker::Inflate(const Vec3& s, int* index) {
 }
 
 // ---- PyramidChecker: Algorithm 2 ----
-
-// ---------- Pyramid lookup ----------
-// A point p_C (z > 0) inside a pyramid projects to pixel coordinates inside the pyramid's
-// [u_min, u_max] x [v_min, v_max] (its lateral planes). Each tile of the image lists the pyramids
-// whose footprint, widened by one pixel against rounding in the projection, overlaps it, in
-// creation order; the lookup projects the point, takes its tile (clamped to the grid, so a point
-// projecting just outside the image still meets the border pyramids) and tries that list newest
-// first. Every pyramid that contains the point is in the list, in the same relative order as in
-// pyramids_, so the first containing pyramid that makes progress is the one the full scan finds.
-// Cost: O(tiles covered) per new pyramid (at most 32 x 32), O(list length) per lookup instead of
-// O(pyramids).
-void PyramidChecker::IndexPyramid(int i) {
-  const Pyramid& p = pyramids_[i];
-  auto tile_range = [](double lo, double hi, int tile, int count, int* first, int* last) {
-    *first = std::clamp(static_cast<int>(std::floor((lo - 1.0 + 0.5) / tile)), 0, count - 1);
-    *last = std::clamp(static_cast<int>(std::floor((hi + 1.0 + 0.5) / tile)), 0, count - 1);
-  };
-  int x0, x1, y0, y1;
-  tile_range(p.u_min, p.u_max, tile_w_, tiles_x_, &x0, &x1);
-  tile_range(p.v_min, p.v_max, tile_h_, tiles_y_, &y0, &y1);
-  for (int ty = y0; ty <= y1; ++ty) {
-    for (int tx = x0; tx <= x1; ++tx) tiles_[static_cast<size_t>(ty) * tiles_x_ + tx].push_back(i);
-  }
-}
-
-const std::vector<int>* PyramidChecker::TileFor(const Vec3& p_C) const {
-  if (tiles_.empty() || !(p_C.z() > 0)) return nullptr;
-  double u, v;
-  image_.Project(p_C, &u, &v);
-  if (!std::isfinite(u) || !std::isfinite(v)) return nullptr;
-  const int tx = static_cast<int>(std::clamp((u + 0.5) / tile_w_, 0.0, tiles_x_ - 1.0));
-  const int ty = static_cast<int>(std::clamp((v + 0.5) / tile_h_, 0.0, tiles_y_ - 1.0));
-  return &tiles_[static_cast<size_t>(ty) * tiles_x_ + tx];
-}
 
 CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
   ++stats_.checks;
@@ -869,21 +825,13 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
     const Vec3 deepest = position(section.deep);
     int used = -1;
     double exit = section.deep;
-    // FINDCONTAININGPYRAMID, newest first (a new pyramid was built for points like these); through
-    // the tile index when there is one, which lists every pyramid that can contain the point in
-    // the same order, so the answer is the same as scanning them all.
-    auto try_pyramid = [&](int i) {
-      if (i == section.skip || !pyramids_[i].Contains(deepest)) return false;
+    // FINDCONTAININGPYRAMID, newest first (a new pyramid was built for points like these).
+    for (int i = static_cast<int>(pyramids_.size()) - 1; i >= 0; --i) {
+      if (i == section.skip || !pyramids_[i].Contains(deepest)) continue;
       exit = exit_time(pyramids_[i], section);
-      if (exit == section.deep) return false;
-      used = i;
-      return true;
-    };
-    if (const std::vector<int>* tile = TileFor(deepest)) {
-      for (auto it = tile->rbegin(); it != tile->rend() && !try_pyramid(*it); ++it) {
-      }
-    } else {
-      for (int i = static_cast<int>(pyramids_.size()) - 1; i >= 0 && !try_pyramid(i); --i) {
+      if (exit != section.deep) {
+        used = i;
+        break;
       }
     }
     if (used < 0) {

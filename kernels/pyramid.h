@@ -207,10 +207,6 @@ class PyramidChecker {
     // certified free early, so more are then rejected by cost (bench/RESULTS.md); false gives
     // the paper's whole pyramids only, for comparison.
     bool near_cut = true;
-    // Look pyramids up through a tile index of the image (pyramid.cc, "Pyramid lookup") rather
-    // than scanning them all. The labels are identical either way (tests/kernels/pyramid_test.cc);
-    // false is for comparison.
-    bool index_pyramids = true;
   };
 
   struct Stats {
@@ -283,17 +279,6 @@ class PyramidChecker {
   double near_ball_radius_ = -1;  // R0 - r' (pyramid.cc, "The near ball"); < 0 until computed
   double NearBallRadius();
   std::vector<Pyramid> pyramids_;
-  // Pyramid lookup index (pyramid.cc, "Pyramid lookup"): the image cut into at most
-  // kTilesPerSide x kTilesPerSide tiles, each listing, oldest first, the pyramids whose pixel
-  // footprint (widened by one pixel) overlaps it. Built once more than kIndexAfter pyramids exist.
-  static constexpr int kTilesPerSide = 32;
-  static constexpr size_t kIndexAfter = 8;
-  int tile_w_ = 1, tile_h_ = 1, tiles_x_ = 0, tiles_y_ = 0;
-  std::vector<std::vector<int>> tiles_;  // [ty * tiles_x_ + tx]; empty until the index is built
-  void IndexPyramid(int i);
-  // The tile list for a point, or nullptr when every pyramid must be tried (no index yet, or the
-  // point is not in front of the camera).
-  const std::vector<int>* TileFor(const Vec3& p_C) const;
   std::unordered_map<int, Failure> failures_;  // by query pixel, row * width + col
   Stats stats_;
   bool out_of_time_ = false;
