@@ -322,6 +322,9 @@ Status DepthGroundTruth::Create(const DepthImage& image, std::unique_ptr<DepthGr
                           impl->camera.At(right, bottom, 1), impl->camera.At(-0.5, bottom, 1)};
   for (int k = 0; k < 4; ++k) {
     const Vec3 far_corner = corner[k] * options.max_range;
+    // DepthImage's validation refuses such intrinsics already (kMaxFieldOfViewExtent, the same
+    // bound computed the same way); this stays as the geometry's own guard.
+    static_assert(kMaxFieldOfViewExtent == kMaxGeometryCoordinate);
     if (!(far_corner.cwiseAbs().maxCoeff() <= kMaxGeometryCoordinate)) {
       return Status::InvalidArgument(
           "the field of view at max_range reaches beyond 1e9 m (intrinsics too wide for the image "

@@ -72,8 +72,9 @@ class Checker {
     return value;
   }
   double GeometryPositive(double value, const std::string& path) {
-    Positive(value, path);
-    return Geometry(value, path);
+    Geometry(value, path);
+    if (ok() && !(value > 0)) Fail(path + " must be positive, got " + Format(value));
+    return value;
   }
   Vec3 GeometryVector(const v1::Vec3& v, const std::string& path) {
     return Vec3(Geometry(v.x(), path + ".x"), Geometry(v.y(), path + ".y"),
