@@ -87,18 +87,6 @@ Vec3 ConvexObstacle::Displacement(double t) const {
 
 namespace {
 
-// The checked point's path as monomial coefficients, x(t) = sum_k c[k] t^k, k = 0..5 (the
-// trajectory, minus the obstacle's displacement when it moves).
-struct PathPolynomial {
-  Vec3 c[6];
-
-  Vec3 At(double t) const {
-    Vec3 x = c[5];
-    for (int k = 4; k >= 0; --k) x = x * t + c[k];
-    return x;
-  }
-};
-
 // True when d(s) = sum_k d[k] s^k (degree 5) is positive on all of [-h, h], shown by its Bernstein
 // coefficients there (the curve lies in their convex hull). About 40 flops; it settles most
 // sections the Taylor bound cannot, and a section it settles is one Algorithm 1's scans would
@@ -135,104 +123,128 @@ bool PositiveOnSection(const double d[6], double h) {
   return true;
 }
 
-struct SectionChecker {
-  const PathPolynomial& path;
-  const ConvexObstacle& obstacle;
-  double inflation;  // core inflation + vehicle radius + margin
-  double min_section_time;
-
-  bool Inside(const Vec3& x) const {
-    return (x - obstacle.CoreClosestPoint(x)).squaredNorm() <= inflation * inflation;
-  }
-
-  // CHECKSECTION(ts, tf) of Algorithm 1. Recursion depth is bounded by log2(T / min_section_time)
-  // since every recursive section lies on one side of the midpoint.
-  CollisionLabel Check(double ts, double tf) const {
-    const double t_split = 0.5 * (ts + tf);
-    const double h = 0.5 * (tf - ts);
-    // The path about the midpoint, x(t_split + s) = sum_k b[k] s^k for s in [-h, h]: one Taylor
-    // shift (15 vector multiply-adds) gives the midpoint, a cheap bound, and a better-conditioned
-    // quartic than the original time origin would.
-    Vec3 b[6];
-    for (int k = 0; k < 6; ++k) b[k] = path.c[k];
-    for (int i = 0; i < 5; ++i) {
-      for (int j = 4; j >= i; --j) b[j] += t_split * b[j + 1];
-    }
-    const Vec3& x_split = b[0];
-    const Vec3 q0 = obstacle.CoreClosestPoint(x_split);
-    const Vec3 diff = x_split - q0;
-    const double dist = diff.norm();
-    if (dist <= inflation) return CollisionLabel::kCollides;
-    if (tf - ts < min_section_time) return CollisionLabel::kUndecided;
-
-    // Separating plane through q = q0 + inflation n with normal n: d(s) = n.(x(t_split + s) - q).
-    const Vec3 n = diff / dist;
-    double d[6];
-    d[0] = dist - inflation;
-    for (int k = 1; k < 6; ++k) d[k] = n.dot(b[k]);
-    // Cheap decision first: d(s) >= d(0) - sum_k |d_k| h^k on the whole section; when that is
-    // positive the section stays on the free side and no roots are needed. The bound is inflated
-    // by a relative 1e-12 so rounding in it cannot claim a crossing-free section that is not.
-    double excursion = 0, h_power = 1;
-    for (int k = 1; k < 6; ++k) {
-      h_power *= h;
-      excursion += std::abs(d[k]) * h_power;
-    }
-    if (d[0] > excursion * (1 + 1e-12)) return CollisionLabel::kFree;
-    // Tighter, still without roots: d's Bernstein coefficients on the section bound it below.
-    if (PositiveOnSection(d, h)) return CollisionLabel::kFree;
-
-    const double dd[5] = {d[1], 2 * d[2], 3 * d[3], 4 * d[4], 5 * d[5]};
-    // Critical points on the whole section at once; the scans below take the halves.
-    const RealRoots crit = RealRootsInInterval(dd, 4, -h, h);
-    auto on_obstacle_side = [&](double s) { return EvaluatePolynomial(d, 5, s) <= 0; };
-
-    // Forward over (t_split, tf], ending with tf itself (s = h).
-    double previous = 0;
-    int k = 0;
-    while (k < crit.count && crit.t[k] <= 0) ++k;
-    const int first_after_split = k;
-    for (;; ++k) {
-      const bool at_end = k >= crit.count;
-      const double s = at_end ? h : crit.t[k];
-      if (on_obstacle_side(s)) {
-        const CollisionLabel result = Check(t_split + previous, tf);
-        if (result != CollisionLabel::kFree) return result;
-        break;
-      }
-      previous = s;
-      if (at_end) break;
-    }
-    // Backward over [ts, t_split), ending with ts itself (s = -h).
-    previous = 0;
-    for (k = first_after_split - 1;; --k) {
-      while (k >= 0 && crit.t[k] >= 0) --k;
-      const bool at_start = k < 0;
-      const double s = at_start ? -h : crit.t[k];
-      if (on_obstacle_side(s)) return Check(ts, t_split + previous);
-      previous = s;
-      if (at_start) break;
-    }
-    return CollisionLabel::kFree;
-  }
-};
-
 }  // namespace
+
+CollisionSections::CollisionSections(const Trajectory& traj, const ConvexObstacle& obstacle,
+                                     double vehicle_radius, double min_section_time)
+    : obstacle_(obstacle),
+      duration_(traj.duration),
+      inflation_(obstacle.CoreInflation() + vehicle_radius + kContactMargin),
+      min_section_time_(min_section_time) {
+  traj.PositionCoefficients(path_.c);
+  if (obstacle.moving) {
+    for (int k = 0; k < 5; ++k) path_.c[k + 1] -= obstacle.motion[k];
+  }
+}
+
+bool CollisionSections::Inside(const Vec3& x) const {
+  return (x - obstacle_.CoreClosestPoint(x)).squaredNorm() <= inflation_ * inflation_;
+}
+
+CollisionLabel CollisionSections::EndPoints() const {
+  return Inside(path_.At(0)) || Inside(path_.At(duration_)) ? CollisionLabel::kCollides
+                                                              : CollisionLabel::kFree;
+}
+
+// Recursion depth is bounded by log2(T / min_section_time) since every recursive section lies on
+// one side of the midpoint.
+CollisionLabel CollisionSections::Check(double ts, double tf) const {
+  const Step step = Expand(ts, tf);
+  for (int i = 0; i < step.count; ++i) {
+    const CollisionLabel result = Check(step.ts[i], step.tf[i]);
+    if (result != CollisionLabel::kFree) return result;
+  }
+  return step.label;
+}
+
+CollisionSections::Step CollisionSections::Expand(double ts, double tf) const {
+  Step step;
+  const double t_split = 0.5 * (ts + tf);
+  const double h = 0.5 * (tf - ts);
+  // The path about the midpoint, x(t_split + s) = sum_k b[k] s^k for s in [-h, h]: one Taylor
+  // shift (15 vector multiply-adds) gives the midpoint, a cheap bound, and a better-conditioned
+  // quartic than the original time origin would.
+  Vec3 b[6];
+  for (int k = 0; k < 6; ++k) b[k] = path_.c[k];
+  for (int i = 0; i < 5; ++i) {
+    for (int j = 4; j >= i; --j) b[j] += t_split * b[j + 1];
+  }
+  const Vec3& x_split = b[0];
+  const Vec3 q0 = obstacle_.CoreClosestPoint(x_split);
+  const Vec3 diff = x_split - q0;
+  const double dist = diff.norm();
+  if (dist <= inflation_) {
+    step.label = CollisionLabel::kCollides;
+    return step;
+  }
+  if (tf - ts < min_section_time_) {
+    step.label = CollisionLabel::kUndecided;
+    return step;
+  }
+
+  // Separating plane through q = q0 + inflation n with normal n: d(s) = n.(x(t_split + s) - q).
+  const Vec3 n = diff / dist;
+  double d[6];
+  d[0] = dist - inflation_;
+  for (int k = 1; k < 6; ++k) d[k] = n.dot(b[k]);
+  // Cheap decision first: d(s) >= d(0) - sum_k |d_k| h^k on the whole section; when that is
+  // positive the section stays on the free side and no roots are needed. The bound is inflated
+  // by a relative 1e-12 so rounding in it cannot claim a crossing-free section that is not.
+  double excursion = 0, h_power = 1;
+  for (int k = 1; k < 6; ++k) {
+    h_power *= h;
+    excursion += std::abs(d[k]) * h_power;
+  }
+  if (d[0] > excursion * (1 + 1e-12)) return step;
+  // Tighter, still without roots: d's Bernstein coefficients on the section bound it below.
+  if (PositiveOnSection(d, h)) return step;
+
+  const double dd[5] = {d[1], 2 * d[2], 3 * d[3], 4 * d[4], 5 * d[5]};
+  // Critical points on the whole section at once; the scans below take the halves.
+  const RealRoots crit = RealRootsInInterval(dd, 4, -h, h);
+  auto on_obstacle_side = [&](double s) { return EvaluatePolynomial(d, 5, s) <= 0; };
+
+  // Forward over (t_split, tf], ending with tf itself (s = h): the first point on the obstacle's
+  // side means the section from the previous (free) one to tf is checked again.
+  double previous = 0;
+  int k = 0;
+  while (k < crit.count && crit.t[k] <= 0) ++k;
+  const int first_after_split = k;
+  for (;; ++k) {
+    const bool at_end = k >= crit.count;
+    const double s = at_end ? h : crit.t[k];
+    if (on_obstacle_side(s)) {
+      step.ts[step.count] = t_split + previous;
+      step.tf[step.count] = tf;
+      ++step.count;
+      break;
+    }
+    previous = s;
+    if (at_end) break;
+  }
+  // Backward over [ts, t_split), ending with ts itself (s = -h).
+  previous = 0;
+  for (k = first_after_split - 1;; --k) {
+    while (k >= 0 && crit.t[k] >= 0) --k;
+    const bool at_start = k < 0;
+    const double s = at_start ? -h : crit.t[k];
+    if (on_obstacle_side(s)) {
+      step.ts[step.count] = ts;
+      step.tf[step.count] = t_split + previous;
+      ++step.count;
+      break;
+    }
+    previous = s;
+    if (at_start) break;
+  }
+  return step;
+}
 
 CollisionLabel CheckCollision(const Trajectory& traj, const ConvexObstacle& obstacle,
                               double vehicle_radius, double min_section_time) {
-  PathPolynomial path;
-  traj.PositionCoefficients(path.c);
-  if (obstacle.moving) {
-    for (int k = 0; k < 5; ++k) path.c[k + 1] -= obstacle.motion[k];
-  }
-  const SectionChecker checker{path, obstacle,
-                               obstacle.CoreInflation() + vehicle_radius + kContactMargin,
-                               min_section_time};
-  if (checker.Inside(path.At(0)) || checker.Inside(path.At(traj.duration))) {
-    return CollisionLabel::kCollides;
-  }
-  return checker.Check(0, traj.duration);
+  const CollisionSections sections(traj, obstacle, vehicle_radius, min_section_time);
+  if (sections.EndPoints() == CollisionLabel::kCollides) return CollisionLabel::kCollides;
+  return sections.Check(0, traj.duration);
 }
 
 CollisionLabel CheckCollision(const Trajectory& traj, const ConvexScene& scene,

@@ -86,6 +86,49 @@ struct ConvexScene {
   OrientedBox bounds;  // when has_bounds: the room the vehicle's centre must stay inside
 };
 
+// Algorithm 1 for one (trajectory, obstacle) pair, a section at a time: CheckCollision below is
+// Start() and then Check(0, T); the batched kernels (kernels/batch/) follow most sections in SIMD
+// lanes and hand the others to Expand, which takes exactly the scalar steps, so labels agree.
+class CollisionSections {
+ public:
+  CollisionSections(const Trajectory& traj, const ConvexObstacle& obstacle, double vehicle_radius,
+                    double min_section_time);
+
+  // Lines 4-5: COLLIDES when an end point is inside the inflated obstacle, else FREE (go on with
+  // Check(0, duration)).
+  CollisionLabel EndPoints() const;
+
+  // One CHECKSECTION(ts, tf) without its recursion: a label when the section decides itself
+  // (count = 0), else the sections it recurses into, in order; its result is the first of theirs
+  // that is not FREE (FREE when all are).
+  struct Step {
+    CollisionLabel label = CollisionLabel::kFree;
+    int count = 0;
+    double ts[2] = {0, 0}, tf[2] = {0, 0};
+  };
+  Step Expand(double ts, double tf) const;
+
+  // CHECKSECTION(ts, tf) with its recursion.
+  CollisionLabel Check(double ts, double tf) const;
+
+ private:
+  struct Path {
+    Vec3 c[6];  // x(t) = sum_k c[k] t^k: the trajectory minus the obstacle's displacement
+    Vec3 At(double t) const {
+      Vec3 x = c[5];
+      for (int k = 4; k >= 0; --k) x = x * t + c[k];
+      return x;
+    }
+  };
+  bool Inside(const Vec3& x) const;
+
+  Path path_;
+  const ConvexObstacle& obstacle_;
+  double duration_;
+  double inflation_;  // core inflation + vehicle radius + margin
+  double min_section_time_;
+};
+
 // Algorithm 1 against one obstacle.
 CollisionLabel CheckCollision(const Trajectory& traj, const ConvexObstacle& obstacle,
                               double vehicle_radius, double min_section_time);

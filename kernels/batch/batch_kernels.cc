@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <vector>
 
 #include "kernels/batch/batch_kernels.h"
@@ -598,12 +599,21 @@ M PositivePieces(const D d, const V p[6], V threshold, int depth) {
                                                    PositivePieces(d, right, threshold, depth - 1))));
 }
 
-// Lane outcomes (kGood = FREE, kBad = COLLIDES, kUndecidedCode, kFallback) of Algorithm 1 against
-// one sphere or box for block lanes [i, i + N): the end points, then the first section's midpoint,
-// separating plane, Taylor excursion bound and Bernstein bound.
-void ConvexLaneCodes(const D d, const TrajectoryBlock& block, size_t i, const ConvexObstacle& ob,
-                     const ObstacleLanes& o, double inflation_s, double min_section_time,
-                     double* codes) {
+// The candidates' path coefficients (the trajectory minus the obstacle's motion, monomial basis)
+// and their position error bound, stored per field so a vector of sections from different
+// candidates can pick what it needs (PickField).
+constexpr int kPathField = 0;  // + 3 m + k: coefficient m of axis k
+constexpr int kDeltaXField = 18, kConvexFieldCount = 19;
+struct alignas(64) ConvexTable {
+  alignas(64) double f[kConvexFieldCount][kBatchBlock];
+};
+
+// Lane outcomes of Algorithm 1's end point tests for block lanes [i, i + N) (kBad = COLLIDES,
+// kFallback where the scalar kernel's answer is not certain, else kOpen); stores the lanes' path
+// and error bound in `table`.
+HWY_INLINE V ConvexEndpointCodes(const D d, const TrajectoryBlock& block, size_t i,
+                                 const ConvexObstacle& ob, const ObstacleLanes& o,
+                                 double inflation_s, ConvexTable* table) {
   const V T = hn::Load(d, block.duration + i);
   const V zero = hn::Zero(d);
   // The path's monomial coefficients, as Trajectory::PositionCoefficients minus the motion.
@@ -619,8 +629,8 @@ void ConvexLaneCodes(const D d, const TrajectoryBlock& block, size_t i, const Co
       for (int m = 0; m < 5; ++m) c[m + 1][k] = hn::Sub(c[m + 1][k], hn::Set(d, ob.motion[m][k]));
     }
   }
-  const V inflation = hn::Set(d, inflation_s);
-  // Scale of the positions: sum of |c_k| T^k plus the obstacle's own size and place.
+  // Scale of the positions: sum of |c_k| T^k plus the obstacle's own size and place. Positions
+  // the lanes compute anywhere on [0, T] are within delta_x of the scalar kernel's.
   V scale = hn::Set(d, inflation_s + ob.center.cwiseAbs().sum() +
                            (o.box ? ob.half_extents.cwiseAbs().sum() : 0.0));
   {
@@ -630,15 +640,17 @@ void ConvexLaneCodes(const D d, const TrajectoryBlock& block, size_t i, const Co
       power = hn::Mul(power, T);
     }
   }
-  // Positions here are within delta_x of the scalar kernel's, distances within 4 delta_x.
-  const V eps = hn::Set(d, kSafety);
-  const V delta_x = hn::Mul(eps, scale);
+  const V delta_x = hn::Mul(hn::Set(d, kSafety), scale);
+  for (int m = 0; m < 6; ++m)
+    for (int k = 0; k < 3; ++k) hn::Store(c[m][k], d, table->f[kPathField + 3 * m + k] + i);
+  hn::Store(delta_x, d, table->f[kDeltaXField] + i);
+
+  // Distances within 4 delta_x of the scalar kernel's.
+  const V inflation = hn::Set(d, inflation_s);
   const V four_delta = hn::Mul(hn::Set(d, 4.0), delta_x);
   const V in_gap = hn::Max(hn::Sub(inflation, four_delta), zero);
   const V in_lo = hn::IfThenElseZero(hn::Gt(in_gap, zero), hn::Mul(in_gap, in_gap));
   const V in_hi = hn::Mul(hn::Add(inflation, four_delta), hn::Add(inflation, four_delta));
-
-  V status = zero;
   V x[3], diff[3];
   for (int k = 0; k < 3; ++k) x[k] = c[0][k];
   const V d0_sq = DistanceSq(d, o, x, diff);
@@ -648,12 +660,58 @@ void ConvexLaneCodes(const D d, const TrajectoryBlock& block, size_t i, const Co
     x[k] = p;
   }
   const V dT_sq = DistanceSq(d, o, x, diff);
-  status = Settle(d, status, hn::Or(hn::Lt(d0_sq, in_lo), hn::Lt(dT_sq, in_lo)), kBad);
-  status = Settle(d, status, hn::Not(hn::And(hn::Gt(d0_sq, in_hi), hn::Gt(dT_sq, in_hi))), kFallback);
+  V status = Settle(d, zero, hn::Or(hn::Lt(d0_sq, in_lo), hn::Lt(dT_sq, in_lo)), kBad);
+  return Settle(d, status, hn::Not(hn::And(hn::Gt(d0_sq, in_hi), hn::Gt(dT_sq, in_hi))), kFallback);
+}
 
-  // The first section [0, T] about its midpoint: x(t_split + s) = sum_k b[k] s^k.
-  const V t_split = hn::Mul(hn::Set(d, 0.5), T);
-  const V h = hn::Mul(hn::Set(d, 0.5), T);
+// Section outcome beyond the leaves: kSplit + forward + 2 backward, where forward (backward) = 1
+// when the scalar CHECKSECTION recurses into [t_split, tf] ([ts, t_split]) with exactly those
+// bounds, 0 when it does not recurse there.
+constexpr double kSplit = 5;
+
+// Bernstein weights C(i, k) / C(n, k) for degrees 5 and 4.
+constexpr double kWeight5[6][6] = {
+    {1, 0, 0, 0, 0, 0},
+    {1, 1.0 / 5, 0, 0, 0, 0},
+    {1, 2.0 / 5, 1.0 / 10, 0, 0, 0},
+    {1, 3.0 / 5, 3.0 / 10, 1.0 / 10, 0, 0},
+    {1, 4.0 / 5, 6.0 / 10, 4.0 / 10, 1.0 / 5, 0},
+    {1, 1, 1, 1, 1, 1},
+};
+constexpr double kWeight4[5][5] = {
+    {1, 0, 0, 0, 0},
+    {1, 1.0 / 4, 0, 0, 0},
+    {1, 2.0 / 4, 1.0 / 6, 0, 0},
+    {1, 3.0 / 4, 3.0 / 6, 1.0 / 4, 0},
+    {1, 1, 1, 1, 1},
+};
+
+// One CHECKSECTION(ts, tf) of Algorithm 1 (kernels/convex_obstacle.cc) per lane, each lane its own
+// candidate's path c and section: the midpoint test (COLLIDES), the length test (UNDECIDED), the
+// separating plane's Taylor and Bernstein bounds (FREE), then, where those are inconclusive, the
+// scans over the critical points in each half without their roots:
+//  - d > 0 on the whole half (Bernstein, with de Casteljau subdivision): no scan point there is on
+//    the obstacle's side, no recursion into that half;
+//  - d strictly decreasing away from the midpoint on [0, s*] (Bernstein of d', with a margin far
+//    above the root finder's zero tolerance, so it reports no critical point there) and d(s*)
+//    clearly negative, for s* = h, h/2 or h/4: the first scan point, the first critical point
+//    beyond s* or the section's end, is on the obstacle's side while the previous one is the
+//    midpoint itself, so the scalar code recurses into exactly the half, [t_split, tf] forward or
+//    [ts, t_split] backward: a bisection the lanes can follow.
+// Any other half (its first crossing after a critical point on the free side, where the scalar
+// section would start at a root) is kFallback, as is every decision not clear by its margin.
+HWY_INLINE V SectionCodes(const D d, const ObstacleLanes& o, const V c[6][3], V delta_x, V ts,
+                          V tf, V inflation, V min_section_time) {
+  const V zero = hn::Zero(d);
+  const V eps = hn::Set(d, kSafety);
+  const V four_delta = hn::Mul(hn::Set(d, 4.0), delta_x);
+  const V in_gap = hn::Max(hn::Sub(inflation, four_delta), zero);
+  const V in_lo = hn::IfThenElseZero(hn::Gt(in_gap, zero), hn::Mul(in_gap, in_gap));
+  const V in_hi = hn::Mul(hn::Add(inflation, four_delta), hn::Add(inflation, four_delta));
+
+  // The path about the midpoint, x(t_split + s) = sum_k b[k] s^k, as the scalar Taylor shift.
+  const V t_split = hn::Mul(hn::Set(d, 0.5), hn::Add(ts, tf));
+  const V h = hn::Mul(hn::Set(d, 0.5), hn::Sub(tf, ts));
   V b[6][3];
   for (int m = 0; m < 6; ++m)
     for (int k = 0; k < 3; ++k) b[m][k] = c[m][k];
@@ -662,14 +720,13 @@ void ConvexLaneCodes(const D d, const TrajectoryBlock& block, size_t i, const Co
       for (int k = 0; k < 3; ++k) b[j][k] = hn::Add(b[j][k], hn::Mul(t_split, b[j + 1][k]));
     }
   }
+  V diff[3];
   const V dm_sq = DistanceSq(d, o, b[0], diff);
-  status = Settle(d, status, hn::Lt(dm_sq, in_lo), kBad);
+  V status = Settle(d, zero, hn::Lt(dm_sq, in_lo), kBad);
   status = Settle(d, status, hn::Not(hn::Gt(dm_sq, in_hi)), kFallback);
-  status = Settle(d, status, hn::Lt(T, hn::Set(d, min_section_time)), kUndecidedCode);
-  if (hn::AllFalse(d, hn::Eq(status, zero))) {
-    hn::Store(status, d, codes);
-    return;
-  }
+  status = Settle(d, status, hn::Lt(hn::Sub(tf, ts), min_section_time), kUndecidedCode);
+  if (hn::AllFalse(d, hn::Eq(status, zero))) return status;
+
   // Separating plane through q0 + inflation n: d(s) = n . (x(t_split + s) - q).
   const V dist = hn::Sqrt(hn::Max(dm_sq, hn::Set(d, 1e-300)));
   V n[3];
@@ -692,13 +749,15 @@ void ConvexLaneCodes(const D d, const TrajectoryBlock& block, size_t i, const Co
     margin = hn::Mul(hn::Set(d, 2.0), hn::Add(four_delta, hn::Mul(normal_error, sum)));
   }
   // Taylor excursion bound.
-  V excursion = zero, h_power = hn::Set(d, 1.0);
+  V h_power[6];
+  h_power[0] = hn::Set(d, 1.0);
+  V excursion = zero;
   for (int m = 1; m < 6; ++m) {
-    h_power = hn::Mul(h_power, h);
-    excursion = hn::Add(excursion, hn::Mul(hn::Abs(dd[m]), h_power));
+    h_power[m] = hn::Mul(h_power[m - 1], h);
+    excursion = hn::Add(excursion, hn::Mul(hn::Abs(dd[m]), h_power[m]));
   }
   const M free_taylor = hn::Gt(dd[0], hn::Add(hn::Mul(excursion, hn::Set(d, 1 + 1e-12)), margin));
-  // Bernstein bound, as PositiveOnSection in kernels/convex_obstacle.cc.
+  // Bernstein bound on [-h, h], as PositiveOnSection in kernels/convex_obstacle.cc.
   V e[6];
   for (int m = 0; m < 6; ++m) e[m] = dd[m];
   for (int a = 0; a < 5; ++a) {
@@ -711,41 +770,105 @@ void ConvexLaneCodes(const D d, const TrajectoryBlock& block, size_t i, const Co
     magnitude = hn::Add(magnitude, hn::Abs(e[m]));
     sc = hn::Mul(sc, two_h);
   }
-  static constexpr double kWeight[6][6] = {
-      {1, 0, 0, 0, 0, 0},
-      {1, 1.0 / 5, 0, 0, 0, 0},
-      {1, 2.0 / 5, 1.0 / 10, 0, 0, 0},
-      {1, 3.0 / 5, 3.0 / 10, 1.0 / 10, 0, 0},
-      {1, 4.0 / 5, 6.0 / 10, 4.0 / 10, 1.0 / 5, 0},
-      {1, 1, 1, 1, 1, 1},
-  };
   const V threshold = hn::Add(hn::Mul(hn::Set(d, 1e-12 * (1 + 1e-6)), magnitude), margin);
   M free_bernstein = hn::Eq(zero, zero);
   for (int r = 0; r < 6; ++r) {
     V beta = zero;
-    for (int m = 0; m <= r; ++m) beta = hn::Add(beta, hn::Mul(hn::Set(d, kWeight[r][m]), e[m]));
+    for (int m = 0; m <= r; ++m) beta = hn::Add(beta, hn::Mul(hn::Set(d, kWeight5[r][m]), e[m]));
     free_bernstein = hn::And(free_bernstein, hn::Gt(beta, threshold));
   }
-  M free = hn::Or(free_taylor, free_bernstein);
-  // Where both bounds are inconclusive, de Casteljau subdivision of the Bernstein polygon: when
-  // d > 0 on all of [-h, h] the scalar scan over the critical points finds no point on the
-  // obstacle's side and answers FREE without recursing.
-  if (!hn::AllTrue(d, hn::Or(free, hn::Ne(status, zero)))) {
-    V beta[6];
-    for (int r = 0; r < 6; ++r) {
-      beta[r] = zero;
-      for (int m = 0; m <= r; ++m) beta[r] = hn::Add(beta[r], hn::Mul(hn::Set(d, kWeight[r][m]), e[m]));
-    }
-    free = hn::Or(free, PositivePieces(d, beta, threshold, kSubdivisionDepth));
+  status = Settle(d, status, hn::Or(free_taylor, free_bernstein), kGood);
+  if (hn::AllFalse(d, hn::Eq(status, zero))) return status;
+
+  // The halves. q_k = d_k (+-h)^k: p(u) = q(u) = d(+-h u) on u in [0, 1], forward (+) and
+  // backward (-); in both, "decreasing away from the midpoint" is p' < 0.
+  V size0 = zero, size1 = zero;  // sum |d_k| h^k and sum k |d_k| h^k
+  for (int m = 0; m < 6; ++m) {
+    const V t = hn::Mul(hn::Abs(dd[m]), h_power[m]);
+    size0 = hn::Add(size0, t);
+    size1 = hn::Add(size1, hn::Mul(hn::Set(d, static_cast<double>(m)), t));
   }
-  status = Settle(d, status, free, kGood);
-  status = Settle(d, status, hn::Eq(status, zero), kFallback);
-  hn::Store(status, d, codes);
+  // Value decisions: rounding of Horner's rule (~1e-16 size0) and the lanes' d against the
+  // scalar's (margin). Slope decisions in u: the coefficients of p' err by at most k e_k h^k
+  // (<= 5 margin in all), and 1e-11 size1 is far above the root finder's zero tolerance
+  // (32 u sum k |d_k| |s|^(k-1), times h in u).
+  const V value_threshold = hn::Add(hn::Mul(hn::Set(d, 1e-12), size0), margin);
+  const V slope_threshold =
+      hn::Add(hn::Mul(hn::Set(d, 1e-11), size1), hn::Mul(hn::Set(d, 5.0), margin));
+  V child[2];
+  M any_unknown = hn::Eq(zero, hn::Set(d, 1.0));
+  for (int dir = 0; dir < 2; ++dir) {
+    V q[6];
+    for (int m = 0; m < 6; ++m) {
+      q[m] = hn::Mul(dd[m], h_power[m]);
+      if (dir == 1 && (m & 1)) q[m] = hn::Neg(q[m]);
+    }
+    V bern[6];
+    for (int r = 0; r < 6; ++r) {
+      bern[r] = zero;
+      for (int m = 0; m <= r; ++m) bern[r] = hn::Add(bern[r], hn::Mul(hn::Set(d, kWeight5[r][m]), q[m]));
+    }
+    const M none = PositivePieces(d, bern, value_threshold, kSubdivisionDepth);
+    M cross = hn::Eq(zero, hn::Set(d, 1.0));
+    double f = 1.0;
+    for (int step = 0; step < 3; ++step, f *= 0.5) {
+      if (hn::AllTrue(d, hn::Or(none, cross))) break;
+      // p_f(u) = p(f u): coefficients q_k f^k; -p_f'(u) = sum_j a_j u^j, a_j = -(j + 1) q_{j+1} f^(j+1).
+      V a[5];
+      double fp = f;
+      V end_value = q[0];
+      for (int j = 0; j < 5; ++j) {
+        const V qf = hn::Mul(q[j + 1], hn::Set(d, fp));
+        a[j] = hn::Mul(qf, hn::Set(d, -static_cast<double>(j + 1)));
+        end_value = hn::Add(end_value, qf);
+        fp *= f;
+      }
+      M decreasing = hn::Lt(end_value, hn::Neg(value_threshold));
+      for (int r = 0; r < 5; ++r) {
+        V beta = zero;
+        for (int j = 0; j <= r; ++j) beta = hn::Add(beta, hn::Mul(hn::Set(d, kWeight4[r][j]), a[j]));
+        decreasing = hn::And(decreasing, hn::Gt(beta, slope_threshold));
+      }
+      cross = hn::Or(cross, decreasing);
+    }
+    child[dir] = hn::IfThenElseZero(hn::AndNot(none, cross), hn::Set(d, 1.0));
+    any_unknown = hn::Or(any_unknown, hn::Not(hn::Or(none, cross)));
+  }
+  status = Settle(d, status, any_unknown, kFallback);
+  const V split = hn::Add(hn::Set(d, kSplit), hn::Add(child[0], hn::Add(child[1], child[1])));
+  // Neither half recursed into: d > 0 on the whole section, FREE.
+  status = Settle(d, status, hn::Eq(split, hn::Set(d, kSplit)), kGood);
+  return hn::IfThenElse(hn::Eq(status, zero), split, status);
 }
 
+HWY_INLINE double LabelCode(CollisionLabel label) {
+  return label == CollisionLabel::kCollides ? kBad
+         : label == CollisionLabel::kUndecided ? kUndecidedCode
+                                               : kGood;
+}
+
+// Deepest section the lanes follow (keys below have one bit per level), and the ring's size.
+constexpr int kMaxCollisionDepth = 50;
+constexpr int kCollisionQueue = 4096;
+
+// Lane outcomes (kGood = FREE, kBad = COLLIDES, kUndecidedCode, kFallback) of Algorithm 1 against
+// one sphere or box, for a whole block.
+//
+// The end points are tested in lanes per candidate, then the scalar recursion's tree is followed
+// with the sections of every candidate in one first-in first-out ring, a vector of sections at a
+// time (as the feasibility test does). Unlike the feasibility test, the order matters: the scalar
+// CHECKSECTION returns the first section result that is not FREE in depth-first order (forward
+// half before backward half), so a section carries its place in that order as a key (one bit per
+// level, 1 = backward, the first level in the highest bit: keys of different leaves compare as
+// their depth-first order). Per candidate, the lanes keep the leaf with the lowest key that is not
+// FREE (COLLIDES, UNDECIDED, or one they cannot follow, kFallback) and drop sections beyond it:
+// the label is that leaf's, FREE when there is none.
 void ConvexCodesImpl(const TrajectoryBlock& block, const ConvexObstacle& obstacle,
-                     double inflation, double min_section_time, double* codes) {
+                     double vehicle_radius, double min_section_time, const uint8_t* live,
+                     double* codes, uint8_t* used_scalar, BatchCounters* counters) {
+  const double inflation_s = obstacle.CoreInflation() + vehicle_radius + kContactMargin;
   const D d;
+  const DI di;
   const size_t N = hn::Lanes(d);
   ObstacleLanes o;
   o.box = obstacle.kind == ConvexObstacle::Kind::kBox;
@@ -754,8 +877,148 @@ void ConvexCodesImpl(const TrajectoryBlock& block, const ConvexObstacle& obstacl
     o.half[k] = hn::Set(d, obstacle.half_extents[k]);
     for (int j = 0; j < 3; ++j) o.R[k][j] = obstacle.R_WB(k, j);
   }
+  ConvexTable table;
   for (size_t i = 0; i < static_cast<size_t>(kBatchBlock); i += N) {
-    ConvexLaneCodes(d, block, i, obstacle, o, inflation, min_section_time, codes + i);
+    hn::Store(ConvexEndpointCodes(d, block, i, obstacle, o, inflation_s, &table), d, codes + i);
+  }
+
+  static_assert((kCollisionQueue & (kCollisionQueue - 1)) == 0, "the ring's size is a power of 2");
+  struct Sections {
+    alignas(64) int64_t candidate[kCollisionQueue];
+    alignas(64) double ts[kCollisionQueue];
+    alignas(64) double tf[kCollisionQueue];
+    uint64_t key[kCollisionQueue];
+    int depth[kCollisionQueue];
+    int head = 0, size = 0;
+    int Slot(int k) const { return (head + k) & (kCollisionQueue - 1); }
+    void Push(int64_t c, double from, double to, uint64_t place, int level) {
+      const int slot = Slot(size++);
+      candidate[slot] = c;
+      ts[slot] = from;
+      tf[slot] = to;
+      key[slot] = place;
+      depth[slot] = level;
+    }
+  };
+  static thread_local Sections open;
+  open.head = 0;
+  open.size = 0;
+  constexpr uint64_t kNoLeaf = ~uint64_t{0};
+  uint64_t first_key[kBatchBlock];  // lowest key of a leaf not FREE so far
+  double first_code[kBatchBlock];
+  // The scalar kernel's steps for the sections the lanes cannot follow, per candidate.
+  std::optional<CollisionSections> scalar[kBatchBlock];
+  auto scalar_of = [&](int c) -> const CollisionSections& {
+    if (!scalar[c]) {
+      scalar[c].emplace(block.Get(c), obstacle, vehicle_radius, min_section_time);
+      used_scalar[c] = 1;
+    }
+    return *scalar[c];
+  };
+  for (int c = 0; c < kBatchBlock; ++c) {
+    first_key[c] = kNoLeaf;
+    first_code[c] = kGood;
+    used_scalar[c] = 0;
+    if (!live[c]) continue;
+    if (codes[c] == kFallback) {
+      codes[c] = scalar_of(c).EndPoints() == CollisionLabel::kCollides ? kBad : kOpen;
+    }
+    if (codes[c] == kOpen) open.Push(c, 0.0, block.duration[c], 0, 0);
+  }
+  uint64_t lane_sections = 0, scalar_sections = 0;
+  const V inflation = hn::Set(d, inflation_s);
+  const V min_time = hn::Set(d, min_section_time);
+  alignas(64) int64_t candidate[kBatchBlock] = {};
+  alignas(64) double tss[kBatchBlock] = {}, tfs[kBatchBlock] = {}, out[kBatchBlock];
+  uint64_t keys[kBatchBlock] = {};
+  int depths[kBatchBlock] = {};
+  auto leaf = [&](int c, uint64_t key, double code) {
+    if (key < first_key[c]) {
+      first_key[c] = key;
+      first_code[c] = code;
+    }
+  };
+  while (open.size > 0) {
+    // A vector of live sections (those before their candidate's first leaf found so far).
+    int take = 0;
+    while (open.size > 0 && take < static_cast<int>(N)) {
+      const int from = open.head;
+      open.head = open.Slot(1);
+      --open.size;
+      const int64_t c = open.candidate[from];
+      if (open.key[from] > first_key[c]) continue;
+      candidate[take] = c;
+      tss[take] = open.ts[from];
+      tfs[take] = open.tf[from];
+      keys[take] = open.key[from];
+      depths[take] = open.depth[from];
+      ++take;
+    }
+    if (take == 0) break;
+    for (int k = take; k < static_cast<int>(N); ++k) {  // padding: a copy of the first
+      candidate[k] = candidate[0];
+      tss[k] = tss[0];
+      tfs[k] = tfs[0];
+    }
+    {
+      const TableIndex index = MakeTableIndex(d, hn::Load(di, candidate));
+      V c[6][3];
+      for (int m = 0; m < 6; ++m)
+        for (int k = 0; k < 3; ++k) c[m][k] = PickField(d, table.f[kPathField + 3 * m + k], index);
+      const V delta_x = PickField(d, table.f[kDeltaXField], index);
+      hn::Store(SectionCodes(d, o, c, delta_x, hn::Load(d, tss), hn::Load(d, tfs), inflation,
+                             min_time),
+                d, out);
+    }
+    lane_sections += static_cast<uint64_t>(take);
+    for (int k = 0; k < take; ++k) {
+      const int c = static_cast<int>(candidate[k]);
+      const double code = out[k];
+      if (code == kGood) continue;
+      if (code != kFallback && code < kSplit) {
+        leaf(c, keys[k], code);
+        continue;
+      }
+      // The children, [t_split, tf] then [ts, t_split] from the lanes, or the scalar kernel's.
+      CollisionSections::Step step;
+      if (code == kFallback) {
+        ++scalar_sections;
+        step = scalar_of(c).Expand(tss[k], tfs[k]);
+        if (step.count == 0) {
+          if (step.label != CollisionLabel::kFree) leaf(c, keys[k], LabelCode(step.label));
+          continue;
+        }
+      } else {
+        const int split = static_cast<int>(code - kSplit);
+        const double t_split = 0.5 * (tss[k] + tfs[k]);  // bitwise the scalar kernel's
+        if (split & 1) {
+          step.ts[step.count] = t_split;
+          step.tf[step.count++] = tfs[k];
+        }
+        if (split & 2) {
+          step.ts[step.count] = tss[k];
+          step.tf[step.count++] = t_split;
+        }
+      }
+      if (depths[k] + 1 > kMaxCollisionDepth || open.size + 2 > kCollisionQueue) {
+        // Too deep or too many for the ring: the scalar recursion takes the whole subtree.
+        ++scalar_sections;
+        const CollisionLabel label = scalar_of(c).Check(tss[k], tfs[k]);
+        if (label != CollisionLabel::kFree) leaf(c, keys[k], LabelCode(label));
+        continue;
+      }
+      for (int j = 0; j < step.count; ++j) {
+        const uint64_t key = keys[k] | (j ? uint64_t{1} << (62 - depths[k]) : 0);
+        if (key < first_key[c]) open.Push(c, step.ts[j], step.tf[j], key, depths[k] + 1);
+      }
+    }
+  }
+  for (int c = 0; c < kBatchBlock; ++c) {
+    if (live[c] && codes[c] == kOpen) codes[c] = first_code[c];
+  }
+  if (counters) {
+    counters->collision_sections += lane_sections + scalar_sections;
+    counters->collision_scalar_sections += scalar_sections;
   }
 }
 
@@ -819,27 +1082,37 @@ void CheckInputFeasibilityBlock(const TrajectoryBlock& block, const Vec3& gravit
 
 namespace {
 
-// The lanes' outcome codes for one obstacle, every lane of the block (kOpen where the obstacle's
-// kind does not run in lanes: the scalar kernel decides those).
-void ObstacleCodes(const TrajectoryBlock& block, const ConvexObstacle& obstacle,
-                   double vehicle_radius, double min_section_time, double codes[kBatchBlock]) {
-  std::fill(codes, codes + kBatchBlock, 0.0);
-  if (obstacle.kind == ConvexObstacle::Kind::kSphere || obstacle.kind == ConvexObstacle::Kind::kBox) {
-    HWY_DYNAMIC_DISPATCH(ConvexCodesImpl)(
-        block, obstacle, obstacle.CoreInflation() + vehicle_radius + kContactMargin,
-        min_section_time, codes);
+bool RunsInLanes(const ConvexObstacle& obstacle) {
+  return obstacle.kind == ConvexObstacle::Kind::kSphere || obstacle.kind == ConvexObstacle::Kind::kBox;
+}
+
+// The labels of the `live` lanes against one sphere or box, counted per pair.
+void LaneLabels(const TrajectoryBlock& block, const ConvexObstacle& obstacle, double vehicle_radius,
+                double min_section_time, const uint8_t live[kBatchBlock],
+                CollisionLabel out[kBatchBlock], BatchCounters* counters) {
+  alignas(64) double codes[kBatchBlock];
+  uint8_t used_scalar[kBatchBlock];
+  HWY_DYNAMIC_DISPATCH(ConvexCodesImpl)(block, obstacle, vehicle_radius, min_section_time, live,
+                                        codes, used_scalar, counters);
+  for (int i = 0; i < kBatchBlock; ++i) {
+    if (!live[i]) continue;
+    out[i] = codes[i] == kBadCode         ? CollisionLabel::kCollides
+             : codes[i] == kUndecidedLaneCode ? CollisionLabel::kUndecided
+                                               : CollisionLabel::kFree;
+    if (counters) {
+      ++counters->collision_lanes;
+      counters->collision_fallbacks += used_scalar[i];
+    }
   }
 }
 
-// Lane i's label from its code, from the scalar kernel where the lanes left it.
-CollisionLabel Resolve(double code, const TrajectoryBlock& block, int i,
-                       const ConvexObstacle& obstacle, double vehicle_radius,
-                       double min_section_time, BatchCounters* counters) {
-  if (counters) ++counters->collision_lanes;
-  if (code == kGoodCode) return CollisionLabel::kFree;
-  if (code == kBadCode) return CollisionLabel::kCollides;
-  if (code == kUndecidedLaneCode) return CollisionLabel::kUndecided;
-  if (counters) ++counters->collision_fallbacks;
+// The scalar kernel for a kind that does not run in lanes (cylinders, polytopes).
+CollisionLabel ScalarLabel(const TrajectoryBlock& block, int i, const ConvexObstacle& obstacle,
+                           double vehicle_radius, double min_section_time, BatchCounters* counters) {
+  if (counters) {
+    ++counters->collision_lanes;
+    ++counters->collision_fallbacks;
+  }
   return CheckCollision(block.Get(i), obstacle, vehicle_radius, min_section_time);
 }
 
@@ -848,18 +1121,20 @@ CollisionLabel Resolve(double code, const TrajectoryBlock& block, int i,
 void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexObstacle& obstacle,
                          double vehicle_radius, double min_section_time, const uint8_t* active,
                          CollisionLabel out[kBatchBlock], BatchCounters* counters) {
-  alignas(64) double codes[kBatchBlock];
-  ObstacleCodes(block, obstacle, vehicle_radius, min_section_time, codes);
+  uint8_t live[kBatchBlock];
+  for (int i = 0; i < kBatchBlock; ++i) live[i] = Active(block, active, i) ? 1 : 0;
+  if (RunsInLanes(obstacle)) {
+    LaneLabels(block, obstacle, vehicle_radius, min_section_time, live, out, counters);
+    return;
+  }
   for (int i = 0; i < kBatchBlock; ++i) {
-    if (!Active(block, active, i)) continue;
-    out[i] = Resolve(codes[i], block, i, obstacle, vehicle_radius, min_section_time, counters);
+    if (live[i]) out[i] = ScalarLabel(block, i, obstacle, vehicle_radius, min_section_time, counters);
   }
 }
 
-// A scene's label is COLLIDES when one obstacle's is, whichever: so the lanes run against every
-// obstacle first, and a candidate they show colliding with any of them needs no scalar check at
-// all; the scalar kernel then takes the pairs the lanes left, obstacle by obstacle, for the other
-// candidates (which leave once one obstacle is found COLLIDES).
+// A scene's label is COLLIDES when one obstacle's is, whichever: the lanes take the spheres and
+// boxes first, obstacle by obstacle, each for the candidates not yet shown colliding; the scalar
+// kernel then takes the other kinds for the candidates left.
 void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
                          double vehicle_radius, double min_section_time, const uint8_t* active,
                          CollisionLabel out[kBatchBlock], BatchCounters* counters) {
@@ -872,35 +1147,31 @@ void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
     undecided[i] = false;
     if (open[i]) out[i] = CollisionLabel::kFree;
   }
-  struct alignas(64) Codes {
-    double lane[kBatchBlock];
+  auto take = [&](int i, CollisionLabel label) {
+    if (label == CollisionLabel::kCollides) {
+      out[i] = CollisionLabel::kCollides;
+      open[i] = 0;
+      --open_count;
+    } else if (label == CollisionLabel::kUndecided) {
+      undecided[i] = true;
+    }
   };
-  static thread_local std::vector<Codes> codes;
-  codes.resize(scene.obstacles.size());
-  for (size_t j = 0; j < scene.obstacles.size() && open_count > 0; ++j) {
-    ObstacleCodes(block, scene.obstacles[j], vehicle_radius, min_section_time, codes[j].lane);
+  CollisionLabel labels[kBatchBlock];
+  for (const ConvexObstacle& obstacle : scene.obstacles) {
+    if (open_count == 0) break;
+    if (!RunsInLanes(obstacle)) continue;
+    uint8_t live[kBatchBlock];
+    std::copy(open, open + kBatchBlock, live);
+    LaneLabels(block, obstacle, vehicle_radius, min_section_time, live, labels, counters);
     for (int i = 0; i < kBatchBlock; ++i) {
-      if (open[i] && codes[j].lane[i] == kBadCode) {
-        if (counters) ++counters->collision_lanes;
-        out[i] = CollisionLabel::kCollides;
-        open[i] = 0;
-        --open_count;
-      }
+      if (live[i]) take(i, labels[i]);
     }
   }
-  // Every obstacle's codes are in when a lane is still open.
-  for (size_t j = 0; j < scene.obstacles.size() && open_count > 0; ++j) {
+  for (const ConvexObstacle& obstacle : scene.obstacles) {
+    if (open_count == 0) break;
+    if (RunsInLanes(obstacle)) continue;
     for (int i = 0; i < kBatchBlock; ++i) {
-      if (!open[i]) continue;
-      const CollisionLabel label = Resolve(codes[j].lane[i], block, i, scene.obstacles[j],
-                                           vehicle_radius, min_section_time, counters);
-      if (label == CollisionLabel::kCollides) {
-        out[i] = CollisionLabel::kCollides;
-        open[i] = 0;
-        --open_count;
-      } else if (label == CollisionLabel::kUndecided) {
-        undecided[i] = true;
-      }
+      if (open[i]) take(i, ScalarLabel(block, i, obstacle, vehicle_radius, min_section_time, counters));
     }
   }
   for (int i = 0; i < kBatchBlock; ++i) {

@@ -32,8 +32,12 @@ namespace rapidplan {
 // How many lanes the batched kernels settled and how many they sent to the scalar kernels.
 struct BatchCounters {
   uint64_t feasibility_lanes = 0, feasibility_fallbacks = 0;
-  // Per (candidate, obstacle) pair.
+  // Per (candidate, obstacle) pair: pairs checked, and pairs that needed the scalar kernel for at
+  // least one step (a section the lanes cannot follow, or an obstacle kind without lanes).
   uint64_t collision_lanes = 0, collision_fallbacks = 0;
+  // Per section of Algorithm 1 (spheres and boxes): sections evaluated, and those of them the
+  // scalar kernel expanded.
+  uint64_t collision_sections = 0, collision_scalar_sections = 0;
 
   double FeasibilityFallbackFraction() const {
     return feasibility_lanes ? double(feasibility_fallbacks) / double(feasibility_lanes) : 0.0;
@@ -41,11 +45,16 @@ struct BatchCounters {
   double CollisionFallbackFraction() const {
     return collision_lanes ? double(collision_fallbacks) / double(collision_lanes) : 0.0;
   }
+  double ScalarSectionFraction() const {
+    return collision_sections ? double(collision_scalar_sections) / double(collision_sections) : 0.0;
+  }
   void Add(const BatchCounters& o) {
     feasibility_lanes += o.feasibility_lanes;
     feasibility_fallbacks += o.feasibility_fallbacks;
     collision_lanes += o.collision_lanes;
     collision_fallbacks += o.collision_fallbacks;
+    collision_sections += o.collision_sections;
+    collision_scalar_sections += o.collision_scalar_sections;
   }
 };
 
