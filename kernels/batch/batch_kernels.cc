@@ -728,9 +728,11 @@ HWY_INLINE V SectionCodes(const D d, const ObstacleLanes& o, const V c[6][3], V 
   if (hn::AllFalse(d, hn::Eq(status, zero))) return status;
 
   // Separating plane through q0 + inflation n: d(s) = n . (x(t_split + s) - q).
+  // (The lanes multiply by 1 / dist where the scalar code divides: within the margin below.)
   const V dist = hn::Sqrt(hn::Max(dm_sq, hn::Set(d, 1e-300)));
+  const V inv_dist = hn::Div(hn::Set(d, 1.0), dist);
   V n[3];
-  for (int k = 0; k < 3; ++k) n[k] = hn::Div(diff[k], dist);
+  for (int k = 0; k < 3; ++k) n[k] = hn::Mul(diff[k], inv_dist);
   V dd[6];
   dd[0] = hn::Sub(dist, inflation);
   for (int m = 1; m < 6; ++m) dd[m] = Sum3(hn::Mul(n[0], b[m][0]), hn::Mul(n[1], b[m][1]), hn::Mul(n[2], b[m][2]));
@@ -745,7 +747,7 @@ HWY_INLINE V SectionCodes(const D d, const ObstacleLanes& o, const V c[6][3], V 
       power = hn::Mul(power, h3);
       sum = hn::Add(sum, hn::Mul(power, Sum3(hn::Abs(b[m][0]), hn::Abs(b[m][1]), hn::Abs(b[m][2]))));
     }
-    const V normal_error = hn::Add(hn::Div(hn::Mul(hn::Set(d, 8.0), delta_x), dist), eps);
+    const V normal_error = hn::Add(hn::Mul(hn::Mul(hn::Set(d, 8.0), delta_x), inv_dist), eps);
     margin = hn::Mul(hn::Set(d, 2.0), hn::Add(four_delta, hn::Mul(normal_error, sum)));
   }
   // Taylor excursion bound.

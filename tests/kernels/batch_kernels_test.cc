@@ -226,6 +226,60 @@ TEST_P(BatchKernels, OrientedBoxLabelsAreTheScalarLabels) {
   EXPECT_LT(counters.CollisionFallbackFraction(), 0.5);
 }
 
+// Adversarial: every lane of a block passes within +-1 cm, down to 1e-9 m, of the inflated surface
+// of a sphere or box placed against its first lane's path, with section times down to 1e-6 s, so
+// the recursion goes deep, UNDECIDED and COLLIDES leaves meet in one tree (the depth-first order
+// decides), many sections need the scalar kernel's step, and some trees outgrow the lanes' depth.
+TEST_P(BatchKernels, GrazingLabelsAreTheScalarLabels) {
+  Random rng(61);
+  BatchCounters counters;
+  int counts[3] = {0, 0, 0};
+  constexpr int kBlocks = 1500;
+  for (int b = 0; b < kBlocks; ++b) {
+    const VehicleState start{UniformIn(rng, -1, 1), UniformIn(rng, -6, 6), UniformIn(rng, -8, 8)};
+    const EndState end = EndState::AtRest(UniformIn(rng, -3, 3));
+    const double T = rng.Uniform(0.2, 3);
+    const Vec3 wobble_dir = UniformIn(rng, -1, 1);
+    const double wobble = std::pow(10.0, rng.Uniform(-9, -2));
+    std::vector<Trajectory> trajs;
+    for (int i = 0; i < kBatchBlock; ++i) {
+      EndState e = end;
+      e.position += (i * wobble) * wobble_dir;
+      trajs.push_back(MinJerkTrajectory(start, e, T));
+    }
+    // Against lane 0 at t*: a direction normal to its velocity there, the surface at gap delta.
+    const double t_star = rng.Uniform(0.1, 0.9) * T;
+    const Vec3 x = trajs[0].Position(t_star);
+    const Vec3 v = trajs[0].Velocity(t_star);
+    Vec3 n = v.cross(UniformIn(rng, -1, 1));
+    if (n.norm() < 1e-9) n = Vec3::UnitX();
+    n.normalize();
+    const double radius = b % 2 ? 0.0 : 0.2;
+    const double delta = (rng.Next() % 2 ? 1 : -1) * std::pow(10.0, rng.Uniform(-9, -2));
+    const double size = rng.Uniform(0.1, 1.5);
+    const double gap = size + radius + kContactMargin + delta;
+    ConvexObstacle obstacle;
+    if (b % 2 == 0) {
+      obstacle = ConvexObstacle::MakeSphere(x + gap * n, size);
+    } else {
+      // A box whose face (third axis) is tangent at x.
+      Eigen::Matrix3d R;
+      R.col(2) = -n;
+      R.col(0) = n.unitOrthogonal();
+      R.col(1) = R.col(2).cross(R.col(0));
+      obstacle = ConvexObstacle::MakeBox(x + gap * n, Vec3(rng.Uniform(0.1, 2), rng.Uniform(0.1, 2), size), R);
+    }
+    // Now and then a section time so short that trees outgrow the lanes' depth limit.
+    const double t_min = b % 50 == 0 ? 1e-16 : std::pow(10.0, -rng.Uniform(2.7, 6));
+    ExpectSameCollisionLabels(trajs, 0, obstacle, radius, t_min, &counters, counts);
+    if (HasFatalFailure()) return;
+  }
+  EXPECT_GT(counts[0], 500);
+  EXPECT_GT(counts[1], 500);
+  EXPECT_GT(counts[2], 300);
+  RecordProperty("grazing_scalar_section_fraction", std::to_string(counters.ScalarSectionFraction()));
+}
+
 // The five-prism scene and a mixed scene (boxes, spheres, a cylinder and a polytope, which run the
 // scalar kernel per lane), with inactive lanes.
 TEST_P(BatchKernels, SceneLabelsAreTheScalarLabels) {
