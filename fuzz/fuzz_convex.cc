@@ -221,16 +221,24 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::vector<CollisionLabel> labels;
   for (const Shape& s : shapes) labels.push_back(CheckCollision(traj, s.obstacle, radius, min_section_time));
   const CollisionLabel scene_label = CheckCollision(traj, scene, radius, min_section_time);
-  // The broad phase only skips obstacles it proves untouched, and runs the same Algorithm 1 on
-  // the rest: it can turn UNDECIDED into FREE, never COLLIDES into anything else or FREE into
-  // anything else.
+  // The broad phase skips the obstacles the scene check's own broad-phase test shows untouched
+  // and runs the same Algorithm 1 on the rest: the same label. Against the obstacles one by one,
+  // that test can only turn UNDECIDED into FREE.
   rapidplan::ObstacleIndex index(scene, radius);
   const CollisionLabel index_label = index.Check(traj, min_section_time);
-  if (scene_label == CollisionLabel::kFree && index_label != CollisionLabel::kFree) {
-    Fail("the broad phase says not FREE where every obstacle is FREE", traj, 0, 0, radius);
+  if (index_label != scene_label) {
+    Fail("the broad phase's label is not the scene check's", traj, 0, 0, radius);
   }
-  if ((index_label == CollisionLabel::kCollides) && scene_label != CollisionLabel::kCollides) {
-    Fail("the broad phase says COLLIDES where no obstacle does", traj, 0, 0, radius);
+  bool any_collides = false, all_free = true;
+  for (CollisionLabel l : labels) {
+    any_collides |= l == CollisionLabel::kCollides;
+    all_free &= l == CollisionLabel::kFree;
+  }
+  if (all_free && scene_label != CollisionLabel::kFree) {
+    Fail("the scene check says not FREE where every obstacle is FREE", traj, 0, 0, radius);
+  }
+  if (scene_label == CollisionLabel::kCollides && !any_collides) {
+    Fail("the scene check says COLLIDES where no obstacle does", traj, 0, 0, radius);
   }
 
   // Soundness first (every sample), then the kernel's distance against the reference.

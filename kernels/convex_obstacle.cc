@@ -247,10 +247,83 @@ CollisionLabel CheckCollision(const Trajectory& traj, const ConvexObstacle& obst
   return sections.Check(0, traj.duration);
 }
 
+SectionBounds TrajectorySectionBounds(const Trajectory& traj) {
+  SectionBounds out;
+  Vec3 c[6];
+  traj.PositionCoefficients(c);
+  const double h = traj.duration / (2 * kBroadPhaseSections);
+  for (int section = 0; section < kBroadPhaseSections; ++section) {
+    const double mid = (2 * section + 1) * h;
+    Vec3 b[6];
+    for (int k = 0; k < 6; ++k) b[k] = c[k];
+    for (int i = 0; i < 5; ++i) {
+      for (int j = 4; j >= i; --j) b[j] += mid * b[j + 1];
+    }
+    Eigen::Array3d reach = Eigen::Array3d::Zero();
+    double h_power = 1;
+    for (int k = 1; k < 6; ++k) {
+      h_power *= h;
+      reach += b[k].array().abs() * h_power;
+    }
+    reach = reach * (1 + 1e-12) + 1e-12;  // rounding in the bound itself
+    out.lo[section] = b[0].array() - reach;
+    out.hi[section] = b[0].array() + reach;
+  }
+  return out;
+}
+
+void InflatedBounds(const ConvexObstacle& o, double r, Eigen::Array3d* lo, Eigen::Array3d* hi) {
+  Eigen::Array3d extent;
+  Eigen::Array3d center = o.center.array();
+  switch (o.kind) {
+    case ConvexObstacle::Kind::kSphere:
+      extent.setConstant(o.radius);
+      break;
+    case ConvexObstacle::Kind::kBox:
+      extent = o.R_WB.cwiseAbs() * o.half_extents;
+      break;
+    case ConvexObstacle::Kind::kCylinder: {
+      // Disk of radius R perpendicular to a: its extent along axis i is R sqrt(1 - a_i^2).
+      const Vec3 a = o.R_WB.col(2);
+      const Vec3 mid = o.center + a * (o.height / 2);
+      center = mid.array();
+      for (int i = 0; i < 3; ++i) {
+        extent[i] = std::abs(a[i]) * o.height / 2 + o.radius * std::sqrt(std::max(0.0, 1 - a[i] * a[i]));
+      }
+      break;
+    }
+    case ConvexObstacle::Kind::kPolytope: {
+      Eigen::Array3d vlo = Eigen::Array3d::Constant(INFINITY), vhi = -vlo;
+      for (const Vec3& v : o.polytope->vertices()) {
+        vlo = vlo.min(v.array());
+        vhi = vhi.max(v.array());
+      }
+      center = (vlo + vhi) / 2;
+      extent = (vhi - vlo) / 2;
+      break;
+    }
+  }
+  // The contact margin too, so the broad phase never drops what Algorithm 1 would flag.
+  const double inflate = r + kContactMargin;
+  *lo = center - extent - inflate;
+  *hi = center + extent + inflate;
+}
+
 CollisionLabel CheckCollision(const Trajectory& traj, const ConvexScene& scene,
                               double vehicle_radius, double min_section_time) {
   bool undecided = false;
+  bool have_sections = false;
+  SectionBounds sections;
   for (const ConvexObstacle& obstacle : scene.obstacles) {
+    if (!obstacle.moving) {
+      if (!have_sections) {
+        sections = TrajectorySectionBounds(traj);
+        have_sections = true;
+      }
+      Eigen::Array3d lo, hi;
+      InflatedBounds(obstacle, vehicle_radius, &lo, &hi);
+      if (!TouchesAnySection(sections, lo, hi)) continue;
+    }
     const CollisionLabel label = CheckCollision(traj, obstacle, vehicle_radius, min_section_time);
     if (label == CollisionLabel::kCollides) return label;
     undecided |= label == CollisionLabel::kUndecided;

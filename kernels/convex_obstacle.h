@@ -133,8 +133,37 @@ class CollisionSections {
 CollisionLabel CheckCollision(const Trajectory& traj, const ConvexObstacle& obstacle,
                               double vehicle_radius, double min_section_time);
 
+// The broad-phase test, part of the scene check below (and the same in ObstacleIndex and the
+// batched kernels, so all three give one label): the trajectory is cut into kBroadPhaseSections
+// equal sections, each bounded by an axis-aligned box from its Taylor expansion about the
+// section's midpoint, x(m + s) = sum_k b_k s^k, |s| <= h: each axis stays within
+// b_0 +- sum_{k>=1} |b_k| h^k (widened by a relative and absolute 1e-12 against rounding). A static
+// obstacle whose bounds (InflatedBounds) miss every section box cannot be touched.
+inline constexpr int kBroadPhaseSections = 8;
+struct SectionBounds {
+  Eigen::Array3d lo[kBroadPhaseSections], hi[kBroadPhaseSections];
+};
+SectionBounds TrajectorySectionBounds(const Trajectory& traj);
+// The obstacle's axis-aligned bounds at rest, inflated by r and kContactMargin.
+void InflatedBounds(const ConvexObstacle& obstacle, double r, Eigen::Array3d* lo,
+                    Eigen::Array3d* hi);
+inline bool BoxesOverlap(const Eigen::Array3d& lo_a, const Eigen::Array3d& hi_a,
+                         const Eigen::Array3d& lo_b, const Eigen::Array3d& hi_b) {
+  return (lo_a <= hi_b).all() && (lo_b <= hi_a).all();
+}
+inline bool TouchesAnySection(const SectionBounds& sections, const Eigen::Array3d& lo,
+                              const Eigen::Array3d& hi) {
+  for (int k = 0; k < kBroadPhaseSections; ++k) {
+    if (BoxesOverlap(sections.lo[k], sections.hi[k], lo, hi)) return true;
+  }
+  return false;
+}
+
 // Against every obstacle of the scene: COLLIDES if any obstacle collides, FREE if all are free,
-// UNDECIDED otherwise. (Room bounds are not obstacles; see StaysInBox.)
+// UNDECIDED otherwise, where a static obstacle the broad-phase test shows untouched counts as free
+// without running Algorithm 1 (sound: it cannot be touched; and it spares the work, and the
+// UNDECIDED a far-away obstacle's recursion could still end in). (Room bounds are not obstacles;
+// see StaysInBox.)
 CollisionLabel CheckCollision(const Trajectory& traj, const ConvexScene& scene,
                               double vehicle_radius, double min_section_time);
 

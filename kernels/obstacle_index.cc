@@ -8,47 +8,9 @@ namespace {
 
 constexpr int kLeafSize = 4;
 
-// Axis-aligned bounds of the obstacle at rest, inflated by r.
-void Bounds(const ConvexObstacle& o, double r, Eigen::Array3d* lo, Eigen::Array3d* hi) {
-  Eigen::Array3d extent;
-  Eigen::Array3d center = o.center.array();
-  switch (o.kind) {
-    case ConvexObstacle::Kind::kSphere:
-      extent.setConstant(o.radius);
-      break;
-    case ConvexObstacle::Kind::kBox:
-      extent = o.R_WB.cwiseAbs() * o.half_extents;
-      break;
-    case ConvexObstacle::Kind::kCylinder: {
-      // Disk of radius R perpendicular to a: its extent along axis i is R sqrt(1 - a_i^2).
-      const Vec3 a = o.R_WB.col(2);
-      const Vec3 mid = o.center + a * (o.height / 2);
-      center = mid.array();
-      for (int i = 0; i < 3; ++i) {
-        extent[i] = std::abs(a[i]) * o.height / 2 + o.radius * std::sqrt(std::max(0.0, 1 - a[i] * a[i]));
-      }
-      break;
-    }
-    case ConvexObstacle::Kind::kPolytope: {
-      Eigen::Array3d vlo = Eigen::Array3d::Constant(INFINITY), vhi = -vlo;
-      for (const Vec3& v : o.polytope->vertices()) {
-        vlo = vlo.min(v.array());
-        vhi = vhi.max(v.array());
-      }
-      center = (vlo + vhi) / 2;
-      extent = (vhi - vlo) / 2;
-      break;
-    }
-  }
-  // The contact margin too, so the broad phase never drops what Algorithm 1 would flag.
-  const double inflate = r + kContactMargin;
-  *lo = center - extent - inflate;
-  *hi = center + extent + inflate;
-}
-
 bool Overlaps(const Eigen::Array3d& lo_a, const Eigen::Array3d& hi_a, const Eigen::Array3d& lo_b,
               const Eigen::Array3d& hi_b) {
-  return (lo_a <= hi_b).all() && (lo_b <= hi_a).all();
+  return BoxesOverlap(lo_a, hi_a, lo_b, hi_b);
 }
 
 }  // namespace
@@ -63,7 +25,7 @@ ObstacleIndex::ObstacleIndex(const ConvexScene& scene, double vehicle_radius)
       moving_.push_back(i);
       continue;
     }
-    Bounds(scene.obstacles[i], vehicle_radius, &boxes_[i].lo, &boxes_[i].hi);
+    InflatedBounds(scene.obstacles[i], vehicle_radius, &boxes_[i].lo, &boxes_[i].hi);
     order_.push_back(i);
   }
   if (!order_.empty()) {
@@ -125,25 +87,12 @@ CollisionLabel ObstacleIndex::Check(const Trajectory& traj, double min_section_t
   }
   if (nodes_.empty()) return undecided ? CollisionLabel::kUndecided : CollisionLabel::kFree;
 
-  Vec3 c[6];
-  traj.PositionCoefficients(c);
-  const double h = traj.duration / (2 * kSections);
+  // The scene check's own section boxes (kernels/convex_obstacle.h), so the answers are its.
+  const SectionBounds sections = TrajectorySectionBounds(traj);
   int stack[64];
   for (int section = 0; section < kSections; ++section) {
-    const double mid = (2 * section + 1) * h;
-    Vec3 b[6];
-    for (int k = 0; k < 6; ++k) b[k] = c[k];
-    for (int i = 0; i < 5; ++i) {
-      for (int j = 4; j >= i; --j) b[j] += mid * b[j + 1];
-    }
-    Eigen::Array3d reach = Eigen::Array3d::Zero();
-    double h_power = 1;
-    for (int k = 1; k < 6; ++k) {
-      h_power *= h;
-      reach += b[k].array().abs() * h_power;
-    }
-    reach = reach * (1 + 1e-12) + 1e-12;  // rounding in the bound itself
-    const Eigen::Array3d lo = b[0].array() - reach, hi = b[0].array() + reach;
+    const Eigen::Array3d& lo = sections.lo[section];
+    const Eigen::Array3d& hi = sections.hi[section];
 
     int top = 0;
     stack[top++] = 0;

@@ -29,15 +29,16 @@ class ObstacleIndex {
  public:
   ObstacleIndex(const ConvexScene& scene, double vehicle_radius);
 
-  // The same answer CheckCollision(traj, scene, ...) gives, checking only nearby obstacles.
+  // The same answer CheckCollision(traj, scene, ...) gives (which skips the same untouched
+  // obstacles, testing each against every section box), checking only nearby obstacles.
   // Not thread-safe (it keeps scratch space): one index per thread.
   CollisionLabel Check(const Trajectory& traj, double min_section_time);
 
   // Obstacles Algorithm 1 ran on in the last Check (for statistics and tests).
   int last_checked() const { return last_checked_; }
 
-  // Sections per trajectory for the query boxes.
-  static constexpr int kSections = 8;
+  // Sections per trajectory for the query boxes (the scene check's).
+  static constexpr int kSections = kBroadPhaseSections;
 
  private:
   struct Box {

@@ -1024,6 +1024,85 @@ void ConvexCodesImpl(const TrajectoryBlock& block, const ConvexObstacle& obstacl
   }
 }
 
+// ---------------------------------------------------------------- broad phase
+
+// TrajectorySectionBounds (kernels/convex_obstacle.cc) for every lane, operation for operation,
+// and each lane's bound on how far its boxes may be from the scalar ones.
+void SectionBoundsImpl(const TrajectoryBlock& block, BlockSectionBounds* out) {
+  const D d;
+  const size_t N = hn::Lanes(d);
+  for (size_t i = 0; i < static_cast<size_t>(kBatchBlock); i += N) {
+    const V T = hn::Load(d, block.duration + i);
+    V c[6][3];
+    for (int k = 0; k < 3; ++k) {
+      c[0][k] = hn::Load(d, block.p0[k] + i);
+      c[1][k] = hn::Load(d, block.v0[k] + i);
+      c[2][k] = hn::Div(hn::Load(d, block.a0[k] + i), hn::Set(d, 2.0));
+      c[3][k] = hn::Div(hn::Load(d, block.gamma[k] + i), hn::Set(d, 6.0));
+      c[4][k] = hn::Div(hn::Load(d, block.beta[k] + i), hn::Set(d, 24.0));
+      c[5][k] = hn::Div(hn::Load(d, block.alpha[k] + i), hn::Set(d, 120.0));
+    }
+    V scale = hn::Zero(d);
+    {
+      V power = hn::Set(d, 1.0);
+      for (int m = 0; m < 6; ++m) {
+        scale = hn::Add(scale, hn::Mul(power, Sum3(hn::Abs(c[m][0]), hn::Abs(c[m][1]), hn::Abs(c[m][2]))));
+        power = hn::Mul(power, T);
+      }
+    }
+    hn::Store(hn::Add(hn::Mul(hn::Set(d, kSafety), scale), hn::Set(d, 1e-300)), d, out->tolerance + i);
+    const V h = hn::Div(T, hn::Set(d, 2.0 * kBroadPhaseSections));
+    for (int section = 0; section < kBroadPhaseSections; ++section) {
+      const V mid = hn::Mul(hn::Set(d, 2.0 * section + 1), h);
+      for (int k = 0; k < 3; ++k) {
+        V b[6];
+        for (int m = 0; m < 6; ++m) b[m] = c[m][k];
+        for (int a = 0; a < 5; ++a) {
+          for (int j = 4; j >= a; --j) b[j] = hn::Add(b[j], hn::Mul(mid, b[j + 1]));
+        }
+        V reach = hn::Zero(d), h_power = hn::Set(d, 1.0);
+        for (int m = 1; m < 6; ++m) {
+          h_power = hn::Mul(h_power, h);
+          reach = hn::Add(reach, hn::Mul(hn::Abs(b[m]), h_power));
+        }
+        reach = hn::Add(hn::Mul(reach, hn::Set(d, 1 + 1e-12)), hn::Set(d, 1e-12));
+        hn::Store(hn::Sub(b[0], reach), d, out->lo[section][k] + i);
+        hn::Store(hn::Add(b[0], reach), d, out->hi[section][k] + i);
+      }
+    }
+  }
+}
+
+// Per lane: 0 when the obstacle's bounds [lo, hi] clearly miss every section box, 1 when they
+// clearly overlap one, 2 when that is not clear by the lane's tolerance.
+void TouchCodesImpl(const BlockSectionBounds& bounds, const double* lo, const double* hi,
+                    uint8_t* codes) {
+  const D d;
+  const size_t N = hn::Lanes(d);
+  alignas(64) double out[kBatchBlock];
+  for (size_t i = 0; i < static_cast<size_t>(kBatchBlock); i += N) {
+    const V tol = hn::Load(d, bounds.tolerance + i);
+    const M none = hn::FirstN(d, 0), every = hn::Not(none);
+    M touched = none, all_miss = every;
+    for (int section = 0; section < kBroadPhaseSections; ++section) {
+      M overlap = every, miss = none;
+      for (int k = 0; k < 3; ++k) {
+        const V slo = hn::Load(d, bounds.lo[section][k] + i);
+        const V shi = hn::Load(d, bounds.hi[section][k] + i);
+        const V olo = hn::Set(d, lo[k]), ohi = hn::Set(d, hi[k]);
+        overlap = hn::And(overlap, hn::And(hn::Le(hn::Add(slo, tol), ohi), hn::Le(hn::Add(olo, tol), shi)));
+        miss = hn::Or(miss, hn::Or(hn::Gt(slo, hn::Add(ohi, tol)), hn::Gt(olo, hn::Add(shi, tol))));
+      }
+      touched = hn::Or(touched, overlap);
+      all_miss = hn::And(all_miss, miss);
+    }
+    const V code = hn::IfThenElse(touched, hn::Set(d, 1.0),
+                                  hn::IfThenElse(all_miss, hn::Zero(d), hn::Set(d, 2.0)));
+    hn::Store(code, d, out + i);
+  }
+  for (int i = 0; i < kBatchBlock; ++i) codes[i] = static_cast<uint8_t>(out[i]);
+}
+
 const char* TargetNameImpl() { return hwy::TargetName(HWY_TARGET); }
 
 }  // namespace HWY_NAMESPACE
@@ -1037,6 +1116,8 @@ HWY_EXPORT(GenerateBlockImpl);
 HWY_EXPORT(MinJerkCostBlockImpl);
 HWY_EXPORT(FeasibilityCodesImpl);
 HWY_EXPORT(ConvexCodesImpl);
+HWY_EXPORT(SectionBoundsImpl);
+HWY_EXPORT(TouchCodesImpl);
 HWY_EXPORT(TargetNameImpl);
 
 namespace {
@@ -1136,7 +1217,10 @@ void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexObstacle& obs
 
 // A scene's label is COLLIDES when one obstacle's is, whichever: the lanes take the spheres and
 // boxes first, obstacle by obstacle, each for the candidates not yet shown colliding; the scalar
-// kernel then takes the other kinds for the candidates left.
+// kernel then takes the other kinds for the candidates left. As in the scalar scene check, a
+// static obstacle the broad-phase test shows untouched is free for that candidate: the test runs
+// in lanes (SectionBoundsImpl is bitwise TrajectorySectionBounds; the scalar test decides any lane
+// whose answer is not clear by its tolerance).
 void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
                          double vehicle_radius, double min_section_time, const uint8_t* active,
                          CollisionLabel out[kBatchBlock], BatchCounters* counters) {
@@ -1158,12 +1242,38 @@ void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
       undecided[i] = true;
     }
   };
+  static thread_local BlockSectionBounds bounds;
+  bool have_bounds = false;
+  std::optional<SectionBounds> scalar_bounds[kBatchBlock];
+  // The open lanes whose candidate may touch `obstacle`.
+  auto near = [&](const ConvexObstacle& obstacle, uint8_t live[kBatchBlock]) {
+    std::copy(open, open + kBatchBlock, live);
+    if (obstacle.moving) return;
+    if (!have_bounds) {
+      HWY_DYNAMIC_DISPATCH(SectionBoundsImpl)(block, &bounds);
+      have_bounds = true;
+    }
+    Eigen::Array3d lo, hi;
+    InflatedBounds(obstacle, vehicle_radius, &lo, &hi);
+    uint8_t touch[kBatchBlock];
+    HWY_DYNAMIC_DISPATCH(TouchCodesImpl)(bounds, lo.data(), hi.data(), touch);
+    for (int i = 0; i < kBatchBlock; ++i) {
+      if (!live[i] || touch[i] == 1) continue;
+      if (touch[i] == 2) {
+        if (!scalar_bounds[i]) scalar_bounds[i] = TrajectorySectionBounds(block.Get(i));
+        if (TouchesAnySection(*scalar_bounds[i], lo, hi)) continue;
+      }
+      live[i] = 0;
+      if (counters) ++counters->broad_phase_skips;
+    }
+  };
   CollisionLabel labels[kBatchBlock];
   for (const ConvexObstacle& obstacle : scene.obstacles) {
     if (open_count == 0) break;
     if (!RunsInLanes(obstacle)) continue;
     uint8_t live[kBatchBlock];
-    std::copy(open, open + kBatchBlock, live);
+    near(obstacle, live);
+    if (std::none_of(live, live + kBatchBlock, [](uint8_t x) { return x != 0; })) continue;
     LaneLabels(block, obstacle, vehicle_radius, min_section_time, live, labels, counters);
     for (int i = 0; i < kBatchBlock; ++i) {
       if (live[i]) take(i, labels[i]);
@@ -1172,8 +1282,10 @@ void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
   for (const ConvexObstacle& obstacle : scene.obstacles) {
     if (open_count == 0) break;
     if (RunsInLanes(obstacle)) continue;
+    uint8_t live[kBatchBlock];
+    near(obstacle, live);
     for (int i = 0; i < kBatchBlock; ++i) {
-      if (open[i]) take(i, ScalarLabel(block, i, obstacle, vehicle_radius, min_section_time, counters));
+      if (live[i]) take(i, ScalarLabel(block, i, obstacle, vehicle_radius, min_section_time, counters));
     }
   }
   for (int i = 0; i < kBatchBlock; ++i) {

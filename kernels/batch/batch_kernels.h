@@ -38,6 +38,8 @@ struct BatchCounters {
   // Per section of Algorithm 1 (spheres and boxes): sections evaluated, and those of them the
   // scalar kernel expanded.
   uint64_t collision_sections = 0, collision_scalar_sections = 0;
+  // Scene checks: (candidate, obstacle) pairs the broad-phase test skipped (not in the above).
+  uint64_t broad_phase_skips = 0;
 
   double FeasibilityFallbackFraction() const {
     return feasibility_lanes ? double(feasibility_fallbacks) / double(feasibility_lanes) : 0.0;
@@ -55,7 +57,16 @@ struct BatchCounters {
     collision_fallbacks += o.collision_fallbacks;
     collision_sections += o.collision_sections;
     collision_scalar_sections += o.collision_scalar_sections;
+    broad_phase_skips += o.broad_phase_skips;
   }
+};
+
+// TrajectorySectionBounds (kernels/convex_obstacle.h) of every lane of a block, and per lane a
+// bound on their distance from the scalar ones.
+struct alignas(64) BlockSectionBounds {
+  alignas(64) double lo[kBroadPhaseSections][3][kBatchBlock];
+  alignas(64) double hi[kBroadPhaseSections][3][kBatchBlock];
+  alignas(64) double tolerance[kBatchBlock];
 };
 
 // Name of the instruction set the dispatch uses on this machine (Highway's name: "AVX3" is
@@ -85,16 +96,16 @@ void CheckInputFeasibilityBlock(const TrajectoryBlock& block, const Vec3& gravit
                                 Feasibility out[kBatchBlock], BatchCounters* counters);
 
 // CheckCollision(traj, obstacle, ...) of every active lane. Spheres and oriented boxes (static or
-// moving) run in lanes; cylinders and polytopes run the scalar kernel per lane (counted as
-// fallbacks).
+// moving) run in lanes, Algorithm 1's recursion included (the sections the lanes cannot follow
+// take the scalar kernel's own step); cylinders and polytopes run the scalar kernel per lane
+// (counted as fallbacks).
 void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexObstacle& obstacle,
                          double vehicle_radius, double min_section_time, const uint8_t* active,
                          CollisionLabel out[kBatchBlock], BatchCounters* counters);
 
-// CheckCollision(traj, scene, ...) of every active lane: the lanes against every obstacle first
-// (a candidate they show colliding with any obstacle is COLLIDES, with no scalar check), then the
-// scalar kernel for the pairs they left, obstacle after obstacle, candidates leaving at their
-// first collision.
+// CheckCollision(traj, scene, ...) of every active lane, its broad-phase test included: spheres
+// and boxes in lanes, obstacle after obstacle, candidates leaving at their first collision, then
+// the other kinds with the scalar kernel.
 void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
                          double vehicle_radius, double min_section_time, const uint8_t* active,
                          CollisionLabel out[kBatchBlock], BatchCounters* counters);
