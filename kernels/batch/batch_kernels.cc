@@ -539,10 +539,10 @@ void FeasibilityCodesImpl(const TrajectoryBlock& block, const Vec3& gravity,
 // ---------------------------------------------------------------- spheres and boxes
 
 struct ObstacleLanes {
-  bool box;
+  bool box;  // false: every lane's obstacle is a sphere (its core is its centre)
   V center[3];
   V half[3];
-  double R[3][3];  // R_WB
+  V R[3][3];  // R_WB
 };
 
 // The closest point of the un-inflated core to x, as ConvexObstacle::CoreClosestPoint.
@@ -554,14 +554,12 @@ HWY_INLINE void CoreClosest(const D d, const ObstacleLanes& o, const V x[3], V q
   V rel[3], qb[3];
   for (int k = 0; k < 3; ++k) rel[k] = hn::Sub(x[k], o.center[k]);
   for (int j = 0; j < 3; ++j) {
-    const V xb = Sum3(hn::Mul(hn::Set(d, o.R[0][j]), rel[0]), hn::Mul(hn::Set(d, o.R[1][j]), rel[1]),
-                      hn::Mul(hn::Set(d, o.R[2][j]), rel[2]));
+    const V xb = Sum3(hn::Mul(o.R[0][j], rel[0]), hn::Mul(o.R[1][j], rel[1]), hn::Mul(o.R[2][j], rel[2]));
     qb[j] = hn::Min(hn::Max(xb, hn::Neg(o.half[j])), o.half[j]);
   }
   for (int k = 0; k < 3; ++k) {
-    q[k] = hn::Add(o.center[k], Sum3(hn::Mul(hn::Set(d, o.R[k][0]), qb[0]),
-                                     hn::Mul(hn::Set(d, o.R[k][1]), qb[1]),
-                                     hn::Mul(hn::Set(d, o.R[k][2]), qb[2])));
+    q[k] = hn::Add(o.center[k], Sum3(hn::Mul(o.R[k][0], qb[0]), hn::Mul(o.R[k][1], qb[1]),
+                                     hn::Mul(o.R[k][2], qb[2])));
   }
 }
 
@@ -599,68 +597,146 @@ M PositivePieces(const D d, const V p[6], V threshold, int depth) {
                                                    PositivePieces(d, right, threshold, depth - 1))));
 }
 
-// The candidates' path coefficients (the trajectory minus the obstacle's motion, monomial basis)
-// and their position error bound, stored per field so a vector of sections from different
-// candidates can pick what it needs (PickField).
-constexpr int kPathField = 0;  // + 3 m + k: coefficient m of axis k
-constexpr int kDeltaXField = 18, kConvexFieldCount = 19;
-struct alignas(64) ConvexTable {
-  alignas(64) double f[kConvexFieldCount][kBatchBlock];
+// A block's candidates and a group of up to kBatchBlock spheres and boxes as tables (one array per
+// field, indexed by candidate or by the obstacle's slot in the group), so a vector of
+// (candidate, obstacle) pairs or of their sections can pick what it needs (PickField).
+constexpr int kPathField = 0;  // + 3 m + k: coefficient m of axis k of the trajectory
+constexpr int kPathScaleField = 18, kDurationField = 19, kCandidateFieldCount = 20;
+struct alignas(64) CandidateTable {
+  alignas(64) double f[kCandidateFieldCount][kBatchBlock];
+};
+constexpr int kCenterField = 0, kHalfField = 3, kRField = 6 /* + 3 row + column */,
+              kInflationField = 15, kObstacleScaleField = 16, kMotionField = 17 /* + 3 m + k */,
+              kMotionSumField = 32 /* + m */, kObstacleFieldCount = 37;
+struct alignas(64) ObstacleTable {
+  alignas(64) double f[kObstacleFieldCount][kBatchBlock];
+  bool any_box = false, any_moving = false, single = false;
 };
 
-// Lane outcomes of Algorithm 1's end point tests for block lanes [i, i + N) (kBad = COLLIDES,
-// kFallback where the scalar kernel's answer is not certain, else kOpen); stores the lanes' path
-// and error bound in `table`.
-HWY_INLINE V ConvexEndpointCodes(const D d, const TrajectoryBlock& block, size_t i,
-                                 const ConvexObstacle& ob, const ObstacleLanes& o,
-                                 double inflation_s, ConvexTable* table) {
-  const V T = hn::Load(d, block.duration + i);
-  const V zero = hn::Zero(d);
-  // The path's monomial coefficients, as Trajectory::PositionCoefficients minus the motion.
-  V c[6][3];
-  for (int k = 0; k < 3; ++k) {
-    c[0][k] = hn::Load(d, block.p0[k] + i);
-    c[1][k] = hn::Load(d, block.v0[k] + i);
-    c[2][k] = hn::Div(hn::Load(d, block.a0[k] + i), hn::Set(d, 2.0));
-    c[3][k] = hn::Div(hn::Load(d, block.gamma[k] + i), hn::Set(d, 6.0));
-    c[4][k] = hn::Div(hn::Load(d, block.beta[k] + i), hn::Set(d, 24.0));
-    c[5][k] = hn::Div(hn::Load(d, block.alpha[k] + i), hn::Set(d, 120.0));
-    if (ob.moving) {
-      for (int m = 0; m < 5; ++m) c[m + 1][k] = hn::Sub(c[m + 1][k], hn::Set(d, ob.motion[m][k]));
+// The candidates' path coefficients (as Trajectory::PositionCoefficients) and scale.
+void FillCandidateTable(const D d, const TrajectoryBlock& block, CandidateTable* table) {
+  const size_t N = hn::Lanes(d);
+  for (size_t i = 0; i < static_cast<size_t>(kBatchBlock); i += N) {
+    const V T = hn::Load(d, block.duration + i);
+    V c[6][3];
+    for (int k = 0; k < 3; ++k) {
+      c[0][k] = hn::Load(d, block.p0[k] + i);
+      c[1][k] = hn::Load(d, block.v0[k] + i);
+      c[2][k] = hn::Div(hn::Load(d, block.a0[k] + i), hn::Set(d, 2.0));
+      c[3][k] = hn::Div(hn::Load(d, block.gamma[k] + i), hn::Set(d, 6.0));
+      c[4][k] = hn::Div(hn::Load(d, block.beta[k] + i), hn::Set(d, 24.0));
+      c[5][k] = hn::Div(hn::Load(d, block.alpha[k] + i), hn::Set(d, 120.0));
     }
-  }
-  // Scale of the positions: sum of |c_k| T^k plus the obstacle's own size and place. Positions
-  // the lanes compute anywhere on [0, T] are within delta_x of the scalar kernel's.
-  V scale = hn::Set(d, inflation_s + ob.center.cwiseAbs().sum() +
-                           (o.box ? ob.half_extents.cwiseAbs().sum() : 0.0));
-  {
-    V power = hn::Set(d, 1.0);
+    V scale = hn::Zero(d), power = hn::Set(d, 1.0);
     for (int m = 0; m < 6; ++m) {
       scale = hn::Add(scale, hn::Mul(power, Sum3(hn::Abs(c[m][0]), hn::Abs(c[m][1]), hn::Abs(c[m][2]))));
       power = hn::Mul(power, T);
     }
+    for (int m = 0; m < 6; ++m)
+      for (int k = 0; k < 3; ++k) hn::Store(c[m][k], d, table->f[kPathField + 3 * m + k] + i);
+    hn::Store(scale, d, table->f[kPathScaleField] + i);
+    hn::Store(T, d, table->f[kDurationField] + i);
   }
-  const V delta_x = hn::Mul(hn::Set(d, kSafety), scale);
-  for (int m = 0; m < 6; ++m)
-    for (int k = 0; k < 3; ++k) hn::Store(c[m][k], d, table->f[kPathField + 3 * m + k] + i);
-  hn::Store(delta_x, d, table->f[kDeltaXField] + i);
+}
 
-  // Distances within 4 delta_x of the scalar kernel's.
-  const V inflation = hn::Set(d, inflation_s);
-  const V four_delta = hn::Mul(hn::Set(d, 4.0), delta_x);
-  const V in_gap = hn::Max(hn::Sub(inflation, four_delta), zero);
-  const V in_lo = hn::IfThenElseZero(hn::Gt(in_gap, zero), hn::Mul(in_gap, in_gap));
-  const V in_hi = hn::Mul(hn::Add(inflation, four_delta), hn::Add(inflation, four_delta));
-  V x[3], diff[3];
-  for (int k = 0; k < 3; ++k) x[k] = c[0][k];
-  const V d0_sq = DistanceSq(d, o, x, diff);
-  for (int k = 0; k < 3; ++k) {
-    V p = c[5][k];
-    for (int m = 4; m >= 0; --m) p = hn::Add(hn::Mul(p, T), c[m][k]);
-    x[k] = p;
+// Pre-condition: every obstacle a sphere or a box, 1 to kBatchBlock of them. A sphere is a box
+// with zero half extents and R = I (whose closest point comes out as its centre, exactly). Only
+// the first `count` slots are filled (the lanes pick no other), and the box and motion fields only
+// when the group has a box or a moving obstacle.
+void FillObstacleTable(const ConvexObstacle* const* obstacles, int count, double vehicle_radius,
+                       ObstacleTable* table) {
+  table->any_box = table->any_moving = false;
+  table->single = count == 1;
+  for (int j = 0; j < count; ++j) {
+    table->any_box |= obstacles[j]->kind == ConvexObstacle::Kind::kBox;
+    table->any_moving |= obstacles[j]->moving;
   }
-  const V dT_sq = DistanceSq(d, o, x, diff);
-  V status = Settle(d, zero, hn::Or(hn::Lt(d0_sq, in_lo), hn::Lt(dT_sq, in_lo)), kBad);
+  for (int j = 0; j < count; ++j) {
+    const ConvexObstacle& o = *obstacles[j];
+    const bool box = o.kind == ConvexObstacle::Kind::kBox;
+    for (int k = 0; k < 3; ++k) table->f[kCenterField + k][j] = o.center[k];
+    if (table->any_box) {
+      for (int k = 0; k < 3; ++k) {
+        table->f[kHalfField + k][j] = box ? o.half_extents[k] : 0.0;
+        for (int c = 0; c < 3; ++c) table->f[kRField + 3 * k + c][j] = box ? o.R_WB(k, c) : (k == c);
+      }
+    }
+    const double inflation = o.CoreInflation() + vehicle_radius + kContactMargin;
+    table->f[kInflationField][j] = inflation;
+    table->f[kObstacleScaleField][j] =
+        inflation + o.center.cwiseAbs().sum() + (box ? o.half_extents.cwiseAbs().sum() : 0.0);
+    if (table->any_moving) {
+      for (int m = 0; m < 5; ++m) {
+        for (int k = 0; k < 3; ++k) table->f[kMotionField + 3 * m + k][j] = o.moving ? o.motion[m][k] : 0.0;
+        table->f[kMotionSumField + m][j] = o.moving ? o.motion[m].cwiseAbs().sum() : 0.0;
+      }
+    }
+  }
+}
+
+// One vector of (candidate, obstacle) pairs: the pair's path (the trajectory minus the obstacle's
+// motion, as the scalar CollisionSections builds it), the obstacle, and the pair's position error
+// bound delta_x.
+struct PairLanes {
+  V c[6][3];
+  ObstacleLanes o;
+  V inflation, delta_x;
+};
+
+HWY_INLINE void GatherPairs(const D d, const CandidateTable& ct, const ObstacleTable& ot,
+                            const int64_t* candidate, const int64_t* slot, PairLanes* p) {
+  const DI di;
+  const TableIndex ci = MakeTableIndex(d, hn::Load(di, candidate));
+  // One obstacle: its fields are the same in every lane.
+  const TableIndex oi = MakeTableIndex(d, ot.single ? hn::Zero(di) : hn::Load(di, slot));
+  auto pick = [&](int field) {
+    return ot.single ? hn::Set(d, ot.f[field][0]) : PickField(d, ot.f[field], oi);
+  };
+  for (int m = 0; m < 6; ++m)
+    for (int k = 0; k < 3; ++k) p->c[m][k] = PickField(d, ct.f[kPathField + 3 * m + k], ci);
+  p->o.box = ot.any_box;
+  for (int k = 0; k < 3; ++k) {
+    p->o.center[k] = pick(kCenterField + k);
+    if (ot.any_box) {
+      p->o.half[k] = pick(kHalfField + k);
+      for (int c = 0; c < 3; ++c) p->o.R[k][c] = pick(kRField + 3 * k + c);
+    }
+  }
+  p->inflation = pick(kInflationField);
+  V scale = hn::Add(PickField(d, ct.f[kPathScaleField], ci), pick(kObstacleScaleField));
+  if (ot.any_moving) {
+    const V T = PickField(d, ct.f[kDurationField], ci);
+    V power = T;
+    for (int m = 0; m < 5; ++m) {
+      for (int k = 0; k < 3; ++k) {
+        p->c[m + 1][k] = hn::Sub(p->c[m + 1][k], pick(kMotionField + 3 * m + k));
+      }
+      scale = hn::Add(scale, hn::Mul(power, pick(kMotionSumField + m)));
+      power = hn::Mul(power, T);
+    }
+  }
+  // Positions the lanes compute anywhere on [0, T] are within delta_x of the scalar kernel's.
+  p->delta_x = hn::Mul(hn::Set(d, kSafety), scale);
+}
+
+// Algorithm 1's end point tests (lines 4-5) for a vector of pairs: kBad = COLLIDES, kFallback
+// where the scalar kernel's answer is not certain, else kOpen.
+HWY_INLINE V EndpointCodes(const D d, const PairLanes& p, V T) {
+  const V zero = hn::Zero(d);
+  const V four_delta = hn::Mul(hn::Set(d, 4.0), p.delta_x);
+  const V in_gap = hn::Max(hn::Sub(p.inflation, four_delta), zero);
+  const V in_lo = hn::IfThenElseZero(hn::Gt(in_gap, zero), hn::Mul(in_gap, in_gap));
+  const V in_hi = hn::Mul(hn::Add(p.inflation, four_delta), hn::Add(p.inflation, four_delta));
+  V x[3], diff[3];
+  for (int k = 0; k < 3; ++k) x[k] = p.c[0][k];
+  const V d0_sq = DistanceSq(d, p.o, x, diff);
+  for (int k = 0; k < 3; ++k) {
+    V v = p.c[5][k];
+    for (int m = 4; m >= 0; --m) v = hn::Add(hn::Mul(v, T), p.c[m][k]);
+    x[k] = v;
+  }
+  const V dT_sq = DistanceSq(d, p.o, x, diff);
+  const V status = Settle(d, zero, hn::Or(hn::Lt(d0_sq, in_lo), hn::Lt(dT_sq, in_lo)), kBad);
   return Settle(d, status, hn::Not(hn::And(hn::Gt(d0_sq, in_hi), hn::Gt(dT_sq, in_hi))), kFallback);
 }
 
@@ -852,104 +928,141 @@ HWY_INLINE double LabelCode(CollisionLabel label) {
 // Deepest section the lanes follow (keys below have one bit per level), and the ring's size.
 constexpr int kMaxCollisionDepth = 50;
 constexpr int kCollisionQueue = 4096;
+constexpr int kMaxPairs = kBatchBlock * kBatchBlock;
 
-// Lane outcomes (kGood = FREE, kBad = COLLIDES, kUndecidedCode, kFallback) of Algorithm 1 against
-// one sphere or box, for a whole block.
+// Algorithm 1 for the live (candidate, obstacle) pairs of a block and a group of spheres and boxes
+// (pair p = slot * kBatchBlock + candidate): codes[p] gets kGood = FREE, kBad = COLLIDES or
+// kUndecidedCode, except that once one of a candidate's pairs is known to be COLLIDES,
+// collided[candidate] is set and its other pairs may be left unfinished (the scene's label is
+// COLLIDES whatever they are).
 //
-// The end points are tested in lanes per candidate, then the scalar recursion's tree is followed
-// with the sections of every candidate in one first-in first-out ring, a vector of sections at a
-// time (as the feasibility test does). Unlike the feasibility test, the order matters: the scalar
-// CHECKSECTION returns the first section result that is not FREE in depth-first order (forward
-// half before backward half), so a section carries its place in that order as a key (one bit per
-// level, 1 = backward, the first level in the highest bit: keys of different leaves compare as
-// their depth-first order). Per candidate, the lanes keep the leaf with the lowest key that is not
-// FREE (COLLIDES, UNDECIDED, or one they cannot follow, kFallback) and drop sections beyond it:
-// the label is that leaf's, FREE when there is none.
-void ConvexCodesImpl(const TrajectoryBlock& block, const ConvexObstacle& obstacle,
-                     double vehicle_radius, double min_section_time, const uint8_t* live,
-                     double* codes, uint8_t* used_scalar, BatchCounters* counters) {
-  const double inflation_s = obstacle.CoreInflation() + vehicle_radius + kContactMargin;
+// The end points are tested in lanes, a vector of pairs at a time; then the scalar recursion's tree
+// of every pair is followed with all their sections in one first-in first-out ring, a vector of
+// sections at a time (as the feasibility test does), so pairs of different obstacles share
+// vectors. Unlike the feasibility test, the order matters: the scalar CHECKSECTION returns the
+// first section result that is not FREE in depth-first order (forward half before backward half),
+// so a section carries its place in that order as a key (one bit per level, 1 = backward, the
+// first level in the highest bit: keys of different leaves compare as their depth-first order).
+// Per pair, the lanes keep the leaf with the lowest key that is not FREE and drop sections beyond
+// it: the label is that leaf's, FREE when there is none. A section the lanes cannot follow gets
+// the scalar kernel's own step (CollisionSections::Expand) and its children go back to the ring.
+void ConvexPairsImpl(const TrajectoryBlock& block, const ConvexObstacle* const* obstacles,
+                     int obstacle_count, double vehicle_radius, double min_section_time,
+                     const uint8_t* live, double* codes, uint8_t* collided, uint8_t* used_scalar,
+                     BatchCounters* counters) {
   const D d;
-  const DI di;
   const size_t N = hn::Lanes(d);
-  ObstacleLanes o;
-  o.box = obstacle.kind == ConvexObstacle::Kind::kBox;
-  for (int k = 0; k < 3; ++k) {
-    o.center[k] = hn::Set(d, obstacle.center[k]);
-    o.half[k] = hn::Set(d, obstacle.half_extents[k]);
-    for (int j = 0; j < 3; ++j) o.R[k][j] = obstacle.R_WB(k, j);
+  CandidateTable ct;
+  ObstacleTable ot;
+  FillCandidateTable(d, block, &ct);
+  FillObstacleTable(obstacles, obstacle_count, vehicle_radius, &ot);
+
+  // The scalar kernel's steps for the sections the lanes cannot follow, per pair.
+  static thread_local std::vector<std::optional<CollisionSections>> scalar_pool(kMaxPairs);
+  std::vector<std::optional<CollisionSections>>& scalar = scalar_pool;
+  auto scalar_of = [&](int p) -> const CollisionSections& {
+    if (!scalar[p]) {
+      scalar[p].emplace(block.Get(p % kBatchBlock), *obstacles[p / kBatchBlock], vehicle_radius,
+                        min_section_time);
+      used_scalar[p] = 1;
+    }
+    return *scalar[p];
+  };
+
+  // End points, a vector of live pairs at a time.
+  alignas(64) int64_t candidate[kBatchBlock] = {}, slot[kBatchBlock] = {};
+  alignas(64) double tss[kBatchBlock] = {}, tfs[kBatchBlock] = {}, out[kBatchBlock];
+  int pair[kBatchBlock] = {};
+  uint64_t keys[kBatchBlock] = {};
+  int depths[kBatchBlock] = {};
+  std::fill(collided, collided + kBatchBlock, 0);
+  int pairs[kMaxPairs];
+  int pair_count = 0;
+  for (int p = 0; p < obstacle_count * kBatchBlock; ++p) {
+    used_scalar[p] = 0;
+    codes[p] = kGood;
+    if (live[p]) pairs[pair_count++] = p;
   }
-  ConvexTable table;
-  for (size_t i = 0; i < static_cast<size_t>(kBatchBlock); i += N) {
-    hn::Store(ConvexEndpointCodes(d, block, i, obstacle, o, inflation_s, &table), d, codes + i);
+  auto fill = [&](int k, int p) {
+    pair[k] = p;
+    candidate[k] = p % kBatchBlock;
+    slot[k] = p / kBatchBlock;
+  };
+  for (int first = 0; first < pair_count; first += static_cast<int>(N)) {
+    const int take = std::min(static_cast<int>(N), pair_count - first);
+    for (int k = 0; k < static_cast<int>(N); ++k) fill(k, pairs[first + std::min(k, take - 1)]);
+    PairLanes lanes;
+    GatherPairs(d, ct, ot, candidate, slot, &lanes);
+    const DI di;
+    const V T = PickField(d, ct.f[kDurationField], MakeTableIndex(d, hn::Load(di, candidate)));
+    hn::Store(EndpointCodes(d, lanes, T), d, out);
+    for (int k = 0; k < take; ++k) {
+      const int p = pair[k];
+      if (out[k] == kFallback) {
+        out[k] = scalar_of(p).EndPoints() == CollisionLabel::kCollides ? kBad : kOpen;
+      }
+      codes[p] = out[k];
+      if (out[k] == kBad) collided[p % kBatchBlock] = 1;
+    }
   }
 
   static_assert((kCollisionQueue & (kCollisionQueue - 1)) == 0, "the ring's size is a power of 2");
   struct Sections {
-    alignas(64) int64_t candidate[kCollisionQueue];
-    alignas(64) double ts[kCollisionQueue];
-    alignas(64) double tf[kCollisionQueue];
+    int pair[kCollisionQueue];
+    double ts[kCollisionQueue];
+    double tf[kCollisionQueue];
     uint64_t key[kCollisionQueue];
     int depth[kCollisionQueue];
     int head = 0, size = 0;
     int Slot(int k) const { return (head + k) & (kCollisionQueue - 1); }
-    void Push(int64_t c, double from, double to, uint64_t place, int level) {
-      const int slot = Slot(size++);
-      candidate[slot] = c;
-      ts[slot] = from;
-      tf[slot] = to;
-      key[slot] = place;
-      depth[slot] = level;
+    void Push(int p, double from, double to, uint64_t place, int level) {
+      const int s = Slot(size++);
+      pair[s] = p;
+      ts[s] = from;
+      tf[s] = to;
+      key[s] = place;
+      depth[s] = level;
     }
   };
   static thread_local Sections open;
   open.head = 0;
   open.size = 0;
   constexpr uint64_t kNoLeaf = ~uint64_t{0};
-  uint64_t first_key[kBatchBlock];  // lowest key of a leaf not FREE so far
-  double first_code[kBatchBlock];
-  // The scalar kernel's steps for the sections the lanes cannot follow, per candidate.
-  std::optional<CollisionSections> scalar[kBatchBlock];
-  auto scalar_of = [&](int c) -> const CollisionSections& {
-    if (!scalar[c]) {
-      scalar[c].emplace(block.Get(c), obstacle, vehicle_radius, min_section_time);
-      used_scalar[c] = 1;
+  uint64_t first_key[kMaxPairs];  // lowest key of a leaf not FREE so far
+  double first_code[kMaxPairs];
+  int in_ring[kMaxPairs];  // sections of the pair pushed and not yet done
+  for (int i = 0; i < pair_count; ++i) {
+    const int p = pairs[i];
+    first_key[p] = kNoLeaf;
+    first_code[p] = kGood;
+    in_ring[p] = 0;
+    if (codes[p] == kOpen && !collided[p % kBatchBlock]) {
+      open.Push(p, 0.0, block.duration[p % kBatchBlock], 0, 0);
+      ++in_ring[p];
     }
-    return *scalar[c];
-  };
-  for (int c = 0; c < kBatchBlock; ++c) {
-    first_key[c] = kNoLeaf;
-    first_code[c] = kGood;
-    used_scalar[c] = 0;
-    if (!live[c]) continue;
-    if (codes[c] == kFallback) {
-      codes[c] = scalar_of(c).EndPoints() == CollisionLabel::kCollides ? kBad : kOpen;
-    }
-    if (codes[c] == kOpen) open.Push(c, 0.0, block.duration[c], 0, 0);
   }
-  uint64_t lane_sections = 0, scalar_sections = 0;
-  const V inflation = hn::Set(d, inflation_s);
-  const V min_time = hn::Set(d, min_section_time);
-  alignas(64) int64_t candidate[kBatchBlock] = {};
-  alignas(64) double tss[kBatchBlock] = {}, tfs[kBatchBlock] = {}, out[kBatchBlock];
-  uint64_t keys[kBatchBlock] = {};
-  int depths[kBatchBlock] = {};
-  auto leaf = [&](int c, uint64_t key, double code) {
-    if (key < first_key[c]) {
-      first_key[c] = key;
-      first_code[c] = code;
+  auto leaf = [&](int p, uint64_t key, double code) {
+    if (key < first_key[p]) {
+      first_key[p] = key;
+      first_code[p] = code;
     }
   };
+  uint64_t lane_sections = 0, scalar_sections = 0;
+  const V min_time = hn::Set(d, min_section_time);
   while (open.size > 0) {
-    // A vector of live sections (those before their candidate's first leaf found so far).
+    // A vector of live sections: before their pair's first leaf so far, of candidates not known
+    // to collide.
     int take = 0;
     while (open.size > 0 && take < static_cast<int>(N)) {
       const int from = open.head;
       open.head = open.Slot(1);
       --open.size;
-      const int64_t c = open.candidate[from];
-      if (open.key[from] > first_key[c]) continue;
-      candidate[take] = c;
+      const int p = open.pair[from];
+      if (open.key[from] > first_key[p] || collided[p % kBatchBlock]) {
+        --in_ring[p];
+        continue;
+      }
+      fill(take, p);
       tss[take] = open.ts[from];
       tfs[take] = open.tf[from];
       keys[take] = open.key[from];
@@ -958,65 +1071,73 @@ void ConvexCodesImpl(const TrajectoryBlock& block, const ConvexObstacle& obstacl
     }
     if (take == 0) break;
     for (int k = take; k < static_cast<int>(N); ++k) {  // padding: a copy of the first
-      candidate[k] = candidate[0];
+      fill(k, pair[0]);
       tss[k] = tss[0];
       tfs[k] = tfs[0];
     }
     {
-      const TableIndex index = MakeTableIndex(d, hn::Load(di, candidate));
-      V c[6][3];
-      for (int m = 0; m < 6; ++m)
-        for (int k = 0; k < 3; ++k) c[m][k] = PickField(d, table.f[kPathField + 3 * m + k], index);
-      const V delta_x = PickField(d, table.f[kDeltaXField], index);
-      hn::Store(SectionCodes(d, o, c, delta_x, hn::Load(d, tss), hn::Load(d, tfs), inflation,
-                             min_time),
+      PairLanes lanes;
+      GatherPairs(d, ct, ot, candidate, slot, &lanes);
+      hn::Store(SectionCodes(d, lanes.o, lanes.c, lanes.delta_x, hn::Load(d, tss), hn::Load(d, tfs),
+                             lanes.inflation, min_time),
                 d, out);
     }
     lane_sections += static_cast<uint64_t>(take);
     for (int k = 0; k < take; ++k) {
-      const int c = static_cast<int>(candidate[k]);
+      const int p = pair[k];
       const double code = out[k];
-      if (code == kGood) continue;
-      if (code != kFallback && code < kSplit) {
-        leaf(c, keys[k], code);
-        continue;
-      }
-      // The children, [t_split, tf] then [ts, t_split] from the lanes, or the scalar kernel's.
-      CollisionSections::Step step;
-      if (code == kFallback) {
-        ++scalar_sections;
-        step = scalar_of(c).Expand(tss[k], tfs[k]);
-        if (step.count == 0) {
-          if (step.label != CollisionLabel::kFree) leaf(c, keys[k], LabelCode(step.label));
-          continue;
+      if (code != kGood) {
+        // The children, [t_split, tf] then [ts, t_split] from the lanes, or the scalar kernel's.
+        CollisionSections::Step step;
+        bool expand = true;
+        if (code == kFallback) {
+          ++scalar_sections;
+          step = scalar_of(p).Expand(tss[k], tfs[k]);
+          if (step.count == 0) {
+            if (step.label != CollisionLabel::kFree) leaf(p, keys[k], LabelCode(step.label));
+            expand = false;
+          }
+        } else if (code < kSplit) {
+          leaf(p, keys[k], code);
+          expand = false;
+        } else {
+          const int split = static_cast<int>(code - kSplit);
+          const double t_split = 0.5 * (tss[k] + tfs[k]);  // bitwise the scalar kernel's
+          if (split & 1) {
+            step.ts[step.count] = t_split;
+            step.tf[step.count++] = tfs[k];
+          }
+          if (split & 2) {
+            step.ts[step.count] = tss[k];
+            step.tf[step.count++] = t_split;
+          }
         }
-      } else {
-        const int split = static_cast<int>(code - kSplit);
-        const double t_split = 0.5 * (tss[k] + tfs[k]);  // bitwise the scalar kernel's
-        if (split & 1) {
-          step.ts[step.count] = t_split;
-          step.tf[step.count++] = tfs[k];
+        if (expand) {
+          if (depths[k] + 1 > kMaxCollisionDepth || open.size + 2 > kCollisionQueue) {
+            // Too deep or too many for the ring: the scalar recursion takes the whole subtree.
+            ++scalar_sections;
+            const CollisionLabel label = scalar_of(p).Check(tss[k], tfs[k]);
+            if (label != CollisionLabel::kFree) leaf(p, keys[k], LabelCode(label));
+          } else {
+            for (int j = 0; j < step.count; ++j) {
+              const uint64_t key = keys[k] | (j ? uint64_t{1} << (62 - depths[k]) : 0);
+              if (key < first_key[p]) {
+                open.Push(p, step.ts[j], step.tf[j], key, depths[k] + 1);
+                ++in_ring[p];
+              }
+            }
+          }
         }
-        if (split & 2) {
-          step.ts[step.count] = tss[k];
-          step.tf[step.count++] = t_split;
-        }
       }
-      if (depths[k] + 1 > kMaxCollisionDepth || open.size + 2 > kCollisionQueue) {
-        // Too deep or too many for the ring: the scalar recursion takes the whole subtree.
-        ++scalar_sections;
-        const CollisionLabel label = scalar_of(c).Check(tss[k], tfs[k]);
-        if (label != CollisionLabel::kFree) leaf(c, keys[k], LabelCode(label));
-        continue;
-      }
-      for (int j = 0; j < step.count; ++j) {
-        const uint64_t key = keys[k] | (j ? uint64_t{1} << (62 - depths[k]) : 0);
-        if (key < first_key[c]) open.Push(c, step.ts[j], step.tf[j], key, depths[k] + 1);
-      }
+      // Finished: no section of the pair left in the ring or in this vector (sections beyond the
+      // first leaf only leave lazily, so this may come later than it could).
+      if (--in_ring[p] == 0 && first_code[p] == kBad) collided[p % kBatchBlock] = 1;
     }
   }
-  for (int c = 0; c < kBatchBlock; ++c) {
-    if (live[c] && codes[c] == kOpen) codes[c] = first_code[c];
+  for (int i = 0; i < pair_count; ++i) {
+    const int p = pairs[i];
+    if (codes[p] == kOpen) codes[p] = first_code[p];
+    if (used_scalar[p]) scalar[p].reset();
   }
   if (counters) {
     counters->collision_sections += lane_sections + scalar_sections;
@@ -1115,7 +1236,7 @@ namespace rapidplan {
 HWY_EXPORT(GenerateBlockImpl);
 HWY_EXPORT(MinJerkCostBlockImpl);
 HWY_EXPORT(FeasibilityCodesImpl);
-HWY_EXPORT(ConvexCodesImpl);
+HWY_EXPORT(ConvexPairsImpl);
 HWY_EXPORT(SectionBoundsImpl);
 HWY_EXPORT(TouchCodesImpl);
 HWY_EXPORT(TargetNameImpl);
@@ -1169,22 +1290,25 @@ bool RunsInLanes(const ConvexObstacle& obstacle) {
   return obstacle.kind == ConvexObstacle::Kind::kSphere || obstacle.kind == ConvexObstacle::Kind::kBox;
 }
 
-// The labels of the `live` lanes against one sphere or box, counted per pair.
-void LaneLabels(const TrajectoryBlock& block, const ConvexObstacle& obstacle, double vehicle_radius,
-                double min_section_time, const uint8_t live[kBatchBlock],
-                CollisionLabel out[kBatchBlock], BatchCounters* counters) {
-  alignas(64) double codes[kBatchBlock];
-  uint8_t used_scalar[kBatchBlock];
-  HWY_DYNAMIC_DISPATCH(ConvexCodesImpl)(block, obstacle, vehicle_radius, min_section_time, live,
-                                        codes, used_scalar, counters);
-  for (int i = 0; i < kBatchBlock; ++i) {
-    if (!live[i]) continue;
-    out[i] = codes[i] == kBadCode         ? CollisionLabel::kCollides
-             : codes[i] == kUndecidedLaneCode ? CollisionLabel::kUndecided
+constexpr int kPairs = kBatchBlock * kBatchBlock;
+
+// Algorithm 1 for the live pairs of a block and a group of at most kBatchBlock spheres and boxes
+// (pair p = slot * kBatchBlock + candidate), counted per pair; see ConvexPairsImpl.
+void GroupLabels(const TrajectoryBlock& block, const ConvexObstacle* const* group, int count,
+                 double vehicle_radius, double min_section_time, const uint8_t* live,
+                 CollisionLabel* out, uint8_t collided[kBatchBlock], BatchCounters* counters) {
+  alignas(64) double codes[kPairs];
+  uint8_t used_scalar[kPairs];
+  HWY_DYNAMIC_DISPATCH(ConvexPairsImpl)(block, group, count, vehicle_radius, min_section_time,
+                                        live, codes, collided, used_scalar, counters);
+  for (int p = 0; p < count * kBatchBlock; ++p) {
+    if (!live[p]) continue;
+    out[p] = codes[p] == kBadCode         ? CollisionLabel::kCollides
+             : codes[p] == kUndecidedLaneCode ? CollisionLabel::kUndecided
                                                : CollisionLabel::kFree;
     if (counters) {
       ++counters->collision_lanes;
-      counters->collision_fallbacks += used_scalar[i];
+      counters->collision_fallbacks += used_scalar[p];
     }
   }
 }
@@ -1207,7 +1331,14 @@ void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexObstacle& obs
   uint8_t live[kBatchBlock];
   for (int i = 0; i < kBatchBlock; ++i) live[i] = Active(block, active, i) ? 1 : 0;
   if (RunsInLanes(obstacle)) {
-    LaneLabels(block, obstacle, vehicle_radius, min_section_time, live, out, counters);
+    // One pair per candidate, so collided[] adds nothing to the labels.
+    const ConvexObstacle* group[1] = {&obstacle};
+    uint8_t collided[kBatchBlock];
+    CollisionLabel labels[kBatchBlock];
+    GroupLabels(block, group, 1, vehicle_radius, min_section_time, live, labels, collided, counters);
+    for (int i = 0; i < kBatchBlock; ++i) {
+      if (live[i]) out[i] = labels[i];
+    }
     return;
   }
   for (int i = 0; i < kBatchBlock; ++i) {
@@ -1267,16 +1398,36 @@ void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
       if (counters) ++counters->broad_phase_skips;
     }
   };
-  CollisionLabel labels[kBatchBlock];
-  for (const ConvexObstacle& obstacle : scene.obstacles) {
-    if (open_count == 0) break;
-    if (!RunsInLanes(obstacle)) continue;
-    uint8_t live[kBatchBlock];
-    near(obstacle, live);
-    if (std::none_of(live, live + kBatchBlock, [](uint8_t x) { return x != 0; })) continue;
-    LaneLabels(block, obstacle, vehicle_radius, min_section_time, live, labels, counters);
+  // The spheres and boxes in groups of up to kBatchBlock, each group's pairs in one ring.
+  const ConvexObstacle* group[kBatchBlock];
+  uint8_t live[kPairs];
+  CollisionLabel labels[kPairs];
+  size_t next = 0;
+  while (open_count > 0) {
+    int count = 0;
+    for (; next < scene.obstacles.size() && count < kBatchBlock; ++next) {
+      const ConvexObstacle& obstacle = scene.obstacles[next];
+      if (!RunsInLanes(obstacle)) continue;
+      near(obstacle, live + count * kBatchBlock);
+      if (std::none_of(live + count * kBatchBlock, live + (count + 1) * kBatchBlock,
+                       [](uint8_t x) { return x != 0; })) {
+        continue;
+      }
+      group[count++] = &obstacle;
+    }
+    if (count == 0) break;
+    uint8_t collided[kBatchBlock];
+    GroupLabels(block, group, count, vehicle_radius, min_section_time, live, labels, collided,
+                counters);
     for (int i = 0; i < kBatchBlock; ++i) {
-      if (live[i]) take(i, labels[i]);
+      if (!open[i]) continue;
+      if (collided[i]) {
+        take(i, CollisionLabel::kCollides);
+        continue;
+      }
+      for (int j = 0; j < count && open[i]; ++j) {
+        if (live[j * kBatchBlock + i]) take(i, labels[j * kBatchBlock + i]);
+      }
     }
   }
   for (const ConvexObstacle& obstacle : scene.obstacles) {
