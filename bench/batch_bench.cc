@@ -313,6 +313,7 @@ json Verify(uint64_t cases, const std::string& only_target, uint64_t* total_mism
     }
     entry["feasibility_fallback_fraction"] = tally.counters.FeasibilityFallbackFraction();
     entry["collision_fallback_fraction"] = tally.counters.CollisionFallbackFraction();
+    entry["collision_scalar_section_fraction"] = tally.counters.ScalarSectionFraction();
     out.push_back(entry);
   }
   std::printf("verify: %llu mismatches in all, %.0f s\n", (unsigned long long)*total_mismatches,
@@ -503,7 +504,13 @@ int main(int argc, char** argv) {
     CollisionLabel l[kBatchBlock];
     for (int b = 0; b < kBlocks; ++b) CheckCollisionBlock(blocks[b], spheres[b], 0.0, 0.002, nullptr, l, &counters);
     row.fallback_fraction = counters.CollisionFallbackFraction();
-    row.note = "Table 5.1 cases, input-feasible; one sphere per block of 16";
+    char note[200];
+    std::snprintf(note, sizeof note,
+                  "Table 5.1 cases, input-feasible; one sphere per block of 16; %.2f sections a "
+                  "pair, %.1f %% of them expanded by the scalar kernel",
+                  double(counters.collision_sections) / double(counters.collision_lanes),
+                  100 * counters.ScalarSectionFraction());
+    row.note = note;
     rows.push_back(row);
   }
   {
@@ -538,10 +545,15 @@ int main(int argc, char** argv) {
       return kInputs;
     };
     const double broad_ns = NsPerCandidate(broad, kernel_seconds / 4);
-    char note[160];
+    char note[300];
+    const double pairs = double(counters.collision_lanes + counters.broad_phase_skips);
     std::snprintf(note, sizeof note,
-                  "every obstacle; the scalar broad phase takes %.0f ns (batched is %.1fx faster)",
-                  broad_ns, broad_ns / row.batched_ns);
+                  "the scene check, its broad-phase test included (%.0f %% of pairs skipped); "
+                  "%.2f sections a checked pair, %.1f %% expanded by the scalar kernel; "
+                  "ObstacleIndex takes %.0f ns (batched is %.1fx faster)",
+                  100 * double(counters.broad_phase_skips) / pairs,
+                  double(counters.collision_sections) / double(counters.collision_lanes),
+                  100 * counters.ScalarSectionFraction(), broad_ns, broad_ns / row.batched_ns);
     row.note = note;
     rows.push_back(row);
   }
