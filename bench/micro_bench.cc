@@ -98,12 +98,33 @@ void BM_FivePrismCheck(benchmark::State& state) {
   const ConvexScene scene = StoppingPrismsScene();
   int i = 0;
   for (auto _ : state) {
-    benchmark::DoNotOptimize(CheckCollision(trajs[i], scene, 0.0, 0.002));
+    // Algorithm 1 on every obstacle (the scene check itself now skips the ones its broad-phase
+    // test shows untouched; that is BM_FivePrismCheckSceneTest).
+    CollisionLabel label = CollisionLabel::kFree;
+    for (const ConvexObstacle& obstacle : scene.obstacles) {
+      label = CheckCollision(trajs[i], obstacle, 0.0, 0.002);
+      if (label == CollisionLabel::kCollides) break;
+    }
+    benchmark::DoNotOptimize(label);
     i = (i + 1) & (kInputs - 1);
   }
   state.SetItemsProcessed(state.iterations());
 }
 BENCHMARK(BM_FivePrismCheck);
+
+// CheckCollision(traj, scene): the broad-phase test against each obstacle, then Algorithm 1 on
+// the touched ones.
+void BM_FivePrismCheckSceneTest(benchmark::State& state) {
+  const std::vector<Trajectory> trajs = StoppingCandidates();
+  const ConvexScene scene = StoppingPrismsScene();
+  int i = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(CheckCollision(trajs[i], scene, 0.0, 0.002));
+    i = (i + 1) & (kInputs - 1);
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_FivePrismCheckSceneTest);
 
 // The same checks through the broad phase (kernels/obstacle_index.h), to choose the scene size
 // above which the planner uses it.
