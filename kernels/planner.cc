@@ -435,6 +435,7 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
     collision += s.collision;
     counters.Add(s.counters);
   }
+  stats.threads = static_cast<uint32_t>(threads);
   stats.simd_target = batched ? SimdTargetName() : "scalar";
   stats.feasibility_fallbacks = counters.feasibility_fallbacks;
   stats.collision_fallbacks = counters.collision_fallbacks;

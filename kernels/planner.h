@@ -103,6 +103,10 @@ struct PlanProblem {
   // order on the calling thread and evaluated a block per thread; the result for a fixed seed and
   // candidate count does not depend on the thread count (ties go to the earlier candidate), the
   // statistics do (how many a thread rejected by cost depends on what the others had found).
+  // The team is std::threads woken per round by a condition variable, not OpenMP: a round is a
+  // barrier the calling thread must pass to draw the next candidates in order, and a condition
+  // variable sleeps while waiting whatever OMP_WAIT_POLICY says (a spinning OpenMP worker takes a
+  // core that a concurrent call on a shared machine needs; ../shared/BUILD-NOTES.md).
   int threads = 1;
 };
 
@@ -116,6 +120,7 @@ struct PlanStats {
   uint64_t collision_undecided = 0;
   uint64_t collision_free = 0;
   uint32_t pyramids = 0;  // depth scenes: pyramids built
+  uint32_t threads = 0;   // the team that searched (1 for depth scenes, whatever was asked)
   double time_ms = 0, generate_ms = 0, feasibility_ms = 0, collision_ms = 0, pyramid_ms = 0;
   // The SIMD target the batched kernels ran on (SimdTargetName(), e.g. "AVX3"), or "scalar" when
   // the scalar path was forced.

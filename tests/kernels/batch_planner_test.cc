@@ -115,6 +115,7 @@ TEST(BatchPlannerThreads, ResultDoesNotDependOnTheThreadCount) {
                                    (scalar ? " scalar" : " batched");
           ExpectSameResult(one, many, what);
           EXPECT_EQ(many.stats.candidates, problem.budget.max_candidates) << what;
+          EXPECT_EQ(many.stats.threads, static_cast<uint32_t>(threads)) << what;
         }
       }
     }
