@@ -32,3 +32,8 @@ set_source_files_properties(batch/batch_kernels.cc PROPERTIES
   COMPILE_DEFINITIONS "HWY_COMPILE_ALL_ATTAINABLE")
 target_link_libraries(rapidplan_kernels PUBLIC hwy::hwy)
 target_link_libraries(rapidplan_kernels PUBLIC Threads::Threads)
+# OpenMP (GCC's libgomp) for batch labelling across items (check_trajectories.cc, the only OpenMP
+# source: the flag is set on it alone, and the runtime library travels with the kernels).
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+set_property(SOURCE check_trajectories.cc APPEND PROPERTY COMPILE_OPTIONS ${OpenMP_CXX_FLAGS})
+target_link_libraries(rapidplan_kernels PUBLIC ${OpenMP_CXX_LIBRARIES})

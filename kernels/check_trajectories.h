@@ -39,6 +39,11 @@ struct CheckProblem {
   std::optional<DepthPlanScene> depth;
   std::vector<Trajectory> trajectories;
   CheckOptions options;
+  // Threads that label the trajectories (an OpenMP team, dynamic schedule across items; < 1 means
+  // 1). The labels, in item order, do not depend on it. Depth scenes run the fast checker on the
+  // calling thread, in item order (the pyramids are built lazily and shared, so a label depends on
+  // the items before it), and only feasibility, the bounds and the ground truth on the team.
+  int threads = 1;
 };
 
 struct TrajectoryCheck {
@@ -54,8 +59,10 @@ struct TrajectoryCheck {
 };
 
 // Pre-condition: a validated problem (the fast checker cannot check meshes: problem.meshes must be
-// empty when options.fast). `should_stop` is polled between trajectories; when it says stop the
-// call returns an Aborted status and `results` holds what was done.
+// empty when options.fast). `should_stop` is polled before each trajectory by whichever thread of
+// the team takes it, one thread at a time (it need not be thread-safe, only callable from any
+// thread); once it says stop no further item starts, the call returns an Aborted status and
+// `results` holds what was done (with a team, not necessarily a prefix).
 Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryCheck>* results,
                          const std::function<bool()>& should_stop = nullptr);
 

@@ -36,3 +36,4 @@ rapidplan_test(rappids_soundness_test kernels/rappids_soundness_test.cc LIBS rap
 rapidplan_test(depth_render_test kernels/depth_render_test.cc LIBS rapidplan_kernels rapidplan_scenes)
 rapidplan_test(batch_kernels_test kernels/batch_kernels_test.cc LIBS rapidplan_kernels rapidplan_scenes)
 rapidplan_test(batch_planner_test kernels/batch_planner_test.cc LIBS rapidplan_kernels rapidplan_scenes)
+rapidplan_test(check_trajectories_test kernels/check_trajectories_test.cc LIBS rapidplan_kernels rapidplan_scenes)

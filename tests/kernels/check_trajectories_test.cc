@@ -1,0 +1,127 @@
+// Batch labelling with a team of threads: the same results, item for item, as on one thread, on a
+// convex scene (fast checker and ground truth on the team) and a depth scene (fast checker in
+// item order, ground truth on the team); should_stop is never called by two threads at once and
+// stops the team.
+#include "kernels/check_trajectories.h"
+
+#include <atomic>
+#include <cstring>
+#include <string>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "kernels/planner.h"
+#include "scenes/scenarios.h"
+
+namespace rapidplan {
+namespace {
+
+bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+// Everything but the timings.
+void ExpectSameChecks(const std::vector<TrajectoryCheck>& a, const std::vector<TrajectoryCheck>& b,
+                      const std::string& what) {
+  ASSERT_EQ(a.size(), b.size()) << what;
+  for (size_t i = 0; i < a.size(); ++i) {
+    SCOPED_TRACE(what + ", item " + std::to_string(i));
+    EXPECT_EQ(a[i].feasibility, b[i].feasibility);
+    EXPECT_EQ(a[i].fast_checked, b[i].fast_checked);
+    EXPECT_EQ(a[i].fast, b[i].fast);
+    EXPECT_EQ(a[i].bounds_checked, b[i].bounds_checked);
+    EXPECT_EQ(a[i].in_bounds, b[i].in_bounds);
+    EXPECT_EQ(a[i].ground_truth_checked, b[i].ground_truth_checked);
+    EXPECT_EQ(a[i].ground_truth.label, b[i].ground_truth.label);
+    EXPECT_TRUE(SameBits(a[i].ground_truth.clearance, b[i].ground_truth.clearance));
+    EXPECT_TRUE(SameBits(a[i].ground_truth.first_contact_time, b[i].ground_truth.first_contact_time));
+  }
+}
+
+// `count` candidates of a scenario's problem as a Check problem (fast checker only).
+CheckProblem ScenarioCheck(const std::string& scenario, uint64_t seed, int count) {
+  Random rng(seed);
+  PlanProblem plan;
+  EXPECT_TRUE(DrawScenarioProblem(scenario, rng, &plan));
+  CheckProblem problem;
+  problem.gravity = plan.gravity;
+  problem.limits = plan.limits;
+  problem.scene = plan.scene;
+  problem.depth = plan.depth;
+  for (int i = 0; i < count; ++i) {
+    if (plan.depth) {
+      // Rest points in front of the camera, 1.5-3 m deep, spread over the image.
+      const DepthImage& image = *plan.depth->image;
+      const Vec3 end = image.Deproject(rng.Uniform(0, image.width() - 1),
+                                       rng.Uniform(0, image.height() - 1), rng.Uniform(1.5, 3.0));
+      problem.trajectories.push_back(MinJerkTrajectory(
+          plan.initial, EndState::AtRest(end + plan.initial.position), rng.Uniform(1.0, 3.0)));
+    } else {
+      problem.trajectories.push_back(DrawCandidate(plan.initial, plan.sampler, rng));
+    }
+  }
+  return problem;
+}
+
+TEST(CheckTrajectoriesTeam, ConvexLabelsDoNotDependOnTheTeam) {
+  int collides = 0;
+  for (const char* scenario : {"stopping-prisms", "random-sphere", "forest"}) {
+    CheckProblem problem = ScenarioCheck(scenario, 7, 3000);
+    std::vector<TrajectoryCheck> one, many;
+    ASSERT_TRUE(CheckTrajectories(problem, &one).ok());
+    for (const TrajectoryCheck& r : one) collides += r.fast == CollisionLabel::kCollides;
+    for (int threads : {2, 3}) {
+      problem.threads = threads;
+      ASSERT_TRUE(CheckTrajectories(problem, &many).ok());
+      ExpectSameChecks(one, many, std::string(scenario) + ", " + std::to_string(threads) + " threads");
+    }
+  }
+  EXPECT_GT(collides, 100);  // the scenes are not trivially free
+}
+
+TEST(CheckTrajectoriesTeam, GroundTruthDoesNotDependOnTheTeam) {
+  for (const char* scenario : {"stopping-prisms", "rappids-160x120"}) {
+    CheckProblem problem = ScenarioCheck(scenario, 11, 200);
+    problem.options.ground_truth = true;
+    std::vector<TrajectoryCheck> one, many;
+    ASSERT_TRUE(CheckTrajectories(problem, &one).ok());
+    problem.threads = 2;
+    ASSERT_TRUE(CheckTrajectories(problem, &many).ok());
+    ExpectSameChecks(one, many, scenario);
+    for (const TrajectoryCheck& r : many) ASSERT_TRUE(r.ground_truth_checked && r.fast_checked);
+  }
+}
+
+// The depth scene's pyramids are built as items need them, so an item's label may depend on the
+// items before it: with a team the fast checker still sees them in order.
+TEST(CheckTrajectoriesTeam, DepthFastLabelsKeepTheItemOrder) {
+  CheckProblem problem = ScenarioCheck("rappids-640x480", 5, 2000);
+  std::vector<TrajectoryCheck> one, many;
+  ASSERT_TRUE(CheckTrajectories(problem, &one).ok());
+  problem.threads = 2;
+  ASSERT_TRUE(CheckTrajectories(problem, &many).ok());
+  ExpectSameChecks(one, many, "rappids-640x480");
+}
+
+TEST(CheckTrajectoriesTeam, ShouldStopIsSerialisedAndStopsTheTeam) {
+  CheckProblem problem = ScenarioCheck("forest", 3, 20000);
+  problem.threads = 2;
+  std::atomic<int> inside{0}, calls{0};
+  bool overlapped = false;
+  std::vector<TrajectoryCheck> results;
+  const Status status = CheckTrajectories(problem, &results, [&] {
+    if (inside.fetch_add(1) != 0) overlapped = true;
+    std::this_thread::sleep_for(std::chrono::microseconds(20));  // widen any overlap
+    const bool stop = calls.fetch_add(1) >= 100;
+    inside.fetch_sub(1);
+    return stop;
+  });
+  EXPECT_EQ(status.code(), Status::Code::kAborted);
+  EXPECT_FALSE(overlapped);
+  int checked = 0;
+  for (const TrajectoryCheck& r : results) checked += r.fast_checked;
+  EXPECT_GE(checked, 100);
+  EXPECT_LT(checked, 20000);
+}
+
+}  // namespace
+}  // namespace rapidplan
