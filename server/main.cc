@@ -1,4 +1,5 @@
 // rapidplan-server: the gRPC planning service. See README.md for the flags and the contract.
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -8,6 +9,8 @@
 #include <sstream>
 #include <string>
 #include <thread>
+
+#include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
@@ -78,6 +81,23 @@ class BearerTokenProcessor final : public grpc::AuthMetadataProcessor {
   const std::string expected_;
 };
 
+// The OpenMP wait policy: passive unless the caller chose one. An OpenMP thread that waits (for
+// the next team, or at a team's closing barrier) spins by default, for milliseconds, on a core that
+// admission control has given to another call; on the 2-core shared machines here that made a
+// 2-thread loop 10-17x slower than 1 thread (../shared/BUILD-NOTES.md). GCC's libgomp reads its
+// environment in a library constructor, before main, so setenv here would come too late (measured:
+// a Check-sized loop run 50 times in 0.5 s burned 0.33 s of CPU waiting with setenv in main,
+// 0.014 s with the variable set before start). Hence: set it, and run this binary again, once.
+void EnsurePassiveOpenMpWait(char** argv) {
+  if (std::getenv("OMP_WAIT_POLICY") != nullptr) return;
+  setenv("OMP_WAIT_POLICY", "passive", 1);
+  execv("/proc/self/exe", argv);
+  std::fprintf(stderr,
+               "rapidplan-server: warning: could not re-execute with OMP_WAIT_POLICY=passive (%s); "
+               "Check teams' OpenMP threads will spin while waiting: set it before starting\n",
+               std::strerror(errno));
+}
+
 int UsageError(const std::string& message) {
   std::fprintf(stderr, "rapidplan-server: %s\n", message.c_str());
   return 2;
@@ -86,6 +106,7 @@ int UsageError(const std::string& message) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  EnsurePassiveOpenMpWait(argv);  // first: before anything else runs or is printed
   std::string listen = "127.0.0.1:50051";
   std::string metrics_listen;
   std::string tls_cert, tls_key, tls_client_ca, token_file;
@@ -109,6 +130,11 @@ int main(int argc, char** argv) {
                "[::1], localhost); use TLS and a token when you do");
   app.add_option("--threads", options.threads, "planning slots: calls (or batch workers) that run at once")
       ->check(CLI::Range(1u, 1024u))
+      ->capture_default_str();
+  app.add_option("--default-request-threads", options.default_request_threads,
+                 "team of a Plan (convex scene) or Check call whose request asks for threads 0; "
+                 "a call never gets more than the planning slots free when it starts")
+      ->check(CLI::Range(1u, 256u))
       ->capture_default_str();
   app.add_option("--max-queued-calls", max_queued_calls,
                  "calls that may wait for a planning slot; more are refused with "
@@ -250,10 +276,12 @@ int main(int argc, char** argv) {
     std::printf("metrics on %s:%d\n", metrics_host.c_str(), metrics.port());
   }
   spdlog::info(
-      "rapidplan-server {} listening on {}:{} ({}; {} planning threads, queue {}, simd {})",
+      "rapidplan-server {} listening on {}:{} ({}; {} planning threads, queue {}, simd {}, "
+      "default request team {}, OMP_WAIT_POLICY={})",
       RAPIDPLAN_VERSION, host, port,
       !tls ? "plaintext" : tls_client_ca.empty() ? "TLS" : "mutual TLS",
-      options.threads, options.max_queued_calls, rapidplan::ServedSimdTarget(options.use_scalar_path));
+      options.threads, options.max_queued_calls, rapidplan::ServedSimdTarget(options.use_scalar_path),
+      options.default_request_threads, std::getenv("OMP_WAIT_POLICY"));
   if (!token.empty()) spdlog::info("bearer token required (health checks excepted)");
   std::printf("listening on %s:%d\n", host.c_str(), port);
   std::fflush(stdout);

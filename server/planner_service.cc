@@ -127,6 +127,13 @@ grpc::Status PlannerService::Admit(grpc::ServerContext* context, AdmissionSlots*
   return grpc::Status(grpc::StatusCode::INTERNAL, "admission");
 }
 
+uint32_t PlannerService::TakeTeam(uint32_t requested, uint32_t useful, AdmissionSlots* slots) {
+  if (requested == 0) requested = options_.default_request_threads;
+  const uint32_t wanted = std::min({requested, useful, options_.threads});
+  if (wanted > slots->count()) slots->Add(admission_.TryAcquireMore(wanted - slots->count()));
+  return slots->count();
+}
+
 grpc::Status PlannerService::PlanDeadline(grpc::ServerContext* context,
                                           TimePoint* plan_deadline) const {
   *plan_deadline = SystemClock::time_point::max();
@@ -164,6 +171,9 @@ grpc::Status PlannerService::PlanImpl(grpc::ServerContext* context,
   if (grpc::Status s = Admit(context, &slots); !s.ok()) return s;
   TimePoint plan_deadline;
   if (grpc::Status s = PlanDeadline(context, &plan_deadline); !s.ok()) return s;
+  // A depth scene's search runs on one thread (PlanProblem::threads): no extra slots for it.
+  problem.threads = static_cast<int>(
+      TakeTeam(static_cast<uint32_t>(problem.threads), problem.depth ? 1 : options_.threads, &slots));
   bool cut_short = false;
   const PlanResult result =
       SolveUntil(problem, plan_deadline, [context] { return context->IsCancelled(); }, &cut_short);
@@ -214,10 +224,13 @@ grpc::Status PlannerService::PlanBatchImpl(grpc::ServerContext* context,
   TimePoint plan_deadline;
   if (grpc::Status s = PlanDeadline(context, &plan_deadline); !s.ok()) return s;
 
-  // The team: this call's slot plus any slots free right now, never more than the problems.
+  // The team: this call's slot plus any slots free right now, never more than the problems. Each
+  // problem runs on one thread (budget.threads is not used): the batch already spreads across the
+  // slots, and a team inside each worker would oversubscribe them.
   const uint32_t wanted = static_cast<uint32_t>(std::min<size_t>(options_.threads, n));
   if (wanted > 1) slots.Add(admission_.TryAcquireMore(wanted - 1));
   const uint32_t team = slots.count();
+  for (PlanProblem& p : problems) p.threads = 1;
 
   std::vector<PlanResult> results(n);
   std::vector<char> done(n, 0), cut(n, 0);
@@ -296,12 +309,19 @@ grpc::Status PlannerService::CheckImpl(grpc::ServerContext* context,
   if (!valid.ok()) return Rejected("Check", context, valid);
   AdmissionSlots slots(&admission_);
   if (grpc::Status s = Admit(context, &slots); !s.ok()) return s;
+  // A depth scene's fast checker runs on the calling thread (CheckProblem::threads): a team helps
+  // it only with the ground truth.
+  const bool team_helps = !problem.depth || problem.options.ground_truth;
+  problem.threads = static_cast<int>(TakeTeam(
+      static_cast<uint32_t>(problem.threads),
+      team_helps ? static_cast<uint32_t>(problem.trajectories.size()) : 1, &slots));
   const bool has_deadline = HasDeadline(context);
   auto next_cancel_poll = SteadyClock::now();
   std::vector<TrajectoryCheck> results;
   const Status status = CheckTrajectories(problem, &results, [&] {
     // Before every item: the deadline (a clock read), and cancellation at most every 100 us
-    // (IsCancelled costs ~10 us).
+    // (IsCancelled costs ~10 us). Called by one thread of the team at a time (the kernel
+    // serialises it), not always this one.
     if (has_deadline && MillisecondsUntil(context->deadline()) <= 0) return true;
     const auto now = SteadyClock::now();
     if (now < next_cancel_poll) return false;
@@ -406,6 +426,7 @@ grpc::Status PlannerService::PlanStreamImpl(
     TimePoint plan_deadline;
     if (!PlanDeadline(context, &plan_deadline).ok()) break;  // the call's deadline is over
     bool cut_short = false;
+    frame.problem.threads = 1;  // the session holds one slot
     const PlanResult result = SolveUntil(frame.problem, plan_deadline,
                                          [context] { return context->IsCancelled(); }, &cut_short);
     stats_.AddCandidates(result.stats.candidates);

@@ -27,6 +27,9 @@ struct ServiceOptions {
   // Every problem runs the scalar reference kernels (PlanProblem::use_scalar_path) instead of the
   // batched SIMD ones (--scalar-path): same answers, for comparison and as a way out.
   bool use_scalar_path = false;
+  // The team of a Plan (convex scene) or Check call whose request says threads = 0. One: a call
+  // that did not ask for more must not take every free slot from the callers that come after it.
+  uint32_t default_request_threads = 1;
   // Taken off the time a call's deadline leaves before planning: a fixed part for serialising and
   // sending the reply, and a fraction for the stragglers (the last block of candidates, a busy
   // core).
@@ -76,6 +79,10 @@ class PlannerService final : public v1::Planner::Service {
                           ReplyFrame* reply_frame) const;
   // Waits for one planning slot (the call's queue place); a status other than OK when refused.
   grpc::Status Admit(grpc::ServerContext* context, AdmissionSlots* slots);
+  // Widens an admitted call's team to `requested` threads (0: default_request_threads), at most
+  // `useful`, with the slots that are free right now (never waiting, never jumping the queue), so
+  // planning threads never exceed --threads. Returns the team: slots->count().
+  uint32_t TakeTeam(uint32_t requested, uint32_t useful, AdmissionSlots* slots);
   // The time planning must end by: the call's deadline minus the reply margin (max() without a
   // deadline). DEADLINE_EXCEEDED when that leaves no time.
   grpc::Status PlanDeadline(grpc::ServerContext* context, TimePoint* plan_deadline) const;

@@ -1,5 +1,6 @@
 #include "server/wire.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <memory>
@@ -643,6 +644,11 @@ Status PlanProblemFromProto(const v1::PlanRequest& request, const WireLimits& li
   p.budget.time_ms = check.NonNegative(b.time_ms(), "budget.time_ms");
   p.budget.max_candidates = b.max_candidates();
   p.budget.seed = b.seed();
+  p.threads = static_cast<int>(std::min(b.threads(), limits.max_threads + 1));
+  if (check.ok() && b.threads() > limits.max_threads) {
+    check.Fail("budget.threads is " + std::to_string(b.threads()) + "; the limit is " +
+               std::to_string(limits.max_threads) + " (0 = the server's default)");
+  }
   if (check.ok() && p.budget.time_ms > limits.max_budget_ms) {
     check.Fail("budget.time_ms is " + Checker::Format(p.budget.time_ms) + "; the limit is " +
                Checker::Format(limits.max_budget_ms));
@@ -710,6 +716,11 @@ Status CheckProblemFromProto(const v1::CheckRequest& request, const WireLimits& 
       check.Fail("ground_truth_tolerance is " + Checker::Format(p.options.tolerance) +
                  " m; at most 1 m");
     }
+  }
+  p.threads = static_cast<int>(std::min(request.threads(), limits.max_threads + 1));
+  if (check.ok() && request.threads() > limits.max_threads) {
+    check.Fail("threads is " + std::to_string(request.threads()) + "; the limit is " +
+               std::to_string(limits.max_threads) + " (0 = the server's default)");
   }
   if (check.ok() && request.items_size() == 0) check.Fail("items is empty: nothing to check");
   if (check.ok() && static_cast<uint64_t>(request.items_size()) > limits.max_check_items) {
@@ -825,7 +836,7 @@ void PlanResultToProto(const PlanResult& result, uint32_t sample_points, const R
   // PlanStats names the forced scalar path "scalar"; the wire says "forced" so that it cannot be
   // read as Highway's own scalar target (EMU128).
   stats->set_simd_target(s.simd_target == "scalar" ? kForcedScalarSimdTarget : s.simd_target);
-  stats->set_threads(1);
+  stats->set_threads(s.threads);
 }
 
 void ConvexSceneToProto(const ConvexScene& scene, v1::ConvexScene* out) {

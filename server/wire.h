@@ -30,6 +30,9 @@ struct WireLimits {
   uint64_t max_mesh_triangles = 1000000;  // over all meshes of one scene
   double max_duration_s = 60.0;           // of a trajectory: Check items, Plan's sampler.duration.max
   uint64_t max_image_pixels = 1u << 22;   // of a depth image (2048 x 2048)
+  // Budget.threads, CheckRequest.threads: more is an error rather than a team (the server gives at
+  // most its free planning slots anyway; a value this large is a client's mistake).
+  uint32_t max_threads = 256;
 };
 
 // How answers go back to the request's state frame. Convex scenes plan in W; depth scenes plan in
@@ -42,6 +45,8 @@ struct ReplyFrame {
   Trajectory Apply(const Trajectory& t) const { return to_world ? ToWorld(t, camera) : t; }
 };
 
+// problem->threads is Budget.threads as asked, 0 for the server's default (the server sizes the
+// team); likewise CheckProblem::threads from CheckRequest.threads.
 Status PlanProblemFromProto(const v1::PlanRequest& request, const WireLimits& limits,
                             PlanProblem* problem, ReplyFrame* reply_frame = nullptr);
 
