@@ -1,6 +1,7 @@
 #include "kernels/planner.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <limits>
@@ -165,8 +166,9 @@ class RoundPool {
   bool stop_ = false;
 };
 
-// Blocks each thread evaluates per round of the multi-threaded search.
-constexpr int kBlocksPerThread = 4;
+// Blocks per thread in a round of the multi-threaded search. A round ends at a barrier, where a
+// thread the OS has not scheduled holds up the others: fewer, larger rounds lose less to it.
+constexpr int kBlocksPerThread = 32;
 
 }  // namespace
 
@@ -370,32 +372,53 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
       if (stop_requested(process_block(ends, first_index, first))) break;
     }
   } else {
-    // Rounds: the calling thread draws threads * kBlocksPerThread blocks in order, each thread
-    // evaluates every threads-th of them against the best found before the round (and its own
-    // since), and the round's best joins the overall best, earlier candidates winning ties.
-    std::vector<EndBlock> round(threads * kBlocksPerThread);
-    std::vector<uint64_t> first_index(round.size());
-    int blocks = 0;
+    // Rounds of threads * kBlocksPerThread blocks drawn in order. Each thread takes the round's
+    // blocks from a shared counter (so in increasing order) and evaluates them against the best
+    // found before the round and its own since; the round's best joins the overall best, earlier
+    // candidates winning ties. A candidate cheaper than everything found before it is never
+    // rejected by cost, whichever thread takes it, so the result does not depend on the team.
+    // Double-buffered: once the calling thread runs out of blocks it draws the next round while
+    // the others finish this one (drawing is sequential: one generator, in candidate order).
+    // The calling thread polls should_stop between its blocks, as on one thread.
+    std::vector<EndBlock> rounds[2] = {std::vector<EndBlock>(threads * kBlocksPerThread),
+                                       std::vector<EndBlock>(threads * kBlocksPerThread)};
+    std::vector<uint64_t> first_index[2] = {std::vector<uint64_t>(rounds[0].size()),
+                                            std::vector<uint64_t>(rounds[0].size())};
+    int blocks[2] = {0, 0};
+    auto draw_round = [&](int k) {
+      blocks[k] = 0;
+      while (blocks[k] < static_cast<int>(rounds[k].size())) {
+        first_index[k][blocks[k]] = drawn;
+        if (!draw_block(&rounds[k][blocks[k]])) break;
+        ++blocks[k];
+      }
+    };
+    int current = 0;
+    std::atomic<int> next_block{0};
+    std::atomic<bool> stop_all{false};
     double best_cost = std::numeric_limits<double>::infinity();
     uint64_t best_index = 0;
     RoundPool pool(threads, [&](int t) {
-      for (int b = t; b < blocks; b += threads) {
-        const Clock::time_point now = process_block(round[b], first_index[b], states[t]);
-        if (timed && now >= deadline) break;
+      for (;;) {
+        if (stop_all.load(std::memory_order_relaxed)) return;
+        const int b = next_block.fetch_add(1, std::memory_order_relaxed);
+        if (b >= blocks[current]) break;
+        const Clock::time_point now =
+            process_block(rounds[current][b], first_index[current][b], states[t]);
+        if (t == 0 ? stop_requested(now) : timed && now >= deadline) {
+          stop_all = true;
+          return;
+        }
       }
+      if (t == 0) draw_round(1 - current);
     });
-    for (;;) {
-      blocks = 0;
-      while (blocks < static_cast<int>(round.size())) {
-        first_index[blocks] = drawn;
-        if (!draw_block(&round[blocks])) break;
-        ++blocks;
-      }
-      if (blocks == 0) break;
+    draw_round(current);
+    while (blocks[current] > 0) {
       for (SearchState& s : states) {
         s.best_cost = best_cost;
         s.found = false;
       }
+      next_block = 0;
       pool.Run();
       for (SearchState& s : states) {
         if (!s.found) continue;
@@ -408,7 +431,8 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
           result.cost = s.best_cost;
         }
       }
-      if (stop_requested(Clock::now())) break;
+      if (stop_all || stop_requested(Clock::now())) break;
+      current = 1 - current;
     }
   }
   if (threads == 1) {

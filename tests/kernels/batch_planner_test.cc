@@ -3,6 +3,7 @@
 // scenes batched in lanes, the forest through the broad phase, depth images) and every SIMD target.
 #include <cstring>
 #include <string>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -121,6 +122,38 @@ TEST(BatchPlannerThreads, ResultDoesNotDependOnTheThreadCount) {
     }
   }
   EXPECT_GT(found, 10);
+}
+
+// Many rounds (a round is 512 candidates per thread), drawn while the last one is evaluated.
+TEST(BatchPlannerThreads, LargeBudgetsDoNotDependOnTheThreadCount) {
+  for (const char* scenario : {"stopping-prisms", "random-sphere", "forest"}) {
+    PlanProblem problem = Problem(scenario, 21, 40000 + 7);
+    const PlanResult one = Plan(problem);
+    for (int threads : {2, 3}) {
+      problem.threads = threads;
+      const PlanResult many = Plan(problem);
+      const std::string what = std::string(scenario) + " threads " + std::to_string(threads);
+      ExpectSameResult(one, many, what);
+      EXPECT_EQ(many.stats.candidates, problem.budget.max_candidates) << what;
+    }
+  }
+}
+
+// should_stop stops a team, and only the calling thread calls it (a caller's test need not be
+// thread-safe).
+TEST(BatchPlannerThreads, ShouldStopStopsTheTeamFromTheCallingThread) {
+  PlanProblem problem = Problem("stopping-prisms", 9, 100000000);
+  problem.threads = 2;
+  const std::thread::id caller = std::this_thread::get_id();
+  bool other_thread = false;
+  int calls = 0;
+  const PlanResult r = Plan(problem, [&] {
+    other_thread |= std::this_thread::get_id() != caller;
+    return ++calls > 20;
+  });
+  EXPECT_FALSE(other_thread);
+  EXPECT_GT(r.stats.candidates, 0u);
+  EXPECT_LT(r.stats.candidates, problem.budget.max_candidates);
 }
 
 TEST(BatchPlannerThreads, TimeBudgetStopsEveryThread) {
