@@ -1,10 +1,14 @@
 // Google Benchmark micro-benchmarks of the scalar kernels, per candidate:
 // trajectory generation, input feasibility, the random-sphere check, the five-prism check.
 // Inputs are drawn up front from the papers' distributions so the timed loop does only the kernel.
+// Then 1 vs 2 threads for the two calls a server gives a team (BM_*Team/threads): a Check of 20,000
+// five-prism trajectories and a 200,000-candidate convex Plan. Run them with OMP_WAIT_POLICY=passive,
+// as the server does (server/main.cc).
 #include <vector>
 
 #include <benchmark/benchmark.h>
 
+#include "kernels/check_trajectories.h"
 #include "kernels/convex_obstacle.h"
 #include "kernels/feasibility.h"
 #include "kernels/obstacle_index.h"
@@ -132,6 +136,49 @@ void BM_QuarticRoots(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 BENCHMARK(BM_QuarticRoots);
+
+// Batch labelling (Check's kernel, fast checker only) of 20,000 stopping-prism candidates by a
+// team of state.range(0) threads.
+void BM_FivePrismCheckTeam(benchmark::State& state) {
+  CheckProblem problem;
+  problem.scene = StoppingPrismsScene();
+  problem.limits.radius = 0.0;
+  problem.limits.min_section_time = 0.002;
+  Random rng(5);
+  PlanProblem plan;
+  while (problem.trajectories.size() < 20000) {
+    DrawScenarioProblem("stopping-prisms", rng, &plan);
+    for (int i = 0; i < 100; ++i) {
+      problem.trajectories.push_back(DrawCandidate(plan.initial, plan.sampler, rng));
+    }
+  }
+  problem.threads = static_cast<int>(state.range(0));
+  std::vector<TrajectoryCheck> results;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(CheckTrajectories(problem, &results).ok());
+  }
+  state.SetItemsProcessed(state.iterations() * problem.trajectories.size());
+}
+BENCHMARK(BM_FivePrismCheckTeam)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+// A large-budget convex Plan (stopping prisms, 200,000 candidates, fixed seed) on a team of
+// state.range(0) threads: the same result on each (tests/kernels/batch_planner_test.cc).
+void BM_StoppingPlanTeam(benchmark::State& state) {
+  Random rng(6);
+  PlanProblem problem;
+  DrawScenarioProblem("stopping-prisms", rng, &problem);
+  problem.budget.time_ms = 0;
+  problem.budget.max_candidates = 200000;
+  problem.budget.seed = 6;
+  problem.threads = static_cast<int>(state.range(0));
+  PlanStats stats;
+  for (auto _ : state) stats = Plan(problem).stats;
+  state.SetItemsProcessed(state.iterations() * problem.budget.max_candidates);
+  // The team's cost: candidates that got past the cost test (a thread prunes with the best found
+  // before the round and its own, not the others').
+  state.counters["past_cost"] = static_cast<double>(stats.candidates - stats.rejected_by_cost);
+}
+BENCHMARK(BM_StoppingPlanTeam)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace rapidplan
