@@ -166,9 +166,14 @@ class RoundPool {
   bool stop_ = false;
 };
 
-// Blocks per thread in a round of the multi-threaded search. A round ends at a barrier, where a
-// thread the OS has not scheduled holds up the others: fewer, larger rounds lose less to it.
-constexpr int kBlocksPerThread = 32;
+// Blocks per thread in a round of the multi-threaded search: the first round's, then twice the
+// previous round's up to the most. A round ends at a barrier, and a worker woken at its start may
+// take tens of microseconds to run (a VM, a shared core), about what a round of 64 candidates costs
+// once most are rejected by cost: later rounds grow so that this wait is a small part of them.
+// Small first rounds share the first bests found soon (a thread prunes only by the best found
+// before the round and its own).
+constexpr int kFirstBlocksPerThread = 4;
+constexpr int kMostBlocksPerThread = 128;
 
 }  // namespace
 
@@ -372,20 +377,23 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
       if (stop_requested(process_block(ends, first_index, first))) break;
     }
   } else {
-    // Rounds of threads * kBlocksPerThread blocks drawn in order. Each thread takes the round's
-    // blocks from a shared counter (so in increasing order) and evaluates them against the best
-    // found before the round and its own since; the round's best joins the overall best, earlier
-    // candidates winning ties. A candidate cheaper than everything found before it is never
+    // Rounds of blocks drawn in order (kFirstBlocksPerThread .. kMostBlocksPerThread per thread).
+    // Each thread takes the round's blocks from a shared counter (so in increasing order) and
+    // evaluates them against the best found before the round and its own since; the round's best
+    // joins the overall best, earlier candidates winning ties. A candidate cheaper than everything found before it is never
     // rejected by cost, whichever thread takes it, so the result does not depend on the team.
-    // Double-buffered: once the calling thread runs out of blocks it draws the next round while
-    // the others finish this one (drawing is sequential: one generator, in candidate order).
+    // Double-buffered: the calling thread first draws the next round (drawing is sequential: one
+    // generator, in candidate order) while the others start on this one, then joins them; the
+    // others' wake-up at the start of a round overlaps the draw too.
     // The calling thread polls should_stop between its blocks, as on one thread.
-    std::vector<EndBlock> rounds[2] = {std::vector<EndBlock>(threads * kBlocksPerThread),
-                                       std::vector<EndBlock>(threads * kBlocksPerThread)};
-    std::vector<uint64_t> first_index[2] = {std::vector<uint64_t>(rounds[0].size()),
-                                            std::vector<uint64_t>(rounds[0].size())};
+    std::vector<EndBlock> rounds[2];
+    std::vector<uint64_t> first_index[2];
     int blocks[2] = {0, 0};
+    int round_blocks = threads * kFirstBlocksPerThread;
     auto draw_round = [&](int k) {
+      rounds[k].resize(round_blocks);
+      first_index[k].resize(round_blocks);
+      round_blocks = std::min(2 * round_blocks, threads * kMostBlocksPerThread);
       blocks[k] = 0;
       while (blocks[k] < static_cast<int>(rounds[k].size())) {
         first_index[k][blocks[k]] = drawn;
@@ -399,6 +407,7 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
     double best_cost = std::numeric_limits<double>::infinity();
     uint64_t best_index = 0;
     RoundPool pool(threads, [&](int t) {
+      if (t == 0) draw_round(1 - current);
       for (;;) {
         if (stop_all.load(std::memory_order_relaxed)) return;
         const int b = next_block.fetch_add(1, std::memory_order_relaxed);
@@ -410,7 +419,6 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
           return;
         }
       }
-      if (t == 0) draw_round(1 - current);
     });
     draw_round(current);
     while (blocks[current] > 0) {
