@@ -100,6 +100,18 @@ v1::CheckRequest CheckOf(const char* scenario, uint64_t seed, int count, bool gr
   return request;
 }
 
+TEST(ServerDefaultTeam, ThreadsZeroTakesTheServerDefault) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "2", "--default-request-threads", "2"});
+  ASSERT_FALSE(server.address().empty());
+  auto stub = v1::Planner::NewStub(
+      grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials()));
+  v1::PlanResponse response;
+  ASSERT_TRUE(CallPlan(stub.get(), LargePlan(5, "stopping-prisms", 0), &response).ok());
+  EXPECT_EQ(response.stats().threads(), 2u);
+  ASSERT_TRUE(CallPlan(stub.get(), LargePlan(5, "stopping-prisms", 1), &response).ok());
+  EXPECT_EQ(response.stats().threads(), 1u);
+}
+
 TEST_F(ServerThreadsTest, TooManyThreadsNameTheField) {
   v1::PlanResponse response;
   const grpc::Status plan = CallPlan(stub_.get(), LargePlan(1, "stopping-prisms", 257), &response);
