@@ -2,11 +2,13 @@
 // real rapidplan-server binary on a loopback socket. A team gives the same answers as one thread,
 // is reported in PlanStats.threads, never exceeds the free planning slots, and is refused past the
 // limit with the field named; the server's OpenMP threads wait passively.
+#include <algorithm>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
@@ -210,6 +212,46 @@ TEST(ServerWaitPolicy, OpenMpWaitsPassivelyUnlessTheCallerChose) {
   const std::string environment = EnvironmentOf(chosen.pid());
   EXPECT_NE(environment.find(std::string("OMP_WAIT_POLICY=active") + '\0'), std::string::npos);
   EXPECT_EQ(environment.find("OMP_WAIT_POLICY=passive"), std::string::npos);
+}
+
+// Not a test (no timing is asserted): run by hand with --gtest_also_run_disabled_tests
+// --gtest_filter='*TeamThroughput*' (under flock /tmp/rapidplan-bench.lock on a shared machine).
+// Through the server (--threads 2), 1 and 2 threads alternating, medians of 7: a Check of 20,000
+// stopping-prism trajectories (fast checker) and a 200,000-candidate stopping-prisms Plan.
+TEST_F(ServerThreadsTest, DISABLED_TeamThroughput) {
+  const v1::CheckRequest check = CheckOf("stopping-prisms", 12, 20000, false);
+  v1::PlanRequest plan = LargePlan(6, "stopping-prisms", 1);
+  plan.mutable_budget()->set_max_candidates(200000);
+  auto seconds = [](auto&& call) {
+    const auto start = std::chrono::steady_clock::now();
+    call();
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
+  std::vector<double> check_s[2], plan_s[2];
+  for (int run = 0; run < 7; ++run) {
+    for (uint32_t threads : {1u, 2u}) {
+      v1::CheckRequest c = check;
+      c.set_threads(threads);
+      v1::CheckResponse check_response;
+      check_s[threads - 1].push_back(
+          seconds([&] { ASSERT_TRUE(CallCheck(stub_.get(), c, &check_response).ok()); }));
+      plan.mutable_budget()->set_threads(threads);
+      v1::PlanResponse plan_response;
+      plan_s[threads - 1].push_back(
+          seconds([&] { ASSERT_TRUE(CallPlan(stub_.get(), plan, &plan_response).ok()); }));
+      ASSERT_EQ(plan_response.stats().threads(), threads);
+    }
+  }
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  std::printf("Check 20000 items: 1 thread %.1f ms, 2 threads %.1f ms (x%.2f)\n",
+              1e3 * median(check_s[0]), 1e3 * median(check_s[1]),
+              median(check_s[0]) / median(check_s[1]));
+  std::printf("Plan 200000 candidates: 1 thread %.1f ms, 2 threads %.1f ms (x%.2f)\n",
+              1e3 * median(plan_s[0]), 1e3 * median(plan_s[1]),
+              median(plan_s[0]) / median(plan_s[1]));
 }
 
 }  // namespace
