@@ -644,7 +644,7 @@ Status PlanProblemFromProto(const v1::PlanRequest& request, const WireLimits& li
   p.budget.time_ms = check.NonNegative(b.time_ms(), "budget.time_ms");
   p.budget.max_candidates = b.max_candidates();
   p.budget.seed = b.seed();
-  p.threads = static_cast<int>(std::min(b.threads(), limits.max_threads + 1));
+  p.threads = static_cast<int>(std::min(b.threads(), limits.max_threads));  // checked below
   if (check.ok() && b.threads() > limits.max_threads) {
     check.Fail("budget.threads is " + std::to_string(b.threads()) + "; the limit is " +
                std::to_string(limits.max_threads) + " (0 = the server's default)");
@@ -717,7 +717,7 @@ Status CheckProblemFromProto(const v1::CheckRequest& request, const WireLimits& 
                  " m; at most 1 m");
     }
   }
-  p.threads = static_cast<int>(std::min(request.threads(), limits.max_threads + 1));
+  p.threads = static_cast<int>(std::min(request.threads(), limits.max_threads));  // checked below
   if (check.ok() && request.threads() > limits.max_threads) {
     check.Fail("threads is " + std::to_string(request.threads()) + "; the limit is " +
                std::to_string(limits.max_threads) + " (0 = the server's default)");
@@ -836,7 +836,7 @@ void PlanResultToProto(const PlanResult& result, uint32_t sample_points, const R
   // PlanStats names the forced scalar path "scalar"; the wire says "forced" so that it cannot be
   // read as Highway's own scalar target (EMU128).
   stats->set_simd_target(s.simd_target == "scalar" ? kForcedScalarSimdTarget : s.simd_target);
-  stats->set_threads(s.threads);
+  stats->set_threads(std::max<uint32_t>(1, s.threads));  // 0: no search ran (no time left)
 }
 
 void ConvexSceneToProto(const ConvexScene& scene, v1::ConvexScene* out) {
