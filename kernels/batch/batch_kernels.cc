@@ -438,12 +438,18 @@ constexpr int kSectionQueue = 4096;
 //    UNDECIDED or find an infeasible point elsewhere: the scalar kernel decides) or too deep;
 //  - a candidate with no section left open is FEASIBLE.
 void FeasibilityCodesImpl(const TrajectoryBlock& block, const Vec3& gravity,
-                          const VehicleLimits& limits, double* codes) {
+                          const VehicleLimits& limits, const uint8_t* live, double* codes) {
   const D d;
   const DI di;
   const size_t N = hn::Lanes(d);
   FeasibilityTable table;
   for (size_t i = 0; i < static_cast<size_t>(kBatchBlock); i += N) {
+    // A vector of candidates none of which is asked for (rejected by cost, say) is skipped; its
+    // table entries are never picked.
+    if (std::none_of(live + i, live + i + N, [](uint8_t x) { return x != 0; })) {
+      std::fill(codes + i, codes + i + N, kGood);
+      continue;
+    }
     FeasibilityLanes L;
     LoadFeasibilityLanes(d, block, i, gravity, limits, L);
     StoreFeasibilityLanes(d, L, i, &table);
@@ -482,7 +488,7 @@ void FeasibilityCodesImpl(const TrajectoryBlock& block, const Vec3& gravity,
   open.size = 0;
   int open_sections[kBatchBlock] = {};
   for (int c = 0; c < kBatchBlock; ++c) {
-    if (codes[c] != kOpen) continue;
+    if (codes[c] != kOpen || !live[c]) continue;
     open.Push(c, 0.0, block.duration[c], 0);
     open_sections[c] = 1;
   }
@@ -1268,10 +1274,17 @@ void MinJerkCostBlock(const TrajectoryBlock& block, double cost[kBatchBlock]) {
 void CheckInputFeasibilityBlock(const TrajectoryBlock& block, const Vec3& gravity,
                                 const VehicleLimits& limits, const uint8_t* active,
                                 Feasibility out[kBatchBlock], BatchCounters* counters) {
-  alignas(64) double codes[kBatchBlock];
-  HWY_DYNAMIC_DISPATCH(FeasibilityCodesImpl)(block, gravity, limits, codes);
+  uint8_t live[kBatchBlock];
+  bool any = false;
   for (int i = 0; i < kBatchBlock; ++i) {
-    if (!Active(block, active, i)) continue;
+    live[i] = Active(block, active, i) ? 1 : 0;
+    any |= live[i] != 0;
+  }
+  if (!any) return;
+  alignas(64) double codes[kBatchBlock];
+  HWY_DYNAMIC_DISPATCH(FeasibilityCodesImpl)(block, gravity, limits, live, codes);
+  for (int i = 0; i < kBatchBlock; ++i) {
+    if (!live[i]) continue;
     if (counters) ++counters->feasibility_lanes;
     if (codes[i] == kGoodCode) {
       out[i] = Feasibility::kFeasible;
