@@ -96,6 +96,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   // bounds that by the call's deadline. Here the ground truth runs at room scale only.
   const bool room_scale = Extent(problem) <= 1e3 && problem.options.tolerance <= 1e-6;
   if (!room_scale) problem.options.ground_truth = false;
+  // At room scale too a graze along a 256-triangle mesh can spend the whole budget (the input
+  // fuzz/regressions/fuzz_check_request/ground-truth-query-budget-on-a-mesh: 14 s under the
+  // sanitizers). 10^4 queries settle every ordinary item; an item that needs more ends UNDECIDED
+  // (query_limit_reached), which the contract below does not assert on.
+  problem.options.ground_truth_max_queries = 10000;
 
   std::vector<rapidplan::TrajectoryCheck> results;
   const rapidplan::Status checked = rapidplan::CheckTrajectories(problem, &results);

@@ -104,9 +104,10 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
       // The depth ground truth with this item's own enlarged radius: exact for it, whatever the
       // other items are (the pyramids share the largest).
       r.ground_truth =
-          truth ? truth->Check(traj, limits.radius, options.tolerance)
+          truth ? truth->Check(traj, limits.radius, options.tolerance,
+                               options.ground_truth_max_queries)
                 : depth_truth->Check(focal_path(traj), limits.radius + traj.initial.position.norm(),
-                                     options.tolerance);
+                                     options.tolerance, options.ground_truth_max_queries);
       r.ground_truth_us = Microseconds(Clock::now() - start);
       r.ground_truth_checked = true;
     }
