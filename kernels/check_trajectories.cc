@@ -9,6 +9,7 @@
 #include <optional>
 #include <string>
 
+#include "kernels/batch/batch_kernels.h"
 #include "kernels/depth_ground_truth.h"
 #include "kernels/feasibility.h"
 #include "kernels/obstacle_index.h"
@@ -90,11 +91,12 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
     r.fast_us = Microseconds(Clock::now() - start);
     r.fast_checked = true;
   };
-  // What depends on no other item: feasibility, the room bounds, the ground truth (thread-safe).
-  auto independent_checks = [&](int i) {
+  // What depends on no other item: feasibility (unless the batched block did it), the room
+  // bounds, the ground truth (thread-safe).
+  auto independent_checks = [&](int i, bool feasibility_done) {
     const Trajectory& traj = problem.trajectories[i];
     TrajectoryCheck& r = (*results)[i];
-    r.feasibility = CheckInputFeasibility(traj, problem.gravity, limits);
+    if (!feasibility_done) r.feasibility = CheckInputFeasibility(traj, problem.gravity, limits);
     if (problem.scene.has_bounds) {
       r.bounds_checked = true;
       r.in_bounds = StaysInBox(traj, problem.scene.bounds, limits.radius);
@@ -125,16 +127,57 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
     done = 0;
   }
   const bool fast_in_team = options.fast && !pyramids;
+  const bool batched = !problem.depth && !problem.use_scalar_path;
+  const bool batched_fast = fast_in_team && batched && problem.scene.obstacles.size() <= kBatchedSceneLimit;
+  // A block of kBatchBlock items: feasibility and the fast label in SIMD lanes (the labels the
+  // scalar kernels give), then the per-item checks.
+  // Returns how many of its items it finished (fewer when stopped).
+  auto check_block = [&](int first, ObstacleIndex* index) -> int {
+    const int count = std::min(kBatchBlock, n - first);
+    if (!batched) {
+      for (int i = first; i < first + count; ++i) {
+        if (i > first && stop.Stop()) return i - first;  // items can take milliseconds (the ground truth)
+        if (fast_in_team) fast_check(i, index);
+        independent_checks(i, false);
+      }
+      return count;
+    }
+    TrajectoryBlock block;
+    block.Assign(&problem.trajectories[first], count);
+    Feasibility feasibility[kBatchBlock];
+    CheckInputFeasibilityBlock(block, problem.gravity, limits, nullptr, feasibility, nullptr);
+    if (batched_fast) {
+      const Clock::time_point start = Clock::now();
+      CollisionLabel labels[kBatchBlock];
+      CheckCollisionBlock(block, problem.scene, limits.radius, limits.min_section_time, nullptr,
+                          labels, nullptr);
+      const double us = Microseconds(Clock::now() - start) / count;  // the block's time, shared
+      for (int k = 0; k < count; ++k) {
+        TrajectoryCheck& r = (*results)[first + k];
+        r.fast = labels[k];
+        r.fast_us = us;
+        r.fast_checked = true;
+      }
+    }
+    for (int k = 0; k < count; ++k) {
+      if (k > 0 && stop.Stop()) return k;
+      const int i = first + k;
+      (*results)[i].feasibility = feasibility[k];
+      if (fast_in_team && !batched_fast) fast_check(i, index);
+      independent_checks(i, true);
+    }
+    return count;
+  };
+  const int blocks = (n + kBatchBlock - 1) / kBatchBlock;
   // Dynamic schedule: items differ by orders of magnitude (a grazing ground-truth query takes
   // milliseconds, most take microseconds). The caller sizes the team from the cores it may use,
   // and the server's OpenMP threads wait passively (server/main.cc), so the team never spins on a
   // core another call was given.
-#pragma omp parallel for schedule(dynamic, 16) num_threads(team) if (team > 1)
-  for (int i = 0; i < n; ++i) {
-    if (stop.Stop()) continue;  // an OpenMP loop cannot break: the remaining items are skipped
-    if (fast_in_team) fast_check(i, &indexes[omp_get_thread_num()]);
-    independent_checks(i);
-    done.fetch_add(1, std::memory_order_relaxed);
+#pragma omp parallel for schedule(dynamic, 1) num_threads(team) if (team > 1)
+  for (int b = 0; b < blocks; ++b) {
+    if (stop.Stop()) continue;  // an OpenMP loop cannot break: the remaining blocks are skipped
+    done.fetch_add(check_block(b * kBatchBlock, fast_in_team ? &indexes[omp_get_thread_num()] : nullptr),
+                   std::memory_order_relaxed);
   }
   if (stop.stopped()) return Status::Aborted(stopped_message());
   return Status::Ok();

@@ -47,6 +47,10 @@ struct CheckProblem {
   // calling thread, in item order (the pyramids are built lazily and shared, so a label depends on
   // the items before it), and only feasibility, the bounds and the ground truth on the team.
   int threads = 1;
+  // The fast checker and feasibility run the batched SIMD kernels on convex scenes of up to
+  // kBatchedSceneLimit obstacles, a block of kBatchBlock items at a time (the same labels); true
+  // forces the scalar kernels, item by item (the server's --scalar-path).
+  bool use_scalar_path = false;
 };
 
 struct TrajectoryCheck {

@@ -31,10 +31,6 @@ constexpr int kBlock = kBatchBlock;
 // it already makes the five-prism check 2.4x faster (bench/RESULTS.md); a lone obstacle gains
 // nothing from it.
 constexpr size_t kBroadPhaseThreshold = 1;
-// Scenes up to this many obstacles run the batched collision kernel over all of them (the lanes
-// settle a (candidate, obstacle) pair in a few dozen flops); bigger ones go through the broad phase
-// per candidate.
-constexpr size_t kBatchedSceneLimit = 16;
 // How often the caller's should_stop is polled: bounds how late a cancelled call stops.
 constexpr std::chrono::microseconds kPollInterval(100);
 

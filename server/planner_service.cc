@@ -307,6 +307,7 @@ grpc::Status PlannerService::CheckImpl(grpc::ServerContext* context,
   ReplyFrame frame;
   const Status valid = CheckProblemFromProto(*request, options_.limits, &problem, &frame);
   if (!valid.ok()) return Rejected("Check", context, valid);
+  problem.use_scalar_path = options_.use_scalar_path;
   AdmissionSlots slots(&admission_);
   if (grpc::Status s = Admit(context, &slots); !s.ok()) return s;
   // A depth scene's fast checker runs on the calling thread (CheckProblem::threads): a team helps

@@ -29,6 +29,11 @@
 
 namespace rapidplan {
 
+// Scenes up to this many obstacles take the batched scene check (its broad-phase test runs per
+// obstacle in lanes); bigger ones are checked per candidate through ObstacleIndex's tree (the
+// same labels). The planner and the batch labelling both use it.
+inline constexpr size_t kBatchedSceneLimit = 16;
+
 // How many lanes the batched kernels settled and how many they sent to the scalar kernels.
 struct BatchCounters {
   uint64_t feasibility_lanes = 0, feasibility_fallbacks = 0;

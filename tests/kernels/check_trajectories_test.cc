@@ -78,6 +78,32 @@ TEST(CheckTrajectoriesTeam, ConvexLabelsDoNotDependOnTheTeam) {
   EXPECT_GT(collides, 100);  // the scenes are not trivially free
 }
 
+// Blocks of items through the batched kernels (the default), against the scalar kernels item by
+// item, on scenes the batched scene check takes (up to kBatchedSceneLimit obstacles, moving ones
+// included) and one it leaves to the tree (the forest); 3001 items, so the last block is partial.
+TEST(CheckTrajectoriesBatched, LabelsAreTheScalarPathsOnes) {
+  for (const std::string scenario : {"stopping-prisms", "random-sphere", "thrown-sphere", "forest"}) {
+    const bool thrown = scenario == "thrown-sphere";
+    CheckProblem problem = ScenarioCheck(thrown ? "random-sphere" : scenario, 13, 3001);
+    if (thrown) {  // the sphere as a ball thrown across the path
+      for (ConvexObstacle& o : problem.scene.obstacles) {
+        o.moving = true;
+        o.motion[0] = Vec3(1.5, -0.5, 2.0);
+        o.motion[1] = Vec3(0, 0, -4.905);
+      }
+    }
+    std::vector<TrajectoryCheck> scalar, batched;
+    problem.use_scalar_path = true;
+    ASSERT_TRUE(CheckTrajectories(problem, &scalar).ok());
+    problem.use_scalar_path = false;
+    ASSERT_TRUE(CheckTrajectories(problem, &batched).ok());
+    ExpectSameChecks(scalar, batched, scenario);
+    problem.threads = 2;
+    ASSERT_TRUE(CheckTrajectories(problem, &batched).ok());
+    ExpectSameChecks(scalar, batched, scenario + ", 2 threads");
+  }
+}
+
 TEST(CheckTrajectoriesTeam, GroundTruthDoesNotDependOnTheTeam) {
   for (const char* scenario : {"stopping-prisms", "rappids-160x120"}) {
     CheckProblem problem = ScenarioCheck(scenario, 11, 200);
@@ -111,7 +137,9 @@ TEST(CheckTrajectoriesTeam, ShouldStopIsSerialisedAndStopsTheTeam) {
   const Status status = CheckTrajectories(problem, &results, [&] {
     if (inside.fetch_add(1) != 0) overlapped = true;
     std::this_thread::sleep_for(std::chrono::microseconds(20));  // widen any overlap
-    const bool stop = calls.fetch_add(1) >= 100;
+    // Stop early: with the batched kernels the whole job takes only ~100 of these 20 us polls
+    // on a loaded machine, so waiting for the 100th could let it finish first.
+    const bool stop = calls.fetch_add(1) >= 10;
     inside.fetch_sub(1);
     return stop;
   });
@@ -119,7 +147,7 @@ TEST(CheckTrajectoriesTeam, ShouldStopIsSerialisedAndStopsTheTeam) {
   EXPECT_FALSE(overlapped);
   int checked = 0;
   for (const TrajectoryCheck& r : results) checked += r.fast_checked;
-  EXPECT_GE(checked, 100);
+  EXPECT_GE(checked, 10);
   EXPECT_LT(checked, 20000);
 }
 

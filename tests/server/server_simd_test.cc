@@ -10,6 +10,9 @@
 #include <gtest/gtest.h>
 
 #include "kernels/batch/batch_kernels.h"
+#include "kernels/planner.h"
+#include "kernels/random.h"
+#include "scenes/scenarios.h"
 #include "rapidplan/v1/planner.grpc.pb.h"
 #include "server/wire.h"
 #include "tests/server/e2e_helpers.h"
@@ -95,6 +98,42 @@ TEST_F(ServerSimd, ScalarPathGivesTheSameTrajectoriesAndSaysSo) {
     }
   }
   EXPECT_GT(found, 10);  // the comparison compared something
+}
+
+// Check labels blocks of items with the batched kernels by default: the same labels, item for item,
+// as the --scalar-path server's, on the prisms (1000 candidates, so blocks end part full).
+TEST_F(ServerSimd, CheckGivesTheSameLabelsOnBothPaths) {
+  Connection batched(batched_server_), scalar(scalar_server_);
+  Random rng(17);
+  PlanProblem problem;
+  ASSERT_TRUE(DrawScenarioProblem("stopping-prisms", rng, &problem));
+  v1::PlanRequest plan;
+  PlanProblemToProto(problem, &plan);
+  v1::CheckRequest request;
+  *request.mutable_gravity() = plan.gravity();
+  *request.mutable_limits() = plan.limits();
+  *request.mutable_convex() = plan.convex();
+  for (int i = 0; i < 1000; ++i) {
+    *request.add_items()->mutable_explicit_() =
+        TrajectoryToProto(DrawCandidate(problem.initial, problem.sampler, rng));
+  }
+  v1::CheckResponse a, b;
+  for (auto [c, response] : {std::pair{&batched, &a}, std::pair{&scalar, &b}}) {
+    grpc::ClientContext context;
+    context.set_deadline(testing::In(std::chrono::seconds(30)));
+    const grpc::Status status = c->stub->Check(&context, request, response);
+    ASSERT_TRUE(status.ok()) << status.error_message();
+  }
+  ASSERT_EQ(a.results_size(), 1000);
+  ASSERT_EQ(b.results_size(), 1000);
+  int collides = 0;
+  for (int i = 0; i < 1000; ++i) {
+    EXPECT_EQ(a.results(i).fast(), b.results(i).fast()) << "item " << i;
+    EXPECT_EQ(a.results(i).feasibility(), b.results(i).feasibility()) << "item " << i;
+    collides += a.results(i).fast() == v1::LABEL_COLLIDES;
+  }
+  EXPECT_GT(collides, 100);
+  EXPECT_LT(collides, 900);
 }
 
 TEST_F(ServerSimd, PlanBatchRepliesNameThePath) {
