@@ -5,6 +5,7 @@
 
 #include <Eigen/Geometry>
 
+#include "kernels/bernstein.h"
 #include "kernels/polynomial_roots.h"
 
 namespace rapidplan {
@@ -105,14 +106,7 @@ bool PositiveOnSection(const double d[6], double h) {
     scale *= 2 * h;
   }
   // beta_i = sum_{k <= i} C(i, k) / C(5, k) e_k.
-  static constexpr double kWeight[6][6] = {
-      {1, 0, 0, 0, 0, 0},
-      {1, 1.0 / 5, 0, 0, 0, 0},
-      {1, 2.0 / 5, 1.0 / 10, 0, 0, 0},
-      {1, 3.0 / 5, 3.0 / 10, 1.0 / 10, 0, 0},
-      {1, 4.0 / 5, 6.0 / 10, 4.0 / 10, 1.0 / 5, 0},
-      {1, 1, 1, 1, 1, 1},
-  };
+  constexpr const auto& kWeight = kBernsteinWeight5;
   // Margin against the rounding of the shift and the sums.
   const double margin = 1e-12 * magnitude;
   for (int i = 0; i < 6; ++i) {

@@ -115,6 +115,7 @@
 #include <cmath>
 #include <limits>
 
+#include "kernels/bernstein.h"
 #include "kernels/polynomial_roots.h"
 
 namespace rapidplan {
@@ -182,14 +183,7 @@ double FaceExit(const double q[5], double deep, double shallow) {
 constexpr int kNearBallDepth = 3;
 bool InBall(const Eigen::Vector3d c[6], double lo, double hi, double radius, int depth = 0) {
   // e(w) = p(lo + (hi - lo) w), w in [0, 1], per axis; then beta_i = sum_{k<=i} C(i,k)/C(5,k) e_k.
-  static constexpr double kWeight[6][6] = {
-      {1, 0, 0, 0, 0, 0},
-      {1, 1.0 / 5, 0, 0, 0, 0},
-      {1, 2.0 / 5, 1.0 / 10, 0, 0, 0},
-      {1, 3.0 / 5, 3.0 / 10, 1.0 / 10, 0, 0},
-      {1, 4.0 / 5, 6.0 / 10, 4.0 / 10, 1.0 / 5, 0},
-      {1, 1, 1, 1, 1, 1},
-  };
+  constexpr const auto& kWeight = kBernsteinWeight5;
   const double h = hi - lo;
   double beta[6][3];
   double magnitude = 0;

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "kernels/batch/batch_kernels.h"
+#include "kernels/bernstein.h"
 #include "kernels/convex_obstacle.h"
 #include "kernels/feasibility.h"
 
@@ -619,20 +620,26 @@ struct alignas(64) ObstacleTable {
   bool any_box = false, any_moving = false, single = false;
 };
 
+// Block lanes [i, i + N)'s position coefficients, x(t) = sum_m c[m] t^m, exactly as
+// Trajectory::PositionCoefficients computes them.
+HWY_INLINE void LoadPathCoefficients(const D d, const TrajectoryBlock& block, size_t i, V c[6][3]) {
+  for (int k = 0; k < 3; ++k) {
+    c[0][k] = hn::Load(d, block.p0[k] + i);
+    c[1][k] = hn::Load(d, block.v0[k] + i);
+    c[2][k] = hn::Div(hn::Load(d, block.a0[k] + i), hn::Set(d, 2.0));
+    c[3][k] = hn::Div(hn::Load(d, block.gamma[k] + i), hn::Set(d, 6.0));
+    c[4][k] = hn::Div(hn::Load(d, block.beta[k] + i), hn::Set(d, 24.0));
+    c[5][k] = hn::Div(hn::Load(d, block.alpha[k] + i), hn::Set(d, 120.0));
+  }
+}
+
 // The candidates' path coefficients (as Trajectory::PositionCoefficients) and scale.
 void FillCandidateTable(const D d, const TrajectoryBlock& block, CandidateTable* table) {
   const size_t N = hn::Lanes(d);
   for (size_t i = 0; i < static_cast<size_t>(kBatchBlock); i += N) {
     const V T = hn::Load(d, block.duration + i);
     V c[6][3];
-    for (int k = 0; k < 3; ++k) {
-      c[0][k] = hn::Load(d, block.p0[k] + i);
-      c[1][k] = hn::Load(d, block.v0[k] + i);
-      c[2][k] = hn::Div(hn::Load(d, block.a0[k] + i), hn::Set(d, 2.0));
-      c[3][k] = hn::Div(hn::Load(d, block.gamma[k] + i), hn::Set(d, 6.0));
-      c[4][k] = hn::Div(hn::Load(d, block.beta[k] + i), hn::Set(d, 24.0));
-      c[5][k] = hn::Div(hn::Load(d, block.alpha[k] + i), hn::Set(d, 120.0));
-    }
+    LoadPathCoefficients(d, block, i, c);
     V scale = hn::Zero(d), power = hn::Set(d, 1.0);
     for (int m = 0; m < 6; ++m) {
       scale = hn::Add(scale, hn::Mul(power, Sum3(hn::Abs(c[m][0]), hn::Abs(c[m][1]), hn::Abs(c[m][2]))));
@@ -751,22 +758,8 @@ HWY_INLINE V EndpointCodes(const D d, const PairLanes& p, V T) {
 // bounds, 0 when it does not recurse there.
 constexpr double kSplit = 5;
 
-// Bernstein weights C(i, k) / C(n, k) for degrees 5 and 4.
-constexpr double kWeight5[6][6] = {
-    {1, 0, 0, 0, 0, 0},
-    {1, 1.0 / 5, 0, 0, 0, 0},
-    {1, 2.0 / 5, 1.0 / 10, 0, 0, 0},
-    {1, 3.0 / 5, 3.0 / 10, 1.0 / 10, 0, 0},
-    {1, 4.0 / 5, 6.0 / 10, 4.0 / 10, 1.0 / 5, 0},
-    {1, 1, 1, 1, 1, 1},
-};
-constexpr double kWeight4[5][5] = {
-    {1, 0, 0, 0, 0},
-    {1, 1.0 / 4, 0, 0, 0},
-    {1, 2.0 / 4, 1.0 / 6, 0, 0},
-    {1, 3.0 / 4, 3.0 / 6, 1.0 / 4, 0},
-    {1, 1, 1, 1, 1},
-};
+constexpr const auto& kWeight5 = kBernsteinWeight5;
+constexpr const auto& kWeight4 = kBernsteinWeight4;
 
 // One CHECKSECTION(ts, tf) of Algorithm 1 (kernels/convex_obstacle.cc) per lane, each lane its own
 // candidate's path c and section: the midpoint test (COLLIDES), the length test (UNDECIDED), the
@@ -1161,14 +1154,7 @@ void SectionBoundsImpl(const TrajectoryBlock& block, BlockSectionBounds* out) {
   for (size_t i = 0; i < static_cast<size_t>(kBatchBlock); i += N) {
     const V T = hn::Load(d, block.duration + i);
     V c[6][3];
-    for (int k = 0; k < 3; ++k) {
-      c[0][k] = hn::Load(d, block.p0[k] + i);
-      c[1][k] = hn::Load(d, block.v0[k] + i);
-      c[2][k] = hn::Div(hn::Load(d, block.a0[k] + i), hn::Set(d, 2.0));
-      c[3][k] = hn::Div(hn::Load(d, block.gamma[k] + i), hn::Set(d, 6.0));
-      c[4][k] = hn::Div(hn::Load(d, block.beta[k] + i), hn::Set(d, 24.0));
-      c[5][k] = hn::Div(hn::Load(d, block.alpha[k] + i), hn::Set(d, 120.0));
-    }
+    LoadPathCoefficients(d, block, i, c);
     V scale = hn::Zero(d);
     {
       V power = hn::Set(d, 1.0);
