@@ -968,42 +968,34 @@ void ConvexPairsImpl(const TrajectoryBlock& block, const ConvexObstacle* const* 
     return *scalar[p];
   };
 
-  // End points, a vector of live pairs at a time.
+  // The pairs, and per pair its tree's state.
   alignas(64) int64_t candidate[kBatchBlock] = {}, slot[kBatchBlock] = {};
-  alignas(64) double tss[kBatchBlock] = {}, tfs[kBatchBlock] = {}, out[kBatchBlock];
+  alignas(64) double tss[kBatchBlock] = {}, tfs[kBatchBlock] = {}, out[kBatchBlock],
+      root[kBatchBlock];
   int pair[kBatchBlock] = {};
   uint64_t keys[kBatchBlock] = {};
   int depths[kBatchBlock] = {};
   std::fill(collided, collided + kBatchBlock, 0);
   int pairs[kMaxPairs];
   int pair_count = 0;
+  constexpr uint64_t kNoLeaf = ~uint64_t{0};
+  uint64_t first_key[kMaxPairs];  // lowest key of a leaf not FREE so far
+  double first_code[kMaxPairs];
+  int in_ring[kMaxPairs];  // sections of the pair pushed and not yet done
   for (int p = 0; p < obstacle_count * kBatchBlock; ++p) {
     used_scalar[p] = 0;
     codes[p] = kGood;
-    if (live[p]) pairs[pair_count++] = p;
+    if (!live[p]) continue;
+    pairs[pair_count++] = p;
+    first_key[p] = kNoLeaf;
+    first_code[p] = kGood;
+    in_ring[p] = 0;
   }
   auto fill = [&](int k, int p) {
     pair[k] = p;
     candidate[k] = p % kBatchBlock;
     slot[k] = p / kBatchBlock;
   };
-  for (int first = 0; first < pair_count; first += static_cast<int>(N)) {
-    const int take = std::min(static_cast<int>(N), pair_count - first);
-    for (int k = 0; k < static_cast<int>(N); ++k) fill(k, pairs[first + std::min(k, take - 1)]);
-    PairLanes lanes;
-    GatherPairs(d, ct, ot, candidate, slot, &lanes);
-    const DI di;
-    const V T = PickField(d, ct.f[kDurationField], MakeTableIndex(d, hn::Load(di, candidate)));
-    hn::Store(EndpointCodes(d, lanes, T), d, out);
-    for (int k = 0; k < take; ++k) {
-      const int p = pair[k];
-      if (out[k] == kFallback) {
-        out[k] = scalar_of(p).EndPoints() == CollisionLabel::kCollides ? kBad : kOpen;
-      }
-      codes[p] = out[k];
-      if (out[k] == kBad) collided[p % kBatchBlock] = 1;
-    }
-  }
 
   static_assert((kCollisionQueue & (kCollisionQueue - 1)) == 0, "the ring's size is a power of 2");
   struct Sections {
@@ -1026,20 +1018,6 @@ void ConvexPairsImpl(const TrajectoryBlock& block, const ConvexObstacle* const* 
   static thread_local Sections open;
   open.head = 0;
   open.size = 0;
-  constexpr uint64_t kNoLeaf = ~uint64_t{0};
-  uint64_t first_key[kMaxPairs];  // lowest key of a leaf not FREE so far
-  double first_code[kMaxPairs];
-  int in_ring[kMaxPairs];  // sections of the pair pushed and not yet done
-  for (int i = 0; i < pair_count; ++i) {
-    const int p = pairs[i];
-    first_key[p] = kNoLeaf;
-    first_code[p] = kGood;
-    in_ring[p] = 0;
-    if (codes[p] == kOpen && !collided[p % kBatchBlock]) {
-      open.Push(p, 0.0, block.duration[p % kBatchBlock], 0, 0);
-      ++in_ring[p];
-    }
-  }
   auto leaf = [&](int p, uint64_t key, double code) {
     if (key < first_key[p]) {
       first_key[p] = key;
@@ -1047,7 +1025,88 @@ void ConvexPairsImpl(const TrajectoryBlock& block, const ConvexObstacle* const* 
     }
   };
   uint64_t lane_sections = 0, scalar_sections = 0;
+  // One section's outcome (SectionCodes' code): a leaf, or its children into the ring. The
+  // section was counted in in_ring[p].
+  auto settle = [&](int p, double code, double ts, double tf, uint64_t key, int depth) {
+    if (code != kGood) {
+      // The children, [t_split, tf] then [ts, t_split] from the lanes, or the scalar kernel's.
+      CollisionSections::Step step;
+      bool expand = true;
+      if (code == kFallback) {
+        ++scalar_sections;
+        step = scalar_of(p).Expand(ts, tf);
+        if (step.count == 0) {
+          if (step.label != CollisionLabel::kFree) leaf(p, key, LabelCode(step.label));
+          expand = false;
+        }
+      } else if (code < kSplit) {
+        leaf(p, key, code);
+        expand = false;
+      } else {
+        const int split = static_cast<int>(code - kSplit);
+        const double t_split = 0.5 * (ts + tf);  // bitwise the scalar kernel's
+        if (split & 1) {
+          step.ts[step.count] = t_split;
+          step.tf[step.count++] = tf;
+        }
+        if (split & 2) {
+          step.ts[step.count] = ts;
+          step.tf[step.count++] = t_split;
+        }
+      }
+      if (expand) {
+        if (depth + 1 > kMaxCollisionDepth || open.size + 2 > kCollisionQueue) {
+          // Too deep or too many for the ring: the scalar recursion takes the whole subtree.
+          ++scalar_sections;
+          const CollisionLabel label = scalar_of(p).Check(ts, tf);
+          if (label != CollisionLabel::kFree) leaf(p, key, LabelCode(label));
+        } else {
+          for (int j = 0; j < step.count; ++j) {
+            const uint64_t child_key = key | (j ? uint64_t{1} << (62 - depth) : 0);
+            if (child_key < first_key[p]) {
+              open.Push(p, step.ts[j], step.tf[j], child_key, depth + 1);
+              ++in_ring[p];
+            }
+          }
+        }
+      }
+    }
+    // Finished: no section of the pair left in the ring or in this vector (sections beyond the
+    // first leaf only leave lazily, so this may come later than it could).
+    if (--in_ring[p] == 0 && first_code[p] == kBad) collided[p % kBatchBlock] = 1;
+  };
+
+  // End points and the root section [0, T], a vector of live pairs at a time (most pairs end
+  // there); the root's children go to the ring.
+  const V zero = hn::Zero(d);
   const V min_time = hn::Set(d, min_section_time);
+  for (int first = 0; first < pair_count; first += static_cast<int>(N)) {
+    const int take = std::min(static_cast<int>(N), pair_count - first);
+    for (int k = 0; k < static_cast<int>(N); ++k) fill(k, pairs[first + std::min(k, take - 1)]);
+    PairLanes lanes;
+    GatherPairs(d, ct, ot, candidate, slot, &lanes);
+    const DI di;
+    const V T = PickField(d, ct.f[kDurationField], MakeTableIndex(d, hn::Load(di, candidate)));
+    hn::Store(EndpointCodes(d, lanes, T), d, out);
+    hn::Store(T, d, tfs);
+    hn::Store(SectionCodes(d, lanes.o, lanes.c, lanes.delta_x, zero, T, lanes.inflation, min_time),
+              d, root);
+    lane_sections += static_cast<uint64_t>(take);
+    for (int k = 0; k < take; ++k) {
+      const int p = pair[k];
+      if (out[k] == kFallback) {
+        out[k] = scalar_of(p).EndPoints() == CollisionLabel::kCollides ? kBad : kOpen;
+      }
+      codes[p] = out[k];
+      if (out[k] == kBad) {
+        collided[p % kBatchBlock] = 1;
+        continue;
+      }
+      in_ring[p] = 1;
+      settle(p, root[k], 0.0, tfs[k], 0, 0);
+    }
+  }
+
   while (open.size > 0) {
     // A vector of live sections: before their pair's first leaf so far, of candidates not known
     // to collide.
@@ -1082,56 +1141,7 @@ void ConvexPairsImpl(const TrajectoryBlock& block, const ConvexObstacle* const* 
                 d, out);
     }
     lane_sections += static_cast<uint64_t>(take);
-    for (int k = 0; k < take; ++k) {
-      const int p = pair[k];
-      const double code = out[k];
-      if (code != kGood) {
-        // The children, [t_split, tf] then [ts, t_split] from the lanes, or the scalar kernel's.
-        CollisionSections::Step step;
-        bool expand = true;
-        if (code == kFallback) {
-          ++scalar_sections;
-          step = scalar_of(p).Expand(tss[k], tfs[k]);
-          if (step.count == 0) {
-            if (step.label != CollisionLabel::kFree) leaf(p, keys[k], LabelCode(step.label));
-            expand = false;
-          }
-        } else if (code < kSplit) {
-          leaf(p, keys[k], code);
-          expand = false;
-        } else {
-          const int split = static_cast<int>(code - kSplit);
-          const double t_split = 0.5 * (tss[k] + tfs[k]);  // bitwise the scalar kernel's
-          if (split & 1) {
-            step.ts[step.count] = t_split;
-            step.tf[step.count++] = tfs[k];
-          }
-          if (split & 2) {
-            step.ts[step.count] = tss[k];
-            step.tf[step.count++] = t_split;
-          }
-        }
-        if (expand) {
-          if (depths[k] + 1 > kMaxCollisionDepth || open.size + 2 > kCollisionQueue) {
-            // Too deep or too many for the ring: the scalar recursion takes the whole subtree.
-            ++scalar_sections;
-            const CollisionLabel label = scalar_of(p).Check(tss[k], tfs[k]);
-            if (label != CollisionLabel::kFree) leaf(p, keys[k], LabelCode(label));
-          } else {
-            for (int j = 0; j < step.count; ++j) {
-              const uint64_t key = keys[k] | (j ? uint64_t{1} << (62 - depths[k]) : 0);
-              if (key < first_key[p]) {
-                open.Push(p, step.ts[j], step.tf[j], key, depths[k] + 1);
-                ++in_ring[p];
-              }
-            }
-          }
-        }
-      }
-      // Finished: no section of the pair left in the ring or in this vector (sections beyond the
-      // first leaf only leave lazily, so this may come later than it could).
-      if (--in_ring[p] == 0 && first_code[p] == kBad) collided[p % kBatchBlock] = 1;
-    }
+    for (int k = 0; k < take; ++k) settle(pair[k], out[k], tss[k], tfs[k], keys[k], depths[k]);
   }
   for (int i = 0; i < pair_count; ++i) {
     const int p = pairs[i];
