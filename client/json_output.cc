@@ -144,6 +144,11 @@ std::string LoadtestReportToJson(const LoadtestReport& r) {
                   {"mean_pyramids", p.mean_pyramids},
                   {"found_fraction", p.found_fraction},
                   {"mean_plan_ms", p.mean_plan_ms}};
+  if (r.settings.rpc == "batch") {
+    j["batch"] = {{"problems_per_call", r.settings.problems_per_call},
+                  {"problems", p.problems},
+                  {"problems_per_s", p.problems_per_s}};
+  }
   if (r.settings.rpc == "check") {
     const CheckSummary& k = r.check;
     j["check"] = {{"trajectories_per_call", r.settings.trajectories_per_call},

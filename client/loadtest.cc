@@ -35,6 +35,8 @@ constexpr std::size_t kDepthExamples = 3;
 constexpr int kMaxConcurrency = 4096;
 constexpr double kMaxSteps = 10000;  // schedule steps reported (later arrivals join the last)
 constexpr auto kConnectTimeout = std::chrono::seconds(5);
+// --rpc batch: the server's default --max-batch-problems.
+constexpr uint32_t kMaxProblemsPerCall = 1024;
 // --rpc check: the server's default max_check_items (server/wire.h) is the useful ceiling.
 constexpr uint32_t kMaxTrajectoriesPerCall = 100000;
 
@@ -109,7 +111,7 @@ struct WorkerTally {
   LogHistogram latency, candidates;
   std::map<std::string, uint64_t> status_codes, targets, errors;
   uint64_t errors_not_listed = 0;
-  uint64_t ok = 0, found = 0, candidate_sum = 0, pyramids = 0, late = 0, not_sent = 0;
+  uint64_t ok = 0, problems = 0, found = 0, candidate_sum = 0, pyramids = 0, late = 0, not_sent = 0;
   double plan_ms = 0, max_lateness_ms = 0;
   Timeline timeline;
   std::vector<Bucket> steps;
@@ -121,11 +123,13 @@ struct WorkerTally {
   void Record(const grpc::Status& status, const v1::PlanResponse& response, double latency_ms,
               const std::string& peer) {
     if (!RecordCall(status, latency_ms, peer)) return;
-    found += response.found() ? 1 : 0;
-    candidate_sum += response.stats().candidates();
-    candidates.Record(static_cast<double>(std::max<uint64_t>(1, response.stats().candidates())));
-    pyramids += response.stats().pyramids();
-    plan_ms += response.stats().time_ms();
+    RecordProblem(response);
+  }
+
+  void Record(const grpc::Status& status, const v1::PlanBatchResponse& response, double latency_ms,
+              const std::string& peer) {
+    if (!RecordCall(status, latency_ms, peer)) return;
+    for (const v1::PlanResponse& r : response.results()) RecordProblem(r);
   }
 
   void Record(const grpc::Status& status, const v1::CheckResponse& response, double latency_ms,
@@ -142,6 +146,15 @@ struct WorkerTally {
   }
 
  private:
+  void RecordProblem(const v1::PlanResponse& response) {
+    ++problems;
+    found += response.found() ? 1 : 0;
+    candidate_sum += response.stats().candidates();
+    candidates.Record(static_cast<double>(std::max<uint64_t>(1, response.stats().candidates())));
+    pyramids += response.stats().pyramids();
+    plan_ms += response.stats().time_ms();
+  }
+
   // The parts common to every RPC; true when the call returned OK.
   bool RecordCall(const grpc::Status& status, double latency_ms, const std::string& peer) {
     latency.Record(latency_ms);
@@ -181,7 +194,10 @@ struct Phase {
 class Runner {
  public:
   Runner(const LoadtestOptions& options, const ScenarioSpec* spec)
-      : options_(options), spec_(spec), check_rpc_(options.rpc == "check") {}
+      : options_(options),
+        spec_(spec),
+        check_rpc_(options.rpc == "check"),
+        batch_rpc_(options.rpc == "batch") {}
 
   // One channel, and so one TCP connection per server, per worker: each worker stands for an
   // independent client (a vehicle or ground station with its own connection). Several targets
@@ -284,35 +300,56 @@ class Runner {
         }
       }
 
+      // Request `request_index` of the "plan" rpc's stream; a batch call takes several.
+      auto draw = [&](uint64_t request_index, Random* rng) {
+        auto problem = std::make_shared<PlanProblem>();
+        if (spec_) DrawSpecProblem(*spec_, request_index, *rng, problem.get());
+        else DrawScenarioProblem(options_.scenario, *rng, problem.get());
+        if (options_.override_budget) {
+          problem->budget.time_ms = options_.budget_ms;
+          problem->budget.max_candidates = options_.candidates;
+        }
+        return problem;
+      };
       Random rng(RequestSeed(options_.seed, phase.stream, index));
-      auto problem = std::make_shared<PlanProblem>();
-      if (spec_) DrawSpecProblem(*spec_, index, rng, problem.get());
-      else DrawScenarioProblem(options_.scenario, rng, problem.get());
-      if (options_.override_budget) {
-        problem->budget.time_ms = options_.budget_ms;
-        problem->budget.max_candidates = options_.candidates;
-      }
+      std::shared_ptr<PlanProblem> problem;
+      std::vector<std::shared_ptr<PlanProblem>> batch;  // --rpc batch
       v1::PlanRequest request;
       v1::CheckRequest check_request;
+      v1::PlanBatchRequest batch_request;
       std::vector<Trajectory> candidates;
-      if (check_rpc_) {
-        BuildCheckRequest(*problem, rng, &check_request, &candidates);
+      if (batch_rpc_) {
+        for (uint32_t k = 0; k < options_.problems_per_call; ++k) {
+          const uint64_t request_index = index * options_.problems_per_call + k;
+          Random problem_rng(RequestSeed(options_.seed, phase.stream, request_index));
+          batch.push_back(draw(request_index, &problem_rng));
+          PlanProblemToProto(*batch.back(), batch_request.add_problems());
+        }
       } else {
-        PlanProblemToProto(*problem, &request);
+        problem = draw(index, &rng);
+        if (check_rpc_) {
+          BuildCheckRequest(*problem, rng, &check_request, &candidates);
+        } else {
+          PlanProblemToProto(*problem, &request);
+        }
       }
 
       v1::PlanResponse response;
       v1::CheckResponse check_response;
+      v1::PlanBatchResponse batch_response;
       grpc::ClientContext context;
       PrepareCall(&context, options_.deadline_ms);
       if (progress) ++progress->sent;
       const Clock::time_point sent = Clock::now();
-      const grpc::Status status = check_rpc_
-                                      ? stub.Check(&context, check_request, &check_response)
-                                      : stub.Plan(&context, request, &response);
+      const grpc::Status status =
+          batch_rpc_   ? stub.PlanBatch(&context, batch_request, &batch_response)
+          : check_rpc_ ? stub.Check(&context, check_request, &check_response)
+                       : stub.Plan(&context, request, &response);
       const Clock::time_point done = Clock::now();
       const double latency_ms = std::chrono::duration<double, std::milli>(done - sent).count();
-      if (check_rpc_) {
+      if (batch_rpc_) {
+        tally->Record(status, batch_response, latency_ms, PeerAddress(context.peer()));
+      } else if (check_rpc_) {
         tally->Record(status, check_response, latency_ms, PeerAddress(context.peer()));
       } else {
         tally->Record(status, response, latency_ms, PeerAddress(context.peer()));
@@ -344,6 +381,17 @@ class Runner {
                 r.bounds() != v1::LABEL_COLLIDES) {
               verifier_->Submit(problem, candidates[i]);
             }
+          }
+        }
+        continue;
+      }
+      if (batch_rpc_) {
+        // Every answer of the batch, against its own problem.
+        if (phase.counted && status.ok() && verifier_ &&
+            batch_response.results_size() == static_cast<int>(batch.size())) {
+          for (int k = 0; k < batch_response.results_size(); ++k) {
+            const v1::PlanResponse& r = batch_response.results(k);
+            if (r.found()) verifier_->Submit(batch[k], TrajectoryFromProto(r.trajectory()));
           }
         }
         continue;
@@ -385,6 +433,7 @@ class Runner {
   const LoadtestOptions& options_;
   const ScenarioSpec* spec_;
   const bool check_rpc_;
+  const bool batch_rpc_;
   std::vector<std::unique_ptr<v1::Planner::Stub>> stubs_;
   Verifier* verifier_ = nullptr;
   Clock::time_point start_;
@@ -406,6 +455,7 @@ void MergeTallies(std::vector<WorkerTally>&& tallies, const Phase& phase, Loadte
     for (const auto& [message, count] : tally.errors) errors[message] += count;
     report->errors_not_listed += tally.errors_not_listed;
     report->planner.ok += tally.ok;
+    report->planner.problems += tally.problems;
     report->late += tally.late;
     report->not_sent += tally.not_sent;
     report->max_lateness_ms = std::max(report->max_lateness_ms, tally.max_lateness_ms);
@@ -469,7 +519,7 @@ void MergeTallies(std::vector<WorkerTally>&& tallies, const Phase& phase, Loadte
     report->errors.resize(kListedErrors);
   }
 
-  const uint64_t ok = report->planner.ok;
+  const uint64_t ok = report->planner.problems;
   if (ok > 0) {
     report->planner.mean_candidates = static_cast<double>(candidates) / ok;
     report->planner.found_fraction = static_cast<double>(found) / ok;
@@ -590,8 +640,13 @@ std::string ValidateLoadtestOptions(const LoadtestOptions& options) {
   if (options.override_budget && options.budget_ms == 0 && options.candidates == 0) {
     return "--budget-ms 0 with --candidates 0 would plan forever: set one of them above 0";
   }
-  if (options.rpc != "plan" && options.rpc != "check") {
-    return "--rpc must be plan or check, got '" + options.rpc + "'";
+  if (options.rpc != "plan" && options.rpc != "check" && options.rpc != "batch") {
+    return "--rpc must be plan, check or batch, got '" + options.rpc + "'";
+  }
+  if (options.rpc == "batch" &&
+      (options.problems_per_call < 1 || options.problems_per_call > kMaxProblemsPerCall)) {
+    return "--problems-per-call must be in 1.." + std::to_string(kMaxProblemsPerCall) + ", got " +
+           std::to_string(options.problems_per_call);
   }
   if (options.rpc == "check" &&
       (options.trajectories_per_call < 1 || options.trajectories_per_call > kMaxTrajectoriesPerCall)) {
@@ -675,6 +730,8 @@ bool RunLoadtest(const LoadtestOptions& options, LoadtestReport* report, std::st
   report->rps = report->total_s > 0 ? report->count / report->total_s : 0.0;
   report->check.trajectories_per_s =
       report->total_s > 0 ? report->check.trajectories / report->total_s : 0.0;
+  report->planner.problems_per_s =
+      report->total_s > 0 ? report->planner.problems / report->total_s : 0.0;
   report->depth_examples = runner.TakeDepthExamples();
   return true;
 }
@@ -785,7 +842,14 @@ std::string FormatLoadtestSummary(const LoadtestReport& r) {
     Appendf(&out, "  infeasible                  %llu\n", static_cast<unsigned long long>(c.infeasible));
     Appendf(&out, "  fast check, server side     %.3f us per trajectory\n", c.mean_fast_us);
   } else {
-  Appendf(&out, "\nPlanner (over %llu OK responses):\n", static_cast<unsigned long long>(p.ok));
+  if (s.rpc == "batch") {
+    Appendf(&out, "\nPlanner (PlanBatch: %llu problems in %llu OK responses, %u a call; %.0f "
+                  "problems per second):\n",
+            static_cast<unsigned long long>(p.problems), static_cast<unsigned long long>(p.ok),
+            s.problems_per_call, p.problems_per_s);
+  } else {
+    Appendf(&out, "\nPlanner (over %llu OK responses):\n", static_cast<unsigned long long>(p.ok));
+  }
   Appendf(&out, "  mean candidates evaluated   %.1f\n", p.mean_candidates);
   if (r.candidates_histogram.count() > 0) {
     Appendf(&out, "  candidates p50 / p99        %.0f / %.0f\n",

@@ -70,8 +70,12 @@ struct LoadtestOptions {
   // What each request is: "plan" (a PlanRequest for the drawn problem) or "check" (a
   // CheckRequest labelling `trajectories_per_call` candidates drawn from the problem's sampler on
   // its convex scene: batch labelling). Convex scenarios only for "check".
+  // "batch": a PlanBatch of `problems_per_call` problems, problem k of call i being the problem
+  // the "plan" rpc would send as request i * problems_per_call + k (the service's
+  // highest-throughput path; --verify checks every answer).
   std::string rpc = "plan";
   uint32_t trajectories_per_call = 1000;
+  uint32_t problems_per_call = 16;
 };
 
 // The built-in scenarios' names, comma-separated, for help and error messages.
@@ -90,7 +94,10 @@ std::string DescribeLoadModel(const LoadtestOptions& options);
 std::vector<std::string> SplitTargets(const std::string& target);
 
 struct PlannerSummary {
-  uint64_t ok = 0;             // OK responses, the denominator of the fields below
+  uint64_t ok = 0;             // OK responses
+  uint64_t problems = 0;       // problems answered in them (= ok but for --rpc batch), the
+                               // denominator of the fields below
+  double problems_per_s = 0;   // problems / total_s
   double mean_candidates = 0;  // candidates evaluated per request
   double found_fraction = 0;   // fraction of OK responses with a solution
   double mean_plan_ms = 0;     // server-side planning time per request

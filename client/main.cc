@@ -206,7 +206,7 @@ int main(int argc, char** argv) {
   rapidplan::LoadtestOptions load;
   CLI::App* load_cmd = app.add_subcommand(
       "loadtest",
-      "Load test of Plan (or of Check with --rpc check). Closed loop (default): --concurrency workers each send a request, wait\n"
+      "Load test of Plan (or of Check with --rpc check, PlanBatch with --rpc batch). Closed loop (default): --concurrency workers each send a request, wait\n"
       "for the answer and send the next. Open loop (--rate R): requests arrive at R per second\n"
       "(Poisson or constant gaps, or a step / line --load-schedule) whether or not earlier ones\n"
       "have been answered. Every request is a problem drawn from a built-in Monte Carlo scenario,\n"
@@ -281,8 +281,14 @@ int main(int argc, char** argv) {
                        "plan: each request is a Plan of the drawn problem; check: each request is "
                        "a Check labelling --trajectories-per-call candidates drawn from the "
                        "problem's sampler on its convex scene (batch labelling; --verify then "
-                       "re-checks every FREE label of a feasible candidate)")
-      ->check(CLI::IsMember({"plan", "check"}))
+                       "re-checks every FREE label of a feasible candidate); batch: each request "
+                       "is a PlanBatch of --problems-per-call problems (the same problems plan "
+                       "would send one by one; the service's highest-throughput path)")
+      ->check(CLI::IsMember({"plan", "check", "batch"}))
+      ->capture_default_str();
+  load_cmd->add_option("--problems-per-call", load.problems_per_call,
+                       "--rpc batch: problems per PlanBatch call (the server's "
+                       "--max-batch-problems caps it)")
       ->capture_default_str();
   load_cmd->add_option("--trajectories-per-call", load.trajectories_per_call,
                        "--rpc check: trajectories labelled per call")

@@ -217,6 +217,30 @@ TEST_F(LoadtestE2E, CheckLoadEveryFreeLabelVerified) {
   std::remove(report.c_str());
 }
 
+// PlanBatch calls of 8 problems (the service's highest-throughput path): every answer verified
+// against its own problem; the JSON report counts problems as well as calls.
+TEST_F(LoadtestE2E, BatchLoadEveryAnswerVerified) {
+  const std::string report = TempPath("report.json");
+  const ProcessResult run = RunClient(
+      {"loadtest", "--target", Targets(), "--scenario", "stopping-prisms", "--rpc", "batch",
+       "--problems-per-call", "8", "--requests", "30", "--concurrency", "2", "--verify",
+       "--report-json", report, "--quiet"});
+  EXPECT_EQ(run.exit_code, 0) << run.out << run.err;
+  const json r = json::parse(ReadFile(report), nullptr, false);
+  ExpectReportFields(r, 30);
+  EXPECT_EQ(r["settings"]["rpc"], "batch");
+  EXPECT_EQ(r["batch"]["problems_per_call"], 8);
+  EXPECT_EQ(r["batch"]["problems"], 240);
+  EXPECT_GT(r["batch"]["problems_per_s"].get<double>(), 0);
+  EXPECT_GT(r["planner"]["found_fraction"].get<double>(), 0.5);
+  const json& v = r["verification"];
+  EXPECT_GT(v["checked"].get<uint64_t>(), 120u);
+  EXPECT_EQ(v["checked"], v["submitted"]);
+  for (const auto& [kind, count] : v["violations"].items()) EXPECT_EQ(count, 0) << kind;
+  EXPECT_NE(run.out.find("problems per second"), std::string::npos) << run.out;
+  std::remove(report.c_str());
+}
+
 // A rendered world (a ray-cast forest) as the depth scenario, every answer verified.
 TEST_F(LoadtestE2E, RenderedForestScenarioVerified) {
   const std::string report = TempPath("report.json");
@@ -303,6 +327,10 @@ TEST(LoadtestUsage, BadFlagsNameTheFlag) {
                    "--duration", "1", "--rpc", "check", "--trajectories-per-call", "0"});
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("--trajectories-per-call"), std::string::npos) << run.err;
+  run = RunClient({"loadtest", "--target", "127.0.0.1:1", "--scenario", "random-sphere",
+                   "--duration", "1", "--rpc", "batch", "--problems-per-call", "0"});
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("--problems-per-call"), std::string::npos) << run.err;
   run = RunClient({"loadtest", "--target", "127.0.0.1:1", "--scenario", "random-sphere",
                    "--duration", "1", "--rpc", "label"});
   EXPECT_EQ(run.exit_code, 2);
