@@ -182,6 +182,7 @@ std::string LoadtestReportToJson(const LoadtestReport& r) {
   if (!s.scenario_file.empty()) settings["scenario_file"] = s.scenario_file;
   settings["seed"] = s.seed;
   settings["rpc"] = s.rpc;
+  settings["request_threads"] = s.request_threads;
   ordered_json& model = settings["load_model"];
   model["kind"] = s.open_loop ? "open" : "closed";
   model["description"] = DescribeLoadModel(s);

@@ -35,6 +35,8 @@ constexpr std::size_t kDepthExamples = 3;
 constexpr int kMaxConcurrency = 4096;
 constexpr double kMaxSteps = 10000;  // schedule steps reported (later arrivals join the last)
 constexpr auto kConnectTimeout = std::chrono::seconds(5);
+// --request-threads: the server refuses more (server/wire.cc).
+constexpr uint32_t kMaxRequestThreads = 256;
 // --rpc batch: the server's default --max-batch-problems.
 constexpr uint32_t kMaxProblemsPerCall = 1024;
 // --rpc check: the server's default max_check_items (server/wire.h) is the useful ceiling.
@@ -329,8 +331,10 @@ class Runner {
         problem = draw(index, &rng);
         if (check_rpc_) {
           BuildCheckRequest(*problem, rng, &check_request, &candidates);
+          check_request.set_threads(options_.request_threads);
         } else {
           PlanProblemToProto(*problem, &request);
+          request.mutable_budget()->set_threads(options_.request_threads);
         }
       }
 
@@ -642,6 +646,10 @@ std::string ValidateLoadtestOptions(const LoadtestOptions& options) {
   }
   if (options.rpc != "plan" && options.rpc != "check" && options.rpc != "batch") {
     return "--rpc must be plan, check or batch, got '" + options.rpc + "'";
+  }
+  if (options.request_threads > kMaxRequestThreads) {
+    return "--request-threads must be in 0.." + std::to_string(kMaxRequestThreads) + ", got " +
+           std::to_string(options.request_threads);
   }
   if (options.rpc == "batch" &&
       (options.problems_per_call < 1 || options.problems_per_call > kMaxProblemsPerCall)) {

@@ -76,6 +76,9 @@ struct LoadtestOptions {
   std::string rpc = "plan";
   uint32_t trajectories_per_call = 1000;
   uint32_t problems_per_call = 16;
+  // Threads asked of the server per request (Plan: budget.threads; Check: CheckRequest.threads;
+  // PlanBatch problems always run on one each); 0 = the server's default (--default-request-threads).
+  uint32_t request_threads = 0;
 };
 
 // The built-in scenarios' names, comma-separated, for help and error messages.

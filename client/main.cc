@@ -286,6 +286,11 @@ int main(int argc, char** argv) {
                        "would send one by one; the service's highest-throughput path)")
       ->check(CLI::IsMember({"plan", "check", "batch"}))
       ->capture_default_str();
+  load_cmd->add_option("--request-threads", load.request_threads,
+                       "threads asked of the server per Plan (budget.threads) or Check "
+                       "(CheckRequest.threads) request, 0..256; the server gives at most its free "
+                       "planning slots; 0 = the server's default (--default-request-threads)")
+      ->capture_default_str();
   load_cmd->add_option("--problems-per-call", load.problems_per_call,
                        "--rpc batch: problems per PlanBatch call (the server's "
                        "--max-batch-problems caps it)")

@@ -196,11 +196,12 @@ TEST_F(LoadtestE2E, CheckLoadEveryFreeLabelVerified) {
   const ProcessResult run = RunClient(
       {"loadtest", "--target", Targets(), "--scenario", "random-sphere", "--rpc", "check",
        "--trajectories-per-call", "200", "--requests", "40", "--concurrency", "2", "--verify",
-       "--verify-threads", "2", "--report-json", report, "--quiet"});
+       "--verify-threads", "2", "--request-threads", "2", "--report-json", report, "--quiet"});
   EXPECT_EQ(run.exit_code, 0) << run.out << run.err;
   const json r = json::parse(ReadFile(report), nullptr, false);
   ExpectReportFields(r, 40);
   EXPECT_EQ(r["settings"]["rpc"], "check");
+  EXPECT_EQ(r["settings"]["request_threads"], 2);
   EXPECT_EQ(r["targets"].size(), 2u) << r["targets"].dump();
   const json& c = r["check"];
   EXPECT_EQ(c["trajectories"], 8000);
@@ -327,6 +328,10 @@ TEST(LoadtestUsage, BadFlagsNameTheFlag) {
                    "--duration", "1", "--rpc", "check", "--trajectories-per-call", "0"});
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("--trajectories-per-call"), std::string::npos) << run.err;
+  run = RunClient({"loadtest", "--target", "127.0.0.1:1", "--scenario", "random-sphere",
+                   "--duration", "1", "--request-threads", "257"});
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("--request-threads"), std::string::npos) << run.err;
   run = RunClient({"loadtest", "--target", "127.0.0.1:1", "--scenario", "random-sphere",
                    "--duration", "1", "--rpc", "batch", "--problems-per-call", "0"});
   EXPECT_EQ(run.exit_code, 2);
