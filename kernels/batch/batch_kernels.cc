@@ -927,7 +927,6 @@ HWY_INLINE double LabelCode(CollisionLabel label) {
 // Deepest section the lanes follow (keys below have one bit per level), and the ring's size.
 constexpr int kMaxCollisionDepth = 50;
 constexpr int kCollisionQueue = 4096;
-constexpr int kMaxPairs = kBatchBlock * kBatchBlock;
 
 // Algorithm 1 for the live (candidate, obstacle) pairs of a block and a group of spheres and boxes
 // (pair p = slot * kBatchBlock + candidate): codes[p] gets kGood = FREE, kBad = COLLIDES or
@@ -957,7 +956,7 @@ void ConvexPairsImpl(const TrajectoryBlock& block, const ConvexObstacle* const* 
   FillObstacleTable(obstacles, obstacle_count, vehicle_radius, &ot);
 
   // The scalar kernel's steps for the sections the lanes cannot follow, per pair.
-  static thread_local std::vector<std::optional<CollisionSections>> scalar_pool(kMaxPairs);
+  static thread_local std::vector<std::optional<CollisionSections>> scalar_pool(kBatchPairs);
   std::vector<std::optional<CollisionSections>>& scalar = scalar_pool;
   auto scalar_of = [&](int p) -> const CollisionSections& {
     if (!scalar[p]) {
@@ -976,12 +975,12 @@ void ConvexPairsImpl(const TrajectoryBlock& block, const ConvexObstacle* const* 
   uint64_t keys[kBatchBlock] = {};
   int depths[kBatchBlock] = {};
   std::fill(collided, collided + kBatchBlock, 0);
-  int pairs[kMaxPairs];
+  int pairs[kBatchPairs];
   int pair_count = 0;
   constexpr uint64_t kNoLeaf = ~uint64_t{0};
-  uint64_t first_key[kMaxPairs];  // lowest key of a leaf not FREE so far
-  double first_code[kMaxPairs];
-  int in_ring[kMaxPairs];  // sections of the pair pushed and not yet done
+  uint64_t first_key[kBatchPairs];  // lowest key of a leaf not FREE so far
+  double first_code[kBatchPairs];
+  int in_ring[kBatchPairs];  // sections of the pair pushed and not yet done
   for (int p = 0; p < obstacle_count * kBatchBlock; ++p) {
     used_scalar[p] = 0;
     codes[p] = kGood;
@@ -1299,15 +1298,13 @@ bool RunsInLanes(const ConvexObstacle& obstacle) {
   return obstacle.kind == ConvexObstacle::Kind::kSphere || obstacle.kind == ConvexObstacle::Kind::kBox;
 }
 
-constexpr int kPairs = kBatchBlock * kBatchBlock;
-
 // Algorithm 1 for the live pairs of a block and a group of at most kBatchBlock spheres and boxes
 // (pair p = slot * kBatchBlock + candidate), counted per pair; see ConvexPairsImpl.
 void GroupLabels(const TrajectoryBlock& block, const ConvexObstacle* const* group, int count,
                  double vehicle_radius, double min_section_time, const uint8_t* live,
                  CollisionLabel* out, uint8_t collided[kBatchBlock], BatchCounters* counters) {
-  alignas(64) double codes[kPairs];
-  uint8_t used_scalar[kPairs];
+  alignas(64) double codes[kBatchPairs];
+  uint8_t used_scalar[kBatchPairs];
   HWY_DYNAMIC_DISPATCH(ConvexPairsImpl)(block, group, count, vehicle_radius, min_section_time,
                                         live, codes, collided, used_scalar, counters);
   for (int p = 0; p < count * kBatchBlock; ++p) {
@@ -1409,8 +1406,8 @@ void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
   };
   // The spheres and boxes in groups of up to kBatchBlock, each group's pairs in one ring.
   const ConvexObstacle* group[kBatchBlock];
-  uint8_t live[kPairs];
-  CollisionLabel labels[kPairs];
+  uint8_t live[kBatchPairs];
+  CollisionLabel labels[kBatchPairs];
   size_t next = 0;
   while (open_count > 0) {
     int count = 0;

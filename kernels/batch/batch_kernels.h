@@ -34,6 +34,10 @@ namespace rapidplan {
 // same labels). The planner and the batch labelling both use it.
 inline constexpr size_t kBatchedSceneLimit = 16;
 
+// (candidate, obstacle) pairs of a block and a group of up to kBatchBlock spheres and boxes, the
+// unit the batched scene check follows Algorithm 1 on: pair p = slot * kBatchBlock + candidate.
+inline constexpr int kBatchPairs = kBatchBlock * kBatchBlock;
+
 // How many lanes the batched kernels settled and how many they sent to the scalar kernels.
 struct BatchCounters {
   uint64_t feasibility_lanes = 0, feasibility_fallbacks = 0;
