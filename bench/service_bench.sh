@@ -6,7 +6,8 @@
 #      rapidplan-bench-paper --experiment rappids-budget);
 #   2. random-sphere batch labelling through Check, 1000 trajectories a call, concurrency 1 and 2
 #      (in-process figure: rapidplan-bench-micro BM_RandomSphereCheck);
-#   3. stopping-prisms Plan (100 candidates), concurrency 2 (the request overhead at its smallest).
+#   3. stopping-prisms Plan (100 candidates), concurrency 2 (the request overhead at its smallest),
+#      and the same problems as PlanBatch calls of 32 (--rpc batch), concurrency 2.
 # Each run writes its JSON report to bench/results/service-<name>.json and prints the summary line.
 # Usage: bench/service_bench.sh [SECONDS per run, default 10]. Needs a build (scripts/build).
 # Run it on a quiet machine: client and server share the cores.
@@ -37,7 +38,8 @@ run() {
       .latency_ms.p99, "candidates_mean", (.planner.mean_candidates|floor), "candidates_p50",
       .planner.candidates_p50, "found", .planner.found_fraction, "plan_ms", .planner.mean_plan_ms,
       "labelled_per_s", ((.check.trajectories_per_s // 0)|floor),
-      "fast_us", (.check.mean_fast_us // 0)] | map(tostring) | join(" ")' "$OUT_DIR/service-$name.json"
+      "fast_us", (.check.mean_fast_us // 0), "problems_per_s", ((.batch.problems_per_s // .rps)|floor)]
+      | map(tostring) | join(" ")' "$OUT_DIR/service-$name.json"
 }
 
 run rappids-640x480-10ms-c1 --scenario rappids-640x480 --budget-ms 10 --candidates 0 --concurrency 1
@@ -45,3 +47,4 @@ run rappids-640x480-10ms-c2 --scenario rappids-640x480 --budget-ms 10 --candidat
 run random-sphere-check-c1 --scenario random-sphere --rpc check --trajectories-per-call 1000 --concurrency 1
 run random-sphere-check-c2 --scenario random-sphere --rpc check --trajectories-per-call 1000 --concurrency 2
 run stopping-prisms-c2 --scenario stopping-prisms --concurrency 2
+run stopping-prisms-batch32-c2 --scenario stopping-prisms --rpc batch --problems-per-call 32 --concurrency 2
