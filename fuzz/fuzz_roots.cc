@@ -8,7 +8,10 @@
 //    or of the polynomial's scale on the interval, M = max_k |c_k| R^k with R the power of two
 //    at or above max(|lo|, |hi|), or 1 for [0, 0] (the kernel normalises by M, so terms below
 //    ~1e-16 M, e.g. subnormal coefficients next to a 1e39 one, are rounding to it and a value
-//    that small counts as zero);
+//    that small counts as zero), plus what the root's own resolution allows: the nearest double
+//    to a root can be half a spacing away from it, so |p'(r)| times two spacings of the doubles
+//    at r (matters only where that spacing is absolute: subnormal roots, e.g. c = {2.5e-308,
+//    -1e15} on [0, 1.1e-321], root 5 denorm_min where p moves by 1e15 denorm_min per spacing);
 //  - no sign change is missed: where p, evaluated at grid points of [lo, hi], has strictly
 //    opposite signs (clearly above both rounding levels) at two neighbours, a root lies between
 //    them.
@@ -33,18 +36,27 @@ using rapidplan::fuzz::FuzzBytes;
   std::abort();
 }
 
-// p(t) and sum |c_k| |t|^k (the scale of p's rounding error), in long double to keep our own
-// evaluation out of the way; false when either is not finite.
-bool Evaluate(const double* c, int degree, double t, long double* p, long double* scale) {
-  long double f = c[degree], s = std::fabs(static_cast<long double>(c[degree]));
+// p(t), sum |c_k| |t|^k (the scale of p's rounding error) and, if asked, p'(t), in long double
+// to keep our own evaluation out of the way; false when any is not finite.
+bool Evaluate(const double* c, int degree, double t, long double* p, long double* scale,
+              long double* dp = nullptr) {
+  long double f = c[degree], s = std::fabs(static_cast<long double>(c[degree])), df = 0;
   const long double x = t, ax = std::fabs(x);
   for (int k = degree - 1; k >= 0; --k) {
+    df = df * x + f;
     f = f * x + c[k];
     s = s * ax + std::fabs(static_cast<long double>(c[k]));
   }
   *p = f;
   *scale = s;
-  return std::isfinite(f) && std::isfinite(s);
+  if (dp != nullptr) *dp = df;
+  return std::isfinite(f) && std::isfinite(s) && std::isfinite(df);
+}
+
+// The spacing of the doubles at t (denorm_min in the subnormal range).
+long double Spacing(double t) {
+  const double a = std::fabs(t);
+  return static_cast<long double>(std::nextafter(a, std::numeric_limits<double>::infinity())) - a;
 }
 
 }  // namespace
@@ -83,8 +95,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (!std::isfinite(r.t[i])) Fail("a non-finite root", c, degree, lo, hi);
     if (r.t[i] < lo || r.t[i] > hi) Fail("a root outside [lo, hi]", c, degree, lo, hi);
     if (i > 0 && !(r.t[i] > r.t[i - 1])) Fail("roots not strictly ascending", c, degree, lo, hi);
-    long double p, s;
-    if (Evaluate(c, degree, r.t[i], &p, &s) && std::fabs(p) > 1e-6L * s + 64 * kUnit * m + kSubnormalFloor) {
+    long double p, s, dp;
+    if (Evaluate(c, degree, r.t[i], &p, &s, &dp) &&
+        std::fabs(p) > 1e-6L * s + 64 * kUnit * m + kSubnormalFloor +
+                           2 * std::fabs(dp) * Spacing(r.t[i])) {
       Fail("a reported root is not a root", c, degree, lo, hi);
     }
   }
