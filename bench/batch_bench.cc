@@ -2,8 +2,9 @@
 // scaling from 1 to N threads.
 //
 // For each kernel (generation, cost, input feasibility, the random-sphere check, the five-prism
-// check, the depth-image check at 160x120, and the planner's candidates evaluated in 1 / 5 / 10 /
-// 30 ms at 640x480) it prints and writes scalar_ns_per_candidate, batched_ns_per_candidate, their
+// check, the depth-image check at 160x120 (Table 6.1's checking phase with near-cut and with
+// whole pyramids, and its first pass with the inflations), and the planner's candidates evaluated
+// in 1 / 5 / 10 / 30 ms at 640x480) it prints and writes scalar_ns_per_candidate, batched_ns_per_candidate, their
 // ratio, the SIMD target, the fallback fraction and the thread scaling. Scalar and batched are
 // timed alternately in slices (a shared machine's noise hits both), and the median of the
 // repetitions is reported. Kernels that are not batched report batched = scalar.
@@ -24,6 +25,8 @@
 #include <cstring>
 #include <fstream>
 #include <functional>
+#include <memory>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -404,8 +407,8 @@ int main(int argc, char** argv) {
 
   // --seconds bounds the timing rows; the verification above does not count against it.
   const Clock::time_point run_start = Clock::now();
-  // Time shares: the kernel rows and the depth row take 60 %, the planner rows the rest.
-  const double kernel_seconds = 0.6 * seconds / 6;
+  // Time shares: the kernel rows and the depth rows take 60 %, the planner rows the rest.
+  const double kernel_seconds = 0.6 * seconds / 8;
   std::vector<Row> rows;
   const Vec3 g(0, 0, -9.81);
   const VehicleLimits limits;
@@ -558,36 +561,141 @@ int main(int argc, char** argv) {
     rows.push_back(row);
   }
   {
-    // Table 6.1's setting: 1000 candidates per scene, pyramids built within 1.81 ms; the check is
-    // the scalar one on both sides (not batched yet).
-    Random rng(7);
-    PlanProblem problem;
-    DrawScenarioProblem("rappids-160x120", rng, &problem);
-    const DepthImage& image = *problem.depth->image;
-    std::vector<Trajectory> trajs;
-    for (int i = 0; i < 1000; ++i) {
-      const double u = rng.Uniform(-0.5, image.width() - 0.5), v = rng.Uniform(-0.5, image.height() - 0.5);
-      const double z = rng.Uniform(1.5, 3.0);
-      VehicleState s = problem.initial;
-      s.position.setZero();
-      trajs.push_back(MinJerkTrajectory(s, EndState::AtRest(image.Deproject(u, v, z)), rng.Uniform(2.0, 3.0)));
-    }
-    PyramidChecker::Options options = PyramidOptionsFor(
-        *problem.depth, problem.limits.radius + problem.initial.position.norm(), problem.limits.min_section_time);
-    options.inflation_budget = std::chrono::microseconds(1810);
-    auto scalar = [&]() -> uint64_t {
-      PyramidChecker checker(image, options);
-      int free = 0;
-      for (const Trajectory& t : trajs) free += checker.Check(t) == CollisionLabel::kFree;
-      g_sink = g_sink + free;
-      return trajs.size();
+    // The depth-image check at 160x120 in Table 6.1's setting, on kDepthScenes section 6.4 scenes
+    // of 1000 trajectories each (end points 1.5-3 m deep anywhere in the image, 2-3 s): pyramids
+    // are built within 1.81 ms while the 1000 are checked a first time, then the 1000 are checked
+    // with those pyramids, inflation stopped. Table 6.1 times that second phase ("the average
+    // time required to check a single trajectory for collisions using the generated pyramids");
+    // the rows depth_160x120 (near-cut pyramids, the default) and depth_160x120_whole (the
+    // paper's pyramids) time it, depth_160x120_with_inflation times the first pass (a fresh
+    // checker each pass: the inflations included). Scalar: Pyramid::Contains one pyramid at a
+    // time; batched: the containment scan in lanes (PyramidTable); the rest of Algorithm 2 is
+    // the scalar code on both sides.
+    constexpr int kDepthScenes = 20;
+    struct DepthScene {
+      PlanProblem problem;
+      std::vector<Trajectory> trajs;
+      PyramidChecker::Options options;
     };
-    Row row = Compare("depth_160x120", scalar, scalar, kernel_seconds, threads);
-    row.batched = false;
-    row.batched_ns = row.scalar_ns;
-    row.batched_ns_n = row.scalar_ns_n;
-    row.ratio = 1.0;
-    row.note = "not batched: batched = scalar (each pass builds its pyramids, 1.81 ms budget)";
+    std::vector<DepthScene> depth_scenes(kDepthScenes);
+    Random rng(7);
+    for (DepthScene& scene : depth_scenes) {
+      DrawScenarioProblem("rappids-160x120", rng, &scene.problem);
+      const DepthImage& image = *scene.problem.depth->image;
+      for (int i = 0; i < 1000; ++i) {
+        const double u = rng.Uniform(-0.5, image.width() - 0.5), v = rng.Uniform(-0.5, image.height() - 0.5);
+        const double z = rng.Uniform(1.5, 3.0);
+        VehicleState st = scene.problem.initial;
+        st.position.setZero();
+        scene.trajs.push_back(MinJerkTrajectory(st, EndState::AtRest(image.Deproject(u, v, z)), rng.Uniform(2.0, 3.0)));
+      }
+      scene.options = PyramidOptionsFor(*scene.problem.depth,
+                                        scene.problem.limits.radius + scene.problem.initial.position.norm(),
+                                        scene.problem.limits.min_section_time);
+      scene.options.inflation_budget = std::chrono::microseconds(1810);
+    }
+    // Checking phase: per scene, the pyramids are built once with the budget; every other checker
+    // (the scalar scan's, one per thread slot) gets that many as its cap and no budget, which
+    // builds the same pyramids (the same checks in the same order, cut by the count instead of the
+    // clock), so both sides check against identical pyramids.
+    for (bool near_cut : {true, false}) {
+      const int slots = threads + 1;
+      std::vector<std::unique_ptr<PyramidChecker>> checkers[2];  // [batched][slot * scenes + scene]
+      double pyramids = 0, free = 0, sections = 0;
+      for (int scene_index = 0; scene_index < kDepthScenes; ++scene_index) {
+        const DepthScene& scene = depth_scenes[scene_index];
+        PyramidChecker::Options options = scene.options;
+        options.near_cut = near_cut;
+        auto first = std::make_unique<PyramidChecker>(*scene.problem.depth->image, options);
+        for (const Trajectory& t : scene.trajs) first->Check(t);
+        options.inflation_budget = PyramidChecker::Clock::duration::zero();
+        options.max_pyramids = std::max<size_t>(1, first->pyramids().size());
+        pyramids += first->pyramids().size();
+        for (int batched = 0; batched < 2; ++batched) {
+          checkers[batched].resize(static_cast<size_t>(slots) * kDepthScenes);
+          for (int slot = 0; slot < slots; ++slot) {
+            std::unique_ptr<PyramidChecker> c;
+            if (batched == 1 && slot == 0) {
+              c = std::move(first);
+            } else {
+              options.batched_scan = batched == 1;
+              c = std::make_unique<PyramidChecker>(*scene.problem.depth->image, options);
+              for (const Trajectory& t : scene.trajs) c->Check(t);
+            }
+            c->StopInflating();
+            checkers[batched][static_cast<size_t>(slot) * kDepthScenes + scene_index] = std::move(c);
+          }
+        }
+        const PyramidChecker& a = *checkers[1][scene_index];
+        const PyramidChecker& b = *checkers[0][scene_index];
+        if (a.pyramids().size() != b.pyramids().size()) {
+          std::fprintf(stderr, "depth scene %d: %zu pyramids against %zu\n", scene_index,
+                       a.pyramids().size(), b.pyramids().size());
+        }
+      }
+      // Each pass claims a free slot (at most `threads` passes run at once).
+      std::mutex slot_mutex;
+      std::vector<int> free_slots;
+      for (int slot = 0; slot < slots; ++slot) free_slots.push_back(slot);
+      auto pass = [&](int batched) -> uint64_t {
+        int slot;
+        {
+          std::lock_guard<std::mutex> lock(slot_mutex);
+          slot = free_slots.back();
+          free_slots.pop_back();
+        }
+        int labels_free = 0;
+        for (int scene_index = 0; scene_index < kDepthScenes; ++scene_index) {
+          PyramidChecker& c = *checkers[batched][static_cast<size_t>(slot) * kDepthScenes + scene_index];
+          for (const Trajectory& t : depth_scenes[scene_index].trajs) labels_free += c.Check(t) == CollisionLabel::kFree;
+        }
+        g_sink = g_sink + labels_free;
+        std::lock_guard<std::mutex> lock(slot_mutex);
+        free_slots.push_back(slot);
+        return static_cast<uint64_t>(kDepthScenes) * 1000;
+      };
+      // Labels and sections of one pass, both sides (they must agree).
+      int mismatches = 0;
+      for (int scene_index = 0; scene_index < kDepthScenes; ++scene_index) {
+        PyramidChecker& a = *checkers[1][scene_index];
+        PyramidChecker& b = *checkers[0][scene_index];
+        const uint64_t before = a.stats().sections;
+        for (const Trajectory& t : depth_scenes[scene_index].trajs) {
+          const CollisionLabel la = a.Check(t), lb = b.Check(t);
+          mismatches += la != lb;
+          free += la == CollisionLabel::kFree;
+        }
+        sections += double(a.stats().sections - before);
+      }
+      Row row = Compare(near_cut ? "depth_160x120" : "depth_160x120_whole", [&] { return pass(0); },
+                        [&] { return pass(1); }, kernel_seconds, threads);
+      char note[400];
+      std::snprintf(note, sizeof note,
+                    "Table 6.1's checking phase, %s pyramids: %d scenes, %.1f pyramids a scene "
+                    "built within 1.81 ms, %.1f %% FREE, %.2f sections a check, %d label "
+                    "mismatches; the containment scan batched, the rest scalar",
+                    near_cut ? "near-cut" : "whole", kDepthScenes, pyramids / kDepthScenes,
+                    100 * free / (1000.0 * kDepthScenes), sections / (1000.0 * kDepthScenes),
+                    mismatches);
+      row.note = note;
+      rows.push_back(row);
+    }
+    // The first pass, inflations included: a fresh checker per pass, one scene per pass in turn.
+    std::atomic<int> next_scene{0};
+    auto first_pass = [&](bool batched) -> uint64_t {
+      const DepthScene& scene = depth_scenes[next_scene++ % kDepthScenes];
+      PyramidChecker::Options options = scene.options;
+      options.batched_scan = batched;
+      PyramidChecker checker(*scene.problem.depth->image, options);
+      int labels_free = 0;
+      for (const Trajectory& t : scene.trajs) labels_free += checker.Check(t) == CollisionLabel::kFree;
+      g_sink = g_sink + labels_free;
+      return scene.trajs.size();
+    };
+    Row row = Compare("depth_160x120_with_inflation", [&] { return first_pass(false); },
+                      [&] { return first_pass(true); }, kernel_seconds, threads);
+    row.note = "the first pass: pyramids built within 1.81 ms while the 1000 are checked (a fresh "
+               "checker each pass), near-cut pyramids";
     rows.push_back(row);
   }
 

@@ -67,8 +67,10 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
   std::optional<PyramidChecker> pyramids;
   std::vector<ObstacleIndex> indexes;  // one per thread (an index keeps scratch space)
   if (options.fast && problem.depth) {
-    pyramids.emplace(*problem.depth->image,
-                     PyramidOptionsFor(*problem.depth, radius, limits.min_section_time));
+    PyramidChecker::Options pyramid_options =
+        PyramidOptionsFor(*problem.depth, radius, limits.min_section_time);
+    pyramid_options.batched_scan = !problem.use_scalar_path;
+    pyramids.emplace(*problem.depth->image, pyramid_options);
   } else if (options.fast) {
     indexes.reserve(team);
     indexes.emplace_back(problem.scene, limits.radius);

@@ -48,7 +48,8 @@ struct CheckProblem {
   // the items before it), and only feasibility, the bounds and the ground truth on the team.
   int threads = 1;
   // The fast checker and feasibility run the batched SIMD kernels on convex scenes of up to
-  // kBatchedSceneLimit obstacles, a block of kBatchBlock items at a time (the same labels); true
+  // kBatchedSceneLimit obstacles, a block of kBatchBlock items at a time (the same labels), and
+  // the depth checker's pyramid scan in lanes (PyramidChecker::Options::batched_scan); true
   // forces the scalar kernels, item by item (the server's --scalar-path).
   bool use_scalar_path = false;
 };

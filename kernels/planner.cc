@@ -194,6 +194,7 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
     PyramidChecker::Options options = PyramidOptionsFor(
         *problem.depth, limits.radius + problem.initial.position.norm(), limits.min_section_time);
     if (timed) options.deadline = deadline;
+    options.batched_scan = !problem.use_scalar_path;
     pyramids.emplace(*problem.depth->image, options);
   }
   std::vector<SearchState> states(threads);

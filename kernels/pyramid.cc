@@ -703,6 +703,7 @@ InflationStatus PyramidChecker::Inflate(const Vec3& s, int* index) {
         ++stats_.pyramids_built;
         stats_.near_cut_pyramids += pyramid.near > 0;
         pyramids_.push_back(pyramid);
+        if (options_.batched_scan) table_.Add(pyramid.normal, pyramid.depth, pyramid.near);
       }
       if (index) *index = at;
       return status;
@@ -820,8 +821,14 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
     int used = -1;
     double exit = section.deep;
     // FINDCONTAININGPYRAMID, newest first (a new pyramid was built for points like these).
-    for (int i = static_cast<int>(pyramids_.size()) - 1; i >= 0; --i) {
-      if (i == section.skip || !pyramids_[i].Contains(deepest)) continue;
+    const int newest = static_cast<int>(pyramids_.size()) - 1;
+    auto next_containing = [&](int from) {  // the largest i <= from whose pyramid holds deepest
+      if (options_.batched_scan) return table_.LastContaining(deepest, from);
+      while (from >= 0 && !pyramids_[from].Contains(deepest)) --from;
+      return from;
+    };
+    for (int i = next_containing(newest); i >= 0; i = next_containing(i - 1)) {
+      if (i == section.skip) continue;
       exit = exit_time(pyramids_[i], section);
       if (exit != section.deep) {
         used = i;

@@ -51,6 +51,7 @@
 
 #include <Eigen/Core>
 
+#include "kernels/batch/pyramid_table.h"
 #include "kernels/depth_image.h"
 #include "kernels/labels.h"
 #include "kernels/min_jerk.h"
@@ -153,9 +154,14 @@ struct Pyramid {
   int col_min = 0, col_max = 0, row_min = 0, row_max = 0;
   double expanded_depth = 0;
 
+  // Each plane test is n.x p.x + n.y p.y, then + n.z p.z, written out: PyramidTable's lanes
+  // repeat exactly these operations (kernels/batch/pyramid_table.h).
   bool Contains(const Vec3& p_C) const {
-    return p_C.z() <= depth && p_C.z() >= near && normal[0].dot(p_C) >= 0 && normal[1].dot(p_C) >= 0 &&
-           normal[2].dot(p_C) >= 0 && normal[3].dot(p_C) >= 0;
+    auto outside = [&](const Vec3& n) {
+      return !(n.x() * p_C.x() + n.y() * p_C.y() + n.z() * p_C.z() >= 0);
+    };
+    return p_C.z() <= depth && p_C.z() >= near && !outside(normal[0]) && !outside(normal[1]) &&
+           !outside(normal[2]) && !outside(normal[3]);
   }
 };
 
@@ -207,6 +213,9 @@ class PyramidChecker {
     // certified free early, so more are then rejected by cost (bench/RESULTS.md); false gives
     // the paper's whole pyramids only, for comparison.
     bool near_cut = true;
+    // FINDCONTAININGPYRAMID tests a SIMD vector of cached pyramids at a time (PyramidTable);
+    // false tests one Pyramid::Contains at a time, the scalar reference. Same labels either way.
+    bool batched_scan = true;
   };
 
   struct Stats {
@@ -247,6 +256,11 @@ class PyramidChecker {
   // queries (growth and the clearance rings), never a rescan of the image.
   InflationStatus Inflate(const Vec3& p_C, int* index = nullptr);
 
+  // No inflation from now on: Check uses the cached pyramids and the near ball only, and a
+  // section they do not hold is COLLIDES (refusals count as kBudgetExhausted). Table 6.1's
+  // setting: pyramids are built within a time allowance, then trajectories are checked with them.
+  void StopInflating() { out_of_time_ = true; }
+
   const std::vector<Pyramid>& pyramids() const { return pyramids_; }
   const Stats& stats() const { return stats_; }
   const DepthMinima& minima() const { return minima_; }
@@ -279,6 +293,7 @@ class PyramidChecker {
   double near_ball_radius_ = -1;  // R0 - r' (pyramid.cc, "The near ball"); < 0 until computed
   double NearBallRadius();
   std::vector<Pyramid> pyramids_;
+  PyramidTable table_;  // pyramids_' containment tests, when options_.batched_scan
   std::unordered_map<int, Failure> failures_;  // by query pixel, row * width + col
   Stats stats_;
   bool out_of_time_ = false;

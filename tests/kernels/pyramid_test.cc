@@ -11,6 +11,8 @@
 #include <Eigen/Dense>
 #include <gtest/gtest.h>
 
+#include "kernels/batch/batch_kernels.h"
+#include "kernels/batch/pyramid_table.h"
 #include "kernels/min_jerk.h"
 #include "kernels/random.h"
 #include "scenes/depth_scenarios.h"
@@ -970,6 +972,101 @@ TEST(PyramidFailureCacheTest, DeeperQueriesInAFailedPixelHitTheCacheAndReallyFai
               cached_failures, deeper_hits);
   EXPECT_GT(cached_failures, 10);
   EXPECT_GT(deeper_hits, 10);
+}
+
+
+// ---------------------------------------------------------------------------------------------
+// The batched containment scan (kernels/batch/pyramid_table.h) on every SIMD target the machine
+// has and the scalar fallback: the same pyramid as the scalar scan, and so the same labels.
+
+class PyramidTableTest : public ::testing::TestWithParam<int64_t> {
+ protected:
+  void SetUp() override { ForceSimdTargetForTest(GetParam()); }
+  void TearDown() override { ForceSimdTargetForTest(0); }
+};
+
+std::string PyramidTargetName(const ::testing::TestParamInfo<int64_t>& info) {
+  return SimdTargetName(info.param);
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryTarget, PyramidTableTest,
+                         ::testing::ValuesIn(AvailableSimdTargets()), PyramidTargetName);
+
+// Pyramids from real inflations (near-cut ones included), then points inside, outside, exactly
+// on the lateral planes and on the base and near planes (rounding decides those: the lanes must
+// decide them as Contains does), the apex and points behind it; every `from`.
+TEST_P(PyramidTableTest, LastContainingIsTheScalarScan) {
+  Random rng(91);
+  uint64_t points = 0, found = 0, boundary = 0;
+  for (int s = 0; s < 6; ++s) {
+    const PaperScene scene = DrawPaperScene(160, 400, rng);
+    PyramidChecker::Options options = RadiusOptions(0.2);
+    options.max_pyramids = 60;
+    PyramidChecker checker(scene.image, options);
+    for (const Trajectory& t : scene.candidates) checker.Check(t);
+    const std::vector<Pyramid>& pyramids = checker.pyramids();
+    ASSERT_GE(pyramids.size(), 10u) << "scene " << s;
+    PyramidTable table;
+    for (const Pyramid& q : pyramids) table.Add(q.normal, q.depth, q.near);
+    ASSERT_EQ(table.size(), static_cast<int>(pyramids.size()));
+    const CameraIntrinsics& k = scene.image.intrinsics();
+    for (int i = 0; i < 3000; ++i) {
+      const Pyramid& q = pyramids[rng.Next() % pyramids.size()];
+      Vec3 p;
+      const int kind = static_cast<int>(rng.Next() % 6);
+      const double z = kind == 4 ? (rng.Uniform(0, 1) < 0.5 ? q.depth : q.near)
+                                 : rng.Uniform(std::max(0.0, q.near - 0.5), q.depth + 0.5);
+      double u = rng.Uniform(q.u_min - 2, q.u_max + 2), v = rng.Uniform(q.v_min - 2, q.v_max + 2);
+      if (kind == 1) u = rng.Uniform(0, 1) < 0.5 ? q.u_min : q.u_max;  // on a lateral plane
+      if (kind == 2) v = rng.Uniform(0, 1) < 0.5 ? q.v_min : q.v_max;
+      boundary += kind == 1 || kind == 2 || kind == 4;
+      p = Vec3((u - k.cx) * z / k.fx, (v - k.cy) * z / k.fy, z);
+      if (kind == 5) p = rng.Uniform(0, 1) < 0.3 ? Vec3(0, 0, 0) : Vec3(rng.Uniform(-1, 1), rng.Uniform(-1, 1), -rng.Uniform(0, 1));
+      for (int from = table.size() - 1; from >= -1; from -= 1 + static_cast<int>(rng.Next() % 7)) {
+        int expected = from;
+        while (expected >= 0 && !pyramids[expected].Contains(p)) --expected;
+        ASSERT_EQ(table.LastContaining(p, from), expected)
+            << "scene " << s << " point " << p.transpose() << " from " << from;
+        found += expected >= 0;
+        ++points;
+      }
+    }
+  }
+  std::printf("[ pyramid table ] %s: %llu scans (%llu found one), %llu boundary points\n",
+              SimdTargetName(), static_cast<unsigned long long>(points),
+              static_cast<unsigned long long>(found), static_cast<unsigned long long>(boundary));
+  EXPECT_GT(found, points / 10);
+}
+
+// The checker with the batched scan and with the scalar one: every label, every pyramid and the
+// statistics, on section 6.4 scenes (no budget, no deadline: nothing depends on time), near-cut
+// and whole pyramids.
+TEST_P(PyramidTableTest, CheckerLabelsAreTheSameWithTheScalarScan) {
+  Random rng(92);
+  for (int s = 0; s < 8; ++s) {
+    const PaperScene scene = DrawPaperScene(160, 400, rng);
+    PyramidChecker::Options batched = RadiusOptions(0.2);
+    batched.near_cut = s % 2 == 0;
+    PyramidChecker::Options scalar = batched;
+    scalar.batched_scan = false;
+    PyramidChecker a(scene.image, batched), b(scene.image, scalar);
+    for (size_t i = 0; i < scene.candidates.size(); ++i) {
+      ASSERT_EQ(a.Check(scene.candidates[i]), b.Check(scene.candidates[i]))
+          << "scene " << s << " candidate " << i;
+    }
+    // Then with the pyramids fixed (Table 6.1's checking phase).
+    a.StopInflating();
+    b.StopInflating();
+    for (size_t i = 0; i < scene.candidates.size(); ++i) {
+      ASSERT_EQ(a.Check(scene.candidates[i]), b.Check(scene.candidates[i]))
+          << "scene " << s << " candidate " << i << " (no inflation)";
+    }
+    ASSERT_EQ(a.pyramids().size(), b.pyramids().size());
+    EXPECT_EQ(a.stats().sections, b.stats().sections);
+    EXPECT_EQ(a.stats().near_ball_sections, b.stats().near_ball_sections);
+    EXPECT_EQ(a.stats().inflations_failed, b.stats().inflations_failed);
+    EXPECT_EQ(a.stats().inflations_refused, b.stats().inflations_refused);
+  }
 }
 
 }  // namespace

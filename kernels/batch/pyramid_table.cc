@@ -1,0 +1,89 @@
+// Highway dynamic dispatch: this file is compiled once per target by foreach_target.h, with
+// -ffp-contract=off (kernels/CMakeLists.txt) so that the plane tests round like Pyramid::Contains.
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "kernels/batch/pyramid_table.cc"
+#include "hwy/foreach_target.h"  // must come before highway.h
+#include "hwy/highway.h"
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+#include "kernels/batch/pyramid_table.h"
+
+HWY_BEFORE_NAMESPACE();
+namespace rapidplan {
+namespace HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+// Pyramid i's field k is data[(i / 8) * 8 * kFields + k * 8 + i % 8] (PyramidTable's layout: blocks
+// of 8 pyramids, field by field); `from` < the padded size.
+int LastContainingImpl(const double* data, double px, double py, double pz, int from) {
+  const hn::ScalableTag<double> d;
+  const int N = static_cast<int>(hn::Lanes(d));
+  constexpr int kBlock = 8, kFields = PyramidTable::kFields;
+  const auto x = hn::Set(d, px), y = hn::Set(d, py), z = hn::Set(d, pz), zero = hn::Zero(d);
+  for (int b = (from / N) * N; b >= 0; b -= N) {
+    const double* block = data + static_cast<size_t>(b / kBlock) * kBlock * kFields + b % kBlock;
+    auto field = [&](int k) { return hn::LoadU(d, block + k * kBlock); };
+    // The depth range first: most pyramids fail it, and then the planes need no loads.
+    auto inside = hn::And(hn::Le(z, field(12)), hn::Ge(z, field(13)));
+    if (b + N > from + 1) inside = hn::And(inside, hn::FirstN(d, static_cast<size_t>(from + 1 - b)));
+    if (hn::AllFalse(d, inside)) continue;
+    for (int face = 0; face < 4; ++face) {
+      const auto dot = hn::Add(hn::Add(hn::Mul(field(3 * face), x), hn::Mul(field(3 * face + 1), y)),
+                               hn::Mul(field(3 * face + 2), z));
+      inside = hn::And(inside, hn::Ge(dot, zero));
+    }
+    if (!hn::AllFalse(d, inside)) {
+      uint8_t bits[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+      hn::StoreMaskBits(d, inside, bits);
+      uint64_t mask = 0;
+      for (int i = 0; i < 8; ++i) mask |= static_cast<uint64_t>(bits[i]) << (8 * i);
+      return b + 63 - __builtin_clzll(mask);
+    }
+  }
+  return -1;
+}
+
+}  // namespace HWY_NAMESPACE
+}  // namespace rapidplan
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+namespace rapidplan {
+
+HWY_EXPORT(LastContainingImpl);
+
+namespace {
+// Pyramids per block of the layout: a multiple of every target's lane count (8 doubles for
+// AVX-512), so a vector never straddles two blocks or reads past the data.
+constexpr int kBlock = 8;
+}  // namespace
+
+void PyramidTable::Add(const Eigen::Vector3d normal[4], double depth, double near) {
+  if (size_ % kBlock == 0) {  // a new block, padded with entries that contain nothing
+    data_.resize(data_.size() + static_cast<size_t>(kBlock) * kFields,
+                 std::numeric_limits<double>::quiet_NaN());
+  }
+  double* at = data_.data() + static_cast<size_t>(size_ / kBlock) * kBlock * kFields + size_ % kBlock;
+  for (int face = 0; face < 4; ++face) {
+    for (int axis = 0; axis < 3; ++axis) at[(3 * face + axis) * kBlock] = normal[face][axis];
+  }
+  at[12 * kBlock] = depth;
+  at[13 * kBlock] = near;
+  ++size_;
+}
+
+void PyramidTable::Clear() {
+  data_.clear();
+  size_ = 0;
+}
+
+int PyramidTable::LastContaining(const Eigen::Vector3d& p_C, int from) const {
+  if (from < 0 || size_ == 0) return -1;
+  return HWY_DYNAMIC_DISPATCH(LastContainingImpl)(data_.data(), p_C.x(), p_C.y(), p_C.z(), from);
+}
+
+}  // namespace rapidplan
+#endif  // HWY_ONCE
