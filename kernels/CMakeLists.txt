@@ -26,8 +26,8 @@ target_sources(rapidplan_kernels PRIVATE depth_render.cc obstacle_mesh.cc)
 # no -march flags. No fused multiply-add contraction there: the lanes must round like the scalar
 # kernels.
 find_package(hwy REQUIRED)
-target_sources(rapidplan_kernels PRIVATE batch/batch_kernels.cc batch/pyramid_table.cc)
-set_source_files_properties(batch/batch_kernels.cc batch/pyramid_table.cc PROPERTIES
+target_sources(rapidplan_kernels PRIVATE batch/batch_kernels.cc batch/pyramid_lanes.cc)
+set_source_files_properties(batch/batch_kernels.cc batch/pyramid_lanes.cc PROPERTIES
   COMPILE_OPTIONS "-ffp-contract=off"
   COMPILE_DEFINITIONS "HWY_COMPILE_ALL_ATTAINABLE")
 target_link_libraries(rapidplan_kernels PUBLIC hwy::hwy)

@@ -767,44 +767,61 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
   // inside the pyramid, so it cannot cross the base; the first lateral-face exit, walking from
   // the deepest point, is the deepest crossing. n . s(t) = t q(t) with q the quartic
   // n . (c1 + c2 t + ... + c5 t^4) (the root t = 0 factored out, as s(0) = 0).
-  auto exit_time = [&](const Pyramid& pyramid, const Section& section) {
+  // z_deep, z_shallow: depth_at of the section's ends (the same for every pyramid tried).
+  auto exit_time = [&](const Pyramid& pyramid, const Section& section, double z_deep,
+                       double z_shallow) {
     double exit = section.shallow;
-    if (pyramid.near > 0 && depth_at(section.shallow) < pyramid.near) {
+    if (pyramid.near > 0 && z_shallow < pyramid.near) {
       // The near plane: z is monotone on the section and z(deep) >= near (deep is inside), so
-      // the crossing is bracketed. Regula falsi with the Illinois modification keeps the bracket
-      // [inside: z >= near, outside: z < near] (so `inside` is always a sound exit) and converges
-      // superlinearly: a few depth evaluations where bisection to rounding level took ~50. It
-      // stops at a bracket of 1e-10 s (any point inside is sound; a shorter remainder is only
-      // cheaper) or after 60 steps.
+      // the crossing is bracketed by [inside: z >= near, outside: z < near]; `inside` is always a
+      // sound exit. Newton's method on z(t) - near from the secant point, z and z' by one Horner
+      // pass, kept inside the bracket (a step leaving it, or rounding that puts the secant point
+      // on an end, bisects instead). It stops once the bracket is 1e-10 s wide, or the Newton
+      // step is below 1e-10 s at an inside point (the crossing is then within ~that step: any
+      // point inside is sound, and a shorter remainder only cheaper); a step that small from an
+      // outside point is tried twice over, which lands inside when the iteration converges.
+      // About 3 evaluations where regula falsi (Illinois) took ~8; at most 60.
       double inside = section.deep, outside = section.shallow;
-      double f_in = depth_at(inside) - pyramid.near, f_out = depth_at(outside) - pyramid.near;
-      int last_side = 0;
+      const double f_in = z_deep - pyramid.near, f_out = z_shallow - pyramid.near;
+      double t = inside + (outside - inside) * (f_in / (f_in - f_out));
       for (int i = 0; i < 60 && std::abs(outside - inside) > 1e-10; ++i) {
-        double t = inside + (outside - inside) * (f_in / (f_in - f_out));
-        // Rounding can put the secant point on an end or outside (f_in - f_out is > 0 here):
-        // bisect then.
         if (!(t > std::min(inside, outside) && t < std::max(inside, outside))) {
           t = 0.5 * (inside + outside);
           if (t == inside || t == outside) break;
         }
-        const double f = depth_at(t) - pyramid.near;
-        if (f >= 0) {
-          inside = t;
-          f_in = f;
-          if (last_side == 1) f_out *= 0.5;  // Illinois: the retained end's value halved
-          last_side = 1;
+        double z = c[5].z(), dz = 0;  // depth_at(t) (c[0] taken as 0, as there) and its slope
+        for (int k = 4; k >= 1; --k) {
+          dz = dz * t + z;
+          z = z * t + c[k].z();
+        }
+        dz = dz * t + z;
+        z = z * t;
+        const double f = z - pyramid.near;
+        (f >= 0 ? inside : outside) = t;
+        const double step = f / dz;
+        if (std::abs(step) <= 1e-10) {
+          if (f >= 0) break;
+          t -= 2 * step;
         } else {
-          outside = t;
-          f_out = f;
-          if (last_side == -1) f_in *= 0.5;
-          last_side = -1;
+          t -= step;
         }
       }
       exit = inside;
       if (exit == section.deep) return exit;
     }
-    for (const Vec3& n : pyramid.normal) {
-      const double q[5] = {n.dot(c[1]), n.dot(c[2]), n.dot(c[3]), n.dot(c[4]), n.dot(c[5])};
+    // The faces whose Bernstein test passes on [deep, exit] leave `exit` as it is; the lanes run
+    // that test for all four, and the scalar loop takes over from the first face that fails it
+    // (from there on each face's interval depends on the previous faces' exits).
+    int face = 0;
+    if (options_.batched_scan) {
+      const int positive = PositiveFaces(pyramid.normal, c, std::min(section.deep, exit),
+                                         std::max(section.deep, exit));
+      while (face < 4 && (positive >> face & 1)) ++face;
+    }
+    for (; face < 4; ++face) {
+      const Vec3& n = pyramid.normal[face];
+      const double q[5] = {PlaneDot(n, c[1]), PlaneDot(n, c[2]), PlaneDot(n, c[3]),
+                           PlaneDot(n, c[4]), PlaneDot(n, c[5])};
       // Only the part up to the best exit so far matters.
       exit = FaceExit(q, section.deep, exit);
       if (exit == section.deep) break;
@@ -818,6 +835,7 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
     ++stats_.sections;
     const Section section = stack[--size];
     const Vec3 deepest = position(section.deep);
+    const double z_deep = depth_at(section.deep), z_shallow = depth_at(section.shallow);
     int used = -1;
     double exit = section.deep;
     // FINDCONTAININGPYRAMID, newest first (a new pyramid was built for points like these).
@@ -829,7 +847,7 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
     };
     for (int i = next_containing(newest); i >= 0; i = next_containing(i - 1)) {
       if (i == section.skip) continue;
-      exit = exit_time(pyramids_[i], section);
+      exit = exit_time(pyramids_[i], section, z_deep, z_shallow);
       if (exit != section.deep) {
         used = i;
         break;
@@ -855,7 +873,7 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
         return CollisionLabel::kUndecided;
       }
       if (Inflate(deepest, &used) != InflationStatus::kBuilt) return CollisionLabel::kCollides;
-      exit = exit_time(pyramids_[used], section);
+      exit = exit_time(pyramids_[used], section, z_deep, z_shallow);
       if (exit == section.deep) return CollisionLabel::kCollides;
     }
     if (exit != section.shallow) stack[size++] = Section{exit, section.shallow, used};

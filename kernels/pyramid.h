@@ -51,7 +51,7 @@
 
 #include <Eigen/Core>
 
-#include "kernels/batch/pyramid_table.h"
+#include "kernels/batch/pyramid_lanes.h"
 #include "kernels/depth_image.h"
 #include "kernels/labels.h"
 #include "kernels/min_jerk.h"
@@ -154,14 +154,12 @@ struct Pyramid {
   int col_min = 0, col_max = 0, row_min = 0, row_max = 0;
   double expanded_depth = 0;
 
-  // Each plane test is n.x p.x + n.y p.y, then + n.z p.z, written out: PyramidTable's lanes
-  // repeat exactly these operations (kernels/batch/pyramid_table.h).
+  // The plane tests are PlaneDot's, the operations PyramidTable's lanes repeat
+  // (kernels/batch/pyramid_lanes.h).
   bool Contains(const Vec3& p_C) const {
-    auto outside = [&](const Vec3& n) {
-      return !(n.x() * p_C.x() + n.y() * p_C.y() + n.z() * p_C.z() >= 0);
-    };
-    return p_C.z() <= depth && p_C.z() >= near && !outside(normal[0]) && !outside(normal[1]) &&
-           !outside(normal[2]) && !outside(normal[3]);
+    return p_C.z() <= depth && p_C.z() >= near && PlaneDot(normal[0], p_C) >= 0 &&
+           PlaneDot(normal[1], p_C) >= 0 && PlaneDot(normal[2], p_C) >= 0 &&
+           PlaneDot(normal[3], p_C) >= 0;
   }
 };
 
@@ -213,8 +211,9 @@ class PyramidChecker {
     // certified free early, so more are then rejected by cost (bench/RESULTS.md); false gives
     // the paper's whole pyramids only, for comparison.
     bool near_cut = true;
-    // FINDCONTAININGPYRAMID tests a SIMD vector of cached pyramids at a time (PyramidTable);
-    // false tests one Pyramid::Contains at a time, the scalar reference. Same labels either way.
+    // FINDCONTAININGPYRAMID tests a SIMD vector of cached pyramids at a time (PyramidTable), and
+    // FINDDEEPESTCOLLISIONTIME a pyramid's four faces at once (PositiveFaces); false runs both one
+    // pyramid and one face at a time, the scalar reference. Same labels either way.
     bool batched_scan = true;
   };
 

@@ -12,7 +12,7 @@
 #include <gtest/gtest.h>
 
 #include "kernels/batch/batch_kernels.h"
-#include "kernels/batch/pyramid_table.h"
+#include "kernels/batch/pyramid_lanes.h"
 #include "kernels/min_jerk.h"
 #include "kernels/random.h"
 #include "scenes/depth_scenarios.h"
@@ -976,7 +976,7 @@ TEST(PyramidFailureCacheTest, DeeperQueriesInAFailedPixelHitTheCacheAndReallyFai
 
 
 // ---------------------------------------------------------------------------------------------
-// The batched containment scan (kernels/batch/pyramid_table.h) on every SIMD target the machine
+// The batched containment scan (kernels/batch/pyramid_lanes.h) on every SIMD target the machine
 // has and the scalar fallback: the same pyramid as the scalar scan, and so the same labels.
 
 class PyramidTableTest : public ::testing::TestWithParam<int64_t> {

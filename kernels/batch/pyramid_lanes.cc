@@ -1,7 +1,7 @@
 // Highway dynamic dispatch: this file is compiled once per target by foreach_target.h, with
 // -ffp-contract=off (kernels/CMakeLists.txt) so that the plane tests round like Pyramid::Contains.
 #undef HWY_TARGET_INCLUDE
-#define HWY_TARGET_INCLUDE "kernels/batch/pyramid_table.cc"
+#define HWY_TARGET_INCLUDE "kernels/batch/pyramid_lanes.cc"
 #include "hwy/foreach_target.h"  // must come before highway.h
 #include "hwy/highway.h"
 
@@ -9,7 +9,7 @@
 #include <cstdint>
 #include <limits>
 
-#include "kernels/batch/pyramid_table.h"
+#include "kernels/batch/pyramid_lanes.h"
 
 HWY_BEFORE_NAMESPACE();
 namespace rapidplan {
@@ -46,6 +46,58 @@ int LastContainingImpl(const double* data, double px, double py, double pz, int 
   return -1;
 }
 
+
+// PositiveOn (kernels/pyramid.cc) for the faces in lanes, operation for operation.
+int PositiveFacesImpl(const double* normals, const double* coefficients, double lo, double hi) {
+  const hn::CappedTag<double, 4> d;
+  const int N = static_cast<int>(hn::Lanes(d));
+  static constexpr double kWeight[5][5] = {
+      {1, 0, 0, 0, 0},
+      {1, 1.0 / 4, 0, 0, 0},
+      {1, 2.0 / 4, 1.0 / 6, 0, 0},
+      {1, 3.0 / 4, 3.0 / 6, 1.0 / 4, 0},
+      {1, 1, 1, 1, 1},
+  };
+  const auto vlo = hn::Set(d, lo), h = hn::Set(d, hi - lo);
+  int positive = 0;
+  for (int f0 = 0; f0 < 4; f0 += N) {
+    // normals: 4 faces x (x, y, z), face-major; gather the lanes' components.
+    HWY_ALIGN double nx[4], ny[4], nz[4];
+    for (int j = 0; j < N; ++j) {
+      nx[j] = normals[3 * (f0 + j)];
+      ny[j] = normals[3 * (f0 + j) + 1];
+      nz[j] = normals[3 * (f0 + j) + 2];
+    }
+    const auto vx = hn::Load(d, nx), vy = hn::Load(d, ny), vz = hn::Load(d, nz);
+    hn::Vec<decltype(d)> e[5];
+    for (int k = 0; k < 5; ++k) {
+      const double* ck = coefficients + 3 * (k + 1);
+      e[k] = hn::Add(hn::Add(hn::Mul(vx, hn::Set(d, ck[0])), hn::Mul(vy, hn::Set(d, ck[1]))),
+                     hn::Mul(vz, hn::Set(d, ck[2])));
+    }
+    for (int i = 0; i < 4; ++i) {
+      for (int j = 3; j >= i; --j) e[j] = hn::Add(e[j], hn::Mul(vlo, e[j + 1]));
+    }
+    auto scale = hn::Set(d, 1.0), magnitude = hn::Zero(d);
+    for (int k = 0; k < 5; ++k) {
+      e[k] = hn::Mul(e[k], scale);
+      magnitude = hn::Add(magnitude, hn::Abs(e[k]));
+      scale = hn::Mul(scale, h);
+    }
+    const auto margin = hn::Mul(hn::Set(d, 1e-12), magnitude);
+    auto pass = hn::FirstN(d, static_cast<size_t>(4 - f0));
+    for (int i = 0; i < 5; ++i) {
+      auto beta = hn::Zero(d);
+      for (int k = 0; k <= i; ++k) beta = hn::Add(beta, hn::Mul(hn::Set(d, kWeight[i][k]), e[k]));
+      pass = hn::And(pass, hn::Gt(beta, margin));
+    }
+    uint8_t bits[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    hn::StoreMaskBits(d, pass, bits);
+    positive |= (bits[0] & 0xf) << f0;
+  }
+  return positive & 0xf;
+}
+
 }  // namespace HWY_NAMESPACE
 }  // namespace rapidplan
 HWY_AFTER_NAMESPACE();
@@ -54,6 +106,7 @@ HWY_AFTER_NAMESPACE();
 namespace rapidplan {
 
 HWY_EXPORT(LastContainingImpl);
+HWY_EXPORT(PositiveFacesImpl);
 
 namespace {
 // Pyramids per block of the layout: a multiple of every target's lane count (8 doubles for
@@ -83,6 +136,17 @@ void PyramidTable::Clear() {
 int PyramidTable::LastContaining(const Eigen::Vector3d& p_C, int from) const {
   if (from < 0 || size_ == 0) return -1;
   return HWY_DYNAMIC_DISPATCH(LastContainingImpl)(data_.data(), p_C.x(), p_C.y(), p_C.z(), from);
+}
+
+int PositiveFaces(const Eigen::Vector3d normal[4], const Eigen::Vector3d c[6], double lo, double hi) {
+  double normals[12], coefficients[18];
+  for (int f = 0; f < 4; ++f) {
+    for (int axis = 0; axis < 3; ++axis) normals[3 * f + axis] = normal[f][axis];
+  }
+  for (int k = 0; k < 6; ++k) {
+    for (int axis = 0; axis < 3; ++axis) coefficients[3 * k + axis] = c[k][axis];
+  }
+  return HWY_DYNAMIC_DISPATCH(PositiveFacesImpl)(normals, coefficients, lo, hi);
 }
 
 }  // namespace rapidplan
