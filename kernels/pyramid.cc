@@ -141,13 +141,7 @@ bool PositiveOn(const double q[5], double lo, double hi) {
     scale *= h;
   }
   // beta_i = sum_{k <= i} C(i, k) / C(4, k) e_k.
-  static constexpr double kWeight[5][5] = {
-      {1, 0, 0, 0, 0},
-      {1, 1.0 / 4, 0, 0, 0},
-      {1, 2.0 / 4, 1.0 / 6, 0, 0},
-      {1, 3.0 / 4, 3.0 / 6, 1.0 / 4, 0},
-      {1, 1, 1, 1, 1},
-  };
+  constexpr const auto& kWeight = kBernsteinWeight4;
   const double margin = 1e-12 * magnitude;
   for (int i = 0; i < 5; ++i) {
     double beta = 0;

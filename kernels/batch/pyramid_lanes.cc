@@ -10,6 +10,7 @@
 #include <limits>
 
 #include "kernels/batch/pyramid_lanes.h"
+#include "kernels/bernstein.h"
 
 HWY_BEFORE_NAMESPACE();
 namespace rapidplan {
@@ -51,13 +52,7 @@ int LastContainingImpl(const double* data, double px, double py, double pz, int 
 int PositiveFacesImpl(const double* normals, const double* coefficients, double lo, double hi) {
   const hn::CappedTag<double, 4> d;
   const int N = static_cast<int>(hn::Lanes(d));
-  static constexpr double kWeight[5][5] = {
-      {1, 0, 0, 0, 0},
-      {1, 1.0 / 4, 0, 0, 0},
-      {1, 2.0 / 4, 1.0 / 6, 0, 0},
-      {1, 3.0 / 4, 3.0 / 6, 1.0 / 4, 0},
-      {1, 1, 1, 1, 1},
-  };
+  constexpr const auto& kWeight = kBernsteinWeight4;
   const auto vlo = hn::Set(d, lo), h = hn::Set(d, hi - lo);
   int positive = 0;
   for (int f0 = 0; f0 < 4; f0 += N) {
