@@ -673,7 +673,7 @@ int main(int argc, char** argv) {
       std::snprintf(note, sizeof note,
                     "Table 6.1's checking phase, %s pyramids: %d scenes, %.1f pyramids a scene "
                     "built within 1.81 ms, %.1f %% FREE, %.2f sections a check, %d label "
-                    "mismatches; the containment scan batched, the rest scalar",
+                    "mismatches; batched: the containment scan and the faces' Bernstein test in lanes, the rest scalar",
                     near_cut ? "near-cut" : "whole", kDepthScenes, pyramids / kDepthScenes,
                     100 * free / (1000.0 * kDepthScenes), sections / (1000.0 * kDepthScenes),
                     mismatches);
