@@ -123,41 +123,13 @@ namespace {
 
 int FloorLog2(unsigned n) { return 31 - __builtin_clz(n); }
 
-// True when q (degree 4) is positive on all of [lo, hi], shown by its Bernstein coefficients on
-// the interval (the curve lies in their convex hull). About 30 flops: most faces of most sections
-// are settled here without roots.
-bool PositiveOn(const double q[5], double lo, double hi) {
-  // e(w) = q(lo + (hi - lo) w), w in [0, 1]: shift the origin to lo, then scale.
-  double e[5];
-  for (int k = 0; k < 5; ++k) e[k] = q[k];
-  for (int i = 0; i < 4; ++i) {
-    for (int j = 3; j >= i; --j) e[j] += lo * e[j + 1];
-  }
-  const double h = hi - lo;
-  double scale = 1, magnitude = 0;
-  for (int k = 0; k < 5; ++k) {
-    e[k] *= scale;
-    magnitude += std::abs(e[k]);
-    scale *= h;
-  }
-  // beta_i = sum_{k <= i} C(i, k) / C(4, k) e_k.
-  constexpr const auto& kWeight = kBernsteinWeight4;
-  const double margin = 1e-12 * magnitude;
-  for (int i = 0; i < 5; ++i) {
-    double beta = 0;
-    for (int k = 0; k <= i; ++k) beta += kWeight[i][k] * e[k];
-    if (!(beta > margin)) return false;
-  }
-  return true;
-}
-
 // Walking from `deep` towards `shallow`, the first time at which n . s(t) = t q(t) turns negative
 // (the section leaves the face's half-space), or `shallow` if it never does. Pre-condition: the
 // point at `deep` is on the inner side. Between consecutive roots q keeps its sign, so the sign
 // at the midpoint decides; tangencies (no sign change) are walked through.
 double FaceExit(const double q[5], double deep, double shallow) {
   const double lo = std::min(deep, shallow), hi = std::max(deep, shallow);
-  if (PositiveOn(q, lo, hi)) return shallow;
+  if (QuarticPositiveOn(q, lo, hi)) return shallow;
   const RealRoots roots = RealRootsInInterval(q, 4, lo, hi);
   const bool forward = shallow >= deep;
   const double tolerance = 1e-12 * std::max(1.0, hi);

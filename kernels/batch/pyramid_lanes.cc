@@ -48,7 +48,7 @@ int LastContainingImpl(const double* data, double px, double py, double pz, int 
 }
 
 
-// PositiveOn (kernels/pyramid.cc) for the faces in lanes, operation for operation.
+// QuarticPositiveOn (pyramid_lanes.h) for the faces in lanes, operation for operation.
 int PositiveFacesImpl(const double* normals, const double* coefficients, double lo, double hi) {
   const hn::CappedTag<double, 4> d;
   const int N = static_cast<int>(hn::Lanes(d));

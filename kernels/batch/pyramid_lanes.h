@@ -14,7 +14,8 @@
 // -ffp-contract=off); tests/kernels/pyramid_test.cc holds every target to it.
 //  - LastContaining(p, from) is the largest i <= from for which Pyramid::Contains(p) of the i-th
 //    added pyramid is true, or -1;
-//  - bit f of PositiveFaces(normal, c, lo, hi) is PositiveOn(q_f, lo, hi) (kernels/pyramid.cc).
+//  - bit f of PositiveFaces(normal, c, lo, hi) is QuarticPositiveOn(q_f, lo, hi), q_f's
+//    coefficients PlaneDot(normal[f], c[k + 1]).
 //
 // Example:
 //   PyramidTable table;
@@ -23,10 +24,13 @@
 //        i = table.LastContaining(p_C, i - 1)) { ... }  // newest first
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <vector>
 
 #include <Eigen/Core>
+
+#include "kernels/bernstein.h"
 
 namespace rapidplan {
 
@@ -53,8 +57,37 @@ inline double PlaneDot(const Eigen::Vector3d& n, const Eigen::Vector3d& p) {
   return n.x() * p.x() + n.y() * p.y() + n.z() * p.z();
 }
 
+// True when q (degree 4) is positive on all of [lo, hi], shown by its Bernstein coefficients on
+// the interval (the curve lies in their convex hull). About 30 flops: most faces of most sections
+// are settled here without roots (FINDDEEPESTCOLLISIONTIME in kernels/pyramid.cc). The scalar
+// reference of PositiveFaces' lanes.
+inline bool QuarticPositiveOn(const double q[5], double lo, double hi) {
+  // e(w) = q(lo + (hi - lo) w), w in [0, 1]: shift the origin to lo, then scale.
+  double e[5];
+  for (int k = 0; k < 5; ++k) e[k] = q[k];
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 3; j >= i; --j) e[j] += lo * e[j + 1];
+  }
+  const double h = hi - lo;
+  double scale = 1, magnitude = 0;
+  for (int k = 0; k < 5; ++k) {
+    e[k] *= scale;
+    magnitude += std::abs(e[k]);
+    scale *= h;
+  }
+  // beta_i = sum_{k <= i} C(i, k) / C(4, k) e_k.
+  constexpr const auto& kWeight = kBernsteinWeight4;
+  const double margin = 1e-12 * magnitude;
+  for (int i = 0; i < 5; ++i) {
+    double beta = 0;
+    for (int k = 0; k <= i; ++k) beta += kWeight[i][k] * e[k];
+    if (!(beta > margin)) return false;
+  }
+  return true;
+}
+
 // Bit f (f = 0..3) set when the quartic q_f(t) = sum_k PlaneDot(normal[f], c[k + 1]) t^k is
-// shown positive on [lo, hi] by its Bernstein coefficients (PositiveOn in kernels/pyramid.cc).
+// shown positive on [lo, hi] by its Bernstein coefficients (QuarticPositiveOn above).
 // c: the position coefficients c[0..5] of s_C(t) (c[0] is not used).
 int PositiveFaces(const Eigen::Vector3d normal[4], const Eigen::Vector3d c[6], double lo, double hi);
 

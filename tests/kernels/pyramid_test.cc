@@ -1038,6 +1038,61 @@ TEST_P(PyramidTableTest, LastContainingIsTheScalarScan) {
   EXPECT_GT(found, points / 10);
 }
 
+// The four faces' Bernstein test in lanes against QuarticPositiveOn, face by face: the faces of
+// real pyramids against real candidates' coefficients on random sub-intervals, plus planes
+// through the apex tangent to the path (q with a root near an interval end, where the decision
+// hangs on the margin) and random normals.
+TEST_P(PyramidTableTest, PositiveFacesIsTheScalarTestFaceByFace) {
+  Random rng(93);
+  uint64_t faces = 0, positive = 0;
+  const PaperScene scene = DrawPaperScene(160, 300, rng);
+  PyramidChecker::Options options = RadiusOptions(0.2);
+  options.max_pyramids = 40;
+  PyramidChecker checker(scene.image, options);
+  for (const Trajectory& t : scene.candidates) checker.Check(t);
+  const std::vector<Pyramid>& pyramids = checker.pyramids();
+  ASSERT_GE(pyramids.size(), 10u);
+  for (int i = 0; i < 20000; ++i) {
+    const Trajectory& traj = scene.candidates[rng.Next() % scene.candidates.size()];
+    Vec3 c[6];
+    traj.PositionCoefficients(c);
+    Vec3 normal[4];
+    const int kind = static_cast<int>(rng.Next() % 3);
+    if (kind == 0) {
+      for (int f = 0; f < 4; ++f) normal[f] = pyramids[rng.Next() % pyramids.size()].normal[f];
+    } else {
+      for (int f = 0; f < 4; ++f) {
+        normal[f] = Vec3(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1)).normalized();
+        if (kind == 2) {  // a plane through the apex and the path's point at some time: q(t_k) ~ 0
+          const double tk = rng.Uniform(0, traj.duration);
+          Vec3 p = c[5];
+          for (int k = 4; k >= 1; --k) p = p * tk + c[k];
+          p *= tk;
+          normal[f] = (normal[f] - normal[f].dot(p.normalized()) * p.normalized()).normalized();
+        }
+      }
+    }
+    double lo = rng.Uniform(0, traj.duration), hi = rng.Uniform(0, traj.duration);
+    if (lo > hi) std::swap(lo, hi);
+    if (rng.Next() % 4 == 0) hi = std::nextafter(lo, traj.duration + 1);  // a sliver
+    const int bits = PositiveFaces(normal, c, lo, hi);
+    for (int f = 0; f < 4; ++f) {
+      const double q[5] = {PlaneDot(normal[f], c[1]), PlaneDot(normal[f], c[2]),
+                           PlaneDot(normal[f], c[3]), PlaneDot(normal[f], c[4]),
+                           PlaneDot(normal[f], c[5])};
+      const bool expected = QuarticPositiveOn(q, lo, hi);
+      ASSERT_EQ((bits >> f & 1) != 0, expected)
+          << "case " << i << " face " << f << " on [" << lo << ", " << hi << "]";
+      positive += expected;
+      ++faces;
+    }
+  }
+  std::printf("[ pyramid faces ] %s: %llu faces, %llu positive\n", SimdTargetName(),
+              static_cast<unsigned long long>(faces), static_cast<unsigned long long>(positive));
+  EXPECT_GT(positive, faces / 10);
+  EXPECT_LT(positive, faces - faces / 10);
+}
+
 // The checker with the batched scan and with the scalar one: every label, every pyramid and the
 // statistics, on section 6.4 scenes (no budget, no deadline: nothing depends on time), near-cut
 // and whole pyramids.
