@@ -992,6 +992,16 @@ std::string PyramidTargetName(const ::testing::TestParamInfo<int64_t>& info) {
 INSTANTIATE_TEST_SUITE_P(EveryTarget, PyramidTableTest,
                          ::testing::ValuesIn(AvailableSimdTargets()), PyramidTargetName);
 
+// The pyramids a checker (r = 0.2 m, at most `cap` pyramids) builds while checking the scene's
+// candidates once: real inflations, near-cut ones included.
+std::vector<Pyramid> CachedPyramids(const PaperScene& scene, size_t cap) {
+  PyramidChecker::Options options = RadiusOptions(0.2);
+  options.max_pyramids = cap;
+  PyramidChecker checker(scene.image, options);
+  for (const Trajectory& t : scene.candidates) checker.Check(t);
+  return checker.pyramids();
+}
+
 // Pyramids from real inflations (near-cut ones included), then points inside, outside, exactly
 // on the lateral planes and on the base and near planes (rounding decides those: the lanes must
 // decide them as Contains does), the apex and points behind it; every `from`.
@@ -1000,11 +1010,7 @@ TEST_P(PyramidTableTest, LastContainingIsTheScalarScan) {
   uint64_t points = 0, found = 0, boundary = 0;
   for (int s = 0; s < 6; ++s) {
     const PaperScene scene = DrawPaperScene(160, 400, rng);
-    PyramidChecker::Options options = RadiusOptions(0.2);
-    options.max_pyramids = 60;
-    PyramidChecker checker(scene.image, options);
-    for (const Trajectory& t : scene.candidates) checker.Check(t);
-    const std::vector<Pyramid>& pyramids = checker.pyramids();
+    const std::vector<Pyramid> pyramids = CachedPyramids(scene, 60);
     ASSERT_GE(pyramids.size(), 10u) << "scene " << s;
     PyramidTable table;
     for (const Pyramid& q : pyramids) table.Add(q.normal, q.depth, q.near);
@@ -1046,11 +1052,7 @@ TEST_P(PyramidTableTest, PositiveFacesIsTheScalarTestFaceByFace) {
   Random rng(93);
   uint64_t faces = 0, positive = 0;
   const PaperScene scene = DrawPaperScene(160, 300, rng);
-  PyramidChecker::Options options = RadiusOptions(0.2);
-  options.max_pyramids = 40;
-  PyramidChecker checker(scene.image, options);
-  for (const Trajectory& t : scene.candidates) checker.Check(t);
-  const std::vector<Pyramid>& pyramids = checker.pyramids();
+  const std::vector<Pyramid> pyramids = CachedPyramids(scene, 40);
   ASSERT_GE(pyramids.size(), 10u);
   for (int i = 0; i < 20000; ++i) {
     const Trajectory& traj = scene.candidates[rng.Next() % scene.candidates.size()];
