@@ -704,6 +704,15 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
     for (int k = 4; k >= 1; --k) z = z * t + c[k].z();
     return z * t;
   };
+  auto depth_and_slope_at = [&](double t, double* slope) {  // depth_at(t), and z'(t) on the way
+    double z = c[5].z(), dz = 0;
+    for (int k = 4; k >= 1; --k) {
+      dz = dz * t + z;
+      z = z * t + c[k].z();
+    }
+    *slope = dz * t + z;
+    return z * t;
+  };
 
   struct Section {
     double deep, shallow;
@@ -755,14 +764,8 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
           t = 0.5 * (inside + outside);
           if (t == inside || t == outside) break;
         }
-        double z = c[5].z(), dz = 0;  // depth_at(t) (c[0] taken as 0, as there) and its slope
-        for (int k = 4; k >= 1; --k) {
-          dz = dz * t + z;
-          z = z * t + c[k].z();
-        }
-        dz = dz * t + z;
-        z = z * t;
-        const double f = z - pyramid.near;
+        double dz;
+        const double f = depth_and_slope_at(t, &dz) - pyramid.near;
         (f >= 0 ? inside : outside) = t;
         const double step = f / dz;
         if (std::abs(step) <= 1e-10) {
@@ -801,7 +804,8 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
     ++stats_.sections;
     const Section section = stack[--size];
     const Vec3 deepest = position(section.deep);
-    const double z_deep = depth_at(section.deep), z_shallow = depth_at(section.shallow);
+    // The ends' depths, for every pyramid tried (deepest.z() is depth_at(section.deep)).
+    const double z_deep = deepest.z(), z_shallow = depth_at(section.shallow);
     int used = -1;
     double exit = section.deep;
     // FINDCONTAININGPYRAMID, newest first (a new pyramid was built for points like these).

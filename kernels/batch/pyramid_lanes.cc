@@ -123,25 +123,17 @@ void PyramidTable::Add(const Eigen::Vector3d normal[4], double depth, double nea
   ++size_;
 }
 
-void PyramidTable::Clear() {
-  data_.clear();
-  size_ = 0;
-}
-
 int PyramidTable::LastContaining(const Eigen::Vector3d& p_C, int from) const {
   if (from < 0 || size_ == 0) return -1;
   return HWY_DYNAMIC_DISPATCH(LastContainingImpl)(data_.data(), p_C.x(), p_C.y(), p_C.z(), from);
 }
 
+// An array of Vector3d is its doubles back to back (x, y, z per element), the layout the lanes
+// read: no copy on the check's hot path.
+static_assert(sizeof(Eigen::Vector3d) == 3 * sizeof(double), "Vector3d arrays must be packed");
+
 int PositiveFaces(const Eigen::Vector3d normal[4], const Eigen::Vector3d c[6], double lo, double hi) {
-  double normals[12], coefficients[18];
-  for (int f = 0; f < 4; ++f) {
-    for (int axis = 0; axis < 3; ++axis) normals[3 * f + axis] = normal[f][axis];
-  }
-  for (int k = 0; k < 6; ++k) {
-    for (int axis = 0; axis < 3; ++axis) coefficients[3 * k + axis] = c[k][axis];
-  }
-  return HWY_DYNAMIC_DISPATCH(PositiveFacesImpl)(normals, coefficients, lo, hi);
+  return HWY_DYNAMIC_DISPATCH(PositiveFacesImpl)(normal[0].data(), c[0].data(), lo, hi);
 }
 
 }  // namespace rapidplan

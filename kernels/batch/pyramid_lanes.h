@@ -41,7 +41,6 @@ class PyramidTable {
 
   void Add(const Eigen::Vector3d normal[4], double depth, double near);
   int size() const { return size_; }
-  void Clear();
   // Pre-condition: from < size() (from < 0 gives -1).
   int LastContaining(const Eigen::Vector3d& p_C, int from) const;
 
