@@ -84,8 +84,8 @@
 // cut by a near plane z = z_n (a frustum: its points have z in [z_n, d]) is safe for the field of
 // view when every ray of Q has a >= r' / z_n: for z >= z_n, z a >= r'. Its other conditions are
 // (a), (b), (d) unchanged (they hold for every z in [0, d], so on the frustum). When the whole
-// pyramid misses the query s (z_s, ray with a_s), and z_min = r' / a_s < z_s, Shrink builds the
-// frustum with z_n = (z_min + z_s) / 2: the query's ray passes with slack, and the inset for the
+// pyramid misses the query s (z_s, ray with a_s), and z_min = r' / a_s is below z_s by the
+// minimum gap (below), Shrink builds the frustum with z_n = (z_min + z_s) / 2: the query's ray passes with slack, and the inset for the
 // other rays comes by the same bisection as above (min over faces of an affine a: concave, so
 // the corners decide). Its validity is computed for z >= z_n (1 - 1e-9), below the plane that
 // Contains and Algorithm 2 use, so rounding in depth-monotone sections cannot slip under it.
@@ -93,6 +93,18 @@
 // plane; z is monotone on the section, so that crossing is found by bisection (kept on the
 // inside) and bounds the lateral-face search. What remains starts at depth ~z_n and is held by
 // another pyramid, frustum or the near ball.
+// The minimum gap (Options::near_cut_min_gap, default 1 %). Along a trajectory that runs into the
+// floor surface z a = r' (heading out of the image at depth), each frustum ends on a face or near
+// plane a little short of the floor, the next query starts there, and its frustum reaches only
+// half of its own (smaller) gap deeper: the gaps shrink geometrically and the check never
+// arrives. Traced on a section 6.4 scene (1.81 ms budget): one trajectory built 25 frusta in a
+// row, near planes 1.52107 down to 1.51524 m, exits 1e-12 s apart, then hit the pyramid cap;
+// later checks walked the same nested frusta one by one, ~10 sections a check, some up to the
+// 64-section limit. So Shrink builds a frustum only when z_s - z_min >= near_cut_min_gap z_s: a
+// trajectory crossing the floor is refused a few frusta from it (it could not be certified
+// there anyway), and every frustum built reaches >= half that gap below its query. Measured on
+// 20 such scenes (bench/RESULTS.md): FREE 13.0 -> 14.4 %, pyramids per scene 347 -> 147,
+// sections per check 10.1 -> 4.3.
 //
 // The near ball. Let G be the image minimum of OccupiedFrom and R0 = min(l, G). Every point p
 // with |p| < R0 is known free: inside the field of view it lies in some pixel's frustum at depth
@@ -539,7 +551,7 @@ InflationStatus PyramidChecker::Shrink(const Vec3& s, const int rect[4], double 
                              v_s <= p.v_max;
     const double a_s = fov_distance(u_s, v_s);
     const double z_min = a_s > 0 ? r / a_s : std::numeric_limits<double>::infinity();
-    if (!holds_query && options_.near_cut && z_min < z_s) {
+    if (!holds_query && options_.near_cut && z_min < z_s * (1 - options_.near_cut_min_gap)) {
       // Near-cut pyramid ("Near-cut pyramids" above): Q again, inset for a >= r' / z_valid.
       p = whole_q;
       const double z_near = 0.5 * (z_min + z_s);
@@ -590,8 +602,8 @@ bool PyramidChecker::RayCanBeValid(double u, double v, double z) const {
       std::min((v + 0.5) / std::hypot(k.fy, -0.5 - k.cy),
                (image_.height() - 0.5 - v) / std::hypot(k.fy, image_.height() - 0.5 - k.cy)));
   if (a >= r / (l - r) * length) return true;
-  // A near-cut pyramid needs z_min = r' / a < z (see "Near-cut pyramids").
-  return options_.near_cut && a * z > r;
+  // A near-cut pyramid needs z_min = r' / a < z (1 - near_cut_min_gap) (see "Near-cut pyramids").
+  return options_.near_cut && a * z * (1 - options_.near_cut_min_gap) > r;
 }
 
 InflationStatus PyramidChecker::Inflate(const Vec3& s, int* index) {

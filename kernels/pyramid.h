@@ -211,6 +211,12 @@ class PyramidChecker {
     // certified free early, so more are then rejected by cost (bench/RESULTS.md); false gives
     // the paper's whole pyramids only, for comparison.
     bool near_cut = true;
+    // A near-cut pyramid is built only for a query at least this fraction of its depth above its
+    // ray's floor z_min = r' / a (z_s - z_min >= near_cut_min_gap * z_s), so that it reaches at
+    // least half that fraction deeper than the query. Without it a trajectory that runs into the
+    // floor (which no pyramid can hold) builds a Zeno staircase of ever thinner frusta
+    // (pyramid.cc, "Near-cut pyramids"). In [0, 1); 0 builds one for any query above its floor.
+    double near_cut_min_gap = 0.01;
     // FINDCONTAININGPYRAMID tests a SIMD vector of cached pyramids at a time (PyramidTable), and
     // FINDDEEPESTCOLLISIONTIME a pyramid's four faces at once (PositiveFaces); false runs both one
     // pyramid and one face at a time, the scalar reference. Same labels either way.

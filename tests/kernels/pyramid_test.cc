@@ -755,6 +755,58 @@ TEST(PyramidCheckTest, AdversarialTrajectoriesFreeIsNeverContradicted) {
   }
 }
 
+// A trajectory that runs into the field of view's floor (z a = r', where the sphere about a
+// point reaches out of the image) can never be held there. Each near-cut frustum used to reach
+// only half of its query's gap to the floor deeper, so such a check built frusta until the
+// 64-section limit (a Zeno staircase, pyramid.cc "The minimum gap"). With the minimum gap it is
+// refused a few frusta from the floor: far fewer pyramids, the same (never FREE) answer, and the
+// near planes of the frusta it built are at least near_cut_min_gap / 2 apart in relative depth.
+TEST(PyramidCheckTest, NearCutFrustaDoNotStaircaseTowardsTheFloor) {
+  Scene scene;
+  scene.intrinsics = RappidsIntrinsics(160, 120);
+  scene.depth.assign(160 * 120, 10.0f);  // nothing nearer than 10 m
+  scene.Build();
+  PyramidChecker::Options with_gap = RadiusOptions(0.2);
+  PyramidChecker::Options without_gap = with_gap;
+  without_gap.near_cut_min_gap = 0;
+  int cases = 0;
+  uint64_t built_with = 0, built_without = 0;
+  for (double v : {98.0, 102.0, 106.0, 110.0}) {
+    for (double u : {20.0, 80.0, 140.0}) {
+      // Straight along one ray (the floor is at one depth on it), and curving towards the
+      // bottom border as it comes nearer (the floor rises to meet it).
+      for (const Vec3& v0 : {Vec3(0, 0, 0), Vec3(0, -1.5, 0.5), Vec3(0.5, -1, 1)}) {
+        const Trajectory traj = Towards(scene.image.Deproject(u, v, 2.5), v0, Vec3::Zero(), 2.0);
+        PyramidChecker checker(scene.image, with_gap), zeno(scene.image, without_gap);
+        const CollisionLabel label = checker.Check(traj);
+        const CollisionLabel zeno_label = zeno.Check(traj);
+        SCOPED_TRACE(::testing::Message() << "end pixel (" << u << ", " << v << "), v0 "
+                                          << v0.transpose() << ": " << checker.pyramids().size()
+                                          << " pyramids with the gap, "
+                                          << zeno.pyramids().size() << " without");
+        EXPECT_EQ(label == CollisionLabel::kFree, zeno_label == CollisionLabel::kFree);
+        EXPECT_LE(checker.pyramids().size(), 16u);  // 2-11 here; without the gap 2-42
+        std::vector<double> nears;
+        for (const Pyramid& p : checker.pyramids()) {
+          if (p.near > 0) nears.push_back(p.near);
+        }
+        std::sort(nears.begin(), nears.end());
+        for (size_t i = 1; i < nears.size(); ++i) {
+          EXPECT_GE(nears[i] - nears[i - 1], 0.5 * with_gap.near_cut_min_gap * nears[i - 1] * 0.999);
+        }
+        built_with += checker.pyramids().size();
+        built_without += zeno.pyramids().size();
+        ++cases;
+      }
+    }
+  }
+  std::printf("[ staircase ] %d trajectories towards the floor: %llu pyramids with the minimum gap, "
+              "%llu without\n",
+              cases, static_cast<unsigned long long>(built_with),
+              static_cast<unsigned long long>(built_without));
+  EXPECT_GT(built_without, 3 * built_with);
+}
+
 // Caps: with a cap of 1 the checker never holds a second pyramid and stays sound; with 0 (none)
 // it builds as many as it needs.
 TEST(PyramidCheckTest, PyramidCapIsHonouredAndSound) {
