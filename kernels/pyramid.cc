@@ -135,6 +135,20 @@ namespace {
 
 int FloorLog2(unsigned n) { return 31 - __builtin_clz(n); }
 
+// Monotone sections without roots. GETMONOTONICSECTIONS cuts [0, T] at the roots of the
+// z-velocity z'(t), a quartic; a root solve is ~240 ns, most of a check with whole pyramids. When
+// z' has Bernstein coefficients on [0, T] all >= -kMonotoneDip / T (or all <= kMonotoneDip / T),
+// z' >= -kMonotoneDip / T on [0, T] (convex hull), so z never falls by more than kMonotoneDip
+// between two times: [0, T] is one section whose depth exceeds its deep end's by at most
+// kMonotoneDip = 1e-12 m (plus the coefficients' rounding, ~1e-16 T sum |e_k|: 1e-15 m for a
+// trajectory at a few m/s). That is six orders below kClearanceMargin (1e-6 m), which every pyramid
+// keeps on top of r at its base and, through the field-of-view inset r' / z_n, on its near plane
+// (a point kMonotoneDip below it lacks at most a kMonotoneDip <= 1e-12 m of that inset), so the
+// sphere of radius r stays in known free space. A plain tolerance is needed: a trajectory ending
+// at rest has z'(T) = z''(T) = 0, and its last two coefficients are rounding noise about 0.
+// Otherwise (z' really changes sign) the roots cut [0, T] as before.
+// (DepthMonotoneOn and kMonotoneDip, pyramid.h, are defined below, outside this namespace.)
+
 // Walking from `deep` towards `shallow`, the first time at which n . s(t) = t q(t) turns negative
 // (the section leaves the face's half-space), or `shallow` if it never does. Pre-condition: the
 // point at `deep` is on the inner side. Between consecutive roots q keeps its sign, so the sign
@@ -333,6 +347,26 @@ float DepthMinima::RectMin(int col_lo, int col_hi, int row_lo, int row_hi) const
   float m = std::numeric_limits<float>::infinity();
   for (int row = row_lo; row <= row_hi; ++row) m = std::min(m, RowMin(row, col_lo, col_hi));
   return m;
+}
+
+// ---- GETMONOTONICSECTIONS without roots ("Monotone sections without roots" above) ----
+
+bool DepthMonotoneOn(const double dz[5], double T) {
+  double e[5];  // z'(T w) = sum e_k w^k, w in [0, 1]
+  double scale = 1;
+  for (int k = 0; k < 5; ++k) {
+    e[k] = dz[k] * scale;
+    scale *= T;
+  }
+  const double tolerance = kMonotoneDip / T;
+  bool rising = true, falling = true;
+  for (int i = 0; i < 5; ++i) {
+    double beta = 0;
+    for (int k = 0; k <= i; ++k) beta += kBernsteinWeight4[i][k] * e[k];
+    rising = rising && beta >= -tolerance;  // NaN: neither
+    falling = falling && beta <= tolerance;
+  }
+  return rising || falling;
 }
 
 // ---- PyramidChecker: inflation ----
@@ -736,7 +770,10 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
   int size = 0;
   // GETMONOTONICSECTIONS: cut [0, T] at the roots of the z-velocity, a quartic.
   const double dz[5] = {c[1].z(), 2 * c[2].z(), 3 * c[3].z(), 4 * c[4].z(), 5 * c[5].z()};
-  const RealRoots turns = RealRootsInInterval(dz, 4, 0, T);
+  // Most trajectories keep going one way in depth: their z-velocity's Bernstein coefficients on
+  // [0, T] show it without root finding ("Monotone sections without roots" above).
+  RealRoots turns;
+  if (!DepthMonotoneOn(dz, T)) turns = RealRootsInInterval(dz, 4, 0, T);
   double cuts[6];
   int cut_count = 0;
   cuts[cut_count++] = 0;

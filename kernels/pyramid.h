@@ -163,6 +163,13 @@ struct Pyramid {
   }
 };
 
+// GETMONOTONICSECTIONS without roots (pyramid.cc, "Monotone sections without roots"): true when
+// the z-velocity z'(t) = dz[0] + dz[1] t + ... + dz[4] t^4 has Bernstein coefficients on [0, T]
+// all >= -kMonotoneDip / T or all <= kMonotoneDip / T, so that z(t) never moves against that
+// direction by more than kMonotoneDip (m) within [0, T]. False on NaN. Pre-condition: T > 0.
+inline constexpr double kMonotoneDip = 1e-12;
+bool DepthMonotoneOn(const double dz[5], double T);
+
 enum class InflationStatus {
   kBuilt,               // a pyramid containing the query point is in the cache (new, or an
                         // identical one built before)

@@ -755,6 +755,81 @@ TEST(PyramidCheckTest, AdversarialTrajectoriesFreeIsNeverContradicted) {
   }
 }
 
+// GETMONOTONICSECTIONS without roots: whenever DepthMonotoneOn says z is monotone on [0, T], z
+// never moves against that direction by more than kMonotoneDip (dense samples of z, on random
+// quartics with up to four roots in [0, T], and on double roots lowered by about the tolerance,
+// which it must judge on the dip: some pass, some do not); every rest-to-rest
+// straight line (z' = z'' = 0 at both ends, so its end coefficients are rounding noise) passes;
+// a z-velocity that changes sign, or NaN, does not.
+TEST(PyramidCheckTest, DepthMonotoneOnHoldsDepthWithinTheDip) {
+  Random rng(77);
+  int said_monotone = 0;
+  for (int trial = 0; trial < 20000; ++trial) {
+    const double T = rng.Uniform(0.05, 5.0);
+    double dz[5];
+    if (trial % 3 == 0) {  // random coefficients
+      for (double& d : dz) d = rng.Uniform(-2, 2);
+    } else if (trial % 3 == 1) {  // k (t - a)^2 (t - b)^2 - delta: dips below 0 by about the tolerance
+      const double a = rng.Uniform(0, T), b = rng.Uniform(0, T), k = rng.Uniform(0.01, 2);
+      const double q[3] = {a * b, -(a + b), 1};  // (t - a)(t - b)
+      for (double& d : dz) d = 0;
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) dz[i + j] += k * q[i] * q[j];
+      }
+      dz[0] -= rng.Uniform(0, 3) * kMonotoneDip / T;
+      if (rng.Uniform() < 0.5) {
+        for (double& d : dz) d = -d;
+      }
+    } else {  // (t - a)(t - b)(t - c)(t - d) scaled: roots placed in, near or just outside [0, T]
+      double root[4];
+      for (double& r : root) r = T * (rng.Uniform() < 0.5 ? rng.Uniform(-0.01, 1.01) : rng.Uniform(-1, 2));
+      const double k = rng.Uniform(-3, 3);
+      double poly[5] = {1, 0, 0, 0, 0};
+      for (int i = 0; i < 4; ++i) {
+        for (int j = 4; j >= 1; --j) poly[j] = poly[j - 1] - root[i] * poly[j];
+        poly[0] = -root[i] * poly[0];
+      }
+      for (int j = 0; j < 5; ++j) dz[j] = k * poly[j];
+    }
+    if (!DepthMonotoneOn(dz, T)) continue;
+    ++said_monotone;
+    auto z = [&](long double t) {  // the depth, integrating dz from 0 (extended precision)
+      long double v = static_cast<long double>(dz[4]) / 5;
+      for (int j = 3; j >= 0; --j) v = v * t + static_cast<long double>(dz[j]) / (j + 1);
+      return v * t;
+    };
+    const bool rising = z(T) >= 0;
+    long double extreme = 0;
+    double scale = 0;  // the rounding of DepthMonotoneOn's coefficients, as a depth
+    for (int j = 0; j < 5; ++j) scale += std::abs(dz[j]) * std::pow(T, j + 1);
+    for (int i = 1; i <= 2000; ++i) {
+      const long double value = z(T * i / 2000.0L);
+      const double against = static_cast<double>(rising ? extreme - value : value - extreme);
+      ASSERT_LE(against, kMonotoneDip + 1e-15 * scale) << "trial " << trial << " T " << T;
+      extreme = rising ? std::max(extreme, value) : std::min(extreme, value);
+    }
+  }
+  std::printf("[ monotone ] %d of 20000 random z-velocities (a third dipping by about the tolerance) shown monotone without roots\n",
+              said_monotone);
+  EXPECT_GT(said_monotone, 1000);
+  for (int trial = 0; trial < 10000; ++trial) {
+    const Vec3 end(rng.Uniform(-3, 3), rng.Uniform(-3, 3), rng.Uniform(-3, 3));
+    const Trajectory traj = StraightTo(end, rng.Uniform(0.1, 4.0));
+    Vec3 c[6];
+    traj.PositionCoefficients(c);
+    const double dz[5] = {c[1].z(), 2 * c[2].z(), 3 * c[3].z(), 4 * c[4].z(), 5 * c[5].z()};
+    ASSERT_TRUE(DepthMonotoneOn(dz, traj.duration)) << "end " << end.transpose();
+  }
+  const Trajectory back_then_forward =
+      Towards(Vec3(0, 0, 2), Vec3(0, 0, -2), Vec3::Zero(), 2.0);  // starts backwards
+  Vec3 c[6];
+  back_then_forward.PositionCoefficients(c);
+  const double dz[5] = {c[1].z(), 2 * c[2].z(), 3 * c[3].z(), 4 * c[4].z(), 5 * c[5].z()};
+  EXPECT_FALSE(DepthMonotoneOn(dz, back_then_forward.duration));
+  const double nan[5] = {1, std::nan(""), 0, 0, 0};
+  EXPECT_FALSE(DepthMonotoneOn(nan, 1.0));
+}
+
 // A trajectory that runs into the field of view's floor (z a = r', where the sphere about a
 // point reaches out of the image) can never be held there. Each near-cut frustum used to reach
 // only half of its query's gap to the floor deeper, so such a check built frusta until the
