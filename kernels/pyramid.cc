@@ -282,43 +282,54 @@ DepthMinima::Lines::Lines(const float* source, int count, int length, int line_s
       step_(step),
       blocks_(BlocksOf(length)),
       levels_(LevelsOf(length)),
-      copy_(step != 1 ? static_cast<size_t>(count) * length : 0),
       table_(static_cast<size_t>(count) * LevelsOf(length) * BlocksOf(length)) {
   built_.assign(count, 0);
 }
 
 void DepthMinima::Lines::Build(int line) const {
-  if (step_ != 1) {
-    float* out = &copy_[static_cast<size_t>(line) * length_];
-    const float* in = source_ + static_cast<size_t>(line) * line_step_;
-    for (int i = 0; i < length_; ++i) out[i] = in[static_cast<size_t>(i) * step_];
+  auto levels = [&](int l) {  // the sparse table's levels above the block minima
+    float* t = &table_[static_cast<size_t>(l) * levels_ * blocks_];
+    for (int level = 1; level < levels_; ++level) {
+      const int half = 1 << (level - 1);
+      const float* below = t + static_cast<size_t>(level - 1) * blocks_;
+      float* here = t + static_cast<size_t>(level) * blocks_;
+      for (int b = 0; b + (1 << level) <= blocks_; ++b) here[b] = std::min(below[b], below[b + half]);
+    }
+    built_[l] = 1;
+  };
+  if (step_ == 1) {  // a row: its block minima in lanes, in place
+    BlockMinima(Values(line), length_, kBlock, &table_[static_cast<size_t>(line) * levels_ * blocks_]);
+    levels(line);
+    return;
   }
-  const float* v = Values(line);
-  float* t = &table_[static_cast<size_t>(line) * levels_ * blocks_];
+  // Columns (line_step_ == 1): all of them at once, since one column read alone would touch a
+  // cache line per value. Block b's minima of every column are the lane-wise minimum of the rows
+  // in that block, read contiguously. The first inflation at 640x480 touches nearly every column
+  // anyway; with these builds it takes ~0.15 ms instead of ~1 ms (a column copied at a time, and
+  // scalar minima: one chain of dependent minss per block and for the global minimum).
+  std::vector<float> minima(count_);
   for (int b = 0; b < blocks_; ++b) {
-    const int end = std::min(length_, (b + 1) * kBlock);
-    float m = v[b * kBlock];
-    for (int i = b * kBlock + 1; i < end; ++i) m = std::min(m, v[i]);
-    t[b] = m;
+    const int begin = b * kBlock, end = std::min(length_, begin + kBlock);
+    std::copy(source_ + static_cast<size_t>(begin) * step_,
+              source_ + static_cast<size_t>(begin) * step_ + count_, minima.begin());
+    for (int i = begin + 1; i < end; ++i) {
+      MinInto(minima.data(), source_ + static_cast<size_t>(i) * step_, count_);
+    }
+    for (int l = 0; l < count_; ++l) table_[static_cast<size_t>(l) * levels_ * blocks_ + b] = minima[l];
   }
-  for (int level = 1; level < levels_; ++level) {
-    const int half = 1 << (level - 1);
-    const float* below = t + static_cast<size_t>(level - 1) * blocks_;
-    float* here = t + static_cast<size_t>(level) * blocks_;
-    for (int b = 0; b + (1 << level) <= blocks_; ++b) here[b] = std::min(below[b], below[b + half]);
-  }
-  built_[line] = 1;
+  for (int l = 0; l < count_; ++l) levels(l);
 }
 
 float DepthMinima::Lines::MinBuilt(int line, int lo, int hi) const {
   const float* v = Values(line);
-  auto scan = [v](int from, int to, float m) {
-    for (int i = from; i <= to; ++i) m = std::min(m, v[i]);
+  const size_t step = static_cast<size_t>(step_);
+  auto scan = [v, step](int from, int to, float m) {
+    for (int i = from; i <= to; ++i) m = std::min(m, v[i * step]);
     return m;
   };
   const int block_lo = lo / kBlock, block_hi = hi / kBlock;
-  if (block_hi - block_lo < 2) return scan(lo + 1, hi, v[lo]);
-  float m = scan(lo + 1, (block_lo + 1) * kBlock - 1, v[lo]);
+  if (block_hi - block_lo < 2) return scan(lo + 1, hi, v[lo * step]);
+  float m = scan(lo + 1, (block_lo + 1) * kBlock - 1, v[lo * step]);
   m = scan(block_hi * kBlock, hi, m);
   const int inner = block_hi - block_lo - 1;
   const int level = FloorLog2(static_cast<unsigned>(inner));
@@ -333,11 +344,8 @@ DepthMinima::DepthMinima(const DepthImage& image)
 
 float DepthMinima::GlobalMin() const {
   if (!global_min_known_) {
-    const float* v = image_.OccupiedFromRow(0);
-    const size_t n = static_cast<size_t>(image_.width()) * image_.height();
-    float m = std::numeric_limits<float>::infinity();
-    for (size_t i = 0; i < n; ++i) m = std::min(m, v[i]);
-    global_min_ = m;
+    global_min_ =
+        MinOfFloats(image_.OccupiedFromRow(0), static_cast<size_t>(image_.width()) * image_.height());
     global_min_known_ = true;
   }
   return global_min_;

@@ -94,7 +94,9 @@ class DepthMinima {
 
  private:
   // `count` lines of `length` values each; line i's value j is source[i * line_step + j * step].
-  // step == 1: read in place; otherwise copied into a contiguous buffer when the line is built.
+  // Read in place. step == 1 (rows): each line's table is built when first queried; otherwise
+  // (columns; line_step must be 1) every line's table is built at the first query, rows of the
+  // source at a time (pyramid.cc).
   class Lines {
    public:
     Lines(const float* source, int count, int length, int line_step, int step);
@@ -106,10 +108,7 @@ class DepthMinima {
    private:
     void Build(int line) const;
     float MinBuilt(int line, int lo, int hi) const;
-    const float* Values(int line) const {
-      return step_ == 1 ? source_ + static_cast<size_t>(line) * line_step_
-                        : &copy_[static_cast<size_t>(line) * length_];
-    }
+    const float* Values(int line) const { return source_ + static_cast<size_t>(line) * line_step_; }
 
     const float* source_;
     int count_, length_, line_step_, step_, blocks_, levels_;
@@ -125,7 +124,6 @@ class DepthMinima {
       float* data = nullptr;
     };
     // Lazily filled (the contents are not part of the logical state).
-    Buffer copy_;   // [line][index], only when step_ != 1 (else empty)
     Buffer table_;  // [line][level][block]: min over blocks [block, block + 2^level)
     mutable std::vector<uint8_t> built_;
   };

@@ -93,6 +93,44 @@ int PositiveFacesImpl(const double* normals, const double* coefficients, double 
   return positive & 0xf;
 }
 
+// ---- float minima for DepthMinima (exact: min does not round; the inputs are never NaN) ----
+
+float MinOfFloatsImpl(const float* v, size_t n) {
+  const hn::ScalableTag<float> d;
+  const size_t N = hn::Lanes(d);
+  auto a = hn::Set(d, std::numeric_limits<float>::infinity()), b = a;
+  size_t i = 0;
+  for (; i + 2 * N <= n; i += 2 * N) {
+    a = hn::Min(a, hn::LoadU(d, v + i));
+    b = hn::Min(b, hn::LoadU(d, v + i + N));
+  }
+  float m = hn::GetLane(hn::MinOfLanes(d, hn::Min(a, b)));
+  for (; i < n; ++i) m = v[i] < m ? v[i] : m;
+  return m;
+}
+
+void MinIntoImpl(float* acc, const float* v, size_t n) {
+  const hn::ScalableTag<float> d;
+  const size_t N = hn::Lanes(d);
+  size_t i = 0;
+  for (; i + N <= n; i += N) hn::StoreU(hn::Min(hn::LoadU(d, acc + i), hn::LoadU(d, v + i)), d, acc + i);
+  for (; i < n; ++i) acc[i] = v[i] < acc[i] ? v[i] : acc[i];
+}
+
+void BlockMinimaImpl(const float* v, size_t n, size_t block, float* out) {
+  const hn::ScalableTag<float> d;
+  const size_t N = hn::Lanes(d);
+  for (size_t begin = 0; begin < n; begin += block) {
+    const size_t end = begin + block < n ? begin + block : n;
+    auto m = hn::Set(d, std::numeric_limits<float>::infinity());
+    size_t i = begin;
+    for (; i + N <= end; i += N) m = hn::Min(m, hn::LoadU(d, v + i));
+    float r = hn::GetLane(hn::MinOfLanes(d, m));
+    for (; i < end; ++i) r = v[i] < r ? v[i] : r;
+    *out++ = r;
+  }
+}
+
 }  // namespace HWY_NAMESPACE
 }  // namespace rapidplan
 HWY_AFTER_NAMESPACE();
@@ -102,6 +140,9 @@ namespace rapidplan {
 
 HWY_EXPORT(LastContainingImpl);
 HWY_EXPORT(PositiveFacesImpl);
+HWY_EXPORT(MinOfFloatsImpl);
+HWY_EXPORT(MinIntoImpl);
+HWY_EXPORT(BlockMinimaImpl);
 
 namespace {
 // Pyramids per block of the layout: a multiple of every target's lane count (8 doubles for
@@ -134,6 +175,16 @@ static_assert(sizeof(Eigen::Vector3d) == 3 * sizeof(double), "Vector3d arrays mu
 
 int PositiveFaces(const Eigen::Vector3d normal[4], const Eigen::Vector3d c[6], double lo, double hi) {
   return HWY_DYNAMIC_DISPATCH(PositiveFacesImpl)(normal[0].data(), c[0].data(), lo, hi);
+}
+
+float MinOfFloats(const float* v, size_t n) {
+  return HWY_DYNAMIC_DISPATCH(MinOfFloatsImpl)(v, n);
+}
+
+void MinInto(float* acc, const float* v, size_t n) { HWY_DYNAMIC_DISPATCH(MinIntoImpl)(acc, v, n); }
+
+void BlockMinima(const float* v, size_t n, size_t block, float* out) {
+  HWY_DYNAMIC_DISPATCH(BlockMinimaImpl)(v, n, block, out);
 }
 
 }  // namespace rapidplan

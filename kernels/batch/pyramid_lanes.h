@@ -90,4 +90,13 @@ inline bool QuarticPositiveOn(const double q[5], double lo, double hi) {
 // c: the position coefficients c[0..5] of s_C(t) (c[0] is not used).
 int PositiveFaces(const Eigen::Vector3d normal[4], const Eigen::Vector3d c[6], double lo, double hi);
 
+// DepthMinima's builds (kernels/pyramid.cc), in lanes. Exact whatever the order, as min does not
+// round, for inputs that are never NaN (OccupiedFrom values are finite).
+// The minimum of v[0..n), +inf for n = 0.
+float MinOfFloats(const float* v, size_t n);
+// acc[i] = min(acc[i], v[i]) for i < n.
+void MinInto(float* acc, const float* v, size_t n);
+// out[b] = the minimum of v[b block .. min(n, (b + 1) block)) for every b < ceil(n / block).
+void BlockMinima(const float* v, size_t n, size_t block, float* out);
+
 }  // namespace rapidplan

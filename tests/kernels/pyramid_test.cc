@@ -293,11 +293,13 @@ struct Counts {
 
 // ---------------------------------------------------------------------------------------------
 
-TEST(DepthMinimaTest, StripAndRectangleMinimaMatchBruteForce) {
-  Random rng(11);
-  for (int trial = 0; trial < 20; ++trial) {
-    const int W = 1 + static_cast<int>(rng.Uniform(0, 90)),
-              H = 1 + static_cast<int>(rng.Uniform(0, 70));
+// Strip, rectangle and global minima against brute force, on random images of every size up to
+// 90x70 and one of 640x480 (the builds run in lanes: rows a line at a time, columns all at once).
+void ExpectDepthMinimaMatchBruteForce(uint64_t seed) {
+  Random rng(seed);
+  for (int trial = 0; trial < 21; ++trial) {
+    const int W = trial == 20 ? 640 : 1 + static_cast<int>(rng.Uniform(0, 90)),
+              H = trial == 20 ? 480 : 1 + static_cast<int>(rng.Uniform(0, 70));
     std::vector<float> data(static_cast<size_t>(W) * H);
     for (float& d : data) d = static_cast<float>(rng.Uniform(0.2, 9.0));
     DepthImage image;
@@ -325,6 +327,8 @@ TEST(DepthMinimaTest, StripAndRectangleMinimaMatchBruteForce) {
     }
   }
 }
+
+TEST(DepthMinimaTest, StripAndRectangleMinimaMatchBruteForce) { ExpectDepthMinimaMatchBruteForce(11); }
 
 TEST(PyramidTest, ContainsIsTheIntersectionOfTheHalfSpacesAndTheBase) {
   Pyramid p;
@@ -1118,6 +1122,34 @@ std::string PyramidTargetName(const ::testing::TestParamInfo<int64_t>& info) {
 
 INSTANTIATE_TEST_SUITE_P(EveryTarget, PyramidTableTest,
                          ::testing::ValuesIn(AvailableSimdTargets()), PyramidTargetName);
+
+// DepthMinima's builds in lanes, on this target: the lanes' minima equal the scalar ones for
+// every length (tails included), and the strip minima built from them match brute force.
+TEST_P(PyramidTableTest, DepthMinimaBuildsAreTheScalarMinima) {
+  Random rng(23);
+  for (int trial = 0; trial < 400; ++trial) {
+    const size_t n = static_cast<size_t>(rng.Uniform(0, 100));
+    std::vector<float> v(n), acc(n);
+    for (float& x : v) x = static_cast<float>(rng.Uniform(0.1, 10));
+    for (float& x : acc) x = static_cast<float>(rng.Uniform(0.1, 10));
+    float scalar_min = INFINITY;
+    for (float x : v) scalar_min = std::min(scalar_min, x);
+    ASSERT_EQ(MinOfFloats(v.data(), n), scalar_min) << n;
+    std::vector<float> expected = acc;
+    for (size_t i = 0; i < n; ++i) expected[i] = std::min(expected[i], v[i]);
+    MinInto(acc.data(), v.data(), n);
+    ASSERT_EQ(acc, expected) << n;
+    const size_t block = 1 + static_cast<size_t>(rng.Uniform(0, 20));
+    std::vector<float> blocks((n + block - 1) / block, -1.0f);
+    BlockMinima(v.data(), n, block, blocks.data());
+    for (size_t b = 0; b < blocks.size(); ++b) {
+      float m = INFINITY;
+      for (size_t i = b * block; i < std::min(n, (b + 1) * block); ++i) m = std::min(m, v[i]);
+      ASSERT_EQ(blocks[b], m) << "n " << n << " block " << block << " b " << b;
+    }
+  }
+  ExpectDepthMinimaMatchBruteForce(29);
+}
 
 // The pyramids a checker (r = 0.2 m, at most `cap` pyramids) builds while checking the scene's
 // candidates once: real inflations, near-cut ones included.
