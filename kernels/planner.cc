@@ -104,6 +104,9 @@ struct SearchState {
   PlanStats stats;
   BatchCounters counters;
   Clock::duration generate{0}, feasibility{0}, collision{0};
+  // Where the next block's time starts: the end of this thread's previous block (or the start of
+  // its round), so that a block reads the clock once when no candidate survives its cost test.
+  Clock::time_point block_start;
   double best_cost = std::numeric_limits<double>::infinity();
   bool found = false;
   Trajectory best;
@@ -262,7 +265,11 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
     Feasibility feasibility_label[kBlock];
     CollisionLabel collision_label[kBlock];
     bool in_bounds[kBlock];
-    const Clock::time_point t0 = Clock::now();
+    // The clock is read at the stages' ends only where the stages have work: a read costs ~30 ns
+    // here, as much as generating and costing 16 candidates, and most blocks end at the cost
+    // test once a good candidate is known. t0 is the previous block's end (drawing this block's
+    // end states counts as generation).
+    const Clock::time_point t0 = s.block_start;
     if (batched) {
       GenerateBlock(problem.initial, ends, &block);
       if (problem.cost.kind == CostFunction::Kind::kMinJerk) {
@@ -276,11 +283,20 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
         cost[i] = problem.cost.Evaluate(candidate[i]);
       }
     }
-    const Clock::time_point t1 = Clock::now();
+    bool any_active = false;
     for (int i = 0; i < n; ++i) {
       active[i] = cost[i] < s.best_cost;
+      any_active = any_active || active[i];
       if (!active[i]) ++stats.rejected_by_cost;
     }
+    if (!any_active) {  // nothing to check: the block was generation and cost only
+      const Clock::time_point t3 = Clock::now();
+      s.generate += t3 - t0;
+      s.block_start = t3;
+      stats.candidates += n;
+      return t3;
+    }
+    const Clock::time_point t1 = Clock::now();
     if (batched) {
       CheckInputFeasibilityBlock(block, problem.gravity, limits, active, feasibility_label,
                                  &s.counters);
@@ -351,6 +367,7 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
     s.generate += t1 - t0;
     s.feasibility += t2 - t1;
     s.collision += t3 - t2;
+    s.block_start = t3;
     stats.candidates += n;
     return t3;
   };
@@ -367,6 +384,7 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
   };
   SearchState& first = states[0];
   if (threads == 1) {
+    first.block_start = start;
     EndBlock ends;
     for (;;) {
       const uint64_t first_index = drawn;
@@ -405,6 +423,7 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
     uint64_t best_index = 0;
     RoundPool pool(threads, [&](int t) {
       if (t == 0) draw_round(1 - current);
+      states[t].block_start = Clock::now();  // not the wait between rounds
       for (;;) {
         if (stop_all.load(std::memory_order_relaxed)) return;
         const int b = next_block.fetch_add(1, std::memory_order_relaxed);
