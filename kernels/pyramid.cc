@@ -284,48 +284,68 @@ DepthMinima::Lines::Lines(const float* source, int count, int length, int line_s
       levels_(LevelsOf(length)),
       table_(static_cast<size_t>(count) * LevelsOf(length) * BlocksOf(length)) {
   built_.assign(count, 0);
+  if (step == 1) scratch_.resize(static_cast<size_t>(levels_) * blocks_);
 }
 
+// table_ is line-minor: entry (level, block, line) at (level * blocks_ + block) * count_ + line,
+// so that a growing rectangle's strip queries, which walk adjacent lines, share cache lines.
 void DepthMinima::Lines::Build(int line) const {
-  auto levels = [&](int l) {  // the sparse table's levels above the block minima
-    float* t = &table_[static_cast<size_t>(l) * levels_ * blocks_];
+  auto entry = [&](int level, int block) {
+    return &table_[(static_cast<size_t>(level) * blocks_ + block) * count_];
+  };
+  if (step_ == 1) {  // a row: its block minima in lanes, then the levels, in the scratch line
+    float* t = scratch_.data();  // [level][block]
+    BlockMinima(source_ + static_cast<size_t>(line) * line_step_, length_, kBlock, t);
     for (int level = 1; level < levels_; ++level) {
       const int half = 1 << (level - 1);
       const float* below = t + static_cast<size_t>(level - 1) * blocks_;
       float* here = t + static_cast<size_t>(level) * blocks_;
       for (int b = 0; b + (1 << level) <= blocks_; ++b) here[b] = std::min(below[b], below[b + half]);
     }
-    built_[l] = 1;
-  };
-  if (step_ == 1) {  // a row: its block minima in lanes, in place
-    BlockMinima(Values(line), length_, kBlock, &table_[static_cast<size_t>(line) * levels_ * blocks_]);
-    levels(line);
+    for (int level = 0; level < levels_; ++level) {
+      for (int b = 0; b + (1 << level) <= blocks_; ++b) entry(level, b)[line] = t[level * blocks_ + b];
+    }
+    built_[line] = 1;
     return;
   }
   // Columns (line_step_ == 1): all of them at once, since one column read alone would touch a
   // cache line per value. Block b's minima of every column are the lane-wise minimum of the rows
-  // in that block, read contiguously. The first inflation at 640x480 touches nearly every column
-  // anyway; with these builds it takes ~0.15 ms instead of ~1 ms (a column copied at a time, and
-  // scalar minima: one chain of dependent minss per block and for the global minimum).
-  std::vector<float> minima(count_);
+  // in that block, read contiguously, and each level is the lane-wise minimum of two rows of the
+  // level below. The first inflation at 640x480 touches nearly every column anyway; with these
+  // builds it takes ~0.15 ms instead of ~1 ms (a column copied at a time, and scalar minima: one
+  // chain of dependent minss per block and for the global minimum).
   for (int b = 0; b < blocks_; ++b) {
     const int begin = b * kBlock, end = std::min(length_, begin + kBlock);
+    float* minima = entry(0, b);
     std::copy(source_ + static_cast<size_t>(begin) * step_,
-              source_ + static_cast<size_t>(begin) * step_ + count_, minima.begin());
+              source_ + static_cast<size_t>(begin) * step_ + count_, minima);
     for (int i = begin + 1; i < end; ++i) {
-      MinInto(minima.data(), source_ + static_cast<size_t>(i) * step_, count_);
+      LaneMin(minima, source_ + static_cast<size_t>(i) * step_, minima, count_);
     }
-    for (int l = 0; l < count_; ++l) table_[static_cast<size_t>(l) * levels_ * blocks_ + b] = minima[l];
   }
-  for (int l = 0; l < count_; ++l) levels(l);
+  for (int level = 1; level < levels_; ++level) {
+    const int half = 1 << (level - 1);
+    for (int b = 0; b + (1 << level) <= blocks_; ++b) {
+      LaneMin(entry(level - 1, b), entry(level - 1, b + half), entry(level, b), count_);
+    }
+  }
+  std::fill(built_.begin(), built_.end(), 1);
 }
 
 float DepthMinima::Lines::MinBuilt(int line, int lo, int hi) const {
-  const float* v = Values(line);
+  const float* v = source_ + static_cast<size_t>(line) * line_step_;
   const size_t step = static_cast<size_t>(step_);
-  auto scan = [v, step](int from, int to, float m) {
-    for (int i = from; i <= to; ++i) m = std::min(m, v[i * step]);
-    return m;
+  auto scan = [v, step](int from, int to, float m) {  // four chains of dependent minss, not one
+    float m1 = m, m2 = m, m3 = m;
+    int i = from;
+    for (; i + 3 <= to; i += 4) {
+      m = std::min(m, v[i * step]);
+      m1 = std::min(m1, v[(i + 1) * step]);
+      m2 = std::min(m2, v[(i + 2) * step]);
+      m3 = std::min(m3, v[(i + 3) * step]);
+    }
+    for (; i <= to; ++i) m = std::min(m, v[i * step]);
+    return std::min(std::min(m, m1), std::min(m2, m3));
   };
   const int block_lo = lo / kBlock, block_hi = hi / kBlock;
   if (block_hi - block_lo < 2) return scan(lo + 1, hi, v[lo * step]);
@@ -333,8 +353,9 @@ float DepthMinima::Lines::MinBuilt(int line, int lo, int hi) const {
   m = scan(block_hi * kBlock, hi, m);
   const int inner = block_hi - block_lo - 1;
   const int level = FloorLog2(static_cast<unsigned>(inner));
-  const float* t = &table_[(static_cast<size_t>(line) * levels_ + level) * blocks_];
-  return std::min(m, std::min(t[block_lo + 1], t[block_hi - (1 << level)]));
+  const size_t row = static_cast<size_t>(level) * blocks_;
+  return std::min(m, std::min(table_[(row + block_lo + 1) * count_ + line],
+                              table_[(row + block_hi - (1 << level)) * count_ + line]));
 }
 
 DepthMinima::DepthMinima(const DepthImage& image)

@@ -108,7 +108,6 @@ class DepthMinima {
    private:
     void Build(int line) const;
     float MinBuilt(int line, int lo, int hi) const;
-    const float* Values(int line) const { return source_ + static_cast<size_t>(line) * line_step_; }
 
     const float* source_;
     int count_, length_, line_step_, step_, blocks_, levels_;
@@ -124,8 +123,9 @@ class DepthMinima {
       float* data = nullptr;
     };
     // Lazily filled (the contents are not part of the logical state).
-    Buffer table_;  // [line][level][block]: min over blocks [block, block + 2^level)
+    Buffer table_;  // [level][block][line]: min over blocks [block, block + 2^level)
     mutable std::vector<uint8_t> built_;
+    mutable std::vector<float> scratch_;  // rows: one line's [level][block] while it is built
   };
 
   const DepthImage& image_;

@@ -109,12 +109,12 @@ float MinOfFloatsImpl(const float* v, size_t n) {
   return m;
 }
 
-void MinIntoImpl(float* acc, const float* v, size_t n) {
+void LaneMinImpl(const float* a, const float* b, float* out, size_t n) {
   const hn::ScalableTag<float> d;
   const size_t N = hn::Lanes(d);
   size_t i = 0;
-  for (; i + N <= n; i += N) hn::StoreU(hn::Min(hn::LoadU(d, acc + i), hn::LoadU(d, v + i)), d, acc + i);
-  for (; i < n; ++i) acc[i] = v[i] < acc[i] ? v[i] : acc[i];
+  for (; i + N <= n; i += N) hn::StoreU(hn::Min(hn::LoadU(d, a + i), hn::LoadU(d, b + i)), d, out + i);
+  for (; i < n; ++i) out[i] = b[i] < a[i] ? b[i] : a[i];
 }
 
 void BlockMinimaImpl(const float* v, size_t n, size_t block, float* out) {
@@ -141,7 +141,7 @@ namespace rapidplan {
 HWY_EXPORT(LastContainingImpl);
 HWY_EXPORT(PositiveFacesImpl);
 HWY_EXPORT(MinOfFloatsImpl);
-HWY_EXPORT(MinIntoImpl);
+HWY_EXPORT(LaneMinImpl);
 HWY_EXPORT(BlockMinimaImpl);
 
 namespace {
@@ -181,7 +181,9 @@ float MinOfFloats(const float* v, size_t n) {
   return HWY_DYNAMIC_DISPATCH(MinOfFloatsImpl)(v, n);
 }
 
-void MinInto(float* acc, const float* v, size_t n) { HWY_DYNAMIC_DISPATCH(MinIntoImpl)(acc, v, n); }
+void LaneMin(const float* a, const float* b, float* out, size_t n) {
+  HWY_DYNAMIC_DISPATCH(LaneMinImpl)(a, b, out, n);
+}
 
 void BlockMinima(const float* v, size_t n, size_t block, float* out) {
   HWY_DYNAMIC_DISPATCH(BlockMinimaImpl)(v, n, block, out);

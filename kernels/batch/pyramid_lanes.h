@@ -94,8 +94,8 @@ int PositiveFaces(const Eigen::Vector3d normal[4], const Eigen::Vector3d c[6], d
 // round, for inputs that are never NaN (OccupiedFrom values are finite).
 // The minimum of v[0..n), +inf for n = 0.
 float MinOfFloats(const float* v, size_t n);
-// acc[i] = min(acc[i], v[i]) for i < n.
-void MinInto(float* acc, const float* v, size_t n);
+// out[i] = min(a[i], b[i]) for i < n (out may be a or b).
+void LaneMin(const float* a, const float* b, float* out, size_t n);
 // out[b] = the minimum of v[b block .. min(n, (b + 1) block)) for every b < ceil(n / block).
 void BlockMinima(const float* v, size_t n, size_t block, float* out);
 

@@ -1135,9 +1135,11 @@ TEST_P(PyramidTableTest, DepthMinimaBuildsAreTheScalarMinima) {
     float scalar_min = INFINITY;
     for (float x : v) scalar_min = std::min(scalar_min, x);
     ASSERT_EQ(MinOfFloats(v.data(), n), scalar_min) << n;
-    std::vector<float> expected = acc;
-    for (size_t i = 0; i < n; ++i) expected[i] = std::min(expected[i], v[i]);
-    MinInto(acc.data(), v.data(), n);
+    std::vector<float> expected(n), out(n);
+    for (size_t i = 0; i < n; ++i) expected[i] = std::min(acc[i], v[i]);
+    LaneMin(acc.data(), v.data(), out.data(), n);
+    ASSERT_EQ(out, expected) << n;
+    LaneMin(acc.data(), v.data(), acc.data(), n);  // in place
     ASSERT_EQ(acc, expected) << n;
     const size_t block = 1 + static_cast<size_t>(rng.Uniform(0, 20));
     std::vector<float> blocks((n + block - 1) / block, -1.0f);
