@@ -268,7 +268,7 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
     // The clock is read at the stages' ends only where the stages have work: a read costs ~30 ns
     // here, as much as generating and costing 16 candidates, and most blocks end at the cost
     // test once a good candidate is known. t0 is the previous block's end (drawing this block's
-    // end states counts as generation).
+    // end states counts as generation; polling should_stop does not, see stop_requested).
     const Clock::time_point t0 = s.block_start;
     if (batched) {
       GenerateBlock(problem.initial, ends, &block);
@@ -379,12 +379,15 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
     if (should_stop && now >= next_poll) {
       if (should_stop()) return true;
       next_poll = now + kPollInterval;
+      // should_stop may take ~10 us (gRPC): not the next block's generation time. Only the
+      // calling thread polls, and its state is states[0] on one thread and in a team.
+      states[0].block_start = Clock::now();
     }
     return false;
   };
   SearchState& first = states[0];
   if (threads == 1) {
-    first.block_start = start;
+    first.block_start = Clock::now();  // not the set-up above (index, pyramid checker)
     EndBlock ends;
     for (;;) {
       const uint64_t first_index = drawn;

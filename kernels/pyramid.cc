@@ -284,7 +284,6 @@ DepthMinima::Lines::Lines(const float* source, int count, int length, int line_s
       levels_(LevelsOf(length)),
       table_(static_cast<size_t>(count) * LevelsOf(length) * BlocksOf(length)) {
   built_.assign(count, 0);
-  if (step == 1) scratch_.resize(static_cast<size_t>(levels_) * blocks_);
 }
 
 // table_ is line-minor: entry (level, block, line) at (level * blocks_ + block) * count_ + line,
@@ -294,7 +293,9 @@ void DepthMinima::Lines::Build(int line) const {
     return &table_[(static_cast<size_t>(level) * blocks_ + block) * count_];
   };
   if (step_ == 1) {  // a row: its block minima in lanes, then the levels, in the scratch line
-    float* t = scratch_.data();  // [level][block]
+    thread_local std::vector<float> scratch;  // [level][block]; no allocation after the first
+    scratch.resize(std::max(scratch.size(), static_cast<size_t>(levels_) * blocks_));
+    float* t = scratch.data();
     BlockMinima(source_ + static_cast<size_t>(line) * line_step_, length_, kBlock, t);
     for (int level = 1; level < levels_; ++level) {
       const int half = 1 << (level - 1);
@@ -614,7 +615,7 @@ InflationStatus PyramidChecker::Shrink(const Vec3& s, const int rect[4], double 
                              v_s <= p.v_max;
     const double a_s = fov_distance(u_s, v_s);
     const double z_min = a_s > 0 ? r / a_s : std::numeric_limits<double>::infinity();
-    if (!holds_query && options_.near_cut && z_min < z_s * (1 - options_.near_cut_min_gap)) {
+    if (!holds_query && NearCutCanHold(a_s, z_s)) {
       // Near-cut pyramid ("Near-cut pyramids" above): Q again, inset for a >= r' / z_valid.
       p = whole_q;
       const double z_near = 0.5 * (z_min + z_s);
@@ -646,9 +647,18 @@ InflationStatus PyramidChecker::Shrink(const Vec3& s, const int rect[4], double 
   return InflationStatus::kBuilt;
 }
 
+// Whether a near-cut pyramid may be built for a query at depth z on a ray at field-of-view
+// distance a: z_min = r' / a below z by the minimum gap ("Near-cut pyramids"). RayCanBeValid and
+// Shrink both decide by this one expression, so that they reject exactly the same queries.
+bool PyramidChecker::NearCutCanHold(double a, double z) const {
+  const double r = options_.vehicle_radius + kClearanceMargin;
+  const double z_min = a > 0 ? r / a : std::numeric_limits<double>::infinity();
+  return options_.near_cut && z_min < z * (1 - options_.near_cut_min_gap);
+}
+
 // Condition (c) for the query's own ray, O(1). A pyramid containing s contains the segment from
 // the apex to s, and Shrink only succeeds if that ray passes (c): either z <= (l - r') / k on it,
-// or a >= rho k; a near-cut pyramid (when enabled) only needs z a > r'. So this rejects, before
+// or a >= rho k; a near-cut pyramid (when enabled) needs NearCutCanHold. So this rejects, before
 // any growth, exactly query points Shrink would reject for the field of view, the common failure
 // for deep points near the image border.
 bool PyramidChecker::RayCanBeValid(double u, double v, double z) const {
@@ -665,8 +675,7 @@ bool PyramidChecker::RayCanBeValid(double u, double v, double z) const {
       std::min((v + 0.5) / std::hypot(k.fy, -0.5 - k.cy),
                (image_.height() - 0.5 - v) / std::hypot(k.fy, image_.height() - 0.5 - k.cy)));
   if (a >= r / (l - r) * length) return true;
-  // A near-cut pyramid needs z_min = r' / a < z (1 - near_cut_min_gap) (see "Near-cut pyramids").
-  return options_.near_cut && a * z * (1 - options_.near_cut_min_gap) > r;
+  return NearCutCanHold(a, z);
 }
 
 InflationStatus PyramidChecker::Inflate(const Vec3& s, int* index) {

@@ -61,17 +61,15 @@ namespace rapidplan {
 // Minima of OccupiedFrom over 1-pixel-wide strips of the image, O(1) per query: per row and per
 // column, a sparse table over blocks of kBlock pixels (the minimum of every run of 2^k blocks);
 // a query reads two table entries for the whole blocks it covers and scans the partial blocks
-// at its ends (at most 2 kBlock - 1 contiguous values). Rows are read from the image itself,
-// columns from a transposed copy.
+// at its ends (at most 2 kBlock - 1 values, read in the image itself: strided for a column).
 //
-// Built lazily, one line at a time: the constructor only takes two buffers from a per-thread
-// pool, and each row's or column's table (and a column's transposed copy) is built on the line's
-// first query, O(length); GlobalMin scans the image on its first call. Measured at 640x480 on
-// this machine: the constructor costs < 1 us from a thread's second request on (it was ~5 ms,
-// mostly page faults on 3.2 MB of fresh buffers, every request); a thread's first request still
-// pays the buffers' first touch once. The first 16 section 6.4 checks of a request, lazy builds
-// included, take ~0.9 ms.
-// Memory when every line is built: about 1.7 floats per pixel (0.13 MB at 160x120, 2 MB at
+// Built lazily: the constructor only takes two buffers from a per-thread pool; a row's table is
+// built on the row's first query, every column's on the first column query (all at once, rows of
+// the image read contiguously, in SIMD lanes), GlobalMin on its first call (in lanes). Measured at
+// 640x480 on this machine: the constructor costs < 1 us from a thread's second request on; a
+// thread's first request pays the buffers' first touch once; building every line takes ~0.1 ms
+// (bench/RESULTS.md, "The planner at 640x480").
+// Memory when every line is built: about 0.7 floats per pixel (0.05 MB at 160x120, 0.8 MB at
 // 640x480). `image` must outlive it. The const queries fill the lazy tables: not thread-safe.
 class DepthMinima {
  public:
@@ -125,7 +123,6 @@ class DepthMinima {
     // Lazily filled (the contents are not part of the logical state).
     Buffer table_;  // [level][block][line]: min over blocks [block, block + 2^level)
     mutable std::vector<uint8_t> built_;
-    mutable std::vector<float> scratch_;  // rows: one line's [level][block] while it is built
   };
 
   const DepthImage& image_;
@@ -285,6 +282,7 @@ class PyramidChecker {
   Clock::time_point Now() const { return options_.now ? options_.now() : Clock::now(); }
   bool OutOfTime(Clock::time_point now, Clock::time_point start) const;
   bool RayCanBeValid(double u, double v, double z) const;
+  bool NearCutCanHold(double a, double z) const;
   InflationStatus Grow(int col, int row, double threshold, Clock::time_point start, int rect[4],
                        double* expanded_depth);
   InflationStatus Shrink(const Vec3& p_C, const int rect[4], double expanded_depth, Pyramid* out,
