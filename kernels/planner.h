@@ -121,6 +121,11 @@ struct PlanStats {
   uint64_t collision_free = 0;
   uint32_t pyramids = 0;  // depth scenes: pyramids built
   uint32_t threads = 0;   // the team that searched (1 for depth scenes, whatever was asked)
+  // time_ms: the whole call. generate_ms: drawing, generating and costing candidates (a block
+  // whose candidates all fail the cost test is all generation); feasibility_ms, collision_ms:
+  // those stages. The three add up, over the team's threads, to the time spent searching: not the
+  // set-up (index, pyramid checker), the waits between rounds or the should_stop polls.
+  // pyramid_ms: depth scenes' inflation time (part of collision_ms).
   double time_ms = 0, generate_ms = 0, feasibility_ms = 0, collision_ms = 0, pyramid_ms = 0;
   // The SIMD target the batched kernels ran on (SimdTargetName(), e.g. "AVX3"), or "scalar" when
   // the scalar path was forced.
