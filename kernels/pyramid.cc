@@ -292,19 +292,16 @@ void DepthMinima::Lines::Build(int line) const {
   auto entry = [&](int level, int block) {
     return &table_[(static_cast<size_t>(level) * blocks_ + block) * count_];
   };
-  if (step_ == 1) {  // a row: its block minima in lanes, then the levels, in the scratch line
-    thread_local std::vector<float> scratch;  // [level][block]; no allocation after the first
-    scratch.resize(std::max(scratch.size(), static_cast<size_t>(levels_) * blocks_));
-    float* t = scratch.data();
-    BlockMinima(source_ + static_cast<size_t>(line) * line_step_, length_, kBlock, t);
+  if (step_ == 1) {  // a row: its block minima in lanes, then the levels in its table column
+    thread_local std::vector<float> minima;  // no allocation after a thread's first request
+    minima.resize(std::max<size_t>(minima.size(), blocks_));
+    BlockMinima(source_ + static_cast<size_t>(line) * line_step_, length_, kBlock, minima.data());
+    for (int b = 0; b < blocks_; ++b) entry(0, b)[line] = minima[b];
     for (int level = 1; level < levels_; ++level) {
       const int half = 1 << (level - 1);
-      const float* below = t + static_cast<size_t>(level - 1) * blocks_;
-      float* here = t + static_cast<size_t>(level) * blocks_;
-      for (int b = 0; b + (1 << level) <= blocks_; ++b) here[b] = std::min(below[b], below[b + half]);
-    }
-    for (int level = 0; level < levels_; ++level) {
-      for (int b = 0; b + (1 << level) <= blocks_; ++b) entry(level, b)[line] = t[level * blocks_ + b];
+      for (int b = 0; b + (1 << level) <= blocks_; ++b) {
+        entry(level, b)[line] = std::min(entry(level - 1, b)[line], entry(level - 1, b + half)[line]);
+      }
     }
     built_[line] = 1;
     return;
@@ -382,19 +379,13 @@ float DepthMinima::RectMin(int col_lo, int col_hi, int row_lo, int row_hi) const
 // ---- GETMONOTONICSECTIONS without roots ("Monotone sections without roots" above) ----
 
 bool DepthMonotoneOn(const double dz[5], double T) {
-  double e[5];  // z'(T w) = sum e_k w^k, w in [0, 1]
-  double scale = 1;
-  for (int k = 0; k < 5; ++k) {
-    e[k] = dz[k] * scale;
-    scale *= T;
-  }
+  double beta[5], magnitude;
+  QuarticBernstein(dz, 0, T, beta, &magnitude);
   const double tolerance = kMonotoneDip / T;
   bool rising = true, falling = true;
-  for (int i = 0; i < 5; ++i) {
-    double beta = 0;
-    for (int k = 0; k <= i; ++k) beta += kBernsteinWeight4[i][k] * e[k];
-    rising = rising && beta >= -tolerance;  // NaN: neither
-    falling = falling && beta <= tolerance;
+  for (const double b : beta) {
+    rising = rising && b >= -tolerance;  // NaN: neither
+    falling = falling && b <= tolerance;
   }
   return rising || falling;
 }

@@ -56,11 +56,11 @@ inline double PlaneDot(const Eigen::Vector3d& n, const Eigen::Vector3d& p) {
   return n.x() * p.x() + n.y() * p.y() + n.z() * p.z();
 }
 
-// True when q (degree 4) is positive on all of [lo, hi], shown by its Bernstein coefficients on
-// the interval (the curve lies in their convex hull). About 30 flops: most faces of most sections
-// are settled here without roots (FINDDEEPESTCOLLISIONTIME in kernels/pyramid.cc). The scalar
-// reference of PositiveFaces' lanes.
-inline bool QuarticPositiveOn(const double q[5], double lo, double hi) {
+// The Bernstein coefficients beta[0..4] of q (degree 4) on [lo, hi] (q's values there lie in
+// their convex hull), and magnitude = sum_k |e_k|, the scale of their rounding, where
+// q(lo + (hi - lo) w) = sum_k e_k w^k.
+inline void QuarticBernstein(const double q[5], double lo, double hi, double beta[5],
+                             double* magnitude) {
   // e(w) = q(lo + (hi - lo) w), w in [0, 1]: shift the origin to lo, then scale.
   double e[5];
   for (int k = 0; k < 5; ++k) e[k] = q[k];
@@ -68,19 +68,30 @@ inline bool QuarticPositiveOn(const double q[5], double lo, double hi) {
     for (int j = 3; j >= i; --j) e[j] += lo * e[j + 1];
   }
   const double h = hi - lo;
-  double scale = 1, magnitude = 0;
+  double scale = 1;
+  *magnitude = 0;
   for (int k = 0; k < 5; ++k) {
     e[k] *= scale;
-    magnitude += std::abs(e[k]);
+    *magnitude += std::abs(e[k]);
     scale *= h;
   }
   // beta_i = sum_{k <= i} C(i, k) / C(4, k) e_k.
-  constexpr const auto& kWeight = kBernsteinWeight4;
+  for (int i = 0; i < 5; ++i) {
+    beta[i] = 0;
+    for (int k = 0; k <= i; ++k) beta[i] += kBernsteinWeight4[i][k] * e[k];
+  }
+}
+
+// True when q (degree 4) is positive on all of [lo, hi], shown by its Bernstein coefficients on
+// the interval (the curve lies in their convex hull). About 30 flops: most faces of most sections
+// are settled here without roots (FINDDEEPESTCOLLISIONTIME in kernels/pyramid.cc). The scalar
+// reference of PositiveFaces' lanes.
+inline bool QuarticPositiveOn(const double q[5], double lo, double hi) {
+  double beta[5], magnitude;
+  QuarticBernstein(q, lo, hi, beta, &magnitude);
   const double margin = 1e-12 * magnitude;
   for (int i = 0; i < 5; ++i) {
-    double beta = 0;
-    for (int k = 0; k <= i; ++k) beta += kWeight[i][k] * e[k];
-    if (!(beta > margin)) return false;
+    if (!(beta[i] > margin)) return false;
   }
   return true;
 }
