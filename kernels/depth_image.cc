@@ -136,9 +136,4 @@ void DepthImage::Project(const Vec3& p_C, double* u, double* v) const {
   *v = intrinsics_.fy * p_C.y() / p_C.z() + intrinsics_.cy;
 }
 
-DepthImage::Vec3 DepthImage::Deproject(double u, double v, double z) const {
-  return Vec3((u - intrinsics_.cx) * z / intrinsics_.fx, (v - intrinsics_.cy) * z / intrinsics_.fy,
-              z);
-}
-
 }  // namespace rapidplan

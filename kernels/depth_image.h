@@ -70,7 +70,10 @@ class DepthImage {
 
   // Pixel coordinates of p_C (z > 0 required); and the point at pixel coordinates (u, v), depth z.
   void Project(const Vec3& p_C, double* u, double* v) const;
-  Vec3 Deproject(double u, double v, double z) const;
+  Vec3 Deproject(double u, double v, double z) const {
+    return Vec3((u - intrinsics_.cx) * z / intrinsics_.fx, (v - intrinsics_.cy) * z / intrinsics_.fy,
+                z);
+  }
 
  private:
   CameraIntrinsics intrinsics_;

@@ -112,6 +112,11 @@ struct SearchState {
   Trajectory best;
   uint64_t best_index = 0;  // the candidate's number in the draw order (ties between threads)
   std::optional<ObstacleIndex> index;
+  // Scratch of one block, kept here rather than on the stack of each block: a Trajectory's
+  // constructor zeroes it, and zeroing 16 of them per block took a third of the time of a block
+  // that ends at the cost test (what most blocks do once a good candidate is known).
+  TrajectoryBlock block;
+  Trajectory candidate[kBlock];
 };
 
 // threads - 1 workers that run job(t) once per Run() (the caller runs job(0)); they wait on a
@@ -213,34 +218,43 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
     if (s.index) return s.index->Check(candidate, limits.min_section_time);
     return CheckCollision(candidate, problem.scene, limits.radius, limits.min_section_time);
   };
-  // One candidate's end state and duration, in the order of the generator's draws.
-  auto draw = [&](EndState* end, double* duration) {
-    if (!problem.depth) {
-      DrawCandidateEnd(problem.sampler, rng, end, duration);
-      return;
-    }
-    const DepthImage& image = *problem.depth->image;
-    const double u = rng.Uniform(-0.5, image.width() - 0.5);
-    const double v = rng.Uniform(-0.5, image.height() - 0.5);
-    const double z = rng.Uniform(problem.depth->target_depth_min, problem.depth->target_depth_max);
-    *duration = rng.Uniform(problem.sampler.duration_min, problem.sampler.duration_max);
-    // The focal point comes to rest at the target; the centre, offset from it, with it.
-    *end = EndState::AtRest(image.Deproject(u, v, z) + problem.initial.position);
-  };
-  // Draws the next block (up to kBlock candidates, fewer at the count limit); false when the
-  // count is reached.
+  // Draws the next block (up to kBlock candidates, fewer at the count limit) in the order of the
+  // generator's draws; false when the count is reached.
   uint64_t drawn = 0;
   auto draw_block = [&](EndBlock* ends) {
     int n = kBlock;
     if (max_candidates > 0) n = static_cast<int>(std::min<uint64_t>(kBlock, max_candidates - drawn));
     if (n == 0) return false;
     ends->count = n;
-    for (int i = 0; i < n; ++i) {
-      EndState end;
-      double duration;
-      draw(&end, &duration);
-      if (i == 0) ends->SetFlags(end);
-      ends->Set(i, end, duration);
+    if (!problem.depth) {
+      for (int i = 0; i < n; ++i) {
+        EndState end;
+        double duration;
+        DrawCandidateEnd(problem.sampler, rng, &end, &duration);
+        if (i == 0) ends->SetFlags(end);
+        ends->Set(i, end, duration);
+      }
+    } else {
+      // A pixel, a depth and a duration per candidate; the focal point comes to rest at the
+      // deprojected target, the centre (offset from it) with it. Written straight into the block:
+      // building an EndState per candidate cost more than generating the candidate.
+      const DepthImage& image = *problem.depth->image;
+      double u[kBlock], v[kBlock], z[kBlock];
+      for (int i = 0; i < n; ++i) {
+        u[i] = rng.Uniform(-0.5, image.width() - 0.5);
+        v[i] = rng.Uniform(-0.5, image.height() - 0.5);
+        z[i] = rng.Uniform(problem.depth->target_depth_min, problem.depth->target_depth_max);
+        ends->duration[i] = rng.Uniform(problem.sampler.duration_min, problem.sampler.duration_max);
+      }
+      for (int i = 0; i < n; ++i) {
+        const Vec3 p = image.Deproject(u[i], v[i], z[i]) + problem.initial.position;
+        for (int k = 0; k < 3; ++k) {
+          ends->position[k][i] = p[k];
+          ends->velocity[k][i] = 0.0;
+          ends->acceleration[k][i] = 0.0;
+        }
+      }
+      ends->SetFlags(EndState());  // at rest: nothing free
     }
     ends->PadLanes();
     drawn += n;
@@ -257,8 +271,8 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
   auto process_block = [&](const EndBlock& ends, uint64_t first_index, SearchState& s) {
     const int n = ends.count;
     PlanStats& stats = s.stats;
-    TrajectoryBlock block;
-    Trajectory candidate[kBlock];
+    TrajectoryBlock& block = s.block;
+    Trajectory* const candidate = s.candidate;
     double cost[kBlock];
     bool feasible[kBlock];
     uint8_t active[kBlock];
