@@ -15,6 +15,15 @@
 //     D_E = the minimum of D over the WHOLE of E: the query pixel and every accepted strip
 //     (so nothing inside the initial rectangle can be skipped, unlike the defect this replaces).
 //     E's faces are u_L = c0 - 0.5, u_R = c1 + 0.5, v_T = r0 - 0.5, v_B = r1 + 0.5.
+//     The gallop (the same E and D_E, fewer queries). Every strip of rounds 1..m lies in E grown
+//     by m on each open side, R(m), and together with E they make it up; so all of them pass iff
+//     min R(m) >= z_s + r' (for m up to the first side meeting the image border, so that no side
+//     closes before round m). Grow finds the largest such m by doubling and bisection with
+//     rectangle queries (DepthMinima::RectMin: the columns' tables for R's whole blocks of rows,
+//     the other rows read in lanes), applies those m rounds at once with D_E = min(D_E, min R(m)),
+//     then runs round m + 1 a strip at a time: some side stops in it, as R(m + 1) fails. So at
+//     most ~8 gallops, each O(log m) rectangle queries, replace W + H strip queries; at 640x480 a
+//     pyramid's E is often hundreds of pixels across.
 //  3. Shrink to the pyramid P: pixel rectangle Q inside E, faces moved inward by
 //     delta_i = mu_i N_i pixels (N_i = N(face i of E)), base at depth d. Choose d and mu_i as
 //     below.
@@ -118,7 +127,7 @@
 // Cost: ~60 flops per piece, spent only on sections the pyramids could not settle.
 //
 // Cost of one inflation: fail fast O(1) (one pixel read); otherwise growth <= W + H + 4 strip
-// queries, rings <= 4 max(W, H) strip queries (far fewer when the nearest obstacle depth G is
+// queries (with the gallop, a few per side plus O(log(W + H)) rectangle queries), rings <= 4 max(W, H) strip queries (far fewer when the nearest obstacle depth G is
 // large compared with r' f), each O(1) (DepthMinima), plus O(1) arithmetic: O(W + H), never a
 // scan of the image. The DepthMinima themselves cost O(W H) once per request.
 #include "kernels/pyramid.h"
@@ -370,10 +379,42 @@ float DepthMinima::GlobalMin() const {
   return global_min_;
 }
 
+float DepthMinima::Lines::BandMin(int line_lo, int line_hi, int block_lo, int block_hi) const {
+  if (step_ == 1) {
+    for (int line = line_lo; line <= line_hi; ++line) {
+      if (!built_[line]) Build(line);
+    }
+  } else if (!built_[line_lo]) {
+    Build(line_lo);  // every column at once
+  }
+  const int level = FloorLog2(static_cast<unsigned>(block_hi - block_lo + 1));
+  const size_t n = static_cast<size_t>(line_hi - line_lo + 1);
+  auto run = [&](int block) {
+    return &table_[(static_cast<size_t>(level) * blocks_ + block) * count_ + line_lo];
+  };
+  const int second = block_hi + 1 - (1 << level);
+  const float m = MinOfFloats(run(block_lo), n);
+  return second == block_lo ? m : std::min(m, MinOfFloats(run(second), n));
+}
+
 float DepthMinima::RectMin(int col_lo, int col_hi, int row_lo, int row_hi) const {
-  float m = std::numeric_limits<float>::infinity();
-  for (int row = row_lo; row <= row_hi; ++row) m = std::min(m, RowMin(row, col_lo, col_hi));
-  return m;
+  const size_t cols = static_cast<size_t>(col_hi - col_lo + 1);
+  auto rows = [&](int from, int to, float m) {
+    for (int row = from; row <= to; ++row) {
+      m = std::min(m, MinOfFloats(image_.OccupiedFromRow(row) + col_lo, cols));
+    }
+    return m;
+  };
+  // The blocks of rows wholly inside [row_lo, row_hi] (block b: rows b kBlock up to
+  // min(height, (b + 1) kBlock) - 1).
+  const int height = image_.height();
+  const int block_lo = (row_lo + kBlock - 1) / kBlock;
+  const int block_hi = row_hi == height - 1 ? BlocksOf(height) - 1 : (row_hi + 1) / kBlock - 1;
+  const float none = std::numeric_limits<float>::infinity();
+  if (block_lo > block_hi) return rows(row_lo, row_hi, none);
+  float m = columns_.BandMin(col_lo, col_hi, block_lo, block_hi);
+  m = rows(row_lo, block_lo * kBlock - 1, m);
+  return rows((block_hi + 1) * kBlock, row_hi, m);
 }
 
 // ---- GETMONOTONICSECTIONS without roots ("Monotone sections without roots" above) ----
@@ -412,8 +453,10 @@ bool PyramidChecker::OutOfTime(Clock::time_point now, Clock::time_point start) c
 namespace {
 
 // Counts strip queries and looks at the clock every kClockStride of them, so that one inflation
-// cannot overrun the budget by more than kClockStride queries (well under a microsecond).
+// cannot overrun the budget by more than kClockStride queries (well under a microsecond). A
+// rectangle query of the gallop counts as kRectangleQueryCost of them.
 constexpr int kClockStride = 32;
+constexpr int kRectangleQueryCost = 4;
 
 }  // namespace
 
@@ -429,14 +472,63 @@ InflationStatus PyramidChecker::Grow(int col, int row, double threshold, Clock::
   double depth = image_.OccupiedFrom(col, row);
   bool open[4] = {(c0 > 0), (c1 < width - 1), (r0 > 0), (r1 < height - 1)};
   int since_clock = 0;
+  auto out_of_time = [&](int cost) {  // cost in strip queries
+    ++stats_.strip_queries;
+    since_clock += cost;
+    if (since_clock < kClockStride) return false;
+    since_clock = 0;
+    return OutOfTime(Now(), start);
+  };
   while (open[0] || open[1] || open[2] || open[3]) {
+    if (options_.gallop) {
+      // The gallop: m whole rounds at once, the most for which E grown by m on every open side has
+      // its minimum >= threshold (doubling, then bisection; rectangle queries), or 0.
+      int reach = std::numeric_limits<int>::max();  // rounds before an open side meets the border
+      if (open[0]) reach = std::min(reach, c0);
+      if (open[1]) reach = std::min(reach, width - 1 - c1);
+      if (open[2]) reach = std::min(reach, r0);
+      if (open[3]) reach = std::min(reach, height - 1 - r1);
+      auto grown_min = [&](int m) {
+        return minima_.RectMin(open[0] ? c0 - m : c0, open[1] ? c1 + m : c1, open[2] ? r0 - m : r0,
+                               open[3] ? r1 + m : r1);
+      };
+      int passed = 0, failed = reach + 1;  // grown by `passed` passes; by `failed`, not (or beyond)
+      float passed_min = 0;
+      for (int step = 1; passed < reach; step *= 2) {
+        const int m = std::min(reach, passed + step);
+        if (out_of_time(kRectangleQueryCost)) return InflationStatus::kInterrupted;
+        const float v = grown_min(m);
+        if (!(v >= threshold)) {
+          failed = m;
+          break;
+        }
+        passed = m;
+        passed_min = v;
+      }
+      while (failed - passed > 1 && failed <= reach) {
+        const int m = passed + (failed - passed) / 2;
+        if (out_of_time(kRectangleQueryCost)) return InflationStatus::kInterrupted;
+        const float v = grown_min(m);
+        if (v >= threshold) {
+          passed = m;
+          passed_min = v;
+        } else {
+          failed = m;
+        }
+      }
+      if (passed > 0) {
+        depth = std::min<double>(depth, passed_min);
+        if (open[0]) open[0] = (c0 -= passed) > 0;
+        if (open[1]) open[1] = (c1 += passed) < width - 1;
+        if (open[2]) open[2] = (r0 -= passed) > 0;
+        if (open[3]) open[3] = (r1 += passed) < height - 1;
+      }
+    }
+    // One round a strip at a time: at least one side stops in it (unless every open side met
+    // the border in the gallop), as E grown by passed + 1 fails.
     for (int side = 0; side < 4; ++side) {
       if (!open[side]) continue;
-      if (++since_clock == kClockStride) {
-        since_clock = 0;
-        if (OutOfTime(Now(), start)) return InflationStatus::kInterrupted;
-      }
-      ++stats_.strip_queries;
+      if (out_of_time(1)) return InflationStatus::kInterrupted;
       float strip;
       switch (side) {
         case 0:

@@ -85,7 +85,9 @@ class DepthMinima {
   float ColumnMin(int col, int row_lo, int row_hi) const {
     return columns_.Min(col, row_lo, row_hi);
   }
-  // Minimum over a rectangle of pixels, bounds inclusive: O(rows) strip queries.
+  // Minimum over a rectangle of pixels, bounds inclusive: its whole blocks of kBlock rows from the
+  // columns' tables (two runs of col_hi - col_lo + 1 values, in lanes), each of its other rows (at
+  // most 2 (kBlock - 1)) read in lanes.
   float RectMin(int col_lo, int col_hi, int row_lo, int row_hi) const;
   // Minimum over the whole image (O(width * height) on the first call, then O(1)).
   float GlobalMin() const;
@@ -102,6 +104,9 @@ class DepthMinima {
       if (!built_[line]) Build(line);
       return MinBuilt(line, lo, hi);
     }
+    // Minimum over lines line_lo..line_hi of their blocks block_lo..block_hi (whole blocks; the
+    // last block of a line ends with the line): two runs of adjacent table entries, in lanes.
+    float BandMin(int line_lo, int line_hi, int block_lo, int block_hi) const;
 
    private:
     void Build(int line) const;
@@ -219,6 +224,10 @@ class PyramidChecker {
     // floor (which no pyramid can hold) builds a Zeno staircase of ever thinner frusta
     // (pyramid.cc, "Near-cut pyramids"). In [0, 1); 0 builds one for any query above its floor.
     double near_cut_min_gap = 0.01;
+    // Grow the expanded rectangle by whole rounds at once where a rectangle query shows that
+    // every strip of them passes (pyramid.cc, "The gallop"): the same rectangle and pyramid in
+    // far fewer queries. false grows a strip at a time, the reference the tests compare against.
+    bool gallop = true;
     // FINDCONTAININGPYRAMID tests a SIMD vector of cached pyramids at a time (PyramidTable), and
     // FINDDEEPESTCOLLISIONTIME a pyramid's four faces at once (PositiveFaces); false runs both one
     // pyramid and one face at a time, the scalar reference. Same labels either way.
@@ -232,7 +241,7 @@ class PyramidChecker {
     uint64_t inflations_failed = 0;   // kQueryOccupied, kOutsideFieldOfView, kNoValidPyramid
     uint64_t inflations_refused = 0;  // kCapReached, kBudgetExhausted
     uint64_t inflations_interrupted = 0;
-    uint64_t strip_queries = 0;  // DepthMinima strip queries made while growing
+    uint64_t strip_queries = 0;  // DepthMinima strip and rectangle queries made while growing
     // Inflations answered kNoValidPyramid by the failure cache (also in inflations_failed).
     uint64_t failure_cache_hits = 0;
     // Sections no pyramid settled that the near ball did.

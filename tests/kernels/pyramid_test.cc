@@ -325,6 +325,15 @@ void ExpectDepthMinimaMatchBruteForce(uint64_t seed) {
       ASSERT_EQ(minima.ColumnMin(c0, r0, r1), col_min) << W << "x" << H << " " << r0 << ".." << r1;
       ASSERT_EQ(minima.RectMin(c0, c1, r0, r1), rect_min);
     }
+    // Rectangles that end at the image's last row (its last block of rows may be partial).
+    EXPECT_EQ(minima.RectMin(0, W - 1, 0, H - 1), global);
+    for (int r0 = std::max(0, H - 40); r0 < H; ++r0) {
+      float rect_min = INFINITY;
+      for (int r = r0; r < H; ++r) {
+        for (int c = 0; c < W; ++c) rect_min = std::min(rect_min, image.OccupiedFrom(c, r));
+      }
+      ASSERT_EQ(minima.RectMin(0, W - 1, r0, H - 1), rect_min) << W << "x" << H << " " << r0;
+    }
   }
 }
 
@@ -591,23 +600,26 @@ TEST(PyramidRegressionTest, Defect2_NoReturnPixelsAreUnknownUnlessTheCallerSaysO
 }
 
 // Regression, defect (5): inflation could not be interrupted. With a clock that jumps 1 ms per
-// reading and a 10 ms budget, growing over a large free image stops part-way; afterwards
-// inflation is refused without reading a pixel, and Check answers COLLIDES at once.
+// reading and a 1 ms budget (the reading at the start of the inflation leaves it untouched, the
+// first one while growing finds it spent), growing over a large free image stops part-way;
+// afterwards inflation is refused without reading a pixel, and Check answers COLLIDES at once.
 TEST(PyramidRegressionTest, Defect5_InflationIsInterruptedWhenTheBudgetRunsOut) {
   Scene scene;
   scene.intrinsics = CameraIntrinsics{400, 400, 200, 200, 200, 200};
   scene.options.fov_free_within = 5;
   scene.depth.assign(400 * 400, 10.0f);
   scene.Build();
+  PyramidChecker full(scene.image, RadiusOptions(0.1));
+  ASSERT_EQ(full.Inflate(Vec3(0, 0, 2)), InflationStatus::kBuilt);
   auto fake_now = std::make_shared<PyramidChecker::Clock::time_point>();
   PyramidChecker::Options options = RadiusOptions(0.1);
-  options.inflation_budget = std::chrono::milliseconds(10);
+  options.inflation_budget = std::chrono::milliseconds(1);
   options.now = [fake_now] { return *fake_now += std::chrono::milliseconds(1); };
   PyramidChecker checker(scene.image, options);
   EXPECT_EQ(checker.Inflate(Vec3(0, 0, 2)), InflationStatus::kInterrupted);
   const uint64_t queries = checker.stats().strip_queries;
   EXPECT_GT(queries, 0u);
-  EXPECT_LT(queries, 400u);  // a full growth needs ~800
+  EXPECT_LT(queries, full.stats().strip_queries);  // stopped part-way
   EXPECT_EQ(checker.stats().inflations_interrupted, 1u);
   EXPECT_TRUE(checker.pyramids().empty());
   EXPECT_EQ(checker.Inflate(Vec3(0, 0, 1)), InflationStatus::kBudgetExhausted);
@@ -618,7 +630,7 @@ TEST(PyramidRegressionTest, Defect5_InflationIsInterruptedWhenTheBudgetRunsOut) 
   // The same with a deadline instead of a budget.
   *fake_now = PyramidChecker::Clock::time_point();
   options.inflation_budget = PyramidChecker::Clock::duration::zero();
-  options.deadline = *fake_now + std::chrono::milliseconds(5);
+  options.deadline = *fake_now + std::chrono::microseconds(1500);
   PyramidChecker late(scene.image, options);
   EXPECT_EQ(late.Inflate(Vec3(0, 0, 2)), InflationStatus::kInterrupted);
   EXPECT_EQ(late.Check(StraightTo(Vec3(0, 0, 6), 2)), CollisionLabel::kCollides);
@@ -1018,6 +1030,69 @@ PaperScene DrawPaperScene(int width, int candidates, Random& rng) {
   for (int c = 0; c < candidates; ++c)
     scene.candidates.push_back(DrawRappidsCandidate(synthetic.intrinsics, start, rng).trajectory);
   return scene;
+}
+
+// The gallop (Options::gallop) grows the same rectangles as a strip at a time, so every
+// inflation gives the same status and the same pyramid, bit for bit: random 64x48 scenes of
+// every kind and section 6.4 scenes at 640x480 (whose rectangles are hundreds of pixels across),
+// at random query points and at the deepest points of the candidates' checks.
+TEST(PyramidGallopTest, GrowsTheSameRectanglesAsAStripAtATime) {
+  Random rng(71);
+  uint64_t inflations = 0, built = 0, queries_gallop = 0, queries_strips = 0;
+  auto expect_same = [&](const DepthImage& image, PyramidChecker::Options options,
+                         const std::vector<Vec3>& queries, const std::vector<Trajectory>& checks) {
+    options.gallop = true;
+    PyramidChecker gallop(image, options);
+    options.gallop = false;
+    PyramidChecker strips(image, options);
+    for (const Vec3& s : queries) {
+      ASSERT_EQ(gallop.Inflate(s), strips.Inflate(s)) << s.transpose();
+    }
+    for (const Trajectory& t : checks) ASSERT_EQ(gallop.Check(t), strips.Check(t));
+    ASSERT_EQ(gallop.pyramids().size(), strips.pyramids().size());
+    for (size_t i = 0; i < gallop.pyramids().size(); ++i) {
+      const Pyramid &p = gallop.pyramids()[i], &q = strips.pyramids()[i];
+      ASSERT_TRUE(p.col_min == q.col_min && p.col_max == q.col_max && p.row_min == q.row_min &&
+                  p.row_max == q.row_max && p.expanded_depth == q.expanded_depth &&
+                  p.u_min == q.u_min && p.u_max == q.u_max && p.v_min == q.v_min &&
+                  p.v_max == q.v_max && p.depth == q.depth && p.near == q.near)
+          << "pyramid " << i;
+      for (int f = 0; f < 4; ++f) ASSERT_EQ(p.normal[f], q.normal[f]);
+    }
+    inflations += queries.size();
+    built += gallop.pyramids().size();
+    queries_gallop += gallop.stats().strip_queries;
+    queries_strips += strips.stats().strip_queries;
+  };
+  auto random_queries = [&](const DepthImage& image, int n) {
+    std::vector<Vec3> queries;
+    for (int i = 0; i < n; ++i) {
+      const double u = rng.Uniform(-0.5, image.width() - 0.5),
+                   v = rng.Uniform(-0.5, image.height() - 0.5);
+      queries.push_back(image.Deproject(u, v, rng.Uniform(0.3, 6.0)));
+    }
+    return queries;
+  };
+  for (int s = 0; s < 60; ++s) {
+    Scene scene;
+    RandomScene(rng, s % 3, &scene);
+    PyramidChecker::Options options = RadiusOptions(rng.Uniform(0.05, 0.3));
+    options.near_cut = s % 2 == 0;
+    expect_same(scene.image, options, random_queries(scene.image, 100), {});
+  }
+  for (int s = 0; s < 4; ++s) {
+    const PaperScene scene = DrawPaperScene(640, 200, rng);
+    PyramidChecker::Options options = RadiusOptions(0.2);
+    options.near_cut = s % 2 == 0;
+    expect_same(scene.image, options, random_queries(scene.image, 100), scene.candidates);
+  }
+  std::printf("[ gallop ] %llu inflations, %llu pyramids: %llu queries with the gallop, %llu a "
+              "strip at a time\n",
+              static_cast<unsigned long long>(inflations), static_cast<unsigned long long>(built),
+              static_cast<unsigned long long>(queries_gallop),
+              static_cast<unsigned long long>(queries_strips));
+  EXPECT_GT(built, inflations / 10);
+  EXPECT_LT(queries_gallop, queries_strips / 4);
 }
 
 // The failure cache only short-cuts inflations that would fail again: on section 6.4 trajectories
