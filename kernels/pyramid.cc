@@ -400,10 +400,9 @@ float DepthMinima::Lines::BandMin(int line_lo, int line_hi, int block_lo, int bl
 float DepthMinima::RectMin(int col_lo, int col_hi, int row_lo, int row_hi) const {
   const size_t cols = static_cast<size_t>(col_hi - col_lo + 1);
   auto rows = [&](int from, int to, float m) {
-    for (int row = from; row <= to; ++row) {
-      m = std::min(m, MinOfFloats(image_.OccupiedFromRow(row) + col_lo, cols));
-    }
-    return m;
+    if (from > to) return m;
+    return std::min(m, MinOfRows(image_.OccupiedFromRow(from) + col_lo,
+                                 static_cast<size_t>(image_.width()), to - from + 1, cols));
   };
   // The blocks of rows wholly inside [row_lo, row_hi] (block b: rows b kBlock up to
   // min(height, (b + 1) kBlock) - 1).

@@ -86,8 +86,8 @@ class DepthMinima {
     return columns_.Min(col, row_lo, row_hi);
   }
   // Minimum over a rectangle of pixels, bounds inclusive: its whole blocks of kBlock rows from the
-  // columns' tables (two runs of col_hi - col_lo + 1 values, in lanes), each of its other rows (at
-  // most 2 (kBlock - 1)) read in lanes.
+  // columns' tables (two runs of col_hi - col_lo + 1 values, in lanes), its other rows (at most
+  // 2 (kBlock - 1)) read in lanes.
   float RectMin(int col_lo, int col_hi, int row_lo, int row_hi) const;
   // Minimum over the whole image (O(width * height) on the first call, then O(1)).
   float GlobalMin() const;

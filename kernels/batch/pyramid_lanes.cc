@@ -109,6 +109,31 @@ float MinOfFloatsImpl(const float* v, size_t n) {
   return m;
 }
 
+float MinOfRowsImpl(const float* v, size_t stride, size_t rows, size_t n) {
+  const hn::ScalableTag<float> d;
+  const size_t N = hn::Lanes(d);
+  auto a = hn::Set(d, std::numeric_limits<float>::infinity()), b = a;
+  float m = std::numeric_limits<float>::infinity();
+  for (size_t row = 0; row < rows; ++row, v += stride) {
+    if (n < N) {
+      for (size_t i = 0; i < n; ++i) m = v[i] < m ? v[i] : m;
+      continue;
+    }
+    size_t i = 0;
+    for (; i + 2 * N <= n; i += 2 * N) {
+      a = hn::Min(a, hn::LoadU(d, v + i));
+      b = hn::Min(b, hn::LoadU(d, v + i + N));
+    }
+    if (i + N <= n) {
+      a = hn::Min(a, hn::LoadU(d, v + i));
+      i += N;
+    }
+    if (i < n) b = hn::Min(b, hn::LoadU(d, v + n - N));  // the row's last N values, again
+  }
+  const float lanes = hn::GetLane(hn::MinOfLanes(d, hn::Min(a, b)));
+  return lanes < m ? lanes : m;
+}
+
 void LaneMinImpl(const float* a, const float* b, float* out, size_t n) {
   const hn::ScalableTag<float> d;
   const size_t N = hn::Lanes(d);
@@ -141,6 +166,7 @@ namespace rapidplan {
 HWY_EXPORT(LastContainingImpl);
 HWY_EXPORT(PositiveFacesImpl);
 HWY_EXPORT(MinOfFloatsImpl);
+HWY_EXPORT(MinOfRowsImpl);
 HWY_EXPORT(LaneMinImpl);
 HWY_EXPORT(BlockMinimaImpl);
 
@@ -179,6 +205,10 @@ int PositiveFaces(const Eigen::Vector3d normal[4], const Eigen::Vector3d c[6], d
 
 float MinOfFloats(const float* v, size_t n) {
   return HWY_DYNAMIC_DISPATCH(MinOfFloatsImpl)(v, n);
+}
+
+float MinOfRows(const float* v, size_t stride, size_t rows, size_t n) {
+  return HWY_DYNAMIC_DISPATCH(MinOfRowsImpl)(v, stride, rows, n);
 }
 
 void LaneMin(const float* a, const float* b, float* out, size_t n) {

@@ -105,6 +105,9 @@ int PositiveFaces(const Eigen::Vector3d normal[4], const Eigen::Vector3d c[6], d
 // round, for inputs that are never NaN (OccupiedFrom values are finite).
 // The minimum of v[0..n), +inf for n = 0.
 float MinOfFloats(const float* v, size_t n);
+// The minimum of v[r stride + j] over r < rows, j < n (a rectangle of a row-major image), +inf
+// when empty.
+float MinOfRows(const float* v, size_t stride, size_t rows, size_t n);
 // out[i] = min(a[i], b[i]) for i < n (out may be a or b).
 void LaneMin(const float* a, const float* b, float* out, size_t n);
 // out[b] = the minimum of v[b block .. min(n, (b + 1) block)) for every b < ceil(n / block).

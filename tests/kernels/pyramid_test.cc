@@ -1214,7 +1214,8 @@ INSTANTIATE_TEST_SUITE_P(EveryTarget, PyramidTableTest,
                          ::testing::ValuesIn(AvailableSimdTargets()), PyramidTargetName);
 
 // DepthMinima's builds in lanes, on this target: the lanes' minima equal the scalar ones for
-// every length (tails included), and the strip minima built from them match brute force.
+// every length (tails included), and the strip and rectangle minima built from them match brute
+// force.
 TEST_P(PyramidTableTest, DepthMinimaBuildsAreTheScalarMinima) {
   Random rng(23);
   for (int trial = 0; trial < 400; ++trial) {
@@ -1238,6 +1239,20 @@ TEST_P(PyramidTableTest, DepthMinimaBuildsAreTheScalarMinima) {
       float m = INFINITY;
       for (size_t i = b * block; i < std::min(n, (b + 1) * block); ++i) m = std::min(m, v[i]);
       ASSERT_EQ(blocks[b], m) << "n " << n << " block " << block << " b " << b;
+    }
+    // A rectangle of a row-major image: rows x cols at an offset, the row stride wider.
+    if (n > 0) {
+      const size_t stride = n, offset = static_cast<size_t>(rng.Uniform(0, n));
+      const size_t cols = static_cast<size_t>(rng.Uniform(0, n - offset + 1));
+      const size_t rows = static_cast<size_t>(rng.Uniform(0, 6));
+      std::vector<float> image(stride * std::max<size_t>(rows, 1));
+      for (float& x : image) x = static_cast<float>(rng.Uniform(0.1, 10));
+      float m = INFINITY;
+      for (size_t r = 0; r < rows; ++r) {
+        for (size_t j = 0; j < cols; ++j) m = std::min(m, image[r * stride + offset + j]);
+      }
+      ASSERT_EQ(MinOfRows(image.data() + offset, stride, rows, cols), m)
+          << rows << " x " << cols << " at " << offset << " of " << stride;
     }
   }
   ExpectDepthMinimaMatchBruteForce(29);
