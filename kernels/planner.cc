@@ -107,6 +107,8 @@ struct SearchState {
   // Where the next block's time starts: the end of this thread's previous block (or the start of
   // its round), so that a block reads the clock once when no candidate survives its cost test.
   Clock::time_point block_start;
+  // Blocks in a row that ended at the cost test without reading the clock (see process_block).
+  int unclocked_blocks = 0;
   double best_cost = std::numeric_limits<double>::infinity();
   bool found = false;
   Trajectory best;
@@ -177,6 +179,8 @@ class RoundPool {
 // Small first rounds share the first bests found soon (a thread prunes only by the best found
 // before the round and its own).
 constexpr int kFirstBlocksPerThread = 4;
+// Blocks in a row that end at the cost test per clock read (process_block).
+constexpr int kCheapBlocksPerClockRead = 4;
 constexpr int kMostBlocksPerThread = 128;
 
 }  // namespace
@@ -304,12 +308,19 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
       if (!active[i]) ++stats.rejected_by_cost;
     }
     if (!any_active) {  // nothing to check: the block was generation and cost only
+      stats.candidates += n;
+      // Such a block takes ~150 ns, a clock read ~30 ns: read it every kCheapBlocksPerClockRead
+      // of them in a row (the deadline may then pass by at most that many blocks, < 1 us). An
+      // unread block returns Clock::time_point::min(), which no deadline or poll test takes for
+      // late; its time goes into the next read's generation time.
+      if (++s.unclocked_blocks < kCheapBlocksPerClockRead) return Clock::time_point::min();
+      s.unclocked_blocks = 0;
       const Clock::time_point t3 = Clock::now();
       s.generate += t3 - t0;
       s.block_start = t3;
-      stats.candidates += n;
       return t3;
     }
+    s.unclocked_blocks = 0;
     const Clock::time_point t1 = Clock::now();
     if (batched) {
       CheckInputFeasibilityBlock(block, problem.gravity, limits, active, feasibility_label,
