@@ -104,8 +104,9 @@ struct SearchState {
   PlanStats stats;
   BatchCounters counters;
   Clock::duration generate{0}, feasibility{0}, collision{0};
-  // Where the next block's time starts: the end of this thread's previous block (or the start of
-  // its round), so that a block reads the clock once when no candidate survives its cost test.
+  // Where the next block's time starts: the end of this thread's previous clocked block (or the
+  // start of its round), so that a block whose candidates all fail the cost test reads the clock
+  // at most once (every kCheapBlocksPerClockRead-th such block in a row).
   Clock::time_point block_start;
   // Blocks in a row that ended at the cost test without reading the clock (see process_block).
   int unclocked_blocks = 0;
@@ -309,10 +310,12 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
     }
     if (!any_active) {  // nothing to check: the block was generation and cost only
       stats.candidates += n;
-      // Such a block takes ~150 ns, a clock read ~30 ns: read it every kCheapBlocksPerClockRead
-      // of them in a row (the deadline may then pass by at most that many blocks, < 1 us). An
-      // unread block returns Clock::time_point::min(), which no deadline or poll test takes for
-      // late; its time goes into the next read's generation time.
+      // Such a block takes ~180 ns batched (~800 ns scalar), a clock read ~30 ns: read it every
+      // kCheapBlocksPerClockRead of them in a row (the deadline may then pass by at most 3 such
+      // blocks, < 1 us batched, ~2.5 us scalar). An unread block returns
+      // Clock::time_point::min(), which no deadline or poll test takes for late (it is only ever
+      // compared); its time goes into the next read's generation time, or is not counted when the
+      // candidate count or a team's round ends first.
       if (++s.unclocked_blocks < kCheapBlocksPerClockRead) return Clock::time_point::min();
       s.unclocked_blocks = 0;
       const Clock::time_point t3 = Clock::now();

@@ -124,7 +124,9 @@ struct PlanStats {
   // time_ms: the whole call. generate_ms: drawing, generating and costing candidates (a block
   // whose candidates all fail the cost test is all generation); feasibility_ms, collision_ms:
   // those stages. The three add up, over the team's threads, to the time spent searching: not the
-  // set-up (index, pyramid checker), the waits between rounds or the should_stop polls.
+  // set-up (index, pyramid checker), the waits between rounds or the should_stop polls (and not
+  // up to 3 blocks that ended at the cost test just before a round or the count ended, which
+  // read no clock: well under a microsecond each time).
   // pyramid_ms: depth scenes' inflation time (part of collision_ms).
   double time_ms = 0, generate_ms = 0, feasibility_ms = 0, collision_ms = 0, pyramid_ms = 0;
   // The SIMD target the batched kernels ran on (SimdTargetName(), e.g. "AVX3"), or "scalar" when

@@ -21,9 +21,10 @@
 //     closes before round m). Grow finds the largest such m by doubling and bisection with
 //     rectangle queries (DepthMinima::RectMin: the columns' tables for R's whole blocks of rows,
 //     the other rows read in lanes), applies those m rounds at once with D_E = min(D_E, min R(m)),
-//     then runs round m + 1 a strip at a time: some side stops in it, as R(m + 1) fails. So at
-//     most ~8 gallops, each O(log m) rectangle queries, replace W + H strip queries; at 640x480 a
-//     pyramid's E is often hundreds of pixels across.
+//     then runs round m + 1 a strip at a time: some side stops in it, as R(m + 1) fails (or, when
+//     m reached the border, the side there closed). So at most 4 gallops, each O(log m)
+//     rectangle queries, replace W + H strip queries; at 640x480 a pyramid's E is often hundreds
+//     of pixels across. A rectangle query reads O(width of R x 2 kBlock) values, not O(1).
 //  3. Shrink to the pyramid P: pixel rectangle Q inside E, faces moved inward by
 //     delta_i = mu_i N_i pixels (N_i = N(face i of E)), base at depth d. Choose d and mu_i as
 //     below.
@@ -127,9 +128,10 @@
 // Cost: ~60 flops per piece, spent only on sections the pyramids could not settle.
 //
 // Cost of one inflation: fail fast O(1) (one pixel read); otherwise growth <= W + H + 4 strip
-// queries (with the gallop, a few per side plus O(log(W + H)) rectangle queries), rings <= 4 max(W, H) strip queries (far fewer when the nearest obstacle depth G is
-// large compared with r' f), each O(1) (DepthMinima), plus O(1) arithmetic: O(W + H), never a
-// scan of the image. The DepthMinima themselves cost O(W H) once per request.
+// queries, each O(1) (with the gallop: a few per side plus O(log(W + H)) rectangle queries of
+// O(W kBlock) each), rings <= 4 max(W, H) strip queries (far fewer when the nearest obstacle
+// depth G is large compared with r' f), plus O(1) arithmetic: never a scan of the image. The
+// DepthMinima themselves cost O(W H) once per request.
 #include "kernels/pyramid.h"
 
 #include <algorithm>
@@ -453,9 +455,16 @@ namespace {
 
 // Counts strip queries and looks at the clock every kClockStride of them, so that one inflation
 // cannot overrun the budget by more than kClockStride queries (well under a microsecond). A
-// rectangle query of the gallop counts as kRectangleQueryCost of them.
+// rectangle query of the gallop counts as the strip queries its reads are worth (a strip query
+// reads at most 2 kBlock + 2 values), so a wide one reads the clock before it runs: the overrun is
+// then at most one rectangle query (~0.6 us at 640x480 with AVX-512, ~14 us on Highway's scalar
+// target).
 constexpr int kClockStride = 32;
-constexpr int kRectangleQueryCost = 4;
+int RectangleQueryCost(int cols, int rows) {
+  const long values = static_cast<long>(cols) * (std::min(rows, 2 * (DepthMinima::kBlock - 1)) + 2);
+  return static_cast<int>(
+      std::min<long>(kClockStride, 1 + values / (2 * DepthMinima::kBlock + 2)));
+}
 
 }  // namespace
 
@@ -471,12 +480,14 @@ InflationStatus PyramidChecker::Grow(int col, int row, double threshold, Clock::
   double depth = image_.OccupiedFrom(col, row);
   bool open[4] = {(c0 > 0), (c1 < width - 1), (r0 > 0), (r1 < height - 1)};
   int since_clock = 0;
-  auto out_of_time = [&](int cost) {  // cost in strip queries
-    ++stats_.strip_queries;
+  auto out_of_time = [&](int cost) {  // before a query worth `cost` strip queries
     since_clock += cost;
-    if (since_clock < kClockStride) return false;
-    since_clock = 0;
-    return OutOfTime(Now(), start);
+    if (since_clock >= kClockStride) {
+      since_clock = 0;
+      if (OutOfTime(Now(), start)) return true;
+    }
+    ++stats_.strip_queries;
+    return false;
   };
   while (open[0] || open[1] || open[2] || open[3]) {
     if (options_.gallop) {
@@ -487,16 +498,19 @@ InflationStatus PyramidChecker::Grow(int col, int row, double threshold, Clock::
       if (open[1]) reach = std::min(reach, width - 1 - c1);
       if (open[2]) reach = std::min(reach, r0);
       if (open[3]) reach = std::min(reach, height - 1 - r1);
-      auto grown_min = [&](int m) {
-        return minima_.RectMin(open[0] ? c0 - m : c0, open[1] ? c1 + m : c1, open[2] ? r0 - m : r0,
-                               open[3] ? r1 + m : r1);
+        auto grown_min = [&](int m, float* min) {  // false when out of time
+        const int lo_col = open[0] ? c0 - m : c0, hi_col = open[1] ? c1 + m : c1;
+        const int lo_row = open[2] ? r0 - m : r0, hi_row = open[3] ? r1 + m : r1;
+        if (out_of_time(RectangleQueryCost(hi_col - lo_col + 1, hi_row - lo_row + 1))) return false;
+        *min = minima_.RectMin(lo_col, hi_col, lo_row, hi_row);
+        return true;
       };
       int passed = 0, failed = reach + 1;  // grown by `passed` passes; by `failed`, not (or beyond)
       float passed_min = 0;
       for (int step = 1; passed < reach; step *= 2) {
         const int m = std::min(reach, passed + step);
-        if (out_of_time(kRectangleQueryCost)) return InflationStatus::kInterrupted;
-        const float v = grown_min(m);
+        float v;
+        if (!grown_min(m, &v)) return InflationStatus::kInterrupted;
         if (!(v >= threshold)) {
           failed = m;
           break;
@@ -506,8 +520,8 @@ InflationStatus PyramidChecker::Grow(int col, int row, double threshold, Clock::
       }
       while (failed - passed > 1 && failed <= reach) {
         const int m = passed + (failed - passed) / 2;
-        if (out_of_time(kRectangleQueryCost)) return InflationStatus::kInterrupted;
-        const float v = grown_min(m);
+        float v;
+        if (!grown_min(m, &v)) return InflationStatus::kInterrupted;
         if (v >= threshold) {
           passed = m;
           passed_min = v;
