@@ -18,7 +18,9 @@
 //    it and called every one a violation (fuzz/regressions/fuzz_pyramid/near-ball-behind-camera:
 //    p = (-5e-6, -5e-6, -5e-6) with r = 3.8e-6, a FREE trajectory leaving backwards, in the ball);
 //  - Check's own preconditions (start at the focal point, duration > 0, finite coefficients):
-//    violated (mode bit 2), the answer must be COLLIDES.
+//    violated (mode bit 2), the answer must be COLLIDES;
+//  - the gallop (Options::gallop) changes nothing: a second checker growing a strip at a time
+//    gives every label and builds the same pyramids, bit for bit.
 // No time budget or deadline is set, so every run is deterministic.
 #include <algorithm>
 #include <cmath>
@@ -167,6 +169,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   opts.min_section_time = in.Real(1e-4, 0.05);
   opts.cache_failures = in.Bool();
   rapidplan::PyramidChecker checker(image, opts);
+  rapidplan::PyramidChecker::Options strip_opts = opts;
+  strip_opts.gallop = false;
+  rapidplan::PyramidChecker strips(image, strip_opts);
   const Reference reference{image, opts.vehicle_radius};
   // The near ball's radius, from the image: min(l, G) - r', G the least min(OccupiedFrom,
   // max_range) over the pixels.
@@ -214,6 +219,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       precondition = finite && traj.duration > 0 && c[0].norm() <= 1e-12;
     }
     const CollisionLabel label = checker.Check(traj);
+    if (strips.Check(traj) != label) {
+      Fail("the gallop changed a label", traj.initial.position, traj.duration,
+           opts.vehicle_radius);
+    }
     if (!precondition) {
       if (label != CollisionLabel::kCollides) {
         Fail("a trajectory breaking Check's preconditions is not COLLIDES", traj.initial.position,
@@ -236,6 +245,22 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       if (const char* why = reference.Violation(p, &distance)) {
         Fail(why, p, distance, opts.vehicle_radius);
       }
+    }
+  }
+
+  if (strips.pyramids().size() != checker.pyramids().size()) {
+    Fail("the gallop changed the number of pyramids", Vec3::Zero(), 0, opts.vehicle_radius);
+  }
+  for (size_t i = 0; i < checker.pyramids().size(); ++i) {
+    const Pyramid &p = checker.pyramids()[i], &q = strips.pyramids()[i];
+    const bool same = p.col_min == q.col_min && p.col_max == q.col_max &&
+                      p.row_min == q.row_min && p.row_max == q.row_max &&
+                      p.expanded_depth == q.expanded_depth && p.u_min == q.u_min &&
+                      p.u_max == q.u_max && p.v_min == q.v_min && p.v_max == q.v_max &&
+                      p.depth == q.depth && p.near == q.near;
+    if (!same) {
+      Fail("the gallop changed a pyramid", Vec3(p.u_min, p.v_min, p.depth), q.depth,
+           opts.vehicle_radius);
     }
   }
 
