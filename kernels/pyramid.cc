@@ -382,12 +382,12 @@ float DepthMinima::GlobalMin() const {
 }
 
 float DepthMinima::Lines::BandMin(int line_lo, int line_hi, int block_lo, int block_hi) const {
-  if (step_ == 1) {
+  if (step_ == 1) {  // rows are built one at a time
     for (int line = line_lo; line <= line_hi; ++line) {
       if (!built_[line]) Build(line);
     }
   } else if (!built_[line_lo]) {
-    Build(line_lo);  // every column at once
+    Build(line_lo);  // every column at once (one check, not one per line: this is a hot path)
   }
   const int level = FloorLog2(static_cast<unsigned>(block_hi - block_lo + 1));
   const size_t n = static_cast<size_t>(line_hi - line_lo + 1);
@@ -498,7 +498,7 @@ InflationStatus PyramidChecker::Grow(int col, int row, double threshold, Clock::
       if (open[1]) reach = std::min(reach, width - 1 - c1);
       if (open[2]) reach = std::min(reach, r0);
       if (open[3]) reach = std::min(reach, height - 1 - r1);
-        auto grown_min = [&](int m, float* min) {  // false when out of time
+      auto grown_min = [&](int m, float* min) {  // false when out of time
         const int lo_col = open[0] ? c0 - m : c0, hi_col = open[1] ? c1 + m : c1;
         const int lo_row = open[2] ? r0 - m : r0, hi_row = open[3] ? r1 + m : r1;
         if (out_of_time(RectangleQueryCost(hi_col - lo_col + 1, hi_row - lo_row + 1))) return false;

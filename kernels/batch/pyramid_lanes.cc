@@ -95,20 +95,6 @@ int PositiveFacesImpl(const double* normals, const double* coefficients, double 
 
 // ---- float minima for DepthMinima (exact: min does not round; the inputs are never NaN) ----
 
-float MinOfFloatsImpl(const float* v, size_t n) {
-  const hn::ScalableTag<float> d;
-  const size_t N = hn::Lanes(d);
-  auto a = hn::Set(d, std::numeric_limits<float>::infinity()), b = a;
-  size_t i = 0;
-  for (; i + 2 * N <= n; i += 2 * N) {
-    a = hn::Min(a, hn::LoadU(d, v + i));
-    b = hn::Min(b, hn::LoadU(d, v + i + N));
-  }
-  float m = hn::GetLane(hn::MinOfLanes(d, hn::Min(a, b)));
-  for (; i < n; ++i) m = v[i] < m ? v[i] : m;
-  return m;
-}
-
 float MinOfRowsImpl(const float* v, size_t stride, size_t rows, size_t n) {
   const hn::ScalableTag<float> d;
   const size_t N = hn::Lanes(d);
@@ -165,7 +151,6 @@ namespace rapidplan {
 
 HWY_EXPORT(LastContainingImpl);
 HWY_EXPORT(PositiveFacesImpl);
-HWY_EXPORT(MinOfFloatsImpl);
 HWY_EXPORT(MinOfRowsImpl);
 HWY_EXPORT(LaneMinImpl);
 HWY_EXPORT(BlockMinimaImpl);
@@ -204,7 +189,7 @@ int PositiveFaces(const Eigen::Vector3d normal[4], const Eigen::Vector3d c[6], d
 }
 
 float MinOfFloats(const float* v, size_t n) {
-  return HWY_DYNAMIC_DISPATCH(MinOfFloatsImpl)(v, n);
+  return HWY_DYNAMIC_DISPATCH(MinOfRowsImpl)(v, n, 1, n);  // one row
 }
 
 float MinOfRows(const float* v, size_t stride, size_t rows, size_t n) {
