@@ -981,11 +981,11 @@ void ConvexPairsImpl(const TrajectoryBlock& block, const ConvexObstacle* const* 
   uint64_t first_key[kBatchPairs];  // lowest key of a leaf not FREE so far
   double first_code[kBatchPairs];
   int in_ring[kBatchPairs];  // sections of the pair pushed and not yet done
-  for (int p = 0; p < obstacle_count * kBatchBlock; ++p) {
+  for (int p = 0; p < obstacle_count * kBatchBlock; ++p) {  // branch-free: live[] is random
     used_scalar[p] = 0;
     codes[p] = kGood;
-    if (!live[p]) continue;
-    pairs[pair_count++] = p;
+    pairs[pair_count] = p;
+    pair_count += live[p] != 0;
     first_key[p] = kNoLeaf;
     first_code[p] = kGood;
     in_ring[p] = 0;
@@ -1172,7 +1172,9 @@ void SectionBoundsImpl(const TrajectoryBlock& block, BlockSectionBounds* out) {
         power = hn::Mul(power, T);
       }
     }
-    hn::Store(hn::Add(hn::Mul(hn::Set(d, kSafety), scale), hn::Set(d, 1e-300)), d, out->tolerance + i);
+    const V tol = hn::Add(hn::Mul(hn::Set(d, kSafety), scale), hn::Set(d, 1e-300));
+    hn::Store(tol, d, out->tolerance + i);
+    V union_lo[3], union_hi_plus_tol[3];
     const V h = hn::Div(T, hn::Set(d, 2.0 * kBroadPhaseSections));
     for (int section = 0; section < kBroadPhaseSections; ++section) {
       const V mid = hn::Mul(hn::Set(d, 2.0 * section + 1), h);
@@ -1188,41 +1190,75 @@ void SectionBoundsImpl(const TrajectoryBlock& block, BlockSectionBounds* out) {
           reach = hn::Add(reach, hn::Mul(hn::Abs(b[m]), h_power));
         }
         reach = hn::Add(hn::Mul(reach, hn::Set(d, 1 + 1e-12)), hn::Set(d, 1e-12));
-        hn::Store(hn::Sub(b[0], reach), d, out->lo[section][k] + i);
-        hn::Store(hn::Add(b[0], reach), d, out->hi[section][k] + i);
+        const V lo = hn::Sub(b[0], reach), hi = hn::Add(b[0], reach);
+        const V hi_plus_tol = hn::Add(hi, tol);
+        hn::Store(lo, d, out->lo[section][k] + i);
+        hn::Store(hi, d, out->hi[section][k] + i);
+        hn::Store(hn::Add(lo, tol), d, out->lo_plus_tolerance[section][k] + i);
+        hn::Store(hi_plus_tol, d, out->hi_plus_tolerance[section][k] + i);
+        union_lo[k] = section == 0 ? lo : hn::Min(union_lo[k], lo);
+        union_hi_plus_tol[k] = section == 0 ? hi_plus_tol : hn::Max(union_hi_plus_tol[k], hi_plus_tol);
       }
+    }
+    for (int k = 0; k < 3; ++k) {
+      hn::Store(union_lo[k], d, out->union_lo[k] + i);
+      hn::Store(union_hi_plus_tol[k], d, out->union_hi_plus_tolerance[k] + i);
     }
   }
 }
 
-// Per lane: 0 when the obstacle's bounds [lo, hi] clearly miss every section box, 1 when they
-// clearly overlap one, 2 when that is not clear by the lane's tolerance.
+// Per lane, as bit i of the masks: `touched` when the obstacle's bounds [lo, hi] clearly overlap
+// a section box, `missed` when they clearly miss every one; neither when that is not clear by the
+// lane's tolerance. Per (section, axis): overlap when lo_s + tol <= hi and lo + tol <= hi_s, miss
+// when lo_s > hi + tol or lo > hi_s + tol; every sum is the one the block's bounds or the
+// obstacle's vector hold, so the answers are those of testing each section in turn. Missing the
+// sections' union on one axis (union_lo > hi + tol, or lo > max_s (hi_s + tol)) is missing every
+// section on that axis, exactly; a vector whose lanes all do that skips the sections.
 void TouchCodesImpl(const BlockSectionBounds& bounds, const double* lo, const double* hi,
-                    uint8_t* codes) {
+                    uint32_t* touched_bits, uint32_t* missed_bits) {
   const D d;
   const size_t N = hn::Lanes(d);
-  alignas(64) double out[kBatchBlock];
+  static_assert(hn::MaxLanes(D()) <= 8, "one byte of mask bits a vector");
+  uint32_t touched_all = 0, missed_all = 0;
+  const M none = hn::FirstN(d, 0), every = hn::Not(none);
   for (size_t i = 0; i < static_cast<size_t>(kBatchBlock); i += N) {
     const V tol = hn::Load(d, bounds.tolerance + i);
-    const M none = hn::FirstN(d, 0), every = hn::Not(none);
-    M touched = none, all_miss = every;
-    for (int section = 0; section < kBroadPhaseSections; ++section) {
-      M overlap = every, miss = none;
-      for (int k = 0; k < 3; ++k) {
-        const V slo = hn::Load(d, bounds.lo[section][k] + i);
-        const V shi = hn::Load(d, bounds.hi[section][k] + i);
-        const V olo = hn::Set(d, lo[k]), ohi = hn::Set(d, hi[k]);
-        overlap = hn::And(overlap, hn::And(hn::Le(hn::Add(slo, tol), ohi), hn::Le(hn::Add(olo, tol), shi)));
-        miss = hn::Or(miss, hn::Or(hn::Gt(slo, hn::Add(ohi, tol)), hn::Gt(olo, hn::Add(shi, tol))));
-      }
-      touched = hn::Or(touched, overlap);
-      all_miss = hn::And(all_miss, miss);
+    V olo[3], ohi[3], olo_plus_tol[3], ohi_plus_tol[3];
+    M union_miss = none;
+    for (int k = 0; k < 3; ++k) {
+      olo[k] = hn::Set(d, lo[k]);
+      ohi[k] = hn::Set(d, hi[k]);
+      olo_plus_tol[k] = hn::Add(olo[k], tol);
+      ohi_plus_tol[k] = hn::Add(ohi[k], tol);
+      union_miss = hn::Or(union_miss,
+                          hn::Or(hn::Gt(hn::Load(d, bounds.union_lo[k] + i), ohi_plus_tol[k]),
+                                 hn::Gt(olo[k], hn::Load(d, bounds.union_hi_plus_tolerance[k] + i))));
     }
-    const V code = hn::IfThenElse(touched, hn::Set(d, 1.0),
-                                  hn::IfThenElse(all_miss, hn::Zero(d), hn::Set(d, 2.0)));
-    hn::Store(code, d, out + i);
+    M touched = none, all_miss = union_miss;
+    if (!hn::AllTrue(d, union_miss)) {
+      all_miss = every;
+      for (int section = 0; section < kBroadPhaseSections; ++section) {
+        M overlap = every, miss = none;
+        for (int k = 0; k < 3; ++k) {
+          const V slo = hn::Load(d, bounds.lo[section][k] + i);
+          const V shi = hn::Load(d, bounds.hi[section][k] + i);
+          const V slo_plus_tol = hn::Load(d, bounds.lo_plus_tolerance[section][k] + i);
+          const V shi_plus_tol = hn::Load(d, bounds.hi_plus_tolerance[section][k] + i);
+          overlap = hn::And(overlap, hn::And(hn::Le(slo_plus_tol, ohi[k]), hn::Le(olo_plus_tol[k], shi)));
+          miss = hn::Or(miss, hn::Or(hn::Gt(slo, ohi_plus_tol[k]), hn::Gt(olo[k], shi_plus_tol)));
+        }
+        touched = hn::Or(touched, overlap);
+        all_miss = hn::And(all_miss, miss);
+      }
+    }
+    uint8_t bits[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    hn::StoreMaskBits(d, touched, bits);
+    touched_all |= static_cast<uint32_t>(bits[0]) << i;
+    hn::StoreMaskBits(d, hn::AndNot(touched, all_miss), bits);
+    missed_all |= static_cast<uint32_t>(bits[0]) << i;
   }
-  for (int i = 0; i < kBatchBlock; ++i) codes[i] = static_cast<uint8_t>(out[i]);
+  *touched_bits = touched_all;
+  *missed_bits = missed_all;
 }
 
 const char* TargetNameImpl() { return hwy::TargetName(HWY_TARGET); }
@@ -1307,15 +1343,18 @@ void GroupLabels(const TrajectoryBlock& block, const ConvexObstacle* const* grou
   uint8_t used_scalar[kBatchPairs];
   HWY_DYNAMIC_DISPATCH(ConvexPairsImpl)(block, group, count, vehicle_radius, min_section_time,
                                         live, codes, collided, used_scalar, counters);
+  // Every pair's label (a pair not live has code kGood, used_scalar 0; its label is not read).
+  uint64_t lanes = 0, fallbacks = 0;
   for (int p = 0; p < count * kBatchBlock; ++p) {
-    if (!live[p]) continue;
     out[p] = codes[p] == kBadCode         ? CollisionLabel::kCollides
              : codes[p] == kUndecidedLaneCode ? CollisionLabel::kUndecided
                                                : CollisionLabel::kFree;
-    if (counters) {
-      ++counters->collision_lanes;
-      counters->collision_fallbacks += used_scalar[p];
-    }
+    lanes += live[p] != 0;
+    fallbacks += used_scalar[p];
+  }
+  if (counters) {
+    counters->collision_lanes += lanes;
+    counters->collision_fallbacks += fallbacks;
   }
 }
 
@@ -1381,8 +1420,12 @@ void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
   };
   static thread_local BlockSectionBounds bounds;
   bool have_bounds = false;
-  std::optional<SectionBounds> scalar_bounds[kBatchBlock];
-  // The open lanes whose candidate may touch `obstacle`.
+  // The scalar boxes of the lanes whose test was not clear (bit i of have_scalar_bounds: computed);
+  // rare, so left uninitialised until needed.
+  static thread_local SectionBounds scalar_bounds[kBatchBlock];
+  uint32_t have_scalar_bounds = 0;
+  // The open lanes whose candidate may touch `obstacle`. Branch-free but for the unclear lanes:
+  // which lanes are open and which the test skips are as good as random to a branch predictor.
   auto near = [&](const ConvexObstacle& obstacle, uint8_t live[kBatchBlock]) {
     std::copy(open, open + kBatchBlock, live);
     if (obstacle.moving) return;
@@ -1392,17 +1435,21 @@ void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
     }
     Eigen::Array3d lo, hi;
     InflatedBounds(obstacle, vehicle_radius, &lo, &hi);
-    uint8_t touch[kBatchBlock];
-    HWY_DYNAMIC_DISPATCH(TouchCodesImpl)(bounds, lo.data(), hi.data(), touch);
-    for (int i = 0; i < kBatchBlock; ++i) {
-      if (!live[i] || touch[i] == 1) continue;
-      if (touch[i] == 2) {
-        if (!scalar_bounds[i]) scalar_bounds[i] = TrajectorySectionBounds(block.Get(i));
-        if (TouchesAnySection(*scalar_bounds[i], lo, hi)) continue;
+    uint32_t touched = 0, skipped = 0;
+    HWY_DYNAMIC_DISPATCH(TouchCodesImpl)(bounds, lo.data(), hi.data(), &touched, &skipped);
+    uint32_t open_bits = 0;
+    for (int i = 0; i < kBatchBlock; ++i) open_bits |= static_cast<uint32_t>(open[i]) << i;
+    for (uint32_t unclear = open_bits & ~(touched | skipped); unclear != 0; unclear &= unclear - 1) {
+      const int i = __builtin_ctz(unclear);
+      if (!(have_scalar_bounds >> i & 1)) {
+        scalar_bounds[i] = TrajectorySectionBounds(block.Get(i));
+        have_scalar_bounds |= 1u << i;
       }
-      live[i] = 0;
-      if (counters) ++counters->broad_phase_skips;
+      if (!TouchesAnySection(scalar_bounds[i], lo, hi)) skipped |= 1u << i;
     }
+    skipped &= open_bits;
+    for (int i = 0; i < kBatchBlock; ++i) live[i] &= static_cast<uint8_t>(~skipped >> i & 1);
+    if (counters) counters->broad_phase_skips += static_cast<uint64_t>(__builtin_popcount(skipped));
   };
   // The spheres and boxes in groups of up to kBatchBlock, each group's pairs in one ring.
   const ConvexObstacle* group[kBatchBlock];

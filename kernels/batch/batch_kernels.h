@@ -71,11 +71,18 @@ struct BatchCounters {
 };
 
 // TrajectorySectionBounds (kernels/convex_obstacle.h) of every lane of a block, and per lane a
-// bound on their distance from the scalar ones.
+// bound on their distance from the scalar ones (`tolerance`). The rest is derived from those for
+// the touch test, so that it adds nothing per obstacle that it can add once per block: each bound
+// plus the tolerance, and per axis the union of the sections' boxes (the least lo, the greatest
+// hi + tolerance).
 struct alignas(64) BlockSectionBounds {
   alignas(64) double lo[kBroadPhaseSections][3][kBatchBlock];
   alignas(64) double hi[kBroadPhaseSections][3][kBatchBlock];
   alignas(64) double tolerance[kBatchBlock];
+  alignas(64) double lo_plus_tolerance[kBroadPhaseSections][3][kBatchBlock];
+  alignas(64) double hi_plus_tolerance[kBroadPhaseSections][3][kBatchBlock];
+  alignas(64) double union_lo[3][kBatchBlock];
+  alignas(64) double union_hi_plus_tolerance[3][kBatchBlock];
 };
 
 // Name of the instruction set the dispatch uses on this machine (Highway's name: "AVX3" is
