@@ -1400,22 +1400,21 @@ void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexObstacle& obs
 void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
                          double vehicle_radius, double min_section_time, const uint8_t* active,
                          CollisionLabel out[kBatchBlock], BatchCounters* counters) {
-  uint8_t open[kBatchBlock];
-  bool undecided[kBatchBlock];
-  int open_count = 0;
+  static_assert(kBatchBlock <= 32, "lane sets fit a uint32_t");
+  // Lane sets as bit masks (bit i: lane i): which lanes are open and which pairs are live are as
+  // good as random to a branch predictor, so the bookkeeping loops over set bits, not over bytes.
+  uint32_t open_bits = 0, undecided_bits = 0;
   for (int i = 0; i < kBatchBlock; ++i) {
-    open[i] = Active(block, active, i) ? 1 : 0;
-    open_count += open[i];
-    undecided[i] = false;
-    if (open[i]) out[i] = CollisionLabel::kFree;
+    if (!Active(block, active, i)) continue;
+    open_bits |= 1u << i;
+    out[i] = CollisionLabel::kFree;
   }
   auto take = [&](int i, CollisionLabel label) {
     if (label == CollisionLabel::kCollides) {
       out[i] = CollisionLabel::kCollides;
-      open[i] = 0;
-      --open_count;
+      open_bits &= ~(1u << i);
     } else if (label == CollisionLabel::kUndecided) {
-      undecided[i] = true;
+      undecided_bits |= 1u << i;
     }
   };
   static thread_local BlockSectionBounds bounds;
@@ -1424,76 +1423,77 @@ void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
   // rare, so left uninitialised until needed.
   static thread_local SectionBounds scalar_bounds[kBatchBlock];
   uint32_t have_scalar_bounds = 0;
-  // The open lanes whose candidate may touch `obstacle`. Branch-free but for the unclear lanes:
-  // which lanes are open and which the test skips are as good as random to a branch predictor.
-  auto near = [&](const ConvexObstacle& obstacle, uint8_t live[kBatchBlock]) {
-    std::copy(open, open + kBatchBlock, live);
-    if (obstacle.moving) return;
-    if (!have_bounds) {
-      HWY_DYNAMIC_DISPATCH(SectionBoundsImpl)(block, &bounds);
-      have_bounds = true;
-    }
-    Eigen::Array3d lo, hi;
-    InflatedBounds(obstacle, vehicle_radius, &lo, &hi);
-    uint32_t touched = 0, skipped = 0;
-    HWY_DYNAMIC_DISPATCH(TouchCodesImpl)(bounds, lo.data(), hi.data(), &touched, &skipped);
-    uint32_t open_bits = 0;
-    for (int i = 0; i < kBatchBlock; ++i) open_bits |= static_cast<uint32_t>(open[i]) << i;
-    for (uint32_t unclear = open_bits & ~(touched | skipped); unclear != 0; unclear &= unclear - 1) {
-      const int i = __builtin_ctz(unclear);
-      if (!(have_scalar_bounds >> i & 1)) {
-        scalar_bounds[i] = TrajectorySectionBounds(block.Get(i));
-        have_scalar_bounds |= 1u << i;
+  // The open lanes whose candidate may touch `obstacle`, as bits and as live[] (0 or 1 per lane).
+  auto near = [&](const ConvexObstacle& obstacle, uint8_t live[kBatchBlock]) -> uint32_t {
+    uint32_t near_bits = open_bits;
+    if (!obstacle.moving) {
+      if (!have_bounds) {
+        HWY_DYNAMIC_DISPATCH(SectionBoundsImpl)(block, &bounds);
+        have_bounds = true;
       }
-      if (!TouchesAnySection(scalar_bounds[i], lo, hi)) skipped |= 1u << i;
+      Eigen::Array3d lo, hi;
+      InflatedBounds(obstacle, vehicle_radius, &lo, &hi);
+      uint32_t touched = 0, skipped = 0;
+      HWY_DYNAMIC_DISPATCH(TouchCodesImpl)(bounds, lo.data(), hi.data(), &touched, &skipped);
+      for (uint32_t unclear = open_bits & ~(touched | skipped); unclear != 0; unclear &= unclear - 1) {
+        const int i = __builtin_ctz(unclear);
+        if (!(have_scalar_bounds >> i & 1)) {
+          scalar_bounds[i] = TrajectorySectionBounds(block.Get(i));
+          have_scalar_bounds |= 1u << i;
+        }
+        if (!TouchesAnySection(scalar_bounds[i], lo, hi)) skipped |= 1u << i;
+      }
+      skipped &= open_bits;
+      near_bits &= ~skipped;
+      if (counters) counters->broad_phase_skips += static_cast<uint64_t>(__builtin_popcount(skipped));
     }
-    skipped &= open_bits;
-    for (int i = 0; i < kBatchBlock; ++i) live[i] &= static_cast<uint8_t>(~skipped >> i & 1);
-    if (counters) counters->broad_phase_skips += static_cast<uint64_t>(__builtin_popcount(skipped));
+    for (int i = 0; i < kBatchBlock; ++i) live[i] = static_cast<uint8_t>(near_bits >> i & 1);
+    return near_bits;
   };
   // The spheres and boxes in groups of up to kBatchBlock, each group's pairs in one ring.
   const ConvexObstacle* group[kBatchBlock];
+  uint32_t group_bits[kBatchBlock];
   uint8_t live[kBatchPairs];
   CollisionLabel labels[kBatchPairs];
   size_t next = 0;
-  while (open_count > 0) {
+  while (open_bits != 0) {
     int count = 0;
     for (; next < scene.obstacles.size() && count < kBatchBlock; ++next) {
       const ConvexObstacle& obstacle = scene.obstacles[next];
       if (!RunsInLanes(obstacle)) continue;
-      near(obstacle, live + count * kBatchBlock);
-      if (std::none_of(live + count * kBatchBlock, live + (count + 1) * kBatchBlock,
-                       [](uint8_t x) { return x != 0; })) {
-        continue;
-      }
+      const uint32_t near_bits = near(obstacle, live + count * kBatchBlock);
+      if (near_bits == 0) continue;
+      group_bits[count] = near_bits;
       group[count++] = &obstacle;
     }
     if (count == 0) break;
     uint8_t collided[kBatchBlock];
     GroupLabels(block, group, count, vehicle_radius, min_section_time, live, labels, collided,
                 counters);
-    for (int i = 0; i < kBatchBlock; ++i) {
-      if (!open[i]) continue;
-      if (collided[i]) {
-        take(i, CollisionLabel::kCollides);
-        continue;
-      }
-      for (int j = 0; j < count && open[i]; ++j) {
-        if (live[j * kBatchBlock + i]) take(i, labels[j * kBatchBlock + i]);
+    // A lane is COLLIDES once any of its pairs is, whichever: the order of the takes does not
+    // change the labels.
+    for (uint32_t bits = open_bits; bits != 0; bits &= bits - 1) {
+      const int i = __builtin_ctz(bits);
+      if (collided[i]) take(i, CollisionLabel::kCollides);
+    }
+    for (int j = 0; j < count; ++j) {
+      for (uint32_t bits = group_bits[j] & open_bits; bits != 0; bits &= bits - 1) {
+        const int i = __builtin_ctz(bits);
+        take(i, labels[j * kBatchBlock + i]);
       }
     }
   }
   for (const ConvexObstacle& obstacle : scene.obstacles) {
-    if (open_count == 0) break;
+    if (open_bits == 0) break;
     if (RunsInLanes(obstacle)) continue;
-    uint8_t live[kBatchBlock];
-    near(obstacle, live);
-    for (int i = 0; i < kBatchBlock; ++i) {
-      if (live[i]) take(i, ScalarLabel(block, i, obstacle, vehicle_radius, min_section_time, counters));
+    uint8_t live_one[kBatchBlock];
+    for (uint32_t bits = near(obstacle, live_one); bits != 0; bits &= bits - 1) {
+      const int i = __builtin_ctz(bits);
+      take(i, ScalarLabel(block, i, obstacle, vehicle_radius, min_section_time, counters));
     }
   }
-  for (int i = 0; i < kBatchBlock; ++i) {
-    if (open[i] && undecided[i]) out[i] = CollisionLabel::kUndecided;
+  for (uint32_t bits = open_bits & undecided_bits; bits != 0; bits &= bits - 1) {
+    out[__builtin_ctz(bits)] = CollisionLabel::kUndecided;
   }
 }
 
