@@ -27,8 +27,9 @@ using V = hn::Vec<D>;
 using M = hn::Mask<D>;
 
 // Lane outcome codes, stored as doubles next to the lanes: kOpen is still to decide, kFallback
-// goes to the scalar kernel.
-constexpr double kOpen = 0, kGood = 1, kBad = 2, kUndecidedCode = 3, kFallback = 4;
+// goes to the scalar kernel. kNeither (a feasibility section's bound only): clearly neither
+// passes nor breaks the limits, where kOpen is not clear either way.
+constexpr double kOpen = 0, kGood = 1, kBad = 2, kUndecidedCode = 3, kFallback = 4, kNeither = 5;
 
 // Relative safety margin of every lane decision: the lanes compute what the scalar kernel computes
 // in the same order, and any rounding difference left is ~1e-16 of the magnitudes of the terms, so
@@ -212,7 +213,8 @@ HWY_INLINE V PointStatus(const D d, const FeasibilityLanes& L, const LanePoint& 
 }
 
 // The scalar CheckSection's bound on [t1, t2] from the end points' values: kGood when it clearly
-// shows the section feasible, kBad when it clearly shows it infeasible, else kOpen.
+// shows the section feasible, kBad when it clearly shows it infeasible, kNeither when it clearly
+// does neither (each test clear the other way by the same margins), else kOpen.
 HWY_INLINE V SectionStatus(const D d, const FeasibilityLanes& L, V t1, V t2, const LanePoint& p1,
                            const LanePoint& p2) {
   const V zero = hn::Zero(d);
@@ -243,7 +245,19 @@ HWY_INLINE V SectionStatus(const D d, const FeasibilityLanes& L, V t1, V t2, con
       hn::And(hn::Le(f_hi_sq, hn::Sub(L.f_max_sq, L.margin_max)),
               hn::Ge(f_lo_sq, hn::Add(L.f_min_sq, L.margin_min))),
       hn::And(hn::Gt(f_lo_sq, L.margin_positive), rate_ok));
-  return hn::IfThenElse(good, hn::Set(d, kGood), hn::IfThenElseZero(bad, hn::Set(d, kBad)));
+  // Clearly not good: one of the scalar good tests clearly fails (f_lo_sq == 0 is not needed: with
+  // thrust_min > 0 it fails the thrust_min test clearly; with thrust_min = 0 such a section is
+  // just not kNeither). Clearly not bad: both bad tests clearly fail.
+  const M rate_bad = hn::Gt(hn::Sub(hn::Sqrt(j_hi_sq), hn::Mul(two, hn::Add(L.delta_j, hn::Mul(L.rate, L.delta_f)))),
+                            hn::Mul(L.rate, hn::Sqrt(f_lo_sq)));
+  const M not_good = hn::Or(hn::Or(hn::Gt(f_hi_sq, hn::Add(L.f_max_sq, L.margin_max)),
+                                   hn::Lt(f_lo_sq, hn::Sub(L.f_min_sq, L.margin_min))),
+                            rate_bad);
+  const M not_bad = hn::And(hn::Lt(f_lo_sq, hn::Sub(L.f_max_sq, L.margin_max)),
+                            hn::Gt(f_hi_sq, hn::Add(L.f_min_sq, L.margin_min)));
+  return hn::IfThenElse(good, hn::Set(d, kGood),
+                        hn::IfThenElse(bad, hn::Set(d, kBad),
+                                       hn::IfThenElseZero(hn::And(not_good, not_bad), hn::Set(d, kNeither))));
 }
 
 // Sets the open lanes of `status` to `code` where `mask` holds.
@@ -424,7 +438,7 @@ HWY_INLINE void GatherFeasibilityLanes(const D d, const FeasibilityTable& t, VI 
 constexpr int kMaxFeasibilityDepth = 14;
 constexpr int kSectionQueue = 4096;
 
-// Lane outcomes of the feasibility test (kGood, kBad, kFallback) for a whole block.
+// Lane outcomes of the feasibility test (kGood, kBad, kUndecidedCode, kFallback) for a whole block.
 //
 // The end points are tested in lanes per candidate. Then the scalar recursion's tree is followed,
 // with the sections of every candidate of the block packed into vectors (gathering each section's
@@ -435,9 +449,9 @@ constexpr int kSectionQueue = 4096;
 //  - a section whose bound clearly passes is resolved (the scalar code stops there);
 //  - a reached section whose bound or midpoint clearly breaks a limit makes its candidate
 //    INFEASIBLE (the scalar code answers INFEASIBLE whenever it reaches such a node);
-//  - otherwise it is split, unless shorter than min_section_time (the scalar code would answer
-//    UNDECIDED or find an infeasible point elsewhere: the scalar kernel decides) or too deep;
-//  - a candidate with no section left open is FEASIBLE.
+//  - otherwise it is split, unless shorter than min_section_time or too deep: a short one is an
+//    UNDECIDED leaf when that is clear (see the loop), else the scalar kernel decides;
+//  - a candidate with no section left open is FEASIBLE, or UNDECIDED if it had such a leaf.
 void FeasibilityCodesImpl(const TrajectoryBlock& block, const Vec3& gravity,
                           const VehicleLimits& limits, const uint8_t* live, double* codes) {
   const D d;
@@ -488,6 +502,9 @@ void FeasibilityCodesImpl(const TrajectoryBlock& block, const Vec3& gravity,
   open.head = 0;
   open.size = 0;
   int open_sections[kBatchBlock] = {};
+  // Per candidate: a leaf the scalar code answers UNDECIDED at was reached (see below), and a
+  // section was reached whose bound or (needed) midpoint test was not clear.
+  bool undecided_leaf[kBatchBlock] = {}, unclear[kBatchBlock] = {};
   for (int c = 0; c < kBatchBlock; ++c) {
     if (codes[c] != kOpen || !live[c]) continue;
     open.Push(c, 0.0, block.duration[c], 0);
@@ -529,16 +546,30 @@ void FeasibilityCodesImpl(const TrajectoryBlock& block, const Vec3& gravity,
           codes[c] = kBad;
           continue;
         }
-        if (t2s[k] - t1s[k] < limits.min_section_time || depths[k] + 1 >= kMaxFeasibilityDepth ||
-            open.size + 2 > kSectionQueue) {
+        unclear[c] = unclear[c] || section_status[k] != kNeither || mid_status[k] != kGood;
+        if (t2s[k] - t1s[k] < limits.min_section_time) {
+          // Too short to split. The scalar code answers UNDECIDED here when the bound clearly
+          // neither passes nor fails and the midpoint clearly passes; and it reaches this
+          // section (unless it stops earlier at an INFEASIBLE one, which the lanes find too)
+          // when every section on the way down was such a section, since it then splits each.
+          // Both hold when none of the candidate's sections so far was unclear (ancestors come
+          // first). The candidate's label is then UNDECIDED unless a section shows it
+          // INFEASIBLE; otherwise the scalar kernel decides, as before.
+          if (unclear[c]) {
+            codes[c] = kFallback;
+            continue;
+          }
+          undecided_leaf[c] = true;
+        } else if (depths[k] + 1 >= kMaxFeasibilityDepth || open.size + 2 > kSectionQueue) {
           codes[c] = kFallback;
           continue;
+        } else {
+          open.Push(c, t1s[k], mids[k], depths[k] + 1);
+          open.Push(c, mids[k], t2s[k], depths[k] + 1);
+          open_sections[c] += 2;
         }
-        open.Push(c, t1s[k], mids[k], depths[k] + 1);
-        open.Push(c, mids[k], t2s[k], depths[k] + 1);
-        open_sections[c] += 2;
       }
-      if (open_sections[c] == 0) codes[c] = kGood;
+      if (open_sections[c] == 0) codes[c] = undecided_leaf[c] ? kUndecidedCode : kGood;
     }
   }
 }
@@ -1321,6 +1352,8 @@ void CheckInputFeasibilityBlock(const TrajectoryBlock& block, const Vec3& gravit
       out[i] = Feasibility::kFeasible;
     } else if (codes[i] == kBadCode) {
       out[i] = Feasibility::kInfeasible;
+    } else if (codes[i] == kUndecidedLaneCode) {
+      out[i] = Feasibility::kUndecided;
     } else {
       if (counters) ++counters->feasibility_fallbacks;
       out[i] = CheckInputFeasibility(block.Get(i), gravity, limits);

@@ -158,6 +158,59 @@ TEST_P(BatchKernels, FeasibilityLabelsAreTheScalarLabels) {
   RecordProperty("feasibility_fallback_fraction", std::to_string(counters.FeasibilityFallbackFraction()));
 }
 
+// Limits set at a trajectory's own sampled extremes (times 1 + eps, eps from -1e-3 to 1e-3 and
+// 0): the bound of a section that holds the extreme then neither passes nor fails down to
+// min_section_time, so the recursion ends in UNDECIDED leaves, and the lanes' margins are tested
+// where the scalar decisions are closest to the limits. The lanes decide such a candidate
+// themselves only when every section on its way down was clear (FeasibilityCodesImpl); each
+// label must be the scalar one either way.
+TEST_P(BatchKernels, FeasibilityAtTheLimitsIsTheScalarLabel) {
+  const std::vector<Trajectory> trajs = MixedTrajectories(31, 20000);
+  const Vec3 gravity(0, 0, -9.81);
+  const double eps[] = {-1e-3, -1e-6, -1e-9, -1e-12, -1e-15, 0, 1e-15, 1e-12, 1e-9, 1e-6, 1e-3};
+  Random rng(32);
+  BatchCounters counters;
+  int counts[3] = {0, 0, 0};
+  for (size_t start = 0; start + kBatchBlock <= trajs.size(); start += kBatchBlock) {
+    TrajectoryBlock block;
+    block.Assign(&trajs[start], kBatchBlock);
+    // One set of limits per block, from its first trajectory's extremes.
+    const Trajectory& t0 = trajs[start];
+    double f_lo = 1e300, f_hi = 0, rate_hi = 0;
+    for (int k = 0; k <= 2000; ++k) {
+      const double t = t0.duration * k / 2000;
+      const Vec3 f = t0.Acceleration(t) - gravity;
+      const double fn = f.norm();
+      f_lo = std::min(f_lo, fn);
+      f_hi = std::max(f_hi, fn);
+      if (fn > 0) rate_hi = std::max(rate_hi, t0.Jerk(t).cross(f).norm() / (fn * fn));
+    }
+    const double e = eps[rng.Next() % (sizeof eps / sizeof eps[0])];
+    VehicleLimits limits;
+    limits.min_section_time = rng.Uniform(0.0005, 0.02);
+    switch (start / kBatchBlock % 3) {
+      case 0: limits.thrust_max = f_hi * (1 + e); limits.thrust_min = 0.5 * f_lo; break;
+      case 1: limits.thrust_min = f_lo * (1 + e); limits.thrust_max = 2 * f_hi + 1; break;
+      default:
+        limits.thrust_min = 0.5 * f_lo;
+        limits.thrust_max = 2 * f_hi + 1;
+        limits.body_rate_max = std::max(1e-3, rate_hi * (1 + e));
+        break;
+    }
+    Feasibility got[kBatchBlock];
+    CheckInputFeasibilityBlock(block, gravity, limits, nullptr, got, &counters);
+    for (int i = 0; i < kBatchBlock; ++i) {
+      const Feasibility expected = CheckInputFeasibility(trajs[start + i], gravity, limits);
+      ASSERT_EQ(got[i], expected) << "case " << start + i << ", eps " << e << ": "
+                                  << ToString(got[i]) << " vs " << ToString(expected);
+      ++counts[static_cast<int>(expected)];
+    }
+  }
+  EXPECT_GT(counts[static_cast<int>(Feasibility::kUndecided)], 100);
+  RecordProperty("undecided", std::to_string(counts[2]));
+  RecordProperty("feasibility_fallback_fraction", std::to_string(counters.FeasibilityFallbackFraction()));
+}
+
 // Collision labels of one block against `obstacle` compared with the scalar kernel.
 void ExpectSameCollisionLabels(const std::vector<Trajectory>& trajs, int start,
                                const ConvexObstacle& obstacle, double radius, double t_min,
