@@ -165,11 +165,14 @@ struct LanePoint {
   V thrust[3], jerk[3];
 };
 
+// Fused multiply-adds where the target has them: the results differ from the scalar kernel's
+// (which rounds every product) by a few ulps of the terms, far inside the kSafety margins every
+// decision below keeps.
 HWY_INLINE V ThrustAt(const FeasibilityLanes& L, int k, V t) {
-  return hn::Add(L.thrust0[k], hn::Mul(t, hn::Add(L.gamma[k], hn::Mul(t, hn::Add(L.b2[k], hn::Mul(t, L.a6[k]))))));
+  return hn::MulAdd(t, hn::MulAdd(t, hn::MulAdd(t, L.a6[k], L.b2[k]), L.gamma[k]), L.thrust0[k]);
 }
 HWY_INLINE V JerkAt(const FeasibilityLanes& L, int k, V t) {
-  return hn::Add(L.gamma[k], hn::Mul(t, hn::Add(L.beta[k], hn::Mul(t, L.a2[k]))));
+  return hn::MulAdd(t, hn::MulAdd(t, L.a2[k], L.beta[k]), L.gamma[k]);
 }
 
 HWY_INLINE LanePoint PointAt(const FeasibilityLanes& L, V t) {
@@ -823,7 +826,7 @@ HWY_INLINE V SectionCodes(const D d, const ObstacleLanes& o, const V c[6][3], V 
     for (int k = 0; k < 3; ++k) b[m][k] = c[m][k];
   for (int a = 0; a < 5; ++a) {
     for (int j = 4; j >= a; --j) {
-      for (int k = 0; k < 3; ++k) b[j][k] = hn::Add(b[j][k], hn::Mul(t_split, b[j + 1][k]));
+      for (int k = 0; k < 3; ++k) b[j][k] = hn::MulAdd(t_split, b[j + 1][k], b[j][k]);  // see ThrustAt
     }
   }
   V diff[3];
@@ -1213,7 +1216,7 @@ void SectionBoundsImpl(const TrajectoryBlock& block, BlockSectionBounds* out) {
         V b[6];
         for (int m = 0; m < 6; ++m) b[m] = c[m][k];
         for (int a = 0; a < 5; ++a) {
-          for (int j = 4; j >= a; --j) b[j] = hn::Add(b[j], hn::Mul(mid, b[j + 1]));
+          for (int j = 4; j >= a; --j) b[j] = hn::MulAdd(mid, b[j + 1], b[j]);  // see ThrustAt
         }
         V reach = hn::Zero(d), h_power = hn::Set(d, 1.0);
         for (int m = 1; m < 6; ++m) {
