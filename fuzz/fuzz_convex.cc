@@ -6,7 +6,9 @@
 // double precision) the soundness contract is checked: a FREE trajectory keeps the vehicle sphere
 // more than kContactMargin / 2 away from every obstacle at dense samples, with distances computed
 // here independently of the kernel (for a tetrahedron: the distance to its four triangles). The
-// kernel's own Distance() is compared with that too. Outside (mode bit 1: values up to 1e300,
+// kernel's own Distance() is compared with that too, and the batched kernels (CheckCollisionBlock
+// against each obstacle and against the scene) give the scalar labels on every SIMD target
+// (fuzz/batched_oracle.h). Outside (mode bit 1: values up to 1e300,
 // NaN, inf; the wire layer rejects them) only crashes, hangs and sanitizer reports count.
 // Input: a mode byte, the trajectory, radius and min_section_time, then up to 4 obstacles.
 #include <algorithm>
@@ -19,6 +21,7 @@
 
 #include <Eigen/Geometry>
 
+#include "fuzz/batched_oracle.h"
 #include "fuzz/fuzz_bytes.h"
 #include "kernels/convex_obstacle.h"
 #include "kernels/obstacle_index.h"
@@ -239,6 +242,43 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   if (scene_label == CollisionLabel::kCollides && !any_collides) {
     Fail("the scene check says COLLIDES where no obstacle does", traj, 0, 0, radius);
+  }
+
+  {
+    const uint8_t active_low = in.Byte(), active_high = in.Byte();
+    const rapidplan::fuzz::BatchedBlock batch(traj, active_low, active_high);
+    constexpr int kLanes = rapidplan::kBatchBlock;
+    // expected[j][k]: obstacle j (j == shapes.size(): the scene) in lane k.
+    std::vector<std::vector<CollisionLabel>> expected(shapes.size() + 1,
+                                                      std::vector<CollisionLabel>(kLanes));
+    for (int k = 0; k < kLanes; ++k) {
+      if (!batch.active[k]) continue;
+      for (size_t j = 0; j < shapes.size(); ++j) {
+        expected[j][k] = CheckCollision(batch.lanes[k], shapes[j].obstacle, radius, min_section_time);
+      }
+      expected[shapes.size()][k] = CheckCollision(batch.lanes[k], scene, radius, min_section_time);
+    }
+    batch.OnEveryTarget([&](const std::string& target) {
+      for (size_t j = 0; j <= shapes.size(); ++j) {
+        CollisionLabel got[kLanes];
+        if (j < shapes.size()) {
+          rapidplan::CheckCollisionBlock(batch.block, shapes[j].obstacle, radius, min_section_time,
+                                         batch.active, got, nullptr);
+        } else {
+          rapidplan::CheckCollisionBlock(batch.block, scene, radius, min_section_time,
+                                         batch.active, got, nullptr);
+        }
+        for (int k = 0; k < kLanes; ++k) {
+          if (batch.active[k] && got[k] != expected[j][k]) {
+            rapidplan::fuzz::BatchedMismatch("fuzz_convex",
+                                             j < shapes.size() ? "obstacle label" : "scene label",
+                                             target, k, rapidplan::ToString(got[k]),
+                                             rapidplan::ToString(expected[j][k]),
+                                             batch.lanes[k].duration);
+          }
+        }
+      }
+    });
   }
 
   // Soundness first (every sample), then the kernel's distance against the reference.

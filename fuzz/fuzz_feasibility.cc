@@ -3,8 +3,9 @@
 // (finite values of magnitude <= 1e12, 0 < duration <= 60 s, min_section_time >= 1e-4 s).
 //
 // Checked: FEASIBLE is never wrong (thrust within [thrust_min, thrust_max] and body rate
-// |j x f| / |f|^2 <= body_rate_max at dense samples, up to rounding), and StaysInBox = true means
-// every sample is inside the shrunk box. Trajectories whose coefficients overflow (the primitive
+// |j x f| / |f|^2 <= body_rate_max at dense samples, up to rounding), StaysInBox = true means
+// every sample is inside the shrunk box, and the batched test (CheckInputFeasibilityBlock) gives
+// the scalar label on every SIMD target (fuzz/batched_oracle.h). Trajectories whose coefficients overflow (the primitive
 // with a tiny duration) are outside the kernels' preconditions and only have to not crash.
 // Input: a mode byte (bit 0: explicit coefficients, else the primitive), the state, the end
 // state or coefficients, the duration, gravity, limits, the box.
@@ -15,6 +16,7 @@
 
 #include <Eigen/Geometry>
 
+#include "fuzz/batched_oracle.h"
 #include "fuzz/fuzz_bytes.h"
 #include "kernels/feasibility.h"
 #include "kernels/min_jerk.h"
@@ -92,6 +94,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const Eigen::Quaterniond q(in.Real(-1, 1), in.Real(-1, 1), in.Real(-1, 1), in.Real(-1, 1));
   if (q.norm() > 1e-3) box.R_WB = q.normalized().toRotationMatrix();
   const double margin = in.Real(0, 1);
+  const uint8_t active_low = in.Byte(), active_high = in.Byte();
 
   if (!Finite(traj)) {
     // Outside the preconditions: exercise for crashes and sanitizer reports only.
@@ -102,6 +105,26 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
 
   const rapidplan::Feasibility feasible = rapidplan::CheckInputFeasibility(traj, gravity, limits);
   const bool in_box = rapidplan::StaysInBox(traj, box, margin);
+
+  {
+    const rapidplan::fuzz::BatchedBlock batch(traj, active_low, active_high);
+    rapidplan::Feasibility expected[rapidplan::kBatchBlock];
+    for (int k = 0; k < rapidplan::kBatchBlock; ++k) {
+      if (batch.active[k]) expected[k] = rapidplan::CheckInputFeasibility(batch.lanes[k], gravity, limits);
+    }
+    batch.OnEveryTarget([&](const std::string& target) {
+      rapidplan::Feasibility got[rapidplan::kBatchBlock];
+      rapidplan::CheckInputFeasibilityBlock(batch.block, gravity, limits, batch.active, got, nullptr);
+      for (int k = 0; k < rapidplan::kBatchBlock; ++k) {
+        if (batch.active[k] && got[k] != expected[k]) {
+          Print("batched label differs", batch.lanes[k]);
+          rapidplan::fuzz::BatchedMismatch("fuzz_feasibility", "feasibility", target, k,
+                                           rapidplan::ToString(got[k]),
+                                           rapidplan::ToString(expected[k]), batch.lanes[k].duration);
+        }
+      }
+    });
+  }
 
   constexpr int kSamples = 1000;
   for (int i = 0; i <= kSamples; ++i) {
