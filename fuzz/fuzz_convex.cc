@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <memory>
 #include <vector>
 
@@ -245,14 +246,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
 
   {
-    const uint8_t active_low = in.Byte(), active_high = in.Byte();
-    const rapidplan::fuzz::BatchedBlock batch(traj, active_low, active_high);
+    const uint8_t active_low = in.Byte(), active_high = in.Byte(), count_byte = in.Byte();
+    const rapidplan::fuzz::BatchedBlock batch(traj, active_low, active_high, count_byte);
     constexpr int kLanes = rapidplan::kBatchBlock;
     // expected[j][k]: obstacle j (j == shapes.size(): the scene) in lane k.
     std::vector<std::vector<CollisionLabel>> expected(shapes.size() + 1,
                                                       std::vector<CollisionLabel>(kLanes));
     for (int k = 0; k < kLanes; ++k) {
-      if (!batch.active[k]) continue;
+      if (!batch.Labelled(k)) continue;
       for (size_t j = 0; j < shapes.size(); ++j) {
         expected[j][k] = CheckCollision(batch.lanes[k], shapes[j].obstacle, radius, min_section_time);
       }
@@ -261,6 +262,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     batch.OnEveryTarget([&](const std::string& target) {
       for (size_t j = 0; j <= shapes.size(); ++j) {
         CollisionLabel got[kLanes];
+        std::memset(got, 0x5a, sizeof got);  // an out-of-range value in the lanes not labelled
         if (j < shapes.size()) {
           rapidplan::CheckCollisionBlock(batch.block, shapes[j].obstacle, radius, min_section_time,
                                          batch.active, got, nullptr);
@@ -269,7 +271,15 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
                                          batch.active, got, nullptr);
         }
         for (int k = 0; k < kLanes; ++k) {
-          if (batch.active[k] && got[k] != expected[j][k]) {
+          if (!batch.Labelled(k)) {
+            CollisionLabel sentinel;
+            std::memset(&sentinel, 0x5a, sizeof sentinel);
+            if (std::memcmp(&got[k], &sentinel, sizeof sentinel) != 0) {
+              rapidplan::fuzz::UntouchedLaneWritten("fuzz_convex", target, k);
+            }
+            continue;
+          }
+          if (got[k] != expected[j][k]) {
             rapidplan::fuzz::BatchedMismatch("fuzz_convex",
                                              j < shapes.size() ? "obstacle label" : "scene label",
                                              target, k, rapidplan::ToString(got[k]),

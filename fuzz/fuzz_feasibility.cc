@@ -5,7 +5,7 @@
 // Checked: FEASIBLE is never wrong (thrust within [thrust_min, thrust_max] and body rate
 // |j x f| / |f|^2 <= body_rate_max at dense samples, up to rounding), StaysInBox = true means
 // every sample is inside the shrunk box, and the batched test (CheckInputFeasibilityBlock) gives
-// the scalar label on every SIMD target (fuzz/batched_oracle.h). Trajectories whose coefficients overflow (the primitive
+// the scalar label (fuzz/batched_oracle.h; one SIMD target per input, picked by a byte). Trajectories whose coefficients overflow (the primitive
 // with a tiny duration) are outside the kernels' preconditions and only have to not crash.
 // Input: a mode byte (bit 0: explicit coefficients, else the primitive), the state, the end
 // state or coefficients, the duration, gravity, limits, the box.
@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 
 #include <Eigen/Geometry>
 
@@ -94,7 +95,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const Eigen::Quaterniond q(in.Real(-1, 1), in.Real(-1, 1), in.Real(-1, 1), in.Real(-1, 1));
   if (q.norm() > 1e-3) box.R_WB = q.normalized().toRotationMatrix();
   const double margin = in.Real(0, 1);
-  const uint8_t active_low = in.Byte(), active_high = in.Byte();
+  const uint8_t active_low = in.Byte(), active_high = in.Byte(), count_byte = in.Byte();
+  const uint8_t target_pick = in.Byte();
 
   if (!Finite(traj)) {
     // Outside the preconditions: exercise for crashes and sanitizer reports only.
@@ -106,17 +108,33 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const rapidplan::Feasibility feasible = rapidplan::CheckInputFeasibility(traj, gravity, limits);
   const bool in_box = rapidplan::StaysInBox(traj, box, margin);
 
-  {
-    const rapidplan::fuzz::BatchedBlock batch(traj, active_low, active_high);
+  // The scalar recursion can reach T / min_section_time leaves, up to ~2^19 here. Beyond 2^14
+  // the lanes hand any tree that deep to the scalar kernel (kMaxFeasibilityDepth), so the oracle
+  // would compare the scalar kernel with itself at the cost of seconds: it is skipped there, and
+  // a few lanes and one target per input keep the rest within the fuzzer's time limit.
+  if (traj.duration / limits.min_section_time <= 16384) {
+    const bool deep = traj.duration / limits.min_section_time > 1024;
+    const rapidplan::fuzz::BatchedBlock batch(traj, active_low, active_high, count_byte,
+                                              deep ? 4 : rapidplan::kBatchBlock);
     rapidplan::Feasibility expected[rapidplan::kBatchBlock];
     for (int k = 0; k < rapidplan::kBatchBlock; ++k) {
-      if (batch.active[k]) expected[k] = rapidplan::CheckInputFeasibility(batch.lanes[k], gravity, limits);
+      if (batch.Labelled(k)) expected[k] = rapidplan::CheckInputFeasibility(batch.lanes[k], gravity, limits);
     }
-    batch.OnEveryTarget([&](const std::string& target) {
+    batch.OnOneTarget(target_pick, [&](const std::string& target) {
+      // An out-of-range value in the lanes it must not write (compared as bytes, not as enum).
       rapidplan::Feasibility got[rapidplan::kBatchBlock];
+      std::memset(got, 0x5a, sizeof got);
       rapidplan::CheckInputFeasibilityBlock(batch.block, gravity, limits, batch.active, got, nullptr);
       for (int k = 0; k < rapidplan::kBatchBlock; ++k) {
-        if (batch.active[k] && got[k] != expected[k]) {
+        if (!batch.Labelled(k)) {
+          rapidplan::Feasibility sentinel;
+          std::memset(&sentinel, 0x5a, sizeof sentinel);
+          if (std::memcmp(&got[k], &sentinel, sizeof sentinel) != 0) {
+            rapidplan::fuzz::UntouchedLaneWritten("fuzz_feasibility", target, k);
+          }
+          continue;
+        }
+        if (got[k] != expected[k]) {
           Print("batched label differs", batch.lanes[k]);
           rapidplan::fuzz::BatchedMismatch("fuzz_feasibility", "feasibility", target, k,
                                            rapidplan::ToString(got[k]),

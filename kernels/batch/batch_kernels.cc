@@ -1,6 +1,8 @@
 // Highway dynamic dispatch: this file is compiled once per target by foreach_target.h. Compiled
-// with -ffp-contract=off (kernels/CMakeLists.txt): a fused multiply-add would round differently
-// from the scalar kernels, and the coefficients and costs must be bitwise theirs.
+// with -ffp-contract=off (kernels/CMakeLists.txt), so that the compiler fuses no multiply-add on
+// its own: the coefficients, costs and section split times must be bitwise the scalar kernels'.
+// Where a lane value only feeds a decision taken with the kSafety margins, an explicit
+// hn::MulAdd is used (see ThrustAt).
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "kernels/batch/batch_kernels.cc"
 #include "hwy/foreach_target.h"  // must come before highway.h
@@ -32,9 +34,9 @@ using M = hn::Mask<D>;
 constexpr double kOpen = 0, kGood = 1, kBad = 2, kUndecidedCode = 3, kFallback = 4, kNeither = 5;
 
 // Relative safety margin of every lane decision: the lanes compute what the scalar kernel computes
-// in the same order, and any rounding difference left is ~1e-16 of the magnitudes of the terms, so
-// a decision clear by 1e-12 of them (error bounds propagated below) is the decision the scalar
-// kernel takes.
+// (in the same order, or with fused multiply-adds), and any rounding difference left is a few
+// 1e-16 of the magnitudes of the terms, so a decision clear by 1e-12 of them (error bounds
+// propagated below) is the decision the scalar kernel takes.
 constexpr double kSafety = 1e-12;
 
 HWY_INLINE V Sum3(V x, V y, V z) { return hn::Add(hn::Add(x, y), z); }
@@ -248,9 +250,10 @@ HWY_INLINE V SectionStatus(const D d, const FeasibilityLanes& L, V t1, V t2, con
       hn::And(hn::Le(f_hi_sq, hn::Sub(L.f_max_sq, L.margin_max)),
               hn::Ge(f_lo_sq, hn::Add(L.f_min_sq, L.margin_min))),
       hn::And(hn::Gt(f_lo_sq, L.margin_positive), rate_ok));
-  // Clearly not good: one of the scalar good tests clearly fails (f_lo_sq == 0 is not needed: with
-  // thrust_min > 0 it fails the thrust_min test clearly; with thrust_min = 0 such a section is
-  // just not kNeither). Clearly not bad: both bad tests clearly fail.
+  // Clearly not good: one of the scalar good tests clearly fails (the scalar test f_lo_sq > 0 needs
+  // no mirror: with thrust_min > 0, f_lo_sq ~ 0 fails the thrust_min test clearly; with
+  // thrust_min = 0 and f_lo_sq = 0, rate_bad holds for any jerk above its margin, and the scalar
+  // good test fails as well). Clearly not bad: both bad tests clearly fail.
   const M rate_bad = hn::Gt(hn::Sub(hn::Sqrt(j_hi_sq), hn::Mul(two, hn::Add(L.delta_j, hn::Mul(L.rate, L.delta_f)))),
                             hn::Mul(L.rate, hn::Sqrt(f_lo_sq)));
   const M not_good = hn::Or(hn::Or(hn::Gt(f_hi_sq, hn::Add(L.f_max_sq, L.margin_max)),
@@ -557,7 +560,11 @@ void FeasibilityCodesImpl(const TrajectoryBlock& block, const Vec3& gravity,
           // when every section on the way down was such a section, since it then splits each.
           // Both hold when none of the candidate's sections so far was unclear (ancestors come
           // first). The candidate's label is then UNDECIDED unless a section shows it
-          // INFEASIBLE; otherwise the scalar kernel decides, as before.
+          // INFEASIBLE; otherwise the scalar kernel decides, as before. An unclear section
+          // processed later that the scalar code finds INFEASIBLE cannot hide behind clearly
+          // good descendants (the same lemma the FEASIBLE rule rests on: a child's bounds are
+          // within its parent's, and a bad midpoint is an end point of both children), so one
+          // of its descendants is clearly bad or, unclear[c] being set, goes to the scalar kernel.
           if (unclear[c]) {
             codes[c] = kFallback;
             continue;
@@ -1189,8 +1196,9 @@ void ConvexPairsImpl(const TrajectoryBlock& block, const ConvexObstacle* const* 
 
 // ---------------------------------------------------------------- broad phase
 
-// TrajectorySectionBounds (kernels/convex_obstacle.cc) for every lane, operation for operation,
-// and each lane's bound on how far its boxes may be from the scalar ones.
+// TrajectorySectionBounds (kernels/convex_obstacle.cc) for every lane (the same operations, the
+// Taylor shift's multiply-adds fused), and each lane's bound on how far its boxes may be from the
+// scalar ones: any lane whose touch test is not clear by it goes to the scalar test.
 void SectionBoundsImpl(const TrajectoryBlock& block, BlockSectionBounds* out) {
   const D d;
   const size_t N = hn::Lanes(d);
@@ -1247,7 +1255,10 @@ void SectionBoundsImpl(const TrajectoryBlock& block, BlockSectionBounds* out) {
 // when lo_s > hi + tol or lo > hi_s + tol; every sum is the one the block's bounds or the
 // obstacle's vector hold, so the answers are those of testing each section in turn. Missing the
 // sections' union on one axis (union_lo > hi + tol, or lo > max_s (hi_s + tol)) is missing every
-// section on that axis, exactly; a vector whose lanes all do that skips the sections.
+// section on that axis, exactly; a vector whose lanes all do that skips the sections. (Exactly for
+// bounds without NaN: Highway's Min / Max differ between targets on NaN. Finite coefficients give
+// a NaN box only when the lane's scale, and so its tolerance, has overflowed to inf, which makes
+// every miss test false: the lane is then never skipped.)
 void TouchCodesImpl(const BlockSectionBounds& bounds, const double* lo, const double* hi,
                     uint32_t* touched_bits, uint32_t* missed_bits) {
   const D d;
