@@ -243,9 +243,9 @@ HWY_INLINE V SectionStatus(const D d, const FeasibilityLanes& L, V t1, V t2, con
   const M bad = hn::Or(hn::Gt(f_lo_sq, hn::Add(L.f_max_sq, L.margin_max)),
                        hn::Lt(f_hi_sq, hn::Sub(L.f_min_sq, L.margin_min)));
   // omega <= J_hi / F_lo, as sqrt(J_hi^2) <= rate sqrt(F_lo^2), each within 2 delta.
-  const V two = hn::Set(d, 2.0);
-  const M rate_ok = hn::Le(hn::Add(hn::Sqrt(j_hi_sq), hn::Mul(two, hn::Add(L.delta_j, hn::Mul(L.rate, L.delta_f)))),
-                           hn::Mul(L.rate, hn::Sqrt(f_lo_sq)));
+  const V j_hi = hn::Sqrt(j_hi_sq), rate_f_lo = hn::Mul(L.rate, hn::Sqrt(f_lo_sq));
+  const V rate_margin = hn::Mul(hn::Set(d, 2.0), hn::Add(L.delta_j, hn::Mul(L.rate, L.delta_f)));
+  const M rate_ok = hn::Le(hn::Add(j_hi, rate_margin), rate_f_lo);
   const M good = hn::And(
       hn::And(hn::Le(f_hi_sq, hn::Sub(L.f_max_sq, L.margin_max)),
               hn::Ge(f_lo_sq, hn::Add(L.f_min_sq, L.margin_min))),
@@ -254,8 +254,7 @@ HWY_INLINE V SectionStatus(const D d, const FeasibilityLanes& L, V t1, V t2, con
   // no mirror: with thrust_min > 0, f_lo_sq ~ 0 fails the thrust_min test clearly; with
   // thrust_min = 0 and f_lo_sq = 0, rate_bad holds for any jerk above its margin, and the scalar
   // good test fails as well). Clearly not bad: both bad tests clearly fail.
-  const M rate_bad = hn::Gt(hn::Sub(hn::Sqrt(j_hi_sq), hn::Mul(two, hn::Add(L.delta_j, hn::Mul(L.rate, L.delta_f)))),
-                            hn::Mul(L.rate, hn::Sqrt(f_lo_sq)));
+  const M rate_bad = hn::Gt(hn::Sub(j_hi, rate_margin), rate_f_lo);
   const M not_good = hn::Or(hn::Or(hn::Gt(f_hi_sq, hn::Add(L.f_max_sq, L.margin_max)),
                                    hn::Lt(f_lo_sq, hn::Sub(L.f_min_sq, L.margin_min))),
                             rate_bad);
@@ -1444,6 +1443,12 @@ void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexObstacle& obs
 // static obstacle the broad-phase test shows untouched is free for that candidate: the test runs
 // in lanes (SectionBoundsImpl is bitwise TrajectorySectionBounds; the scalar test decides any lane
 // whose answer is not clear by its tolerance).
+// Calls f(i) for every set bit i of `bits`, lowest first.
+template <typename F>
+inline void ForEachLane(uint32_t bits, F&& f) {
+  for (; bits != 0; bits &= bits - 1) f(__builtin_ctz(bits));
+}
+
 void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
                          double vehicle_radius, double min_section_time, const uint8_t* active,
                          CollisionLabel out[kBatchBlock], BatchCounters* counters) {
@@ -1482,14 +1487,13 @@ void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
       InflatedBounds(obstacle, vehicle_radius, &lo, &hi);
       uint32_t touched = 0, skipped = 0;
       HWY_DYNAMIC_DISPATCH(TouchCodesImpl)(bounds, lo.data(), hi.data(), &touched, &skipped);
-      for (uint32_t unclear = open_bits & ~(touched | skipped); unclear != 0; unclear &= unclear - 1) {
-        const int i = __builtin_ctz(unclear);
+      ForEachLane(open_bits & ~(touched | skipped), [&](int i) {  // not clear: the scalar test
         if (!(have_scalar_bounds >> i & 1)) {
           scalar_bounds[i] = TrajectorySectionBounds(block.Get(i));
           have_scalar_bounds |= 1u << i;
         }
         if (!TouchesAnySection(scalar_bounds[i], lo, hi)) skipped |= 1u << i;
-      }
+      });
       skipped &= open_bits;
       near_bits &= ~skipped;
       if (counters) counters->broad_phase_skips += static_cast<uint64_t>(__builtin_popcount(skipped));
@@ -1519,29 +1523,22 @@ void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
                 counters);
     // A lane is COLLIDES once any of its pairs is, whichever: the order of the takes does not
     // change the labels.
-    for (uint32_t bits = open_bits; bits != 0; bits &= bits - 1) {
-      const int i = __builtin_ctz(bits);
+    ForEachLane(open_bits, [&](int i) {
       if (collided[i]) take(i, CollisionLabel::kCollides);
-    }
+    });
     for (int j = 0; j < count; ++j) {
-      for (uint32_t bits = group_bits[j] & open_bits; bits != 0; bits &= bits - 1) {
-        const int i = __builtin_ctz(bits);
-        take(i, labels[j * kBatchBlock + i]);
-      }
+      ForEachLane(group_bits[j] & open_bits, [&](int i) { take(i, labels[j * kBatchBlock + i]); });
     }
   }
   for (const ConvexObstacle& obstacle : scene.obstacles) {
     if (open_bits == 0) break;
     if (RunsInLanes(obstacle)) continue;
     uint8_t live_one[kBatchBlock];
-    for (uint32_t bits = near(obstacle, live_one); bits != 0; bits &= bits - 1) {
-      const int i = __builtin_ctz(bits);
+    ForEachLane(near(obstacle, live_one), [&](int i) {
       take(i, ScalarLabel(block, i, obstacle, vehicle_radius, min_section_time, counters));
-    }
+    });
   }
-  for (uint32_t bits = open_bits & undecided_bits; bits != 0; bits &= bits - 1) {
-    out[__builtin_ctz(bits)] = CollisionLabel::kUndecided;
-  }
+  ForEachLane(open_bits & undecided_bits, [&](int i) { out[i] = CollisionLabel::kUndecided; });
 }
 
 }  // namespace rapidplan
