@@ -14,6 +14,10 @@
 //     reported as one root. Cheap certificates skip this machinery when they can: a Taylor bound
 //     proving "no root" or "p monotone" on the interval, or the closed form finding all n roots
 //     real with p's sign alternating across each.
+//  2a. Before any of that (cubics and quartics), Bernstein isolation: Descartes' rule of signs on
+//     p's Bernstein coefficients, with margins, settles most intervals the checkers ask about
+//     (no root, or one simple root found by the same bracketed Newton), halving them twice at
+//     most; whatever it cannot settle goes the general way. See "Bernstein isolation" below.
 //  3. The closed forms (cancellation-free quadratic, Cardano / trigonometric cubic with clamped
 //     acos and cbrt arguments, Ferrari quartic through the resolvent cubic), applied in the
 //     interval's own frame, only provide the starting points of the Newton polishing: a
@@ -374,6 +378,7 @@ template <int N>
 struct LocalFrame {
   double mid = 0.0, r = 0.0;
   double e[N + 1] = {};
+  double scale = 0.0;  // S(|mid| + r): bounds sum_k |e_k| and the rounding scale on the interval
 };
 
 // Closed-form roots (in u) of the local polynomial, sorted.
@@ -566,12 +571,160 @@ Certificates MakeLocalFrame(const double* a, double lo, double hi, LocalFrame<N>
     if (k >= 2) b1 += k * ek;
     if (k >= 3) b2 += k * (k - 1) * ek;
   }
+  frame->scale = s0;
   Certificates c;
   c.no_root = std::fabs(frame->e[0]) - b0 > kCertificateMargin * s0;
   c.monotone = N == 1 || std::fabs(frame->e[1]) - b1 > kCertificateMargin * s1 * r;
   c.monotone_derivative =
       N <= 2 || 2.0 * std::fabs(frame->e[2]) - b2 > kCertificateMargin * s2 * r * r;
   return c;
+}
+
+// ---- Bernstein isolation (the common case, before any derivative or closed form) ----
+//
+// p on the local frame's interval [mid - r, mid + r] in the Bernstein basis of degree N,
+// p = sum_i b_i C(N, i) w^i (1 - w)^(N - i), w = (v + 1) / 2. Descartes' rule of signs holds in
+// that basis: the number of roots in the open interval, counted with multiplicity, is at most the
+// number V of sign changes of b_0..b_N and has V's parity. With every |b_i| above a margin M
+// (several times their rounding error), V = 0 means no root and V = 1 exactly one simple root,
+// which bracketed Newton (RootInSection, the general way's polishing) finds; V >= 2 halves the
+// interval (de Casteljau) and asks again, up to kIsolationDepth times. Anything less clear
+// returns -1 and the caller solves the interval the general way (the derivative's roots as
+// section ends, closed-form seeds): a coefficient within M inside the sequence, an end value not
+// clearly signed, V >= 2 at the depth limit.
+//
+// Why the answers are the general way's. The margin means p - c has p's sign pattern for every
+// |c| < M, so there is no point where 0 < |p| < M without a crossing (p - p(t*) would have a
+// double root there, beyond V's count): no near-double root the general way would report, and
+// M = kCertificateMargin * S(|mid| + r) is above its zero tolerance, so no end point either. The
+// V = 1 root is polished by the same Newton code to the same residual test: the two differ only
+// inside the root's pseudo-zero region (on the checkers' recorded calls, by < 3e-10 relative).
+//
+// End clusters. A trajectory that comes to rest at T makes its z-velocity (and the distance
+// rates of Algorithm 1) vanish to second order there: the last one or two b_i are rounding noise
+// about 0. Such a run of j coefficients within M is allowed at lo or hi when p is zero to rounding
+// there; with the other coefficients of one sign beyond M, p can only vanish within ~(M / |b|)^(1/j)
+// of that end (relative to the piece), and the cluster is reported once, at the end. The general
+// way reports it once as well, or twice when p dips across zero inside the cluster (two roots
+// ~1e-8 apart; 54 of 37,649 recorded depth-check calls). If the other coefficients change sign,
+// the piece is halved until the cluster's piece has none.
+constexpr int kIsolationDepth = 4;
+
+// Bernstein coefficients of v^k on [-1, 1] in degree N: the blossom of v^k at N - i copies of -1
+// and i copies of +1, that is e_k(-1, ..., -1, 1, ..., 1) / C(N, k), each at most 1 in magnitude.
+template <int N>
+struct PowerToBernstein {
+  double w[N + 1][N + 1] = {};  // w[i][k]
+  constexpr PowerToBernstein() {
+    double binom[N + 1][N + 1] = {};
+    for (int n = 0; n <= N; ++n) {
+      binom[n][0] = 1.0;
+      for (int k = 1; k <= n; ++k) binom[n][k] = binom[n - 1][k - 1] + (k < n ? binom[n - 1][k] : 0.0);
+    }
+    for (int i = 0; i <= N; ++i) {
+      for (int k = 0; k <= N; ++k) {
+        double sum = 0.0;  // e_k over j picks of +1 among the i, k - j of -1 among the N - i
+        for (int j = 0; j <= k && j <= i; ++j) {
+          if (k - j > N - i) continue;
+          const double term = binom[i][j] * binom[N - i][k - j];
+          sum += (k - j) % 2 == 0 ? term : -term;
+        }
+        w[i][k] = sum / binom[N][k];
+      }
+    }
+  }
+};
+
+// The roots of p on [lo, hi] in `out` (sorted), or -1 when the isolation is inconclusive.
+template <int N>
+int BernsteinIsolate(const double* a, double lo, double hi, const LocalFrame<N>& frame,
+                     double* out) {
+  static constexpr PowerToBernstein<N> kToBernstein{};
+  const double margin = kCertificateMargin * frame.scale;
+  struct Piece {
+    double b[N + 1];
+    double v0, v1;  // the piece's span in the frame's v
+    int depth;
+  };
+  Piece stack[kIsolationDepth + 2];  // depth-first: one pending right half per level
+  int top = 0;
+  Piece& whole = stack[top++];
+  for (int i = 0; i <= N; ++i) {
+    double sum = 0.0;
+    for (int k = 0; k <= N; ++k) sum += kToBernstein.w[i][k] * frame.e[k];
+    whole.b[i] = sum;
+  }
+  whole.v0 = -1.0;
+  whole.v1 = 1.0;
+  whole.depth = 0;
+  auto clear = [margin](double b) { return std::fabs(b) > margin; };  // false for NaN
+  int count = 0;
+  while (top > 0) {
+    const Piece piece = stack[--top];
+    const bool at_lo = piece.v0 == -1.0, at_hi = piece.v1 == 1.0;
+    // Coefficients within the margin only as runs at lo or hi (end clusters).
+    int first = 0, last = N;
+    while (first <= N && !clear(piece.b[first])) ++first;
+    while (last >= first && !clear(piece.b[last])) --last;
+    if (first > last || (first > 0 && !at_lo) || (last < N && !at_hi)) return -1;
+    int changes = 0;
+    for (int i = first; i <= last; ++i) {
+      if (!clear(piece.b[i])) return -1;
+      if (i > first && (piece.b[i] < 0.0) != (piece.b[i - 1] < 0.0)) ++changes;
+    }
+    const bool cluster_lo = first > 0, cluster_hi = last < N;
+    if (changes == 0) {  // no root, but the end clusters
+      for (int end = 0; end < 2; ++end) {
+        if (!(end == 0 ? cluster_lo : cluster_hi)) continue;
+        const double x = end == 0 ? lo : hi;
+        const Value v = Evaluate<N>(a, x);
+        if (!(std::fabs(v.f) <= kZeroTolerance * v.s) || count >= 4) return -1;
+        out[count++] = x;
+      }
+      continue;
+    }
+    if (changes == 1 && !cluster_lo && !cluster_hi) {
+      // The piece's ends in t; the outer ones are lo and hi themselves (the frame's r is
+      // rounded up), where p must be clearly signed and opposite.
+      const double xa = at_lo ? lo : frame.mid + frame.r * piece.v0;
+      const double xb = at_hi ? hi : frame.mid + frame.r * piece.v1;
+      const Value va = Evaluate<N>(a, xa), vb = Evaluate<N>(a, xb);
+      const bool opposite = (va.f < 0.0 && vb.f > 0.0) || (va.f > 0.0 && vb.f < 0.0);
+      if (!opposite || !(std::fabs(va.f) > kZeroTolerance * va.s) ||
+          !(std::fabs(vb.f) > kZeroTolerance * vb.s) || count >= 4) {
+        return -1;
+      }
+      // Newton starts where the control polygon crosses zero.
+      int i = 0;
+      while ((piece.b[i + 1] < 0.0) == (piece.b[i] < 0.0)) ++i;
+      const double w = (i + piece.b[i] / (piece.b[i] - piece.b[i + 1])) / N;
+      const double seed = frame.mid + frame.r * (piece.v0 + (piece.v1 - piece.v0) * w);
+      out[count++] = RootInSection<N>(a, xa, va.f, va.s, false, xb, vb.f, vb.s, false, seed,
+                                      kRootStep, false);
+      continue;
+    }
+    if (piece.depth >= kIsolationDepth) return -1;
+    // de Casteljau at w = 1/2. The right half is pushed first, so the left one is taken first
+    // and the roots come out sorted.
+    Piece left, right;
+    double c[N + 1];
+    for (int i = 0; i <= N; ++i) c[i] = piece.b[i];
+    left.b[0] = c[0];
+    right.b[N] = c[N];
+    for (int level = 1; level <= N; ++level) {
+      for (int i = 0; i <= N - level; ++i) c[i] = 0.5 * (c[i] + c[i + 1]);
+      left.b[level] = c[0];
+      right.b[N - level] = c[N - level];
+    }
+    const double vm = 0.5 * (piece.v0 + piece.v1);
+    left.v0 = piece.v0;
+    left.v1 = right.v0 = vm;
+    right.v1 = piece.v1;
+    left.depth = right.depth = piece.depth + 1;
+    stack[top++] = right;
+    stack[top++] = left;
+  }
+  return count;
 }
 
 template <int N>
@@ -583,6 +736,10 @@ int Solve(const double* a, double lo, double hi, double* out) {
   }
   const Certificates cert = MakeLocalFrame<N>(a, lo, hi, &frame);
   if (cert.no_root) return 0;
+  if (N >= 3) {  // the quadratic's closed form is as cheap
+    const int isolated = BernsteinIsolate<N>(a, lo, hi, frame, out);
+    if (isolated >= 0) return isolated;
+  }
   if (cert.monotone) {
     return SolveOnSections<N>(a, lo, hi, nullptr, 0, false, frame, nullptr, 0, kRootStep, false,
                               out);

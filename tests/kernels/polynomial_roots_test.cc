@@ -512,6 +512,32 @@ TEST(PolynomialRootsTest, MultipleRootsAtZero) {
   }
 }
 
+// A trajectory that comes to rest at T makes the checkers' quartics (its z-velocity, the rates
+// of its distances to planes) vanish to second order at T, with a crossing inside: the
+// Bernstein isolation's end clusters. The double root at the interval's end is one root, within
+// its pseudo-zero region of T; the crossing is a zero of the rounded coefficients to rounding; nothing else is reported.
+TEST(PolynomialRootsTest, ADoubleRootAtAnIntervalEndIsOneRoot) {
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> unit(0, 1);
+  int checked = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const double T = 0.5 + 3 * unit(rng), inside = T * (0.05 + 0.9 * unit(rng));
+    const double outside = i % 2 ? -0.5 - 5 * unit(rng) : T + 0.5 + 5 * unit(rng);
+    const bool at_lo = i % 4 >= 2;  // the cluster at lo instead: t -> T - t
+    const double end = at_lo ? 0.0 : T;
+    const double root = at_lo ? T - inside : inside, far = at_lo ? T - outside : outside;
+    const Poly p = FromRoots(unit(rng) < 0.5 ? -0.3 : 2.0, {end, end, root, far});
+    const RealRoots r = Solve(p.c, 4, 0, T);
+    ASSERT_EQ(r.count, 2) << "case " << i << " T " << T << " root " << root;
+    const double at_end = at_lo ? r.t[0] : r.t[1], crossing = at_lo ? r.t[1] : r.t[0];
+    EXPECT_NEAR(at_end, end, 1e-6 * T) << "case " << i;
+    EXPECT_NEAR(crossing, LongDoubleRoot(p, root), 1e-9) << "case " << i;
+    EXPECT_LE(RelativeResidual(p, crossing), 64 * 0x1p-53) << "case " << i;  // zero to rounding
+    ++checked;
+  }
+  EXPECT_EQ(checked, 2000);
+}
+
 TEST(PolynomialRootsTest, SmallRootsNextToAHugeOne) {
   // Roots ~-2.6e-4, ~2.6e-4 and ~6.9e-3 on the interval, and one near -3.3e6 that makes the
   // quartic's depressing shift huge: the closed form of the full quartic is useless here, the
