@@ -146,6 +146,9 @@ namespace {
 
 int FloorLog2(unsigned n) { return 31 - __builtin_clz(n); }
 
+// The end point's own section, as a fraction of T (see "The end point first" in Check).
+constexpr double kEndTail = 1e-9;
+
 // Monotone sections without roots. GETMONOTONICSECTIONS cuts [0, T] at the roots of the
 // z-velocity z'(t), a quartic; a root solve is ~240 ns, most of a check with whole pyramids. When
 // z' has Bernstein coefficients on [0, T] all >= -kMonotoneDip / T (or all <= kMonotoneDip / T),
@@ -899,8 +902,8 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
     int skip;  // the pyramid this section just left (it cannot make progress on it)
   };
   // Each pop pushes at most one section back, so the stack never outgrows the initial sections
-  // (at most 5: the z-velocity quartic has at most 4 roots).
-  Section stack[5];
+  // (at most 6: the z-velocity quartic has at most 4 roots, and the end point's tail).
+  Section stack[6];
   int size = 0;
   // GETMONOTONICSECTIONS: cut [0, T] at the roots of the z-velocity, a quartic.
   const double dz[5] = {c[1].z(), 2 * c[2].z(), 3 * c[3].z(), 4 * c[4].z(), 5 * c[5].z()};
@@ -908,11 +911,22 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
   // [0, T] show it without root finding ("Monotone sections without roots" above).
   RealRoots turns;
   if (!DepthMonotoneOn(dz, T)) turns = RealRootsInInterval(dz, 4, 0, T);
-  double cuts[6];
+  double cuts[7];  // 0, up to 4 turns, the tail, T
   int cut_count = 0;
   cuts[cut_count++] = 0;
   for (int i = 0; i < turns.count; ++i) {
     if (turns.t[i] > cuts[cut_count - 1] && turns.t[i] < T) cuts[cut_count++] = turns.t[i];
+  }
+  // The end point first. A trajectory that ends shallower than its last section's start (it
+  // turned back in depth on its way to rest) would walk that section from the deep start and
+  // reach its end point last, yet the end point, where the vehicle stops, is where most checks
+  // fail. So a short tail [T (1 - kEndTail), T] is cut off as a section of its own (a piece of a
+  // depth-monotone section is one), and being last on the stack it is popped first: a check
+  // whose end point no pyramid holds fails in one step, and the first pass inflates there.
+  // Measured on the section 6.4 scenes (bench/RESULTS.md, seventh session): checking phase
+  // -9 % to -12 %, 4.23 -> 3.92 sections a check with near-cut pyramids, FREE unchanged.
+  if (depth_at(T) < depth_at(cuts[cut_count - 1]) && T * (1 - kEndTail) > cuts[cut_count - 1]) {
+    cuts[cut_count++] = T * (1 - kEndTail);
   }
   cuts[cut_count++] = T;
   for (int i = 0; i + 1 < cut_count; ++i) {

@@ -915,6 +915,39 @@ TEST(PyramidCheckTest, NearCutFrustaDoNotStaircaseTowardsTheFloor) {
 
 // Caps: with a cap of 1 the checker never holds a second pyramid and stays sound; with 0 (none)
 // it builds as many as it needs.
+// "The end point first" (kernels/pyramid.cc): a trajectory that turns back in depth and stops
+// where no pyramid reaches is refused in one section, its end point's tail, instead of after
+// walking the section from its deepest point; a turning trajectory whose end point is covered
+// walks its sections as before and stays FREE.
+TEST(PyramidCheckTest, TheEndPointOfATrajectoryTurningBackIsCheckedFirst) {
+  Scene scene;
+  scene.intrinsics = RappidsIntrinsics(64, 48);
+  scene.depth.assign(64 * 48, 10.0f);
+  scene.Fill(0, 63, 0, 47, 6.0f);  // a wall at 6 m filling the view
+  scene.Build();
+  PyramidChecker checker(scene.image, RadiusOptions(0.2));
+  ASSERT_EQ(checker.Check(StraightTo(Vec3(0, 0, 3.0), 2.0)), CollisionLabel::kFree);
+  checker.StopInflating();
+  auto deepest = [](const Trajectory& t) {
+    double z = 0;
+    for (int i = 0; i <= 1000; ++i) z = std::max(z, t.Position(t.duration * i / 1000).z());
+    return z;
+  };
+  // Overshoots to ~2 m deep, then comes back to rest 1.5 m to the side at 0.5 m depth: out of the
+  // field of view and of the near ball.
+  const Trajectory refused = Towards(Vec3(1.5, 0, 0.5), Vec3(0, 0, 4), Vec3::Zero(), 2.0);
+  ASSERT_GT(deepest(refused), 1.5);
+  uint64_t before = checker.stats().sections;
+  EXPECT_EQ(checker.Check(refused), CollisionLabel::kCollides);
+  EXPECT_EQ(checker.stats().sections - before, 1u);
+  // The same turn back to a point in view: FREE, every section walked.
+  const Trajectory kept = Towards(Vec3(0.1, 0, 1.0), Vec3(0, 0, 4), Vec3::Zero(), 2.0);
+  ASSERT_GT(deepest(kept), 1.5);
+  before = checker.stats().sections;
+  EXPECT_EQ(checker.Check(kept), CollisionLabel::kFree);
+  EXPECT_GE(checker.stats().sections - before, 2u);
+}
+
 TEST(PyramidCheckTest, PyramidCapIsHonouredAndSound) {
   PyramidChecker::Options capped;
   capped.max_pyramids = 1;
