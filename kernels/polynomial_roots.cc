@@ -659,6 +659,40 @@ int BernsteinIsolate(const double* a, double lo, double hi, const LocalFrame<N>&
   whole.depth = 0;
   auto clear = [margin](double b) { return std::fabs(b) > margin; };  // false for NaN
   int count = 0;
+  // The one root of a piece whose coefficients change sign once, between b_i and b_i+1; false if
+  // its end values are not clearly signed and opposite.
+  auto one_root = [&](const Piece& piece, int i) {
+    // The piece's ends in t; the outer ones are lo and hi themselves (the frame's r is rounded
+    // up), where p must be clearly signed and opposite.
+    const double xa = piece.v0 == -1.0 ? lo : frame.mid + frame.r * piece.v0;
+    const double xb = piece.v1 == 1.0 ? hi : frame.mid + frame.r * piece.v1;
+    const Value va = Evaluate<N>(a, xa), vb = Evaluate<N>(a, xb);
+    const bool opposite = (va.f < 0.0 && vb.f > 0.0) || (va.f > 0.0 && vb.f < 0.0);
+    if (!opposite || !(std::fabs(va.f) > kZeroTolerance * va.s) ||
+        !(std::fabs(vb.f) > kZeroTolerance * vb.s) || count >= 4) {
+      return false;
+    }
+    // Newton starts where the control polygon crosses zero.
+    const double w = (i + piece.b[i] / (piece.b[i] - piece.b[i + 1])) / N;
+    const double seed = frame.mid + frame.r * (piece.v0 + (piece.v1 - piece.v0) * w);
+    out[count++] = RootInSection<N>(a, xa, va.f, va.s, false, xb, vb.f, vb.s, false, seed,
+                                    kRootStep, false);
+    return true;
+  };
+  // The common case without the loop's data-dependent branches: every coefficient clear of the
+  // margin and at most one sign change.
+  {
+    unsigned clear_bits = 0, negative_bits = 0;
+    for (int i = 0; i <= N; ++i) {
+      clear_bits |= static_cast<unsigned>(clear(whole.b[i])) << i;
+      negative_bits |= static_cast<unsigned>(whole.b[i] < 0.0) << i;
+    }
+    const unsigned change_bits = (negative_bits ^ (negative_bits >> 1)) & ((1u << N) - 1);
+    if (clear_bits == (1u << (N + 1)) - 1 && (change_bits & (change_bits - 1)) == 0) {
+      if (change_bits == 0) return 0;
+      return one_root(whole, __builtin_ctz(change_bits)) ? count : -1;
+    }
+  }
   while (top > 0) {
     const Piece piece = stack[--top];
     const bool at_lo = piece.v0 == -1.0, at_hi = piece.v1 == 1.0;
@@ -684,23 +718,9 @@ int BernsteinIsolate(const double* a, double lo, double hi, const LocalFrame<N>&
       continue;
     }
     if (changes == 1 && !cluster_lo && !cluster_hi) {
-      // The piece's ends in t; the outer ones are lo and hi themselves (the frame's r is
-      // rounded up), where p must be clearly signed and opposite.
-      const double xa = at_lo ? lo : frame.mid + frame.r * piece.v0;
-      const double xb = at_hi ? hi : frame.mid + frame.r * piece.v1;
-      const Value va = Evaluate<N>(a, xa), vb = Evaluate<N>(a, xb);
-      const bool opposite = (va.f < 0.0 && vb.f > 0.0) || (va.f > 0.0 && vb.f < 0.0);
-      if (!opposite || !(std::fabs(va.f) > kZeroTolerance * va.s) ||
-          !(std::fabs(vb.f) > kZeroTolerance * vb.s) || count >= 4) {
-        return -1;
-      }
-      // Newton starts where the control polygon crosses zero.
       int i = 0;
       while ((piece.b[i + 1] < 0.0) == (piece.b[i] < 0.0)) ++i;
-      const double w = (i + piece.b[i] / (piece.b[i] - piece.b[i + 1])) / N;
-      const double seed = frame.mid + frame.r * (piece.v0 + (piece.v1 - piece.v0) * w);
-      out[count++] = RootInSection<N>(a, xa, va.f, va.s, false, xb, vb.f, vb.s, false, seed,
-                                      kRootStep, false);
+      if (!one_root(piece, i)) return -1;
       continue;
     }
     if (piece.depth >= kIsolationDepth) return -1;
