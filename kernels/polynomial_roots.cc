@@ -16,8 +16,8 @@
 //     real with p's sign alternating across each.
 //  2a. Before any of that (cubics and quartics), Bernstein isolation: Descartes' rule of signs on
 //     p's Bernstein coefficients, with margins, settles most intervals the checkers ask about
-//     (no root, or one simple root found by the same bracketed Newton), halving them twice at
-//     most; whatever it cannot settle goes the general way. See "Bernstein isolation" below.
+//     (no root, or one simple root found by the same bracketed Newton), halving them four times
+//     at most; whatever it cannot settle goes the general way. See "Bernstein isolation" below.
 //  3. The closed forms (cancellation-free quadratic, Cardano / trigonometric cubic with clamped
 //     acos and cbrt arguments, Ferrari quartic through the resolvent cubic), applied in the
 //     interval's own frame, only provide the starting points of the Newton polishing: a
@@ -603,12 +603,19 @@ Certificates MakeLocalFrame(const double* a, double lo, double hi, LocalFrame<N>
 // End clusters. A trajectory that comes to rest at T makes its z-velocity (and the distance
 // rates of Algorithm 1) vanish to second order there: the last one or two b_i are rounding noise
 // about 0. Such a run of j coefficients within M is allowed at lo or hi when p is zero to rounding
-// there; with the other coefficients of one sign beyond M, p can only vanish within ~(M / |b|)^(1/j)
-// of that end (relative to the piece), and the cluster is reported once, at the end. The general
-// way reports it once as well, or twice when p dips across zero inside the cluster (two roots
-// ~1e-8 apart; 54 of 37,649 recorded depth-check calls). If the other coefficients change sign,
-// the piece is halved until the cluster's piece has none.
+// there, and the cluster is reported as one root, at that end. With the other coefficients of one
+// sign and at least beta in magnitude, p = (their part, of that sign and >= beta 2^-N w^j near
+// the end) + (the run's part, below M), so p can take the other sign only (a) within
+// (2^N M / beta)^(1/j) of the end, in the piece's w, which must be within kClusterWidth of
+// [lo, hi]'s width, and (b) by less than M. Those are the dips the header's contract allows to go
+// unreported; the general way resolves them down to its zero tolerance (32 u s), and it reports a
+// double root there once or, when p dips across zero inside the cluster, twice ~1e-8 apart (54 of
+// 37,649 recorded depth-check calls). If the other coefficients change sign, the piece is halved
+// until the cluster's piece has none. On the recorded calls, the clusters' reach (a) was 1e-12
+// to 1e-3 of the width, 1e-6 to 1e-5 for most.
 constexpr int kIsolationDepth = 4;
+// How far from its end (relative to [lo, hi]) an end cluster may reach; see "End clusters".
+constexpr double kClusterWidth = 1e-4;
 
 // Bernstein coefficients of v^k on [-1, 1] in degree N: the blossom of v^k at N - i copies of -1
 // and i copies of +1, that is e_k(-1, ..., -1, 1, ..., 1) / C(N, k), each at most 1 in magnitude.
@@ -708,8 +715,16 @@ int BernsteinIsolate(const double* a, double lo, double hi, const LocalFrame<N>&
     }
     const bool cluster_lo = first > 0, cluster_hi = last < N;
     if (changes == 0) {  // no root, but the end clusters
+      double smallest = std::fabs(piece.b[first]);  // the least clear coefficient
+      for (int i = first + 1; i <= last; ++i) smallest = Min(smallest, std::fabs(piece.b[i]));
       for (int end = 0; end < 2; ++end) {
         if (!(end == 0 ? cluster_lo : cluster_hi)) continue;
+        // p can vanish only within (2^N M / smallest)^(1 / run) of this end, in the piece's w;
+        // that, times the piece's share of [lo, hi], must be within kClusterWidth.
+        const int run = end == 0 ? first : N - last;
+        const double share = 0.5 * (piece.v1 - piece.v0);
+        const double reach = std::pow((1 << N) * margin / smallest, 1.0 / run) * share;
+        if (!(reach <= kClusterWidth)) return -1;
         const double x = end == 0 ? lo : hi;
         const Value v = Evaluate<N>(a, x);
         if (!(std::fabs(v.f) <= kZeroTolerance * v.s) || count >= 4) return -1;

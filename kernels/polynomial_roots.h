@@ -11,7 +11,12 @@
 //    small negative value is still reported);
 //  - no NaN or inf ever escapes: acos / cbrt / sqrt arguments are clamped to their domains, and
 //    non-finite input gives zero roots;
-//  - every returned root is polished by Newton steps on p and lies in [lo, hi].
+//  - every returned root is polished by Newton steps on p and lies in [lo, hi];
+//  - no sign change of p is missed, except one kind of dip: at an end of [lo, hi] where p is zero
+//    to rounding (a multiple root there, as at the end of a trajectory coming to rest), p may
+//    take the other sign within 1e-4 of the interval's width from that end by less than
+//    128 u S (u = 2^-53, S = sum |c_k| R^k over the interval, R its farthest point from 0)
+//    without a root of its own: the cluster is reported as the one root at that end.
 // The identically-zero polynomial has no isolated roots; it returns 0 roots.
 //
 // Example: the critical points of d(t) = n . x(t) on [ts, tf] are the roots of the quartic

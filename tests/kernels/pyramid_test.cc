@@ -913,8 +913,6 @@ TEST(PyramidCheckTest, NearCutFrustaDoNotStaircaseTowardsTheFloor) {
   EXPECT_GT(built_without, 3 * built_with);
 }
 
-// Caps: with a cap of 1 the checker never holds a second pyramid and stays sound; with 0 (none)
-// it builds as many as it needs.
 // "The end point first" (kernels/pyramid.cc): a trajectory that turns back in depth and stops
 // where no pyramid reaches is refused in one section, its end point's tail, instead of after
 // walking the section from its deepest point; a turning trajectory whose end point is covered
@@ -948,6 +946,8 @@ TEST(PyramidCheckTest, TheEndPointOfATrajectoryTurningBackIsCheckedFirst) {
   EXPECT_GE(checker.stats().sections - before, 2u);
 }
 
+// Caps: with a cap of 1 the checker never holds a second pyramid and stays sound; with 0 (none)
+// it builds as many as it needs.
 TEST(PyramidCheckTest, PyramidCapIsHonouredAndSound) {
   PyramidChecker::Options capped;
   capped.max_pyramids = 1;
