@@ -664,7 +664,6 @@ int BernsteinIsolate(const double* a, double lo, double hi, const LocalFrame<N>&
   whole.v0 = -1.0;
   whole.v1 = 1.0;
   whole.depth = 0;
-  auto clear = [margin](double b) { return std::fabs(b) > margin; };  // false for NaN
   int count = 0;
   // The one root of a piece whose coefficients change sign once, between b_i and b_i+1; false if
   // its end values are not clearly signed and opposite.
@@ -686,45 +685,40 @@ int BernsteinIsolate(const double* a, double lo, double hi, const LocalFrame<N>&
                                     kRootStep, false);
     return true;
   };
-  // The common case without the loop's data-dependent branches: every coefficient clear of the
-  // margin and at most one sign change.
-  {
-    unsigned clear_bits = 0, negative_bits = 0;
-    for (int i = 0; i <= N; ++i) {
-      clear_bits |= static_cast<unsigned>(clear(whole.b[i])) << i;
-      negative_bits |= static_cast<unsigned>(whole.b[i] < 0.0) << i;
-    }
-    const unsigned change_bits = (negative_bits ^ (negative_bits >> 1)) & ((1u << N) - 1);
-    if (clear_bits == (1u << (N + 1)) - 1 && (change_bits & (change_bits - 1)) == 0) {
-      if (change_bits == 0) return 0;
-      return one_root(whole, __builtin_ctz(change_bits)) ? count : -1;
-    }
-  }
   while (top > 0) {
     const Piece piece = stack[--top];
     const bool at_lo = piece.v0 == -1.0, at_hi = piece.v1 == 1.0;
-    // Coefficients within the margin only as runs at lo or hi (end clusters).
-    int first = 0, last = N;
-    while (first <= N && !clear(piece.b[first])) ++first;
-    while (last >= first && !clear(piece.b[last])) --last;
-    if (first > last || (first > 0 && !at_lo) || (last < N && !at_hi)) return -1;
-    int changes = 0;
-    for (int i = first; i <= last; ++i) {
-      if (!clear(piece.b[i])) return -1;
-      if (i > first && (piece.b[i] < 0.0) != (piece.b[i - 1] < 0.0)) ++changes;
+    // The coefficients as bit masks (no data-dependent loops): those clear of the margin (NaN is
+    // not), the negative ones. The clear ones must be b_first..b_last without a gap; the others,
+    // if any, are runs at lo or hi (end clusters).
+    unsigned clear_bits = 0, negative_bits = 0;
+    for (int i = 0; i <= N; ++i) {
+      clear_bits |= static_cast<unsigned>(std::fabs(piece.b[i]) > margin) << i;
+      negative_bits |= static_cast<unsigned>(piece.b[i] < 0.0) << i;
     }
+    if (clear_bits == 0) return -1;
+    const int first = __builtin_ctz(clear_bits), last = 31 - __builtin_clz(clear_bits);
+    if (clear_bits != (2u << last) - (1u << first) || (first > 0 && !at_lo) ||
+        (last < N && !at_hi)) {
+      return -1;
+    }
+    // Bit i: b_i and b_i+1 differ in sign, for first <= i < last.
+    const unsigned change_bits =
+        (negative_bits ^ (negative_bits >> 1)) & ((1u << last) - (1u << first));
     const bool cluster_lo = first > 0, cluster_hi = last < N;
-    if (changes == 0) {  // no root, but the end clusters
+    if (change_bits == 0) {  // no root, but the end clusters
       double smallest = std::fabs(piece.b[first]);  // the least clear coefficient
       for (int i = first + 1; i <= last; ++i) smallest = Min(smallest, std::fabs(piece.b[i]));
       for (int end = 0; end < 2; ++end) {
         if (!(end == 0 ? cluster_lo : cluster_hi)) continue;
         // p can vanish only within (2^N M / smallest)^(1 / run) of this end, in the piece's w;
-        // that, times the piece's share of [lo, hi], must be within kClusterWidth.
+        // that, times the piece's share of [lo, hi], must be within kClusterWidth: 2^N M /
+        // smallest <= (kClusterWidth / share)^run.
         const int run = end == 0 ? first : N - last;
-        const double share = 0.5 * (piece.v1 - piece.v0);
-        const double reach = std::pow((1 << N) * margin / smallest, 1.0 / run) * share;
-        if (!(reach <= kClusterWidth)) return -1;
+        const double ratio = kClusterWidth / (0.5 * (piece.v1 - piece.v0));
+        double limit = ratio;
+        for (int k = 1; k < run; ++k) limit *= ratio;
+        if (!((1 << N) * margin <= limit * smallest)) return -1;
         const double x = end == 0 ? lo : hi;
         const Value v = Evaluate<N>(a, x);
         if (!(std::fabs(v.f) <= kZeroTolerance * v.s) || count >= 4) return -1;
@@ -732,10 +726,8 @@ int BernsteinIsolate(const double* a, double lo, double hi, const LocalFrame<N>&
       }
       continue;
     }
-    if (changes == 1 && !cluster_lo && !cluster_hi) {
-      int i = 0;
-      while ((piece.b[i + 1] < 0.0) == (piece.b[i] < 0.0)) ++i;
-      if (!one_root(piece, i)) return -1;
+    if ((change_bits & (change_bits - 1)) == 0 && !cluster_lo && !cluster_hi) {
+      if (!one_root(piece, __builtin_ctz(change_bits))) return -1;
       continue;
     }
     if (piece.depth >= kIsolationDepth) return -1;
