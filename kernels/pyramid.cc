@@ -923,8 +923,9 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
   // fail. So a short tail [T (1 - kEndTail), T] is cut off as a section of its own (a piece of a
   // depth-monotone section is one), and being last on the stack it is popped first: a check
   // whose end point no pyramid holds fails in one step, and the first pass inflates there.
-  // Measured on the section 6.4 scenes (bench/RESULTS.md, seventh session): checking phase
-  // -9 % to -12 %, 4.23 -> 3.92 sections a check with near-cut pyramids, FREE unchanged.
+  // Measured on the section 6.4 scenes against the root isolation alone (bench/RESULTS.md,
+  // seventh session): checking phase near-cut 1,150-1,172 -> 1,031-1,091 ns (4.23 -> 3.92
+  // sections a check), whole pyramids 454-476 -> 362-366 ns, FREE unchanged.
   if (depth_at(T) < depth_at(cuts[cut_count - 1]) && T * (1 - kEndTail) > cuts[cut_count - 1]) {
     cuts[cut_count++] = T * (1 - kEndTail);
   }
