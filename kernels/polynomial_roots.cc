@@ -302,6 +302,23 @@ int ClosedFormRoots(const double* a, int n, double* r) {
 
 // ---- sections ----
 
+// The point that halves the bracket [left, right] (left < right, both finite) in the doubles
+// between them rather than in length: 0 when the bracket straddles it, else the midpoint of the
+// two ends' bit patterns (for ends of one sign these order as the values do). Within one binade
+// that is the arithmetic midpoint; across many it is near the geometric mean. So bisection
+// reaches adjacent doubles in at most 64 + 1 steps from any bracket, where halving the length
+// would need ~150 steps to pin down a root 1e-30 of the bracket's width from its end (a cubic's
+// roots of size 1 on an interval of size 1e30), more than kMaxIterations allows.
+inline double BisectionPoint(double left, double right) {
+  if (left < 0.0 && right > 0.0) return 0.0;
+  const bool negative = right <= 0.0;
+  const uint64_t a = Bits(std::fabs(left)), b = Bits(std::fabs(right));
+  const uint64_t mid = (a >> 1) + (b >> 1) + (a & b & 1);
+  double x;
+  std::memcpy(&x, &mid, sizeof x);
+  return negative ? -x : x;
+}
+
 // The root of p in [xa, xb], where p is monotone and fa, fb have strictly opposite signs.
 // Newton from `x` (a closed-form root, or NaN for none), kept inside the shrinking bracket and
 // replaced by bisection when it leaves it or stalls; returns the evaluated point of smallest |p|
@@ -359,7 +376,7 @@ double RootInSection(const double* a, double xa, double fa, double sa, bool crit
       // crossing is lost in p's noise there (typically a root at a section end whose value came
       // out 1e-17 with the "wrong" sign): bisecting on further would only chase noise.
       if (best_f <= kZeroTolerance * best_s) break;
-      next = 0.5 * (left + right);
+      next = BisectionPoint(left, right);
       if (!(next > left && next < right)) break;  // bracket down to adjacent doubles
       step = right - left;
     }

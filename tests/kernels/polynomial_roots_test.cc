@@ -342,6 +342,57 @@ TEST(PolynomialRootsTest, TinyLeadingCoefficients) {
   EXPECT_GT(stats.required, 15000);
 }
 
+TEST(PolynomialRootsTest, RootsFarBelowTheIntervalsScaleAreFound) {
+  // Roots of size ~1 on intervals up to 1e32 wide (kept by a negligible leading coefficient,
+  // which makes the root bound too loose to clip them): in the interval's frame the roots sit
+  // 1e-32 of its width from one end. The case a review found (a cubic's roots -3.42, 0 and 5.83
+  // on [-1e30, 370]; -3.42 was reported as the critical point -1.90, where p = 5.36) needed the
+  // bracketed Newton to bisect ~150 times; it now bisects in the doubles between the ends.
+  const Poly found{{0, -0x1.32aceb0d92e9ap+2, -0x1.28fa782e6bf55p-1, 0x1.ebf6e8862c142p-3,
+                    -0x1.18c406af76dc2p-901},
+                   4};
+  const RealRoots r = RealRootsInInterval(found.c.data(), 4, -1e30, 370);
+  ASSERT_EQ(r.count, 3);
+  EXPECT_NEAR(r.t[0], -3.4192832448002473, 1e-14);
+  EXPECT_EQ(r.t[1], 0);
+  EXPECT_NEAR(r.t[2], 5.8339160490187583, 1e-14);
+
+  Rng rng(11);
+  int required = 0;
+  for (int n = 0; n < 20000; ++n) {
+    const int degree = 3 + n % 2;
+    std::vector<double> roots;
+    for (int i = 0; i < degree - 1; ++i) roots.push_back(rng.Uniform(-6, 6));
+    const Poly lower = FromRoots(rng.Sign() * rng.LogUniform(1e-3, 1e3), roots);
+    Poly p = lower;
+    p.degree = degree;
+    double biggest = 0;
+    for (int k = 0; k < degree; ++k) biggest = std::max(biggest, std::fabs(lower.c[k]));
+    p.c[degree] = rng.Sign() * rng.LogUniform(1e-300, 1e-100) * biggest;
+    const double far = std::pow(10.0, rng.Uniform(3, 32));
+    double lo = -far, hi = far;
+    if (n % 3 == 1) hi = rng.Uniform(6.5, 1000);
+    if (n % 3 == 2) lo = -rng.Uniform(6.5, 1000);
+    const RealRoots got = RealRootsInInterval(p.c.data(), p.degree, lo, hi);
+    ExpectWellFormed(got, lo, hi);
+    for (double x : roots) {
+      for (int it = 0; it < 5; ++it) {  // onto the full polynomial's root
+        const long double df = DerivLong(p, x);
+        if (df != 0) x = static_cast<double>(x - EvalLong(p, x) / df);
+      }
+      if (!Required(p, x)) continue;
+      ++required;
+      bool matched = false;
+      for (int i = 0; i < got.count; ++i) matched = matched || Matches(p, x, got.t[i]);
+      ASSERT_TRUE(matched) << "missed root " << x << " of {" << p.c[0] << ", " << p.c[1] << ", "
+                           << p.c[2] << ", " << p.c[3] << ", " << p.c[4] << "} on [" << lo << ", "
+                           << hi << "], " << got.count << " returned";
+    }
+    for (int i = 0; i < got.count; ++i) EXPECT_LE(RelativeResidual(p, got.t[i]), 1e-13);
+  }
+  EXPECT_GT(required, 40000);
+}
+
 TEST(PolynomialRootsTest, WilkinsonLikeClusters) {
   Rng rng(5);
   Stats stats;
