@@ -1397,25 +1397,33 @@ TEST_P(PyramidTableTest, PositiveFacesIsTheScalarTestFaceByFace) {
 // The checker with the batched scan and with the scalar one: every label, every pyramid and the
 // statistics, on section 6.4 scenes (no budget, no deadline: nothing depends on time), near-cut
 // and whole pyramids.
+// 64 scenes x 800 candidates x 2 passes: 102,400 labels on each target (the 10^5 in
+// ctest; `rapidplan-bench-batch --verify-cases N` runs more, with the planner's own options).
 TEST_P(PyramidTableTest, CheckerLabelsAreTheSameWithTheScalarScan) {
   Random rng(92);
-  for (int s = 0; s < 8; ++s) {
-    const PaperScene scene = DrawPaperScene(160, 400, rng);
+  uint64_t labels = 0, free = 0;
+  for (int s = 0; s < 64; ++s) {
+    const PaperScene scene = DrawPaperScene(160, 800, rng);
     PyramidChecker::Options batched = RadiusOptions(0.2);
     batched.near_cut = s % 2 == 0;
     PyramidChecker::Options scalar = batched;
     scalar.batched_scan = false;
     PyramidChecker a(scene.image, batched), b(scene.image, scalar);
     for (size_t i = 0; i < scene.candidates.size(); ++i) {
-      ASSERT_EQ(a.Check(scene.candidates[i]), b.Check(scene.candidates[i]))
-          << "scene " << s << " candidate " << i;
+      const CollisionLabel label = a.Check(scene.candidates[i]);
+      ASSERT_EQ(label, b.Check(scene.candidates[i])) << "scene " << s << " candidate " << i;
+      ++labels;
+      free += label == CollisionLabel::kFree;
     }
     // Then with the pyramids fixed (Table 6.1's checking phase).
     a.StopInflating();
     b.StopInflating();
     for (size_t i = 0; i < scene.candidates.size(); ++i) {
-      ASSERT_EQ(a.Check(scene.candidates[i]), b.Check(scene.candidates[i]))
+      const CollisionLabel label = a.Check(scene.candidates[i]);
+      ASSERT_EQ(label, b.Check(scene.candidates[i]))
           << "scene " << s << " candidate " << i << " (no inflation)";
+      ++labels;
+      free += label == CollisionLabel::kFree;
     }
     ASSERT_EQ(a.pyramids().size(), b.pyramids().size());
     EXPECT_EQ(a.stats().sections, b.stats().sections);
@@ -1423,6 +1431,10 @@ TEST_P(PyramidTableTest, CheckerLabelsAreTheSameWithTheScalarScan) {
     EXPECT_EQ(a.stats().inflations_failed, b.stats().inflations_failed);
     EXPECT_EQ(a.stats().inflations_refused, b.stats().inflations_refused);
   }
+  std::printf("[ %s ] %llu labels the same, %.1f %% FREE\n", SimdTargetName(GetParam()).c_str(),
+              static_cast<unsigned long long>(labels), 100.0 * free / labels);
+  EXPECT_GE(labels, 100000u);
+  EXPECT_GT(free, labels / 50);  // the labels are not all COLLIDES
 }
 
 }  // namespace
