@@ -14,7 +14,8 @@
 //
 // --seconds bounds the timing (default 30; the planner rows take what is left), --threads the
 // scaling run (default: the hardware threads). --verify-cases first compares batched and scalar
-// labels (and generation / cost bitwise) on N random cases per checker, on every SIMD target this
+// labels (and generation / cost bitwise) on N random cases per checker (feasibility, random
+// sphere, five prisms, the depth image at 160x120), on every SIMD target this
 // machine has, each forced in turn, Highway's portable scalar fallback (SCALAR or EMU128)
 // included; the scalar answers are computed once per case. --verify-target NAME (e.g. AVX2) verifies that target
 // only; --verify-only stops after the verification, with exit code 1 on any mismatch.
@@ -186,10 +187,42 @@ std::vector<TrajectoryBlock> Blocks(const std::vector<Trajectory>& trajs) {
 // ------------------------------------------------------------------ verification
 
 // Per SIMD target: cases compared and mismatches per checker, and the fallback counters.
+constexpr int kVerifiedCheckers = 5;
 struct TargetTally {
-  uint64_t checked[4] = {0, 0, 0, 0}, mismatches[4] = {0, 0, 0, 0};
+  uint64_t checked[kVerifiedCheckers] = {}, mismatches[kVerifiedCheckers] = {};
   BatchCounters counters;
 };
+
+// The depth-image check (Algorithm 2) in a verification round: section 6.4 scenes at 160x120 with
+// the planner's options, except that the pyramids are capped by count instead of by the clock (so
+// that both sides build the same ones); each scene's trajectories are checked twice, inflating
+// (the first pass) and then with the pyramids frozen (Table 6.1's checking phase). The scenes of a
+// round alternate near-cut and whole pyramids.
+constexpr int kDepthVerifyScenes = 2;
+constexpr int kDepthVerifyTrajectories = kInputs / (2 * kDepthVerifyScenes);  // 2 checks each
+constexpr size_t kDepthVerifyPyramids = 200;
+struct DepthVerifyScene {
+  PlanProblem problem;
+  std::vector<Trajectory> trajs;
+  PyramidChecker::Options options;
+  std::vector<CollisionLabel> labels;  // the scalar scan's: first pass, then checking phase
+  uint64_t sections = 0;               // and its Stats::sections over both
+  size_t pyramids = 0;
+};
+
+// Both passes over the scene with a checker of the given kind; returns its stats.
+PyramidChecker::Stats CheckDepthScene(const DepthVerifyScene& scene, bool batched,
+                                      std::vector<CollisionLabel>* labels, size_t* pyramids) {
+  PyramidChecker::Options options = scene.options;
+  options.batched_scan = batched;
+  PyramidChecker checker(*scene.problem.depth->image, options);
+  labels->clear();
+  for (const Trajectory& t : scene.trajs) labels->push_back(checker.Check(t));
+  checker.StopInflating();
+  for (const Trajectory& t : scene.trajs) labels->push_back(checker.Check(t));
+  *pyramids = checker.pyramids().size();
+  return checker.stats();
+}
 
 // One round's cases and their scalar answers, computed once and compared with every target.
 struct VerifyRound {
@@ -201,6 +234,7 @@ struct VerifyRound {
   std::vector<ConvexObstacle> spheres;  // one per sphere block
   std::vector<Feasibility> feasibility;
   std::vector<CollisionLabel> prism_labels, sphere_labels;
+  std::vector<DepthVerifyScene> depth;
 };
 
 VerifyRound MakeVerifyRound(uint64_t r, const ConvexScene& prisms, const Vec3& g,
@@ -239,6 +273,29 @@ VerifyRound MakeVerifyRound(uint64_t r, const ConvexScene& prisms, const Vec3& g
     round.sphere_labels.push_back(
         CheckCollision(sphere_trajs[i], round.spheres[i / kBatchBlock], 0.0, 0.002));
   }
+  Random depth_rng(4000 + r);
+  round.depth.resize(kDepthVerifyScenes);
+  for (int s = 0; s < kDepthVerifyScenes; ++s) {
+    DepthVerifyScene& scene = round.depth[s];
+    DrawScenarioProblem("rappids-160x120", depth_rng, &scene.problem);
+    const DepthPlanScene& depth = *scene.problem.depth;
+    const DepthImage& image = *depth.image;
+    VehicleState start = scene.problem.initial;
+    start.position.setZero();  // the planner checks s_C from the camera's origin
+    for (int i = 0; i < kDepthVerifyTrajectories; ++i) {
+      const double u = depth_rng.Uniform(-0.5, image.width() - 0.5);
+      const double v = depth_rng.Uniform(-0.5, image.height() - 0.5);
+      const double z = depth_rng.Uniform(depth.target_depth_min, depth.target_depth_max);
+      const double duration = depth_rng.Uniform(scene.problem.sampler.duration_min, scene.problem.sampler.duration_max);
+      scene.trajs.push_back(MinJerkTrajectory(start, EndState::AtRest(image.Deproject(u, v, z)), duration));
+    }
+    scene.options = PyramidOptionsFor(depth, scene.problem.limits.radius + scene.problem.initial.position.norm(),
+                                      scene.problem.limits.min_section_time);
+    scene.options.inflation_budget = PyramidChecker::Clock::duration::zero();
+    scene.options.max_pyramids = kDepthVerifyPyramids;
+    scene.options.near_cut = s % 2 == 0;
+    scene.sections = CheckDepthScene(scene, false, &scene.labels, &scene.pyramids).sections;
+  }
   return round;
 }
 
@@ -272,6 +329,17 @@ void VerifyOnTarget(const VerifyRound& round, const ConvexScene& prisms, const V
       tally->mismatches[3] += prism[i] != round.prism_labels[n];
     }
   }
+  std::vector<CollisionLabel> labels;
+  for (const DepthVerifyScene& scene : round.depth) {
+    size_t pyramids = 0;
+    const uint64_t sections = CheckDepthScene(scene, true, &labels, &pyramids).sections;
+    for (size_t i = 0; i < labels.size(); ++i) {
+      ++tally->checked[4];
+      tally->mismatches[4] += labels[i] != scene.labels[i];
+    }
+    // Another walk through the same pyramids is a mismatch too, whatever the labels.
+    tally->mismatches[4] += sections != scene.sections || pyramids != scene.pyramids;
+  }
 }
 
 // Batched against scalar labels on `cases` random cases per checker, on every SIMD target compiled
@@ -292,22 +360,28 @@ json Verify(uint64_t cases, const std::string& only_target, uint64_t* total_mism
     std::exit(2);
   }
   std::vector<TargetTally> tallies(targets.size());
+  uint64_t depth_free = 0, depth_labels = 0;  // the scalar depth labels, to show they are mixed
   const Clock::time_point start = Clock::now();
   for (uint64_t r = 0; r < rounds; ++r) {
     const VerifyRound round = MakeVerifyRound(r, prisms, g, limits);
+    for (const DepthVerifyScene& scene : round.depth) {
+      for (CollisionLabel label : scene.labels) depth_free += label == CollisionLabel::kFree;
+      depth_labels += scene.labels.size();
+    }
     for (size_t t = 0; t < targets.size(); ++t) {
       ForceSimdTargetForTest(targets[t]);
       VerifyOnTarget(round, prisms, g, limits, &tallies[t]);
     }
     ForceSimdTargetForTest(0);
   }
-  const char* names[4] = {"generation_and_cost_bitwise", "feasibility", "random_sphere", "five_prism"};
+  const char* names[kVerifiedCheckers] = {"generation_and_cost_bitwise", "feasibility",
+                                          "random_sphere", "five_prism", "depth_image_160x120"};
   json out = json::array();
   *total_mismatches = 0;
   for (size_t t = 0; t < targets.size(); ++t) {
     const TargetTally& tally = tallies[t];
     json entry = {{"simd_target", SimdTargetName(targets[t])}};
-    for (int k = 0; k < 4; ++k) {
+    for (int k = 0; k < kVerifiedCheckers; ++k) {
       entry[names[k]] = {{"cases", tally.checked[k]}, {"mismatches", tally.mismatches[k]}};
       *total_mismatches += tally.mismatches[k];
       std::printf("verify %-10s %-28s %10llu cases, %llu mismatches\n",
@@ -319,8 +393,9 @@ json Verify(uint64_t cases, const std::string& only_target, uint64_t* total_mism
     entry["collision_scalar_section_fraction"] = tally.counters.ScalarSectionFraction();
     out.push_back(entry);
   }
-  std::printf("verify: %llu mismatches in all, %.0f s\n", (unsigned long long)*total_mismatches,
-              Seconds(Clock::now() - start));
+  std::printf("verify: depth-image checks %.1f %% FREE; %llu mismatches in all, %.0f s\n",
+              100.0 * double(depth_free) / double(std::max<uint64_t>(1, depth_labels)),
+              (unsigned long long)*total_mismatches, Seconds(Clock::now() - start));
   std::fflush(stdout);
   return out;
 }
