@@ -302,21 +302,22 @@ int ClosedFormRoots(const double* a, int n, double* r) {
 
 // ---- sections ----
 
-// The point that halves the bracket [left, right] (left < right, both finite) in the doubles
-// between them rather than in length: 0 when the bracket straddles it, else the midpoint of the
-// two ends' bit patterns (for ends of one sign these order as the values do). Within one binade
-// that is the arithmetic midpoint; across many it is near the geometric mean. So bisection
-// reaches adjacent doubles in at most 64 + 1 steps from any bracket, where halving the length
-// would need ~150 steps to pin down a root 1e-30 of the bracket's width from its end (a cubic's
-// roots of size 1 on an interval of size 1e30), more than kMaxIterations allows.
+// The point that halves the bracket [left, right] (left < right, both finite): 0 when the bracket
+// straddles it; the midpoint when the ends are of one sign and within a factor 2^10 (then as
+// before); else the midpoint of the two ends' bit patterns (for ends of one sign these order as
+// the values do: near the geometric mean, halving the doubles in between). A root 1e-30 of the
+// bracket's width from its end or from 0 (a cubic's roots of size 1 on an interval of size 1e30)
+// is then pinned down in at most ~1 + 10 + 62 steps, where halving the length took ~150, more
+// than kMaxIterations allows. Only the safeguard's steps change: Newton's are taken as before.
 inline double BisectionPoint(double left, double right) {
   if (left < 0.0 && right > 0.0) return 0.0;
-  const bool negative = right <= 0.0;
-  const uint64_t a = Bits(std::fabs(left)), b = Bits(std::fabs(right));
-  const uint64_t mid = (a >> 1) + (b >> 1) + (a & b & 1);
+  const double a = std::fabs(left), b = std::fabs(right);
+  if (Min(a, b) >= 0x1p-10 * Max(a, b)) return 0.5 * (left + right);
+  const uint64_t bits_a = Bits(a), bits_b = Bits(b);
+  const uint64_t mid = (bits_a >> 1) + (bits_b >> 1) + (bits_a & bits_b & 1);
   double x;
   std::memcpy(&x, &mid, sizeof x);
-  return negative ? -x : x;
+  return right <= 0.0 ? -x : x;
 }
 
 // The root of p in [xa, xb], where p is monotone and fa, fb have strictly opposite signs.

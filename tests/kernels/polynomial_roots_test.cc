@@ -345,32 +345,48 @@ TEST(PolynomialRootsTest, TinyLeadingCoefficients) {
 TEST(PolynomialRootsTest, RootsFarBelowTheIntervalsScaleAreFound) {
   // Roots of size ~1 on intervals up to 1e32 wide (kept by a negligible leading coefficient,
   // which makes the root bound too loose to clip them): in the interval's frame the roots sit
-  // 1e-32 of its width from one end. The case a review found (a cubic's roots -3.42, 0 and 5.83
-  // on [-1e30, 370]; -3.42 was reported as the critical point -1.90, where p = 5.36) needed the
-  // bracketed Newton to bisect ~150 times; it now bisects in the doubles between the ends.
+  // 1e-32 of its width from one end, or from 0. The case a review found (a cubic's roots -3.42,
+  // 0 and 5.83 on [-1e30, 370]; -3.42 was reported as the critical point -1.90, where p = 5.36)
+  // needed the bracketed Newton to bisect ~150 times; it now bisects in the doubles between the
+  // ends. The second (one real root, 0.319, on [-2.9e28, 1.6e29]) came back as -6.0e9, where
+  // p = 1.7e30: a bracket straddling 0 halved in length never got near the root; it now splits
+  // at 0 first.
   const Poly found{{0, -0x1.32aceb0d92e9ap+2, -0x1.28fa782e6bf55p-1, 0x1.ebf6e8862c142p-3,
                     -0x1.18c406af76dc2p-901},
                    4};
-  const RealRoots r = RealRootsInInterval(found.c.data(), 4, -1e30, 370);
+  RealRoots r = RealRootsInInterval(found.c.data(), 4, -1e30, 370);
   ASSERT_EQ(r.count, 3);
   EXPECT_NEAR(r.t[0], -3.4192832448002473, 1e-14);
   EXPECT_EQ(r.t[1], 0);
   EXPECT_NEAR(r.t[2], 5.8339160490187583, 1e-14);
+  const Poly straddling{{0x1.d9c4a84bcb784p+1, -0x1.0efb45b069da6p+4, 0x1.3337bbfa8e9f2p+4,
+                         -0x1.f0622e073e828p+2, 0x1.8fa2c96c772e2p-111},
+                        4};
+  r = RealRootsInInterval(straddling.c.data(), 4, -0x1.2a57bd7a48117p+94, 0x1.4556c1958b8cfp+96);
+  ASSERT_EQ(r.count, 1);
+  EXPECT_NEAR(r.t[0], 0.31910923807249147, 1e-14);
 
   Rng rng(11);
   int required = 0;
   for (int n = 0; n < 20000; ++n) {
     const int degree = 3 + n % 2;
+    // degree - 1 real roots, or one fewer pair and a complex pair (fewer critical points to cut
+    // the interval at: one bracket from end to end, straddling 0).
+    const bool pair = (n / 2) % 2 == 1;
     std::vector<double> roots;
-    for (int i = 0; i < degree - 1; ++i) roots.push_back(rng.Uniform(-6, 6));
-    const Poly lower = FromRoots(rng.Sign() * rng.LogUniform(1e-3, 1e3), roots);
+    for (int i = 0; i < degree - 1 - (pair ? 2 : 0); ++i) roots.push_back(rng.Uniform(-6, 6));
+    std::vector<std::pair<double, double>> pairs;
+    if (pair) pairs.push_back({rng.Uniform(-6, 6), rng.LogUniform(0.1, 6)});
+    const Poly lower = FromRoots(rng.Sign() * rng.LogUniform(1e-3, 1e3), roots, pairs);
     Poly p = lower;
     p.degree = degree;
     double biggest = 0;
     for (int k = 0; k < degree; ++k) biggest = std::max(biggest, std::fabs(lower.c[k]));
-    p.c[degree] = rng.Sign() * rng.LogUniform(1e-300, 1e-100) * biggest;
+    p.c[degree] = rng.Sign() * rng.LogUniform(1e-300, 1e-30) * biggest;
     const double far = std::pow(10.0, rng.Uniform(3, 32));
-    double lo = -far, hi = far;
+    // Around 0 with ends of comparable size (not symmetric: the midpoint is not 0), or one end
+    // near the roots.
+    double lo = -far * rng.Uniform(0.1, 1), hi = far * rng.Uniform(0.1, 1);
     if (n % 3 == 1) hi = rng.Uniform(6.5, 1000);
     if (n % 3 == 2) lo = -rng.Uniform(6.5, 1000);
     const RealRoots got = RealRootsInInterval(p.c.data(), p.degree, lo, hi);
@@ -390,7 +406,7 @@ TEST(PolynomialRootsTest, RootsFarBelowTheIntervalsScaleAreFound) {
     }
     for (int i = 0; i < got.count; ++i) EXPECT_LE(RelativeResidual(p, got.t[i]), 1e-13);
   }
-  EXPECT_GT(required, 40000);
+  EXPECT_GT(required, 25000);
 }
 
 TEST(PolynomialRootsTest, WilkinsonLikeClusters) {
