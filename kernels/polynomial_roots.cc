@@ -62,7 +62,14 @@ constexpr double kBoundaryDiscriminantTolerance = 8 * kUnitRoundoff;
 constexpr double kCriticalPointStep = 0x1p-36;
 constexpr double kRootStep = 4 * kUnitRoundoff;
 constexpr double kMergeTolerance = 1e-12;
-constexpr int kMaxIterations = 100;
+// The bracketed Newton (RootInSection): Newton's step is taken while it shrinks the last step
+// by more than half (kNewtonShrink: far from its roots, p ~ t^2 has Newton halve x at every step,
+// which would otherwise never bisect), and only in the first kNewtonIterations; then the bracket
+// is bisected, which reaches adjacent doubles within ~72 steps from any bracket (BisectionPoint),
+// so the loop ends at a root or at the bracket's resolution, never at kMaxIterations with neither.
+constexpr double kNewtonShrink = 0.4;
+constexpr int kNewtonIterations = 48;
+constexpr int kMaxIterations = 128;
 constexpr int kBuffer = 8;
 constexpr double kThird = 1.0 / 3.0;
 
@@ -302,13 +309,14 @@ int ClosedFormRoots(const double* a, int n, double* r) {
 
 // ---- sections ----
 
-// The point that halves the bracket [left, right] (left < right, both finite): 0 when the bracket
-// straddles it; the midpoint when the ends are of one sign and within a factor 2^10 (then as
-// before); else the midpoint of the two ends' bit patterns (for ends of one sign these order as
-// the values do: near the geometric mean, halving the doubles in between). A root 1e-30 of the
-// bracket's width from its end or from 0 (a cubic's roots of size 1 on an interval of size 1e30)
-// is then pinned down in at most ~1 + 10 + 62 steps, where halving the length took ~150, more
-// than kMaxIterations allows. Only the safeguard's steps change: Newton's are taken as before.
+// The point that halves the bracket [left, right] (left < right, in the scaled frame: |x| <= 1):
+// 0 when the bracket straddles it; the midpoint when the ends are of one sign and within a factor
+// 2^10 (then as before); else the midpoint of the two ends' bit patterns (for ends of one sign
+// these order as the values do: this halves the doubles in between, near the geometric mean
+// unless an end is 0). Bisection alone then reaches adjacent doubles within 1 + 8 + 63 steps
+// from any bracket (8 to bring the ends within 2^10, 63 to halve down to one ulp), where halving
+// the length took ~150 to pin down a root 1e-30 of the bracket's width from an end or from 0 (a
+// cubic's roots of size 1 on an interval of size 1e30).
 inline double BisectionPoint(double left, double right) {
   if (left < 0.0 && right > 0.0) return 0.0;
   const double a = std::fabs(left), b = std::fabs(right);
@@ -322,8 +330,9 @@ inline double BisectionPoint(double left, double right) {
 
 // The root of p in [xa, xb], where p is monotone and fa, fb have strictly opposite signs.
 // Newton from `x` (a closed-form root, or NaN for none), kept inside the shrinking bracket and
-// replaced by bisection when it leaves it or stalls; returns the evaluated point of smallest |p|
-// (a Newton step is kept only if it improved |p|). With trust_step the last (tiny) Newton step is
+// replaced by bisection when it leaves it or stalls (kNewtonShrink, kNewtonIterations); returns
+// the first point zero to rounding, else the evaluated point of smallest |p| (a Newton step is
+// kept only if it improved |p|). With trust_step the last (tiny) Newton step is
 // taken without evaluating it: used for critical points, where accuracy beyond the step is moot.
 template <int N>
 double RootInSection(const double* a, double xa, double fa, double sa, bool crit_a, double xb,
@@ -357,7 +366,9 @@ double RootInSection(const double* a, double xa, double fa, double sa, bool crit
       best_x = x;
       best_s = v.s;
     }
-    if (af <= kResidualStop * v.s) break;
+    // Zero to rounding: this is the root (an end of the bracket may have a smaller |p| only
+    // because its own scale is smaller).
+    if (af <= kResidualStop * v.s) return x;
     if (v.f < 0.0) {
       xneg = x;
     } else {
@@ -366,7 +377,8 @@ double RootInSection(const double* a, double xa, double fa, double sa, bool crit
     const double left = Min(xneg, xpos), right = Max(xneg, xpos);
     double next = x - v.f / v.df;
     double step = std::fabs(next - x);
-    const bool newton = next > left && next < right && step <= 0.5 * last_step;  // NaN: false
+    const bool newton = it < kNewtonIterations && next > left && next < right &&
+                        step <= kNewtonShrink * last_step;  // NaN: false
     if (newton) {
       if (step <= step_tolerance * std::fabs(x)) {
         if (trust_step) return next;

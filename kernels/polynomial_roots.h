@@ -17,6 +17,11 @@
 //    take the other sign within 1e-4 of the interval's width from that end by less than
 //    128 u S (u = 2^-53, S = sum |c_k| R^k over the interval, R its farthest point from 0)
 //    without a root of its own: the cluster is reported as the one root at that end.
+// The problem is solved in a frame scaled exactly so that the interval is within [-1, 1] and
+// the largest term is in [1, 2); terms that fall below the double range there (2^-1074: e.g. a
+// coefficient 1e-300 of the others times a root 1e-30 of the interval) are lost, so roots that
+// only they separate (two roots 1e-194 apart at 0, a root at such a distance from 0 or from the
+// interval's end) may come back as one point of their cluster.
 // The identically-zero polynomial has no isolated roots; it returns 0 roots.
 //
 // Example: the critical points of d(t) = n . x(t) on [ts, tf] are the roots of the quartic

@@ -409,6 +409,73 @@ TEST(PolynomialRootsTest, RootsFarBelowTheIntervalsScaleAreFound) {
   EXPECT_GT(required, 25000);
 }
 
+TEST(PolynomialRootsTest, NewtonStepsThatOnlyHalveStillReachTheRoot) {
+  // Far from its roots, p ~ t^2 makes Newton halve the iterate at every step: each step half
+  // the last, so a rule accepting steps that halve never bisected, and from 1e35 the 100 steps
+  // ran out on the way down (the review's cases: t^2 - 2 + 1e-60 t^3 on [0, 1.6e35] returned
+  // 0, where p = -2). And a converged root was then traded for a bracket end whose |p| was
+  // smaller only because its scale was (the cubic below returned 0, where p = 3e-66 = p's
+  // whole value there, for its root 3.04e18).
+  const Poly halving{{-0x1p+1, 0, 0x1p+0, 0x1.9b604aaaca626p-200, 0}, 3};
+  for (double hi : {0x1.3426172c74d82p+116, 0x1.8a6e32246c99cp+109, 0x1.431e0fae6d721p+96}) {
+    const RealRoots r = RealRootsInInterval(halving.c.data(), 3, 0, hi);
+    ASSERT_EQ(r.count, 1) << hi;
+    EXPECT_NEAR(r.t[0], std::sqrt(2.0), 1e-15) << hi;
+  }
+  const Poly end_scale{{0x1.5b611ca910965p+191, 0x1.538d39a691462p+181, -0x1.01e8a454642c4p+120,
+                        0x1.a094dd984af0ep-20, 0},
+                       3};
+  const RealRoots r = RealRootsInInterval(end_scale.c.data(), 3, -0x1.be3eb373673f2p+292,
+                                          0x1.ee282be4a733bp+277);
+  ASSERT_EQ(r.count, 3);
+  EXPECT_NEAR(r.t[1] / 3.0357744781384146e18, 1, 1e-12);
+  for (int i = 0; i < r.count; ++i) EXPECT_LE(RelativeResidual(end_scale, r.t[i]), 1e-13);
+
+  // A quadratic's roots with negligible cubic and quartic terms, on intervals from near them to
+  // up to 1e60 away.
+  Rng rng(12);
+  int required = 0;
+  for (int n = 0; n < 20000; ++n) {
+    std::vector<double> roots;
+    std::vector<std::pair<double, double>> pairs;
+    if (n % 4 != 0) {
+      roots = {rng.Uniform(-6, 6), rng.Uniform(-6, 6)};
+    } else {
+      pairs.push_back({rng.Uniform(-6, 6), rng.LogUniform(0.01, 6)});
+    }
+    const Poly low = FromRoots(rng.Sign() * rng.LogUniform(1e-3, 1e3), roots, pairs);
+    Poly p = low;
+    p.degree = 3 + n % 2;
+    const double big = std::max({std::fabs(low.c[0]), std::fabs(low.c[1]), std::fabs(low.c[2])});
+    const double far = std::pow(10.0, rng.Uniform(3, 60));
+    for (int k = 3; k <= p.degree; ++k) {
+      p.c[k] = rng.Sign() * big * std::pow(far, -(k - 2.0)) * rng.LogUniform(1e-300, 1e-3);
+    }
+    double lo = 0, hi = far;
+    if (n % 3 == 1) {
+      lo = -far;
+      hi = 0;
+    }
+    if (n % 3 == 2) lo = rng.Uniform(-1000, -6.5);
+    if (lo > hi) std::swap(lo, hi);
+    const RealRoots got = RealRootsInInterval(p.c.data(), p.degree, lo, hi);
+    ExpectWellFormed(got, lo, hi);
+    for (int i = 0; i < got.count; ++i) EXPECT_LE(RelativeResidual(p, got.t[i]), 1e-13);
+    for (double x : roots) {
+      for (int it = 0; it < 5; ++it) {  // onto the full polynomial's root
+        const long double df = DerivLong(p, x);
+        if (df != 0) x = static_cast<double>(x - EvalLong(p, x) / df);
+      }
+      if (!(x > lo && x < hi) || !Required(p, x)) continue;
+      ++required;
+      bool matched = false;
+      for (int i = 0; i < got.count; ++i) matched = matched || Matches(p, x, got.t[i]);
+      ASSERT_TRUE(matched) << "missed root " << x << " on [" << lo << ", " << hi << "]";
+    }
+  }
+  EXPECT_GT(required, 5000);
+}
+
 TEST(PolynomialRootsTest, WilkinsonLikeClusters) {
   Rng rng(5);
   Stats stats;
