@@ -190,6 +190,7 @@ std::vector<TrajectoryBlock> Blocks(const std::vector<Trajectory>& trajs) {
 constexpr int kVerifiedCheckers = 5;
 struct TargetTally {
   uint64_t checked[kVerifiedCheckers] = {}, mismatches[kVerifiedCheckers] = {};
+  uint64_t depth_scenes = 0, depth_scene_mismatches = 0;  // pyramids and counters compared
   BatchCounters counters;
 };
 
@@ -201,27 +202,54 @@ struct TargetTally {
 constexpr int kDepthVerifyScenes = 2;
 constexpr int kDepthVerifyTrajectories = kInputs / (2 * kDepthVerifyScenes);  // 2 checks each
 constexpr size_t kDepthVerifyPyramids = 200;
+// One checker's walk through a scene: its labels (first pass, then checking phase), the pyramids
+// it built and its counters (all but the inflations' wall-clock time).
+struct DepthWalk {
+  std::vector<CollisionLabel> labels;
+  std::vector<Pyramid> pyramids;
+  PyramidChecker::Stats stats;
+};
 struct DepthVerifyScene {
   PlanProblem problem;
   std::vector<Trajectory> trajs;
   PyramidChecker::Options options;
-  std::vector<CollisionLabel> labels;  // the scalar scan's: first pass, then checking phase
-  uint64_t sections = 0;               // and its Stats::sections over both
-  size_t pyramids = 0;
+  DepthWalk scalar;  // the scalar scan's
 };
 
-// Both passes over the scene with a checker of the given kind; returns its stats.
-PyramidChecker::Stats CheckDepthScene(const DepthVerifyScene& scene, bool batched,
-                                      std::vector<CollisionLabel>* labels, size_t* pyramids) {
+DepthWalk CheckDepthScene(const DepthVerifyScene& scene, bool batched) {
   PyramidChecker::Options options = scene.options;
   options.batched_scan = batched;
   PyramidChecker checker(*scene.problem.depth->image, options);
-  labels->clear();
-  for (const Trajectory& t : scene.trajs) labels->push_back(checker.Check(t));
+  DepthWalk walk;
+  for (const Trajectory& t : scene.trajs) walk.labels.push_back(checker.Check(t));
   checker.StopInflating();
-  for (const Trajectory& t : scene.trajs) labels->push_back(checker.Check(t));
-  *pyramids = checker.pyramids().size();
-  return checker.stats();
+  for (const Trajectory& t : scene.trajs) walk.labels.push_back(checker.Check(t));
+  walk.pyramids = checker.pyramids();
+  walk.stats = checker.stats();
+  return walk;
+}
+
+// The same pyramids, bit for bit, and the same counters.
+bool SameWalk(const DepthWalk& a, const DepthWalk& b) {
+  if (a.pyramids.size() != b.pyramids.size()) return false;
+  for (size_t i = 0; i < a.pyramids.size(); ++i) {
+    const Pyramid &p = a.pyramids[i], &q = b.pyramids[i];
+    for (int f = 0; f < 4; ++f) {
+      if (p.normal[f] != q.normal[f]) return false;
+    }
+    if (std::memcmp(&p.depth, &q.depth, sizeof p.depth) != 0 || std::memcmp(&p.near, &q.near, sizeof p.near) != 0 ||
+        p.u_min != q.u_min || p.u_max != q.u_max || p.v_min != q.v_min || p.v_max != q.v_max ||
+        p.col_min != q.col_min || p.col_max != q.col_max || p.row_min != q.row_min ||
+        p.row_max != q.row_max) {
+      return false;
+    }
+  }
+  const PyramidChecker::Stats &s = a.stats, &t = b.stats;
+  return s.checks == t.checks && s.sections == t.sections && s.pyramids_built == t.pyramids_built &&
+         s.inflations_failed == t.inflations_failed && s.inflations_refused == t.inflations_refused &&
+         s.inflations_interrupted == t.inflations_interrupted && s.strip_queries == t.strip_queries &&
+         s.failure_cache_hits == t.failure_cache_hits && s.near_ball_sections == t.near_ball_sections &&
+         s.near_cut_pyramids == t.near_cut_pyramids;
 }
 
 // One round's cases and their scalar answers, computed once and compared with every target.
@@ -294,7 +322,7 @@ VerifyRound MakeVerifyRound(uint64_t r, const ConvexScene& prisms, const Vec3& g
     scene.options.inflation_budget = PyramidChecker::Clock::duration::zero();
     scene.options.max_pyramids = kDepthVerifyPyramids;
     scene.options.near_cut = s % 2 == 0;
-    scene.sections = CheckDepthScene(scene, false, &scene.labels, &scene.pyramids).sections;
+    scene.scalar = CheckDepthScene(scene, false);
   }
   return round;
 }
@@ -329,16 +357,15 @@ void VerifyOnTarget(const VerifyRound& round, const ConvexScene& prisms, const V
       tally->mismatches[3] += prism[i] != round.prism_labels[n];
     }
   }
-  std::vector<CollisionLabel> labels;
   for (const DepthVerifyScene& scene : round.depth) {
-    size_t pyramids = 0;
-    const uint64_t sections = CheckDepthScene(scene, true, &labels, &pyramids).sections;
-    for (size_t i = 0; i < labels.size(); ++i) {
+    const DepthWalk batched = CheckDepthScene(scene, true);
+    for (size_t i = 0; i < batched.labels.size(); ++i) {
       ++tally->checked[4];
-      tally->mismatches[4] += labels[i] != scene.labels[i];
+      tally->mismatches[4] += batched.labels[i] != scene.scalar.labels[i];
     }
-    // Another walk through the same pyramids is a mismatch too, whatever the labels.
-    tally->mismatches[4] += sections != scene.sections || pyramids != scene.pyramids;
+    // Other pyramids or another walk through them is a failure too, whatever the labels.
+    ++tally->depth_scenes;
+    tally->depth_scene_mismatches += !SameWalk(batched, scene.scalar);
   }
 }
 
@@ -365,8 +392,8 @@ json Verify(uint64_t cases, const std::string& only_target, uint64_t* total_mism
   for (uint64_t r = 0; r < rounds; ++r) {
     const VerifyRound round = MakeVerifyRound(r, prisms, g, limits);
     for (const DepthVerifyScene& scene : round.depth) {
-      for (CollisionLabel label : scene.labels) depth_free += label == CollisionLabel::kFree;
-      depth_labels += scene.labels.size();
+      for (CollisionLabel label : scene.scalar.labels) depth_free += label == CollisionLabel::kFree;
+      depth_labels += scene.scalar.labels.size();
     }
     for (size_t t = 0; t < targets.size(); ++t) {
       ForceSimdTargetForTest(targets[t]);
@@ -388,6 +415,12 @@ json Verify(uint64_t cases, const std::string& only_target, uint64_t* total_mism
                   SimdTargetName(targets[t]).c_str(), names[k],
                   (unsigned long long)tally.checked[k], (unsigned long long)tally.mismatches[k]);
     }
+    entry["depth_image_160x120"]["scenes"] = tally.depth_scenes;
+    entry["depth_image_160x120"]["scenes_with_other_pyramids_or_counters"] = tally.depth_scene_mismatches;
+    *total_mismatches += tally.depth_scene_mismatches;
+    std::printf("verify %-10s %-28s %10llu scenes, %llu with other pyramids or counters\n",
+                SimdTargetName(targets[t]).c_str(), "depth_image_160x120",
+                (unsigned long long)tally.depth_scenes, (unsigned long long)tally.depth_scene_mismatches);
     entry["feasibility_fallback_fraction"] = tally.counters.FeasibilityFallbackFraction();
     entry["collision_fallback_fraction"] = tally.counters.CollisionFallbackFraction();
     entry["collision_scalar_section_fraction"] = tally.counters.ScalarSectionFraction();
