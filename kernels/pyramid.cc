@@ -166,10 +166,12 @@ constexpr double kEndTail = 1e-9;
 // Walking from `deep` towards `shallow`, the first time at which n . s(t) = t q(t) turns negative
 // (the section leaves the face's half-space), or `shallow` if it never does. Pre-condition: the
 // point at `deep` is on the inner side. Between consecutive roots q keeps its sign, so the sign
-// at the midpoint decides; tangencies (no sign change) are walked through.
-double FaceExit(const double q[5], double deep, double shallow) {
+// at the midpoint decides; tangencies (no sign change) are walked through. `known_not_positive`:
+// the caller has QuarticPositiveOn(q, lo, hi) false already (PositiveFaces' lanes, the bitwise
+// same test on the same interval), so it is not run again.
+double FaceExit(const double q[5], double deep, double shallow, bool known_not_positive = false) {
   const double lo = std::min(deep, shallow), hi = std::max(deep, shallow);
-  if (QuarticPositiveOn(q, lo, hi)) return shallow;
+  if (!known_not_positive && QuarticPositiveOn(q, lo, hi)) return shallow;
   const RealRoots roots = RealRootsInInterval(q, 4, lo, hi);
   const bool forward = shallow >= deep;
   const double tolerance = 1e-12 * std::max(1.0, hi);
@@ -979,18 +981,23 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
     // The faces whose Bernstein test passes on [deep, exit] leave `exit` as it is; the lanes run
     // that test for all four, and the scalar loop takes over from the first face that fails it
     // (from there on each face's interval depends on the previous faces' exits).
+    // The lanes' failing face is tested on the interval the lanes used (exit has not moved yet),
+    // so FaceExit skips that test; later faces are tested again on their own, shorter interval.
     int face = 0;
+    bool lanes_failed = false;
     if (options_.batched_scan) {
       const int positive = PositiveFaces(pyramid.normal, c, std::min(section.deep, exit),
                                          std::max(section.deep, exit));
       while (face < 4 && (positive >> face & 1)) ++face;
+      lanes_failed = face < 4;
     }
     for (; face < 4; ++face) {
       const Vec3& n = pyramid.normal[face];
       const double q[5] = {PlaneDot(n, c[1]), PlaneDot(n, c[2]), PlaneDot(n, c[3]),
                            PlaneDot(n, c[4]), PlaneDot(n, c[5])};
       // Only the part up to the best exit so far matters.
-      exit = FaceExit(q, section.deep, exit);
+      exit = FaceExit(q, section.deep, exit, lanes_failed);
+      lanes_failed = false;
       if (exit == section.deep) break;
     }
     return exit;
