@@ -202,6 +202,31 @@ struct TargetTally {
 constexpr int kDepthVerifyScenes = 2;
 constexpr int kDepthVerifyTrajectories = kInputs / (2 * kDepthVerifyScenes);  // 2 checks each
 constexpr size_t kDepthVerifyPyramids = 200;
+// Section 6.4's trajectories for a depth scene as the planner checks them: s_C from the camera's
+// origin to rest at a pixel drawn uniformly, deprojected to a depth drawn from the scene's range,
+// durations from the sampler.
+std::vector<Trajectory> DepthSceneTrajectories(const PlanProblem& problem, int count, Random& rng) {
+  const DepthPlanScene& depth = *problem.depth;
+  const DepthImage& image = *depth.image;
+  VehicleState start = problem.initial;
+  start.position.setZero();
+  std::vector<Trajectory> trajs;
+  for (int i = 0; i < count; ++i) {
+    const double u = rng.Uniform(-0.5, image.width() - 0.5);
+    const double v = rng.Uniform(-0.5, image.height() - 0.5);
+    const double z = rng.Uniform(depth.target_depth_min, depth.target_depth_max);
+    const double duration = rng.Uniform(problem.sampler.duration_min, problem.sampler.duration_max);
+    trajs.push_back(MinJerkTrajectory(start, EndState::AtRest(image.Deproject(u, v, z)), duration));
+  }
+  return trajs;
+}
+
+// The planner's pyramid options for a depth scene.
+PyramidChecker::Options DepthSceneOptions(const PlanProblem& problem) {
+  return PyramidOptionsFor(*problem.depth, problem.limits.radius + problem.initial.position.norm(),
+                           problem.limits.min_section_time);
+}
+
 // One checker's walk through a scene: its labels (first pass, then checking phase), the pyramids
 // it built and its counters (all but the inflations' wall-clock time).
 struct DepthWalk {
@@ -306,19 +331,8 @@ VerifyRound MakeVerifyRound(uint64_t r, const ConvexScene& prisms, const Vec3& g
   for (int s = 0; s < kDepthVerifyScenes; ++s) {
     DepthVerifyScene& scene = round.depth[s];
     DrawScenarioProblem("rappids-160x120", depth_rng, &scene.problem);
-    const DepthPlanScene& depth = *scene.problem.depth;
-    const DepthImage& image = *depth.image;
-    VehicleState start = scene.problem.initial;
-    start.position.setZero();  // the planner checks s_C from the camera's origin
-    for (int i = 0; i < kDepthVerifyTrajectories; ++i) {
-      const double u = depth_rng.Uniform(-0.5, image.width() - 0.5);
-      const double v = depth_rng.Uniform(-0.5, image.height() - 0.5);
-      const double z = depth_rng.Uniform(depth.target_depth_min, depth.target_depth_max);
-      const double duration = depth_rng.Uniform(scene.problem.sampler.duration_min, scene.problem.sampler.duration_max);
-      scene.trajs.push_back(MinJerkTrajectory(start, EndState::AtRest(image.Deproject(u, v, z)), duration));
-    }
-    scene.options = PyramidOptionsFor(depth, scene.problem.limits.radius + scene.problem.initial.position.norm(),
-                                      scene.problem.limits.min_section_time);
+    scene.trajs = DepthSceneTrajectories(scene.problem, kDepthVerifyTrajectories, depth_rng);
+    scene.options = DepthSceneOptions(scene.problem);
     scene.options.inflation_budget = PyramidChecker::Clock::duration::zero();
     scene.options.max_pyramids = kDepthVerifyPyramids;
     scene.options.near_cut = s % 2 == 0;
@@ -689,17 +703,8 @@ int main(int argc, char** argv) {
     Random rng(7);
     for (DepthScene& scene : depth_scenes) {
       DrawScenarioProblem("rappids-160x120", rng, &scene.problem);
-      const DepthImage& image = *scene.problem.depth->image;
-      for (int i = 0; i < 1000; ++i) {
-        const double u = rng.Uniform(-0.5, image.width() - 0.5), v = rng.Uniform(-0.5, image.height() - 0.5);
-        const double z = rng.Uniform(1.5, 3.0);
-        VehicleState st = scene.problem.initial;
-        st.position.setZero();
-        scene.trajs.push_back(MinJerkTrajectory(st, EndState::AtRest(image.Deproject(u, v, z)), rng.Uniform(2.0, 3.0)));
-      }
-      scene.options = PyramidOptionsFor(*scene.problem.depth,
-                                        scene.problem.limits.radius + scene.problem.initial.position.norm(),
-                                        scene.problem.limits.min_section_time);
+      scene.trajs = DepthSceneTrajectories(scene.problem, 1000, rng);
+      scene.options = DepthSceneOptions(scene.problem);
       scene.options.inflation_budget = std::chrono::microseconds(1810);
     }
     // Checking phase: per scene, the pyramids are built once with the budget; every other checker

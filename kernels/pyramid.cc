@@ -980,9 +980,9 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
     }
     // The faces whose Bernstein test passes on [deep, exit] leave `exit` as it is; the lanes run
     // that test for all four, and the scalar loop takes over from the first face that fails it
-    // (from there on each face's interval depends on the previous faces' exits).
-    // The lanes' failing face is tested on the interval the lanes used (exit has not moved yet),
-    // so FaceExit skips that test; later faces are tested again on their own, shorter interval.
+    // (from there on each face's interval depends on the previous faces' exits). That first face
+    // has failed the test on the interval FaceExit would use (exit has not moved yet), so FaceExit
+    // skips it there; later faces are tested again on their own, shorter, interval.
     int face = 0;
     bool lanes_failed = false;
     if (options_.batched_scan) {

@@ -1437,18 +1437,18 @@ void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexObstacle& obs
   }
 }
 
-// A scene's label is COLLIDES when one obstacle's is, whichever: the lanes take the spheres and
-// boxes first, obstacle by obstacle, each for the candidates not yet shown colliding; the scalar
-// kernel then takes the other kinds for the candidates left. As in the scalar scene check, a
-// static obstacle the broad-phase test shows untouched is free for that candidate: the test runs
-// in lanes (SectionBoundsImpl is bitwise TrajectorySectionBounds; the scalar test decides any lane
-// whose answer is not clear by its tolerance).
 // Calls f(i) for every set bit i of `bits`, lowest first.
 template <typename F>
 inline void ForEachLane(uint32_t bits, F&& f) {
   for (; bits != 0; bits &= bits - 1) f(__builtin_ctz(bits));
 }
 
+// A scene's label is COLLIDES when one obstacle's is, whichever: the lanes take the spheres and
+// boxes first, obstacle by obstacle, each for the candidates not yet shown colliding; the scalar
+// kernel then takes the other kinds for the candidates left. As in the scalar scene check, a
+// static obstacle the broad-phase test shows untouched is free for that candidate: the test runs
+// in lanes (SectionBoundsImpl is bitwise TrajectorySectionBounds; the scalar test decides any lane
+// whose answer is not clear by its tolerance).
 void CheckCollisionBlock(const TrajectoryBlock& block, const ConvexScene& scene,
                          double vehicle_radius, double min_section_time, const uint8_t* active,
                          CollisionLabel out[kBatchBlock], BatchCounters* counters) {

@@ -149,6 +149,24 @@ bool Matches(const Poly& p, double reference, double r) {
   return true;
 }
 
+// Does some root of r match `reference`?
+bool MatchedBy(const Poly& p, double reference, const RealRoots& r) {
+  for (int i = 0; i < r.count; ++i) {
+    if (Matches(p, reference, r.t[i])) return true;
+  }
+  return false;
+}
+
+// x moved onto a root of p by five Newton steps in long double: the reference for a root known
+// of a nearby polynomial (p without its negligible leading term, say).
+double RefinedOnto(const Poly& p, double x) {
+  for (int it = 0; it < 5; ++it) {
+    const long double df = DerivLong(p, x);
+    if (df != 0) x = static_cast<double>(x - EvalLong(p, x) / df);
+  }
+  return x;
+}
+
 struct Stats {
   long solves = 0;
   long required = 0;        // reference roots that had to be matched
@@ -327,12 +345,7 @@ TEST(PolynomialRootsTest, TinyLeadingCoefficients) {
     // The full companion matrix is useless here (entries ~1/c[degree]); the lower-degree one's
     // eigenvalues, refined on the full polynomial, are the reference.
     std::vector<double> refs = ReferenceRealRoots(lower);
-    for (double& x : refs) {
-      for (int it = 0; it < 5; ++it) {
-        const long double df = DerivLong(p, x);
-        if (df != 0) x = static_cast<double>(x - EvalLong(p, x) / df);
-      }
-    }
+    for (double& x : refs) x = RefinedOnto(p, x);
     Poly constant;  // no eigenvalues: all references are in `refs`
     constant.degree = 0;
     constant.c[0] = 1;
@@ -391,16 +404,11 @@ TEST(PolynomialRootsTest, RootsFarBelowTheIntervalsScaleAreFound) {
     if (n % 3 == 2) lo = -rng.Uniform(6.5, 1000);
     const RealRoots got = RealRootsInInterval(p.c.data(), p.degree, lo, hi);
     ExpectWellFormed(got, lo, hi);
-    for (double x : roots) {
-      for (int it = 0; it < 5; ++it) {  // onto the full polynomial's root
-        const long double df = DerivLong(p, x);
-        if (df != 0) x = static_cast<double>(x - EvalLong(p, x) / df);
-      }
+    for (double root : roots) {
+      const double x = RefinedOnto(p, root);  // onto the full polynomial's root
       if (!Required(p, x)) continue;
       ++required;
-      bool matched = false;
-      for (int i = 0; i < got.count; ++i) matched = matched || Matches(p, x, got.t[i]);
-      ASSERT_TRUE(matched) << "missed root " << x << " of {" << p.c[0] << ", " << p.c[1] << ", "
+      ASSERT_TRUE(MatchedBy(p, x, got)) << "missed root " << x << " of {" << p.c[0] << ", " << p.c[1] << ", "
                            << p.c[2] << ", " << p.c[3] << ", " << p.c[4] << "} on [" << lo << ", "
                            << hi << "], " << got.count << " returned";
     }
@@ -461,16 +469,11 @@ TEST(PolynomialRootsTest, NewtonStepsThatOnlyHalveStillReachTheRoot) {
     const RealRoots got = RealRootsInInterval(p.c.data(), p.degree, lo, hi);
     ExpectWellFormed(got, lo, hi);
     for (int i = 0; i < got.count; ++i) EXPECT_LE(RelativeResidual(p, got.t[i]), 1e-13);
-    for (double x : roots) {
-      for (int it = 0; it < 5; ++it) {  // onto the full polynomial's root
-        const long double df = DerivLong(p, x);
-        if (df != 0) x = static_cast<double>(x - EvalLong(p, x) / df);
-      }
+    for (double root : roots) {
+      const double x = RefinedOnto(p, root);  // onto the full polynomial's root
       if (!(x > lo && x < hi) || !Required(p, x)) continue;
       ++required;
-      bool matched = false;
-      for (int i = 0; i < got.count; ++i) matched = matched || Matches(p, x, got.t[i]);
-      ASSERT_TRUE(matched) << "missed root " << x << " on [" << lo << ", " << hi << "]";
+      ASSERT_TRUE(MatchedBy(p, x, got)) << "missed root " << x << " on [" << lo << ", " << hi << "]";
     }
   }
   EXPECT_GT(required, 5000);

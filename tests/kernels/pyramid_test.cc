@@ -187,6 +187,13 @@ struct Scene {
   }
 };
 
+// A 64x48 image whose every pixel is a wall at `depth` m.
+void BuildWall(float depth, Scene* scene) {
+  scene->intrinsics = RappidsIntrinsics(64, 48);
+  scene->depth.assign(64 * 48, depth);
+  scene->Build();
+}
+
 // A 64x48 camera, sometimes with fx != fy and an off-centre principal point.
 CameraIntrinsics RandomCamera(Random& rng) {
   if (rng.Uniform() < 0.5) return RappidsIntrinsics(64, 48);
@@ -356,10 +363,7 @@ TEST(PyramidTest, ContainsIsTheIntersectionOfTheHalfSpacesAndTheBase) {
 
 TEST(PyramidTest, FreeSpaceAheadIsFreeAndAWallIsNot) {
   Scene scene;
-  scene.intrinsics = RappidsIntrinsics(64, 48);
-  scene.depth.assign(64 * 48, 10.0f);
-  scene.Fill(0, 63, 0, 47, 3.0f);  // a wall at 3 m filling the view
-  scene.Build();
+  BuildWall(3.0f, &scene);  // a wall at 3 m filling the view
   PyramidChecker checker(scene.image, RadiusOptions(0.2));
   EXPECT_EQ(checker.Check(StraightTo(Vec3(0.1, 0.05, 2.5), 2.0)), CollisionLabel::kFree);
   EXPECT_EQ(checker.Check(StraightTo(Vec3(0.1, 0.05, 2.9), 2.0)),
@@ -919,10 +923,7 @@ TEST(PyramidCheckTest, NearCutFrustaDoNotStaircaseTowardsTheFloor) {
 // walks its sections as before and stays FREE.
 TEST(PyramidCheckTest, TheEndPointOfATrajectoryTurningBackIsCheckedFirst) {
   Scene scene;
-  scene.intrinsics = RappidsIntrinsics(64, 48);
-  scene.depth.assign(64 * 48, 10.0f);
-  scene.Fill(0, 63, 0, 47, 6.0f);  // a wall at 6 m filling the view
-  scene.Build();
+  BuildWall(6.0f, &scene);  // a wall at 6 m filling the view
   PyramidChecker checker(scene.image, RadiusOptions(0.2));
   ASSERT_EQ(checker.Check(StraightTo(Vec3(0, 0, 3.0), 2.0)), CollisionLabel::kFree);
   checker.StopInflating();
