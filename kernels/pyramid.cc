@@ -779,6 +779,41 @@ bool PyramidChecker::RayCanBeValid(double u, double v, double z) const {
   return NearCutCanHold(a, z);
 }
 
+InflationStatus PyramidChecker::AnswerWithoutGrowing(const Vec3& s, Query* query) const {
+  query->cache_hit = false;
+  if (options_.max_pyramids > 0 && pyramids_.size() >= options_.max_pyramids) {
+    return InflationStatus::kCapReached;
+  }
+  if (out_of_time_) return InflationStatus::kBudgetExhausted;
+  // Fail fast: one pixel read at most.
+  if (!(s.z() > 0) || !s.allFinite()) return InflationStatus::kOutsideFieldOfView;
+  double& u = query->u;
+  double& v = query->v;
+  image_.Project(s, &u, &v);
+  if (!(u >= -0.5 && u < image_.width() - 0.5 && v >= -0.5 && v < image_.height() - 0.5)) {
+    return InflationStatus::kOutsideFieldOfView;
+  }
+  query->col = std::min(image_.width() - 1, static_cast<int>(std::floor(u + 0.5)));
+  query->row = std::min(image_.height() - 1, static_cast<int>(std::floor(v + 0.5)));
+  query->threshold = s.z() + options_.vehicle_radius + kClearanceMargin;
+  if (!(image_.OccupiedFrom(query->col, query->row) >= query->threshold)) {
+    return InflationStatus::kQueryOccupied;
+  }
+  if (!RayCanBeValid(u, v, s.z())) return InflationStatus::kNoValidPyramid;
+  if (options_.cache_failures && !failures_.empty()) {
+    const auto found = failures_.find(query->row * image_.width() + query->col);
+    if (found != failures_.end()) {
+      const Failure& f = found->second;
+      if (s.z() >= f.z && query->threshold <= f.grow_limit &&
+          !(u >= f.bound[0] && u <= f.bound[1] && v >= f.bound[2] && v <= f.bound[3])) {
+        query->cache_hit = true;
+        return InflationStatus::kNoValidPyramid;
+      }
+    }
+  }
+  return InflationStatus::kBuilt;
+}
+
 InflationStatus PyramidChecker::Inflate(const Vec3& s, int* index) {
   auto refuse = [&](InflationStatus status) {
     ++stats_.inflations_refused;
@@ -788,33 +823,17 @@ InflationStatus PyramidChecker::Inflate(const Vec3& s, int* index) {
     ++stats_.inflations_failed;
     return status;
   };
-  if (options_.max_pyramids > 0 && pyramids_.size() >= options_.max_pyramids) {
-    return refuse(InflationStatus::kCapReached);
+  Query query;
+  const InflationStatus answer = AnswerWithoutGrowing(s, &query);
+  if (answer == InflationStatus::kCapReached || answer == InflationStatus::kBudgetExhausted) {
+    return refuse(answer);
   }
-  if (out_of_time_) return refuse(InflationStatus::kBudgetExhausted);
-  // Fail fast: one pixel read at most.
-  if (!(s.z() > 0) || !s.allFinite()) return fail(InflationStatus::kOutsideFieldOfView);
-  double u, v;
-  image_.Project(s, &u, &v);
-  if (!(u >= -0.5 && u < image_.width() - 0.5 && v >= -0.5 && v < image_.height() - 0.5)) {
-    return fail(InflationStatus::kOutsideFieldOfView);
+  if (answer != InflationStatus::kBuilt) {
+    stats_.failure_cache_hits += query.cache_hit;
+    return fail(answer);
   }
-  const int col = std::min(image_.width() - 1, static_cast<int>(std::floor(u + 0.5)));
-  const int row = std::min(image_.height() - 1, static_cast<int>(std::floor(v + 0.5)));
-  const double threshold = s.z() + options_.vehicle_radius + kClearanceMargin;
-  if (!(image_.OccupiedFrom(col, row) >= threshold)) return fail(InflationStatus::kQueryOccupied);
-  if (!RayCanBeValid(u, v, s.z())) return fail(InflationStatus::kNoValidPyramid);
-  if (options_.cache_failures && !failures_.empty()) {
-    const auto found = failures_.find(row * image_.width() + col);
-    if (found != failures_.end()) {
-      const Failure& f = found->second;
-      if (s.z() >= f.z && threshold <= f.grow_limit &&
-          !(u >= f.bound[0] && u <= f.bound[1] && v >= f.bound[2] && v <= f.bound[3])) {
-        ++stats_.failure_cache_hits;
-        return fail(InflationStatus::kNoValidPyramid);
-      }
-    }
-  }
+  const double u = query.u, v = query.v, threshold = query.threshold;
+  const int col = query.col, row = query.row;
 
   const Clock::time_point start = Now();
   if (OutOfTime(start, start)) {
@@ -907,12 +926,48 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
   // (at most 6: the z-velocity quartic has at most 4 roots, and the end point's tail).
   Section stack[6];
   int size = 0;
+  // FINDCONTAININGPYRAMID's scan: the largest i <= from whose pyramid holds p, -1 for none
+  // (newest first: a new pyramid was built for points like these).
+  auto last_containing = [&](const Vec3& p, int from) {
+    if (options_.batched_scan) return table_.LastContaining(p, from);
+    while (from >= 0 && !pyramids_[from].Contains(p)) --from;
+    return from;
+  };
+  // The end point's scan below, kept for the first section's (the same point, most often).
+  Vec3 scanned_point(0, 0, 0);
+  int scanned_from = -2, scanned_index = -1;
   // GETMONOTONICSECTIONS: cut [0, T] at the roots of the z-velocity, a quartic.
   const double dz[5] = {c[1].z(), 2 * c[2].z(), 3 * c[3].z(), 4 * c[4].z(), 5 * c[5].z()};
   // Most trajectories keep going one way in depth: their z-velocity's Bernstein coefficients on
   // [0, T] show it without root finding ("Monotone sections without roots" above).
   RealRoots turns;
-  if (!DepthMonotoneOn(dz, T)) turns = RealRootsInInterval(dz, 4, 0, T);
+  if (!DepthMonotoneOn(dz, T)) {
+    // The end point before the turns: every point of a FREE trajectory is in a cached pyramid
+    // or the near ball, x(T) included. When x(T) is in no cached pyramid, outside the near ball,
+    // and Inflate answers it without growing (a refusal, or a one-pixel failure), the check is
+    // COLLIDES whatever the turns, and the z-velocity quartic, most of such a check's time, is
+    // not solved. Solving first gives the same answer: the first section popped below ends at T,
+    // and its deepest point is x(T), or x(T (1 - kEndTail)) when it is the tail (see "The end
+    // point first"), which differs from x(T) by rounding only (the trajectory is at rest at T),
+    // so it fails the same way except for a point on a pyramid's face to within rounding, where
+    // this answer is the conservative one (10^6 verify cases: no label changed).
+    const Vec3 end = position(T);
+    scanned_point = end;
+    scanned_from = static_cast<int>(pyramids_.size()) - 1;
+    scanned_index = last_containing(end, scanned_from);
+    bool covered = scanned_index >= 0;
+    if (!covered && options_.near_ball) {
+      const double radius = NearBallRadius();
+      covered = end.squaredNorm() < radius * radius;
+    }
+    Query query;
+    if (!covered && AnswerWithoutGrowing(end, &query) != InflationStatus::kBuilt) {
+      ++stats_.sections;
+      Inflate(end);  // answers without growing: counts the refusal or failure
+      return CollisionLabel::kCollides;
+    }
+    turns = RealRootsInInterval(dz, 4, 0, T);
+  }
   double cuts[7];  // 0, up to 4 turns, the tail, T
   int cut_count = 0;
   cuts[cut_count++] = 0;
@@ -1013,14 +1068,12 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
     const double z_deep = deepest.z(), z_shallow = depth_at(section.shallow);
     int used = -1;
     double exit = section.deep;
-    // FINDCONTAININGPYRAMID, newest first (a new pyramid was built for points like these).
-    const int newest = static_cast<int>(pyramids_.size()) - 1;
-    auto next_containing = [&](int from) {  // the largest i <= from whose pyramid holds deepest
-      if (options_.batched_scan) return table_.LastContaining(deepest, from);
-      while (from >= 0 && !pyramids_[from].Contains(deepest)) --from;
-      return from;
-    };
-    for (int i = next_containing(newest); i >= 0; i = next_containing(i - 1)) {
+    // FINDCONTAININGPYRAMID, from the newest pyramid (an earlier section may have built some).
+    const int newest_now = static_cast<int>(pyramids_.size()) - 1;
+    const int first = newest_now == scanned_from && deepest == scanned_point
+                          ? scanned_index
+                          : last_containing(deepest, newest_now);
+    for (int i = first; i >= 0; i = last_containing(deepest, i - 1)) {
       if (i == section.skip) continue;
       exit = exit_time(pyramids_[i], section, z_deep, z_shallow);
       if (exit != section.deep) {

@@ -292,6 +292,15 @@ class PyramidChecker {
   bool OutOfTime(Clock::time_point now, Clock::time_point start) const;
   bool RayCanBeValid(double u, double v, double z) const;
   bool NearCutCanHold(double a, double z) const;
+  // Inflate's answer when it needs no growing, without its side effects: a refusal (kCapReached,
+  // kBudgetExhausted) or a one-pixel failure (cache_hit: from the failure cache); kBuilt when a
+  // pyramid would have to be grown (the query pixel and threshold are then in `query`).
+  struct Query {
+    double u = 0, v = 0, threshold = 0;
+    int col = 0, row = 0;
+    bool cache_hit = false;
+  };
+  InflationStatus AnswerWithoutGrowing(const Vec3& s_C, Query* query) const;
   InflationStatus Grow(int col, int row, double threshold, Clock::time_point start, int rect[4],
                        double* expanded_depth);
   InflationStatus Shrink(const Vec3& p_C, const int rect[4], double expanded_depth, Pyramid* out,

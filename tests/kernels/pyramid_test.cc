@@ -917,10 +917,10 @@ TEST(PyramidCheckTest, NearCutFrustaDoNotStaircaseTowardsTheFloor) {
   EXPECT_GT(built_without, 3 * built_with);
 }
 
-// "The end point first" (kernels/pyramid.cc): a trajectory that turns back in depth and stops
-// where no pyramid reaches is refused in one section, its end point's tail, instead of after
-// walking the section from its deepest point; a turning trajectory whose end point is covered
-// walks its sections as before and stays FREE.
+// "The end point first" and "The end point before the turns" (kernels/pyramid.cc): a trajectory
+// that turns back in depth and stops where no pyramid reaches, and where none can be inflated, is
+// refused in one section, instead of after walking the section from its deepest point; a turning
+// trajectory whose end point is covered walks its sections as before and stays FREE.
 TEST(PyramidCheckTest, TheEndPointOfATrajectoryTurningBackIsCheckedFirst) {
   Scene scene;
   BuildWall(6.0f, &scene);  // a wall at 6 m filling the view
@@ -937,8 +937,17 @@ TEST(PyramidCheckTest, TheEndPointOfATrajectoryTurningBackIsCheckedFirst) {
   const Trajectory refused = Towards(Vec3(1.5, 0, 0.5), Vec3(0, 0, 4), Vec3::Zero(), 2.0);
   ASSERT_GT(deepest(refused), 1.5);
   uint64_t before = checker.stats().sections;
+  const uint64_t refused_before = checker.stats().inflations_refused;
   EXPECT_EQ(checker.Check(refused), CollisionLabel::kCollides);
   EXPECT_EQ(checker.stats().sections - before, 1u);
+  EXPECT_EQ(checker.stats().inflations_refused - refused_before, 1u);
+  // While inflating: its end point fails Inflate's one-pixel test (out of view), also in one
+  // section, before the z-velocity's turns are solved, and no pyramid is built for it.
+  PyramidChecker inflating(scene.image, RadiusOptions(0.2));
+  EXPECT_EQ(inflating.Check(refused), CollisionLabel::kCollides);
+  EXPECT_EQ(inflating.stats().sections, 1u);
+  EXPECT_EQ(inflating.stats().inflations_failed, 1u);
+  EXPECT_EQ(inflating.stats().pyramids_built, 0u);
   // The same turn back to a point in view: FREE, every section walked.
   const Trajectory kept = Towards(Vec3(0.1, 0, 1.0), Vec3(0, 0, 4), Vec3::Zero(), 2.0);
   ASSERT_GT(deepest(kept), 1.5);
