@@ -640,8 +640,9 @@ Certificates MakeLocalFrame(const double* a, double lo, double hi, LocalFrame<N>
 // [lo, hi]'s width, and (b) by less than M. Those are the dips the header's contract allows to go
 // unreported; the general way resolves them down to its zero tolerance (32 u s), and it reports a
 // double root there once or, when p dips across zero inside the cluster, twice ~1e-8 apart (54 of
-// 37,649 recorded depth-check calls). If the other coefficients change sign, the piece is halved
-// until the cluster's piece has none. On the recorded calls, the clusters' reach (a) was 1e-12
+// 37,649 recorded depth-check calls). If the other coefficients change sign, the piece is split
+// until the cluster's piece has none: once (usually) at the point halfway between the control
+// polygon's crossing and the cluster's end, when they change sign once. On the recorded calls, the clusters' reach (a) was 1e-12
 // to 1e-3 of the width, 1e-6 to 1e-5 for most.
 constexpr int kIsolationDepth = 4;
 // How far from its end (relative to [lo, hi]) an end cluster may reach; see "End clusters".
@@ -761,19 +762,30 @@ int BernsteinIsolate(const double* a, double lo, double hi, const LocalFrame<N>&
       continue;
     }
     if (piece.depth >= kIsolationDepth) return -1;
-    // de Casteljau at w = 1/2. The right half is pushed first, so the left one is taken first
-    // and the roots come out sorted.
+    // de Casteljau at w = 1/2, or, for one sign change next to an end cluster (the common case
+    // of a trajectory coming to rest: a simple root and the double root at its end), halfway
+    // between the control polygon's crossing and the cluster's end, so that one split usually
+    // gives a piece with the root alone and one with the cluster alone (any split point is
+    // sound: every piece is judged on its own). The right piece is pushed first, so the left one
+    // is taken first and the roots come out sorted.
+    double split = 0.5;
+    if ((change_bits & (change_bits - 1)) == 0 && cluster_lo != cluster_hi) {
+      const int i = __builtin_ctz(change_bits);
+      const double w = (i + piece.b[i] / (piece.b[i] - piece.b[i + 1])) / N;
+      split = cluster_hi ? 0.5 * (1.0 + w) : 0.5 * w;
+    }
     Piece left, right;
     double c[N + 1];
     for (int i = 0; i <= N; ++i) c[i] = piece.b[i];
     left.b[0] = c[0];
     right.b[N] = c[N];
+    const double keep = 1.0 - split;
     for (int level = 1; level <= N; ++level) {
-      for (int i = 0; i <= N - level; ++i) c[i] = 0.5 * (c[i] + c[i + 1]);
+      for (int i = 0; i <= N - level; ++i) c[i] = keep * c[i] + split * c[i + 1];
       left.b[level] = c[0];
       right.b[N - level] = c[N - level];
     }
-    const double vm = 0.5 * (piece.v0 + piece.v1);
+    const double vm = piece.v0 + (piece.v1 - piece.v0) * split;
     left.v0 = piece.v0;
     left.v1 = right.v0 = vm;
     right.v1 = piece.v1;
