@@ -16,7 +16,7 @@
 //     real with p's sign alternating across each.
 //  2a. Before any of that (cubics and quartics), Bernstein isolation: Descartes' rule of signs on
 //     p's Bernstein coefficients, with margins, settles most intervals the checkers ask about
-//     (no root, or one simple root found by the same bracketed Newton), halving them four times
+//     (no root, or one simple root found by the same bracketed Newton), splitting them four times
 //     at most; whatever it cannot settle goes the general way. See "Bernstein isolation" below.
 //  3. The closed forms (cancellation-free quadratic, Cardano / trigonometric cubic with clamped
 //     acos and cbrt arguments, Ferrari quartic through the resolvent cubic), applied in the
