@@ -642,8 +642,8 @@ Certificates MakeLocalFrame(const double* a, double lo, double hi, LocalFrame<N>
 // double root there once or, when p dips across zero inside the cluster, twice ~1e-8 apart (54 of
 // 37,649 recorded depth-check calls). If the other coefficients change sign, the piece is split
 // until the cluster's piece has none: once (usually) at the point halfway between the control
-// polygon's crossing and the cluster's end, when they change sign once. On the recorded calls, the clusters' reach (a) was 1e-12
-// to 1e-3 of the width, 1e-6 to 1e-5 for most.
+// polygon's crossing and the cluster's end, when they change sign once. On the recorded calls,
+// the clusters' reach (a) was 1e-12 to 1e-3 of the width, 1e-6 to 1e-5 for most.
 constexpr int kIsolationDepth = 4;
 // How far from its end (relative to [lo, hi]) an end cluster may reach; see "End clusters".
 constexpr double kClusterWidth = 1e-4;

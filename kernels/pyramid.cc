@@ -946,11 +946,13 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
     // or the near ball, x(T) included. When x(T) is in no cached pyramid, outside the near ball,
     // and Inflate answers it without growing (a refusal, or a one-pixel failure), the check is
     // COLLIDES whatever the turns, and the z-velocity quartic, most of such a check's time, is
-    // not solved. Solving first gives the same answer: the first section popped below ends at T,
-    // and its deepest point is x(T), or x(T (1 - kEndTail)) when it is the tail (see "The end
-    // point first"), which differs from x(T) by rounding only (the trajectory is at rest at T),
-    // so it fails the same way except for a point on a pyramid's face to within rounding, where
-    // this answer is the conservative one (10^6 verify cases: no label changed).
+    // not solved. Solving first gives the same answer and counters whenever the first section
+    // popped below, the one ending at T, has x(T) as its deepest point. It may instead have
+    // x(T (1 - kEndTail)), when it is the tail (see "The end point first"): at rest at T (every
+    // planner candidate) that is x(T) up to rounding; with an end velocity v it is |v| T kEndTail
+    // away (~1e-8 m), and where the two points are answered differently (a point within that of a
+    // pyramid's face, or the tail walked to a short remainder, UNDECIDED), this answer is the
+    // conservative one. On the 10^6-case depth verify set no label changed.
     const Vec3 end = position(T);
     scanned_point = end;
     scanned_from = static_cast<int>(pyramids_.size()) - 1;
@@ -963,6 +965,7 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
     Query query;
     if (!covered && AnswerWithoutGrowing(end, &query) != InflationStatus::kBuilt) {
       ++stats_.sections;
+      ++stats_.end_points_first;
       Inflate(end);  // answers without growing: counts the refusal or failure
       return CollisionLabel::kCollides;
     }

@@ -246,6 +246,9 @@ class PyramidChecker {
     uint64_t failure_cache_hits = 0;
     // Sections no pyramid settled that the near ball did.
     uint64_t near_ball_sections = 0;
+    // Checks answered COLLIDES at their end point before the z-velocity's turns were solved
+    // (pyramid.cc, "The end point before the turns"; also in sections).
+    uint64_t end_points_first = 0;
     // Pyramids built with a near plane (also in pyramids_built).
     uint64_t near_cut_pyramids = 0;
     // Wall-clock time in inflations that passed the O(1) fail-fast checks.

@@ -941,6 +941,7 @@ TEST(PyramidCheckTest, TheEndPointOfATrajectoryTurningBackIsCheckedFirst) {
   EXPECT_EQ(checker.Check(refused), CollisionLabel::kCollides);
   EXPECT_EQ(checker.stats().sections - before, 1u);
   EXPECT_EQ(checker.stats().inflations_refused - refused_before, 1u);
+  EXPECT_EQ(checker.stats().end_points_first, 1u);  // its depth turns were not solved
   // While inflating: its end point fails Inflate's one-pixel test (out of view), also in one
   // section, before the z-velocity's turns are solved, and no pyramid is built for it.
   PyramidChecker inflating(scene.image, RadiusOptions(0.2));
@@ -948,12 +949,20 @@ TEST(PyramidCheckTest, TheEndPointOfATrajectoryTurningBackIsCheckedFirst) {
   EXPECT_EQ(inflating.stats().sections, 1u);
   EXPECT_EQ(inflating.stats().inflations_failed, 1u);
   EXPECT_EQ(inflating.stats().pyramids_built, 0u);
+  EXPECT_EQ(inflating.stats().end_points_first, 1u);
   // The same turn back to a point in view: FREE, every section walked.
   const Trajectory kept = Towards(Vec3(0.1, 0, 1.0), Vec3(0, 0, 4), Vec3::Zero(), 2.0);
   ASSERT_GT(deepest(kept), 1.5);
   before = checker.stats().sections;
   EXPECT_EQ(checker.Check(kept), CollisionLabel::kFree);
   EXPECT_GE(checker.stats().sections - before, 2u);
+  EXPECT_EQ(checker.stats().end_points_first, 1u);  // the refused one only
+  // While inflating, an end point in no pyramid yet that Inflate would grow one for is not
+  // answered early: the check goes the usual way, inflates there, and stays FREE.
+  PyramidChecker fresh(scene.image, RadiusOptions(0.2));
+  EXPECT_EQ(fresh.Check(kept), CollisionLabel::kFree);
+  EXPECT_EQ(fresh.stats().end_points_first, 0u);
+  EXPECT_GE(fresh.stats().pyramids_built, 1u);
 }
 
 // Caps: with a cap of 1 the checker never holds a second pyramid and stays sound; with 0 (none)
@@ -1438,6 +1447,7 @@ TEST_P(PyramidTableTest, CheckerLabelsAreTheSameWithTheScalarScan) {
     ASSERT_EQ(a.pyramids().size(), b.pyramids().size());
     EXPECT_EQ(a.stats().sections, b.stats().sections);
     EXPECT_EQ(a.stats().near_ball_sections, b.stats().near_ball_sections);
+    EXPECT_EQ(a.stats().end_points_first, b.stats().end_points_first);
     EXPECT_EQ(a.stats().inflations_failed, b.stats().inflations_failed);
     EXPECT_EQ(a.stats().inflations_refused, b.stats().inflations_refused);
   }
