@@ -814,6 +814,16 @@ InflationStatus PyramidChecker::AnswerWithoutGrowing(const Vec3& s, Query* query
   return InflationStatus::kBuilt;
 }
 
+InflationStatus PyramidChecker::CountWithoutGrowing(InflationStatus answer, const Query& query) {
+  if (answer == InflationStatus::kCapReached || answer == InflationStatus::kBudgetExhausted) {
+    ++stats_.inflations_refused;
+  } else {
+    stats_.failure_cache_hits += query.cache_hit;
+    ++stats_.inflations_failed;
+  }
+  return answer;
+}
+
 InflationStatus PyramidChecker::Inflate(const Vec3& s, int* index) {
   auto refuse = [&](InflationStatus status) {
     ++stats_.inflations_refused;
@@ -825,13 +835,7 @@ InflationStatus PyramidChecker::Inflate(const Vec3& s, int* index) {
   };
   Query query;
   const InflationStatus answer = AnswerWithoutGrowing(s, &query);
-  if (answer == InflationStatus::kCapReached || answer == InflationStatus::kBudgetExhausted) {
-    return refuse(answer);
-  }
-  if (answer != InflationStatus::kBuilt) {
-    stats_.failure_cache_hits += query.cache_hit;
-    return fail(answer);
-  }
+  if (answer != InflationStatus::kBuilt) return CountWithoutGrowing(answer, query);
   const double u = query.u, v = query.v, threshold = query.threshold;
   const int col = query.col, row = query.row;
 
@@ -962,12 +966,15 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
       const double radius = NearBallRadius();
       covered = end.squaredNorm() < radius * radius;
     }
-    Query query;
-    if (!covered && AnswerWithoutGrowing(end, &query) != InflationStatus::kBuilt) {
-      ++stats_.sections;
-      ++stats_.end_points_first;
-      Inflate(end);  // answers without growing: counts the refusal or failure
-      return CollisionLabel::kCollides;
+    if (!covered) {
+      Query query;
+      const InflationStatus answer = AnswerWithoutGrowing(end, &query);
+      if (answer != InflationStatus::kBuilt) {
+        ++stats_.sections;
+        ++stats_.end_points_first;
+        CountWithoutGrowing(answer, query);  // the refusal or failure, as Inflate counts it
+        return CollisionLabel::kCollides;
+      }
     }
     turns = RealRootsInInterval(dz, 4, 0, T);
   }

@@ -304,6 +304,9 @@ class PyramidChecker {
     bool cache_hit = false;
   };
   InflationStatus AnswerWithoutGrowing(const Vec3& s_C, Query* query) const;
+  // Counts such an answer in stats_ as Inflate does (refused or failed, failure-cache hits);
+  // returns it.
+  InflationStatus CountWithoutGrowing(InflationStatus answer, const Query& query);
   InflationStatus Grow(int col, int row, double threshold, Clock::time_point start, int rect[4],
                        double* expanded_depth);
   InflationStatus Shrink(const Vec3& p_C, const int rect[4], double expanded_depth, Pyramid* out,
