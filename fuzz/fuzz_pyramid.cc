@@ -156,8 +156,15 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     options.max_range = options.min_range + in.Real(0.01, 15);
     options.fov_free_within = in.Real(0, 3);
   }
-  options.no_return = in.Bool() ? rapidplan::DepthOptions::NoReturn::kFreeToMaxRange
-                                : rapidplan::DepthOptions::NoReturn::kUnknown;
+  // One byte: bit 0 free to max range, else bit 1 the near field or the strict rule; bit 2 hole
+  // filling, bits 3-6 its width - 1.
+  const int rules = in.Byte();
+  options.no_return = (rules & 1)   ? rapidplan::DepthOptions::NoReturn::kFreeToMaxRange
+                      : (rules & 2) ? rapidplan::DepthOptions::NoReturn::kUnknownBeyondNearField
+                                    : rapidplan::DepthOptions::NoReturn::kUnknown;
+  options.hole_fill = (rules & 4) ? rapidplan::DepthOptions::HoleFill::kNearestRim
+                                  : rapidplan::DepthOptions::HoleFill::kNone;
+  options.max_hole_width = 1 + ((rules >> 3) & 15);
   std::vector<float> depths(static_cast<size_t>(k.width) * k.height);
   for (float& d : depths) d = ReadDepth(in);
   DepthImage image;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 #include <sstream>
 #include <string>
 
@@ -63,6 +64,15 @@ Status Validate(const CameraIntrinsics& k, size_t count, const DepthOptions& o) 
     return Status::InvalidArgument("fov_free_within: " + Format(o.fov_free_within) +
                                    " is not non-negative and finite");
   }
+  if (o.hole_fill == DepthOptions::HoleFill::kNearestRim &&
+      !(o.max_hole_width >= 1 && o.max_hole_width <= 4096)) {
+    return Status::InvalidArgument("max_hole_width: " + Format(o.max_hole_width) +
+                                   " is not in [1, 4096] pixels");
+  }
+  if (!(std::isfinite(o.own_space_radius) && o.own_space_radius >= 0)) {
+    return Status::InvalidArgument("own_space_radius: " + Format(o.own_space_radius) +
+                                   " is not non-negative and finite");
+  }
   // The field of view at max_range must stay within kMaxFieldOfViewExtent of the axis: the
   // ground truth builds it as geometry, and no real camera comes near (a focal length of a few
   // 1e-38 pixels does).
@@ -95,14 +105,195 @@ float FloatNotAbove(double depth) {
   return f;
 }
 
-// OccupiedFrom for one decoded depth (metres; NaN for "no return").
-float OccupiedFromDepth(double depth, const DepthOptions& o) {
-  const bool valid = std::isfinite(depth) && depth > 0 && depth <= o.max_range;
-  if (valid) return FloatNotAbove(depth);
-  return FloatNotAbove(o.no_return == DepthOptions::NoReturn::kUnknown ? o.min_range : o.max_range);
+// Per column (row), the largest and smallest squared ray slope (x / z)^2 over the pixel's
+// extent [col - 0.5, col + 0.5]: k^2 = 1 + slope_x^2 + slope_y^2 is separable.
+void SquaredSlopes(int size, double focal, double centre, std::vector<double>* most,
+                   std::vector<double>* least) {
+  most->resize(size);
+  least->resize(size);
+  for (int i = 0; i < size; ++i) {
+    const double lo = (i - 0.5 - centre) / focal, hi = (i + 0.5 - centre) / focal;
+    (*most)[i] = std::max(lo * lo, hi * hi);
+    (*least)[i] = lo <= 0 && hi >= 0 ? 0.0 : std::min(lo * lo, hi * hi);
+  }
+}
+
+// kNearestRim: fills each qualifying region of no-return pixels (marked by `hole`, whose
+// occupied_from entries are not yet set) with the least occupied_from on its rim, and unmarks
+// it; returns how many pixels it filled. Regions are maximal, so no region's rim touches another
+// region: filling one leaves the others' rims as they were. Chessboard distance to the nearest pixel that is not a hole, by the
+// two-pass chamfer transform; then one flood fill per region.
+uint64_t FillHoles(int width, int height, int max_width, std::vector<uint8_t>* hole_mask,
+                   std::vector<float>* occupied_from) {
+  std::vector<uint8_t>& hole = *hole_mask;
+  const size_t n = static_cast<size_t>(width) * height;
+  constexpr uint32_t kFar = std::numeric_limits<uint32_t>::max() / 2;
+  std::vector<uint32_t> distance(n);
+  for (int row = 0; row < height; ++row) {
+    for (int col = 0; col < width; ++col) {
+      const size_t i = static_cast<size_t>(row) * width + col;
+      if (!hole[i]) {
+        distance[i] = 0;
+        continue;
+      }
+      uint32_t d = kFar;
+      if (col > 0) d = std::min(d, distance[i - 1] + 1);
+      if (row > 0) {
+        const size_t up = i - width;
+        d = std::min(d, distance[up] + 1);
+        if (col > 0) d = std::min(d, distance[up - 1] + 1);
+        if (col + 1 < width) d = std::min(d, distance[up + 1] + 1);
+      }
+      distance[i] = d;
+    }
+  }
+  for (int row = height - 1; row >= 0; --row) {
+    for (int col = width - 1; col >= 0; --col) {
+      const size_t i = static_cast<size_t>(row) * width + col;
+      if (!hole[i]) continue;
+      uint32_t d = distance[i];
+      if (col + 1 < width) d = std::min(d, distance[i + 1] + 1);
+      if (row + 1 < height) {
+        const size_t down = i + width;
+        d = std::min(d, distance[down] + 1);
+        if (col > 0) d = std::min(d, distance[down - 1] + 1);
+        if (col + 1 < width) d = std::min(d, distance[down + 1] + 1);
+      }
+      distance[i] = d;
+    }
+  }
+  const uint32_t reach = static_cast<uint32_t>((max_width + 1) / 2);
+  std::vector<uint8_t> seen(n, 0);
+  std::vector<size_t> region, stack;
+  uint64_t filled = 0;
+  for (size_t seed = 0; seed < n; ++seed) {
+    if (!hole[seed] || seen[seed]) continue;
+    region.clear();
+    stack.assign(1, seed);
+    seen[seed] = 1;
+    uint32_t farthest = 0;
+    float rim = std::numeric_limits<float>::infinity();
+    while (!stack.empty()) {
+      const size_t i = stack.back();
+      stack.pop_back();
+      region.push_back(i);
+      farthest = std::max(farthest, distance[i]);
+      const int row = static_cast<int>(i / width), col = static_cast<int>(i % width);
+      for (int dr = -1; dr <= 1; ++dr) {
+        for (int dc = -1; dc <= 1; ++dc) {
+          const int r = row + dr, c = col + dc;
+          if ((dr == 0 && dc == 0) || r < 0 || r >= height || c < 0 || c >= width) continue;
+          const size_t j = static_cast<size_t>(r) * width + c;
+          if (!hole[j]) {
+            rim = std::min(rim, (*occupied_from)[j]);
+          } else if (!seen[j]) {
+            seen[j] = 1;
+            stack.push_back(j);
+          }
+        }
+      }
+    }
+    if (farthest > reach || !std::isfinite(rim)) continue;
+    for (size_t i : region) {
+      (*occupied_from)[i] = rim;
+      hole[i] = 0;
+    }
+    filled += region.size();
+  }
+  return filled;
 }
 
 }  // namespace
+
+template <typename Reading>
+void DepthImage::Interpret(Reading reading) {
+  const CameraIntrinsics& k = intrinsics_;
+  const DepthOptions& o = options_;
+  const size_t n = static_cast<size_t>(k.width) * k.height;
+  occupied_from_.assign(n, 0.0f);
+  counts_ = DepthPixelCounts();
+  counts_.pixels = n;
+  std::vector<double> most_x, least_x, most_y, least_y;
+  SquaredSlopes(k.width, k.fx, k.cx, &most_x, &least_x);
+  SquaredSlopes(k.height, k.fy, k.cy, &most_y, &least_y);
+  auto longest_ray = [&](int col, int row) { return std::sqrt(1 + most_x[col] + most_y[row]); };
+  auto own_space_depth = [&](int col, int row) {  // the own ball's depth on every ray of the pixel
+    return o.own_space_radius / longest_ray(col, row);
+  };
+
+  std::vector<uint8_t> no_return(n, 0);
+  std::vector<PixelKind> kind(n, PixelKind::kReading);
+  for (int row = 0, i = 0; row < k.height; ++row) {
+    for (int col = 0; col < k.width; ++col, ++i) {
+      const double d = reading(i);
+      double from;
+      if (std::isnan(d) || d == 0 || (std::isfinite(d) && d < 0)) {
+        no_return[i] = 1;
+        kind[i] = PixelKind::kNoReturn;
+        ++counts_.no_return;
+        continue;
+      } else if (d == std::numeric_limits<double>::infinity()) {
+        ++counts_.no_detection;
+        kind[i] = PixelKind::kNoDetection;
+        from = o.max_range;
+      } else if (d == -std::numeric_limits<double>::infinity()) {
+        ++counts_.too_close;
+        kind[i] = PixelKind::kTooClose;
+        from = own_space_depth(col, row);
+      } else {
+        ++counts_.readings;
+        counts_.readings_beyond_max_range += d > o.max_range;
+        counts_.readings_below_min_range += d < o.min_range;
+        from = d;
+      }
+      occupied_from_[i] = FloatNotAbove(std::min(from, o.max_range));
+    }
+  }
+  if (counts_.no_return > 0 && counts_.no_return < n &&
+      o.hole_fill == DepthOptions::HoleFill::kNearestRim) {
+    counts_.holes_filled =
+        FillHoles(k.width, k.height, o.max_hole_width, &no_return, &occupied_from_);
+    for (size_t i = 0; i < n; ++i) {
+      if (kind[i] == PixelKind::kNoReturn && !no_return[i]) kind[i] = PixelKind::kFilledHole;
+    }
+  }
+  if (counts_.no_return > counts_.holes_filled) {
+    for (int row = 0, i = 0; row < k.height; ++row) {
+      for (int col = 0; col < k.width; ++col, ++i) {
+        if (!no_return[i]) continue;
+        double from = o.max_range;
+        if (o.no_return != DepthOptions::NoReturn::kFreeToMaxRange) {
+          from = std::max(o.min_range, own_space_depth(col, row));
+          if (o.no_return == DepthOptions::NoReturn::kUnknownBeyondNearField) {
+            from = std::max(from, o.fov_free_within / longest_ray(col, row));
+          }
+        }
+        occupied_from_[i] = FloatNotAbove(std::min(from, o.max_range));
+      }
+    }
+  }
+  // The nearest occupied-or-unknown point of pixel j is at depth D_j on its shortest ray.
+  double nearest_squared = std::numeric_limits<double>::infinity();
+  int nearest = 0;
+  for (int row = 0, i = 0; row < k.height; ++row) {
+    for (int col = 0; col < k.width; ++col, ++i) {
+      const double d = occupied_from_[i];
+      const double squared = d * d * (1 + least_x[col] + least_y[row]);
+      if (squared < nearest_squared) {
+        nearest_squared = squared;
+        nearest = i;
+      }
+    }
+  }
+  nearest_col_ = nearest % k.width;
+  nearest_row_ = nearest / k.width;
+  nearest_kind_ = kind[nearest];
+  const double nearest_pixel = std::sqrt(nearest_squared);
+  known_free_radius_ = std::min({o.fov_free_within, o.max_range, nearest_pixel});
+  known_free_bound_ = known_free_radius_ == nearest_pixel ? KnownFreeBound::kPixel
+                      : known_free_radius_ == o.fov_free_within ? KnownFreeBound::kNearField
+                                                                : KnownFreeBound::kMaxRange;
+}
 
 Status DepthImage::FromUint16(const CameraIntrinsics& intrinsics, const uint16_t* data,
                               size_t count, const DepthOptions& options, DepthImage* out) {
@@ -110,13 +301,10 @@ Status DepthImage::FromUint16(const CameraIntrinsics& intrinsics, const uint16_t
   if (!status.ok()) return status;
   out->intrinsics_ = intrinsics;
   out->options_ = options;
-  out->occupied_from_.resize(count);
-  for (size_t i = 0; i < count; ++i) {
-    // A raw 0 is the REP 118 "no return" code, not a surface at the lens.
-    const double depth =
-        data[i] == 0 ? std::numeric_limits<double>::quiet_NaN() : data[i] * options.depth_scale;
-    out->occupied_from_[i] = OccupiedFromDepth(depth, options);
-  }
+  // A raw 0 is the REP 118 "no return" code, not a surface at the lens.
+  out->Interpret([&](size_t i) {
+    return data[i] == 0 ? std::numeric_limits<double>::quiet_NaN() : data[i] * options.depth_scale;
+  });
   return Status::Ok();
 }
 
@@ -126,8 +314,7 @@ Status DepthImage::FromFloat32(const CameraIntrinsics& intrinsics, const float* 
   if (!status.ok()) return status;
   out->intrinsics_ = intrinsics;
   out->options_ = options;
-  out->occupied_from_.resize(count);
-  for (size_t i = 0; i < count; ++i) out->occupied_from_[i] = OccupiedFromDepth(data[i], options);
+  out->Interpret([&](size_t i) { return static_cast<double>(data[i]); });
   return Status::Ok();
 }
 

@@ -249,7 +249,9 @@ Status RenderDepth(const ConvexScene& world_W, const std::vector<TriangleMesh>& 
   };
 
   const int s = options.samples_per_axis;
-  const float no_return = std::numeric_limits<float>::infinity();
+  // REP 118: NaN is "no return" (+inf would say "nothing within range", which a dropped pixel
+  // does not know).
+  const float no_return = std::numeric_limits<float>::quiet_NaN();
   depth_out->assign(static_cast<size_t>(k.width) * k.height, no_return);
   Random rng(options.seed);
   for (int row = 0; row < k.height; ++row) {

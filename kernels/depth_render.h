@@ -16,7 +16,7 @@
 // difference matters (labels against the image and against the world).
 //
 // Misses. A ray meeting nothing nearer than max_range reads `background`: max_range itself (a
-// valid far depth: free up to it, like the section 6.4 images) or no return (+inf, unknown).
+// valid far depth: free up to it, like the section 6.4 images) or no return (NaN, REP 118).
 //
 // Noise (optional, applied after sampling, seeded): depth += N(0, sigma(z)^2) with
 // sigma(z) = noise_sigma0 + noise_sigma2 z^2 (m; the quadratic growth of stereo and

@@ -4,6 +4,7 @@
 #include "kernels/depth_render.h"
 
 #include <cmath>
+#include <cstring>
 #include <memory>
 
 #include <Eigen/Geometry>
@@ -108,7 +109,7 @@ TEST(DepthRenderTest, MissesReadTheBackgroundAndSupersamplingKeepsTheNearest) {
   RenderOptions options;
   for (float z : Render(empty, options)) EXPECT_EQ(z, 10.0f);
   options.background = RenderOptions::Background::kNoReturn;
-  for (float z : Render(empty, options)) EXPECT_TRUE(std::isinf(z));
+  for (float z : Render(empty, options)) EXPECT_TRUE(std::isnan(z));  // REP 118 no return
 
   // A thin pole between pixel centres: one ray per pixel can miss it, 3 x 3 rays spanning each
   // pixel's square (edges included) cannot.
@@ -142,7 +143,7 @@ TEST(DepthRenderTest, NoiseAndDropoutHaveTheirStatistics) {
   double sum = 0, sum2 = 0;
   int valid = 0, dropped = 0;
   for (float z : depth) {
-    if (std::isinf(z)) {
+    if (std::isnan(z)) {
       ++dropped;
       continue;
     }
@@ -154,7 +155,9 @@ TEST(DepthRenderTest, NoiseAndDropoutHaveTheirStatistics) {
   EXPECT_NEAR(mean, 0, 0.002);
   EXPECT_NEAR(sigma, 0.01, 0.001);
   EXPECT_NEAR(double(dropped) / depth.size(), 0.25, 0.03);
-  EXPECT_EQ(Render(world, options), depth);  // seeded
+  const std::vector<float> again = Render(world, options);  // seeded: the same bits (NaN too)
+  ASSERT_EQ(again.size(), depth.size());
+  EXPECT_EQ(std::memcmp(again.data(), depth.data(), depth.size() * sizeof(float)), 0);
 }
 
 TEST(DepthRenderTest, BadOptionsAreRefusedByName) {

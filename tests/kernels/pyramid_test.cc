@@ -577,17 +577,26 @@ TEST(PyramidRegressionTest, Defect1_SmallObstacleInsideTheInitialRectangleBounds
 
 // Regression, defect (2): no-return pixels were treated as free space.
 TEST(PyramidRegressionTest, Defect2_NoReturnPixelsAreUnknownUnlessTheCallerSaysOtherwise) {
-  for (float code : {0.0f, kNaN, std::numeric_limits<float>::infinity(), 12.0f}) {
-    SCOPED_TRACE(code);
+  // An 8x8 hole around the optical axis in a wall at 6 m; the vehicle goes 3 m through it.
+  auto scene_with = [](float code, DepthOptions options) {
     Scene scene;
     scene.intrinsics = RappidsIntrinsics(64, 48);
+    scene.options = options;
     scene.options.max_range = 10;
     scene.options.min_range = 0.5;
     scene.depth.assign(64 * 48, 6.0f);
-    scene.Fill(28, 35, 20, 27, code);  // an 8x8 hole around the optical axis
+    scene.Fill(28, 35, 20, 27, code);
+    return scene;
+  };
+  const double r = 0.05;
+  const Trajectory through_hole = StraightTo(Vec3(0, 0, 3.0), 2.0);
+  for (float code : {0.0f, kNaN, -1.0f}) {  // no return
+    SCOPED_TRACE(code);
+    DepthOptions strict;
+    strict.no_return = DepthOptions::NoReturn::kUnknown;
+    strict.hole_fill = DepthOptions::HoleFill::kNone;
+    Scene scene = scene_with(code, strict);
     scene.Build();
-    const double r = 0.05;
-    const Trajectory through_hole = StraightTo(Vec3(0, 0, 3.0), 2.0);
     const Trajectory beside_hole = StraightTo(scene.image.Deproject(8, 8, 3.0), 2.0);
     {
       PyramidChecker checker(scene.image, RadiusOptions(r));
@@ -596,8 +605,39 @@ TEST(PyramidRegressionTest, Defect2_NoReturnPixelsAreUnknownUnlessTheCallerSaysO
       EXPECT_EQ(checker.Inflate(Vec3(0, 0, 0.6)), InflationStatus::kQueryOccupied);
       EXPECT_LT(BruteForce(scene.image).SampledClearance(through_hole, 1.0, 500), r);
     }
-    scene.options.no_return = DepthOptions::NoReturn::kFreeToMaxRange;
+    // The near field (l = 1 m): free within l, unknown beyond; the trajectory leaves it.
+    DepthOptions near_field = strict;
+    near_field.no_return = DepthOptions::NoReturn::kUnknownBeyondNearField;
+    scene = scene_with(code, near_field);
     scene.Build();
+    {
+      PyramidChecker checker(scene.image, RadiusOptions(r));
+      EXPECT_EQ(checker.Check(through_hole), CollisionLabel::kCollides);
+      EXPECT_EQ(checker.Inflate(Vec3(0, 0, 0.6)), InflationStatus::kBuilt);
+      EXPECT_LT(BruteForce(scene.image).SampledClearance(through_hole, 1.0, 500), r);
+    }
+    // The defaults fill the hole at its rim's depth (6 m), as the hole rule assumes.
+    scene = scene_with(code, DepthOptions{});
+    scene.Build();
+    EXPECT_EQ(scene.image.pixel_counts().holes_filled, 64u);
+    PyramidChecker checker(scene.image, RadiusOptions(r));
+    EXPECT_EQ(checker.Check(through_hole), CollisionLabel::kFree);
+    scene.options.no_return = DepthOptions::NoReturn::kFreeToMaxRange;
+    scene.options.hole_fill = DepthOptions::HoleFill::kNone;
+    scene.Build();
+    PyramidChecker free_checker(scene.image, RadiusOptions(r));
+    EXPECT_EQ(free_checker.Check(through_hole), CollisionLabel::kFree);
+  }
+  // REP 118's +inf ("nothing within range") and a reading beyond max_range both show free space
+  // to max_range, under every no-return rule.
+  for (float code : {std::numeric_limits<float>::infinity(), 12.0f}) {
+    SCOPED_TRACE(code);
+    DepthOptions strict;
+    strict.no_return = DepthOptions::NoReturn::kUnknown;
+    strict.hole_fill = DepthOptions::HoleFill::kNone;
+    Scene scene = scene_with(code, strict);
+    scene.Build();
+    EXPECT_EQ(scene.image.OccupiedFrom(30, 22), 10.0f);
     PyramidChecker checker(scene.image, RadiusOptions(r));
     EXPECT_EQ(checker.Check(through_hole), CollisionLabel::kFree);
   }
