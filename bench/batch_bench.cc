@@ -274,7 +274,8 @@ bool SameWalk(const DepthWalk& a, const DepthWalk& b) {
          s.inflations_failed == t.inflations_failed && s.inflations_refused == t.inflations_refused &&
          s.inflations_interrupted == t.inflations_interrupted && s.strip_queries == t.strip_queries &&
          s.failure_cache_hits == t.failure_cache_hits && s.near_ball_sections == t.near_ball_sections &&
-         s.near_cut_pyramids == t.near_cut_pyramids && s.end_points_first == t.end_points_first;
+         s.near_cut_pyramids == t.near_cut_pyramids && s.end_points_first == t.end_points_first &&
+         std::equal(std::begin(s.collides_by), std::end(s.collides_by), std::begin(t.collides_by));
 }
 
 // One round's cases and their scalar answers, computed once and compared with every target.

@@ -116,13 +116,15 @@
 // 20 such scenes (bench/RESULTS.md): FREE 13.0 -> 14.4 %, pyramids per scene 347 -> 147,
 // sections per check 10.1 -> 4.3.
 //
-// The near ball. Let G be the image minimum of OccupiedFrom and R0 = min(l, G). Every point p
-// with |p| < R0 is known free: inside the field of view it lies in some pixel's frustum at depth
-// z <= |p| < G <= D_j; outside it (behind the camera included) it is within l of the focal point.
-// So the sphere of radius r about any point within R0 - r' of the focal point stays in known free
-// space (strictly: r' = r + margin). Pyramids lie inside the field of view, so a trajectory that
-// starts at the apex heading out of the image, or swings out of it near the camera, is in no
-// pyramid there; Algorithm 2 then tries the ball before giving up on a section: the section's
+// The near ball. Let R0 = DepthImage::KnownFreeRadius(): min(l, max_range, min over pixels j of
+// D_j k_j), k_j the shortest ray of pixel j (|p| / z). Every point p with |p| < R0 is known free:
+// inside the field of view it lies in some pixel j's frustum at depth z <= |p| / k_j < D_j;
+// outside it (behind the camera included) it is within l of the focal point; and z <= |p| is
+// below max_range. So the sphere of radius r about any point within R0 - r' of the focal point
+// stays in known free space (strictly: r' = r + margin). Pyramids lie inside the field of view,
+// so a trajectory that starts at the apex heading out of the image, or swings out of it near the
+// camera, is in no pyramid there; nor is the part of a frustum's path in front of its near
+// plane. Algorithm 2 then tries the ball before giving up on a section: the section's
 // Bernstein control points (per axis, on the section's time interval) lie in the ball, hence so
 // does the curve (convex hull); inconclusive halves are subdivided up to kNearBallDepth times.
 // Cost: ~60 flops per piece, spent only on sections the pyramids could not settle.
@@ -442,9 +444,9 @@ bool DepthMonotoneOn(const double dz[5], double T) {
 PyramidChecker::PyramidChecker(const DepthImage& image, const Options& options)
     : image_(image), options_(options), minima_(image) {}
 
-double PyramidChecker::NearBallRadius() {
+double PyramidChecker::NearBallRadius() const {
   if (near_ball_radius_ < 0) {
-    const double reach = std::min<double>(image_.options().fov_free_within, minima_.GlobalMin());
+    const double reach = image_.KnownFreeRadius();
     near_ball_radius_ = std::max(0.0, reach - (options_.vehicle_radius + kClearanceMargin));
   }
   return near_ball_radius_;
@@ -608,8 +610,17 @@ InflationStatus PyramidChecker::Shrink(const Vec3& s, const int rect[4], double 
 
   // (a), (d): the base.
   double depth = expanded_depth - r;
-  // (b): the rings around E.
+  // (b): the rings around E. A strip that needs its face moved in, with slack = D - r': a whole
+  // pyramid needs mu >= need / slack (impossible when slack <= 0), a frustum cut at z_n
+  // mu >= need / max(z_n, slack) ("Near-cut pyramids").
+  struct RingNeed {
+    int side;
+    double need, slack;
+  };
+  thread_local std::vector<RingNeed> needs;
+  needs.clear();
   double mu[4] = {0, 0, 0, 0};
+  bool whole_possible = true;
   const double image_min = minima_.GlobalMin();
   const double norm_max = std::max(std::max(norm[0], norm[1]), std::max(norm[2], norm[3]));
   const double ring_bound = r * norm_max / image_min;  // gaps beyond this need nothing
@@ -636,101 +647,168 @@ InflationStatus PyramidChecker::Shrink(const Vec3& s, const int rect[4], double 
       if (need <= 0) continue;
       if (D >= z_s + r) {
         depth = std::min(depth, D - r);
-      } else if (D > r) {
+        continue;
+      }
+      if (D > r) {
         mu[side] = std::max(mu[side], need / (D - r));
       } else {
-        return InflationStatus::kNoValidPyramid;
+        whole_possible = false;
+        if (!options_.near_cut) return InflationStatus::kNoValidPyramid;
       }
+      if (options_.near_cut) needs.push_back({side, need, D - r});
     }
   }
+  // The faces' insets a frustum cut at z_n needs for the rings.
+  auto ring_insets = [&](double z_n, double out_mu[4]) {
+    out_mu[0] = out_mu[1] = out_mu[2] = out_mu[3] = 0;
+    for (const RingNeed& n : needs) {
+      out_mu[n.side] = std::max(out_mu[n.side], n.need / std::max(z_n, n.slack));
+    }
+  };
   // (c): the field of view.
   const double image_face[4] = {-0.5, width - 0.5, -0.5, height - 0.5};
   const double image_norm[4] = {
       std::hypot(k.fx, image_face[0] - k.cx), std::hypot(k.fx, image_face[1] - k.cx),
       std::hypot(k.fy, image_face[2] - k.cy), std::hypot(k.fy, image_face[3] - k.cy)};
   Pyramid& p = *out;
+  const double* active_mu = mu;  // the rings' insets set_rect applies
   auto set_rect = [&](double mu_fov) {
-    p.u_min = std::max(face[0] + mu[0] * norm[0], image_face[0] + mu_fov * image_norm[0]);
-    p.u_max = std::min(face[1] - mu[1] * norm[1], image_face[1] - mu_fov * image_norm[1]);
-    p.v_min = std::max(face[2] + mu[2] * norm[2], image_face[2] + mu_fov * image_norm[2]);
-    p.v_max = std::min(face[3] - mu[3] * norm[3], image_face[3] - mu_fov * image_norm[3]);
+    p.u_min = std::max(face[0] + active_mu[0] * norm[0], image_face[0] + mu_fov * image_norm[0]);
+    p.u_max = std::min(face[1] - active_mu[1] * norm[1], image_face[1] - mu_fov * image_norm[1]);
+    p.v_min = std::max(face[2] + active_mu[2] * norm[2], image_face[2] + mu_fov * image_norm[2]);
+    p.v_max = std::min(face[3] - active_mu[3] * norm[3], image_face[3] - mu_fov * image_norm[3]);
     return p.u_min < p.u_max && p.v_min < p.v_max;
   };
   auto ray_length = [&](double u, double v) {  // |p| / z on the ray through (u, v)
     return std::sqrt(1 + std::pow((u - k.cx) / k.fx, 2) + std::pow((v - k.cy) / k.fy, 2));
   };
-  if (!set_rect(0)) return InflationStatus::kNoValidPyramid;
-  bound[0] = p.u_min;
-  bound[1] = p.u_max;
-  bound[2] = p.v_min;
-  bound[3] = p.v_max;
-  double corner = 0;
-  for (double u : {p.u_min, p.u_max}) {
-    for (double v : {p.v_min, p.v_max}) corner = std::max(corner, ray_length(u, v));
-  }
-  const double depth_fov = (l - r) / corner;
+  auto corner_length = [&]() {  // the largest ray_length over the current rectangle's corners
+    double corner = 0;
+    for (double u : {p.u_min, p.u_max}) {
+      for (double v : {p.v_min, p.v_max}) corner = std::max(corner, ray_length(u, v));
+    }
+    return corner;
+  };
   auto fov_distance = [&](double u, double v) {  // a(u, v): per unit depth, by (*)
     return std::min(
         std::min((u - image_face[0]) / image_norm[0], (image_face[1] - u) / image_norm[1]),
         std::min((v - image_face[2]) / image_norm[2], (image_face[3] - v) / image_norm[3]));
   };
-  const Pyramid whole_q = p;  // Q before the field-of-view inset
-  bool whole = true;
-  if (z_s <= depth_fov) {
-    depth = std::min(depth, depth_fov);
-  } else {
-    // Every ray of Q must satisfy a >= rho k, a = min over the image faces of (pixel distance /
-    // image_norm) (the angle to the outside of the field of view, by (*)), k = ray_length. For one
-    // face, a - rho k is concave on the pixel rectangle (affine minus a norm), so its minimum is
-    // at a corner: the four corners decide. Rays of a smaller Q are a subset, so the smallest
-    // uniform inset that passes is found by bisection; rho * corner passes by the bound above.
-    const double rho = r / (l - r);
-    // needed(u, v): the a the ray through (u, v) must reach (rho k for a whole pyramid).
-    auto inset_until = [&](double hi, auto needed) {
-      auto corners_pass = [&]() {
-        for (double u : {p.u_min, p.u_max}) {
-          for (double v : {p.v_min, p.v_max}) {
-            if (!(fov_distance(u, v) >= needed(u, v))) return false;
-          }
-        }
-        return true;
-      };
-      if (set_rect(0) && corners_pass()) return true;
-      // `hi` passes in exact arithmetic, possibly with equality at a corner: widen it by a
-      // rounding's worth so that it passes in floating point too.
-      hi = hi * (1 + 1e-9) + 1e-12;
-      double lo = 0;
-      for (int i = 0; i < 40; ++i) {
-        const double mid = 0.5 * (lo + hi);
-        if (set_rect(mid) && corners_pass()) {
-          hi = mid;
-        } else {
-          lo = mid;
+  auto holds_query = [&]() {
+    return u_s >= p.u_min && u_s <= p.u_max && v_s >= p.v_min && v_s <= p.v_max;
+  };
+  // Every ray of the rectangle must satisfy a >= needed(u, v), a = min over the image faces of
+  // (pixel distance / image_norm) (the angle to the outside of the field of view, by (*)). For
+  // one face, a - rho k is concave on the pixel rectangle (affine minus a norm), so its minimum
+  // is at a corner: the four corners decide. Rays of a smaller rectangle are a subset, so the
+  // smallest uniform inset that passes is found by bisection from `hi`, which passes.
+  auto inset_until = [&](double hi, auto needed) {
+    auto corners_pass = [&]() {
+      for (double u : {p.u_min, p.u_max}) {
+        for (double v : {p.v_min, p.v_max}) {
+          if (!(fov_distance(u, v) >= needed(u, v))) return false;
         }
       }
-      return set_rect(hi) && corners_pass();
+      return true;
     };
-    const bool built =
-        inset_until(rho * corner, [&](double u, double v) { return rho * ray_length(u, v); });
-    const bool holds_query = built && u_s >= p.u_min && u_s <= p.u_max && v_s >= p.v_min &&
-                             v_s <= p.v_max;
-    const double a_s = fov_distance(u_s, v_s);
-    const double z_min = a_s > 0 ? r / a_s : std::numeric_limits<double>::infinity();
-    if (!holds_query && NearCutCanHold(a_s, z_s)) {
-      // Near-cut pyramid ("Near-cut pyramids" above): Q again, inset for a >= r' / z_valid.
-      p = whole_q;
-      const double z_near = 0.5 * (z_min + z_s);
-      const double needed = r / (z_near * (1 - 1e-9));
-      if (!inset_until(needed, [&](double, double) { return needed; })) {
-        return InflationStatus::kNoValidPyramid;
+    if (set_rect(0) && corners_pass()) return true;
+    // `hi` passes in exact arithmetic, possibly with equality at a corner: widen it by a
+    // rounding's worth so that it passes in floating point too.
+    hi = hi * (1 + 1e-9) + 1e-12;
+    double lo = 0;
+    for (int i = 0; i < 40; ++i) {
+      const double mid = 0.5 * (lo + hi);
+      if (set_rect(mid) && corners_pass()) {
+        hi = mid;
+      } else {
+        lo = mid;
       }
+    }
+    return set_rect(hi) && corners_pass();
+  };
+  // The failure cache's bound: with frusta, the rectangle with the insets any frustum of a
+  // query this inflation's E serves (z_n < z' <= expanded_depth - r') could have at least.
+  double cache_mu[4];
+  if (options_.near_cut) {
+    ring_insets(expanded_depth - r, cache_mu);
+    active_mu = cache_mu;
+    if (set_rect(0)) {
+      bound[0] = p.u_min;
+      bound[1] = p.u_max;
+      bound[2] = p.v_min;
+      bound[3] = p.v_max;
+    }
+    active_mu = mu;
+  }
+
+  // The whole pyramid, if the rings allow one.
+  bool whole = false;
+  double whole_depth = depth;
+  if (whole_possible && set_rect(0)) {
+    if (!options_.near_cut) {
+      bound[0] = p.u_min;
+      bound[1] = p.u_max;
+      bound[2] = p.v_min;
+      bound[3] = p.v_max;
+    }
+    const double corner = corner_length();
+    const double depth_fov = (l - r) / corner;
+    if (z_s <= depth_fov) {
+      whole_depth = std::min(depth, depth_fov);
+      whole = holds_query();
+    } else {
+      const double rho = r / (l - r);
+      whole = inset_until(rho * corner, [&](double u, double v) { return rho * ray_length(u, v); }) &&
+              holds_query();
+    }
+  }
+  if (whole) {
+    depth = whole_depth;
+    p.near = 0;
+  } else {
+    // A frustum cut at z_n = (z_min + z_s) / 2, z_min the least cut at which the query's ray is
+    // inside every ring's inset (and, unless the frustum is shallow enough to need no inset,
+    // the field of view's: a_s >= r' / z_n).
+    if (!options_.near_cut) return InflationStatus::kNoValidPyramid;
+    auto query_angle = [&](int side) {  // the query's angle inside E's face, per unit depth
+      switch (side) {
+        case 0: return (u_s - face[0]) / norm[0];
+        case 1: return (face[1] - u_s) / norm[1];
+        case 2: return (v_s - face[2]) / norm[2];
+        default: return (face[3] - v_s) / norm[3];
+      }
+    };
+    double z_ring = 0;
+    for (const RingNeed& n : needs) {
+      if (n.slack * query_angle(n.side) >= n.need) continue;  // passes at any cut
+      const double a = query_angle(n.side);
+      z_ring = std::max(z_ring, a > 0 ? n.need / a : std::numeric_limits<double>::infinity());
+    }
+    double frustum_mu[4];
+    active_mu = frustum_mu;
+    auto try_frustum = [&](double z_min, bool fov_inset) {
+      if (!(z_min < z_s * (1 - options_.near_cut_min_gap))) return false;
+      const double z_near = 0.5 * (z_min + z_s);
+      ring_insets(z_near, frustum_mu);
+      if (!set_rect(0)) return false;
+      double frustum_depth = depth;
+      if (fov_inset) {
+        const double needed = r / (z_near * (1 - 1e-9));
+        if (!inset_until(needed, [&](double, double) { return needed; })) return false;
+      } else {
+        frustum_depth = std::min(depth, (l - r) / corner_length());
+      }
+      if (!holds_query() || !(z_s <= frustum_depth)) return false;
       p.near = z_near;
-      whole = false;
-    } else if (!built) {
+      depth = frustum_depth;
+      return true;
+    };
+    const double a_s = fov_distance(u_s, v_s);
+    const double z_fov = a_s > 0 ? r / a_s : std::numeric_limits<double>::infinity();
+    if (!try_frustum(z_ring, false) && !try_frustum(std::max(z_ring, z_fov), true)) {
       return InflationStatus::kNoValidPyramid;
     }
   }
-  if (whole) p.near = 0;
   p.depth = depth;
   if (!(z_s <= depth) || !(z_s >= p.near)) return InflationStatus::kNoValidPyramid;
   if (!(u_s >= p.u_min && u_s <= p.u_max && v_s >= p.v_min && v_s <= p.v_max)) {
@@ -900,7 +978,13 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
   traj.PositionCoefficients(c);
   bool finite = std::isfinite(T);
   for (const Vec3& ck : c) finite = finite && ck.allFinite();
-  if (!finite || !(T > 0) || c[0].norm() > 1e-12) return CollisionLabel::kCollides;
+  auto collides = [&](InflationStatus cause) {
+    ++stats_.collides_by[static_cast<int>(cause)];
+    return CollisionLabel::kCollides;
+  };
+  if (!finite || !(T > 0) || c[0].norm() > 1e-12) {
+    return collides(InflationStatus::kOutsideFieldOfView);
+  }
 
   auto position = [&](double t) {
     Vec3 p = c[5];
@@ -973,7 +1057,7 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
         ++stats_.sections;
         ++stats_.end_points_first;
         CountWithoutGrowing(answer, query);  // the refusal or failure, as Inflate counts it
-        return CollisionLabel::kCollides;
+        return collides(answer);
       }
     }
     turns = RealRootsInInterval(dz, 4, 0, T);
@@ -1110,9 +1194,10 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
           std::abs(section.shallow - section.deep) < options_.min_section_time) {
         return CollisionLabel::kUndecided;
       }
-      if (Inflate(deepest, &used) != InflationStatus::kBuilt) return CollisionLabel::kCollides;
+      const InflationStatus inflated = Inflate(deepest, &used);
+      if (inflated != InflationStatus::kBuilt) return collides(inflated);
       exit = exit_time(pyramids_[used], section, z_deep, z_shallow);
-      if (exit == section.deep) return CollisionLabel::kCollides;
+      if (exit == section.deep) return collides(InflationStatus::kNoValidPyramid);
     }
     if (exit != section.shallow) stack[size++] = Section{exit, section.shallow, used};
   }

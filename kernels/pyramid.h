@@ -251,6 +251,12 @@ class PyramidChecker {
     uint64_t end_points_first = 0;
     // Pyramids built with a near plane (also in pyramids_built).
     uint64_t near_cut_pyramids = 0;
+    // COLLIDES answers by what decided them, indexed by InflationStatus: the answer of the
+    // inflation at the point no pyramid held (kQueryOccupied: occupied or unknown space within r
+    // of it; kOutsideFieldOfView; kNoValidPyramid, also a new pyramid that could not hold the
+    // section; kCapReached, kBudgetExhausted, kInterrupted). A COLLIDES for bad input counts as
+    // kOutsideFieldOfView. Sums to the checks answered COLLIDES.
+    uint64_t collides_by[7] = {};
     // Wall-clock time in inflations that passed the O(1) fail-fast checks.
     Clock::duration inflation_time = Clock::duration::zero();
   };
@@ -322,8 +328,8 @@ class PyramidChecker {
   const DepthImage& image_;
   Options options_;
   DepthMinima minima_;
-  double near_ball_radius_ = -1;  // R0 - r' (pyramid.cc, "The near ball"); < 0 until computed
-  double NearBallRadius();
+  mutable double near_ball_radius_ = -1;  // R0 - r' (pyramid.cc, "The near ball"); < 0 until computed
+  double NearBallRadius() const;
   std::vector<Pyramid> pyramids_;
   PyramidTable table_;  // pyramids_' containment tests, when options_.batched_scan
   std::unordered_map<int, Failure> failures_;  // by query pixel, row * width + col
