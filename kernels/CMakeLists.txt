@@ -8,6 +8,7 @@ add_library(rapidplan_kernels STATIC
   obstacle_index.cc
   check_trajectories.cc
   planner.cc
+  plan_diagnostics.cc
 )
 target_include_directories(rapidplan_kernels PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(rapidplan_kernels PUBLIC Eigen3::Eigen)

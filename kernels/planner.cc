@@ -522,9 +522,21 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
   stats.feasibility_ms = Milliseconds(feasibility);
   stats.collision_ms = Milliseconds(collision);
   if (pyramids) {
-    stats.pyramids = static_cast<uint32_t>(pyramids->stats().pyramids_built);
-    stats.pyramid_ms = Milliseconds(pyramids->stats().inflation_time);
+    const PyramidChecker::Stats& p = pyramids->stats();
+    stats.pyramids = static_cast<uint32_t>(p.pyramids_built);
+    stats.pyramid_ms = Milliseconds(p.inflation_time);
+    auto by = [&](InflationStatus cause) { return p.collides_by[static_cast<int>(cause)]; };
+    stats.colliding_occupied = by(InflationStatus::kQueryOccupied);
+    stats.colliding_left_field_of_view = by(InflationStatus::kOutsideFieldOfView);
+    stats.colliding_no_pyramid = by(InflationStatus::kNoValidPyramid);
+    stats.colliding_refused = by(InflationStatus::kCapReached) +
+                              by(InflationStatus::kBudgetExhausted) +
+                              by(InflationStatus::kInterrupted);
+    result.diagnostics = DepthSceneWarnings(
+        *problem.depth->image,
+        limits.radius + problem.initial.position.norm() + PyramidChecker::kClearanceMargin);
   }
+  if (!result.found) AppendNoPlanReasons(stats, &result.diagnostics);
   stats.time_ms = Milliseconds(Clock::now() - start);
   return result;
 }

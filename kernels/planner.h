@@ -17,11 +17,13 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "kernels/convex_obstacle.h"
 #include "kernels/depth_image.h"
 #include "kernels/labels.h"
 #include "kernels/min_jerk.h"
+#include "kernels/plan_diagnostics.h"
 #include "kernels/pyramid.h"
 #include "kernels/random.h"
 
@@ -136,6 +138,11 @@ struct PlanStats {
   // check, the lanes left to the scalar kernels.
   uint64_t feasibility_fallbacks = 0;
   uint64_t collision_fallbacks = 0;
+  // Depth scenes: the colliding candidates by what decided them (PyramidChecker::Stats::
+  // collides_by): occupied or unknown space, the field of view, no pyramid to hold the section,
+  // the pyramid cap or time budget.
+  uint64_t colliding_occupied = 0, colliding_left_field_of_view = 0, colliding_no_pyramid = 0,
+           colliding_refused = 0;
 };
 
 struct PlanResult {
@@ -143,6 +150,9 @@ struct PlanResult {
   Trajectory best;
   double cost = 0.0;
   PlanStats stats;
+  // Warnings about a depth scene (DepthSceneWarnings) and, when nothing was found, why
+  // (AppendNoPlanReasons).
+  std::vector<Diagnostic> diagnostics;
 };
 
 // Draws one candidate from the sampler (the planner's own draw, exposed for tests and benchmarks).
