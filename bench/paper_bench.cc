@@ -39,7 +39,9 @@
 #include "kernels/planner.h"
 #include "kernels/pyramid.h"
 #include "kernels/random.h"
+#include "scenes/depth_io.h"
 #include "scenes/depth_scenarios.h"
+#include "scenes/real_frames.h"
 #include "scenes/scenarios.h"
 
 namespace rapidplan {
@@ -516,7 +518,8 @@ json RappidsCheckTime(uint64_t scenes, uint64_t seed, int width, int height, con
 }
 
 // Rendered worlds (not in the paper): section 6.4's state and candidates in front of forests of
-// trunks and boxes rendered by ray casting (scenes/depth_scenarios.h), under four sensor models.
+// trunks and boxes rendered by ray casting (scenes/depth_scenarios.h), under five sensor models
+// (dropped pixels are no-return, NaN; the default depth options fill them as sensor holes).
 // Every FREE label is checked against the image (the checker's contract: must be 0) and against
 // the world it was rendered from (what the image's sampling and noise cost: reported).
 json RappidsRendered(uint64_t scenes, uint64_t seed, int width, int height) {
@@ -529,7 +532,8 @@ json RappidsRendered(uint64_t scenes, uint64_t seed, int width, int height) {
   const Model models[] = {{"centre ray", 1, 0, 0, 0},
                           {"3x3 rays, nearest", 3, 0, 0, 0},
                           {"centre ray + noise 1 mm + 2 mm/m^2, 0.1 % dropout", 1, 0.001, 0.002, 0.001},
-                          {"centre ray + noise 5 mm + 5 mm/m^2", 1, 0.005, 0.005, 0}};
+                          {"centre ray + noise 5 mm + 5 mm/m^2", 1, 0.005, 0.005, 0},
+                          {"centre ray + noise 1 mm + 2 mm/m^2, 1 % dropout", 1, 0.001, 0.002, 0.01}};
   const CameraIntrinsics camera = RappidsIntrinsics(width, height);
   const double radius = kRappidsVehicleRadius;
   json rows = json::array();
@@ -623,6 +627,126 @@ json RappidsBudget(uint64_t scenes, uint64_t seed, int width, int height,
            {{"mean", {420, 10000, 29000, 140000, 260000}}, {"median_1_5_10_30_ms", {40, 600, 3900, 117000}}}}};
 }
 
+// Real frames (not in the paper): the frames of scenes/examples/real/ under the no-return
+// policies, hovering and at 1 m/s along z_C. Per frame, policy and speed: the share of `seeds`
+// plans (20 ms budget, radius 0.25 m) that found a trajectory, their candidates and pyramids;
+// every returned trajectory is checked by the ground truth of the interpreted image (must be 0
+// contradicted) and of the measured surfaces alone (no hole rule, no-returns free, no range or
+// field-of-view limit: 0 means no plan passes behind anything the sensor saw). Conservativeness:
+// `kConservativenessChecks` candidates drawn as the planner draws them, fast label against the
+// interpreted image's ground truth.
+json RealFrames(const std::string& directory, uint64_t seeds, uint64_t seed) {
+  struct Policy {
+    const char* name;
+    DepthOptions::NoReturn no_return;
+    DepthOptions::HoleFill hole_fill;
+  };
+  const Policy policies[] = {
+      {"default: near field + holes (32 px)", DepthOptions::NoReturn::kUnknownBeyondNearField,
+       DepthOptions::HoleFill::kNearestRim},
+      {"near field, no hole fill", DepthOptions::NoReturn::kUnknownBeyondNearField,
+       DepthOptions::HoleFill::kNone},
+      {"strict: unknown from min_range", DepthOptions::NoReturn::kUnknown,
+       DepthOptions::HoleFill::kNone},
+      {"free to max range", DepthOptions::NoReturn::kFreeToMaxRange, DepthOptions::HoleFill::kNone},
+  };
+  constexpr int kConservativenessChecks = 1000;
+  json rows = json::array();
+  uint64_t total_contradicted = 0, total_behind_measured = 0;
+  for (const RealDepthFrame& frame : RealDepthFrames()) {
+    // The measured surfaces alone.
+    DepthOptions measured_only;
+    measured_only.no_return = DepthOptions::NoReturn::kFreeToMaxRange;
+    measured_only.hole_fill = DepthOptions::HoleFill::kNone;
+    measured_only.max_range = 1000;
+    measured_only.fov_free_within = 1000;
+    PlanProblem measured_problem;
+    if (!RealFrameProblem(frame, directory, measured_only, Vec3::Zero(), &measured_problem).ok()) {
+      std::fprintf(stderr, "real-frames: cannot read %s/%s\n", directory.c_str(), frame.file.c_str());
+      std::exit(1);
+    }
+    std::unique_ptr<DepthGroundTruth> measured_truth;
+    DepthGroundTruth::Create(*measured_problem.depth->image, &measured_truth);
+    for (const Policy& policy : policies) {
+      DepthOptions options;
+      options.no_return = policy.no_return;
+      options.hole_fill = policy.hole_fill;
+      PlanProblem base;
+      RealFrameProblem(frame, directory, options, Vec3::Zero(), &base);
+      const DepthImage& image = *base.depth->image;
+      std::unique_ptr<DepthGroundTruth> truth;
+      DepthGroundTruth::Create(image, &truth);
+      const double radius = base.limits.radius;
+      // Conservativeness on candidates drawn as the planner draws them, hovering.
+      Random draw(seed);
+      PyramidChecker checker(image, PyramidOptionsFor(*base.depth, radius, base.limits.min_section_time));
+      uint64_t truth_free = 0, fast_free = 0, contradicted_checks = 0;
+      for (int i = 0; i < kConservativenessChecks; ++i) {
+        const double u = draw.Uniform(-0.5, image.width() - 0.5);
+        const double v = draw.Uniform(-0.5, image.height() - 0.5);
+        const double z = draw.Uniform(frame.target_depth_min, frame.target_depth_max);
+        const double T = draw.Uniform(base.sampler.duration_min, base.sampler.duration_max);
+        const Trajectory s_C =
+            MinJerkTrajectory(base.initial, EndState::AtRest(image.Deproject(u, v, z)), T);
+        const bool fast = checker.Check(s_C) == CollisionLabel::kFree;
+        const bool exact = truth->Check(s_C, radius, kTolerance).label == CollisionLabel::kFree;
+        truth_free += exact;
+        fast_free += fast;
+        contradicted_checks += fast && !exact;
+      }
+      total_contradicted += contradicted_checks;
+      json speeds = json::array();
+      for (double speed : {0.0, 1.0}) {
+        uint64_t found = 0, contradicted = 0, behind_measured = 0;
+        std::vector<double> candidates;
+        double pyramids = 0;
+        for (uint64_t k = 0; k < seeds; ++k) {
+          PlanProblem problem = base;
+          problem.initial.velocity = Vec3(0, 0, speed);
+          problem.budget.seed = seed + k;
+          const PlanResult r = Plan(problem);
+          candidates.push_back(double(r.stats.candidates));
+          pyramids += r.stats.pyramids;
+          if (!r.found) continue;
+          ++found;
+          Trajectory s_C = r.best;
+          s_C.initial.position.setZero();
+          contradicted += truth->Check(s_C, radius, kTolerance).label == CollisionLabel::kCollides;
+          behind_measured +=
+              measured_truth->Check(s_C, radius, kTolerance).label == CollisionLabel::kCollides;
+        }
+        std::sort(candidates.begin(), candidates.end());
+        double mean = 0;
+        for (double c : candidates) mean += c / candidates.size();
+        total_contradicted += contradicted;
+        total_behind_measured += behind_measured;
+        speeds.push_back({{"speed_mps", speed}, {"found_fraction", double(found) / seeds},
+                          {"mean_candidates", mean},
+                          {"median_candidates", candidates[candidates.size() / 2]},
+                          {"mean_pyramids", pyramids / seeds},
+                          {"contradicted_free", contradicted},
+                          {"behind_measured_surface", behind_measured}});
+      }
+      const DepthPixelCounts& n = image.pixel_counts();
+      rows.push_back({{"frame", frame.name}, {"policy", policy.name},
+                      {"no_return_fraction", double(n.no_return) / n.pixels},
+                      {"holes_filled_fraction", double(n.holes_filled) / n.pixels},
+                      {"known_free_radius_m", image.KnownFreeRadius()},
+                      {"ground_truth_free_fraction", double(truth_free) / kConservativenessChecks},
+                      {"fast_free_fraction", double(fast_free) / kConservativenessChecks},
+                      {"conservativeness",
+                       truth_free ? double(truth_free - (fast_free - contradicted_checks)) / truth_free : 0.0},
+                      {"contradicted_free_checks", contradicted_checks},
+                      {"plans", speeds}});
+      std::fprintf(stderr, "real-frames: %s, %s done\n", frame.name.c_str(), policy.name);
+    }
+  }
+  return {{"experiment", "real-frames"}, {"seeds", seeds}, {"budget_ms", 20},
+          {"vehicle_radius", RealFrameVehicle().radius}, {"rows", rows},
+          {"contradicted_free", total_contradicted},
+          {"behind_measured_surface", total_behind_measured}};
+}
+
 }  // namespace
 }  // namespace rapidplan
 
@@ -638,12 +762,13 @@ int main(int argc, char** argv) {
       "Experiments: random-sphere (Table 5.1), stopping-prisms (section 5.4), projectile\n"
       "(section 5.6), forest (broad phase, 10 / 100 / 1000 trees), rappids-conservativeness\n"
       "(Figure 6.4), rappids-check-time (Table 6.1), rappids-budget (Figure 6.5),\n"
-      "rappids-rendered (ray-cast forests under four sensor models, labels against the image\n"
-      "and the world), all."};
+      "rappids-rendered (ray-cast forests under five sensor models, labels against the image\n"
+      "and the world), real-frames (the real depth frames of scenes/examples/real under the\n"
+      "no-return policies), all."};
   app.add_option("--experiment", experiment, "which experiment")
       ->check(CLI::IsMember({"random-sphere", "stopping-prisms", "projectile", "forest",
                              "rappids-conservativeness", "rappids-check-time", "rappids-budget",
-                             "rappids-rendered", "all"}))
+                             "rappids-rendered", "real-frames", "all"}))
       ->capture_default_str();
   app.add_option("--trials", trials,
                  "random-sphere: trajectories; stopping-prisms: batches of 100 (a tenth of it); "
@@ -677,6 +802,14 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   app.add_option("--budgets-ms", budgets_ms, "rappids-budget: planning budgets (ms)")
       ->capture_default_str();
+  std::string real_frames_dir = "scenes/examples/real";
+  app.add_option("--real-frames-dir", real_frames_dir,
+                 "real-frames: the directory of the frames (scenes/examples/real/README.md)")
+      ->capture_default_str();
+  uint64_t real_frame_seeds = 50;
+  app.add_option("--real-frame-seeds", real_frame_seeds, "real-frames: plans per frame, policy and speed")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   const bool cross_check = !no_ground_truth;
@@ -707,6 +840,9 @@ int main(int argc, char** argv) {
   if (wants("rappids-rendered")) {
     size(160, &w, &h);
     results.push_back(rapidplan::RappidsRendered(scenes, seed, w, h));
+  }
+  if (wants("real-frames")) {
+    results.push_back(rapidplan::RealFrames(real_frames_dir, real_frame_seeds, seed));
   }
   if (wants("rappids-budget")) {
     size(640, &w, &h);
