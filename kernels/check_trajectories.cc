@@ -45,18 +45,21 @@ class StopPoll {
 
 }  // namespace
 
+double DepthCheckRadius(const CheckProblem& problem) {
+  double radius = problem.limits.radius;
+  for (const Trajectory& t : problem.trajectories) {
+    radius = std::max(radius, problem.limits.radius + t.initial.position.norm());
+  }
+  return radius;
+}
+
 Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryCheck>* results,
                          const std::function<bool()>& should_stop) {
   const CheckOptions& options = problem.options;
   const VehicleLimits& limits = problem.limits;
   const int n = static_cast<int>(problem.trajectories.size());
   const int team = std::max(1, std::min(problem.threads, n));
-  double radius = limits.radius;
-  if (problem.depth) {
-    for (const Trajectory& t : problem.trajectories) {
-      radius = std::max(radius, limits.radius + t.initial.position.norm());
-    }
-  }
+  const double radius = problem.depth ? DepthCheckRadius(problem) : limits.radius;
   std::unique_ptr<GroundTruth> truth;
   std::unique_ptr<DepthGroundTruth> depth_truth;
   if (options.ground_truth) {

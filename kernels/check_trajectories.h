@@ -66,6 +66,10 @@ struct TrajectoryCheck {
   bool in_bounds = true;
 };
 
+// A depth scene's fast-checker radius: the vehicle radius enlarged by the largest start offset
+// from the focal point (section 6.2), one radius for all items.
+double DepthCheckRadius(const CheckProblem& problem);
+
 // Pre-condition: a validated problem (the fast checker cannot check meshes: problem.meshes must be
 // empty when options.fast). `should_stop` is polled before each trajectory by whichever thread of
 // the team takes it, one thread at a time (it need not be thread-safe, only callable from any

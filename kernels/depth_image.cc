@@ -217,12 +217,10 @@ void DepthImage::Interpret(Reading reading) {
   SquaredSlopes(k.width, k.fx, k.cx, &most_x, &least_x);
   SquaredSlopes(k.height, k.fy, k.cy, &most_y, &least_y);
   auto longest_ray = [&](int col, int row) { return std::sqrt(1 + most_x[col] + most_y[row]); };
-  auto own_space_depth = [&](int col, int row) {  // the own ball's depth on every ray of the pixel
-    return o.own_space_radius / longest_ray(col, row);
-  };
 
   std::vector<uint8_t> no_return(n, 0);
-  std::vector<PixelKind> kind(n, PixelKind::kReading);
+  kind_.assign(n, PixelKind::kReading);
+  std::vector<PixelKind>& kind = kind_;
   for (int row = 0, i = 0; row < k.height; ++row) {
     for (int col = 0; col < k.width; ++col, ++i) {
       const double d = reading(i);
@@ -239,7 +237,7 @@ void DepthImage::Interpret(Reading reading) {
       } else if (d == -std::numeric_limits<double>::infinity()) {
         ++counts_.too_close;
         kind[i] = PixelKind::kTooClose;
-        from = own_space_depth(col, row);
+        from = 0;
       } else {
         ++counts_.readings;
         counts_.readings_beyond_max_range += d > o.max_range;
@@ -263,12 +261,38 @@ void DepthImage::Interpret(Reading reading) {
         if (!no_return[i]) continue;
         double from = o.max_range;
         if (o.no_return != DepthOptions::NoReturn::kFreeToMaxRange) {
-          from = std::max(o.min_range, own_space_depth(col, row));
+          from = o.min_range;
           if (o.no_return == DepthOptions::NoReturn::kUnknownBeyondNearField) {
             from = std::max(from, o.fov_free_within / longest_ray(col, row));
           }
         }
         occupied_from_[i] = FloatNotAbove(std::min(from, o.max_range));
+      }
+    }
+  }
+  FinishWithOwnSpace();
+}
+
+void DepthImage::ApplyOwnSpace(double radius) {
+  if (!(radius > options_.own_space_radius) || !std::isfinite(radius)) return;
+  options_.own_space_radius = radius;
+  FinishWithOwnSpace();
+}
+
+void DepthImage::FinishWithOwnSpace() {
+  const CameraIntrinsics& k = intrinsics_;
+  const DepthOptions& o = options_;
+  std::vector<double> most_x, least_x, most_y, least_y;
+  SquaredSlopes(k.width, k.fx, k.cx, &most_x, &least_x);
+  SquaredSlopes(k.height, k.fy, k.cy, &most_y, &least_y);
+  const std::vector<PixelKind>& kind = kind_;
+  if (o.own_space_radius > 0) {
+    for (int row = 0, i = 0; row < k.height; ++row) {
+      for (int col = 0; col < k.width; ++col, ++i) {
+        if (kind[i] != PixelKind::kNoReturn && kind[i] != PixelKind::kTooClose) continue;
+        const double own = o.own_space_radius / std::sqrt(1 + most_x[col] + most_y[row]);
+        occupied_from_[i] =
+            std::max(occupied_from_[i], FloatNotAbove(std::min(own, o.max_range)));
       }
     }
   }

@@ -19,8 +19,9 @@
 //  - every pixel's frustum beyond max_range is unknown; outside the field of view, every point
 //    farther than fov_free_within (the paper's l, "the near field") from the focal point.
 // The vehicle's own space: at the start the vehicle's sphere is where it is, so a ball of
-// own_space_radius about the focal point is free wherever the sensor measured nothing (no return
-// or -inf). A reading inside it is kept: the start is then not free (KnownFreeRadius).
+// own_space_radius about the focal point is free wherever the sensor measured nothing (a
+// no-return pixel left unfilled, or -inf), applied after the hole rule (a -inf pixel on a hole's
+// rim fills it from the lens). A reading inside it is kept: the start is then not free.
 // `OccupiedFrom(col, row)` is the depth at which the pixel's occupied-or-unknown part starts,
 // always in [0, max_range]; the fast checker and the ground truth both read only it.
 #pragma once
@@ -99,6 +100,9 @@ class DepthImage {
 
   const CameraIntrinsics& intrinsics() const { return intrinsics_; }
   const DepthOptions& options() const { return options_; }
+  // Raises own_space_radius to `radius` (finite, >= 0; a smaller one changes nothing), for callers
+  // that learn the vehicle's offset after the image is built. O(width * height).
+  void ApplyOwnSpace(double radius);
   const DepthPixelCounts& pixel_counts() const { return counts_; }
   // The radius of the largest ball about the focal point inside the known free space:
   // min(l, max_range, min over pixels of OccupiedFrom * the pixel's shortest ray). A vehicle
@@ -138,10 +142,13 @@ class DepthImage {
   PixelKind nearest_kind_ = PixelKind::kReading;
   int nearest_col_ = 0, nearest_row_ = 0;
   std::vector<float> occupied_from_;  // row-major
+  std::vector<PixelKind> kind_;       // row-major
 
   // Shared by both pixel types: `reading(i)` is pixel i in metres (NaN: no return; +-inf codes).
   template <typename Reading>
   void Interpret(Reading reading);
+  // The own space on the pixels that measured nothing, then KnownFreeRadius.
+  void FinishWithOwnSpace();
 };
 
 }  // namespace rapidplan

@@ -62,6 +62,14 @@ const char* ToString(DiagnosticCode code) {
   return "UNKNOWN";
 }
 
+DepthSceneSummary SummarizeDepthScene(const DepthImage& image, double checker_radius) {
+  DepthSceneSummary out;
+  out.counts = image.pixel_counts();
+  out.known_free_radius = image.KnownFreeRadius();
+  out.start_clearance = out.known_free_radius - checker_radius;
+  return out;
+}
+
 std::vector<Diagnostic> DepthSceneWarnings(const DepthImage& image, double checker_radius) {
   std::vector<Diagnostic> out;
   const DepthPixelCounts& n = image.pixel_counts();

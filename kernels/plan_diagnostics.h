@@ -21,6 +21,7 @@
 //   for (const Diagnostic& d : r.diagnostics) log(ToString(d.code), d.message);
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -48,6 +49,14 @@ struct Diagnostic {
   DiagnosticCode code;
   std::string message;
 };
+
+// A depth scene's pixels and the room its start has, as replies report them.
+struct DepthSceneSummary {
+  DepthPixelCounts counts;
+  double known_free_radius = 0;  // DepthImage::KnownFreeRadius()
+  double start_clearance = 0;    // known_free_radius - checker radius; <= 0: not free
+};
+DepthSceneSummary SummarizeDepthScene(const DepthImage& image, double checker_radius);
 
 // Warnings about `image` for a checker sphere of `checker_radius` (the vehicle radius enlarged by
 // the camera's offset, plus the checker's margin) about the focal point.

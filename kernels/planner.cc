@@ -532,9 +532,10 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
     stats.colliding_refused = by(InflationStatus::kCapReached) +
                               by(InflationStatus::kBudgetExhausted) +
                               by(InflationStatus::kInterrupted);
-    result.diagnostics = DepthSceneWarnings(
-        *problem.depth->image,
-        limits.radius + problem.initial.position.norm() + PyramidChecker::kClearanceMargin);
+    const double checker_radius =
+        limits.radius + problem.initial.position.norm() + PyramidChecker::kClearanceMargin;
+    result.diagnostics = DepthSceneWarnings(*problem.depth->image, checker_radius);
+    result.depth_summary = SummarizeDepthScene(*problem.depth->image, checker_radius);
   }
   if (!result.found) AppendNoPlanReasons(stats, &result.diagnostics);
   stats.time_ms = Milliseconds(Clock::now() - start);

@@ -153,6 +153,7 @@ struct PlanResult {
   // Warnings about a depth scene (DepthSceneWarnings) and, when nothing was found, why
   // (AppendNoPlanReasons).
   std::vector<Diagnostic> diagnostics;
+  std::optional<DepthSceneSummary> depth_summary;  // depth scenes
 };
 
 // Draws one candidate from the sampler (the planner's own draw, exposed for tests and benchmarks).

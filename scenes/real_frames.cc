@@ -34,10 +34,10 @@ Status RealFrameProblem(const RealDepthFrame& frame, const std::string& director
                         DepthOptions options, const Vec3& velocity_C, PlanProblem* out) {
   options.depth_scale = frame.depth_scale;
   auto image = std::make_shared<DepthImage>();
-  options.own_space_radius = RealFrameVehicle().radius;
   const Status status =
       LoadDepthImage(directory + "/" + frame.file, frame.intrinsics, options, image.get());
   if (!status.ok()) return status;
+  image->ApplyOwnSpace(RealFrameVehicle().radius);  // the vehicle's centre at the focal point
   PlanProblem problem;
   problem.initial.velocity = velocity_C;
   problem.gravity = Vec3(0, 9.81, 0);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -419,8 +420,10 @@ bool RawPixels(const std::string& data, uint64_t pixels, const v1::CameraIntrins
 
 // A depth scene: the image decoded and validated, its options, and the camera's pose in W when
 // the state is given there.
-std::shared_ptr<const DepthImage> DepthImageFromProto(const v1::DepthScene& scene,
-                                                      const WireLimits& limits, Checker& check) {
+// The caller applies the vehicle's own space (DepthImage::ApplyOwnSpace) once it knows the
+// offset of the vehicle's centre from the focal point.
+std::shared_ptr<DepthImage> DepthImageFromProto(const v1::DepthScene& scene,
+                                                const WireLimits& limits, Checker& check) {
   const v1::DepthImage& image = scene.image();
   const v1::CameraIntrinsics& in = image.intrinsics();
   if (!scene.has_image()) {
@@ -457,9 +460,25 @@ std::shared_ptr<const DepthImage> DepthImageFromProto(const v1::DepthScene& scen
   }
   switch (scene.no_return()) {
     case v1::NO_RETURN_UNSPECIFIED:
+    case v1::NO_RETURN_UNKNOWN_BEYOND_NEAR_FIELD:
+      options.no_return = DepthOptions::NoReturn::kUnknownBeyondNearField;
+      break;
     case v1::NO_RETURN_UNKNOWN: options.no_return = DepthOptions::NoReturn::kUnknown; break;
     case v1::NO_RETURN_FREE_TO_MAX_RANGE: options.no_return = DepthOptions::NoReturn::kFreeToMaxRange; break;
     default: check.Fail("depth.no_return: unknown value " + std::to_string(scene.no_return()));
+  }
+  switch (scene.hole_fill()) {
+    case v1::HOLE_FILL_UNSPECIFIED:
+    case v1::HOLE_FILL_NEAREST_RIM: options.hole_fill = DepthOptions::HoleFill::kNearestRim; break;
+    case v1::HOLE_FILL_NONE: options.hole_fill = DepthOptions::HoleFill::kNone; break;
+    default: check.Fail("depth.hole_fill: unknown value " + std::to_string(scene.hole_fill()));
+  }
+  if (scene.max_hole_width() != 0) {
+    if (scene.max_hole_width() > 4096) {
+      check.Fail("depth.max_hole_width is " + std::to_string(scene.max_hole_width()) +
+                 " pixels; at most 4096 (0 = the default, 32)");
+    }
+    options.max_hole_width = static_cast<int>(std::min<uint32_t>(scene.max_hole_width(), 4096));
   }
   if (!check.ok()) return nullptr;
 
@@ -613,11 +632,20 @@ Status PlanProblemFromProto(const v1::PlanRequest& request, const WireLimits& li
     case v1::PlanRequest::kConvex:
       ConvexSceneFromProto(request.convex(), limits, check, &p.scene, /*meshes=*/nullptr);
       break;
-    case v1::PlanRequest::kDepth:
+    case v1::PlanRequest::kDepth: {
       p.depth.emplace();
-      p.depth->image = DepthImageFromProto(request.depth(), limits, check);
+      std::shared_ptr<DepthImage> image = DepthImageFromProto(request.depth(), limits, check);
       if (check.ok()) frame = DepthFrameFromProto(request.state_frame(), request.depth(), p.initial.position, check);
+      if (check.ok()) {
+        // The vehicle's own space: the ball about the focal point inside its sphere (the
+        // centre's offset from the focal point; rotations keep lengths).
+        const double offset = frame.to_world ? (p.initial.position - frame.camera.p_WC).norm()
+                                             : p.initial.position.norm();
+        image->ApplyOwnSpace(p.limits.radius - offset);
+      }
+      p.depth->image = std::move(image);
       break;
+    }
     case v1::PlanRequest::SCENE_NOT_SET:
       check.Fail("scene is missing: set convex or depth");
       break;
@@ -687,6 +715,7 @@ Status CheckProblemFromProto(const v1::CheckRequest& request, const WireLimits& 
                              CheckProblem* problem, ReplyFrame* reply_frame) {
   Checker check;
   CheckProblem p;
+  std::shared_ptr<DepthImage> check_image;  // the depth scene's, until its own space is applied
   FrameFromProto(request.state_frame(), request.scene_case() == v1::CheckRequest::kDepth, check);
   if (request.has_gravity()) p.gravity = check.Vector(request.gravity(), "gravity");
   p.limits = LimitsFromProto(request.has_limits(), request.limits(), check);
@@ -696,7 +725,8 @@ Status CheckProblemFromProto(const v1::CheckRequest& request, const WireLimits& 
       break;
     case v1::CheckRequest::kDepth:
       p.depth.emplace();
-      p.depth->image = DepthImageFromProto(request.depth(), limits, check);
+      check_image = DepthImageFromProto(request.depth(), limits, check);
+      p.depth->image = check_image;
       break;
     case v1::CheckRequest::SCENE_NOT_SET:
       check.Fail("scene is missing: set convex or depth");
@@ -743,6 +773,9 @@ Status CheckProblemFromProto(const v1::CheckRequest& request, const WireLimits& 
       p.gravity = frame.camera.R_WC.transpose() * p.gravity;
     }
   }
+  if (check.ok() && check_image) {
+    check_image->ApplyOwnSpace(2 * p.limits.radius - DepthCheckRadius(p));  // r - largest offset
+  }
   if (!check.ok()) return check.status();
   *problem = std::move(p);
   if (reply_frame) *reply_frame = frame;
@@ -771,9 +804,56 @@ v1::Feasibility FeasibilityToProto(Feasibility f) {
 
 }  // namespace
 
+namespace {
+
+v1::DiagnosticCode DiagnosticCodeToProto(DiagnosticCode code) {
+  switch (code) {
+    case DiagnosticCode::kStartNotFree: return v1::DIAGNOSTIC_START_NOT_FREE;
+    case DiagnosticCode::kMostlyBeyondMaxRange: return v1::DIAGNOSTIC_MOSTLY_BEYOND_MAX_RANGE;
+    case DiagnosticCode::kMostlyBelowMinRange: return v1::DIAGNOSTIC_MOSTLY_BELOW_MIN_RANGE;
+    case DiagnosticCode::kMostlyNoReturn: return v1::DIAGNOSTIC_MOSTLY_NO_RETURN;
+    case DiagnosticCode::kAllInfeasible: return v1::DIAGNOSTIC_ALL_INFEASIBLE;
+    case DiagnosticCode::kAllOutOfBounds: return v1::DIAGNOSTIC_ALL_OUT_OF_BOUNDS;
+    case DiagnosticCode::kAllLeftFieldOfView: return v1::DIAGNOSTIC_ALL_LEFT_FIELD_OF_VIEW;
+    case DiagnosticCode::kAllCollided: return v1::DIAGNOSTIC_ALL_COLLIDED;
+  }
+  return v1::DIAGNOSTIC_UNSPECIFIED;
+}
+
+void DiagnosticsToProto(const std::vector<Diagnostic>& diagnostics,
+                        google::protobuf::RepeatedPtrField<v1::Diagnostic>* out) {
+  for (const Diagnostic& d : diagnostics) {
+    v1::Diagnostic* o = out->Add();
+    o->set_code(DiagnosticCodeToProto(d.code));
+    o->set_message(d.message);
+  }
+}
+
+void DepthSummaryToProto(const DepthSceneSummary& s, v1::DepthFrameSummary* out) {
+  out->set_pixels(s.counts.pixels);
+  out->set_readings(s.counts.readings);
+  out->set_readings_beyond_max_range(s.counts.readings_beyond_max_range);
+  out->set_readings_below_min_range(s.counts.readings_below_min_range);
+  out->set_no_detection(s.counts.no_detection);
+  out->set_too_close(s.counts.too_close);
+  out->set_no_return(s.counts.no_return);
+  out->set_holes_filled(s.counts.holes_filled);
+  out->set_known_free_radius(s.known_free_radius);
+  out->set_start_clearance(s.start_clearance);
+}
+
+}  // namespace
+
 void CheckResultsToProto(const v1::CheckRequest& request, const CheckProblem& problem,
                          const ReplyFrame& frame, const std::vector<TrajectoryCheck>& results,
                          v1::CheckResponse* response) {
+  if (problem.depth && problem.depth->image) {
+    const double radius = DepthCheckRadius(problem) + PyramidChecker::kClearanceMargin;
+    DiagnosticsToProto(DepthSceneWarnings(*problem.depth->image, radius),
+                       response->mutable_diagnostics());
+    DepthSummaryToProto(SummarizeDepthScene(*problem.depth->image, radius),
+                        response->mutable_depth_frame());
+  }
   for (size_t i = 0; i < results.size(); ++i) {
     const TrajectoryCheck& r = results[i];
     v1::CheckResult* out = response->add_results();
@@ -837,6 +917,12 @@ void PlanResultToProto(const PlanResult& result, uint32_t sample_points, const R
   // read as Highway's own scalar target (EMU128).
   stats->set_simd_target(s.simd_target == "scalar" ? kForcedScalarSimdTarget : s.simd_target);
   stats->set_threads(std::max<uint32_t>(1, s.threads));  // 0: no search ran (no time left)
+  stats->set_colliding_occupied(s.colliding_occupied);
+  stats->set_colliding_left_field_of_view(s.colliding_left_field_of_view);
+  stats->set_colliding_no_pyramid(s.colliding_no_pyramid);
+  stats->set_colliding_refused(s.colliding_refused);
+  DiagnosticsToProto(result.diagnostics, response->mutable_diagnostics());
+  if (result.depth_summary) DepthSummaryToProto(*result.depth_summary, response->mutable_depth_frame());
 }
 
 void ConvexSceneToProto(const ConvexScene& scene, v1::ConvexScene* out) {
@@ -896,7 +982,8 @@ void DepthSceneToProto(const DepthImage& image, v1::DepthScene* depth) {
   std::string data(4 * size_t(image.width()) * image.height(), '\0');
   for (int row = 0, k = 0; row < image.height(); ++row) {
     for (int col = 0; col < image.width(); ++col, k += 4) {
-      const float value = image.OccupiedFrom(col, row);
+      // A start at the lens (0, which would read as no return) as the least positive reading.
+      const float value = std::max(image.OccupiedFrom(col, row), std::numeric_limits<float>::min());
       std::memcpy(&data[k], &value, 4);
     }
   }
@@ -905,6 +992,7 @@ void DepthSceneToProto(const DepthImage& image, v1::DepthScene* depth) {
   depth->set_max_range(image.options().max_range);
   depth->set_fov_free_within(image.options().fov_free_within);
   depth->set_no_return(v1::NO_RETURN_UNKNOWN);
+  depth->set_hole_fill(v1::HOLE_FILL_NONE);
 }
 
 void PlanProblemToProto(const PlanProblem& problem, v1::PlanRequest* request) {
