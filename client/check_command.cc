@@ -44,10 +44,11 @@ void SetVec3(const Vec3& v, v1::Vec3* out) {
 
 std::string BuildCheckRequest(const CheckCommandOptions& options, v1::CheckRequest* request) {
   ConvexScene scene;
-  DepthPlanScene depth;
+  v1::DepthScene depth;
+  const bool depth_scene = !options.depth.path.empty();
   Status s;
-  if (!options.depth.path.empty()) {
-    const std::string problem = LoadDepthScene(options.depth, &depth);
+  if (depth_scene) {
+    const std::string problem = DepthSceneFromFile(options.depth, &depth);
     if (!problem.empty()) return "--depth: " + problem;
   } else {
     s = LoadConvexSceneFile(options.scene_path, &scene);
@@ -66,9 +67,9 @@ std::string BuildCheckRequest(const CheckCommandOptions& options, v1::CheckReque
   limits->set_body_rate_max(options.limits.body_rate_max);
   limits->set_radius(options.limits.radius);
   limits->set_min_section_time(options.limits.min_section_time);
-  if (depth.image) {
+  if (depth_scene) {
     request->set_state_frame(v1::FRAME_CAMERA);
-    DepthSceneToProto(*depth.image, request->mutable_depth());
+    *request->mutable_depth() = std::move(depth);
   } else {
     ConvexSceneToProto(scene, request->mutable_convex());
   }
@@ -103,7 +104,7 @@ std::string BuildCheckRequest(const CheckCommandOptions& options, v1::CheckReque
       spec->set_duration(e.duration);
     } else {
       *item->mutable_explicit_() = TrajectoryToProto(e.explicit_trajectory);
-      item->mutable_explicit_()->set_frame(depth.image ? v1::FRAME_CAMERA : v1::FRAME_WORLD);
+      item->mutable_explicit_()->set_frame(depth_scene ? v1::FRAME_CAMERA : v1::FRAME_WORLD);
     }
   }
   request->set_skip_fast(options.skip_fast);
@@ -172,6 +173,9 @@ int RunCheckCommand(const CheckCommandOptions& options) {
     }
     std::printf("\n%d trajectories: fast FREE %d, ground truth COLLIDES %d, contradicted FREE %d\n",
                 response.results_size(), fast_free, truth_collides, contradicted);
+    std::printf("%s", FormatDiagnostics(response.diagnostics(), response.has_depth_frame()
+                                                                    ? &response.depth_frame()
+                                                                    : nullptr).c_str());
     if (unsettled > 0) {
       std::printf("%d ground-truth labels are COLLIDES only because its query budget ran out\n",
                   unsettled);

@@ -63,6 +63,32 @@ std::string PlanResponseToJson(const PlanOptions& options, const v1::PlanRespons
   stats["collision_ms"] = s.collision_ms();
   stats["simd_target"] = s.simd_target();
   stats["threads"] = s.threads();
+  stats["pyramids"] = s.pyramids();
+  stats["pyramid_ms"] = s.pyramid_ms();
+  stats["colliding_by_cause"] = {{"occupied", s.colliding_occupied()},
+                                 {"left_field_of_view", s.colliding_left_field_of_view()},
+                                 {"no_pyramid", s.colliding_no_pyramid()},
+                                 {"refused", s.colliding_refused()}};
+  ordered_json diagnostics = ordered_json::array();
+  for (const v1::Diagnostic& d : response.diagnostics()) {
+    std::string code = v1::DiagnosticCode_Name(d.code());
+    if (code.rfind("DIAGNOSTIC_", 0) == 0) code = code.substr(11);
+    diagnostics.push_back({{"code", code}, {"message", d.message()}});
+  }
+  j["diagnostics"] = std::move(diagnostics);
+  if (response.has_depth_frame()) {
+    const v1::DepthFrameSummary& d = response.depth_frame();
+    j["depth_frame"] = {{"pixels", d.pixels()},
+                        {"readings", d.readings()},
+                        {"readings_beyond_max_range", d.readings_beyond_max_range()},
+                        {"readings_below_min_range", d.readings_below_min_range()},
+                        {"no_detection", d.no_detection()},
+                        {"too_close", d.too_close()},
+                        {"no_return", d.no_return()},
+                        {"holes_filled", d.holes_filled()},
+                        {"known_free_radius_m", d.known_free_radius()},
+                        {"start_clearance_m", d.start_clearance()}};
+  }
   ordered_json samples = ordered_json::array();
   for (const v1::Vec3& p : response.samples()) samples.push_back(Array(p));
   j["samples"] = std::move(samples);
@@ -72,6 +98,21 @@ std::string PlanResponseToJson(const PlanOptions& options, const v1::PlanRespons
   request["end"] = EndConditionName(options.end);
   request["seed"] = options.seed;
   request["budget"] = {{"time_ms", options.budget_ms}, {"max_candidates", options.candidates}};
+  if (!options.depth.path.empty()) {
+    const DepthOptions& o = options.depth.options;
+    request["depth"] = {
+        {"image", options.depth.path},
+        {"depth_scale", o.depth_scale},
+        {"min_range", o.min_range},
+        {"max_range", o.max_range},
+        {"fov_free_within", o.fov_free_within},
+        {"no_return", o.no_return == DepthOptions::NoReturn::kUnknown          ? "unknown"
+                      : o.no_return == DepthOptions::NoReturn::kFreeToMaxRange ? "free-to-max-range"
+                                                                               : "unknown-beyond-near-field"},
+        {"hole_fill", o.hole_fill == DepthOptions::HoleFill::kNone ? "none" : "nearest-rim"},
+        {"max_hole_width", o.max_hole_width},
+        {"target_depth", {options.depth.target_depth_min, options.depth.target_depth_max}}};
+  }
   return j.dump();
 }
 

@@ -56,23 +56,59 @@ CLI::Option* AddVec3(CLI::App* app, const std::string& name, std::vector<double>
 Vec3 ToVec3(const std::vector<double>& v) { return Vec3(v[0], v[1], v[2]); }
 
 // The flags that describe a depth image given with --depth (plan and check).
-void AddDepthImageFlags(CLI::App* app, rapidplan::DepthImageOptions* depth, bool* no_return_free) {
+struct DepthRuleFlags {
+  bool no_return_free = false;  // the older spelling of --no-return free-to-max-range
+  std::string no_return = "unknown-beyond-near-field", hole_fill = "nearest-rim";
+};
+const std::map<std::string, rapidplan::DepthOptions::NoReturn> kNoReturnRules{
+    {"unknown-beyond-near-field", rapidplan::DepthOptions::NoReturn::kUnknownBeyondNearField},
+    {"unknown", rapidplan::DepthOptions::NoReturn::kUnknown},
+    {"free-to-max-range", rapidplan::DepthOptions::NoReturn::kFreeToMaxRange}};
+const std::map<std::string, rapidplan::DepthOptions::HoleFill> kHoleFillRules{
+    {"nearest-rim", rapidplan::DepthOptions::HoleFill::kNearestRim},
+    {"none", rapidplan::DepthOptions::HoleFill::kNone}};
+
+void AddDepthImageFlags(CLI::App* app, rapidplan::DepthImageOptions* depth, DepthRuleFlags* rules) {
   app->add_option("--intrinsics", depth->intrinsics, "with --depth: width height fx fy cx cy (pixels)")
       ->expected(6);
-  app->add_option("--depth-scale", depth->options.depth_scale, "with a PNG --depth: metres per unit")
+  app->add_option("--depth-scale", depth->options.depth_scale,
+                  "with a PNG --depth: metres per unit (a TUM RGB-D frame: 0.0002)")
       ->capture_default_str();
   app->add_option("--min-range", depth->options.min_range,
-                  "with --depth: no-return pixels are unknown from this depth (m)")
+                  "with --depth: the sensor's minimum range (m); --no-return unknown starts there")
       ->capture_default_str();
   app->add_option("--max-range", depth->options.max_range,
-                  "with --depth: everything beyond is unknown (m)")
+                  "with --depth: everything beyond is unknown; readings beyond it and +inf are free "
+                  "to it (m)")
       ->capture_default_str();
   app->add_option("--fov-free-within", depth->options.fov_free_within,
-                  "with --depth: outside the field of view, free only within this distance of the "
-                  "camera (m; the paper's l)")
+                  "with --depth: the near field (m; the paper's l): outside the field of view, and "
+                  "behind no-return pixels under the default rule, free within this distance of "
+                  "the camera")
       ->capture_default_str();
-  app->add_flag("--no-return-free", *no_return_free,
-                "with --depth: no-return pixels are free out to --max-range (default: unknown)");
+  app->add_option("--no-return", rules->no_return,
+                  "with --depth: what a no-return pixel (0, NaN) that is not a filled hole says: "
+                  "unknown-beyond-near-field (free within --fov-free-within), unknown (from "
+                  "--min-range), free-to-max-range")
+      ->check(CLI::IsMember(kNoReturnRules))
+      ->capture_default_str();
+  app->add_flag("--no-return-free", rules->no_return_free,
+                "with --depth: the same as --no-return free-to-max-range");
+  app->add_option("--hole-fill", rules->hole_fill,
+                  "with --depth: nearest-rim (a no-return region at most --max-hole-width pixels "
+                  "wide is a surface at the nearest depth on its rim) or none")
+      ->check(CLI::IsMember(kHoleFillRules))
+      ->capture_default_str();
+  app->add_option("--max-hole-width", depth->options.max_hole_width,
+                  "with --depth: widest sensor hole filled (pixels; half of it along the border)")
+      ->check(CLI::Range(1, 4096))
+      ->capture_default_str();
+}
+
+void ApplyDepthRules(const DepthRuleFlags& rules, rapidplan::DepthImageOptions* depth) {
+  depth->options.no_return = kNoReturnRules.at(rules.no_return);
+  if (rules.no_return_free) depth->options.no_return = rapidplan::DepthOptions::NoReturn::kFreeToMaxRange;
+  depth->options.hole_fill = kHoleFillRules.at(rules.hole_fill);
 }
 
 // TLS and token flags, on every subcommand (client/rpc.h).
@@ -130,8 +166,8 @@ int main(int argc, char** argv) {
       "point at the origin)")
       ->check(CLI::ExistingFile);
   scene_option->excludes(depth_option);
-  bool no_return_free = false;
-  AddDepthImageFlags(plan_cmd, &plan.depth, &no_return_free);
+  DepthRuleFlags plan_rules;
+  AddDepthImageFlags(plan_cmd, &plan.depth, &plan_rules);
   plan_cmd->add_option("--target-depth-min", plan.depth.target_depth_min,
                        "with --depth: candidates end at a pixel deprojected to a depth from here (m)")
       ->capture_default_str();
@@ -140,7 +176,22 @@ int main(int argc, char** argv) {
   AddVec3(plan_cmd, "--position", &position, "initial position (m)", "0 0 0");
   AddVec3(plan_cmd, "--velocity", &velocity, "initial velocity (m/s)", "0 0 0");
   AddVec3(plan_cmd, "--acceleration", &acceleration, "initial acceleration (m/s^2)", "0 0 0");
-  AddVec3(plan_cmd, "--gravity", &gravity, "gravity in the world frame (m/s^2)", "0 0 -9.81");
+  CLI::Option* gravity_option =
+      AddVec3(plan_cmd, "--gravity", &gravity,
+              "gravity in the state's frame (m/s^2): the world's, or with --depth the camera's "
+              "(z forward, y down: a level camera has 0 9.81 0)",
+              "0 0 -9.81, with --depth 0 9.81 0");
+  std::vector<double> exploration, goal;
+  CLI::Option* exploration_option = AddVec3(
+      plan_cmd, "--exploration-direction", &exploration,
+      "cost: progress along this direction per second (the paper's (6.6)) instead of jerk", "none");
+  CLI::Option* goal_option = AddVec3(plan_cmd, "--goal", &goal,
+                                     "cost: distance of the end point from this goal (m)", "none");
+  exploration_option->excludes(goal_option);
+  plan_cmd->add_option("--goal-jerk-weight", plan.goal_jerk_weight,
+                       "with --goal: weight of the mean squared jerk added to the distance")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   plan_cmd->add_option("--thrust-min", plan.limits.thrust_min,
                        "least mass-normalised thrust (m/s^2)")
       ->capture_default_str();
@@ -188,7 +239,11 @@ int main(int argc, char** argv) {
   plan_cmd->add_flag("--json", plan.json, "print the answer as one JSON object");
   plan_cmd->callback([&] {
     plan.initial = {ToVec3(position), ToVec3(velocity), ToVec3(acceleration)};
-    plan.gravity = ToVec3(gravity);
+    // A depth image's state is in the camera frame, where a level camera has gravity along +y.
+    plan.gravity = depth_option->count() && !gravity_option->count() ? Vec3(0, 9.81, 0)
+                                                                       : ToVec3(gravity);
+    if (!exploration.empty()) plan.exploration_direction = ToVec3(exploration);
+    if (!goal.empty()) plan.goal = ToVec3(goal);
     plan.end = end_conditions.at(end_name);
     if (!end_min.empty()) plan.end_min = ToVec3(end_min);
     if (!end_max.empty()) plan.end_max = ToVec3(end_max);
@@ -198,7 +253,7 @@ int main(int argc, char** argv) {
     if (depth_option->count() && plan.depth.intrinsics.empty()) {
       throw CLI::ValidationError("--depth needs --intrinsics width height fx fy cx cy");
     }
-    if (no_return_free) plan.depth.options.no_return = rapidplan::DepthOptions::NoReturn::kFreeToMaxRange;
+    ApplyDepthRules(plan_rules, &plan.depth);
     Check(rapidplan::ValidatePlanOptions(plan));
   });
 
@@ -330,10 +385,11 @@ int main(int argc, char** argv) {
   std::vector<double> check_gravity{0, 0, -9.81};
   CLI::App* check_cmd = app.add_subcommand(
       "check",
-      "Labels the trajectories of a file (scenes/README.md) against a convex scene with the\n"
+      "Labels the trajectories of a file (scenes/README.md) against a convex scene (--scene) or\n"
+      "a depth image (--depth, with --intrinsics; trajectories in the camera frame) with the\n"
       "Check RPC: input feasibility, the fast checker, the room bounds and, with --ground-truth,\n"
-      "the exact Embree reference (clearance, first contact). Exit code 1 when the ground truth\n"
-      "contradicts a FREE label of the fast checker.");
+      "the exact Embree reference (clearance, first contact) of the same known free space. Exit\n"
+      "code 1 when the ground truth contradicts a FREE label of the fast checker.");
   check_cmd->add_option("--target", check.target, "server address, host:port")->required();
   CLI::Option* check_scene = check_cmd->add_option("--scene", check.scene_path,
                                                    "convex scene JSON file (scenes/README.md)")
@@ -343,8 +399,8 @@ int main(int argc, char** argv) {
       "instead of --scene: a depth image (16-bit PNG or RPDEPTH1); trajectories are then in the "
       "camera frame")->check(CLI::ExistingFile);
   check_scene->excludes(check_depth);
-  bool check_no_return_free = false;
-  AddDepthImageFlags(check_cmd, &check.depth, &check_no_return_free);
+  DepthRuleFlags check_rules;
+  AddDepthImageFlags(check_cmd, &check.depth, &check_rules);
   check_cmd->add_option("--trajectories", check.trajectories_path,
                         "trajectory list JSON file (scenes/README.md)")
       ->required()
@@ -358,7 +414,11 @@ int main(int argc, char** argv) {
   check_cmd->add_option("--tolerance", check.tolerance, "ground-truth contact tolerance (m)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  AddVec3(check_cmd, "--gravity", &check_gravity, "gravity in the world frame (m/s^2)", "0 0 -9.81");
+  CLI::Option* check_gravity_option =
+      AddVec3(check_cmd, "--gravity", &check_gravity,
+              "gravity in the trajectories' frame (m/s^2): the world's, or with --depth the "
+              "camera's (a level camera has 0 9.81 0)",
+              "0 0 -9.81, with --depth 0 9.81 0");
   check_cmd->add_option("--thrust-min", check.limits.thrust_min, "least mass-normalised thrust (m/s^2)")
       ->capture_default_str();
   check_cmd->add_option("--thrust-max", check.limits.thrust_max, "greatest mass-normalised thrust (m/s^2)")
@@ -373,7 +433,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   check_cmd->add_flag("--json", check.json, "print the results as JSON");
   check_cmd->callback([&] {
-    check.gravity = ToVec3(check_gravity);
+    check.gravity = check_depth->count() && !check_gravity_option->count() ? Vec3(0, 9.81, 0)
+                                                                           : ToVec3(check_gravity);
     if (check.skip_fast && !check.ground_truth) {
       throw CLI::ValidationError("--skip-fast needs --ground-truth: nothing would be checked");
     }
@@ -383,9 +444,7 @@ int main(int argc, char** argv) {
     if (check_depth->count() && check.depth.intrinsics.empty()) {
       throw CLI::ValidationError("--depth needs --intrinsics width height fx fy cx cy");
     }
-    if (check_no_return_free) {
-      check.depth.options.no_return = rapidplan::DepthOptions::NoReturn::kFreeToMaxRange;
-    }
+    ApplyDepthRules(check_rules, &check.depth);
     if (!check.mesh_paths.empty() && !check.skip_fast) {
       throw CLI::ValidationError("--mesh needs --skip-fast: the fast checker cannot check meshes");
     }

@@ -1,8 +1,11 @@
 #include "client/plan_command.h"
 
+#include <algorithm>
 #include <cstdio>
+#include <fstream>
 #include <memory>
 #include <optional>
+#include <sstream>
 
 #include <grpcpp/grpcpp.h>
 
@@ -53,6 +56,13 @@ void PrintResponse(const v1::PlanResponse& response) {
   std::printf("  free                  %llu\n", n(s.collision_free()));
   if (s.pyramids() > 0) {
     std::printf("  pyramids              %u (%.3f ms inflating)\n", s.pyramids(), s.pyramid_ms());
+  }
+  if (s.colliding_occupied() + s.colliding_left_field_of_view() + s.colliding_no_pyramid() +
+          s.colliding_refused() > 0) {
+    std::printf("  colliding by cause    occupied or unknown %llu, left the field of view %llu, "
+                "no pyramid %llu, pyramid cap or budget %llu\n",
+                n(s.colliding_occupied()), n(s.colliding_left_field_of_view()),
+                n(s.colliding_no_pyramid()), n(s.colliding_refused()));
   }
   std::printf("  time                  %.3f ms (generate %.3f, feasibility %.3f, collision %.3f)\n",
               s.time_ms(), s.generate_ms(), s.feasibility_ms(), s.collision_ms());
@@ -110,14 +120,76 @@ std::string LoadDepthScene(const DepthImageOptions& depth, DepthPlanScene* scene
   return "";
 }
 
+void DepthOptionsToProto(const DepthOptions& o, v1::DepthScene* out) {
+  out->mutable_image()->set_depth_scale(o.depth_scale);
+  out->set_min_range(o.min_range);
+  out->set_max_range(o.max_range);
+  out->set_fov_free_within(o.fov_free_within);
+  switch (o.no_return) {
+    case DepthOptions::NoReturn::kUnknownBeyondNearField:
+      out->set_no_return(v1::NO_RETURN_UNKNOWN_BEYOND_NEAR_FIELD);
+      break;
+    case DepthOptions::NoReturn::kUnknown: out->set_no_return(v1::NO_RETURN_UNKNOWN); break;
+    case DepthOptions::NoReturn::kFreeToMaxRange:
+      out->set_no_return(v1::NO_RETURN_FREE_TO_MAX_RANGE);
+      break;
+  }
+  out->set_hole_fill(o.hole_fill == DepthOptions::HoleFill::kNone ? v1::HOLE_FILL_NONE
+                                                                  : v1::HOLE_FILL_NEAREST_RIM);
+  out->set_max_hole_width(static_cast<uint32_t>(std::max(0, o.max_hole_width)));
+}
+
+std::string DepthSceneFromFile(const DepthImageOptions& depth, v1::DepthScene* out) {
+  if (depth.intrinsics.size() != 6) return "--intrinsics needs 6 numbers: width height fx fy cx cy";
+  std::ifstream file(depth.path, std::ios::binary);
+  if (!file) return depth.path + ": cannot be opened";
+  std::ostringstream bytes;
+  bytes << file.rdbuf();
+  std::string data = bytes.str();
+  out->Clear();
+  v1::DepthImage* image = out->mutable_image();
+  v1::CameraIntrinsics* k = image->mutable_intrinsics();
+  if (!(depth.intrinsics[0] >= 1 && depth.intrinsics[1] >= 1 && depth.intrinsics[0] <= 1e9 &&
+        depth.intrinsics[1] <= 1e9)) {
+    return "--intrinsics: width and height must be positive sizes";
+  }
+  k->set_width(static_cast<uint32_t>(depth.intrinsics[0]));
+  k->set_height(static_cast<uint32_t>(depth.intrinsics[1]));
+  k->set_fx(depth.intrinsics[2]);
+  k->set_fy(depth.intrinsics[3]);
+  k->set_cx(depth.intrinsics[4]);
+  k->set_cy(depth.intrinsics[5]);
+  static const char kPngSignature[] = "\x89PNG\r\n\x1a\n";
+  if (data.compare(0, 8, kPngSignature, 8) == 0) {
+    image->set_encoding(v1::DEPTH_ENCODING_PNG16);
+    image->set_data(std::move(data));
+  } else {
+    DepthPixels32 pixels;
+    const Status s = DecodeDepthFloat(data, depth.path, &pixels);
+    if (!s.ok()) return s.message();
+    image->set_encoding(v1::DEPTH_ENCODING_FLOAT32);
+    image->set_data(std::string(reinterpret_cast<const char*>(pixels.values.data()),
+                                pixels.values.size() * sizeof(float)));
+  }
+  DepthOptionsToProto(depth.options, out);
+  return "";
+}
+
 v1::PlanRequest BuildPlanRequest(const PlanOptions& o, const ConvexScene& scene,
-                                 const DepthPlanScene* depth) {
+                                 const v1::DepthScene* depth) {
   PlanProblem problem;
   problem.initial = o.initial;
   problem.gravity = o.gravity;
   problem.limits = o.limits;
   problem.scene = scene;
-  if (depth) problem.depth = *depth;
+  if (o.exploration_direction) {
+    problem.cost.kind = CostFunction::Kind::kExploration;
+    problem.cost.direction = *o.exploration_direction;
+  } else if (o.goal) {
+    problem.cost.kind = CostFunction::Kind::kGoalDistance;
+    problem.cost.goal = *o.goal;
+    problem.cost.jerk_weight = o.goal_jerk_weight;
+  }
   Vec3 end_min, end_max;
   DefaultEndBox(scene, &end_min, &end_max);
   problem.sampler.end_position_min = o.end_min.value_or(end_min);
@@ -130,16 +202,50 @@ v1::PlanRequest BuildPlanRequest(const PlanOptions& o, const ConvexScene& scene,
   problem.budget.seed = o.seed;
   v1::PlanRequest request;
   PlanProblemToProto(problem, &request);
+  if (depth) {
+    request.set_state_frame(v1::FRAME_CAMERA);
+    *request.mutable_depth() = *depth;
+    v1::CandidateSampler* sampler = request.mutable_sampler();
+    sampler->mutable_pixel()->mutable_depth()->set_min(o.depth.target_depth_min);
+    sampler->mutable_pixel()->mutable_depth()->set_max(o.depth.target_depth_max);
+  }
   request.set_sample_points(o.samples);
   return request;
 }
 
+std::string FormatDiagnostics(const google::protobuf::RepeatedPtrField<v1::Diagnostic>& diagnostics,
+                              const v1::DepthFrameSummary* depth_frame) {
+  std::string out;
+  char line[512];
+  if (depth_frame) {
+    const v1::DepthFrameSummary& d = *depth_frame;
+    const double n = d.pixels() ? static_cast<double>(d.pixels()) : 1.0;
+    std::snprintf(line, sizeof line,
+                  "depth frame: %llu pixels; no return %.1f %% (%.1f %% filled as holes), beyond "
+                  "max range %.1f %%, nearer than min range %.1f %%; start clearance %.3f m (known "
+                  "free radius %.3f m)\n",
+                  static_cast<unsigned long long>(d.pixels()), 100 * d.no_return() / n,
+                  100 * d.holes_filled() / n,
+                  100 * (d.readings_beyond_max_range() + d.no_detection()) / n,
+                  100 * (d.readings_below_min_range() + d.too_close()) / n, d.start_clearance(),
+                  d.known_free_radius());
+    out += line;
+  }
+  for (const v1::Diagnostic& d : diagnostics) {
+    std::string code = v1::DiagnosticCode_Name(d.code());
+    if (code.rfind("DIAGNOSTIC_", 0) == 0) code = code.substr(11);
+    out += (d.code() <= v1::DIAGNOSTIC_MOSTLY_NO_RETURN ? "warning: " : "why: ") + code + ": " +
+           d.message() + "\n";
+  }
+  return out;
+}
+
 int RunPlanCommand(const PlanOptions& options) {
   ConvexScene scene;
-  std::optional<DepthPlanScene> depth;
+  std::optional<v1::DepthScene> depth;
   if (!options.depth.path.empty()) {
     depth.emplace();
-    const std::string problem = LoadDepthScene(options.depth, &*depth);
+    const std::string problem = DepthSceneFromFile(options.depth, &*depth);
     if (!problem.empty()) {
       std::fprintf(stderr, "error: --depth: %s\n", problem.c_str());
       return 2;
@@ -174,8 +280,14 @@ int RunPlanCommand(const PlanOptions& options) {
     std::fprintf(stderr, "error: %s\n", FormatRpcError(status).c_str());
     return 1;
   }
-  if (options.json) std::printf("%s\n", PlanResponseToJson(options, response).c_str());
-  else PrintResponse(response);
+  if (options.json) {
+    std::printf("%s\n", PlanResponseToJson(options, response).c_str());
+  } else {
+    PrintResponse(response);
+    std::printf("%s", FormatDiagnostics(response.diagnostics(), response.has_depth_frame()
+                                                                    ? &response.depth_frame()
+                                                                    : nullptr).c_str());
+  }
   return 0;
 }
 

@@ -35,6 +35,13 @@ struct DepthImageOptions {
 // Loads it; a usage message on failure.
 std::string LoadDepthScene(const DepthImageOptions& depth, DepthPlanScene* scene);
 
+// The DepthScene for it as the camera wrote it, for the server to interpret: a PNG file's bytes
+// (PNG16: the server's pixel limit applies, not a float copy's message size) or an RPDEPTH1
+// file's floats (FLOAT32), with the intrinsics and every depth option. A usage message on failure.
+std::string DepthSceneFromFile(const DepthImageOptions& depth, v1::DepthScene* out);
+// The depth options as DepthScene fields (depth_scale in out->image).
+void DepthOptionsToProto(const DepthOptions& options, v1::DepthScene* out);
+
 struct PlanOptions {
   std::string target;
   std::string scene_path;        // a convex scene, or
@@ -42,6 +49,9 @@ struct PlanOptions {
   VehicleState initial;
   Vec3 gravity = Vec3(0, 0, -9.81);
   VehicleLimits limits;  // thrust 5..30 m/s^2, body rate 20 rad/s, radius 0, t_min 2 ms
+  // The cost: mean squared jerk unless one of these is set (cost.exploration or cost.goal).
+  std::optional<Vec3> exploration_direction, goal;
+  double goal_jerk_weight = 0;
   // End-position box; when absent, the scene's bounds (their axis-aligned hull) or
   // [-2.5, 2.5] per axis.
   std::optional<Vec3> end_min, end_max;
@@ -61,9 +71,14 @@ void DefaultEndBox(const ConvexScene& scene, Vec3* end_min, Vec3* end_max);
 // Checks that do not need the scene; returns a usage message, or "" when the options are fine.
 std::string ValidatePlanOptions(const PlanOptions& options);
 
-// The Plan request for `options` on `scene` (or on `depth` when given).
+// The Plan request for `options` on `scene`, or on `depth` (a DepthScene from
+// DepthSceneFromFile, with candidates ending at options.depth's target depths) when given.
 v1::PlanRequest BuildPlanRequest(const PlanOptions& options, const ConvexScene& scene,
-                                 const DepthPlanScene* depth = nullptr);
+                                 const v1::DepthScene* depth = nullptr);
+
+// A reply's diagnostics and depth-frame summary (null: none) as text lines ("" when none).
+std::string FormatDiagnostics(const google::protobuf::RepeatedPtrField<v1::Diagnostic>& diagnostics,
+                              const v1::DepthFrameSummary* depth_frame);
 
 // Loads the scene, sends the query, prints the answer on stdout. Returns 0 on success, 1 on an
 // RPC error (printed as `error: CODE: message` on stderr), 2 on a usage error (bad options or an

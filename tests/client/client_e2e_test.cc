@@ -245,6 +245,45 @@ TEST_F(ClientTest, PlanOnADepthImageFindsATrajectory) {
             2);
 }
 
+// `plan --depth` on a real frame (TUM RGB-D, units of 1/5000 m): the PNG goes to the server as
+// the camera wrote it, gravity defaults to the camera frame's +y, the JSON carries the depth
+// frame's pixels, the pyramids and the depth options; the wrong scale is warned about in words.
+TEST_F(ClientTest, PlanOnARealFrameReportsItsPixelsAndWarnings) {
+  const std::vector<std::string> frame = {
+      "plan", "--target", server_.address(), "--depth",
+      RAPIDPLAN_SOURCE_DIR "/scenes/examples/real/tum-desk-depth.png", "--intrinsics", "640",
+      "480", "525", "525", "319.5", "239.5", "--radius", "0.25", "--target-depth-min", "1",
+      "--target-depth-max", "2", "--duration-min", "1", "--duration-max", "3", "--budget-ms", "0",
+      "--candidates", "100000", "--deadline-ms", "30000"};
+  std::vector<std::string> args = frame;
+  args.insert(args.end(), {"--depth-scale", "0.0002", "--json"});
+  ProcessResult run = RunClient(args);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const json answer = json::parse(run.out, nullptr, /*allow_exceptions=*/false);
+  ASSERT_FALSE(answer.is_discarded()) << run.out;
+  EXPECT_EQ(answer["found"], true) << run.out;
+  EXPECT_GT(answer["stats"]["pyramids"].get<int>(), 0);
+  EXPECT_EQ(answer["depth_frame"]["pixels"], 640 * 480);
+  EXPECT_GT(answer["depth_frame"]["holes_filled"].get<int>(), 0);
+  EXPECT_GT(answer["depth_frame"]["start_clearance_m"].get<double>(), 0);
+  EXPECT_EQ(answer["diagnostics"].size(), 0u) << run.out;
+  EXPECT_EQ(answer["request"]["depth"]["no_return"], "unknown-beyond-near-field");
+  EXPECT_EQ(answer["request"]["depth"]["max_hole_width"], 32);
+  // The same frame read as millimetres (the default scale), as text.
+  run = RunClient(frame);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("warning: MOSTLY_BEYOND_MAX_RANGE"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("depth frame: 307200 pixels"), std::string::npos) << run.out;
+  // The strict rule: nothing found, and why.
+  args = frame;
+  args.insert(args.end(), {"--depth-scale", "0.0002", "--no-return", "unknown", "--hole-fill", "none"});
+  run = RunClient(args);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("found: no"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("warning: START_NOT_FREE"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("why: ALL_COLLIDED"), std::string::npos) << run.out;
+}
+
 TEST_F(ClientTest, LoadtestOnTheRappidsScenario) {
   const std::string report = TempPath("report.json");
   const ProcessResult run =
