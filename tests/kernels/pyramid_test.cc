@@ -453,6 +453,79 @@ TEST(PyramidTest, EveryPyramidKeepsTheVehicleRadiusFromOccupiedOrUnknownSpace) {
   EXPECT_GT(near_cut, 50);
 }
 
+// A frame as real sensors send it: a no-return band along the border and no-return blobs, under
+// the near-field rule (unknown beyond l = 1 m: shallower than most queries), plus surfaces. A
+// whole pyramid next to such a strip must turn its faces in by more than the image is wide, so
+// most pyramids here are frusta cut for the rings (pyramid.cc, Shrink). Every one keeps r from
+// occupied-or-unknown space by brute force, and the failure cache changes no label.
+void RealisticScene(Random& rng, Scene* scene) {
+  scene->intrinsics = CameraIntrinsics{96, 72, 80, 80, 47.5, 35.5};
+  scene->options = DepthOptions{};
+  scene->options.hole_fill = DepthOptions::HoleFill::kNone;  // keep the blobs unknown
+  scene->depth.assign(96 * 72, static_cast<float>(rng.Uniform(2.0, 6.0)));
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const int band = static_cast<int>(rng.Uniform(1, 6));
+  scene->Fill(0, 95, 0, band - 1, nan);
+  scene->Fill(96 - band, 95, 0, 71, nan);
+  for (int b = 0; b < 4; ++b) {  // blobs of no return
+    const int c = static_cast<int>(rng.Uniform(0, 90)), r = static_cast<int>(rng.Uniform(0, 66));
+    scene->Fill(c, c + static_cast<int>(rng.Uniform(1, 8)), r, r + static_cast<int>(rng.Uniform(1, 8)), nan);
+  }
+  for (int b = 0; b < 3; ++b) {  // surfaces
+    const int c = static_cast<int>(rng.Uniform(0, 90)), r = static_cast<int>(rng.Uniform(0, 66));
+    scene->Fill(c, c + static_cast<int>(rng.Uniform(2, 20)), r, r + static_cast<int>(rng.Uniform(2, 20)),
+                static_cast<float>(rng.Uniform(0.6, 3.0)));
+  }
+  scene->Build();
+}
+
+TEST(PyramidTest, RingFrustaNextToNearUnknownSpaceKeepTheRadius) {
+  Random rng(77);
+  int built = 0, frusta = 0, checked_points = 0;
+  for (int image_index = 0; image_index < 40; ++image_index) {
+    Scene scene;
+    RealisticScene(rng, &scene);
+    const double r = std::vector<double>{0.1, 0.25}[image_index % 2];
+    PyramidChecker checker(scene.image, RadiusOptions(r));
+    const BruteForce truth(scene.image);
+    for (int q = 0; q < 40; ++q) {
+      const double u = rng.Uniform(-0.5, 95.5), v = rng.Uniform(-0.5, 71.5);
+      const int col = std::min(95, static_cast<int>(std::floor(u + 0.5)));
+      const int row = std::min(71, static_cast<int>(std::floor(v + 0.5)));
+      const double z = rng.Uniform(0.5, std::max(0.6, scene.image.OccupiedFrom(col, row) - r));
+      const Vec3 s = scene.image.Deproject(u, v, z);
+      int index = -1;
+      if (checker.Inflate(s, &index) != InflationStatus::kBuilt) continue;
+      ++built;
+      const Pyramid& p = checker.pyramids()[index];
+      frusta += p.near > 0;
+      SCOPED_TRACE(::testing::Message() << "image " << image_index << " query " << s.transpose()
+                                        << " r " << r << " near " << p.near);
+      for (const Vec3& x : SamplePyramid(p, scene.image, rng, 60)) {
+        ++checked_points;
+        ASSERT_GE(truth.Clearance(x, r + 0.01), r - 1e-9) << "point " << x.transpose();
+      }
+    }
+    // The failure cache: the same labels, pyramids and failures with and without it.
+    PyramidChecker::Options without = RadiusOptions(r);
+    without.cache_failures = false;
+    PyramidChecker cached(scene.image, RadiusOptions(r)), uncached(scene.image, without);
+    for (int i = 0; i < 200; ++i) {
+      const Vec3 end = scene.image.Deproject(rng.Uniform(-0.5, 95.5), rng.Uniform(-0.5, 71.5),
+                                             rng.Uniform(0.6, 2.5));
+      const Trajectory t = Towards(end, Vec3(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(0, 2)),
+                                   Vec3::Zero(), rng.Uniform(1, 3));
+      ASSERT_EQ(cached.Check(t), uncached.Check(t)) << "image " << image_index << " trajectory " << i;
+    }
+    EXPECT_EQ(cached.pyramids().size(), uncached.pyramids().size());
+    EXPECT_EQ(cached.stats().inflations_failed, uncached.stats().inflations_failed);
+  }
+  std::printf("[ ring frusta ] %d pyramids (%d frusta), %d sampled points, all >= r\n", built,
+              frusta, checked_points);
+  EXPECT_GT(built, 200);
+  EXPECT_GT(frusta, 100);
+}
+
 // Mirror images give mirror pyramids: every face gets its own side's shrink.
 TEST(PyramidTest, MirroredImagesGiveMirroredPyramids) {
   Random rng(77);
