@@ -77,7 +77,8 @@ void Pair(const json& j, const std::string& where, double* lo, double* hi) {
 
 void ParseDepth(const json& d, const fs::path& dir, ScenarioSpec* spec) {
   OnlyKeys(d, "depth", {"images", "intrinsics", "depth_scale", "min_range", "max_range",
-                        "fov_free_within", "no_return_free", "target_depth"});
+                        "fov_free_within", "no_return", "no_return_free", "hole_fill",
+                        "max_hole_width", "target_depth"});
   DepthImageOptions options;
   if (!d.contains("intrinsics")) Fail("depth.intrinsics is missing: [W, H, fx, fy, cx, cy]");
   const json& k = d["intrinsics"];
@@ -96,6 +97,36 @@ void ParseDepth(const json& d, const fs::path& dir, ScenarioSpec* spec) {
     if (d["no_return_free"].get<bool>()) {
       options.options.no_return = DepthOptions::NoReturn::kFreeToMaxRange;
     }
+  }
+  if (d.contains("no_return")) {
+    const std::string rule = d["no_return"].is_string() ? d["no_return"].get<std::string>() : "";
+    if (rule == "unknown-beyond-near-field") {
+      options.options.no_return = DepthOptions::NoReturn::kUnknownBeyondNearField;
+    } else if (rule == "unknown") {
+      options.options.no_return = DepthOptions::NoReturn::kUnknown;
+    } else if (rule == "free-to-max-range") {
+      options.options.no_return = DepthOptions::NoReturn::kFreeToMaxRange;
+    } else {
+      Fail("depth.no_return must be \"unknown-beyond-near-field\", \"unknown\" or "
+           "\"free-to-max-range\"");
+    }
+  }
+  if (d.contains("hole_fill")) {
+    const std::string rule = d["hole_fill"].is_string() ? d["hole_fill"].get<std::string>() : "";
+    if (rule == "nearest-rim") {
+      options.options.hole_fill = DepthOptions::HoleFill::kNearestRim;
+    } else if (rule == "none") {
+      options.options.hole_fill = DepthOptions::HoleFill::kNone;
+    } else {
+      Fail("depth.hole_fill must be \"nearest-rim\" or \"none\"");
+    }
+  }
+  if (d.contains("max_hole_width")) {
+    const double width = Number(d["max_hole_width"], "depth.max_hole_width");
+    if (!(width >= 1 && width <= 4096 && width == std::floor(width))) {
+      Fail("depth.max_hole_width must be a whole number of pixels in [1, 4096]");
+    }
+    options.options.max_hole_width = static_cast<int>(width);
   }
   if (d.contains("target_depth")) {
     Pair(d["target_depth"], "depth.target_depth", &spec->target_depth_min, &spec->target_depth_max);

@@ -18,8 +18,12 @@
 //   }
 //   depth: {"images": "frames/" (every *.png / *.rpdepth in it, by name) or ["a.png", ...],
 //           "intrinsics": [W, H, fx, fy, cx, cy], "depth_scale": 0.001, "min_range": 0.1,
-//           "max_range": 10, "fov_free_within": 1, "no_return_free": false,
-//           "target_depth": [1.5, 3]}
+//           "max_range": 10, "fov_free_within": 1,
+//           "no_return": "unknown-beyond-near-field" | "unknown" | "free-to-max-range",
+//           "hole_fill": "nearest-rim" | "none", "max_hole_width": 32,
+//           "target_depth": [1.5, 3]}   ("no_return_free": true is "free-to-max-range")
+// The client interprets the images with these rules (kernels/depth_image.h) and sends each as
+// the float image of where its occupied space starts, the same known free space.
 // Request i uses image i mod N (sorted by file name); its state is then in that camera's frame C.
 // Every field but the scene has the defaults shown (the built-in scenarios' vehicle; sampler box:
 // the scene's bounds or [-2.5, 2.5]^3; state: at rest at the origin). Unknown keys are errors.

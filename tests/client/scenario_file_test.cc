@@ -126,6 +126,22 @@ TEST_F(ScenarioFileTest, ErrorsNameTheFileAndTheField) {
             std::string::npos);  // the PNGs are 160 x 120
   EXPECT_NE(error(R"({"scene": "scene.json", "budget": {"time_ms": 0}})").find("budget"),
             std::string::npos);
+  EXPECT_NE(error(R"({"depth": {"images": "frames", "intrinsics": [160, 120, 96, 96, 80, 60], "no_return": "free"}})")
+                .find("depth.no_return must be"),
+            std::string::npos);
+  EXPECT_NE(error(R"({"depth": {"images": "frames", "intrinsics": [160, 120, 96, 96, 80, 60], "hole_fill": 1}})")
+                .find("depth.hole_fill must be"),
+            std::string::npos);
+  EXPECT_NE(error(R"({"depth": {"images": "frames", "intrinsics": [160, 120, 96, 96, 80, 60], "max_hole_width": 0}})")
+                .find("depth.max_hole_width must be"),
+            std::string::npos);
+  EXPECT_EQ(error(R"({"depth": {"images": "frames", "intrinsics": [160, 120, 96, 96, 80, 60],
+                      "no_return": "unknown", "hole_fill": "none", "max_hole_width": 4}})"),
+            "");
+  ASSERT_FALSE(spec.images.empty());
+  EXPECT_EQ(spec.images[0]->options().no_return, DepthOptions::NoReturn::kUnknown);
+  EXPECT_EQ(spec.images[0]->options().hole_fill, DepthOptions::HoleFill::kNone);
+  EXPECT_EQ(spec.images[0]->options().max_hole_width, 4);
   EXPECT_EQ(error(R"({"scene": 3})").rfind((dir_ / "bad.json").string() + ": scene", 0), 0u);
   EXPECT_EQ(error(R"({"scene": "scene.json"})"), "");
 }
