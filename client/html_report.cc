@@ -269,20 +269,32 @@ std::string ThroughputOverTime(const LoadtestReport& r) {
   return chart.Svg();
 }
 
-// A depth image (near bright, far dark) with the focal point's path projected onto it.
+// A depth image (near bright, far dark; no-return pixels magenta, filled sensor holes violet,
+// too-close pixels red) with the focal point's path projected onto it.
 std::string DepthExampleSvg(const DepthExample& e, int k) {
   const DepthImage& image = *e.problem->depth->image;
   const int w = image.width(), h = image.height();
   const double range = image.options().max_range;
-  std::vector<uint8_t> pixels(static_cast<std::size_t>(w) * h);
+  std::vector<uint8_t> pixels(static_cast<std::size_t>(w) * h * 3);
   for (int row = 0; row < h; ++row) {
     for (int col = 0; col < w; ++col) {
+      uint8_t* rgb = &pixels[(static_cast<std::size_t>(row) * w + col) * 3];
+      const DepthImage::PixelKind kind = image.kind(col, row);
+      if (kind == DepthImage::PixelKind::kNoReturn) {
+        rgb[0] = 220, rgb[1] = 40, rgb[2] = 220;
+        continue;
+      }
+      if (kind == DepthImage::PixelKind::kTooClose) {
+        rgb[0] = 230, rgb[1] = 30, rgb[2] = 30;
+        continue;
+      }
       const double d = std::min<double>(image.OccupiedFrom(col, row), range);
-      const double shade = 1.0 - std::clamp(d / range, 0.0, 1.0);
-      pixels[static_cast<std::size_t>(row) * w + col] = static_cast<uint8_t>(30 + 225 * shade);
+      const uint8_t shade = static_cast<uint8_t>(30 + 225 * (1.0 - std::clamp(d / range, 0.0, 1.0)));
+      rgb[0] = rgb[1] = rgb[2] = shade;
+      if (kind == DepthImage::PixelKind::kFilledHole) rgb[0] = shade / 2 + 60, rgb[1] = shade / 3, rgb[2] = 200;
     }
   }
-  const std::string png = EncodeGray8Png(w, h, pixels);
+  const std::string png = EncodeRgb8Png(w, h, pixels);
   const double scale = 480.0 / w;  // shown 480 px wide
   const double sw = w * scale, sh = h * scale;
   std::string out = F("<svg id=\"depth-example-%d\" class=\"depth\" xmlns=\"http://www.w3.org/2000/svg\" "
@@ -325,8 +337,11 @@ void PngFlush(png_structp) {}
 
 }  // namespace
 
-std::string EncodeGray8Png(int width, int height, const std::vector<uint8_t>& pixels) {
-  if (width <= 0 || height <= 0 || pixels.size() != static_cast<std::size_t>(width) * height) {
+namespace {
+
+std::string EncodePng8(int width, int height, int channels, const std::vector<uint8_t>& pixels) {
+  if (width <= 0 || height <= 0 ||
+      pixels.size() != static_cast<std::size_t>(width) * height * channels) {
     return "";
   }
   std::string out;
@@ -338,15 +353,26 @@ std::string EncodeGray8Png(int width, int height, const std::vector<uint8_t>& pi
     return "";
   }
   png_set_write_fn(png, &out, PngWrite, PngFlush);
-  png_set_IHDR(png, info, width, height, 8, PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE,
-               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_set_IHDR(png, info, width, height, 8, channels == 3 ? PNG_COLOR_TYPE_RGB : PNG_COLOR_TYPE_GRAY,
+               PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
   png_write_info(png, info);
   for (int row = 0; row < height; ++row) {
-    png_write_row(png, const_cast<png_bytep>(pixels.data() + static_cast<std::size_t>(row) * width));
+    png_write_row(png, const_cast<png_bytep>(pixels.data() +
+                                             static_cast<std::size_t>(row) * width * channels));
   }
   png_write_end(png, nullptr);
   png_destroy_write_struct(&png, &info);
   return out;
+}
+
+}  // namespace
+
+std::string EncodeGray8Png(int width, int height, const std::vector<uint8_t>& pixels) {
+  return EncodePng8(width, height, 1, pixels);
+}
+
+std::string EncodeRgb8Png(int width, int height, const std::vector<uint8_t>& pixels) {
+  return EncodePng8(width, height, 3, pixels);
 }
 
 std::string Base64(const std::string& bytes) {
@@ -419,6 +445,14 @@ std::string LoadtestReportToHtml(const LoadtestReport& r) {
                           "time %.3f ms (server side)",
                           p.mean_candidates, p.mean_pyramids, 100 * p.found_fraction,
                           p.mean_plan_ms));
+  if (!p.diagnostics.empty()) {
+    std::string shares;
+    for (const auto& [code, count] : p.diagnostics) {
+      shares += (shares.empty() ? "" : ", ") + code + " " +
+                F("%.1f %%", p.problems ? 100.0 * count / p.problems : 0.0);
+    }
+    out += Row("diagnostics (share of answers)", shares);
+  }
   if (r.settings.rpc == "check") {
     const CheckSummary& k = r.check;
     out += Row("check", F("%u trajectories a call, %.0f labelled per second; FREE %llu, COLLIDES "
@@ -478,10 +512,22 @@ std::string LoadtestReportToHtml(const LoadtestReport& r) {
   }
   if (!r.depth_examples.empty()) {
     out += "<h2>Depth images with the returned trajectories</h2>\n<p>Near is bright, far is "
-           "dark; the orange line is the focal point's path projected onto the image, the red "
-           "dot its end.</p>\n";
+           "dark; magenta pixels have no return (unknown beyond the no-return rule's depth), "
+           "violet ones are sensor holes filled at their rim's depth, red ones read too close; "
+           "the orange line is the focal point's path projected onto the image, the red dot its "
+           "end.</p>\n";
     for (std::size_t k = 0; k < r.depth_examples.size(); ++k) {
-      out += F("<p>request %llu</p>\n", static_cast<unsigned long long>(r.depth_examples[k].index));
+      const DepthOptions& o = r.depth_examples[k].problem->depth->image->options();
+      const char* rule = o.no_return == DepthOptions::NoReturn::kUnknown          ? "unknown from min range"
+                         : o.no_return == DepthOptions::NoReturn::kFreeToMaxRange ? "free to max range"
+                                                                                  : "unknown beyond the near field";
+      out += F("<p>request %llu; depth options: scale %g m, range %g-%g m, near field %g m, "
+               "no return %s, holes %s</p>\n",
+               static_cast<unsigned long long>(r.depth_examples[k].index), o.depth_scale,
+               o.min_range, o.max_range, o.fov_free_within, rule,
+               o.hole_fill == DepthOptions::HoleFill::kNone
+                   ? "not filled"
+                   : F("filled up to %d px", o.max_hole_width).c_str());
       out += DepthExampleSvg(r.depth_examples[k], static_cast<int>(k));
     }
   }

@@ -32,6 +32,8 @@ std::string LoadtestReportToHtml(const LoadtestReport& report);
 
 // An 8-bit grayscale PNG (width x height, row-major) as a file's bytes; "" on failure.
 std::string EncodeGray8Png(int width, int height, const std::vector<uint8_t>& pixels);
+// The same for 8-bit RGB, three bytes a pixel.
+std::string EncodeRgb8Png(int width, int height, const std::vector<uint8_t>& pixels);
 
 std::string Base64(const std::string& bytes);
 

@@ -184,7 +184,12 @@ std::string LoadtestReportToJson(const LoadtestReport& r) {
                   {"candidates_max", c.max()},
                   {"mean_pyramids", p.mean_pyramids},
                   {"found_fraction", p.found_fraction},
-                  {"mean_plan_ms", p.mean_plan_ms}};
+                  {"mean_plan_ms", p.mean_plan_ms},
+                  {"diagnostics", ordered_json::object()}};
+  for (const auto& [code, count] : p.diagnostics) {
+    j["planner"]["diagnostics"][code] = {
+        {"answers", count}, {"fraction", p.problems ? static_cast<double>(count) / p.problems : 0.0}};
+  }
   if (r.settings.rpc == "batch") {
     j["batch"] = {{"problems_per_call", r.settings.problems_per_call},
                   {"problems", p.problems},

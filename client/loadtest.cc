@@ -115,6 +115,7 @@ struct WorkerTally {
   uint64_t errors_not_listed = 0;
   uint64_t ok = 0, problems = 0, found = 0, candidate_sum = 0, pyramids = 0, late = 0, not_sent = 0;
   double plan_ms = 0, max_lateness_ms = 0;
+  std::map<std::string, uint64_t> diagnostics;
   Timeline timeline;
   std::vector<Bucket> steps;
 
@@ -155,6 +156,11 @@ struct WorkerTally {
     candidates.Record(static_cast<double>(std::max<uint64_t>(1, response.stats().candidates())));
     pyramids += response.stats().pyramids();
     plan_ms += response.stats().time_ms();
+    for (const v1::Diagnostic& d : response.diagnostics()) {
+      std::string code = v1::DiagnosticCode_Name(d.code());
+      if (code.rfind("DIAGNOSTIC_", 0) == 0) code = code.substr(11);
+      ++diagnostics[code];
+    }
   }
 
   // The parts common to every RPC; true when the call returned OK.
@@ -473,6 +479,7 @@ void MergeTallies(std::vector<WorkerTally>&& tallies, const Phase& phase, Loadte
     candidates += tally.candidate_sum;
     pyramids += tally.pyramids;
     plan_ms += tally.plan_ms;
+    for (const auto& [code, count] : tally.diagnostics) report->planner.diagnostics[code] += count;
     timeline.Merge(tally.timeline);
     for (std::size_t i = 0; i < tally.steps.size(); ++i) At(&steps, i).Merge(tally.steps[i]);
   }
@@ -865,6 +872,10 @@ std::string FormatLoadtestSummary(const LoadtestReport& r) {
   }
   Appendf(&out, "  mean pyramids               %.1f\n", p.mean_pyramids);
   Appendf(&out, "  found a trajectory          %.1f %%\n", 100.0 * p.found_fraction);
+  for (const auto& [code, count] : p.diagnostics) {
+    Appendf(&out, "  diagnostic %-24s %.1f %% of answers\n", code.c_str(),
+            p.problems ? 100.0 * count / p.problems : 0.0);
+  }
   Appendf(&out, "  mean planning time          %.3f ms (server side)\n", p.mean_plan_ms);
   }
 

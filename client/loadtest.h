@@ -105,6 +105,8 @@ struct PlannerSummary {
   double found_fraction = 0;   // fraction of OK responses with a solution
   double mean_plan_ms = 0;     // server-side planning time per request
   double mean_pyramids = 0;    // depth scenes: pyramids built per request
+  // Problems whose answer carried each diagnostic (code without the DIAGNOSTIC_ prefix).
+  std::map<std::string, uint64_t> diagnostics;
 };
 
 // --rpc check: the labels of the OK responses.

@@ -112,6 +112,8 @@ class DepthImage {
   enum class PixelKind : uint8_t { kReading, kNoDetection, kTooClose, kNoReturn, kFilledHole };
   enum class KnownFreeBound { kNearField, kMaxRange, kPixel };
   KnownFreeBound known_free_bound() const { return known_free_bound_; }
+  // What pixel (col, row) said (a no-return pixel that the hole rule filled is kFilledHole).
+  PixelKind kind(int col, int row) const { return kind_[row * intrinsics_.width + col]; }
   // With kPixel: the nearest pixel's kind, column and row.
   PixelKind nearest_pixel_kind() const { return nearest_kind_; }
   int nearest_pixel_col() const { return nearest_col_; }
