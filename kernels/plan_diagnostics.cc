@@ -129,12 +129,13 @@ void AppendNoPlanReasons(const PlanStats& s, std::vector<Diagnostic>* out) {
     return;
   }
   if (s.colliding == 0) return;
-  if (s.colliding_left_field_of_view == s.colliding && s.collision_undecided == 0) {
+  if (2 * s.colliding_left_field_of_view > s.colliding) {
     out->push_back({DiagnosticCode::kAllLeftFieldOfView,
-                    Printf("every checked candidate (%.0f) leaves the camera's field of view "
-                           "beyond the near field: aim the candidates (sampler, cost) into the "
-                           "image",
-                           double(s.colliding))});
+                    Printf("no checked candidate is free, and %.0f of the %.0f collisions are "
+                           "where the path leaves the camera's field of view (with the vehicle's "
+                           "radius) beyond the near field: aim the candidates (initial state, "
+                           "sampler, cost) into the image",
+                           double(s.colliding_left_field_of_view), double(s.colliding))});
     return;
   }
   std::string message = Printf("every checked candidate collides or is undecided (%.0f collide, "

@@ -13,7 +13,8 @@
 // Why nothing was found (AppendNoPlanReasons, only when the plan found nothing):
 //   kAllInfeasible        no candidate met the thrust and body-rate limits;
 //   kAllOutOfBounds       every feasible candidate left the room (convex scenes);
-//   kAllLeftFieldOfView   every collision check failed where the path left the field of view;
+//   kAllLeftFieldOfView   no check was FREE and most collisions were where the path (with the
+//                         vehicle's radius) left the field of view beyond the near field;
 //   kAllCollided          every collision check failed (the counts by cause in the message).
 //
 // Example:

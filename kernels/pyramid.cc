@@ -859,6 +859,7 @@ bool PyramidChecker::RayCanBeValid(double u, double v, double z) const {
 
 InflationStatus PyramidChecker::AnswerWithoutGrowing(const Vec3& s, Query* query) const {
   query->cache_hit = false;
+  query->fov_limited = false;
   if (options_.max_pyramids > 0 && pyramids_.size() >= options_.max_pyramids) {
     return InflationStatus::kCapReached;
   }
@@ -877,7 +878,10 @@ InflationStatus PyramidChecker::AnswerWithoutGrowing(const Vec3& s, Query* query
   if (!(image_.OccupiedFrom(query->col, query->row) >= query->threshold)) {
     return InflationStatus::kQueryOccupied;
   }
-  if (!RayCanBeValid(u, v, s.z())) return InflationStatus::kNoValidPyramid;
+  if (!RayCanBeValid(u, v, s.z())) {
+    query->fov_limited = true;
+    return InflationStatus::kNoValidPyramid;
+  }
   if (options_.cache_failures && !failures_.empty()) {
     const auto found = failures_.find(query->row * image_.width() + query->col);
     if (found != failures_.end()) {
@@ -913,6 +917,7 @@ InflationStatus PyramidChecker::Inflate(const Vec3& s, int* index) {
   };
   Query query;
   const InflationStatus answer = AnswerWithoutGrowing(s, &query);
+  last_inflation_fov_limited_ = query.fov_limited;
   if (answer != InflationStatus::kBuilt) return CountWithoutGrowing(answer, query);
   const double u = query.u, v = query.v, threshold = query.threshold;
   const int col = query.col, row = query.row;
@@ -1057,7 +1062,7 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
         ++stats_.sections;
         ++stats_.end_points_first;
         CountWithoutGrowing(answer, query);  // the refusal or failure, as Inflate counts it
-        return collides(answer);
+        return collides(query.fov_limited ? InflationStatus::kOutsideFieldOfView : answer);
       }
     }
     turns = RealRootsInInterval(dz, 4, 0, T);
@@ -1195,7 +1200,10 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
         return CollisionLabel::kUndecided;
       }
       const InflationStatus inflated = Inflate(deepest, &used);
-      if (inflated != InflationStatus::kBuilt) return collides(inflated);
+      if (inflated != InflationStatus::kBuilt) {
+        return collides(last_inflation_fov_limited_ ? InflationStatus::kOutsideFieldOfView
+                                                    : inflated);
+      }
       exit = exit_time(pyramids_[used], section, z_deep, z_shallow);
       if (exit == section.deep) return collides(InflationStatus::kNoValidPyramid);
     }

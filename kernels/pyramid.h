@@ -253,9 +253,10 @@ class PyramidChecker {
     uint64_t near_cut_pyramids = 0;
     // COLLIDES answers by what decided them, indexed by InflationStatus: the answer of the
     // inflation at the point no pyramid held (kQueryOccupied: occupied or unknown space within r
-    // of it; kOutsideFieldOfView; kNoValidPyramid, also a new pyramid that could not hold the
-    // section; kCapReached, kBudgetExhausted, kInterrupted). A COLLIDES for bad input counts as
-    // kOutsideFieldOfView. Sums to the checks answered COLLIDES.
+    // of it; kOutsideFieldOfView, also a point whose sphere reaches outside the field of view
+    // beyond l; kNoValidPyramid, also a new pyramid that could not hold the section; kCapReached,
+    // kBudgetExhausted, kInterrupted). A COLLIDES for bad input counts as kOutsideFieldOfView.
+    // Sums to the checks answered COLLIDES.
     uint64_t collides_by[7] = {};
     // Wall-clock time in inflations that passed the O(1) fail-fast checks.
     Clock::duration inflation_time = Clock::duration::zero();
@@ -308,6 +309,9 @@ class PyramidChecker {
     double u = 0, v = 0, threshold = 0;
     int col = 0, row = 0;
     bool cache_hit = false;
+    // kNoValidPyramid because the sphere about the point reaches outside the field of view
+    // beyond l (RayCanBeValid): counted in Stats::collides_by as kOutsideFieldOfView.
+    bool fov_limited = false;
   };
   InflationStatus AnswerWithoutGrowing(const Vec3& s_C, Query* query) const;
   // Counts such an answer in stats_ as Inflate does (refused or failed, failure-cache hits);
@@ -333,6 +337,7 @@ class PyramidChecker {
   std::vector<Pyramid> pyramids_;
   PyramidTable table_;  // pyramids_' containment tests, when options_.batched_scan
   std::unordered_map<int, Failure> failures_;  // by query pixel, row * width + col
+  bool last_inflation_fov_limited_ = false;    // the last Inflate's Query::fov_limited
   Stats stats_;
   bool out_of_time_ = false;
 };

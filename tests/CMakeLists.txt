@@ -37,3 +37,4 @@ rapidplan_test(depth_render_test kernels/depth_render_test.cc LIBS rapidplan_ker
 rapidplan_test(batch_kernels_test kernels/batch_kernels_test.cc LIBS rapidplan_kernels rapidplan_scenes)
 rapidplan_test(batch_planner_test kernels/batch_planner_test.cc LIBS rapidplan_kernels rapidplan_scenes)
 rapidplan_test(check_trajectories_test kernels/check_trajectories_test.cc LIBS rapidplan_kernels rapidplan_scenes)
+rapidplan_test(plan_diagnostics_test kernels/plan_diagnostics_test.cc LIBS rapidplan_kernels)
