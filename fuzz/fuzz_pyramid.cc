@@ -6,12 +6,14 @@
 //  - DepthImage::FromFloat32 validates whatever it is given (mode bit 1 feeds it arbitrary
 //    doubles, NaN and inf included: it promises to reject what it cannot use);
 //  - the pyramid invariant, independently of pyramid.cc: every sampled point p of every pyramid
-//    (and of every FREE trajectory) is at distance >= r from the occupied part of every pixel's
+//    (whole ones from the apex, frusta from their near plane, to the base) and of every FREE
+//    trajectory is at distance >= r from the occupied part of every pixel's
 //    frustum, approximated from inside by its centre and corner rays from depth
 //    min(OccupiedFrom, max_range) on, and projects into the image (or, outside it, see below);
-//  - FREE trajectories lie in the union of the cached pyramids and the near ball at dense
-//    samples (the near ball, pyramid.cc: |p| < min(l, G) - r', G the least occupied depth, here
-//    computed from the image);
+//  - FREE trajectories lie in the union of the cached pyramids (frusta only beyond their near
+//    plane) and the near ball at dense samples (the near ball, pyramid.cc: |p| < R0 - r', R0 the
+//    distance from the focal point to the nearest occupied or unknown point, here computed from
+//    the image);
 //  - outside the field of view (behind the camera included) a point is fine when the whole sphere
 //    about it is within l of the focal point (and within max_range): that space is known free.
 //    The near ball makes such points FREE (pyramid.h, Options::near_ball); this oracle predates
@@ -122,7 +124,7 @@ struct Reference {
 
 bool ContainsLoosely(const Pyramid& pyramid, const Vec3& p) {
   const double tolerance = 1e-9 * (1 + p.norm());
-  if (p.z() > pyramid.depth + tolerance) return false;
+  if (p.z() > pyramid.depth + tolerance || p.z() < pyramid.near - tolerance) return false;
   for (const Vec3& n : pyramid.normal) {
     if (n.dot(p) < -tolerance) return false;
   }
@@ -180,16 +182,19 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   strip_opts.gallop = false;
   rapidplan::PyramidChecker strips(image, strip_opts);
   const Reference reference{image, opts.vehicle_radius};
-  // The near ball's radius, from the image: min(l, G) - r', G the least min(OccupiedFrom,
-  // max_range) over the pixels.
-  double least_depth = image.options().max_range;
+  // The near ball's radius, from the image: R0 - r', R0 = min(l, max_range, the distance from
+  // the focal point to the nearest occupied point: per pixel, OccupiedFrom times its shortest
+  // ray, the one through the point of its square nearest the principal point).
+  double nearest = std::min(image.options().fov_free_within, image.options().max_range);
   for (int row = 0; row < k.height; ++row) {
     for (int col = 0; col < k.width; ++col) {
-      least_depth = std::min<double>(least_depth, image.OccupiedFrom(col, row));
+      const double u = std::clamp(k.cx, col - 0.5, col + 0.5);
+      const double v = std::clamp(k.cy, row - 0.5, row + 0.5);
+      nearest = std::min(nearest, image.Deproject(u, v, image.OccupiedFrom(col, row)).norm());
     }
   }
-  const double near_ball = std::min(image.options().fov_free_within, least_depth) -
-                           (opts.vehicle_radius + rapidplan::PyramidChecker::kClearanceMargin);
+  const double near_ball =
+      nearest - (opts.vehicle_radius + rapidplan::PyramidChecker::kClearanceMargin);
 
   const int count = in.Int(1, 4);
   for (int i = 0; i < count; ++i) {
@@ -277,8 +282,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       for (int b = 0; b <= 4; ++b) {
         const double u = pyramid.u_min + (pyramid.u_max - pyramid.u_min) * a / 4;
         const double v = pyramid.v_min + (pyramid.v_max - pyramid.v_min) * b / 4;
-        for (double f : {1.0, 0.5, 0.1}) {
-          const Vec3 p = image.Deproject(u, v, pyramid.depth * f);
+        for (double f : {1.0, 0.5, 0.1, 0.0}) {
+          // Whole pyramids from the apex, frusta from their near plane.
+          const double z = pyramid.near > 0 ? pyramid.near + (pyramid.depth - pyramid.near) * f
+                                            : pyramid.depth * std::max(f, 0.1);
+          const Vec3 p = image.Deproject(u, v, z);
           double distance;
           if (const char* why = reference.Violation(p, &distance)) {
             Fail(why, p, distance, opts.vehicle_radius);
