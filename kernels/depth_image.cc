@@ -125,10 +125,12 @@ void SquaredSlopes(int size, double focal, double centre, std::vector<double>* m
 // two-pass chamfer transform; then one flood fill per region.
 uint64_t FillHoles(int width, int height, int max_width, std::vector<uint8_t>* hole_mask,
                    std::vector<float>* occupied_from) {
-  std::vector<uint8_t>& hole = *hole_mask;
+  std::vector<uint8_t>& hole = *hole_mask;  // 1: a hole pixel; 2: one already flooded
   const size_t n = static_cast<size_t>(width) * height;
-  constexpr uint32_t kFar = std::numeric_limits<uint32_t>::max() / 2;
-  std::vector<uint32_t> distance(n);
+  // Distances saturate: only whether they exceed the reach (<= 2048) matters.
+  constexpr uint16_t kFar = std::numeric_limits<uint16_t>::max();
+  auto step = [](uint16_t d) { return static_cast<uint16_t>(d == kFar ? kFar : d + 1); };
+  std::vector<uint16_t> distance(n);
   for (int row = 0; row < height; ++row) {
     for (int col = 0; col < width; ++col) {
       const size_t i = static_cast<size_t>(row) * width + col;
@@ -136,13 +138,13 @@ uint64_t FillHoles(int width, int height, int max_width, std::vector<uint8_t>* h
         distance[i] = 0;
         continue;
       }
-      uint32_t d = kFar;
-      if (col > 0) d = std::min(d, distance[i - 1] + 1);
+      uint16_t d = kFar;
+      if (col > 0) d = std::min(d, step(distance[i - 1]));
       if (row > 0) {
         const size_t up = i - width;
-        d = std::min(d, distance[up] + 1);
-        if (col > 0) d = std::min(d, distance[up - 1] + 1);
-        if (col + 1 < width) d = std::min(d, distance[up + 1] + 1);
+        d = std::min(d, step(distance[up]));
+        if (col > 0) d = std::min(d, step(distance[up - 1]));
+        if (col + 1 < width) d = std::min(d, step(distance[up + 1]));
       }
       distance[i] = d;
     }
@@ -151,55 +153,57 @@ uint64_t FillHoles(int width, int height, int max_width, std::vector<uint8_t>* h
     for (int col = width - 1; col >= 0; --col) {
       const size_t i = static_cast<size_t>(row) * width + col;
       if (!hole[i]) continue;
-      uint32_t d = distance[i];
-      if (col + 1 < width) d = std::min(d, distance[i + 1] + 1);
+      uint16_t d = distance[i];
+      if (col + 1 < width) d = std::min(d, step(distance[i + 1]));
       if (row + 1 < height) {
         const size_t down = i + width;
-        d = std::min(d, distance[down] + 1);
-        if (col > 0) d = std::min(d, distance[down - 1] + 1);
-        if (col + 1 < width) d = std::min(d, distance[down + 1] + 1);
+        d = std::min(d, step(distance[down]));
+        if (col > 0) d = std::min(d, step(distance[down - 1]));
+        if (col + 1 < width) d = std::min(d, step(distance[down + 1]));
       }
       distance[i] = d;
     }
   }
   const uint32_t reach = static_cast<uint32_t>((max_width + 1) / 2);
-  std::vector<uint8_t> seen(n, 0);
-  std::vector<size_t> region, stack;
+  std::vector<uint32_t> region, stack;
   uint64_t filled = 0;
   for (size_t seed = 0; seed < n; ++seed) {
-    if (!hole[seed] || seen[seed]) continue;
+    if (hole[seed] != 1) continue;
     region.clear();
-    stack.assign(1, seed);
-    seen[seed] = 1;
+    stack.assign(1, static_cast<uint32_t>(seed));
+    hole[seed] = 2;
     uint32_t farthest = 0;
     float rim = std::numeric_limits<float>::infinity();
     while (!stack.empty()) {
       const size_t i = stack.back();
       stack.pop_back();
-      region.push_back(i);
-      farthest = std::max(farthest, distance[i]);
+      region.push_back(static_cast<uint32_t>(i));
+      farthest = std::max<uint32_t>(farthest, distance[i]);
       const int row = static_cast<int>(i / width), col = static_cast<int>(i % width);
       for (int dr = -1; dr <= 1; ++dr) {
+        const int r = row + dr;
+        if (r < 0 || r >= height) continue;
         for (int dc = -1; dc <= 1; ++dc) {
-          const int r = row + dr, c = col + dc;
-          if ((dr == 0 && dc == 0) || r < 0 || r >= height || c < 0 || c >= width) continue;
+          const int c = col + dc;
+          if ((dr == 0 && dc == 0) || c < 0 || c >= width) continue;
           const size_t j = static_cast<size_t>(r) * width + c;
           if (!hole[j]) {
             rim = std::min(rim, (*occupied_from)[j]);
-          } else if (!seen[j]) {
-            seen[j] = 1;
-            stack.push_back(j);
+          } else if (hole[j] == 1) {
+            hole[j] = 2;
+            stack.push_back(static_cast<uint32_t>(j));
           }
         }
       }
     }
     if (farthest > reach || !std::isfinite(rim)) continue;
-    for (size_t i : region) {
+    for (uint32_t i : region) {
       (*occupied_from)[i] = rim;
       hole[i] = 0;
     }
     filled += region.size();
   }
+  for (uint8_t& h : hole) h = h ? 1 : 0;  // the regions left unfilled
   return filled;
 }
 
