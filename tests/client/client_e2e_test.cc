@@ -274,6 +274,14 @@ TEST_F(ClientTest, PlanOnARealFrameReportsItsPixelsAndWarnings) {
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_NE(run.out.find("warning: MOSTLY_BEYOND_MAX_RANGE"), std::string::npos) << run.out;
   EXPECT_NE(run.out.find("depth frame: 307200 pixels"), std::string::npos) << run.out;
+  // A frame over the server's pixel limit gets the pixel-limit message (the PNG is sent as it
+  // is, not expanded to floats that would first hit gRPC's message size).
+  const ProcessResult big = RunClient(
+      {"plan", "--target", server_.address(), "--depth",
+       RAPIDPLAN_SOURCE_DIR "/scenes/examples/real/tum-desk-depth.png", "--intrinsics", "4096",
+       "4096", "525", "525", "2047.5", "2047.5"});
+  EXPECT_EQ(big.exit_code, 1);
+  EXPECT_NE(big.err.find("4096 x 4096 pixels; the limit is"), std::string::npos) << big.err;
   // The strict rule: nothing found, and why.
   args = frame;
   args.insert(args.end(), {"--depth-scale", "0.0002", "--no-return", "unknown", "--hole-fill", "none"});
