@@ -1,4 +1,4 @@
-# The math of rapidplan. No gRPC or protobuf here (see ../shared/DESIGN.md).
+# The math of rapidplan (rapidplan::kernels when installed). No gRPC or protobuf here.
 add_library(rapidplan_kernels STATIC
   polynomial_roots.cc
   min_jerk.cc
@@ -10,9 +10,15 @@ add_library(rapidplan_kernels STATIC
   planner.cc
   plan_diagnostics.cc
 )
-target_include_directories(rapidplan_kernels PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(rapidplan_kernels PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                                  $<INSTALL_INTERFACE:include/rapidplan>)
+set_target_properties(rapidplan_kernels PROPERTIES EXPORT_NAME kernels)
+# No fused multiply-add contraction in any kernel (GCC's ISO mode already does none, Clang's
+# default fuses within expressions): the batched lanes must round like the scalar kernels, and
+# every label must be the same whichever compiler built it.
+target_compile_options(rapidplan_kernels PRIVATE -ffp-contract=off)
 target_link_libraries(rapidplan_kernels PUBLIC Eigen3::Eigen)
-# The Embree ground truth (ground_truth.h); Embree 3 as Debian packages it (../shared/BUILD-NOTES.md).
+# The Embree ground truth (ground_truth.h); Embree 3 as Debian packages it (target `embree`).
 find_package(embree 3 REQUIRED)
 target_sources(rapidplan_kernels PRIVATE ground_truth.cc)
 target_link_libraries(rapidplan_kernels PUBLIC embree)
@@ -37,4 +43,5 @@ target_link_libraries(rapidplan_kernels PUBLIC Threads::Threads)
 # source: the flag is set on it alone, and the runtime library travels with the kernels).
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 set_property(SOURCE check_trajectories.cc APPEND PROPERTY COMPILE_OPTIONS ${OpenMP_CXX_FLAGS})
-target_link_libraries(rapidplan_kernels PUBLIC ${OpenMP_CXX_LIBRARIES})
+target_link_libraries(rapidplan_kernels PUBLIC $<BUILD_INTERFACE:${OpenMP_CXX_LIBRARIES}>
+                                             $<INSTALL_INTERFACE:OpenMP::OpenMP_CXX>)
