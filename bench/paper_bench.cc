@@ -21,6 +21,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <limits>
 #include <memory>
@@ -53,6 +54,14 @@ using nlohmann::json;
 constexpr double kTolerance = 1e-6;  // ground-truth contact tolerance (m)
 
 double Microseconds(Clock::duration d) { return std::chrono::duration<double, std::micro>(d).count(); }
+
+// The bench builds its own inputs: a step that fails is a bug in it, reported and fatal.
+void Must(const Status& status) {
+  if (!status.ok()) {
+    std::fprintf(stderr, "rapidplan-bench-paper: %s\n", status.message().c_str());
+    std::exit(1);
+  }
+}
 
 // Keeps the optimiser from dropping a loop whose results are otherwise unused.
 volatile int g_sink = 0;
@@ -378,8 +387,8 @@ RappidsScene DrawRappidsScene(int width, int height, Random& rng, int candidates
     // Other sizes: the same scene at this resolution, focal length scaled with the width.
     const SyntheticDepthImage image = RenderStripScene(RappidsIntrinsics(width, height), rng.Next());
     auto depth = std::make_shared<DepthImage>();
-    DepthImage::FromFloat32(image.intrinsics, image.depth.data(), image.depth.size(), DepthOptions{},
-                            depth.get());
+    Must(DepthImage::FromFloat32(image.intrinsics, image.depth.data(), image.depth.size(),
+                                 DepthOptions{}, depth.get()));
     scene.problem.depth->image = depth;
   }
   const DepthImage& image = *scene.problem.depth->image;
@@ -434,7 +443,7 @@ json RappidsConservativeness(uint64_t scenes, uint64_t seed, int width, int heig
     }
     const double radius = scene.problem.limits.radius;
     std::unique_ptr<DepthGroundTruth> truth;
-    DepthGroundTruth::Create(*scene.problem.depth->image, &truth);
+    Must(DepthGroundTruth::Create(*scene.problem.depth->image, &truth));
     std::vector<CollisionLabel> exact;
     for (const Trajectory& t : scene.candidates) exact.push_back(truth->Check(t, radius, kTolerance).label);
     for (size_t c = 0; c < caps.size(); ++c) {
@@ -499,7 +508,7 @@ json RappidsCheckTime(uint64_t scenes, uint64_t seed, int width, int height, con
     pyramids += checker.stats().pyramids_built;
     checks += scene.candidates.size();
     std::unique_ptr<DepthGroundTruth> truth;
-    DepthGroundTruth::Create(*scene.problem.depth->image, &truth);
+    Must(DepthGroundTruth::Create(*scene.problem.depth->image, &truth));
     for (size_t i = 0; i < scene.candidates.size(); ++i) {
       free += labels[i] == CollisionLabel::kFree;
       contradicted += labels[i] == CollisionLabel::kFree &&
@@ -551,11 +560,12 @@ json RappidsRendered(uint64_t scenes, uint64_t seed, int width, int height) {
       options.seed = rng.Next();
       const RenderedWorld world = RenderForestWorld(camera, rng.Next(), options);
       DepthImage image;
-      DepthImage::FromFloat32(camera, world.depth.data(), world.depth.size(), DepthOptions{}, &image);
+      Must(DepthImage::FromFloat32(camera, world.depth.data(), world.depth.size(), DepthOptions{},
+                                   &image));
       std::unique_ptr<DepthGroundTruth> image_truth;
-      DepthGroundTruth::Create(image, &image_truth);
+      Must(DepthGroundTruth::Create(image, &image_truth));
       std::unique_ptr<GroundTruth> world_truth;
-      GroundTruth::Create(world.world_W, {}, &world_truth);
+      Must(GroundTruth::Create(world.world_W, {}, &world_truth));
       PyramidChecker::Options checker_options;
       checker_options.vehicle_radius = radius;
       PyramidChecker checker(image, checker_options);
@@ -606,7 +616,7 @@ json RappidsBudget(uint64_t scenes, uint64_t seed, int width, int height,
       if (!r.found) continue;
       ++found;
       std::unique_ptr<DepthGroundTruth> truth;
-      DepthGroundTruth::Create(*scene.problem.depth->image, &truth);
+      Must(DepthGroundTruth::Create(*scene.problem.depth->image, &truth));
       Trajectory s_C = r.best;
       s_C.initial.position.setZero();
       verified += truth->Check(s_C, scene.problem.limits.radius + scene.problem.initial.position.norm(),
@@ -666,16 +676,16 @@ json RealFrames(const std::string& directory, uint64_t seeds, uint64_t seed) {
       std::exit(1);
     }
     std::unique_ptr<DepthGroundTruth> measured_truth;
-    DepthGroundTruth::Create(*measured_problem.depth->image, &measured_truth);
+    Must(DepthGroundTruth::Create(*measured_problem.depth->image, &measured_truth));
     for (const Policy& policy : policies) {
       DepthOptions options;
       options.no_return = policy.no_return;
       options.hole_fill = policy.hole_fill;
       PlanProblem base;
-      RealFrameProblem(frame, directory, options, Vec3::Zero(), &base);
+      Must(RealFrameProblem(frame, directory, options, Vec3::Zero(), &base));
       const DepthImage& image = *base.depth->image;
       std::unique_ptr<DepthGroundTruth> truth;
-      DepthGroundTruth::Create(image, &truth);
+      Must(DepthGroundTruth::Create(image, &truth));
       const double radius = base.limits.radius;
       // Conservativeness on candidates drawn as the planner draws them, hovering.
       Random draw(seed);

@@ -9,7 +9,7 @@
 
 namespace rapidplan {
 
-class Status {
+class [[nodiscard]] Status {
  public:
   enum class Code { kOk, kInvalidArgument, kUnimplemented, kNotFound, kAborted, kInternal };
 
