@@ -57,6 +57,14 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
                          const std::function<bool()>& should_stop) {
   const CheckOptions& options = problem.options;
   const VehicleLimits& limits = problem.limits;
+  // The fast checker cannot see meshes: a FREE from it would ignore them.
+  if (options.fast && !problem.depth && !problem.meshes.empty()) {
+    return Status::InvalidArgument(
+        "convex: the scene has meshes, which only the ground truth checks; set skip_fast");
+  }
+  if (problem.depth && !problem.depth->image) {
+    return Status::InvalidArgument("depth: the scene has no image");
+  }
   const int n = static_cast<int>(problem.trajectories.size());
   const int team = std::max(1, std::min(problem.threads, n));
   const double radius = problem.depth ? DepthCheckRadius(problem) : limits.radius;

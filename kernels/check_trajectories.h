@@ -70,8 +70,9 @@ struct TrajectoryCheck {
 // from the focal point (section 6.2), one radius for all items.
 double DepthCheckRadius(const CheckProblem& problem);
 
-// Pre-condition: a validated problem (the fast checker cannot check meshes: problem.meshes must be
-// empty when options.fast). `should_stop` is polled before each trajectory by whichever thread of
+// Pre-condition: a validated problem (server/wire.cc's rules). Refused with InvalidArgument
+// whatever the caller validated: meshes with the fast checker on (it cannot see them, so its FREE
+// would be wrong), a depth scene without an image. `should_stop` is polled before each trajectory by whichever thread of
 // the team takes it, one thread at a time (it need not be thread-safe, only callable from any
 // thread); once it says stop no further item starts, the call returns an Aborted status and
 // `results` holds what was done (with a team, not necessarily a prefix).

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <limits>
 #include <mutex>
@@ -186,7 +187,29 @@ constexpr int kMostBlocksPerThread = 128;
 
 }  // namespace
 
+Status ValidatePlanProblem(const PlanProblem& p) {
+  if (!(p.budget.time_ms > 0) && p.budget.max_candidates == 0) {
+    return Status::InvalidArgument(
+        "budget: set time_ms or max_candidates (both are 0, which would never stop)");
+  }
+  if (!std::isfinite(p.budget.time_ms)) {
+    return Status::InvalidArgument("budget.time_ms is not finite");
+  }
+  if (p.depth && !p.depth->image) return Status::InvalidArgument("depth: the scene has no image");
+  const CandidateSampler& s = p.sampler;
+  if (!(std::isfinite(s.duration_min) && std::isfinite(s.duration_max) && s.duration_min > 0 &&
+        s.duration_min <= s.duration_max)) {
+    return Status::InvalidArgument("sampler.duration: need 0 < duration_min <= duration_max, both finite");
+  }
+  return Status::Ok();
+}
+
 PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_stop) {
+  if (Status valid = ValidatePlanProblem(problem); !valid.ok()) {
+    PlanResult refused;
+    refused.status = std::move(valid);
+    return refused;
+  }
   const Clock::time_point start = Clock::now();
   const bool timed = problem.budget.time_ms > 0;
   const Clock::time_point deadline =

@@ -26,6 +26,7 @@
 #include "kernels/plan_diagnostics.h"
 #include "kernels/pyramid.h"
 #include "kernels/random.h"
+#include "kernels/status.h"
 
 namespace rapidplan {
 
@@ -154,7 +155,15 @@ struct PlanResult {
   // (AppendNoPlanReasons).
   std::vector<Diagnostic> diagnostics;
   std::optional<DepthSceneSummary> depth_summary;  // depth scenes
+  // Not ok when the problem could not be searched (ValidatePlanProblem's answer); nothing else
+  // is then set.
+  Status status;
 };
+
+// What Plan refuses before searching, whatever the caller validated: a budget that would never
+// stop (no time limit and no candidate count), a depth scene without an image, an empty duration
+// range or one with a bound <= 0 or non-finite. InvalidArgument naming the field.
+Status ValidatePlanProblem(const PlanProblem& problem);
 
 // Draws one candidate from the sampler (the planner's own draw, exposed for tests and benchmarks).
 Trajectory DrawCandidate(const VehicleState& initial, const CandidateSampler& sampler,
@@ -164,7 +173,8 @@ void DrawCandidateEnd(const CandidateSampler& sampler, Random& rng, EndState* en
                       double* duration);
 
 // Algorithm 3 on the problem's convex or depth scene. `should_stop`, when given, is polled between
-// blocks of candidates, at most every 100 us (for cancelled calls and deadlines).
+// blocks of candidates, at most every 100 us (for cancelled calls and deadlines). A problem that
+// ValidatePlanProblem refuses returns at once with that status (Plan(PlanProblem{}) included).
 PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_stop = nullptr);
 
 }  // namespace rapidplan

@@ -151,5 +151,25 @@ TEST(CheckTrajectoriesTeam, ShouldStopIsSerialisedAndStopsTheTeam) {
   EXPECT_LT(checked, 20000);
 }
 
+// A library caller cannot get a FREE through a mesh: the fast checker does not see meshes, so a
+// problem asking for it with meshes is refused (the server refuses it too, with the same words).
+TEST(CheckTrajectoriesTest, MeshesWithTheFastCheckerAreRefused) {
+  CheckProblem problem;
+  TriangleMesh wall;
+  wall.vertices_W = {Vec3(1, -5, -5), Vec3(1, 5, -5), Vec3(1, 0, 5)};
+  wall.triangles = {Eigen::Vector3i(0, 1, 2)};
+  problem.meshes.push_back(wall);
+  problem.trajectories.push_back(MinJerkTrajectory(VehicleState(), EndState::AtRest(Vec3(2, 0, 0)), 1.0));
+  std::vector<TrajectoryCheck> results;
+  const Status refused = CheckTrajectories(problem, &results);
+  EXPECT_EQ(refused.code(), Status::Code::kInvalidArgument);
+  EXPECT_NE(refused.message().find("set skip_fast"), std::string::npos) << refused.message();
+  problem.options.fast = false;
+  problem.options.ground_truth = true;
+  ASSERT_TRUE(CheckTrajectories(problem, &results).ok());
+  ASSERT_EQ(results.size(), 1u);
+  EXPECT_EQ(results[0].ground_truth.label, CollisionLabel::kCollides);
+}
+
 }  // namespace
 }  // namespace rapidplan

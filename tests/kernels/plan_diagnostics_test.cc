@@ -95,5 +95,21 @@ TEST(PlanDiagnosticsTest, AFoundPlanHasNoReasonAndAFreeStartNoWarning) {
   EXPECT_NEAR(r.depth_summary->start_clearance, 1.0 - 0.2 - 1e-6, 1e-9);
 }
 
+// The kernels refuse what would never end or cannot be searched, whatever the caller checked.
+TEST(PlanValidationTest, PlanRefusesAProblemThatWouldNeverStop) {
+  const PlanResult empty = Plan(PlanProblem{});
+  EXPECT_EQ(empty.status.code(), Status::Code::kInvalidArgument);
+  EXPECT_NE(empty.status.message().find("budget: set time_ms or max_candidates"), std::string::npos);
+  EXPECT_FALSE(empty.found);
+  EXPECT_EQ(empty.stats.candidates, 0u);
+  PlanProblem no_image = WallProblem(8);
+  no_image.depth->image = nullptr;
+  EXPECT_NE(Plan(no_image).status.message().find("no image"), std::string::npos);
+  PlanProblem backwards = WallProblem(8);
+  backwards.sampler.duration_min = 3;
+  EXPECT_NE(Plan(backwards).status.message().find("sampler.duration"), std::string::npos);
+  EXPECT_TRUE(Plan(WallProblem(8)).status.ok());
+}
+
 }  // namespace
 }  // namespace rapidplan
