@@ -53,22 +53,37 @@ double DepthCheckRadius(const CheckProblem& problem) {
   return radius;
 }
 
+Status PrepareCheck(const CheckProblem& problem, PreparedCheck* prepared) {
+  *prepared = PreparedCheck{};
+  if (problem.options.ground_truth) {
+    const Status s = problem.depth
+                         ? DepthGroundTruth::Create(*problem.depth->image, &prepared->depth_truth)
+                         : GroundTruth::Create(problem.scene, problem.meshes, &prepared->truth);
+    if (!s.ok()) return s;
+  }
+  if (problem.options.fast && !problem.depth) {
+    prepared->indexes.emplace_back(problem.scene, problem.limits.radius);
+  }
+  return Status::Ok();
+}
+
 Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryCheck>* results,
-                         const std::function<bool()>& should_stop) {
+                         const std::function<bool()>& should_stop, PreparedCheck* prepared) {
   const CheckOptions& options = problem.options;
   const VehicleLimits& limits = problem.limits;
   const int n = static_cast<int>(problem.trajectories.size());
   const int team = std::max(1, std::min(problem.threads, n));
   const double radius = problem.depth ? DepthCheckRadius(problem) : limits.radius;
-  std::unique_ptr<GroundTruth> truth;
-  std::unique_ptr<DepthGroundTruth> depth_truth;
-  if (options.ground_truth) {
-    const Status s = problem.depth ? DepthGroundTruth::Create(*problem.depth->image, &depth_truth)
-                                   : GroundTruth::Create(problem.scene, problem.meshes, &truth);
+  PreparedCheck own;
+  if (!prepared) {
+    const Status s = PrepareCheck(problem, &own);
     if (!s.ok()) return s;
+    prepared = &own;
   }
+  const GroundTruth* truth = prepared->truth.get();
+  const DepthGroundTruth* depth_truth = prepared->depth_truth.get();
   std::optional<PyramidChecker> pyramids;
-  std::vector<ObstacleIndex> indexes;  // one per thread (an index keeps scratch space)
+  std::vector<ObstacleIndex>& indexes = prepared->indexes;  // one per thread (scratch space)
   if (options.fast && problem.depth) {
     PyramidChecker::Options pyramid_options =
         PyramidOptionsFor(*problem.depth, radius, limits.min_section_time);
@@ -76,8 +91,7 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
     pyramids.emplace(*problem.depth->image, pyramid_options);
   } else if (options.fast) {
     indexes.reserve(team);
-    indexes.emplace_back(problem.scene, limits.radius);
-    for (int t = 1; t < team; ++t) indexes.push_back(indexes[0]);  // copying beats rebuilding
+    while (static_cast<int>(indexes.size()) < team) indexes.push_back(indexes[0]);  // copying beats rebuilding
   }
 
   results->assign(problem.trajectories.size(), TrajectoryCheck{});

@@ -9,12 +9,15 @@
 #pragma once
 
 #include <functional>
+#include <memory>
 #include <vector>
 
 #include "kernels/convex_obstacle.h"
+#include "kernels/depth_ground_truth.h"
 #include "kernels/ground_truth.h"
 #include "kernels/labels.h"
 #include "kernels/min_jerk.h"
+#include "kernels/obstacle_index.h"
 #include "kernels/planner.h"
 #include "kernels/status.h"
 
@@ -70,12 +73,29 @@ struct TrajectoryCheck {
 // from the focal point (section 6.2), one radius for all items.
 double DepthCheckRadius(const CheckProblem& problem);
 
+// What a check builds from the scene, limits and options alone, kept between calls that share
+// them (a LabelStream's chunks): the ground truth's scene, and the fast checker's obstacle index
+// for convex scenes (one copy per thread of the team, added as a team needs them). Depth scenes'
+// pyramids depend on the trajectories (the radius is the largest of the call's) and are built
+// per call. Used by one call at a time.
+struct PreparedCheck {
+  std::unique_ptr<GroundTruth> truth;
+  std::unique_ptr<DepthGroundTruth> depth_truth;
+  std::vector<ObstacleIndex> indexes;
+};
+
+// Builds `prepared` for `problem`'s scene, limits and options (its trajectories are not used).
+Status PrepareCheck(const CheckProblem& problem, PreparedCheck* prepared);
+
 // Pre-condition: a validated problem (the fast checker cannot check meshes: problem.meshes must be
 // empty when options.fast). `should_stop` is polled before each trajectory by whichever thread of
 // the team takes it, one thread at a time (it need not be thread-safe, only callable from any
 // thread); once it says stop no further item starts, the call returns an Aborted status and
 // `results` holds what was done (with a team, not necessarily a prefix).
+// `prepared`: from PrepareCheck on a problem with the same scene, limits and options, or null to
+// build it for this call; the labels are the same either way.
 Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryCheck>* results,
-                         const std::function<bool()>& should_stop = nullptr);
+                         const std::function<bool()>& should_stop = nullptr,
+                         PreparedCheck* prepared = nullptr);
 
 }  // namespace rapidplan

@@ -54,6 +54,12 @@ class PlannerService final : public v1::Planner::Service {
                              v1::ServerInfo* response) override;
   grpc::Status GetStats(grpc::ServerContext* context, const v1::GetStatsRequest* request,
                         v1::ServerStats* response) override;
+  // Columnar Check (server/label_service.cc).
+  grpc::Status Label(grpc::ServerContext* context, const v1::LabelRequest* request,
+                     v1::LabelResponse* response) override;
+  grpc::Status LabelStream(
+      grpc::ServerContext* context,
+      grpc::ServerReaderWriter<v1::LabelChunkResult, v1::LabelChunk>* stream) override;
 
   // The Prometheus exposition text (for the metrics HTTP endpoint).
   std::string PrometheusText() const;
@@ -73,6 +79,16 @@ class PlannerService final : public v1::Planner::Service {
                          v1::CheckResponse* response);
   grpc::Status PlanStreamImpl(grpc::ServerContext* context,
                               grpc::ServerReaderWriter<v1::PlanResponse, v1::PlanRequest>* stream);
+  grpc::Status LabelImpl(grpc::ServerContext* context, const v1::LabelRequest* request,
+                         v1::LabelResponse* response);
+  grpc::Status LabelStreamImpl(
+      grpc::ServerContext* context,
+      grpc::ServerReaderWriter<v1::LabelChunkResult, v1::LabelChunk>* stream);
+  // Labels `problem` (setup and rows decoded) with a team of `team` threads, the results as
+  // columns; `where` prefixes the errors ("chunk 3: ").
+  grpc::Status LabelProblem(grpc::ServerContext* context, CheckProblem* problem,
+                            PreparedCheck* prepared, bool item_timings, const std::string& where,
+                            v1::LabelColumns* out, v1::LabelTimings* timings);
 
   // PlanProblemFromProto, then the service's choice of kernels.
   Status ProblemFromProto(const v1::PlanRequest& request, PlanProblem* problem,

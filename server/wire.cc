@@ -711,24 +711,29 @@ v1::Trajectory TrajectoryToProto(const Trajectory& t) {
   return out;
 }
 
-Status CheckProblemFromProto(const v1::CheckRequest& request, const WireLimits& limits,
-                             CheckProblem* problem, ReplyFrame* reply_frame) {
-  Checker check;
-  CheckProblem p;
-  std::shared_ptr<DepthImage> check_image;  // the depth scene's, until its own space is applied
-  FrameFromProto(request.state_frame(), request.scene_case() == v1::CheckRequest::kDepth, check);
+namespace {
+
+// The fields CheckRequest and LabelSetup share: frame, gravity, limits, scene, options, threads.
+// A depth scene's image is also returned in *depth_image, its own space not yet applied (that
+// needs the trajectories' offsets).
+template <typename Request>
+void CheckSetupFromProto(const Request& request, const WireLimits& limits, Checker& check,
+                         CheckProblem* problem, std::shared_ptr<DepthImage>* depth_image) {
+  CheckProblem& p = *problem;
+  std::shared_ptr<DepthImage>& check_image = *depth_image;
+  FrameFromProto(request.state_frame(), request.scene_case() == Request::kDepth, check);
   if (request.has_gravity()) p.gravity = check.Vector(request.gravity(), "gravity");
   p.limits = LimitsFromProto(request.has_limits(), request.limits(), check);
   switch (request.scene_case()) {
-    case v1::CheckRequest::kConvex:
+    case Request::kConvex:
       ConvexSceneFromProto(request.convex(), limits, check, &p.scene, &p.meshes);
       break;
-    case v1::CheckRequest::kDepth:
+    case Request::kDepth:
       p.depth.emplace();
       check_image = DepthImageFromProto(request.depth(), limits, check);
       p.depth->image = check_image;
       break;
-    case v1::CheckRequest::SCENE_NOT_SET:
+    case Request::SCENE_NOT_SET:
       check.Fail("scene is missing: set convex or depth");
       break;
   }
@@ -752,6 +757,16 @@ Status CheckProblemFromProto(const v1::CheckRequest& request, const WireLimits& 
     check.Fail("threads is " + std::to_string(request.threads()) + "; the limit is " +
                std::to_string(limits.max_threads) + " (0 = the server's default)");
   }
+}
+
+}  // namespace
+
+Status CheckProblemFromProto(const v1::CheckRequest& request, const WireLimits& limits,
+                             CheckProblem* problem, ReplyFrame* reply_frame) {
+  Checker check;
+  CheckProblem p;
+  std::shared_ptr<DepthImage> check_image;  // the depth scene's, until its own space is applied
+  CheckSetupFromProto(request, limits, check, &p, &check_image);
   if (check.ok() && request.items_size() == 0) check.Fail("items is empty: nothing to check");
   if (check.ok() && static_cast<uint64_t>(request.items_size()) > limits.max_check_items) {
     check.Fail("items has " + std::to_string(request.items_size()) + " entries; the limit is " +
@@ -878,6 +893,171 @@ void CheckResultsToProto(const v1::CheckRequest& request, const CheckProblem& pr
       out->mutable_trajectory()->set_frame(frame.frame);
     }
   }
+}
+
+Status LabelSetupFromProto(const v1::LabelSetup& setup, const WireLimits& limits,
+                           CheckProblem* problem, std::shared_ptr<const DepthImage>* base_image) {
+  Checker check;
+  CheckProblem p;
+  std::shared_ptr<DepthImage> image;
+  CheckSetupFromProto(setup, limits, check, &p, &image);
+  if (!check.ok()) return check.status();
+  *problem = std::move(p);
+  *base_image = std::move(image);
+  return Status::Ok();
+}
+
+namespace {
+
+// Whether every value of a row is one the wire takes (Checker::Finite; the duration positive and
+// within the limit): the fast test on every row; the slow one names the failing column.
+bool RowIsValid(const double* row, double max_duration_s) {
+  bool ok = true;
+  for (int c = 0; c < kTrajectoryColumns - 1; ++c) {
+    ok &= std::abs(row[c]) <= Checker::kMaxMagnitude;  // false for NaN
+  }
+  const double duration = row[kTrajectoryColumns - 1];
+  return ok && duration > 0 && duration <= max_duration_s;
+}
+
+Status RowError(const double* row, const WireLimits& limits, const std::string& path) {
+  static const char* kNames[6] = {"initial.position", "initial.velocity", "initial.acceleration",
+                                  "alpha", "beta", "gamma"};
+  static const char* kAxis[3] = {"x", "y", "z"};
+  Checker check;
+  for (int c = 0; c < kTrajectoryColumns - 1 && check.ok(); ++c) {
+    check.Finite(row[c], path + "." + kNames[c / 3] + "." + kAxis[c % 3] + " (column " +
+                             std::to_string(c) + ")");
+  }
+  DurationFromProto(row[kTrajectoryColumns - 1], limits, path + ".duration (column 18)", check);
+  return check.ok() ? Status::InvalidArgument(path + " is invalid") : check.status();
+}
+
+}  // namespace
+
+Status LabelRowsFromProto(const v1::TrajectoryRows& rows, const v1::LabelSetup& setup,
+                          const WireLimits& limits,
+                          const std::shared_ptr<const DepthImage>& base_image,
+                          CheckProblem* problem, ReplyFrame* reply_frame) {
+  const std::string& data = rows.data();
+  constexpr size_t kRowBytes = sizeof(double) * kTrajectoryColumns;
+  if (data.size() % kRowBytes != 0) {
+    return Status::InvalidArgument(
+        "trajectories.data has " + std::to_string(data.size()) +
+        " bytes, not a whole number of rows of " + std::to_string(kTrajectoryColumns) +
+        " float64 columns (" + std::to_string(kRowBytes) + " bytes a row)");
+  }
+  const size_t n = data.size() / kRowBytes;
+  if (n == 0) return Status::InvalidArgument("trajectories.data is empty: nothing to check");
+  if (n > limits.max_check_items) {
+    return Status::InvalidArgument("trajectories has " + std::to_string(n) +
+                                   " rows; the limit is " + std::to_string(limits.max_check_items) +
+                                   " a call or chunk (--max-check-items)");
+  }
+  std::vector<Trajectory>& out = problem->trajectories;
+  out.resize(n);
+  double row[kTrajectoryColumns];
+  for (size_t i = 0; i < n; ++i) {
+    std::memcpy(row, data.data() + i * kRowBytes, kRowBytes);  // little-endian hosts only
+    if (!RowIsValid(row, limits.max_duration_s)) {
+      out.clear();
+      return RowError(row, limits, "row " + std::to_string(i));
+    }
+    Trajectory& t = out[i];
+    t.initial.position = Vec3(row[0], row[1], row[2]);
+    t.initial.velocity = Vec3(row[3], row[4], row[5]);
+    t.initial.acceleration = Vec3(row[6], row[7], row[8]);
+    t.alpha = Vec3(row[9], row[10], row[11]);
+    t.beta = Vec3(row[12], row[13], row[14]);
+    t.gamma = Vec3(row[15], row[16], row[17]);
+    t.duration = row[18];
+  }
+  ReplyFrame frame;
+  if (problem->depth) {
+    // As CheckProblemFromProto: the frame from the first trajectory, gravity from the setup's.
+    Checker check;
+    frame = DepthFrameFromProto(setup.state_frame(), setup.depth(), out[0].initial.position, check);
+    if (!check.ok()) return check.status();
+    problem->gravity = setup.has_gravity() ? FromProto(setup.gravity()) : Vec3(0, 0, -9.81);
+    if (frame.to_world) {
+      for (Trajectory& t : out) t = ToCamera(t, frame.camera);
+      problem->gravity = frame.camera.R_WC.transpose() * problem->gravity;
+    }
+    // As CheckProblemFromProto: the vehicle's own space from these trajectories' largest offset,
+    // on a copy (the setup's image serves every call or chunk; own space only grows).
+    const double own_space = 2 * problem->limits.radius - DepthCheckRadius(*problem);
+    if (std::isfinite(own_space) && own_space > base_image->options().own_space_radius) {
+      auto image = std::make_shared<DepthImage>(*base_image);
+      image->ApplyOwnSpace(own_space);
+      problem->depth->image = std::move(image);
+    } else {
+      problem->depth->image = base_image;
+    }
+  }
+  if (reply_frame) *reply_frame = frame;
+  return Status::Ok();
+}
+
+namespace {
+
+template <typename Value, typename Get>
+void FillColumn(const std::vector<TrajectoryCheck>& results, Get get, std::string* out) {
+  out->resize(results.size() * sizeof(Value));
+  char* bytes = out->data();
+  for (size_t i = 0; i < results.size(); ++i) {
+    const Value v = get(results[i]);
+    std::memcpy(bytes + i * sizeof(Value), &v, sizeof(Value));
+  }
+}
+
+}  // namespace
+
+void LabelResultsToProto(const CheckProblem& problem, const std::vector<TrajectoryCheck>& results,
+                         bool item_timings, v1::LabelColumns* out) {
+  out->set_count(static_cast<uint32_t>(results.size()));
+  using R = TrajectoryCheck;
+  FillColumn<uint8_t>(results, [](const R& r) { return uint8_t(FeasibilityToProto(r.feasibility)); },
+                      out->mutable_feasibility());
+  FillColumn<uint8_t>(results, [](const R& r) {
+    return uint8_t(r.fast_checked ? LabelToProto(r.fast) : v1::LABEL_NOT_CHECKED);
+  }, out->mutable_fast());
+  FillColumn<uint8_t>(results, [](const R& r) {
+    return uint8_t(!r.bounds_checked ? v1::LABEL_NOT_CHECKED
+                   : r.in_bounds     ? v1::LABEL_FREE
+                                     : v1::LABEL_COLLIDES);
+  }, out->mutable_bounds());
+  if (problem.options.ground_truth) {
+    FillColumn<uint8_t>(results, [](const R& r) {
+      return uint8_t(r.ground_truth_checked ? LabelToProto(r.ground_truth.label)
+                                            : v1::LABEL_NOT_CHECKED);
+    }, out->mutable_ground_truth());
+    FillColumn<double>(results, [](const R& r) { return r.ground_truth.clearance; },
+                       out->mutable_clearance());
+    FillColumn<double>(results, [](const R& r) {
+      return r.ground_truth.label == CollisionLabel::kCollides
+                 ? r.ground_truth.first_contact_time
+                 : std::numeric_limits<double>::quiet_NaN();
+    }, out->mutable_first_contact_time());
+    FillColumn<uint8_t>(results, [](const R& r) { return uint8_t(r.ground_truth.query_limit_reached); },
+                        out->mutable_ground_truth_query_limit_reached());
+  }
+  if (item_timings) {
+    FillColumn<double>(results, [](const R& r) { return r.fast_us; }, out->mutable_fast_us());
+    if (problem.options.ground_truth) {
+      FillColumn<double>(results, [](const R& r) { return r.ground_truth_us; },
+                         out->mutable_ground_truth_us());
+    }
+  }
+}
+
+void AppendTrajectoryRow(const Trajectory& t, std::string* data) {
+  const double row[kTrajectoryColumns] = {
+      t.initial.position.x(), t.initial.position.y(), t.initial.position.z(),
+      t.initial.velocity.x(), t.initial.velocity.y(), t.initial.velocity.z(),
+      t.initial.acceleration.x(), t.initial.acceleration.y(), t.initial.acceleration.z(),
+      t.alpha.x(), t.alpha.y(), t.alpha.z(), t.beta.x(), t.beta.y(), t.beta.z(),
+      t.gamma.x(), t.gamma.y(), t.gamma.z(), t.duration};
+  data->append(reinterpret_cast<const char*>(row), sizeof row);
 }
 
 std::string ServedSimdTarget(bool scalar_path) {

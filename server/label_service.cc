@@ -1,0 +1,185 @@
+// Label and LabelStream: Check with the trajectories as packed rows and the answers as packed
+// columns (server/wire.h converts; kernels/check_trajectories labels, exactly as for Check).
+//
+// LabelStream reads one chunk, labels it and writes its result before it reads the next, so the
+// server holds one chunk at a time whatever the client sends (gRPC flow control holds back the
+// rest). The setup (scene, limits, options) comes with the first chunk; a convex scene's ground
+// truth and the fast checker's index are built once for the stream (a depth image is decoded once;
+// its own space, pyramids and ground truth follow each chunk's trajectories, as Check's do). The stream holds
+// one planning slot for its life and widens each chunk's team with the slots free at the time.
+#include <algorithm>
+#include <chrono>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "server/planner_service.h"
+
+namespace rapidplan {
+namespace {
+
+using SystemClock = std::chrono::system_clock;
+using SteadyClock = std::chrono::steady_clock;
+
+double MillisecondsSince(SteadyClock::time_point start) {
+  return std::chrono::duration<double, std::milli>(SteadyClock::now() - start).count();
+}
+
+Status Prefixed(const std::string& where, const Status& status) {
+  return Status(status.code(), where + status.message());
+}
+
+}  // namespace
+
+grpc::Status PlannerService::LabelProblem(grpc::ServerContext* context, CheckProblem* problem,
+                                          PreparedCheck* prepared, bool item_timings,
+                                          const std::string& where, v1::LabelColumns* out,
+                                          v1::LabelTimings* timings) {
+  problem->use_scalar_path = options_.use_scalar_path;
+  const bool has_deadline = context->deadline() != SystemClock::time_point::max();
+  auto next_cancel_poll = SteadyClock::now();
+  std::vector<TrajectoryCheck> results;
+  const auto check_start = SteadyClock::now();
+  const Status status = CheckTrajectories(*problem, &results, [&] {
+    // As Check: the deadline before every item, cancellation at most every 100 us.
+    if (has_deadline && SystemClock::now() >= context->deadline()) return true;
+    const auto now = SteadyClock::now();
+    if (now < next_cancel_poll) return false;
+    next_cancel_poll = now + std::chrono::microseconds(100);
+    return context->IsCancelled();
+  }, prepared);
+  timings->set_check_ms(MillisecondsSince(check_start));
+  if (context->IsCancelled()) return grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled");
+  if (!status.ok()) {
+    if (status.code() == Status::Code::kAborted) {
+      return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                          where + "deadline reached before every trajectory was checked (" +
+                              status.message() + ")");
+    }
+    return ToGrpc(Prefixed(where, status));
+  }
+  const auto encode_start = SteadyClock::now();
+  double fast_us = 0;
+  for (const TrajectoryCheck& r : results) fast_us += r.fast_us;
+  timings->set_fast_ms(fast_us / 1000.0);
+  LabelResultsToProto(*problem, results, item_timings, out);
+  timings->set_encode_ms(MillisecondsSince(encode_start));
+  return grpc::Status::OK;
+}
+
+// ---------- Label ----------
+
+grpc::Status PlannerService::Label(grpc::ServerContext* context, const v1::LabelRequest* request,
+                                   v1::LabelResponse* response) {
+  const auto start = SteadyClock::now();
+  return Finished("Label", start, LabelImpl(context, request, response));
+}
+
+grpc::Status PlannerService::LabelImpl(grpc::ServerContext* context,
+                                       const v1::LabelRequest* request,
+                                       v1::LabelResponse* response) {
+  const auto decode_start = SteadyClock::now();
+  CheckProblem problem;
+  std::shared_ptr<const DepthImage> image;
+  Status valid = LabelSetupFromProto(request->setup(), options_.limits, &problem, &image);
+  if (!valid.ok()) return Rejected("Label", context, Prefixed("setup.", valid));
+  valid = LabelRowsFromProto(request->trajectories(), request->setup(), options_.limits, image,
+                             &problem);
+  if (!valid.ok()) return Rejected("Label", context, valid);
+  v1::LabelTimings* timings = response->mutable_timings();
+  timings->set_decode_ms(MillisecondsSince(decode_start));
+  AdmissionSlots slots(&admission_);
+  if (grpc::Status s = Admit(context, &slots); !s.ok()) return s;
+  // As Check: a depth scene's fast checker runs on one thread; a team helps the ground truth.
+  const bool team_helps = !problem.depth || problem.options.ground_truth;
+  problem.threads = static_cast<int>(TakeTeam(
+      static_cast<uint32_t>(problem.threads),
+      team_helps ? static_cast<uint32_t>(problem.trajectories.size()) : 1, &slots));
+  return LabelProblem(context, &problem, /*prepared=*/nullptr, request->setup().item_timings(), "",
+                      response->mutable_results(), timings);
+}
+
+// ---------- LabelStream ----------
+
+grpc::Status PlannerService::LabelStream(
+    grpc::ServerContext* context,
+    grpc::ServerReaderWriter<v1::LabelChunkResult, v1::LabelChunk>* stream) {
+  const auto start = SteadyClock::now();
+  return Finished("LabelStream", start, LabelStreamImpl(context, stream));
+}
+
+grpc::Status PlannerService::LabelStreamImpl(
+    grpc::ServerContext* context,
+    grpc::ServerReaderWriter<v1::LabelChunkResult, v1::LabelChunk>* stream) {
+  AdmissionSlots slots(&admission_);
+  if (grpc::Status s = Admit(context, &slots); !s.ok()) return s;
+  v1::LabelChunk chunk;
+  v1::LabelSetup setup;
+  CheckProblem problem;
+  std::shared_ptr<const DepthImage> image;  // a depth scene's, before any chunk's own space
+  PreparedCheck prepared;
+  uint64_t index = 0, first_row = 0;
+  int requested_threads = 0;
+  while (stream->Read(&chunk)) {
+    const std::string where = "chunk " + std::to_string(index) + " (stream rows from " +
+                              std::to_string(first_row) + "): ";
+    const auto decode_start = SteadyClock::now();
+    if (index == 0) {
+      if (!chunk.has_setup()) {
+        return Rejected("LabelStream", context,
+                        Status::InvalidArgument(where + "setup is missing: the first chunk "
+                                                        "carries the scene, limits and options"));
+      }
+      setup = std::move(*chunk.mutable_setup());
+      Status valid = LabelSetupFromProto(setup, options_.limits, &problem, &image);
+      if (!valid.ok()) return Rejected("LabelStream", context, Prefixed(where + "setup.", valid));
+      requested_threads = problem.threads;
+      // A depth scene's image takes each chunk's own space (LabelRowsFromProto), and its ground
+      // truth is built from that: per chunk. A convex scene's are the stream's.
+      if (!problem.depth) {
+        valid = PrepareCheck(problem, &prepared);
+        if (!valid.ok()) return Rejected("LabelStream", context, Prefixed(where, valid));
+      }
+    } else if (chunk.has_setup()) {
+      return Rejected(
+          "LabelStream", context,
+          Status::InvalidArgument(where + "setup is set again: a stream labels against the setup "
+                                          "of its first chunk; start a new stream for another "
+                                          "scene, limits or options"));
+    }
+    const Status valid =
+        LabelRowsFromProto(chunk.trajectories(), setup, options_.limits, image, &problem);
+    if (!valid.ok()) return Rejected("LabelStream", context, Prefixed(where, valid));
+    v1::LabelChunkResult result;
+    result.set_chunk_index(index);
+    result.set_first_row(first_row);
+    result.mutable_timings()->set_decode_ms(MillisecondsSince(decode_start));
+    // The stream's slot, and for this chunk any that are free now (as TakeTeam, never waiting).
+    const bool team_helps = !problem.depth || problem.options.ground_truth;
+    const uint32_t requested = requested_threads > 0 ? static_cast<uint32_t>(requested_threads)
+                                                     : options_.default_request_threads;
+    const uint32_t wanted = std::min(
+        {requested, team_helps ? static_cast<uint32_t>(problem.trajectories.size()) : 1u,
+         options_.threads});
+    AdmissionSlots extra(&admission_);
+    if (wanted > 1) extra.Add(admission_.TryAcquireMore(wanted - 1));
+    problem.threads = static_cast<int>(1 + extra.count());
+    const grpc::Status labelled = LabelProblem(context, &problem, problem.depth ? nullptr : &prepared,
+                                               setup.item_timings(),
+                                               where, result.mutable_results(),
+                                               result.mutable_timings());
+    if (!labelled.ok()) return labelled;
+    first_row += problem.trajectories.size();
+    ++index;
+    if (!stream->Write(result)) {
+      return grpc::Status(grpc::StatusCode::UNAVAILABLE, "the client went away");
+    }
+    if (stopping_) {
+      return grpc::Status(grpc::StatusCode::UNAVAILABLE, "server shutting down: stream ended");
+    }
+  }
+  if (context->IsCancelled()) return grpc::Status(grpc::StatusCode::CANCELLED, "stream cancelled");
+  return grpc::Status::OK;
+}
+
+}  // namespace rapidplan

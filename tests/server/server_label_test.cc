@@ -1,0 +1,442 @@
+// Label and LabelStream end to end, the real server on loopback: the same labels as Check on the
+// same trajectories (convex scenes with and without the ground truth, a depth scene), streamed
+// chunks in order, and bad input (ragged rows, NaN, a chunk over the limit, a setup mid-stream, a
+// missing setup) answered with an error naming the chunk and row, the server still serving after.
+#include <atomic>
+#include <cmath>
+#include <cstring>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+
+#include "kernels/min_jerk.h"
+#include "kernels/planner.h"
+#include "kernels/random.h"
+#include "scenes/scenarios.h"
+#include "server/wire.h"
+#include "tests/server/e2e_helpers.h"
+#include "tests/support/server_process.h"
+
+namespace rapidplan {
+namespace {
+
+using namespace std::chrono_literals;
+using testing::ServerProcess;
+
+// A convex scenario's problem and `n` candidates drawn from its sampler.
+struct Job {
+  PlanProblem problem;
+  std::vector<Trajectory> trajectories;
+};
+
+Job ConvexJob(const char* scenario, uint64_t seed, int n) {
+  Job job;
+  Random rng(seed);
+  EXPECT_TRUE(DrawScenarioProblem(scenario, rng, &job.problem));
+  for (int i = 0; i < n; ++i) {
+    job.trajectories.push_back(DrawCandidate(job.problem.initial, job.problem.sampler, rng));
+  }
+  return job;
+}
+
+// A depth scenario's image, and `n` at-rest trajectories from its state to points in front of
+// the camera (camera frame).
+Job DepthJob(uint64_t seed, int n) {
+  Job job;
+  Random rng(seed);
+  EXPECT_TRUE(DrawScenarioProblem("rappids-160x120", rng, &job.problem));
+  EXPECT_TRUE(job.problem.depth.has_value());
+  for (int i = 0; i < n; ++i) {
+    EndState end;
+    end.position = Vec3(rng.Uniform(-2, 2), rng.Uniform(-1, 1), rng.Uniform(0.5, 6));
+    job.trajectories.push_back(MinJerkTrajectory(job.problem.initial, end, rng.Uniform(0.5, 3)));
+  }
+  return job;
+}
+
+// The Check request for the job (explicit items) and the Label setup with the same fields.
+v1::CheckRequest CheckRequestFor(const Job& job, bool ground_truth) {
+  v1::PlanRequest plan;
+  PlanProblemToProto(job.problem, &plan);
+  v1::CheckRequest request;
+  request.set_state_frame(plan.state_frame());
+  *request.mutable_gravity() = plan.gravity();
+  *request.mutable_limits() = plan.limits();
+  if (plan.has_depth()) *request.mutable_depth() = plan.depth();
+  else *request.mutable_convex() = plan.convex();
+  request.set_ground_truth(ground_truth);
+  for (const Trajectory& t : job.trajectories) {
+    v1::Trajectory* item = request.add_items()->mutable_explicit_();
+    *item = TrajectoryToProto(t);
+    item->set_frame(plan.has_depth() ? v1::FRAME_CAMERA : v1::FRAME_WORLD);
+  }
+  return request;
+}
+
+v1::LabelSetup SetupFor(const v1::CheckRequest& check) {
+  v1::LabelSetup setup;
+  setup.set_state_frame(check.state_frame());
+  *setup.mutable_gravity() = check.gravity();
+  *setup.mutable_limits() = check.limits();
+  if (check.has_depth()) *setup.mutable_depth() = check.depth();
+  else *setup.mutable_convex() = check.convex();
+  setup.set_ground_truth(check.ground_truth());
+  return setup;
+}
+
+std::string Rows(const std::vector<Trajectory>& trajectories, size_t begin, size_t end) {
+  std::string data;
+  for (size_t i = begin; i < end; ++i) AppendTrajectoryRow(trajectories[i], &data);
+  return data;
+}
+
+double DoubleAt(const std::string& column, size_t i) {
+  double v;
+  std::memcpy(&v, column.data() + 8 * i, 8);
+  return v;
+}
+
+// Row i of `columns` against Check's result, field by field (bit for bit for the doubles).
+void ExpectSameAsCheck(const v1::CheckResult& r, const v1::LabelColumns& columns, size_t i,
+                       bool ground_truth, const std::string& where) {
+  ASSERT_EQ(static_cast<int>(uint8_t(columns.feasibility()[i])), r.feasibility()) << where;
+  ASSERT_EQ(static_cast<int>(uint8_t(columns.fast()[i])), r.fast()) << where;
+  ASSERT_EQ(static_cast<int>(uint8_t(columns.bounds()[i])), r.bounds()) << where;
+  if (!ground_truth) {
+    ASSERT_TRUE(columns.ground_truth().empty());
+    return;
+  }
+  ASSERT_EQ(static_cast<int>(uint8_t(columns.ground_truth()[i])), r.ground_truth()) << where;
+  const double clearance = DoubleAt(columns.clearance(), i), expected = r.clearance();
+  ASSERT_EQ(std::memcmp(&clearance, &expected, 8), 0) << where << ": " << clearance;
+  if (r.ground_truth() == v1::LABEL_COLLIDES) {
+    const double t = DoubleAt(columns.first_contact_time(), i), expected = r.first_contact_time();
+    ASSERT_EQ(std::memcmp(&t, &expected, 8), 0) << where;
+  } else {
+    ASSERT_TRUE(std::isnan(DoubleAt(columns.first_contact_time(), i))) << where;
+  }
+  ASSERT_EQ(columns.ground_truth_query_limit_reached()[i] != 0, r.ground_truth_query_limit_reached())
+      << where;
+}
+
+class LabelTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_FALSE(server_.address().empty()) << "the server did not start";
+    stub_ = v1::Planner::NewStub(
+        grpc::CreateChannel(server_.address(), grpc::InsecureChannelCredentials()));
+  }
+
+  v1::CheckResponse CallCheck(const v1::CheckRequest& request) {
+    grpc::ClientContext context;
+    context.set_deadline(testing::In(60s));
+    v1::CheckResponse response;
+    const grpc::Status status = stub_->Check(&context, request, &response);
+    EXPECT_TRUE(status.ok()) << status.error_message();
+    return response;
+  }
+
+  grpc::Status CallLabel(const v1::LabelRequest& request, v1::LabelResponse* response) {
+    grpc::ClientContext context;
+    context.set_deadline(testing::In(60s));
+    return stub_->Label(&context, request, response);
+  }
+
+  // Sends `chunks` on one stream (all written by a writer thread while the results are read),
+  // returns the results and the status.
+  grpc::Status Stream(const std::vector<v1::LabelChunk>& chunks,
+                      std::vector<v1::LabelChunkResult>* results) {
+    grpc::ClientContext context;
+    context.set_deadline(testing::In(60s));
+    auto stream = stub_->LabelStream(&context);
+    std::thread writer([&] {
+      for (const v1::LabelChunk& chunk : chunks) {
+        if (!stream->Write(chunk)) break;
+      }
+      stream->WritesDone();
+    });
+    v1::LabelChunkResult result;
+    while (stream->Read(&result)) results->push_back(result);
+    writer.join();
+    return stream->Finish();
+  }
+
+  // A stream of the job's trajectories in chunks of `chunk_rows`, the setup on the first.
+  static std::vector<v1::LabelChunk> Chunks(const Job& job, const v1::LabelSetup& setup,
+                                            size_t chunk_rows) {
+    std::vector<v1::LabelChunk> chunks;
+    for (size_t begin = 0; begin < job.trajectories.size(); begin += chunk_rows) {
+      v1::LabelChunk chunk;
+      if (begin == 0) *chunk.mutable_setup() = setup;
+      chunk.mutable_trajectories()->set_data(
+          Rows(job.trajectories, begin, std::min(begin + chunk_rows, job.trajectories.size())));
+      chunks.push_back(std::move(chunk));
+    }
+    return chunks;
+  }
+
+  void ExpectServing() {
+    v1::ServerInfo info;
+    grpc::ClientContext context;
+    context.set_deadline(testing::In(10s));
+    EXPECT_TRUE(stub_->GetServerInfo(&context, v1::GetServerInfoRequest(), &info).ok());
+  }
+
+  ServerProcess server_{RAPIDPLAN_SERVER_BINARY, {"--threads", "2", "--max-check-items", "2000"}};
+  std::unique_ptr<v1::Planner::Stub> stub_;
+};
+
+TEST_F(LabelTest, LabelGivesCheckLabels) {
+  for (const char* scenario : {"random-sphere", "forest", "stopping-prisms"}) {
+    for (bool ground_truth : {false, true}) {
+      const Job job = ConvexJob(scenario, 7, ground_truth ? 400 : 2000);
+      const v1::CheckRequest check = CheckRequestFor(job, ground_truth);
+      const v1::CheckResponse expected = CallCheck(check);
+      ASSERT_EQ(expected.results_size(), static_cast<int>(job.trajectories.size()));
+      v1::LabelRequest request;
+      *request.mutable_setup() = SetupFor(check);
+      request.mutable_trajectories()->set_data(Rows(job.trajectories, 0, job.trajectories.size()));
+      v1::LabelResponse response;
+      const grpc::Status status = CallLabel(request, &response);
+      ASSERT_TRUE(status.ok()) << status.error_message();
+      const v1::LabelColumns& columns = response.results();
+      ASSERT_EQ(columns.count(), job.trajectories.size());
+      ASSERT_EQ(columns.fast().size(), job.trajectories.size());
+      EXPECT_TRUE(columns.fast_us().empty());  // per-item timings only when asked
+      for (size_t i = 0; i < job.trajectories.size(); ++i) {
+        ExpectSameAsCheck(expected.results(static_cast<int>(i)), columns, i, ground_truth,
+                          std::string(scenario) + " row " + std::to_string(i));
+      }
+      EXPECT_GT(response.timings().check_ms(), 0);
+    }
+  }
+}
+
+TEST_F(LabelTest, DepthSceneLabelGivesCheckLabels) {
+  for (bool ground_truth : {false, true}) {
+    const Job job = DepthJob(3, 200);
+    const v1::CheckRequest check = CheckRequestFor(job, ground_truth);
+    const v1::CheckResponse expected = CallCheck(check);
+    ASSERT_EQ(expected.results_size(), 200);
+    v1::LabelRequest request;
+    *request.mutable_setup() = SetupFor(check);
+    request.mutable_trajectories()->set_data(Rows(job.trajectories, 0, job.trajectories.size()));
+    v1::LabelResponse response;
+    const grpc::Status status = CallLabel(request, &response);
+    ASSERT_TRUE(status.ok()) << status.error_message();
+    int free = 0;
+    for (size_t i = 0; i < job.trajectories.size(); ++i) {
+      ExpectSameAsCheck(expected.results(static_cast<int>(i)), response.results(), i, ground_truth,
+                        "row " + std::to_string(i));
+      free += expected.results(static_cast<int>(i)).fast() == v1::LABEL_FREE;
+    }
+    EXPECT_GT(free, 0);  // the comparison covers both labels
+    EXPECT_LT(free, 200);
+  }
+}
+
+TEST_F(LabelTest, StreamedChunksGiveCheckLabelsInOrder) {
+  for (bool ground_truth : {false, true}) {
+    const Job job = ConvexJob("forest", 11, ground_truth ? 900 : 5000);
+    const v1::CheckRequest whole = CheckRequestFor(job, ground_truth);
+    const size_t chunk_rows = ground_truth ? 250 : 1500;
+    const v1::LabelSetup setup = SetupFor(whole);
+    std::vector<v1::LabelChunkResult> results;
+    const grpc::Status status = Stream(Chunks(job, setup, chunk_rows), &results);
+    ASSERT_TRUE(status.ok()) << status.error_message();
+    ASSERT_EQ(results.size(), (job.trajectories.size() + chunk_rows - 1) / chunk_rows);
+    for (size_t k = 0; k < results.size(); ++k) {
+      const v1::LabelChunkResult& r = results[k];
+      ASSERT_EQ(r.chunk_index(), k);
+      ASSERT_EQ(r.first_row(), k * chunk_rows);
+      // Check (at most --max-check-items a call) on the chunk's trajectories.
+      Job part = job;
+      part.trajectories.assign(job.trajectories.begin() + r.first_row(),
+                               job.trajectories.begin() + r.first_row() + r.results().count());
+      const v1::CheckResponse expected = CallCheck(CheckRequestFor(part, ground_truth));
+      ASSERT_EQ(expected.results_size(), static_cast<int>(r.results().count()));
+      for (size_t i = 0; i < r.results().count(); ++i) {
+        ExpectSameAsCheck(expected.results(static_cast<int>(i)), r.results(), i, ground_truth,
+                          "chunk " + std::to_string(k) + " row " + std::to_string(i));
+      }
+    }
+  }
+}
+
+TEST_F(LabelTest, DepthStreamGivesCheckLabelsPerChunk) {
+  const Job job = DepthJob(5, 300);
+  const v1::CheckRequest whole = CheckRequestFor(job, false);
+  std::vector<v1::LabelChunkResult> results;
+  const grpc::Status status = Stream(Chunks(job, SetupFor(whole), 100), &results);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_EQ(results.size(), 3u);
+  for (const v1::LabelChunkResult& r : results) {
+    Job part = job;
+    part.trajectories.assign(job.trajectories.begin() + r.first_row(),
+                             job.trajectories.begin() + r.first_row() + r.results().count());
+    const v1::CheckResponse expected = CallCheck(CheckRequestFor(part, false));
+    for (size_t i = 0; i < r.results().count(); ++i) {
+      ExpectSameAsCheck(expected.results(static_cast<int>(i)), r.results(), i, false,
+                        "chunk " + std::to_string(r.chunk_index()) + " row " + std::to_string(i));
+    }
+  }
+}
+
+TEST_F(LabelTest, BadRowsNameTheRowAndColumn) {
+  const Job job = ConvexJob("random-sphere", 1, 50);
+  const v1::LabelSetup setup = SetupFor(CheckRequestFor(job, false));
+  const std::string good = Rows(job.trajectories, 0, 50);
+  struct Case {
+    std::string data;
+    std::vector<std::string> expected;
+  };
+  std::string nan_row = good, bad_duration = good, huge = good;
+  const double nan = std::nan(""), negative = -1.0, big = 1e300;
+  std::memcpy(&nan_row[17 * 152 + 10 * 8], &nan, 8);         // row 17, alpha.y
+  std::memcpy(&bad_duration[3 * 152 + 18 * 8], &negative, 8);  // row 3, duration
+  std::memcpy(&huge[40 * 152 + 0 * 8], &big, 8);               // row 40, position.x
+  const std::vector<Case> cases = {
+      {good.substr(0, good.size() - 8), {"7592 bytes", "19 float64 columns"}},  // ragged: 18 columns at the end
+      {"", {"empty"}},
+      {nan_row, {"row 17", "alpha.y", "column 10", "NaN"}},
+      {bad_duration, {"row 3", "duration", "positive"}},
+      {huge, {"row 40", "initial.position.x", "1e+300"}},
+      {Rows(ConvexJob("random-sphere", 2, 2001).trajectories, 0, 2001), {"2001 rows", "2000"}},
+  };
+  for (const Case& c : cases) {
+    v1::LabelRequest request;
+    *request.mutable_setup() = setup;
+    request.mutable_trajectories()->set_data(c.data);
+    v1::LabelResponse response;
+    const grpc::Status status = CallLabel(request, &response);
+    ASSERT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << status.error_message();
+    for (const std::string& part : c.expected) {
+      EXPECT_NE(status.error_message().find(part), std::string::npos)
+          << "'" << status.error_message() << "' lacks '" << part << "'";
+    }
+  }
+  // The setup's errors name the setup's field.
+  v1::LabelRequest request;
+  *request.mutable_setup() = setup;
+  request.mutable_setup()->clear_limits();
+  request.mutable_trajectories()->set_data(good);
+  v1::LabelResponse response;
+  const grpc::Status status = CallLabel(request, &response);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(status.error_message().find("setup.limits is missing"), std::string::npos)
+      << status.error_message();
+  ExpectServing();
+}
+
+TEST_F(LabelTest, BadChunksEndTheStreamNamingChunkAndRow) {
+  const Job job = ConvexJob("random-sphere", 1, 1000);
+  const v1::LabelSetup setup = SetupFor(CheckRequestFor(job, false));
+  auto three_chunks = [&] { return Chunks(job, setup, 300); };  // rows 0, 300, 600, 900
+  struct Case {
+    std::vector<v1::LabelChunk> chunks;
+    size_t results_before_error;
+    std::vector<std::string> expected;
+  };
+  std::vector<Case> cases;
+  {
+    Case c{three_chunks(), 2, {"chunk 2", "stream rows from 600", "row 5", "gamma.z", "NaN"}};
+    std::string data = c.chunks[2].trajectories().data();
+    const double nan = std::nan("");
+    std::memcpy(&data[5 * 152 + 17 * 8], &nan, 8);
+    c.chunks[2].mutable_trajectories()->set_data(data);
+    cases.push_back(c);
+  }
+  {
+    Case c{three_chunks(), 1, {"chunk 1", "setup is set again"}};
+    *c.chunks[1].mutable_setup() = setup;
+    c.chunks[1].mutable_setup()->mutable_convex()->clear_obstacles();  // another scene
+    cases.push_back(c);
+  }
+  {
+    Case c{three_chunks(), 0, {"chunk 0", "setup is missing"}};
+    c.chunks[0].clear_setup();
+    cases.push_back(c);
+  }
+  {
+    Case c{three_chunks(), 3, {"chunk 3", "2001 rows", "limit is 2000"}};
+    c.chunks[3].mutable_trajectories()->set_data(
+        Rows(ConvexJob("random-sphere", 2, 2001).trajectories, 0, 2001));
+    cases.push_back(c);
+  }
+  {
+    Case c{three_chunks(), 1, {"chunk 1", "not a whole number of rows"}};
+    c.chunks[1].mutable_trajectories()->mutable_data()->append("xyz");
+    cases.push_back(c);
+  }
+  for (const Case& c : cases) {
+    std::vector<v1::LabelChunkResult> results;
+    const grpc::Status status = Stream(c.chunks, &results);
+    ASSERT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << status.error_message();
+    EXPECT_EQ(results.size(), c.results_before_error) << status.error_message();
+    for (const std::string& part : c.expected) {
+      EXPECT_NE(status.error_message().find(part), std::string::npos)
+          << "'" << status.error_message() << "' lacks '" << part << "'";
+    }
+    ExpectServing();
+  }
+}
+
+// A stream whose client never reads: the server labels a chunk, blocks on writing its result once
+// flow control fills, and stops reading; the client's writes then block too. Cancelling ends it.
+TEST_F(LabelTest, UnreadStreamIsHeldBackAndCancelEndsIt) {
+  const Job job = ConvexJob("random-sphere", 4, 2000);
+  const v1::LabelSetup setup = SetupFor(CheckRequestFor(job, false));
+  grpc::ClientContext context;
+  context.set_deadline(testing::In(60s));
+  auto stream = stub_->LabelStream(&context);
+  std::atomic<int> written{0};
+  std::thread writer([&] {
+    std::vector<v1::LabelChunk> chunks = Chunks(job, setup, 2000);
+    v1::LabelChunk next = chunks[0];
+    for (int k = 0; k < 100000; ++k) {
+      if (!stream->Write(next)) break;
+      ++written;
+      next.clear_setup();
+    }
+  });
+  // The writes stall far short of 100,000 chunks (3 * 10^8 bytes) while nothing is read.
+  EXPECT_TRUE(testing::Eventually([&] {
+    const int before = written.load();
+    std::this_thread::sleep_for(500ms);
+    return written.load() == before && before > 0;
+  }));
+  EXPECT_LT(written.load(), 100000);
+  context.TryCancel();
+  writer.join();
+  EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::CANCELLED);
+  ExpectServing();
+}
+
+TEST_F(LabelTest, StreamDeadlineEndsIt) {
+  const Job job = ConvexJob("forest", 4, 2000);
+  v1::LabelSetup setup = SetupFor(CheckRequestFor(job, true));  // the ground truth: slow chunks
+  grpc::ClientContext context;
+  context.set_deadline(testing::In(300ms));
+  auto stream = stub_->LabelStream(&context);
+  std::thread writer([&] {
+    std::vector<v1::LabelChunk> chunks = Chunks(job, setup, 2000);
+    v1::LabelChunk next = chunks[0];
+    for (int k = 0; k < 1000; ++k) {
+      if (!stream->Write(next)) break;
+      next.clear_setup();
+    }
+    stream->WritesDone();
+  });
+  v1::LabelChunkResult result;
+  while (stream->Read(&result)) {
+  }
+  writer.join();
+  EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+  ExpectServing();
+}
+
+}  // namespace
+}  // namespace rapidplan
