@@ -1,7 +1,15 @@
 #include "client/check_command.h"
 
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <condition_variable>
+#include <mutex>
+#include <thread>
 
 #include <grpcpp/grpcpp.h>
 
@@ -10,6 +18,7 @@
 #include "scenes/obj_mesh.h"
 #include "scenes/scene_json.h"
 #include "scenes/trajectory_json.h"
+#include "scenes/trajectory_rows.h"
 #include "server/wire.h"
 
 namespace rapidplan {
@@ -40,9 +49,9 @@ void SetVec3(const Vec3& v, v1::Vec3* out) {
   out->set_z(v.z());
 }
 
-}  // namespace
-
-std::string BuildCheckRequest(const CheckCommandOptions& options, v1::CheckRequest* request) {
+// Everything of the request but the items.
+std::string BuildCheckScene(const CheckCommandOptions& options, v1::CheckRequest* request,
+                            bool* depth_scene) {
   ConvexScene scene;
   v1::DepthScene depth;
   const bool depth_scene = !options.depth.path.empty();
@@ -54,11 +63,6 @@ std::string BuildCheckRequest(const CheckCommandOptions& options, v1::CheckReque
     s = LoadConvexSceneFile(options.scene_path, &scene);
     if (!s.ok()) return s.message();
   }
-  std::vector<TrajectoryEntry> entries;
-  s = LoadTrajectoriesFile(options.trajectories_path, &entries);
-  if (!s.ok()) return s.message();
-  if (entries.empty()) return options.trajectories_path + ": no trajectories";
-
   request->Clear();
   SetVec3(options.gravity, request->mutable_gravity());
   v1::VehicleLimits* limits = request->mutable_limits();
@@ -83,6 +87,23 @@ std::string BuildCheckRequest(const CheckCommandOptions& options, v1::CheckReque
       for (int k = 0; k < 3; ++k) out->add_indices(static_cast<uint32_t>(t[k]));
     }
   }
+  request->set_skip_fast(options.skip_fast);
+  request->set_ground_truth(options.ground_truth);
+  request->set_ground_truth_tolerance(options.tolerance);
+  *depth_scene = depth.image != nullptr;
+  return "";
+}
+
+}  // namespace
+
+std::string BuildCheckRequest(const CheckCommandOptions& options, v1::CheckRequest* request) {
+  std::vector<TrajectoryEntry> entries;
+  Status s = LoadTrajectoriesFile(options.trajectories_path, &entries);
+  if (!s.ok()) return s.message();
+  if (entries.empty()) return options.trajectories_path + ": no trajectories";
+  bool depth_scene = false;
+  const std::string problem = BuildCheckScene(options, request, &depth_scene);
+  if (!problem.empty()) return problem;
   for (const TrajectoryEntry& e : entries) {
     v1::CheckItem* item = request->add_items();
     if (e.generated) {
@@ -107,13 +128,230 @@ std::string BuildCheckRequest(const CheckCommandOptions& options, v1::CheckReque
       item->mutable_explicit_()->set_frame(depth_scene ? v1::FRAME_CAMERA : v1::FRAME_WORLD);
     }
   }
-  request->set_skip_fast(options.skip_fast);
-  request->set_ground_truth(options.ground_truth);
-  request->set_ground_truth_tolerance(options.tolerance);
   return "";
 }
 
-int RunCheckCommand(const CheckCommandOptions& options) {
+std::string BuildLabelSetup(const CheckCommandOptions& options, v1::LabelSetup* setup) {
+  v1::CheckRequest request;
+  bool depth_scene = false;
+  const std::string problem = BuildCheckScene(options, &request, &depth_scene);
+  if (!problem.empty()) return problem;
+  setup->Clear();
+  setup->set_state_frame(request.state_frame());
+  *setup->mutable_gravity() = request.gravity();
+  *setup->mutable_limits() = request.limits();
+  if (depth_scene) *setup->mutable_depth() = std::move(*request.mutable_depth());
+  else *setup->mutable_convex() = std::move(*request.mutable_convex());
+  setup->set_skip_fast(request.skip_fast());
+  setup->set_ground_truth(request.ground_truth());
+  setup->set_ground_truth_tolerance(request.ground_truth_tolerance());
+  return "";
+}
+
+namespace {
+
+// Counts over a job's labels.
+struct LabelTally {
+  uint64_t rows = 0, feasible = 0, infeasible = 0;
+  uint64_t fast_free = 0, fast_collides = 0, fast_undecided = 0;
+  uint64_t truth_free = 0, truth_collides = 0, contradicted = 0, unsettled = 0;
+  double decode_ms = 0, check_ms = 0, encode_ms = 0, fast_ms = 0;
+
+  void Add(const v1::LabelColumns& c, const v1::LabelTimings& t) {
+    const bool truth = !c.ground_truth().empty();
+    for (uint32_t i = 0; i < c.count(); ++i) {
+      const int feasibility = static_cast<uint8_t>(c.feasibility()[i]);
+      const int fast = static_cast<uint8_t>(c.fast()[i]);
+      feasible += feasibility == v1::FEASIBILITY_FEASIBLE;
+      infeasible += feasibility == v1::FEASIBILITY_INFEASIBLE;
+      fast_free += fast == v1::LABEL_FREE;
+      fast_collides += fast == v1::LABEL_COLLIDES;
+      fast_undecided += fast == v1::LABEL_UNDECIDED;
+      if (truth) {
+        const int label = static_cast<uint8_t>(c.ground_truth()[i]);
+        const bool limit = c.ground_truth_query_limit_reached()[i] != 0;
+        truth_free += label == v1::LABEL_FREE;
+        truth_collides += label == v1::LABEL_COLLIDES;
+        contradicted += fast == v1::LABEL_FREE && label == v1::LABEL_COLLIDES && !limit;
+        unsettled += limit;
+      }
+    }
+    rows += c.count();
+    decode_ms += t.decode_ms();
+    check_ms += t.check_ms();
+    encode_ms += t.encode_ms();
+    fast_ms += t.fast_ms();
+  }
+};
+
+// The chunk's labels as LabelRecord rows (check_command.h).
+std::string LabelRecords(const v1::LabelColumns& c) {
+  constexpr size_t kRecord = 5 + 16;
+  std::string out(c.count() * kRecord, '\0');
+  const bool truth = !c.ground_truth().empty();
+  const double nan = std::nan("");
+  for (uint32_t i = 0; i < c.count(); ++i) {
+    char* r = &out[i * kRecord];
+    r[0] = c.feasibility()[i];
+    r[1] = c.fast()[i];
+    r[2] = c.bounds()[i];
+    r[3] = truth ? c.ground_truth()[i] : static_cast<char>(v1::LABEL_NOT_CHECKED);
+    r[4] = truth ? c.ground_truth_query_limit_reached()[i] : 0;
+    std::memcpy(r + 5, truth ? c.clearance().data() + 8 * i : reinterpret_cast<const char*>(&nan), 8);
+    std::memcpy(r + 13, truth ? c.first_contact_time().data() + 8 * i : reinterpret_cast<const char*>(&nan), 8);
+  }
+  return out;
+}
+
+int RunLabelCommand(const CheckCommandOptions& options, bool deadline_given) {
+  v1::LabelSetup setup;
+  std::string problem = BuildLabelSetup(options, &setup);
+  TrajectoryRowsReader reader;
+  if (problem.empty()) {
+    const Status s = reader.Open(options.trajectories_path);
+    if (!s.ok()) problem = s.message();
+    else if (reader.rows() == 0) problem = options.trajectories_path + ": no trajectories";
+  }
+  std::FILE* output = nullptr;
+  if (problem.empty() && !options.output_path.empty()) {
+    output = std::fopen(options.output_path.c_str(), "wb");
+    if (!output) problem = options.output_path + ": cannot write";
+  }
+  if (!problem.empty()) {
+    std::fprintf(stderr, "error: %s\n", problem.c_str());
+    return 2;
+  }
+  if (output) {
+    const std::string header =
+        NpyHeader(std::string("") + kLabelRecordDescr, "(" + std::to_string(reader.rows()) + ",)");
+    std::fwrite(header.data(), 1, header.size(), output);
+  }
+  auto stub = v1::Planner::NewStub(MakeChannel(options.target, /*own_connection=*/false));
+  grpc::ClientContext context;
+  PrepareCall(&context, deadline_given && options.deadline_ms > 0 ? options.deadline_ms : 1e11);
+  auto stream = stub->LabelStream(&context);
+  const auto start = std::chrono::steady_clock::now();
+
+  // The writer reads the file a chunk at a time as the stream takes them (gRPC flow control
+  // blocks Write while the server is behind), so memory holds a few chunks, whatever the file.
+  Status read_status;
+  std::thread writer([&] {
+    v1::LabelChunk chunk;
+    *chunk.mutable_setup() = setup;
+    while (reader.Read(options.chunk_rows, chunk.mutable_trajectories()->mutable_data(),
+                       &read_status) > 0) {
+      if (!stream->Write(chunk)) break;
+      chunk.clear_setup();
+    }
+    stream->WritesDone();
+  });
+  LabelTally tally;
+  std::atomic<uint64_t> labelled{0};
+  std::mutex progress_mutex;
+  std::condition_variable progress_wake;
+  bool done = false;
+  std::thread progress;
+  if (options.progress) {
+    progress = std::thread([&] {
+      const bool terminal = isatty(STDERR_FILENO) == 1;
+      const auto period = std::chrono::milliseconds(terminal ? 250 : 1000);
+      auto line = [&](bool last) {
+        const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        const uint64_t n = labelled.load();
+        std::fprintf(stderr, "%slabelled %llu of %llu (%.1f %%), %.0f trajectories/s%s",
+                     terminal ? "\r" : "", static_cast<unsigned long long>(n),
+                     static_cast<unsigned long long>(reader.rows()), 100.0 * n / reader.rows(),
+                     s > 0 ? n / s : 0.0, terminal && !last ? "\x1b[K" : (terminal ? "\x1b[K\n" : "\n"));
+        std::fflush(stderr);
+      };
+      std::unique_lock<std::mutex> lock(progress_mutex);
+      while (!progress_wake.wait_for(lock, period, [&] { return done; })) line(false);
+      line(true);
+    });
+  }
+  auto stop_progress = [&] {
+    {
+      std::lock_guard<std::mutex> lock(progress_mutex);
+      done = true;
+    }
+    progress_wake.notify_all();
+    if (progress.joinable()) progress.join();
+  };
+  v1::LabelChunkResult result;
+  bool output_ok = true;
+  while (stream->Read(&result)) {
+    tally.Add(result.results(), result.timings());
+    labelled = tally.rows;
+    if (output) {
+      const std::string records = LabelRecords(result.results());
+      output_ok = output_ok && std::fwrite(records.data(), 1, records.size(), output) == records.size();
+    }
+  }
+  writer.join();
+  const grpc::Status status = stream->Finish();
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  stop_progress();
+  if (output) output_ok = (std::fclose(output) == 0) && output_ok;
+  if (!read_status.ok()) {
+    std::fprintf(stderr, "error: %s\n", read_status.message().c_str());
+    return 2;
+  }
+  if (!status.ok()) {
+    std::fprintf(stderr, "error: %s\n", FormatRpcError(status).c_str());
+    return 1;
+  }
+  if (!output_ok) {
+    std::fprintf(stderr, "error: %s: write failed\n", options.output_path.c_str());
+    return 1;
+  }
+  const double rate = seconds > 0 ? tally.rows / seconds : 0;
+  if (options.json) {
+    std::printf("{\"count\": %llu, \"seconds\": %.6f, \"trajectories_per_second\": %.1f, "
+                "\"feasible\": %llu, \"infeasible\": %llu, \"fast_free\": %llu, "
+                "\"fast_collides\": %llu, \"fast_undecided\": %llu, \"ground_truth_free\": %llu, "
+                "\"ground_truth_collides\": %llu, \"contradicted_free\": %llu, "
+                "\"ground_truth_query_limit_reached\": %llu, \"server_ms\": {\"decode\": %.3f, "
+                "\"check\": %.3f, \"fast\": %.3f, \"encode\": %.3f}}\n",
+                static_cast<unsigned long long>(tally.rows), seconds, rate,
+                static_cast<unsigned long long>(tally.feasible),
+                static_cast<unsigned long long>(tally.infeasible),
+                static_cast<unsigned long long>(tally.fast_free),
+                static_cast<unsigned long long>(tally.fast_collides),
+                static_cast<unsigned long long>(tally.fast_undecided),
+                static_cast<unsigned long long>(tally.truth_free),
+                static_cast<unsigned long long>(tally.truth_collides),
+                static_cast<unsigned long long>(tally.contradicted),
+                static_cast<unsigned long long>(tally.unsettled), tally.decode_ms, tally.check_ms,
+                tally.fast_ms, tally.encode_ms);
+  } else {
+    std::printf("%llu trajectories in %.3f s (%.0f trajectories/s): feasible %llu, infeasible %llu; "
+                "fast FREE %llu, COLLIDES %llu, UNDECIDED %llu",
+                static_cast<unsigned long long>(tally.rows), seconds, rate,
+                static_cast<unsigned long long>(tally.feasible),
+                static_cast<unsigned long long>(tally.infeasible),
+                static_cast<unsigned long long>(tally.fast_free),
+                static_cast<unsigned long long>(tally.fast_collides),
+                static_cast<unsigned long long>(tally.fast_undecided));
+    if (options.ground_truth) {
+      std::printf("; ground truth FREE %llu, COLLIDES %llu, contradicted FREE %llu",
+                  static_cast<unsigned long long>(tally.truth_free),
+                  static_cast<unsigned long long>(tally.truth_collides),
+                  static_cast<unsigned long long>(tally.contradicted));
+    }
+    std::printf("\nserver: decode %.1f ms, check %.1f ms (fast checker %.1f ms), encode %.1f ms\n",
+                tally.decode_ms, tally.check_ms, tally.fast_ms, tally.encode_ms);
+    if (tally.unsettled > 0) {
+      std::printf("%llu ground-truth labels are COLLIDES only because its query budget ran out\n",
+                  static_cast<unsigned long long>(tally.unsettled));
+    }
+  }
+  return tally.contradicted > 0 ? 1 : 0;
+}
+
+}  // namespace
+
+int RunCheckCommand(const CheckCommandOptions& options, bool deadline_given) {
+  if (IsTrajectoryRowsPath(options.trajectories_path)) return RunLabelCommand(options, deadline_given);
   v1::CheckRequest request;
   const std::string problem = BuildCheckRequest(options, &request);
   if (!problem.empty()) {

@@ -2,6 +2,11 @@
 // server's Check RPC (fast checker and/or the Embree ground truth), and prints one row per
 // trajectory plus a summary that counts, above all, FREE labels the ground truth contradicts.
 //
+// A binary trajectory file (.npy or raw float64 rows, scenes/trajectory_rows.h) of any size goes
+// through LabelStream instead, `chunk_rows` rows a chunk, read from the file as they are sent; the
+// summary (and, with `output_path`, every row's labels as a .npy file) instead of a row per
+// trajectory, and a progress line on stderr while it runs.
+//
 // Example:
 //   CheckOptions options;
 //   options.target = "127.0.0.1:50051";
@@ -32,15 +37,30 @@ struct CheckCommandOptions {
   bool ground_truth = false;
   bool skip_fast = false;
   double tolerance = 1e-6;
-  double deadline_ms = 60000.0;
+  double deadline_ms = 60000.0;  // binary files: the whole stream's; 0 = none
   bool json = false;
+  // Binary trajectory files.
+  uint32_t chunk_rows = 65536;
+  std::string output_path;  // .npy of the labels (LabelRecord rows), "" for none
+  bool progress = false;    // a progress line on stderr
 };
+
+// The labels of one trajectory as `check --output` writes them: a NumPy structured array with
+// the fields, in order, feasibility, fast, bounds, ground_truth (u1, the proto enums' values),
+// query_limit_reached (u1), clearance, first_contact_time ('<f8'; NaN without the ground truth,
+// first_contact_time NaN unless ground_truth is COLLIDES): 21 bytes a row, packed.
+inline constexpr char kLabelRecordDescr[] =
+    "[('feasibility', '|u1'), ('fast', '|u1'), ('bounds', '|u1'), ('ground_truth', '|u1'), "
+    "('query_limit_reached', '|u1'), ('clearance', '<f8'), ('first_contact_time', '<f8')]";
 
 // Reads the files and builds the request; a usage message on failure.
 std::string BuildCheckRequest(const CheckCommandOptions& options, v1::CheckRequest* request);
+// The same scene, limits and options as a Label setup (a binary trajectory file's).
+std::string BuildLabelSetup(const CheckCommandOptions& options, v1::LabelSetup* setup);
 
 // Sends it and prints the answer. Returns 0 on success, 1 on an RPC error or when a FREE label
 // is contradicted by the ground truth, 2 on a usage error (bad options or unreadable files).
-int RunCheckCommand(const CheckCommandOptions& options);
+// `deadline_given`: --deadline-ms was given (a binary file's stream has no deadline otherwise).
+int RunCheckCommand(const CheckCommandOptions& options, bool deadline_given = true);
 
 }  // namespace rapidplan

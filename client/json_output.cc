@@ -206,6 +206,21 @@ std::string LoadtestReportToJson(const LoadtestReport& r) {
                   {"infeasible", k.infeasible},
                   {"mean_fast_us", k.mean_fast_us}};
   }
+  if (r.settings.rpc == "label") {
+    const CheckSummary& k = r.check;
+    const double per = k.trajectories > 0 ? 1000.0 / k.trajectories : 0.0;
+    j["label"] = {{"trajectories_per_call", r.settings.trajectories_per_call},
+                  {"trajectories", k.trajectories},
+                  {"trajectories_per_second", k.trajectories_per_s},
+                  {"free", k.free},
+                  {"collides", k.collides},
+                  {"undecided", k.undecided},
+                  {"infeasible", k.infeasible},
+                  {"mean_fast_us", k.mean_fast_us},
+                  {"server_decode_us", k.decode_ms * per},
+                  {"server_check_us", k.check_ms * per},
+                  {"server_encode_us", k.encode_ms * per}};
+  }
   ordered_json& v = j["verification"];
   v["enabled"] = r.verified;
   const VerificationSummary& vs = r.verification;

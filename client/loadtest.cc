@@ -22,6 +22,7 @@
 #include "kernels/random.h"
 #include "rapidplan/v1/planner.grpc.pb.h"
 #include "scenes/scenarios.h"
+#include "scenes/trajectory_rows.h"
 #include "server/wire.h"
 
 namespace rapidplan {
@@ -119,9 +120,11 @@ struct WorkerTally {
   Timeline timeline;
   std::vector<Bucket> steps;
 
-  // --rpc check: the labels (CheckSummary's fields, fast_us summed).
+  // --rpc check / label: the labels (CheckSummary's fields, fast_us summed; label: the server's
+  // stage times summed).
   CheckSummary check;
   double fast_us = 0;
+  double decode_ms = 0, check_ms = 0, encode_ms = 0;
 
   void Record(const grpc::Status& status, const v1::PlanResponse& response, double latency_ms,
               const std::string& peer) {
@@ -146,6 +149,24 @@ struct WorkerTally {
       check.infeasible += r.feasibility() == v1::FEASIBILITY_INFEASIBLE ? 1 : 0;
       fast_us += r.fast_us();
     }
+  }
+
+  void Record(const grpc::Status& status, const v1::LabelResponse& response, double latency_ms,
+              const std::string& peer) {
+    if (!RecordCall(status, latency_ms, peer)) return;
+    const v1::LabelColumns& c = response.results();
+    check.trajectories += c.count();
+    for (uint32_t i = 0; i < c.count() && i < c.fast().size() && i < c.feasibility().size(); ++i) {
+      const int fast = static_cast<uint8_t>(c.fast()[i]);
+      check.free += fast == v1::LABEL_FREE ? 1 : 0;
+      check.collides += fast == v1::LABEL_COLLIDES ? 1 : 0;
+      check.undecided += fast == v1::LABEL_UNDECIDED ? 1 : 0;
+      check.infeasible += static_cast<uint8_t>(c.feasibility()[i]) == v1::FEASIBILITY_INFEASIBLE ? 1 : 0;
+    }
+    fast_us += response.timings().fast_ms() * 1000.0;
+    decode_ms += response.timings().decode_ms();
+    check_ms += response.timings().check_ms();
+    encode_ms += response.timings().encode_ms();
   }
 
  private:
@@ -205,6 +226,7 @@ class Runner {
       : options_(options),
         spec_(spec),
         check_rpc_(options.rpc == "check"),
+        label_rpc_(options.rpc == "label"),
         batch_rpc_(options.rpc == "batch") {}
 
   // One channel, and so one TCP connection per server, per worker: each worker stands for an
@@ -324,6 +346,7 @@ class Runner {
       std::vector<std::shared_ptr<PlanProblem>> batch;  // --rpc batch
       v1::PlanRequest request;
       v1::CheckRequest check_request;
+      v1::LabelRequest label_request;
       v1::PlanBatchRequest batch_request;
       std::vector<Trajectory> candidates;
       if (batch_rpc_) {
@@ -335,9 +358,11 @@ class Runner {
         }
       } else {
         problem = draw(index, &rng);
-        if (check_rpc_) {
+        if (check_rpc_ || label_rpc_) {
           BuildCheckRequest(*problem, rng, &check_request, &candidates);
           check_request.set_threads(options_.request_threads);
+          // --rpc label: the same candidates as --rpc check would send, as rows.
+          if (label_rpc_) LabelRequestFromCheck(&check_request, candidates, &label_request);
         } else {
           PlanProblemToProto(*problem, &request);
           request.mutable_budget()->set_threads(options_.request_threads);
@@ -346,6 +371,7 @@ class Runner {
 
       v1::PlanResponse response;
       v1::CheckResponse check_response;
+      v1::LabelResponse label_response;
       v1::PlanBatchResponse batch_response;
       grpc::ClientContext context;
       PrepareCall(&context, options_.deadline_ms);
@@ -354,6 +380,7 @@ class Runner {
       const grpc::Status status =
           batch_rpc_   ? stub.PlanBatch(&context, batch_request, &batch_response)
           : check_rpc_ ? stub.Check(&context, check_request, &check_response)
+          : label_rpc_ ? stub.Label(&context, label_request, &label_response)
                        : stub.Plan(&context, request, &response);
       const Clock::time_point done = Clock::now();
       const double latency_ms = std::chrono::duration<double, std::milli>(done - sent).count();
@@ -361,6 +388,8 @@ class Runner {
         tally->Record(status, batch_response, latency_ms, PeerAddress(context.peer()));
       } else if (check_rpc_) {
         tally->Record(status, check_response, latency_ms, PeerAddress(context.peer()));
+      } else if (label_rpc_) {
+        tally->Record(status, label_response, latency_ms, PeerAddress(context.peer()));
       } else {
         tally->Record(status, response, latency_ms, PeerAddress(context.peer()));
       }
@@ -389,6 +418,20 @@ class Runner {
             const v1::CheckResult& r = check_response.results(i);
             if (r.fast() == v1::LABEL_FREE && r.feasibility() == v1::FEASIBILITY_FEASIBLE &&
                 r.bounds() != v1::LABEL_COLLIDES) {
+              verifier_->Submit(problem, candidates[i]);
+            }
+          }
+        }
+        continue;
+      }
+      if (label_rpc_) {
+        // As for Check: every FREE label of a feasible candidate inside the room.
+        const v1::LabelColumns& c = label_response.results();
+        if (phase.counted && status.ok() && verifier_ && c.count() == candidates.size()) {
+          for (uint32_t i = 0; i < c.count(); ++i) {
+            if (static_cast<uint8_t>(c.fast()[i]) == v1::LABEL_FREE &&
+                static_cast<uint8_t>(c.feasibility()[i]) == v1::FEASIBILITY_FEASIBLE &&
+                static_cast<uint8_t>(c.bounds()[i]) != v1::LABEL_COLLIDES) {
               verifier_->Submit(problem, candidates[i]);
             }
           }
@@ -433,6 +476,20 @@ class Runner {
     }
   }
 
+  // The check request's setup and candidates as a Label request (its items are dropped).
+  static void LabelRequestFromCheck(v1::CheckRequest* check, const std::vector<Trajectory>& candidates,
+                                    v1::LabelRequest* request) {
+    v1::LabelSetup* setup = request->mutable_setup();
+    setup->set_state_frame(check->state_frame());
+    *setup->mutable_gravity() = check->gravity();
+    *setup->mutable_limits() = check->limits();
+    *setup->mutable_convex() = std::move(*check->mutable_convex());
+    setup->set_threads(check->threads());
+    std::string* data = request->mutable_trajectories()->mutable_data();
+    data->reserve(candidates.size() * kTrajectoryRowBytes);
+    for (const Trajectory& t : candidates) AppendTrajectoryRow(t, data);
+  }
+
   void KeepDepthExample(const std::shared_ptr<PlanProblem>& problem, const Trajectory& traj,
                         uint64_t index) {
     std::lock_guard<std::mutex> lock(examples_mutex_);
@@ -443,6 +500,7 @@ class Runner {
   const LoadtestOptions& options_;
   const ScenarioSpec* spec_;
   const bool check_rpc_;
+  const bool label_rpc_;
   const bool batch_rpc_;
   std::vector<std::unique_ptr<v1::Planner::Stub>> stubs_;
   Verifier* verifier_ = nullptr;
@@ -475,6 +533,9 @@ void MergeTallies(std::vector<WorkerTally>&& tallies, const Phase& phase, Loadte
     report->check.undecided += tally.check.undecided;
     report->check.infeasible += tally.check.infeasible;
     fast_us += tally.fast_us;
+    report->check.decode_ms += tally.decode_ms;
+    report->check.check_ms += tally.check_ms;
+    report->check.encode_ms += tally.encode_ms;
     found += tally.found;
     candidates += tally.candidate_sum;
     pyramids += tally.pyramids;
@@ -651,8 +712,9 @@ std::string ValidateLoadtestOptions(const LoadtestOptions& options) {
   if (options.override_budget && options.budget_ms == 0 && options.candidates == 0) {
     return "--budget-ms 0 with --candidates 0 would plan forever: set one of them above 0";
   }
-  if (options.rpc != "plan" && options.rpc != "check" && options.rpc != "batch") {
-    return "--rpc must be plan, check or batch, got '" + options.rpc + "'";
+  if (options.rpc != "plan" && options.rpc != "check" && options.rpc != "batch" &&
+      options.rpc != "label") {
+    return "--rpc must be plan, check, label or batch, got '" + options.rpc + "'";
   }
   if (options.request_threads > kMaxRequestThreads) {
     return "--request-threads must be in 0.." + std::to_string(kMaxRequestThreads) + ", got " +
@@ -663,7 +725,7 @@ std::string ValidateLoadtestOptions(const LoadtestOptions& options) {
     return "--problems-per-call must be in 1.." + std::to_string(kMaxProblemsPerCall) + ", got " +
            std::to_string(options.problems_per_call);
   }
-  if (options.rpc == "check" &&
+  if ((options.rpc == "check" || options.rpc == "label") &&
       (options.trajectories_per_call < 1 || options.trajectories_per_call > kMaxTrajectoriesPerCall)) {
     return "--trajectories-per-call must be in 1.." + std::to_string(kMaxTrajectoriesPerCall) +
            ", got " + std::to_string(options.trajectories_per_call);
@@ -686,8 +748,8 @@ bool RunLoadtest(const LoadtestOptions& options, LoadtestReport* report, std::st
   Random probe_rng(0);
   if (spec) DrawSpecProblem(*spec, 0, probe_rng, &probe);
   else DrawScenarioProblem(options.scenario, probe_rng, &probe);
-  if (options.rpc == "check" && probe.depth) {
-    *error = "--rpc check: labels trajectories in convex scenes only; " + report->settings.scenario +
+  if ((options.rpc == "check" || options.rpc == "label") && probe.depth) {
+    *error = "--rpc " + options.rpc + ": labels trajectories in convex scenes only; " + report->settings.scenario +
              " is a depth scenario (use --rpc plan)";
     return false;
   }
@@ -845,10 +907,11 @@ std::string FormatLoadtestSummary(const LoadtestReport& r) {
   }
 
   const PlannerSummary& p = r.planner;
-  if (s.rpc == "check") {
+  if (s.rpc == "check" || s.rpc == "label") {
     const CheckSummary& c = r.check;
-    Appendf(&out, "\nCheck (over %llu OK responses, %u trajectories a call):\n",
-            static_cast<unsigned long long>(p.ok), s.trajectories_per_call);
+    Appendf(&out, "\n%s (over %llu OK responses, %u trajectories a call):\n",
+            s.rpc == "check" ? "Check" : "Label", static_cast<unsigned long long>(p.ok),
+            s.trajectories_per_call);
     Appendf(&out, "  trajectories labelled       %llu (%.0f per second)\n",
             static_cast<unsigned long long>(c.trajectories), c.trajectories_per_s);
     Appendf(&out, "  FREE / COLLIDES / UNDECIDED %llu / %llu / %llu\n",
@@ -856,6 +919,11 @@ std::string FormatLoadtestSummary(const LoadtestReport& r) {
             static_cast<unsigned long long>(c.undecided));
     Appendf(&out, "  infeasible                  %llu\n", static_cast<unsigned long long>(c.infeasible));
     Appendf(&out, "  fast check, server side     %.3f us per trajectory\n", c.mean_fast_us);
+    if (s.rpc == "label" && c.trajectories > 0) {
+      const double per = 1000.0 / c.trajectories;
+      Appendf(&out, "  server, us per trajectory   decode %.4f, check %.4f, encode %.4f\n",
+              c.decode_ms * per, c.check_ms * per, c.encode_ms * per);
+    }
   } else {
   if (s.rpc == "batch") {
     Appendf(&out, "\nPlanner (PlanBatch: %llu problems in %llu OK responses, %u a call; %.0f "

@@ -70,6 +70,7 @@ struct LoadtestOptions {
   // What each request is: "plan" (a PlanRequest for the drawn problem) or "check" (a
   // CheckRequest labelling `trajectories_per_call` candidates drawn from the problem's sampler on
   // its convex scene: batch labelling). Convex scenarios only for "check".
+  // "label": the same candidates as "check" would send, as one Label call (packed rows).
   // "batch": a PlanBatch of `problems_per_call` problems, problem k of call i being the problem
   // the "plan" rpc would send as request i * problems_per_call + k (the service's
   // highest-throughput path; --verify checks every answer).
@@ -109,13 +110,15 @@ struct PlannerSummary {
   std::map<std::string, uint64_t> diagnostics;
 };
 
-// --rpc check: the labels of the OK responses.
+// --rpc check and --rpc label: the labels of the OK responses.
 struct CheckSummary {
   uint64_t trajectories = 0;    // labelled, over all OK responses
   uint64_t free = 0, collides = 0, undecided = 0;  // the fast checker's labels
   uint64_t infeasible = 0;      // the server's feasibility test said INFEASIBLE
   double trajectories_per_s = 0;  // trajectories / total_s
   double mean_fast_us = 0;      // server-side fast-check time per trajectory
+  // --rpc label: the server's stage times (LabelTimings), summed over the OK responses.
+  double decode_ms = 0, check_ms = 0, encode_ms = 0;
 };
 
 // One time window of the counted phase (by completion time).

@@ -26,6 +26,8 @@
 //    the end are awaited and counted.
 //  - Planner statistics average over OK responses: found_fraction is the share of OK responses
 //    that found a trajectory.
+#include <unistd.h>
+
 #include <cstdio>
 #include <map>
 #include <string>
@@ -261,7 +263,7 @@ int main(int argc, char** argv) {
   rapidplan::LoadtestOptions load;
   CLI::App* load_cmd = app.add_subcommand(
       "loadtest",
-      "Load test of Plan (or of Check with --rpc check, PlanBatch with --rpc batch). Closed loop (default): --concurrency workers each send a request, wait\n"
+      "Load test of Plan (or of Check with --rpc check, Label with --rpc label, PlanBatch with --rpc batch). Closed loop (default): --concurrency workers each send a request, wait\n"
       "for the answer and send the next. Open loop (--rate R): requests arrive at R per second\n"
       "(Poisson or constant gaps, or a step / line --load-schedule) whether or not earlier ones\n"
       "have been answered. Every request is a problem drawn from a built-in Monte Carlo scenario,\n"
@@ -338,8 +340,9 @@ int main(int argc, char** argv) {
                        "problem's sampler on its convex scene (batch labelling; --verify then "
                        "re-checks every FREE label of a feasible candidate); batch: each request "
                        "is a PlanBatch of --problems-per-call problems (the same problems plan "
-                       "would send one by one; the service's highest-throughput path)")
-      ->check(CLI::IsMember({"plan", "check", "batch"}))
+                       "would send one by one; the service's highest-throughput path); label: the "
+                       "candidates check would send, as one Label call of packed rows")
+      ->check(CLI::IsMember({"plan", "check", "label", "batch"}))
       ->capture_default_str();
   load_cmd->add_option("--request-threads", load.request_threads,
                        "threads asked of the server per Plan (budget.threads) or Check "
@@ -351,7 +354,7 @@ int main(int argc, char** argv) {
                        "--max-batch-problems caps it)")
       ->capture_default_str();
   load_cmd->add_option("--trajectories-per-call", load.trajectories_per_call,
-                       "--rpc check: trajectories labelled per call")
+                       "--rpc check / label: trajectories labelled per call")
       ->capture_default_str();
   load_cmd->add_flag("--verify", load.verify,
                      "re-check every returned trajectory locally (boundary conditions, thrust and "
@@ -389,7 +392,10 @@ int main(int argc, char** argv) {
       "a depth image (--depth, with --intrinsics; trajectories in the camera frame) with the\n"
       "Check RPC: input feasibility, the fast checker, the room bounds and, with --ground-truth,\n"
       "the exact Embree reference (clearance, first contact) of the same known free space. Exit\n"
-      "code 1 when the ground truth contradicts a FREE label of the fast checker.");
+      "code 1 when the ground truth contradicts a FREE label of the fast checker. A binary file\n"
+      "(.npy or raw float64 rows of 19 columns) of any size is streamed through LabelStream,\n"
+      "--chunk-rows a chunk: a summary (and with --output every row's labels as .npy) instead of a\n"
+      "row per trajectory.");
   check_cmd->add_option("--target", check.target, "server address, host:port")->required();
   CLI::Option* check_scene = check_cmd->add_option("--scene", check.scene_path,
                                                    "convex scene JSON file (scenes/README.md)")
@@ -402,7 +408,7 @@ int main(int argc, char** argv) {
   DepthRuleFlags check_rules;
   AddDepthImageFlags(check_cmd, &check.depth, &check_rules);
   check_cmd->add_option("--trajectories", check.trajectories_path,
-                        "trajectory list JSON file (scenes/README.md)")
+                        "trajectory list: JSON, or binary rows (.npy or raw float64; scenes/README.md)")
       ->required()
       ->check(CLI::ExistingFile);
   check_cmd->add_option("--mesh", check.mesh_paths,
@@ -431,10 +437,23 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   check_cmd->add_option("--deadline-ms", check.deadline_ms, "deadline of the call (ms)")
       ->capture_default_str();
+  CLI::Option* check_deadline = check_cmd->get_option("--deadline-ms");
+  check_deadline->description("deadline of the call (ms); a binary file's stream has none unless given");
   check_cmd->add_flag("--json", check.json, "print the results as JSON");
+  check_cmd->add_option("--chunk-rows", check.chunk_rows, "binary files: trajectories a LabelStream chunk")
+      ->check(CLI::Range(1u, 1u << 20))
+      ->capture_default_str();
+  check_cmd->add_option("--output", check.output_path,
+                        "binary files: write every row's labels to this .npy file (scenes/README.md)");
+  std::string check_progress = "auto";
+  check_cmd->add_option("--progress", check_progress,
+                        "binary files: a progress line on stderr (auto: when stderr is a terminal)")
+      ->check(CLI::IsMember({"auto", "on", "off"}))
+      ->capture_default_str();
   check_cmd->callback([&] {
     check.gravity = check_depth->count() && !check_gravity_option->count() ? Vec3(0, 9.81, 0)
                                                                            : ToVec3(check_gravity);
+    check.progress = check_progress == "on" || (check_progress == "auto" && isatty(STDERR_FILENO) == 1);
     if (check.skip_fast && !check.ground_truth) {
       throw CLI::ValidationError("--skip-fast needs --ground-truth: nothing would be checked");
     }
@@ -479,6 +498,6 @@ int main(int argc, char** argv) {
   rapidplan::SetClientSecurity(loaded);
   if (*plan_cmd) return rapidplan::RunPlanCommand(plan);
   if (*load_cmd) return rapidplan::RunLoadtestCommand(load);
-  if (*check_cmd) return rapidplan::RunCheckCommand(check);
+  if (*check_cmd) return rapidplan::RunCheckCommand(check, check_deadline->count() > 0);
   return rapidplan::RunInfoCommand(info);
 }

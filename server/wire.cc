@@ -13,6 +13,7 @@
 #include "kernels/batch/batch_kernels.h"
 #include "kernels/embree_closest_point.h"
 #include "scenes/depth_io.h"
+#include "scenes/trajectory_rows.h"
 
 namespace rapidplan {
 namespace {
@@ -913,10 +914,10 @@ namespace {
 // within the limit): the fast test on every row; the slow one names the failing column.
 bool RowIsValid(const double* row, double max_duration_s) {
   bool ok = true;
-  for (int c = 0; c < kTrajectoryColumns - 1; ++c) {
+  for (int c = 0; c < kTrajectoryRowColumns - 1; ++c) {
     ok &= std::abs(row[c]) <= Checker::kMaxMagnitude;  // false for NaN
   }
-  const double duration = row[kTrajectoryColumns - 1];
+  const double duration = row[kTrajectoryRowColumns - 1];
   return ok && duration > 0 && duration <= max_duration_s;
 }
 
@@ -925,11 +926,11 @@ Status RowError(const double* row, const WireLimits& limits, const std::string& 
                                   "alpha", "beta", "gamma"};
   static const char* kAxis[3] = {"x", "y", "z"};
   Checker check;
-  for (int c = 0; c < kTrajectoryColumns - 1 && check.ok(); ++c) {
+  for (int c = 0; c < kTrajectoryRowColumns - 1 && check.ok(); ++c) {
     check.Finite(row[c], path + "." + kNames[c / 3] + "." + kAxis[c % 3] + " (column " +
                              std::to_string(c) + ")");
   }
-  DurationFromProto(row[kTrajectoryColumns - 1], limits, path + ".duration (column 18)", check);
+  DurationFromProto(row[kTrajectoryRowColumns - 1], limits, path + ".duration (column 18)", check);
   return check.ok() ? Status::InvalidArgument(path + " is invalid") : check.status();
 }
 
@@ -940,11 +941,11 @@ Status LabelRowsFromProto(const v1::TrajectoryRows& rows, const v1::LabelSetup& 
                           const std::shared_ptr<const DepthImage>& base_image,
                           CheckProblem* problem, ReplyFrame* reply_frame) {
   const std::string& data = rows.data();
-  constexpr size_t kRowBytes = sizeof(double) * kTrajectoryColumns;
+  constexpr size_t kRowBytes = sizeof(double) * kTrajectoryRowColumns;
   if (data.size() % kRowBytes != 0) {
     return Status::InvalidArgument(
         "trajectories.data has " + std::to_string(data.size()) +
-        " bytes, not a whole number of rows of " + std::to_string(kTrajectoryColumns) +
+        " bytes, not a whole number of rows of " + std::to_string(kTrajectoryRowColumns) +
         " float64 columns (" + std::to_string(kRowBytes) + " bytes a row)");
   }
   const size_t n = data.size() / kRowBytes;
@@ -956,21 +957,14 @@ Status LabelRowsFromProto(const v1::TrajectoryRows& rows, const v1::LabelSetup& 
   }
   std::vector<Trajectory>& out = problem->trajectories;
   out.resize(n);
-  double row[kTrajectoryColumns];
+  double row[kTrajectoryRowColumns];
   for (size_t i = 0; i < n; ++i) {
     std::memcpy(row, data.data() + i * kRowBytes, kRowBytes);  // little-endian hosts only
     if (!RowIsValid(row, limits.max_duration_s)) {
       out.clear();
       return RowError(row, limits, "row " + std::to_string(i));
     }
-    Trajectory& t = out[i];
-    t.initial.position = Vec3(row[0], row[1], row[2]);
-    t.initial.velocity = Vec3(row[3], row[4], row[5]);
-    t.initial.acceleration = Vec3(row[6], row[7], row[8]);
-    t.alpha = Vec3(row[9], row[10], row[11]);
-    t.beta = Vec3(row[12], row[13], row[14]);
-    t.gamma = Vec3(row[15], row[16], row[17]);
-    t.duration = row[18];
+    out[i] = TrajectoryFromRow(row);
   }
   ReplyFrame frame;
   if (problem->depth) {
@@ -1048,16 +1042,6 @@ void LabelResultsToProto(const CheckProblem& problem, const std::vector<Trajecto
                          out->mutable_ground_truth_us());
     }
   }
-}
-
-void AppendTrajectoryRow(const Trajectory& t, std::string* data) {
-  const double row[kTrajectoryColumns] = {
-      t.initial.position.x(), t.initial.position.y(), t.initial.position.z(),
-      t.initial.velocity.x(), t.initial.velocity.y(), t.initial.velocity.z(),
-      t.initial.acceleration.x(), t.initial.acceleration.y(), t.initial.acceleration.z(),
-      t.alpha.x(), t.alpha.y(), t.alpha.z(), t.beta.x(), t.beta.y(), t.beta.z(),
-      t.gamma.x(), t.gamma.y(), t.gamma.z(), t.duration};
-  data->append(reinterpret_cast<const char*>(row), sizeof row);
 }
 
 std::string ServedSimdTarget(bool scalar_path) {

@@ -75,23 +75,19 @@ v1::Trajectory TrajectoryToProto(const Trajectory& traj);
 // the vehicle's own space is applied (null for convex scenes), which LabelRowsFromProto takes.
 Status LabelSetupFromProto(const v1::LabelSetup& setup, const WireLimits& limits,
                            CheckProblem* problem, std::shared_ptr<const DepthImage>* base_image);
-// Float64 columns of a TrajectoryRows row (proto/rapidplan/v1/planner.proto).
-inline constexpr int kTrajectoryColumns = 19;
-// Replaces problem->trajectories (a LabelSetupFromProto problem) with the rows, validated as
-// Check's explicit items are (errors name the row and column: `row 17.alpha.y (column 10) is
-// NaN`); at most limits.max_check_items rows. A depth scene's frame is set from the first row
-// as Check sets it from the first item (problem->gravity then in C), and its image is
-// `base_image` with these rows' own space applied (a copy when that changes it), as Check applies
-// its items'.
+// Replaces problem->trajectories (a LabelSetupFromProto problem) with the rows (19 float64
+// columns, scenes/trajectory_rows.h), validated as Check's explicit items are (errors name the
+// row and column: `row 17.alpha.y (column 10) is NaN`); at most limits.max_check_items rows. A
+// depth scene's frame is set from the first row as Check sets it from the first item
+// (problem->gravity then in C), and its image is `base_image` with these rows' own space applied
+// (a copy when that changes it), as Check applies its items'.
 Status LabelRowsFromProto(const v1::TrajectoryRows& rows, const v1::LabelSetup& setup,
                           const WireLimits& limits,
                           const std::shared_ptr<const DepthImage>& base_image,
                           CheckProblem* problem, ReplyFrame* reply_frame = nullptr);
-// The results as columns (item timings only when asked).
+// The results as columns (item timings only when asked). Rows: scenes/trajectory_rows.h.
 void LabelResultsToProto(const CheckProblem& problem, const std::vector<TrajectoryCheck>& results,
                          bool item_timings, v1::LabelColumns* out);
-// Clients: one trajectory as a row, appended to TrajectoryRows.data.
-void AppendTrajectoryRow(const Trajectory& t, std::string* data);
 
 // The other direction, for clients: a kernel problem as a request.
 void PlanProblemToProto(const PlanProblem& problem, v1::PlanRequest* request);

@@ -32,3 +32,13 @@ rapidplan_test(client_tls_test client_tls_test.cc LIBS rapidplan_client)
 target_compile_definitions(client_tls_test PRIVATE
   RAPIDPLAN_CLIENT_BINARY="$<TARGET_FILE:rapidplan-client>")
 add_dependencies(client_tls_test rapidplan-client)
+
+# `check` with binary trajectory files: the real client and server (LabelStream).
+rapidplan_test(check_rows_e2e_test check_rows_e2e_test.cc
+               LIBS rapidplan_scenes nlohmann_json::nlohmann_json)
+target_include_directories(check_rows_e2e_test PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(check_rows_e2e_test PRIVATE
+  RAPIDPLAN_SERVER_BINARY="$<TARGET_FILE:rapidplan-server>"
+  RAPIDPLAN_CLIENT_BINARY="$<TARGET_FILE:rapidplan-client>"
+  RAPIDPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(check_rows_e2e_test rapidplan-server rapidplan-client)

@@ -16,6 +16,7 @@
 #include "kernels/planner.h"
 #include "kernels/random.h"
 #include "scenes/scenarios.h"
+#include "scenes/trajectory_rows.h"
 #include "server/wire.h"
 #include "tests/server/e2e_helpers.h"
 #include "tests/support/server_process.h"

@@ -1,0 +1,281 @@
+// `rapidplan-client check` with binary trajectory files (.npy and raw float64 rows) end to end:
+// the real client binary streams the file through LabelStream to the real server on loopback.
+// Its labels (--output) equal those of the JSON path (Check) for the same trajectories; a bad file
+// or a bad row is an error naming the file, or the chunk and row. And loadtest --rpc label.
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "kernels/random.h"
+#include "scenes/trajectory_rows.h"
+#include "tests/support/server_process.h"
+
+extern char** environ;
+
+namespace rapidplan {
+namespace {
+
+using nlohmann::json;
+
+struct ProcessResult {
+  int exit_code = -1;
+  std::string out, err;
+};
+
+std::string TempPath(const std::string& name) {
+  const ::testing::TestInfo* test = ::testing::UnitTest::GetInstance()->current_test_info();
+  return ::testing::TempDir() + "rapidplan-rows-" + std::to_string(getpid()) + "-" + test->name() +
+         "-" + name;
+}
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream file(path, std::ios::binary);
+  std::stringstream text;
+  text << file.rdbuf();
+  return text.str();
+}
+
+// Runs rapidplan-client with `args` (output through files), killed after two minutes.
+ProcessResult RunClient(std::vector<std::string> args) {
+  const std::string out_path = TempPath("stdout"), err_path = TempPath("stderr");
+  posix_spawn_file_actions_t files;
+  posix_spawn_file_actions_init(&files);
+  posix_spawn_file_actions_addopen(&files, STDOUT_FILENO, out_path.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&files, STDERR_FILENO, err_path.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  args.insert(args.begin(), RAPIDPLAN_CLIENT_BINARY);
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  ProcessResult result;
+  pid_t pid = -1;
+  const int spawned = posix_spawn(&pid, RAPIDPLAN_CLIENT_BINARY, &files, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&files);
+  if (spawned != 0) return result;
+  int status = 0;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::minutes(2);
+  while (waitpid(pid, &status, WNOHANG) == 0) {
+    if (std::chrono::steady_clock::now() > until) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (WIFEXITED(status)) result.exit_code = WEXITSTATUS(status);
+  result.out = ReadFile(out_path);
+  result.err = ReadFile(err_path);
+  std::remove(out_path.c_str());
+  std::remove(err_path.c_str());
+  return result;
+}
+
+// Trajectories through the room of scenes/examples/room.json (some hit the ball or the pillar,
+// some leave the room).
+std::vector<Trajectory> RoomTrajectories(int n) {
+  Random rng(21);
+  std::vector<Trajectory> out(n);
+  for (Trajectory& t : out) {
+    t.initial.position = Vec3(rng.Uniform(-1.5, 1.5), rng.Uniform(-2.5, 2.5), rng.Uniform(-1, 1));
+    t.initial.velocity = Vec3(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1));
+    t.alpha = Vec3(rng.Uniform(-3, 3), rng.Uniform(-3, 3), rng.Uniform(-3, 3));
+    t.beta = Vec3(rng.Uniform(-3, 3), rng.Uniform(-3, 3), rng.Uniform(-3, 3));
+    t.gamma = Vec3(rng.Uniform(-3, 3), rng.Uniform(-3, 3), rng.Uniform(-3, 3));
+    t.duration = rng.Uniform(0.5, 2);
+  }
+  return out;
+}
+
+std::string JsonVec(const Vec3& v) {
+  char buffer[96];
+  std::snprintf(buffer, sizeof buffer, "[%.17g, %.17g, %.17g]", v.x(), v.y(), v.z());
+  return buffer;
+}
+
+void WriteJsonTrajectories(const std::string& path, const std::vector<Trajectory>& trajectories) {
+  std::ofstream out(path);
+  out << "{\"trajectories\": [";
+  for (size_t i = 0; i < trajectories.size(); ++i) {
+    const Trajectory& t = trajectories[i];
+    char duration[32];
+    std::snprintf(duration, sizeof duration, "%.17g", t.duration);
+    out << (i ? ",\n" : "\n") << "{\"initial\": {\"position\": " << JsonVec(t.initial.position)
+        << ", \"velocity\": " << JsonVec(t.initial.velocity)
+        << ", \"acceleration\": " << JsonVec(t.initial.acceleration) << "}, \"alpha\": "
+        << JsonVec(t.alpha) << ", \"beta\": " << JsonVec(t.beta) << ", \"gamma\": "
+        << JsonVec(t.gamma) << ", \"duration\": " << duration << "}";
+  }
+  out << "]}\n";
+}
+
+const char* kNames[] = {"?", "FREE", "COLLIDES", "UNDECIDED", "-"};
+const char* kFeasibility[] = {"?", "FEASIBLE", "INFEASIBLE", "UNDECIDED"};
+
+class CheckRowsTest : public ::testing::Test {
+ protected:
+  void SetUp() override { ASSERT_FALSE(server_.address().empty()) << "the server did not start"; }
+
+  std::vector<std::string> Args(const std::string& trajectories) {
+    return {"check", "--target", server_.address(), "--scene",
+            std::string(RAPIDPLAN_SOURCE_DIR) + "/scenes/examples/room.json", "--trajectories",
+            trajectories, "--radius", "0.1"};
+  }
+
+  testing::ServerProcess server_{RAPIDPLAN_SERVER_BINARY, {"--threads", "2"}};
+};
+
+TEST_F(CheckRowsTest, BinaryFileGivesTheLabelsOfTheJsonFile) {
+  const std::vector<Trajectory> trajectories = RoomTrajectories(3000);
+  const std::string json_path = TempPath("t.json"), npy_path = TempPath("t.npy"),
+                    raw_path = TempPath("t.f64"), labels_path = TempPath("labels.npy");
+  WriteJsonTrajectories(json_path, trajectories);
+  ASSERT_TRUE(WriteTrajectoriesNpy(npy_path, trajectories).ok());
+  {
+    std::string raw;
+    for (const Trajectory& t : trajectories) AppendTrajectoryRow(t, &raw);
+    std::ofstream(raw_path, std::ios::binary) << raw;
+  }
+  std::vector<std::string> args = Args(json_path);
+  args.insert(args.end(), {"--ground-truth", "--json"});
+  const ProcessResult check = RunClient(args);
+  ASSERT_EQ(check.exit_code, 0) << check.err;
+  const json expected = json::parse(check.out);
+  ASSERT_EQ(expected["count"], 3000);
+
+  args = Args(npy_path);
+  args.insert(args.end(), {"--ground-truth", "--json", "--chunk-rows", "700", "--output",
+                           labels_path, "--progress", "on"});
+  const ProcessResult label = RunClient(args);
+  ASSERT_EQ(label.exit_code, 0) << label.err;
+  const json summary = json::parse(label.out);
+  EXPECT_EQ(summary["count"], 3000);
+  EXPECT_EQ(summary["fast_free"], expected["fast_free"]);
+  EXPECT_EQ(summary["ground_truth_collides"], expected["ground_truth_collides"]);
+  EXPECT_EQ(summary["contradicted_free"], 0);
+  EXPECT_NE(label.err.find("labelled"), std::string::npos) << label.err;  // the progress line
+
+  // The labels file: a .npy header, then 21-byte records in row order.
+  const std::string labels = ReadFile(labels_path);
+  ASSERT_GT(labels.size(), 10u);
+  ASSERT_EQ(labels.compare(0, 6, "\x93NUMPY"), 0);
+  const size_t data_start = 10 + (uint8_t(labels[8]) | (uint8_t(labels[9]) << 8));
+  EXPECT_NE(labels.substr(0, data_start).find("(3000,)"), std::string::npos);
+  ASSERT_EQ(labels.size() - data_start, 3000u * 21);
+  int fast_free = 0, truth_collides = 0, out_of_room = 0;
+  for (int i = 0; i < 3000; ++i) {
+    const char* r = labels.data() + data_start + 21 * i;
+    const json& e = expected["results"][i];
+    ASSERT_EQ(kFeasibility[uint8_t(r[0])], e["feasibility"].get<std::string>()) << "row " << i;
+    ASSERT_EQ(kNames[uint8_t(r[1])], e["fast"].get<std::string>()) << "row " << i;
+    ASSERT_EQ(kNames[uint8_t(r[2])], e["bounds"].get<std::string>()) << "row " << i;
+    ASSERT_EQ(kNames[uint8_t(r[3])], e["ground_truth"].get<std::string>()) << "row " << i;
+    double clearance;
+    std::memcpy(&clearance, r + 5, 8);
+    ASSERT_NEAR(clearance, e["clearance"].get<double>(), 1e-8 * (1 + std::abs(clearance))) << "row " << i;
+    fast_free += uint8_t(r[1]) == 1;
+    truth_collides += uint8_t(r[3]) == 2;
+    out_of_room += uint8_t(r[2]) == 2;
+  }
+  EXPECT_GT(fast_free, 0);
+  EXPECT_GT(truth_collides, 0);
+  EXPECT_GT(out_of_room, 0);
+
+  // Raw rows: the same summary.
+  args = Args(raw_path);
+  args.insert(args.end(), {"--ground-truth", "--json", "--chunk-rows", "1024"});
+  const ProcessResult raw = RunClient(args);
+  ASSERT_EQ(raw.exit_code, 0) << raw.err;
+  const json raw_summary = json::parse(raw.out);
+  for (const char* key : {"count", "feasible", "fast_free", "fast_collides", "ground_truth_collides"}) {
+    EXPECT_EQ(raw_summary[key], summary[key]) << key;
+  }
+}
+
+TEST_F(CheckRowsTest, BadFilesAndRowsAreNamed) {
+  // A .npy of 18 columns.
+  const std::string npy18 = TempPath("18.npy");
+  {
+    std::ofstream out(npy18, std::ios::binary);
+    out << NpyHeader("'<f8'", "(2, 18)") << std::string(2 * 18 * 8, '\0');
+  }
+  ProcessResult run = RunClient(Args(npy18));
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("shape must be (N, 19), got (2, 18)"), std::string::npos) << run.err;
+
+  // float32 data.
+  const std::string f4 = TempPath("f4.npy");
+  {
+    std::ofstream out(f4, std::ios::binary);
+    out << NpyHeader("'<f4'", "(2, 19)") << std::string(2 * 19 * 4, '\0');
+  }
+  run = RunClient(Args(f4));
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("float64"), std::string::npos) << run.err;
+
+  // Raw rows that are not whole.
+  const std::string ragged = TempPath("ragged.f64");
+  std::ofstream(ragged, std::ios::binary) << std::string(152 * 3 + 8, '\0');
+  run = RunClient(Args(ragged));
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("not a whole number of rows"), std::string::npos) << run.err;
+
+  // A NaN in row 1500 of the file: chunk 2 of 700-row chunks, its row 100.
+  std::vector<Trajectory> trajectories = RoomTrajectories(2000);
+  trajectories[1500].beta.y() = std::nan("");
+  const std::string nan_path = TempPath("nan.npy");
+  ASSERT_TRUE(WriteTrajectoriesNpy(nan_path, trajectories).ok());
+  std::vector<std::string> args = Args(nan_path);
+  args.insert(args.end(), {"--chunk-rows", "700"});
+  run = RunClient(args);
+  EXPECT_EQ(run.exit_code, 1);
+  for (const char* part : {"INVALID_ARGUMENT", "chunk 2", "stream rows from 1400", "row 100",
+                           "beta.y", "NaN"}) {
+    EXPECT_NE(run.err.find(part), std::string::npos) << part << " not in: " << run.err;
+  }
+}
+
+// loadtest --rpc label sends the candidates --rpc check sends (same seed, same requests): the
+// same label counts, and a `label` object in the report.
+TEST_F(CheckRowsTest, LoadtestLabelCountsEqualCheckCounts) {
+  json reports[2];
+  const char* rpcs[2] = {"check", "label"};
+  for (int k = 0; k < 2; ++k) {
+    const std::string path = TempPath(std::string(rpcs[k]) + ".json");
+    const ProcessResult run = RunClient(
+        {"loadtest", "--target", server_.address(), "--scenario", "random-sphere", "--rpc", rpcs[k],
+         "--requests", "4", "--trajectories-per-call", "500", "--concurrency", "2", "--quiet",
+         "--report-json", path});
+    ASSERT_EQ(run.exit_code, 0) << run.err;
+    reports[k] = json::parse(ReadFile(path));
+  }
+  const json& check = reports[0]["check"];
+  const json& label = reports[1]["label"];
+  ASSERT_TRUE(label.is_object()) << reports[1].dump();
+  EXPECT_EQ(label["trajectories"], 2000);
+  EXPECT_GT(label["trajectories_per_second"].get<double>(), 0);
+  for (const char* key : {"trajectories", "free", "collides", "undecided", "infeasible"}) {
+    EXPECT_EQ(label[key], check[key]) << key;
+  }
+  EXPECT_GT(label["free"].get<int>(), 0);
+  EXPECT_GT(label["collides"].get<int>(), 0);
+  EXPECT_TRUE(label.contains("server_decode_us"));
+}
+
+}  // namespace
+}  // namespace rapidplan
