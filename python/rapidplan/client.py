@@ -1,0 +1,271 @@
+"""The gRPC client: Client.label (Label / LabelStream), Client.plan, Client.info."""
+
+import collections
+import threading
+
+import grpc
+import numpy as np
+
+from rapidplan.trajectories import COLUMNS, rows_from_trajectory
+from rapidplan.v1 import planner_pb2 as pb
+from rapidplan.v1 import planner_pb2_grpc as pb_grpc
+
+# Label values (rapidplan.v1.Label) and feasibility values (rapidplan.v1.Feasibility).
+FREE, COLLIDES, UNDECIDED, NOT_CHECKED = 1, 2, 3, 4
+FEASIBLE, INFEASIBLE = 1, 2
+
+# What label() returns per trajectory (the layout `rapidplan-client check --output` writes):
+# labels as the enum values above, clearance (m) and first_contact_time (s) NaN where they do not
+# apply (no ground truth; first_contact_time unless ground_truth is COLLIDES).
+LABEL_DTYPE = np.dtype([("feasibility", "u1"), ("fast", "u1"), ("bounds", "u1"),
+                        ("ground_truth", "u1"), ("query_limit_reached", "u1"),
+                        ("clearance", "<f8"), ("first_contact_time", "<f8")])
+
+PlanResult = collections.namedtuple("PlanResult", "found trajectory cost stats response")
+PlanResult.__doc__ = """found: bool; trajectory: a (19,) row or None; cost: float; stats: the
+PlanStats message; response: the whole PlanResponse."""
+
+_MAX_MESSAGE = 256 << 20
+
+
+class RapidplanError(Exception):
+    """A call the server refused or failed: `code` (grpc.StatusCode) and `message` (the server's
+    own, e.g. "chunk 2 (stream rows from 1400): row 100.beta.y (column 13) is NaN")."""
+
+    def __init__(self, code, message):
+        super().__init__("%s: %s" % (code.name, message))
+        self.code = code
+        self.message = message
+
+
+def _error(e):
+    return RapidplanError(e.code(), e.details() or "")
+
+
+def _addresses(target):
+    """'a:1,b:2' -> ['a:1', 'b:2']; a single address or a gRPC URI (dns:...) as it is."""
+    if "," in target and ":" in target and "://" not in target and not target.startswith("dns:"):
+        return [t.strip() for t in target.split(",")]
+    return [target]
+
+
+class Client:
+    """A connection to one rapidplan-server, or to several (a comma list of addresses: label()
+    deals its chunks out over them in turn and merges the results in order; a `dns:` target gets
+    gRPC's round_robin policy, so successive calls spread over the name's addresses).
+
+    tls: False for plaintext, True for TLS with the system's roots, PEM root certificates (bytes),
+    or grpc.ChannelCredentials. token: sent as "authorization: Bearer <token>" on every call.
+    timeout: the default deadline of a call, in seconds (None: no deadline)."""
+
+    def __init__(self, target, tls=False, token=None, timeout=None):
+        self.target = target
+        self.timeout = timeout
+        self._metadata = (("authorization", "Bearer " + token),) if token else None
+        if tls is True:
+            credentials = grpc.ssl_channel_credentials()
+        elif isinstance(tls, (bytes, bytearray)):
+            credentials = grpc.ssl_channel_credentials(root_certificates=bytes(tls))
+        elif isinstance(tls, grpc.ChannelCredentials):
+            credentials = tls
+        elif tls:
+            raise TypeError("tls: False, True, PEM root certificates (bytes) or ChannelCredentials")
+        else:
+            credentials = None
+        options = [("grpc.max_receive_message_length", _MAX_MESSAGE),
+                   ("grpc.max_send_message_length", _MAX_MESSAGE)]
+        if target.startswith("dns:"):
+            options.append(("grpc.service_config",
+                            '{"loadBalancingConfig": [{"round_robin": {}}]}'))
+        self._channels = []
+        for address in _addresses(target):
+            if credentials is None:
+                self._channels.append(grpc.insecure_channel(address, options=options))
+            else:
+                self._channels.append(grpc.secure_channel(address, credentials, options=options))
+        self._stubs = [pb_grpc.PlannerStub(c) for c in self._channels]
+        self.stub = self._stubs[0]  # the raw stub (rapidplan.v1 messages), for anything else
+
+    def close(self):
+        for channel in self._channels:
+            channel.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def _timeout(self, timeout):
+        return self.timeout if timeout is None else timeout
+
+    def info(self, timeout=None):
+        """GetServerInfo of the (first) server: the ServerInfo message."""
+        try:
+            return self.stub.GetServerInfo(pb.GetServerInfoRequest(), timeout=self._timeout(timeout),
+                                           metadata=self._metadata)
+        except grpc.RpcError as e:
+            raise _error(e) from None
+
+    # ---------- labelling ----------
+
+    def label(self, trajectories, scene, limits, ground_truth=False, skip_fast=False,
+              gravity=None, tolerance=0.0, state_frame=None, threads=0, chunk_rows=65536,
+              timeout=None):
+        """Labels trajectories: a (N, 19) array of rows (float64; see rapidplan.trajectories).
+
+        scene: a ConvexScene (convex_scene()) or a DepthScene (depth_scene(); rows then in the
+        camera frame unless state_frame is FRAME_WORLD). limits: a VehicleLimits (limits()).
+        Returns a structured array of N LABEL_DTYPE records in row order: the labels Check gives
+        for the same trajectories. N <= chunk_rows: one Label call; more: one LabelStream of
+        chunk_rows-row chunks per server, chunks dealt out in turn. Raises ValueError for an array
+        of the wrong shape, RapidplanError for what the server refuses (a NaN row, a chunk over
+        its limit: the message names the chunk and row)."""
+        rows = np.asarray(trajectories, dtype="<f8")
+        if rows.ndim != 2 or rows.shape[1] != COLUMNS:
+            raise ValueError("trajectories must have shape (N, %d), got %s"
+                             % (COLUMNS, rows.shape))
+        rows = np.ascontiguousarray(rows)
+        if chunk_rows < 1:
+            raise ValueError("chunk_rows must be at least 1")
+        setup = pb.LabelSetup(limits=limits, skip_fast=skip_fast, ground_truth=ground_truth,
+                              ground_truth_tolerance=tolerance, threads=threads)
+        if isinstance(scene, pb.ConvexScene):
+            setup.convex.CopyFrom(scene)
+        elif isinstance(scene, pb.DepthScene):
+            setup.depth.CopyFrom(scene)
+        else:
+            raise TypeError("scene must be a rapidplan.v1 ConvexScene or DepthScene")
+        if gravity is not None:
+            setup.gravity.CopyFrom(pb.Vec3(x=gravity[0], y=gravity[1], z=gravity[2]))
+        if state_frame is not None:
+            setup.state_frame = state_frame
+        n = rows.shape[0]
+        out = np.empty(n, dtype=LABEL_DTYPE)
+        if n == 0:
+            return out
+        timeout = self._timeout(timeout)
+        if n <= chunk_rows:
+            request = pb.LabelRequest(setup=setup,
+                                      trajectories=pb.TrajectoryRows(data=rows.tobytes()))
+            try:
+                response = self.stub.Label(request, timeout=timeout, metadata=self._metadata)
+            except grpc.RpcError as e:
+                raise _error(e) from None
+            _fill(out, 0, response.results)
+            return out
+
+        starts = list(range(0, n, chunk_rows))
+        servers = len(self._stubs)
+        errors = [None] * servers
+
+        def run(s):
+            mine = starts[s::servers]
+
+            def chunks():
+                for k, start in enumerate(mine):
+                    chunk = pb.LabelChunk(trajectories=pb.TrajectoryRows(
+                        data=rows[start:start + chunk_rows].tobytes()))
+                    if k == 0:
+                        chunk.setup.CopyFrom(setup)
+                    yield chunk
+
+            try:
+                for k, result in enumerate(self._stubs[s].LabelStream(
+                        chunks(), timeout=timeout, metadata=self._metadata)):
+                    _fill(out, mine[result.chunk_index], result.results)
+            except grpc.RpcError as e:
+                errors[s] = _error(e)
+
+        if servers == 1:
+            run(0)
+        else:
+            workers = [threading.Thread(target=run, args=(s,)) for s in range(servers)]
+            for w in workers:
+                w.start()
+            for w in workers:
+                w.join()
+        for e in errors:
+            if e is not None:
+                raise e
+        return out
+
+    # ---------- planning ----------
+
+    def plan(self, state, scene, limits, box=None, depth_range=None, duration=(1.0, 3.0),
+             end="at_rest", max_candidates=1000, time_ms=0.0, seed=0, gravity=None,
+             state_frame=None, threads=0, sample_points=0, timeout=None):
+        """Plans from state = (position, velocity, acceleration) (each 3 values) in a scene.
+
+        Convex scenes draw end points from box = (min xyz, max xyz); depth scenes (camera frame
+        unless state_frame is FRAME_WORLD) from pixels at depths depth_range = (min, max) m.
+        duration: (min, max) s; end: "at_rest", "free_acceleration" or
+        "free_velocity_and_acceleration". The budget: max_candidates and/or time_ms. Returns a
+        PlanResult; its trajectory is a (19,) row, for evaluate()."""
+        position, velocity, acceleration = state
+        request = pb.PlanRequest(limits=limits)
+        request.state.position.CopyFrom(_vec(position))
+        request.state.velocity.CopyFrom(_vec(velocity))
+        request.state.acceleration.CopyFrom(_vec(acceleration))
+        if isinstance(scene, pb.ConvexScene):
+            request.convex.CopyFrom(scene)
+            if box is None:
+                raise ValueError("plan: a convex scene needs box=(min, max) for the end points")
+            request.sampler.box.min.CopyFrom(_vec(box[0]))
+            request.sampler.box.max.CopyFrom(_vec(box[1]))
+        elif isinstance(scene, pb.DepthScene):
+            request.depth.CopyFrom(scene)
+            if depth_range is None:
+                raise ValueError("plan: a depth scene needs depth_range=(min, max) for the end points")
+            request.sampler.pixel.depth.min, request.sampler.pixel.depth.max = depth_range
+        else:
+            raise TypeError("scene must be a rapidplan.v1 ConvexScene or DepthScene")
+        request.sampler.duration.min, request.sampler.duration.max = duration
+        ends = {"at_rest": pb.END_CONDITION_AT_REST,
+                "free_acceleration": pb.END_CONDITION_FREE_ACCELERATION,
+                "free_velocity_and_acceleration": pb.END_CONDITION_FREE_VELOCITY_AND_ACCELERATION}
+        if end not in ends:
+            raise ValueError("end must be one of %s" % ", ".join(ends))
+        request.sampler.end = ends[end]
+        request.cost.min_jerk.SetInParent()
+        request.budget.max_candidates = int(max_candidates)
+        request.budget.time_ms = float(time_ms)
+        request.budget.seed = int(seed)
+        request.budget.threads = int(threads)
+        request.sample_points = int(sample_points)
+        if gravity is not None:
+            request.gravity.CopyFrom(_vec(gravity))
+        if state_frame is not None:
+            request.state_frame = state_frame
+        try:
+            response = self.stub.Plan(request, timeout=self._timeout(timeout),
+                                      metadata=self._metadata)
+        except grpc.RpcError as e:
+            raise _error(e) from None
+        trajectory = rows_from_trajectory(response.trajectory) if response.found else None
+        return PlanResult(response.found, trajectory, response.cost, response.stats, response)
+
+
+def _vec(v):
+    x, y, z = (float(c) for c in v)
+    return pb.Vec3(x=x, y=y, z=z)
+
+
+def _fill(out, start, columns):
+    """Copies one call's or chunk's LabelColumns into out[start:start + count]."""
+    count = columns.count
+    part = out[start:start + count]
+    part["feasibility"] = np.frombuffer(columns.feasibility, dtype=np.uint8)
+    part["fast"] = np.frombuffer(columns.fast, dtype=np.uint8)
+    part["bounds"] = np.frombuffer(columns.bounds, dtype=np.uint8)
+    if columns.ground_truth:
+        part["ground_truth"] = np.frombuffer(columns.ground_truth, dtype=np.uint8)
+        part["query_limit_reached"] = np.frombuffer(columns.ground_truth_query_limit_reached,
+                                                    dtype=np.uint8)
+        part["clearance"] = np.frombuffer(columns.clearance, dtype="<f8")
+        part["first_contact_time"] = np.frombuffer(columns.first_contact_time, dtype="<f8")
+    else:
+        part["ground_truth"] = NOT_CHECKED
+        part["query_limit_reached"] = 0
+        part["clearance"] = np.nan
+        part["first_contact_time"] = np.nan
