@@ -219,6 +219,9 @@ std::string LoadtestReportToJson(const LoadtestReport& r) {
                   {"mean_fast_us", k.mean_fast_us},
                   {"server_decode_us", k.decode_ms * per},
                   {"server_check_us", k.check_ms * per},
+                  {"server_feasibility_us", k.feasibility_ms * per},
+                  {"server_beyond_fast_and_feasibility_us",
+                   (k.decode_ms + k.check_ms + k.encode_ms - k.feasibility_ms) * per - k.mean_fast_us},
                   {"server_encode_us", k.encode_ms * per}};
   }
   ordered_json& v = j["verification"];

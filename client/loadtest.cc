@@ -124,7 +124,7 @@ struct WorkerTally {
   // stage times summed).
   CheckSummary check;
   double fast_us = 0;
-  double decode_ms = 0, check_ms = 0, encode_ms = 0;
+  double decode_ms = 0, check_ms = 0, encode_ms = 0, feasibility_ms = 0;
 
   void Record(const grpc::Status& status, const v1::PlanResponse& response, double latency_ms,
               const std::string& peer) {
@@ -166,6 +166,7 @@ struct WorkerTally {
     fast_us += response.timings().fast_ms() * 1000.0;
     decode_ms += response.timings().decode_ms();
     check_ms += response.timings().check_ms();
+    feasibility_ms += response.timings().feasibility_ms();
     encode_ms += response.timings().encode_ms();
   }
 
@@ -535,6 +536,7 @@ void MergeTallies(std::vector<WorkerTally>&& tallies, const Phase& phase, Loadte
     fast_us += tally.fast_us;
     report->check.decode_ms += tally.decode_ms;
     report->check.check_ms += tally.check_ms;
+    report->check.feasibility_ms += tally.feasibility_ms;
     report->check.encode_ms += tally.encode_ms;
     found += tally.found;
     candidates += tally.candidate_sum;
@@ -921,8 +923,9 @@ std::string FormatLoadtestSummary(const LoadtestReport& r) {
     Appendf(&out, "  fast check, server side     %.3f us per trajectory\n", c.mean_fast_us);
     if (s.rpc == "label" && c.trajectories > 0) {
       const double per = 1000.0 / c.trajectories;
-      Appendf(&out, "  server, us per trajectory   decode %.4f, check %.4f, encode %.4f\n",
-              c.decode_ms * per, c.check_ms * per, c.encode_ms * per);
+      Appendf(&out, "  server, us per trajectory   decode %.4f, check %.4f (feasibility %.4f, fast "
+              "check %.4f), encode %.4f\n", c.decode_ms * per, c.check_ms * per,
+              c.feasibility_ms * per, c.mean_fast_us, c.encode_ms * per);
     }
   } else {
   if (s.rpc == "batch") {

@@ -118,7 +118,7 @@ struct CheckSummary {
   double trajectories_per_s = 0;  // trajectories / total_s
   double mean_fast_us = 0;      // server-side fast-check time per trajectory
   // --rpc label: the server's stage times (LabelTimings), summed over the OK responses.
-  double decode_ms = 0, check_ms = 0, encode_ms = 0;
+  double decode_ms = 0, check_ms = 0, encode_ms = 0, feasibility_ms = 0;
 };
 
 // One time window of the counted phase (by completion time).

@@ -115,7 +115,11 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
   auto independent_checks = [&](int i, bool feasibility_done) {
     const Trajectory& traj = problem.trajectories[i];
     TrajectoryCheck& r = (*results)[i];
-    if (!feasibility_done) r.feasibility = CheckInputFeasibility(traj, problem.gravity, limits);
+    if (!feasibility_done) {
+      const Clock::time_point start = Clock::now();
+      r.feasibility = CheckInputFeasibility(traj, problem.gravity, limits);
+      r.feasibility_us = Microseconds(Clock::now() - start);
+    }
     if (problem.scene.has_bounds) {
       r.bounds_checked = true;
       r.in_bounds = StaysInBox(traj, problem.scene.bounds, limits.radius);
@@ -164,7 +168,9 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
     TrajectoryBlock block;
     block.Assign(&problem.trajectories[first], count);
     Feasibility feasibility[kBatchBlock];
+    const Clock::time_point feasibility_start = Clock::now();
     CheckInputFeasibilityBlock(block, problem.gravity, limits, nullptr, feasibility, nullptr);
+    const double feasibility_us = Microseconds(Clock::now() - feasibility_start) / count;
     if (batched_fast) {
       const Clock::time_point start = Clock::now();
       CollisionLabel labels[kBatchBlock];
@@ -178,10 +184,16 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
         r.fast_checked = true;
       }
     }
+    // Items with work of their own (the scalar fast check, the bounds, the ground truth) poll
+    // before each; otherwise the block is done in well under a microsecond an item, and the poll
+    // before the block is enough.
+    const bool per_item_work = (fast_in_team && !batched_fast) || problem.scene.has_bounds ||
+                               truth != nullptr;
     for (int k = 0; k < count; ++k) {
-      if (k > 0 && stop.Stop()) return k;
+      if (k > 0 && per_item_work && stop.Stop()) return k;
       const int i = first + k;
       (*results)[i].feasibility = feasibility[k];
+      (*results)[i].feasibility_us = feasibility_us;
       if (fast_in_team && !batched_fast) fast_check(i, index);
       independent_checks(i, true);
     }

@@ -59,6 +59,7 @@ struct CheckProblem {
 
 struct TrajectoryCheck {
   Feasibility feasibility = Feasibility::kUndecided;
+  double feasibility_us = 0;  // batched: the block's time, shared by its items
   bool fast_checked = false;
   CollisionLabel fast = CollisionLabel::kUndecided;
   double fast_us = 0;
@@ -88,7 +89,8 @@ struct PreparedCheck {
 Status PrepareCheck(const CheckProblem& problem, PreparedCheck* prepared);
 
 // Pre-condition: a validated problem (the fast checker cannot check meshes: problem.meshes must be
-// empty when options.fast). `should_stop` is polled before each trajectory by whichever thread of
+// empty when options.fast). `should_stop` is polled before each trajectory (before each block of
+// kBatchBlock when the batched kernels do all of a block's work) by whichever thread of
 // the team takes it, one thread at a time (it need not be thread-safe, only callable from any
 // thread); once it says stop no further item starts, the call returns an Aborted status and
 // `results` holds what was done (with a team, not necessarily a prefix).

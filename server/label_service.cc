@@ -37,11 +37,11 @@ grpc::Status PlannerService::LabelProblem(grpc::ServerContext* context, CheckPro
                                           v1::LabelTimings* timings) {
   problem->use_scalar_path = options_.use_scalar_path;
   const bool has_deadline = context->deadline() != SystemClock::time_point::max();
+  // As Check: the deadline, and cancellation at most every 100 us.
   auto next_cancel_poll = SteadyClock::now();
   std::vector<TrajectoryCheck> results;
   const auto check_start = SteadyClock::now();
   const Status status = CheckTrajectories(*problem, &results, [&] {
-    // As Check: the deadline before every item, cancellation at most every 100 us.
     if (has_deadline && SystemClock::now() >= context->deadline()) return true;
     const auto now = SteadyClock::now();
     if (now < next_cancel_poll) return false;
@@ -59,9 +59,13 @@ grpc::Status PlannerService::LabelProblem(grpc::ServerContext* context, CheckPro
     return ToGrpc(Prefixed(where, status));
   }
   const auto encode_start = SteadyClock::now();
-  double fast_us = 0;
-  for (const TrajectoryCheck& r : results) fast_us += r.fast_us;
+  double fast_us = 0, feasibility_us = 0;
+  for (const TrajectoryCheck& r : results) {
+    fast_us += r.fast_us;
+    feasibility_us += r.feasibility_us;
+  }
   timings->set_fast_ms(fast_us / 1000.0);
+  timings->set_feasibility_ms(feasibility_us / 1000.0);
   LabelResultsToProto(*problem, results, item_timings, out);
   timings->set_encode_ms(MillisecondsSince(encode_start));
   return grpc::Status::OK;

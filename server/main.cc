@@ -10,6 +10,7 @@
 #include <string>
 #include <thread>
 
+#include <malloc.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -105,8 +106,18 @@ int UsageError(const std::string& message) {
 
 }  // namespace
 
+// Freed request-sized buffers (a Label call's rows and results, megabytes) stay in malloc's heaps
+// instead of going back to the kernel after every call: on this kind of VM re-faulting them cost
+// as much as decoding them (measured: Label decode 0.055 -> 0.027 us a trajectory, check 0.32 ->
+// 0.26 us). Memory in use is still bounded by the calls in flight.
+void KeepFreedBuffers() {
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+}
+
 int main(int argc, char** argv) {
   EnsurePassiveOpenMpWait(argv);  // first: before anything else runs or is printed
+  KeepFreedBuffers();
   std::string listen = "127.0.0.1:50051";
   std::string metrics_listen;
   std::string tls_cert, tls_key, tls_client_ca, token_file;

@@ -956,7 +956,8 @@ Status LabelRowsFromProto(const v1::TrajectoryRows& rows, const v1::LabelSetup& 
                                    " a call or chunk (--max-check-items)");
   }
   std::vector<Trajectory>& out = problem->trajectories;
-  out.resize(n);
+  out.clear();
+  out.reserve(n);
   double row[kTrajectoryRowColumns];
   for (size_t i = 0; i < n; ++i) {
     std::memcpy(row, data.data() + i * kRowBytes, kRowBytes);  // little-endian hosts only
@@ -964,7 +965,7 @@ Status LabelRowsFromProto(const v1::TrajectoryRows& rows, const v1::LabelSetup& 
       out.clear();
       return RowError(row, limits, "row " + std::to_string(i));
     }
-    out[i] = TrajectoryFromRow(row);
+    out.push_back(TrajectoryFromRow(row));
   }
   ReplyFrame frame;
   if (problem->depth) {
