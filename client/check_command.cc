@@ -7,12 +7,15 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <map>
+#include <memory>
 #include <condition_variable>
 #include <mutex>
 #include <thread>
 
 #include <grpcpp/grpcpp.h>
 
+#include "client/loadtest.h"
 #include "client/rpc.h"
 #include "rapidplan/v1/planner.grpc.pb.h"
 #include "scenes/obj_mesh.h"
@@ -226,25 +229,55 @@ int RunLabelCommand(const CheckCommandOptions& options, bool deadline_given) {
         NpyHeader(std::string("") + kLabelRecordDescr, "(" + std::to_string(reader.rows()) + ",)");
     std::fwrite(header.data(), 1, header.size(), output);
   }
-  auto stub = v1::Planner::NewStub(MakeChannel(options.target, /*own_connection=*/false));
-  grpc::ClientContext context;
-  PrepareCall(&context, deadline_given && options.deadline_ms > 0 ? options.deadline_ms : 1e11);
-  auto stream = stub->LabelStream(&context);
+  // One stream per server of a comma list (a single address or a dns: target: one stream);
+  // chunk k goes to stream k mod S, the results are merged back in chunk order.
+  const std::vector<std::string> targets = SplitTargets(options.target);
+  const size_t streams_count = targets.size();
+  struct Stream {
+    std::unique_ptr<v1::Planner::Stub> stub;
+    grpc::ClientContext context;
+    std::unique_ptr<grpc::ClientReaderWriter<v1::LabelChunk, v1::LabelChunkResult>> stream;
+    std::atomic<bool> writes_done{false};
+  };
+  std::vector<std::unique_ptr<Stream>> streams;
+  for (const std::string& target : targets) {
+    auto s = std::make_unique<Stream>();
+    s->stub = v1::Planner::NewStub(MakeChannel(target, /*own_connection=*/true));
+    PrepareCall(&s->context, deadline_given && options.deadline_ms > 0 ? options.deadline_ms : 1e11);
+    s->stream = s->stub->LabelStream(&s->context);
+    streams.push_back(std::move(s));
+  }
   const auto start = std::chrono::steady_clock::now();
 
-  // The writer reads the file a chunk at a time as the stream takes them (gRPC flow control
-  // blocks Write while the server is behind), so memory holds a few chunks, whatever the file.
+  // The writer reads the file a chunk at a time as the streams take them (gRPC flow control
+  // blocks Write while a server is behind), so memory holds a few chunks, whatever the file.
   Status read_status;
   std::thread writer([&] {
-    v1::LabelChunk chunk;
-    *chunk.mutable_setup() = setup;
-    while (reader.Read(options.chunk_rows, chunk.mutable_trajectories()->mutable_data(),
-                       &read_status) > 0) {
-      if (!stream->Write(chunk)) break;
+    std::vector<v1::LabelChunk> chunks(streams_count);
+    for (v1::LabelChunk& chunk : chunks) *chunk.mutable_setup() = setup;
+    std::vector<bool> open(streams_count, true);
+    for (uint64_t k = 0;; ++k) {
+      const size_t s = k % streams_count;
+      v1::LabelChunk& chunk = chunks[s];
+      if (reader.Read(options.chunk_rows, chunk.mutable_trajectories()->mutable_data(),
+                      &read_status) == 0) {
+        break;
+      }
+      if (!open[s] || !streams[s]->stream->Write(chunk)) {
+        open[s] = false;  // that stream failed: its Finish says why; stop sending
+        break;
+      }
       chunk.clear_setup();
     }
-    stream->WritesDone();
+    for (auto& st : streams) {
+      st->stream->WritesDone();
+      st->writes_done = true;
+    }
   });
+  // Readers, one per stream; results wait in `pending` until every earlier chunk is written out.
+  std::mutex merge_mutex;
+  std::map<uint64_t, v1::LabelChunkResult> pending;
+  uint64_t next_chunk = 0;
   LabelTally tally;
   std::atomic<uint64_t> labelled{0};
   std::mutex progress_mutex;
@@ -277,18 +310,57 @@ int RunLabelCommand(const CheckCommandOptions& options, bool deadline_given) {
     progress_wake.notify_all();
     if (progress.joinable()) progress.join();
   };
-  v1::LabelChunkResult result;
   bool output_ok = true;
-  while (stream->Read(&result)) {
+  auto write_out = [&](const v1::LabelChunkResult& result) {  // under merge_mutex, in order
     tally.Add(result.results(), result.timings());
     labelled = tally.rows;
     if (output) {
       const std::string records = LabelRecords(result.results());
       output_ok = output_ok && std::fwrite(records.data(), 1, records.size(), output) == records.size();
     }
+  };
+  std::vector<std::thread> readers;
+  for (size_t s = 0; s < streams_count; ++s) {
+    readers.emplace_back([&, s] {
+      v1::LabelChunkResult result;
+      while (streams[s]->stream->Read(&result)) {
+        const uint64_t chunk = result.chunk_index() * streams_count + s;
+        std::lock_guard<std::mutex> lock(merge_mutex);
+        pending.emplace(chunk, std::move(result));
+        for (auto it = pending.begin(); it != pending.end() && it->first == next_chunk;
+             it = pending.erase(it), ++next_chunk) {
+          write_out(it->second);
+        }
+      }
+      // The server ends a stream before the client's half-close only on an error: then end the
+      // job (cancelling the others also unblocks the writer), and Finish below tells why.
+      if (!streams[s]->writes_done) {
+        for (auto& other : streams) other->context.TryCancel();
+      }
+    });
   }
+  for (std::thread& r : readers) r.join();
   writer.join();
-  const grpc::Status status = stream->Finish();
+  std::vector<grpc::Status> statuses;
+  for (auto& st : streams) statuses.push_back(st->stream->Finish());
+  // The first real error (the others were cancelled because of it). With several servers the
+  // server's chunk numbers are its own stream's: say which file chunks those are.
+  grpc::Status status;
+  size_t failed = 0;
+  for (int pass = 0; pass < 2 && status.ok(); ++pass) {
+    for (size_t s = 0; s < streams_count && status.ok(); ++s) {
+      if (pass == 1 || statuses[s].error_code() != grpc::StatusCode::CANCELLED) {
+        status = statuses[s];
+        failed = s;
+      }
+    }
+  }
+  if (!status.ok() && streams_count > 1) {
+    status = grpc::Status(status.error_code(),
+                          targets[failed] + " (its chunk j is the file's chunk j * " +
+                              std::to_string(streams_count) + " + " + std::to_string(failed) +
+                              "): " + status.error_message());
+  }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   stop_progress();
   if (output) output_ok = (std::fclose(output) == 0) && output_ok;

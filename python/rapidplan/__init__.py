@@ -37,4 +37,4 @@ from rapidplan.scenes import (  # noqa: F401
     limits,
     sphere,
 )
-from rapidplan.trajectories import evaluate, rows_from_trajectory  # noqa: F401
+from rapidplan.trajectories import evaluate, min_jerk, rows_from_trajectory  # noqa: F401

@@ -158,6 +158,8 @@ class Client:
         starts = list(range(0, n, chunk_rows))
         servers = len(self._stubs)
         errors = [None] * servers
+        calls = [None] * servers
+        lock = threading.Lock()
 
         def run(s):
             mine = starts[s::servers]
@@ -171,11 +173,25 @@ class Client:
                     yield chunk
 
             try:
-                for k, result in enumerate(self._stubs[s].LabelStream(
-                        chunks(), timeout=timeout, metadata=self._metadata)):
+                with lock:
+                    calls[s] = self._stubs[s].LabelStream(chunks(), timeout=timeout,
+                                                          metadata=self._metadata)
+                    if any(errors):
+                        calls[s].cancel()
+                for result in calls[s]:
                     _fill(out, mine[result.chunk_index], result.results)
             except grpc.RpcError as e:
-                errors[s] = _error(e)
+                with lock:
+                    errors[s] = _error(e)
+                    for call in calls:  # one failed: the job is over
+                        if call is not None:
+                            call.cancel()
+                if servers > 1:
+                    # The server numbers its own stream's chunks: say which rows they are.
+                    errors[s].message = ("%s (its chunk j starts at row (j * %d + %d) * %d): %s"
+                                         % (_addresses(self.target)[s], servers, s, chunk_rows,
+                                            errors[s].message))
+                    errors[s].args = ("%s: %s" % (errors[s].code.name, errors[s].message),)
 
         if servers == 1:
             run(0)
@@ -185,9 +201,12 @@ class Client:
                 w.start()
             for w in workers:
                 w.join()
-        for e in errors:
-            if e is not None:
+        failures = [e for e in errors if e is not None]
+        for e in failures:  # the first that is not the others' cancelling
+            if e.code != grpc.StatusCode.CANCELLED:
                 raise e
+        if failures:
+            raise failures[0]
         return out
 
     # ---------- planning ----------

@@ -36,3 +36,27 @@ def evaluate(row, t, gravity=(0.0, 0.0, -9.81)):
         body_rate = np.linalg.norm(np.cross(n, jerk), axis=1) / thrust
     return {"position": position, "velocity": velocity, "acceleration": acceleration, "jerk": jerk,
             "thrust": thrust, "body_rate": body_rate}
+
+
+def min_jerk(position, velocity, acceleration, end_position, end_velocity, end_acceleration,
+             duration):
+    """Rows of the minimum-jerk trajectories between fixed start and end states (the primitive the
+    server's planner and Check's generated items use, all end values fixed): arrays of shape
+    (N, 3) (or (3,)) for the states, (N,) (or a scalar) for the durations; returns (N, 19)."""
+    p0, v0, a0, pT, vT, aT = (np.atleast_2d(np.asarray(x, dtype=float)) for x in
+                              (position, velocity, acceleration, end_position, end_velocity,
+                               end_acceleration))
+    T = np.atleast_1d(np.asarray(duration, dtype=float))[:, None]
+    n = max(len(x) for x in (p0, v0, a0, pT, vT, aT, T))
+    dp = pT - p0 - v0 * T - a0 * T * T / 2
+    dv = vT - v0 - a0 * T
+    da = aT - a0
+    T2, T3 = T * T, T * T * T
+    T4, T5 = T3 * T, T3 * T2
+    rows = np.empty((n, COLUMNS))
+    rows[:, 0:3], rows[:, 3:6], rows[:, 6:9] = p0, v0, a0
+    rows[:, 9:12] = 60 * (T2 * da - 6 * T * dv + 12 * dp) / T5
+    rows[:, 12:15] = -24 * (T2 * da - 7 * T * dv + 15 * dp) / T4
+    rows[:, 15:18] = 3 * (T2 * da - 8 * T * dv + 20 * dp) / T3
+    rows[:, 18] = T[:, 0]
+    return rows

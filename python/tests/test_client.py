@@ -99,7 +99,14 @@ def test_two_servers_give_one_servers_labels(server, second_server):
         expected = one.label(rows, scene, LIMITS, chunk_rows=1000)
     with rapidplan.Client(server.address + "," + second_server.address, timeout=60) as two:
         labels = two.label(rows, scene, LIMITS, chunk_rows=1000)
-    assert labels.tobytes() == expected.tobytes()  # NaN clearances included
+        assert labels.tobytes() == expected.tobytes()  # NaN clearances included
+        # Row 3500: chunk 3, the second server's chunk 1 (its row 500).
+        bad = rows.copy()
+        bad[3500, 0] = np.inf
+        with pytest.raises(rapidplan.RapidplanError) as e:
+            two.label(bad, scene, LIMITS, chunk_rows=1000)
+        for part in (second_server.address, "chunk 1", "row 500", "infinite"):
+            assert part in e.value.message
 
 
 def test_depth_scene_label_equals_check(server):
@@ -181,3 +188,26 @@ def test_token_is_sent_and_refused_server_errors_surface(server):
         with pytest.raises(rapidplan.RapidplanError) as e:
             client.info()
         assert e.value.code.name in ("UNAVAILABLE", "DEADLINE_EXCEEDED")
+
+
+def test_min_jerk_matches_the_servers_primitive(server):
+    rng = np.random.default_rng(9)
+    n = 50
+    p0, v0, a0, pT, vT, aT = (rng.uniform(-4, 4, (n, 3)) for _ in range(6))
+    T = rng.uniform(0.2, 4, n)
+    rows = rapidplan.min_jerk(p0, v0, a0, pT, vT, aT, T)
+    request = pb.CheckRequest(limits=LIMITS, convex=forest())
+    for k in range(n):
+        g = request.items.add().generated
+        for msg, v in ((g.initial.position, p0[k]), (g.initial.velocity, v0[k]),
+                       (g.initial.acceleration, a0[k]), (g.spec.end_position, pT[k]),
+                       (g.spec.end_velocity, vT[k]), (g.spec.end_acceleration, aT[k])):
+            msg.x, msg.y, msg.z = v
+        g.spec.duration = T[k]
+    with rapidplan.Client(server.address, timeout=60) as client:
+        response = client.stub.Check(request, timeout=60)
+    served = np.array([rapidplan.rows_from_trajectory(r.trajectory) for r in response.results])
+    np.testing.assert_allclose(rows, served, rtol=1e-12, atol=1e-9)
+    end = [rapidplan.evaluate(rows[k], T[k]) for k in range(n)]
+    np.testing.assert_allclose([e["position"][0] for e in end], pT, atol=1e-8)
+    np.testing.assert_allclose([e["velocity"][0] for e in end], vT, atol=1e-8)

@@ -250,6 +250,41 @@ TEST_F(CheckRowsTest, BadFilesAndRowsAreNamed) {
   }
 }
 
+// Two servers (a comma list): chunks dealt out in turn, the labels file byte for byte the one
+// server's; an error on the second names it and maps its chunk numbers to the file's.
+TEST_F(CheckRowsTest, TwoServersGiveOneServersLabels) {
+  testing::ServerProcess second(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
+  ASSERT_FALSE(second.address().empty());
+  std::vector<Trajectory> trajectories = RoomTrajectories(5000);
+  const std::string npy = TempPath("t.npy"), one = TempPath("one.npy"), two = TempPath("two.npy");
+  ASSERT_TRUE(WriteTrajectoriesNpy(npy, trajectories).ok());
+  std::vector<std::string> args = Args(npy);
+  args.insert(args.end(), {"--ground-truth", "--chunk-rows", "600", "--output", one});
+  ProcessResult run = RunClient(args);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  args = Args(npy);
+  args[2] = server_.address() + "," + second.address();
+  args.insert(args.end(), {"--ground-truth", "--chunk-rows", "600", "--output", two});
+  run = RunClient(args);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const std::string a = ReadFile(one), b = ReadFile(two);
+  EXPECT_GT(a.size(), 5000u * 21);
+  EXPECT_TRUE(a == b) << "the labels differ";
+
+  // Row 2000 is in file chunk 3 (rows 1800-2399): the second server's chunk 1, its row 200.
+  trajectories[2000].duration = 100;
+  ASSERT_TRUE(WriteTrajectoriesNpy(npy, trajectories).ok());
+  args = Args(npy);
+  args[2] = server_.address() + "," + second.address();
+  args.insert(args.end(), {"--chunk-rows", "600"});
+  run = RunClient(args);
+  EXPECT_EQ(run.exit_code, 1);
+  for (const std::string& part : {second.address(), std::string("j * 2 + 1"), std::string("chunk 1"),
+                                  std::string("row 200"), std::string("duration")}) {
+    EXPECT_NE(run.err.find(part), std::string::npos) << part << " not in: " << run.err;
+  }
+}
+
 // loadtest --rpc label sends the candidates --rpc check sends (same seed, same requests): the
 // same label counts, and a `label` object in the report.
 TEST_F(CheckRowsTest, LoadtestLabelCountsEqualCheckCounts) {
