@@ -158,7 +158,7 @@ struct LabelTally {
   uint64_t rows = 0, feasible = 0, infeasible = 0;
   uint64_t fast_free = 0, fast_collides = 0, fast_undecided = 0;
   uint64_t truth_free = 0, truth_collides = 0, contradicted = 0, unsettled = 0;
-  double decode_ms = 0, check_ms = 0, encode_ms = 0, fast_ms = 0;
+  double decode_ms = 0, check_ms = 0, encode_ms = 0, fast_ms = 0, feasibility_ms = 0;
 
   void Add(const v1::LabelColumns& c, const v1::LabelTimings& t) {
     const bool truth = !c.ground_truth().empty();
@@ -184,6 +184,7 @@ struct LabelTally {
     check_ms += t.check_ms();
     encode_ms += t.encode_ms();
     fast_ms += t.fast_ms();
+    feasibility_ms += t.feasibility_ms();
   }
 };
 
@@ -383,7 +384,7 @@ int RunLabelCommand(const CheckCommandOptions& options, bool deadline_given) {
                 "\"fast_collides\": %llu, \"fast_undecided\": %llu, \"ground_truth_free\": %llu, "
                 "\"ground_truth_collides\": %llu, \"contradicted_free\": %llu, "
                 "\"ground_truth_query_limit_reached\": %llu, \"server_ms\": {\"decode\": %.3f, "
-                "\"check\": %.3f, \"fast\": %.3f, \"encode\": %.3f}}\n",
+                "\"check\": %.3f, \"fast\": %.3f, \"feasibility\": %.3f, \"encode\": %.3f}}\n",
                 static_cast<unsigned long long>(tally.rows), seconds, rate,
                 static_cast<unsigned long long>(tally.feasible),
                 static_cast<unsigned long long>(tally.infeasible),
@@ -394,7 +395,7 @@ int RunLabelCommand(const CheckCommandOptions& options, bool deadline_given) {
                 static_cast<unsigned long long>(tally.truth_collides),
                 static_cast<unsigned long long>(tally.contradicted),
                 static_cast<unsigned long long>(tally.unsettled), tally.decode_ms, tally.check_ms,
-                tally.fast_ms, tally.encode_ms);
+                tally.fast_ms, tally.feasibility_ms, tally.encode_ms);
   } else {
     std::printf("%llu trajectories in %.3f s (%.0f trajectories/s): feasible %llu, infeasible %llu; "
                 "fast FREE %llu, COLLIDES %llu, UNDECIDED %llu",
@@ -410,8 +411,9 @@ int RunLabelCommand(const CheckCommandOptions& options, bool deadline_given) {
                   static_cast<unsigned long long>(tally.truth_collides),
                   static_cast<unsigned long long>(tally.contradicted));
     }
-    std::printf("\nserver: decode %.1f ms, check %.1f ms (fast checker %.1f ms), encode %.1f ms\n",
-                tally.decode_ms, tally.check_ms, tally.fast_ms, tally.encode_ms);
+    std::printf("\nserver: decode %.1f ms, check %.1f ms (feasibility %.1f ms, fast checker %.1f ms), "
+                "encode %.1f ms\n", tally.decode_ms, tally.check_ms, tally.feasibility_ms,
+                tally.fast_ms, tally.encode_ms);
     if (tally.unsettled > 0) {
       std::printf("%llu ground-truth labels are COLLIDES only because its query budget ran out\n",
                   static_cast<unsigned long long>(tally.unsettled));
