@@ -22,8 +22,9 @@ LABEL_DTYPE = np.dtype([("feasibility", "u1"), ("fast", "u1"), ("bounds", "u1"),
                         ("clearance", "<f8"), ("first_contact_time", "<f8")])
 
 PlanResult = collections.namedtuple("PlanResult", "found trajectory cost stats response")
-PlanResult.__doc__ = """found: bool; trajectory: a (19,) row or None; cost: float; stats: the
-PlanStats message; response: the whole PlanResponse."""
+PlanResult.__doc__ = """found: bool; trajectory: a (19,) row or None (PlanStream: the session's
+last one when response.fallback); cost: float; stats: the PlanStats message; response: the whole
+PlanResponse."""
 
 _MAX_MESSAGE = 256 << 20
 
@@ -211,18 +212,12 @@ class Client:
 
     # ---------- planning ----------
 
-    def plan(self, state, scene, limits, box=None, depth_range=None, duration=(1.0, 3.0),
-             end="at_rest", max_candidates=1000, time_ms=0.0, seed=0, gravity=None,
-             state_frame=None, threads=0, sample_points=0, timeout=None):
-        """Plans from state = (position, velocity, acceleration) (each 3 values) in a scene.
-
-        Convex scenes draw end points from box = (min xyz, max xyz); depth scenes (camera frame
-        unless state_frame is FRAME_WORLD) from pixels at depths depth_range = (min, max) m.
-        duration: (min, max) s; end: "at_rest", "free_acceleration" or
-        "free_velocity_and_acceleration". The budget: max_candidates and/or time_ms. Returns a
-        PlanResult; its trajectory is a (19,) row, for evaluate()."""
+    def plan_request(self, state, scene, limits, box=None, depth_range=None, duration=(1.0, 3.0),
+                     end="at_rest", max_candidates=1000, time_ms=0.0, seed=0, gravity=None,
+                     state_frame=None, threads=0, sample_points=0, frame_id=0):
+        """The PlanRequest plan() sends (for stream(), or to adjust before sending)."""
         position, velocity, acceleration = state
-        request = pb.PlanRequest(limits=limits)
+        request = pb.PlanRequest(limits=limits, frame_id=int(frame_id))
         request.state.position.CopyFrom(_vec(position))
         request.state.velocity.CopyFrom(_vec(velocity))
         request.state.acceleration.CopyFrom(_vec(acceleration))
@@ -256,13 +251,42 @@ class Client:
             request.gravity.CopyFrom(_vec(gravity))
         if state_frame is not None:
             request.state_frame = state_frame
+        return request
+
+    def plan(self, state, scene, limits, timeout=None, **options):
+        """Plans from state = (position, velocity, acceleration) (each 3 values) in a scene.
+
+        Convex scenes draw end points from box = (min xyz, max xyz); depth scenes (camera frame
+        unless state_frame is FRAME_WORLD) from pixels at depths depth_range = (min, max) m.
+        duration: (min, max) s; end: "at_rest", "free_acceleration" or
+        "free_velocity_and_acceleration". The budget: max_candidates and/or time_ms; seed,
+        threads, sample_points, gravity as in PlanRequest. Returns a PlanResult; its trajectory is
+        a (19,) row, for evaluate()."""
+        request = self.plan_request(state, scene, limits, **options)
         try:
             response = self.stub.Plan(request, timeout=self._timeout(timeout),
                                       metadata=self._metadata)
         except grpc.RpcError as e:
             raise _error(e) from None
-        trajectory = rows_from_trajectory(response.trajectory) if response.found else None
-        return PlanResult(response.found, trajectory, response.cost, response.stats, response)
+        return _plan_result(response)
+
+    def stream(self, frames, timeout=None):
+        """A receding-horizon session (PlanStream): frames is an iterable of PlanRequest messages
+        (plan_request(..., frame_id=k)), sent as it yields them; yields a PlanResult per reply.
+        The server plans the newest frame and drops stale ones (response.frame_id,
+        response.frames_dropped); a frame with no solution carries the session's last one
+        (response.fallback). Raises RapidplanError when the session ends with an error."""
+        try:
+            for response in self.stub.PlanStream(iter(frames), timeout=self._timeout(timeout),
+                                                 metadata=self._metadata):
+                yield _plan_result(response)
+        except grpc.RpcError as e:
+            raise _error(e) from None
+
+
+def _plan_result(response):
+    trajectory = rows_from_trajectory(response.trajectory) if response.HasField("trajectory") else None
+    return PlanResult(response.found, trajectory, response.cost, response.stats, response)
 
 
 def _vec(v):

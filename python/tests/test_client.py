@@ -180,6 +180,31 @@ def test_plan_and_evaluate(server):
             client.plan(state, scene, LIMITS, box=((4, -2, -1), (6, 2, 1)), duration=(0, 1))
 
 
+def test_stream_session(server):
+    scene = rapidplan.convex_scene([rapidplan.sphere((3, 0, 0), 0.8)])
+
+    def frames():
+        for k in range(1, 6):
+            yield server_client.plan_request(((0.1 * k, 0, 0), (1, 0, 0), (0, 0, 0)), scene, LIMITS,
+                                             box=((4, -2, -1), (6, 2, 1)), duration=(2, 4),
+                                             max_candidates=500, seed=k, frame_id=k)
+
+    with rapidplan.Client(server.address, timeout=60) as server_client:
+        replies = list(server_client.stream(frames()))
+        assert replies
+        ids = [r.response.frame_id for r in replies]
+        assert ids == sorted(ids) and ids[-1] == 5  # the last frame is always answered
+        assert len(replies) + sum(r.response.frames_dropped for r in replies) == 5
+        for r in replies:
+            assert r.found and r.trajectory.shape == (19,)
+            assert abs(r.trajectory[0] - 0.1 * r.response.frame_id) < 1e-12
+        bad = server_client.plan_request(((0, 0, 0), (1, 0, 0), (0, 0, 0)), scene, LIMITS,
+                                         box=((4, -2, -1), (6, 2, 1)), duration=(2, 4), frame_id=9)
+        bad.state.velocity.x = float("nan")
+        with pytest.raises(rapidplan.RapidplanError, match="frame_id 9.*state.velocity.x is NaN"):
+            list(server_client.stream(iter([bad])))
+
+
 def test_token_is_sent_and_refused_server_errors_surface(server):
     # A server without --token-file ignores the header; the call works.
     with rapidplan.Client(server.address, token="secret", timeout=30) as client:
