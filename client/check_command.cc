@@ -336,7 +336,9 @@ int RunLabelCommand(const CheckCommandOptions& options, bool deadline_given) {
       // The server ends a stream before the client's half-close only on an error: then end the
       // job (cancelling the others also unblocks the writer), and Finish below tells why.
       if (!streams[s]->writes_done) {
-        for (auto& other : streams) other->context.TryCancel();
+        for (size_t o = 0; o < streams_count; ++o) {
+          if (o != s) streams[o]->context.TryCancel();  // its own keeps the server's status
+        }
       }
     });
   }
