@@ -337,7 +337,7 @@ TEST(LoadtestUsage, BadFlagsNameTheFlag) {
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("--problems-per-call"), std::string::npos) << run.err;
   run = RunClient({"loadtest", "--target", "127.0.0.1:1", "--scenario", "random-sphere",
-                   "--duration", "1", "--rpc", "label"});
+                   "--duration", "1", "--rpc", "label-stream"});
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("--rpc"), std::string::npos) << run.err;
 }
