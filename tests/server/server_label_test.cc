@@ -224,10 +224,15 @@ TEST_F(LabelTest, DepthSceneLabelGivesCheckLabels) {
     ASSERT_EQ(expected.results_size(), 200);
     v1::LabelRequest request;
     *request.mutable_setup() = SetupFor(check);
+    request.mutable_setup()->set_item_timings(true);
     request.mutable_trajectories()->set_data(Rows(job.trajectories, 0, job.trajectories.size()));
     v1::LabelResponse response;
     const grpc::Status status = CallLabel(request, &response);
     ASSERT_TRUE(status.ok()) << status.error_message();
+    // Per-trajectory times when asked: the fast checker's, and the ground truth's with it.
+    EXPECT_EQ(response.results().fast_us().size(), 8 * job.trajectories.size());
+    EXPECT_EQ(response.results().ground_truth_us().size(),
+              ground_truth ? 8 * job.trajectories.size() : 0u);
     int free = 0;
     for (size_t i = 0; i < job.trajectories.size(); ++i) {
       ExpectSameAsCheck(expected.results(static_cast<int>(i)), response.results(), i, ground_truth,
