@@ -111,7 +111,7 @@ class Client:
     # ---------- labelling ----------
 
     def label(self, trajectories, scene, limits, ground_truth=False, skip_fast=False,
-              gravity=None, tolerance=0.0, state_frame=None, threads=0, chunk_rows=65536,
+              gravity=None, tolerance=0.0, state_frame=None, threads=0, chunk_rows=4096,
               timeout=None):
         """Labels trajectories: a (N, 19) array of rows (float64; see rapidplan.trajectories).
 
