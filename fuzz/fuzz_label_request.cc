@@ -1,0 +1,164 @@
+// Fuzz target: a LabelRequest as the server receives it (bytes -> ParseFromArray), the setup's
+// and the rows' validation and conversion (server/wire.h, the server's default limits) and, when
+// the request is valid and small, the labelling twice: as Label runs it (PrepareCheck once, then
+// CheckTrajectories with it, as a stream's chunk) and as Check would (the same rows as a
+// CheckRequest's explicit items, CheckProblemFromProto, CheckTrajectories on its own).
+//
+// Small: at most 8 rows (4 with the ground truth), 16 obstacles, 256 mesh triangles, 4096 depth
+// pixels (1024 with the ground truth); the ground truth at room scale only, 10^4 queries an item
+// (as fuzz_check_request, for the same reasons).
+// Checked: no crash, hang or sanitizer report; a rejection has a message; a valid Label request's
+// rows are also a valid Check request; both give the same labels, bit for bit; the columns have
+// one entry per row and the reply serializes.
+#include <algorithm>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <vector>
+
+#include <google/protobuf/stubs/logging.h>
+
+#include "kernels/check_trajectories.h"
+#include "rapidplan/v1/planner.pb.h"
+#include "scenes/trajectory_rows.h"
+#include "server/wire.h"
+
+namespace {
+
+using rapidplan::CheckProblem;
+
+[[noreturn]] void Fail(const char* what, const std::string& detail = "") {
+  std::fprintf(stderr, "fuzz_label_request: %s%s%s\n", what, detail.empty() ? "" : ": ",
+               detail.c_str());
+  std::abort();
+}
+
+bool Small(const CheckProblem& p) {
+  const bool truth = p.options.ground_truth;
+  if (p.trajectories.size() > (truth ? 4u : 8u)) return false;
+  if (p.depth) {
+    const rapidplan::DepthImage& image = *p.depth->image;
+    return static_cast<uint64_t>(image.width()) * image.height() <= (truth ? 1024u : 4096u);
+  }
+  size_t triangles = 0;
+  for (const rapidplan::TriangleMesh& m : p.meshes) triangles += m.triangles.size();
+  return p.scene.obstacles.size() <= 16 && triangles <= 256;
+}
+
+double Extent(const CheckProblem& p) {
+  double extent = 0;
+  for (const rapidplan::Trajectory& t : p.trajectories) {
+    for (int i = 0; i <= 64; ++i) extent = std::max(extent, t.Position(t.duration * i / 64).norm());
+  }
+  for (const rapidplan::ConvexObstacle& o : p.scene.obstacles) {
+    extent = std::max({extent, o.center.norm(), o.half_extents.norm(), o.radius, o.height});
+    if (o.moving) {
+      for (const rapidplan::Trajectory& t : p.trajectories) {
+        extent = std::max(extent, o.Displacement(t.duration).norm());
+      }
+    }
+  }
+  return extent;
+}
+
+// The same setup and rows as a CheckRequest of explicit items.
+rapidplan::v1::CheckRequest AsCheck(const rapidplan::v1::LabelRequest& label) {
+  const rapidplan::v1::LabelSetup& s = label.setup();
+  rapidplan::v1::CheckRequest check;
+  check.set_state_frame(s.state_frame());
+  if (s.has_gravity()) *check.mutable_gravity() = s.gravity();
+  if (s.has_limits()) *check.mutable_limits() = s.limits();
+  if (s.has_convex()) *check.mutable_convex() = s.convex();
+  if (s.has_depth()) *check.mutable_depth() = s.depth();
+  check.set_skip_fast(s.skip_fast());
+  check.set_ground_truth(s.ground_truth());
+  check.set_ground_truth_tolerance(s.ground_truth_tolerance());
+  check.set_threads(s.threads());
+  const std::string& data = label.trajectories().data();
+  for (size_t at = 0; at + 152 <= data.size(); at += 152) {
+    double row[19];
+    std::memcpy(row, data.data() + at, sizeof row);
+    rapidplan::v1::Trajectory* t = check.add_items()->mutable_explicit_();
+    *t = rapidplan::TrajectoryToProto(rapidplan::TrajectoryFromRow(row));
+    t->set_frame(rapidplan::v1::FRAME_UNSPECIFIED);
+  }
+  return check;
+}
+
+bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+}  // namespace
+
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  google::protobuf::SetLogHandler(nullptr);
+  return 0;
+}
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  rapidplan::v1::LabelRequest request;
+  if (!request.ParseFromArray(data, static_cast<int>(size))) return 0;
+  const rapidplan::WireLimits limits;
+  CheckProblem problem;
+  rapidplan::Status status = rapidplan::LabelSetupFromProto(request.setup(), limits, &problem);
+  if (status.ok()) {
+    status = rapidplan::LabelRowsFromProto(request.trajectories(), request.setup(), limits, &problem);
+  }
+  if (std::getenv("RAPIDPLAN_FUZZ_VERBOSE")) {
+    std::fprintf(stderr, "%s\n", status.ok() ? "valid" : status.message().c_str());
+  }
+  if (!status.ok()) {
+    if (status.message().empty()) Fail("a rejection without a message");
+    return 0;
+  }
+  rapidplan::v1::CheckRequest check_request = AsCheck(request);
+  CheckProblem check_problem;
+  const rapidplan::Status check_status =
+      rapidplan::CheckProblemFromProto(check_request, limits, &check_problem);
+  if (!check_status.ok()) Fail("valid as Label, rejected as Check", check_status.message());
+  if (!Small(problem)) return 0;
+  const bool room_scale = Extent(problem) <= 1e3 && problem.options.tolerance <= 1e-6;
+  for (CheckProblem* p : {&problem, &check_problem}) {
+    if (p->depth) {
+      p->depth->max_pyramids =
+          p->depth->max_pyramids == 0 ? 16 : std::min<size_t>(p->depth->max_pyramids, 16);
+      p->depth->max_pyramid_time_ms = 0;
+    }
+    if (!room_scale) p->options.ground_truth = false;
+    p->options.ground_truth_max_queries = 10000;
+  }
+
+  rapidplan::PreparedCheck prepared;
+  status = rapidplan::PrepareCheck(problem, &prepared);
+  if (!status.ok()) Fail("a validated setup fails to prepare", status.message());
+  std::vector<rapidplan::TrajectoryCheck> labelled, checked;
+  status = rapidplan::CheckTrajectories(problem, &labelled, nullptr, &prepared);
+  if (!status.ok()) Fail("a validated Label request fails in the kernels", status.message());
+  status = rapidplan::CheckTrajectories(check_problem, &checked);
+  if (!status.ok()) Fail("a validated Check request fails in the kernels", status.message());
+  if (labelled.size() != checked.size() || labelled.size() != problem.trajectories.size()) {
+    Fail("result counts differ");
+  }
+  for (size_t i = 0; i < labelled.size(); ++i) {
+    const rapidplan::TrajectoryCheck& a = labelled[i];
+    const rapidplan::TrajectoryCheck& b = checked[i];
+    const bool same = a.feasibility == b.feasibility && a.fast_checked == b.fast_checked &&
+                      a.fast == b.fast && a.bounds_checked == b.bounds_checked &&
+                      a.in_bounds == b.in_bounds &&
+                      a.ground_truth_checked == b.ground_truth_checked &&
+                      a.ground_truth.label == b.ground_truth.label &&
+                      SameBits(a.ground_truth.clearance, b.ground_truth.clearance) &&
+                      a.ground_truth.query_limit_reached == b.ground_truth.query_limit_reached;
+    if (!same) Fail("Label and Check disagree", "row " + std::to_string(i));
+  }
+  rapidplan::v1::LabelColumns columns;
+  rapidplan::LabelResultsToProto(problem, labelled, /*item_timings=*/true, &columns);
+  if (columns.count() != labelled.size() || columns.fast().size() != labelled.size() ||
+      columns.feasibility().size() != labelled.size() || columns.bounds().size() != labelled.size() ||
+      columns.fast_us().size() != 8 * labelled.size()) {
+    Fail("columns of the wrong length");
+  }
+  std::string bytes;
+  if (!columns.SerializeToString(&bytes)) Fail("the reply does not serialize");
+  return 0;
+}
