@@ -236,3 +236,45 @@ def test_min_jerk_matches_the_servers_primitive(server):
     end = [rapidplan.evaluate(rows[k], T[k]) for k in range(n)]
     np.testing.assert_allclose([e["position"][0] for e in end], pT, atol=1e-8)
     np.testing.assert_allclose([e["velocity"][0] for e in end], vT, atol=1e-8)
+
+
+def test_tls_and_token(tmp_path):
+    """Client(tls=root PEM, token=...) against a TLS server that checks a bearer token."""
+    import subprocess
+
+    from conftest import Server
+
+    d = str(tmp_path) + "/"
+
+    def run(command):
+        subprocess.run(command, shell=True, check=True, capture_output=True)
+
+    key = "-newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes"
+    run("openssl req -x509 %s -keyout %sca.key -out %sca.pem -days 1 -subj /CN=rapidplan-py-ca"
+        % (key, d, d))
+    with open(d + "server.ext", "w") as f:
+        f.write("subjectAltName=DNS:localhost,IP:127.0.0.1\nextendedKeyUsage=serverAuth\n")
+    run("openssl req %s -keyout %sserver.key -out %sserver.csr -subj /CN=localhost" % (key, d, d))
+    run("openssl x509 -req -in {0}server.csr -CA {0}ca.pem -CAkey {0}ca.key -CAcreateserial "
+        "-days 1 -out {0}server.pem -extfile {0}server.ext".format(d))
+    with open(d + "token", "w") as f:
+        f.write("py-token\n")
+    server = Server("--threads", "1", "--tls-cert", d + "server.pem", "--tls-key", d + "server.key",
+                    "--token-file", d + "token")
+    try:
+        with open(d + "ca.pem", "rb") as f:
+            ca = f.read()
+        rows = random_rows(100)
+        with rapidplan.Client(server.address, tls=ca, token="py-token", timeout=30) as client:
+            assert client.info().threads == 1
+            assert len(client.label(rows, forest(), LIMITS)) == 100
+            assert len(client.label(rows, forest(), LIMITS, chunk_rows=30)) == 100  # a stream
+        with rapidplan.Client(server.address, tls=ca, token="wrong", timeout=30) as client:
+            with pytest.raises(rapidplan.RapidplanError) as e:
+                client.label(rows, forest(), LIMITS)
+            assert e.value.code.name == "UNAUTHENTICATED" and "wrong bearer token" in e.value.message
+        with rapidplan.Client(server.address, timeout=5) as plaintext:
+            with pytest.raises(rapidplan.RapidplanError):
+                plaintext.info()
+    finally:
+        server.stop()
