@@ -11,6 +11,7 @@
 #include <memory>
 #include <condition_variable>
 #include <mutex>
+#include <functional>
 #include <thread>
 
 #include <grpcpp/grpcpp.h>
@@ -207,6 +208,104 @@ std::string LabelRecords(const v1::LabelColumns& c) {
   return out;
 }
 
+// Label calls in flight at once for a URI target (round robin spreads them over the servers).
+constexpr size_t kCallsInFlight = 8;
+
+bool IsUriTarget(const std::string& target) {
+  for (const char* scheme : {"dns:", "ipv4:", "ipv6:", "unix:"}) {
+    if (target.rfind(scheme, 0) == 0) return true;
+  }
+  return target.find("://") != std::string::npos;
+}
+
+// The URI mode of RunLabelCommand: chunk k goes to slot k mod kCallsInFlight as one Label call on
+// a round-robin channel; `merge` takes each result (as a LabelChunkResult) with its chunk index.
+// A slot holds one chunk, so the reader runs at most kCallsInFlight chunks ahead of the slowest
+// call. The first failure (by chunk) is returned, naming its chunk, rows and server.
+grpc::Status LabelCalls(const CheckCommandOptions& options, const v1::LabelSetup& setup,
+                        std::chrono::system_clock::time_point deadline, TrajectoryRowsReader* reader,
+                        Status* read_status,
+                        const std::function<void(uint64_t, v1::LabelChunkResult&&)>& merge) {
+  auto stub = v1::Planner::NewStub(MakeChannel(options.target, /*own_connection=*/true));
+  struct Slot {
+    std::mutex mutex;
+    std::condition_variable changed;
+    bool full = false, closed = false;
+    uint64_t chunk = 0, first_row = 0;
+    v1::LabelRequest request;
+  };
+  std::vector<Slot> slots(kCallsInFlight);
+  std::atomic<bool> failed{false};
+  std::mutex error_mutex;
+  uint64_t error_chunk = UINT64_MAX;
+  grpc::Status error;
+  std::vector<std::thread> callers;
+  for (size_t w = 0; w < kCallsInFlight; ++w) {
+    callers.emplace_back([&, w] {
+      Slot& slot = slots[w];
+      for (;;) {
+        std::unique_lock<std::mutex> lock(slot.mutex);
+        slot.changed.wait(lock, [&] { return slot.full || slot.closed; });
+        if (!slot.full) return;
+        grpc::ClientContext context;
+        PrepareCall(&context, 0);
+        context.set_deadline(deadline);
+        v1::LabelResponse response;
+        const grpc::Status s = failed ? grpc::Status(grpc::StatusCode::CANCELLED, "job ended")
+                                      : stub->Label(&context, slot.request, &response);
+        const uint64_t chunk = slot.chunk, first_row = slot.first_row;
+        slot.full = false;
+        slot.changed.notify_all();
+        lock.unlock();
+        if (!s.ok()) {
+          std::lock_guard<std::mutex> guard(error_mutex);
+          if (s.error_code() != grpc::StatusCode::CANCELLED || !failed) {
+            if (chunk < error_chunk) {
+              error_chunk = chunk;
+              error = grpc::Status(s.error_code(),
+                                   "chunk " + std::to_string(chunk) + " (file rows from " +
+                                       std::to_string(first_row) + ", " + context.peer() +
+                                       "): " + s.error_message());
+            }
+          }
+          failed = true;
+          continue;
+        }
+        v1::LabelChunkResult result;
+        result.set_chunk_index(chunk);
+        result.set_first_row(first_row);
+        *result.mutable_results() = std::move(*response.mutable_results());
+        *result.mutable_timings() = response.timings();
+        merge(chunk, std::move(result));
+      }
+    });
+  }
+  uint64_t first_row = 0;
+  std::string rows;
+  for (uint64_t k = 0; !failed; ++k) {
+    const size_t n = reader->Read(options.chunk_rows, &rows, read_status);
+    if (n == 0) break;
+    Slot& slot = slots[k % kCallsInFlight];
+    std::unique_lock<std::mutex> lock(slot.mutex);
+    slot.changed.wait(lock, [&] { return !slot.full; });
+    slot.request.Clear();
+    *slot.request.mutable_setup() = setup;
+    slot.request.mutable_trajectories()->set_data(rows);
+    slot.chunk = k;
+    slot.first_row = first_row;
+    slot.full = true;
+    slot.changed.notify_all();
+    first_row += n;
+  }
+  for (Slot& slot : slots) {
+    std::lock_guard<std::mutex> lock(slot.mutex);
+    slot.closed = true;
+    slot.changed.notify_all();
+  }
+  for (std::thread& c : callers) c.join();
+  return failed ? error : grpc::Status::OK;
+}
+
 int RunLabelCommand(const CheckCommandOptions& options, bool deadline_given) {
   v1::LabelSetup setup;
   std::string problem = BuildLabelSetup(options, &setup);
@@ -230,57 +329,21 @@ int RunLabelCommand(const CheckCommandOptions& options, bool deadline_given) {
         NpyHeader(std::string("") + kLabelRecordDescr, "(" + std::to_string(reader.rows()) + ",)");
     std::fwrite(header.data(), 1, header.size(), output);
   }
-  // One stream per server of a comma list (a single address or a dns: target: one stream);
-  // chunk k goes to stream k mod S, the results are merged back in chunk order.
-  const std::vector<std::string> targets = SplitTargets(options.target);
-  const size_t streams_count = targets.size();
-  struct Stream {
-    std::unique_ptr<v1::Planner::Stub> stub;
-    grpc::ClientContext context;
-    std::unique_ptr<grpc::ClientReaderWriter<v1::LabelChunk, v1::LabelChunkResult>> stream;
-    std::atomic<bool> writes_done{false};
-  };
-  std::vector<std::unique_ptr<Stream>> streams;
-  for (const std::string& target : targets) {
-    auto s = std::make_unique<Stream>();
-    s->stub = v1::Planner::NewStub(MakeChannel(target, /*own_connection=*/true));
-    PrepareCall(&s->context, deadline_given && options.deadline_ms > 0 ? options.deadline_ms : 1e11);
-    s->stream = s->stub->LabelStream(&s->context);
-    streams.push_back(std::move(s));
-  }
-  const auto start = std::chrono::steady_clock::now();
-
-  // The writer reads the file a chunk at a time as the streams take them (gRPC flow control
-  // blocks Write while a server is behind), so memory holds a few chunks, whatever the file.
-  Status read_status;
-  std::thread writer([&] {
-    std::vector<v1::LabelChunk> chunks(streams_count);
-    for (v1::LabelChunk& chunk : chunks) *chunk.mutable_setup() = setup;
-    std::vector<bool> open(streams_count, true);
-    for (uint64_t k = 0;; ++k) {
-      const size_t s = k % streams_count;
-      v1::LabelChunk& chunk = chunks[s];
-      if (reader.Read(options.chunk_rows, chunk.mutable_trajectories()->mutable_data(),
-                      &read_status) == 0) {
-        break;
-      }
-      if (!open[s] || !streams[s]->stream->Write(chunk)) {
-        open[s] = false;  // that stream failed: its Finish says why; stop sending
-        break;
-      }
-      chunk.clear_setup();
-    }
-    for (auto& st : streams) {
-      st->stream->WritesDone();
-      st->writes_done = true;
-    }
-  });
-  // Readers, one per stream; results wait in `pending` until every earlier chunk is written out.
-  std::mutex merge_mutex;
-  std::map<uint64_t, v1::LabelChunkResult> pending;
-  uint64_t next_chunk = 0;
+  // A comma list: one stream per server, chunk k to stream k mod S. A gRPC URI (dns:///name:port,
+  // ipv4:a,b), whose channel balances round robin over the name's addresses: Label calls of one
+  // chunk, kCallsInFlight at a time, which gRPC spreads. Either way the results are merged back in
+  // chunk order.
+  const bool calls_mode = IsUriTarget(options.target);
+  const std::vector<std::string> targets =
+      calls_mode ? std::vector<std::string>{options.target} : SplitTargets(options.target);
+  const size_t streams_count = calls_mode ? kCallsInFlight : targets.size();
+  const double deadline_ms = deadline_given && options.deadline_ms > 0 ? options.deadline_ms : 1e11;
+  const auto deadline = std::chrono::system_clock::now() +
+                        std::chrono::duration_cast<std::chrono::system_clock::duration>(
+                            std::chrono::duration<double, std::milli>(deadline_ms));
   LabelTally tally;
   std::atomic<uint64_t> labelled{0};
+  const auto start = std::chrono::steady_clock::now();
   std::mutex progress_mutex;
   std::condition_variable progress_wake;
   bool done = false;
@@ -311,58 +374,104 @@ int RunLabelCommand(const CheckCommandOptions& options, bool deadline_given) {
     progress_wake.notify_all();
     if (progress.joinable()) progress.join();
   };
+  // Results wait in `pending` until every earlier chunk is written out.
+  std::mutex merge_mutex;
+  std::map<uint64_t, v1::LabelChunkResult> pending;
+  uint64_t next_chunk = 0;
   bool output_ok = true;
-  auto write_out = [&](const v1::LabelChunkResult& result) {  // under merge_mutex, in order
-    tally.Add(result.results(), result.timings());
-    labelled = tally.rows;
-    if (output) {
-      const std::string records = LabelRecords(result.results());
-      output_ok = output_ok && std::fwrite(records.data(), 1, records.size(), output) == records.size();
+  auto merge = [&](uint64_t chunk, v1::LabelChunkResult&& result) {
+    std::lock_guard<std::mutex> lock(merge_mutex);
+    pending.emplace(chunk, std::move(result));
+    for (auto it = pending.begin(); it != pending.end() && it->first == next_chunk;
+         it = pending.erase(it), ++next_chunk) {
+      tally.Add(it->second.results(), it->second.timings());
+      labelled = tally.rows;
+      if (output) {
+        const std::string records = LabelRecords(it->second.results());
+        output_ok = output_ok && std::fwrite(records.data(), 1, records.size(), output) == records.size();
+      }
     }
   };
-  std::vector<std::thread> readers;
-  for (size_t s = 0; s < streams_count; ++s) {
-    readers.emplace_back([&, s] {
-      v1::LabelChunkResult result;
-      while (streams[s]->stream->Read(&result)) {
-        const uint64_t chunk = result.chunk_index() * streams_count + s;
-        std::lock_guard<std::mutex> lock(merge_mutex);
-        pending.emplace(chunk, std::move(result));
-        for (auto it = pending.begin(); it != pending.end() && it->first == next_chunk;
-             it = pending.erase(it), ++next_chunk) {
-          write_out(it->second);
+  Status read_status;
+  grpc::Status status;
+  if (calls_mode) {
+    status = LabelCalls(options, setup, deadline, &reader, &read_status, merge);
+  } else {
+    struct Stream {
+      std::unique_ptr<v1::Planner::Stub> stub;
+      grpc::ClientContext context;
+      std::unique_ptr<grpc::ClientReaderWriter<v1::LabelChunk, v1::LabelChunkResult>> stream;
+      std::atomic<bool> writes_done{false};
+    };
+    std::vector<std::unique_ptr<Stream>> streams;
+    for (const std::string& target : targets) {
+      auto s = std::make_unique<Stream>();
+      s->stub = v1::Planner::NewStub(MakeChannel(target, /*own_connection=*/true));
+      PrepareCall(&s->context, deadline_ms);
+      s->stream = s->stub->LabelStream(&s->context);
+      streams.push_back(std::move(s));
+    }
+    // The writer reads the file a chunk at a time as the streams take them (gRPC flow control
+    // blocks Write while a server is behind), so memory holds a few chunks, whatever the file.
+    std::thread writer([&] {
+      std::vector<v1::LabelChunk> chunks(streams_count);
+      for (v1::LabelChunk& chunk : chunks) *chunk.mutable_setup() = setup;
+      for (uint64_t k = 0;; ++k) {
+        const size_t s = k % streams_count;
+        v1::LabelChunk& chunk = chunks[s];
+        if (reader.Read(options.chunk_rows, chunk.mutable_trajectories()->mutable_data(),
+                        &read_status) == 0) {
+          break;
         }
+        if (!streams[s]->stream->Write(chunk)) break;  // that stream failed: Finish says why
+        chunk.clear_setup();
       }
-      // The server ends a stream before the client's half-close only on an error: then end the
-      // job (cancelling the others also unblocks the writer), and Finish below tells why.
-      if (!streams[s]->writes_done) {
-        for (size_t o = 0; o < streams_count; ++o) {
-          if (o != s) streams[o]->context.TryCancel();  // its own keeps the server's status
-        }
+      for (auto& st : streams) {
+        st->stream->WritesDone();
+        st->writes_done = true;
       }
     });
-  }
-  for (std::thread& r : readers) r.join();
-  writer.join();
-  std::vector<grpc::Status> statuses;
-  for (auto& st : streams) statuses.push_back(st->stream->Finish());
-  // The first real error (the others were cancelled because of it). With several servers the
-  // server's chunk numbers are its own stream's: say which file chunks those are.
-  grpc::Status status;
-  size_t failed = 0;
-  for (int pass = 0; pass < 2 && status.ok(); ++pass) {
-    for (size_t s = 0; s < streams_count && status.ok(); ++s) {
-      if (pass == 1 || statuses[s].error_code() != grpc::StatusCode::CANCELLED) {
-        status = statuses[s];
-        failed = s;
+    std::atomic<bool> cancelling{false};
+    std::vector<std::thread> readers;
+    for (size_t s = 0; s < streams_count; ++s) {
+      readers.emplace_back([&, s] {
+        v1::LabelChunkResult result;
+        while (streams[s]->stream->Read(&result)) {
+          const uint64_t chunk = result.chunk_index() * streams_count + s;
+          merge(chunk, std::move(result));
+        }
+        // The server ends a stream before the client's half-close only on an error: then end the
+        // job (cancelling the others also unblocks the writer), and Finish below tells why.
+        // Only the first to end early does: a stream it cancelled must not cancel the one that
+        // failed, which keeps the server's status.
+        if (!streams[s]->writes_done && !cancelling.exchange(true)) {
+          for (size_t o = 0; o < streams_count; ++o) {
+            if (o != s) streams[o]->context.TryCancel();
+          }
+        }
+      });
+    }
+    for (std::thread& r : readers) r.join();
+    writer.join();
+    std::vector<grpc::Status> statuses;
+    for (auto& st : streams) statuses.push_back(st->stream->Finish());
+    // The first real error (the others were cancelled because of it). With several servers the
+    // server's chunk numbers are its own stream's: say which file chunks those are.
+    size_t failed = 0;
+    for (int pass = 0; pass < 2 && status.ok(); ++pass) {
+      for (size_t s = 0; s < streams_count && status.ok(); ++s) {
+        if (pass == 1 || statuses[s].error_code() != grpc::StatusCode::CANCELLED) {
+          status = statuses[s];
+          failed = s;
+        }
       }
     }
-  }
-  if (!status.ok() && streams_count > 1) {
-    status = grpc::Status(status.error_code(),
-                          targets[failed] + " (its chunk j is the file's chunk j * " +
-                              std::to_string(streams_count) + " + " + std::to_string(failed) +
-                              "): " + status.error_message());
+    if (!status.ok() && streams_count > 1) {
+      status = grpc::Status(status.error_code(),
+                            targets[failed] + " (its chunk j is the file's chunk j * " +
+                                std::to_string(streams_count) + " + " + std::to_string(failed) +
+                                "): " + status.error_message());
+    }
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   stop_progress();

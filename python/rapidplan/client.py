@@ -43,17 +43,27 @@ def _error(e):
     return RapidplanError(e.code(), e.details() or "")
 
 
+_URI_SCHEMES = ("dns:", "ipv4:", "ipv6:", "unix:")
+
+
+def _is_uri(target):
+    return "://" in target or target.startswith(_URI_SCHEMES)
+
+
 def _addresses(target):
-    """'a:1,b:2' -> ['a:1', 'b:2']; a single address or a gRPC URI (dns:...) as it is."""
-    if "," in target and ":" in target and "://" not in target and not target.startswith("dns:"):
+    """'a:1,b:2' -> ['a:1', 'b:2']; a single address or a gRPC URI (dns:..., ipv4:a,b) as it is."""
+    if "," in target and not _is_uri(target):
         return [t.strip() for t in target.split(",")]
     return [target]
 
 
 class Client:
-    """A connection to one rapidplan-server, or to several (a comma list of addresses: label()
-    deals its chunks out over them in turn and merges the results in order; a `dns:` target gets
-    gRPC's round_robin policy, so successive calls spread over the name's addresses).
+    """A connection to one rapidplan-server, or to several: a comma list of addresses (label()
+    opens a LabelStream to each, deals its chunks out over them in turn and merges the results in
+    order), or a gRPC URI naming several (`dns:///name:port` with many records, e.g. a Kubernetes
+    headless Service; `ipv4:a:1,b:2`), which gets the round_robin policy: label() then sends its
+    chunks as Label calls, `window` in flight, which gRPC spreads over the addresses, and merges
+    them in order.
 
     tls: False for plaintext, True for TLS with the system's roots, PEM root certificates (bytes),
     or grpc.ChannelCredentials. token: sent as "authorization: Bearer <token>" on every call.
@@ -75,7 +85,8 @@ class Client:
             credentials = None
         options = [("grpc.max_receive_message_length", _MAX_MESSAGE),
                    ("grpc.max_send_message_length", _MAX_MESSAGE)]
-        if target.startswith("dns:"):
+        self._balanced = _is_uri(target)
+        if self._balanced:
             options.append(("grpc.service_config",
                             '{"loadBalancingConfig": [{"round_robin": {}}]}'))
         self._channels = []
@@ -112,16 +123,17 @@ class Client:
 
     def label(self, trajectories, scene, limits, ground_truth=False, skip_fast=False,
               gravity=None, tolerance=0.0, state_frame=None, threads=0, chunk_rows=4096,
-              timeout=None):
+              window=8, timeout=None):
         """Labels trajectories: a (N, 19) array of rows (float64; see rapidplan.trajectories).
 
         scene: a ConvexScene (convex_scene()) or a DepthScene (depth_scene(); rows then in the
         camera frame unless state_frame is FRAME_WORLD). limits: a VehicleLimits (limits()).
         Returns a structured array of N LABEL_DTYPE records in row order: the labels Check gives
         for the same trajectories. N <= chunk_rows: one Label call; more: one LabelStream of
-        chunk_rows-row chunks per server, chunks dealt out in turn. Raises ValueError for an array
-        of the wrong shape, RapidplanError for what the server refuses (a NaN row, a chunk over
-        its limit: the message names the chunk and row)."""
+        chunk_rows-row chunks per server, chunks dealt out in turn (a URI target: Label calls of
+        chunk_rows rows, `window` in flight, spread by round_robin). Raises ValueError for an
+        array of the wrong shape, RapidplanError for what the server refuses (a NaN row, a chunk
+        over its limit: the message names the chunk and row)."""
         rows = np.asarray(trajectories, dtype="<f8")
         if rows.ndim != 2 or rows.shape[1] != COLUMNS:
             raise ValueError("trajectories must have shape (N, %d), got %s"
@@ -157,6 +169,9 @@ class Client:
             return out
 
         starts = list(range(0, n, chunk_rows))
+        if self._balanced:
+            self._label_calls(rows, setup, starts, chunk_rows, window, timeout, out)
+            return out
         servers = len(self._stubs)
         errors = [None] * servers
         calls = [None] * servers
@@ -209,6 +224,32 @@ class Client:
         if failures:
             raise failures[0]
         return out
+
+    def _label_calls(self, rows, setup, starts, chunk_rows, window, timeout, out):
+        """Label calls of one chunk each, at most `window` in flight, results taken in order."""
+        pending = collections.deque()
+        next_chunk = 0
+        try:
+            while next_chunk < len(starts) or pending:
+                while next_chunk < len(starts) and len(pending) < max(1, window):
+                    start = starts[next_chunk]
+                    request = pb.LabelRequest(setup=setup, trajectories=pb.TrajectoryRows(
+                        data=rows[start:start + chunk_rows].tobytes()))
+                    pending.append((next_chunk, self.stub.Label.future(
+                        request, timeout=timeout, metadata=self._metadata)))
+                    next_chunk += 1
+                k, future = pending.popleft()
+                try:
+                    response = future.result()
+                except grpc.RpcError as e:
+                    error = _error(e)
+                    error.message = "chunk %d (rows from %d): %s" % (k, starts[k], error.message)
+                    error.args = ("%s: %s" % (error.code.name, error.message),)
+                    raise error from None
+                _fill(out, starts[k], response.results)
+        finally:
+            for _, future in pending:
+                future.cancel()
 
     # ---------- planning ----------
 

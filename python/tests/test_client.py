@@ -109,6 +109,30 @@ def test_two_servers_give_one_servers_labels(server, second_server):
             assert part in e.value.message
 
 
+def test_round_robin_target_gives_one_servers_labels(server, second_server):
+    """A URI naming two servers (as a DNS name with two records would): Label calls spread by
+    round_robin, merged in order."""
+    scene = forest(seed=6)
+    rows = random_rows(12000, seed=7)
+    with rapidplan.Client(server.address, timeout=60) as one:
+        expected = one.label(rows, scene, LIMITS, chunk_rows=1000)
+    target = "ipv4:%s,%s" % (server.address, second_server.address)
+    with rapidplan.Client(target, timeout=60) as both:
+        labels = both.label(rows, scene, LIMITS, chunk_rows=500, window=6)
+        assert labels.tobytes() == expected.tobytes()
+        bad = rows.copy()
+        bad[7777, 4] = np.nan  # chunk 15 of 500-row chunks, its row 277
+        with pytest.raises(rapidplan.RapidplanError) as e:
+            both.label(bad, scene, LIMITS, chunk_rows=500)
+        for part in ("chunk 15 (rows from 7500)", "row 277", "initial.velocity.y", "NaN"):
+            assert part in e.value.message
+    # Both servers answered some of the calls.
+    for s in (server, second_server):
+        with rapidplan.Client(s.address, timeout=10) as c:
+            stats = c.stub.GetStats(pb.GetStatsRequest()).calls_by_method_and_code
+            assert stats.get("Label/OK", 0) > 0, s.address
+
+
 def test_depth_scene_label_equals_check(server):
     width, height = 64, 48
     depth = np.full((height, width), 4.0, dtype=np.float32)

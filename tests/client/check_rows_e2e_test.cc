@@ -250,8 +250,8 @@ TEST_F(CheckRowsTest, BadFilesAndRowsAreNamed) {
   }
 }
 
-// Two servers (a comma list): chunks dealt out in turn, the labels file byte for byte the one
-// server's; an error on the second names it and maps its chunk numbers to the file's.
+// Two servers, as a comma list (a stream each, chunks dealt out in turn) and as a round-robin URI
+// (Label calls): the labels file byte for byte the one server's; an error names the chunk.
 TEST_F(CheckRowsTest, TwoServersGiveOneServersLabels) {
   testing::ServerProcess second(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
   ASSERT_FALSE(second.address().empty());
@@ -270,6 +270,15 @@ TEST_F(CheckRowsTest, TwoServersGiveOneServersLabels) {
   const std::string a = ReadFile(one), b = ReadFile(two);
   EXPECT_GT(a.size(), 5000u * 21);
   EXPECT_TRUE(a == b) << "the labels differ";
+  // A URI naming both (as a DNS name with two records would): Label calls spread round robin.
+  const std::string uri = "ipv4:" + server_.address() + "," + second.address();
+  const std::string three = TempPath("three.npy");
+  args = Args(npy);
+  args[2] = uri;
+  args.insert(args.end(), {"--ground-truth", "--chunk-rows", "300", "--output", three});
+  run = RunClient(args);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_TRUE(ReadFile(three) == a) << "the labels differ (round robin)";
 
   // Row 2000 is in file chunk 3 (rows 1800-2399): the second server's chunk 1, its row 200.
   trajectories[2000].duration = 100;
@@ -281,6 +290,15 @@ TEST_F(CheckRowsTest, TwoServersGiveOneServersLabels) {
   EXPECT_EQ(run.exit_code, 1);
   for (const std::string& part : {second.address(), std::string("j * 2 + 1"), std::string("chunk 1"),
                                   std::string("row 200"), std::string("duration")}) {
+    EXPECT_NE(run.err.find(part), std::string::npos) << part << " not in: " << run.err;
+  }
+  // Round robin: the file's chunk 6 of 300-row chunks (rows 1800-2099), its row 200.
+  args = Args(npy);
+  args[2] = uri;
+  args.insert(args.end(), {"--chunk-rows", "300"});
+  run = RunClient(args);
+  EXPECT_EQ(run.exit_code, 1);
+  for (const char* part : {"chunk 6 (file rows from 1800", "row 200", "duration"}) {
     EXPECT_NE(run.err.find(part), std::string::npos) << part << " not in: " << run.err;
   }
 }
