@@ -1,7 +1,8 @@
-"""The gRPC client: Client.label (Label / LabelStream), Client.plan, Client.info."""
+"""The gRPC client: Client.label (Label / LabelStream), Client.plan, Client.stream, Client.info."""
 
 import collections
 import threading
+from typing import Iterable, Iterator, Optional, Sequence, Tuple, Union
 
 import grpc
 import numpy as np
@@ -69,7 +70,9 @@ class Client:
     or grpc.ChannelCredentials. token: sent as "authorization: Bearer <token>" on every call.
     timeout: the default deadline of a call, in seconds (None: no deadline)."""
 
-    def __init__(self, target, tls=False, token=None, timeout=None):
+    def __init__(self, target: str,
+                 tls: Union[bool, bytes, "grpc.ChannelCredentials"] = False,
+                 token: Optional[str] = None, timeout: Optional[float] = None):
         self.target = target
         self.timeout = timeout
         self._metadata = (("authorization", "Bearer " + token),) if token else None
@@ -111,7 +114,7 @@ class Client:
     def _timeout(self, timeout):
         return self.timeout if timeout is None else timeout
 
-    def info(self, timeout=None):
+    def info(self, timeout: Optional[float] = None) -> pb.ServerInfo:
         """GetServerInfo of the (first) server: the ServerInfo message."""
         try:
             return self.stub.GetServerInfo(pb.GetServerInfoRequest(), timeout=self._timeout(timeout),
@@ -121,9 +124,11 @@ class Client:
 
     # ---------- labelling ----------
 
-    def label(self, trajectories, scene, limits, ground_truth=False, skip_fast=False,
-              gravity=None, tolerance=0.0, state_frame=None, threads=0, chunk_rows=4096,
-              window=8, timeout=None):
+    def label(self, trajectories: np.ndarray, scene: Union[pb.ConvexScene, pb.DepthScene],
+              limits: pb.VehicleLimits, ground_truth: bool = False, skip_fast: bool = False,
+              gravity: Optional[Sequence[float]] = None, tolerance: float = 0.0,
+              state_frame: Optional[int] = None, threads: int = 0, chunk_rows: int = 4096,
+              window: int = 8, timeout: Optional[float] = None) -> np.ndarray:
         """Labels trajectories: a (N, 19) array of rows (float64; see rapidplan.trajectories).
 
         scene: a ConvexScene (convex_scene()) or a DepthScene (depth_scene(); rows then in the
@@ -294,7 +299,9 @@ class Client:
             request.state_frame = state_frame
         return request
 
-    def plan(self, state, scene, limits, timeout=None, **options):
+    def plan(self, state: Tuple[Sequence[float], Sequence[float], Sequence[float]],
+             scene: Union[pb.ConvexScene, pb.DepthScene], limits: pb.VehicleLimits,
+             timeout: Optional[float] = None, **options) -> PlanResult:
         """Plans from state = (position, velocity, acceleration) (each 3 values) in a scene.
 
         Convex scenes draw end points from box = (min xyz, max xyz); depth scenes (camera frame
@@ -311,7 +318,8 @@ class Client:
             raise _error(e) from None
         return _plan_result(response)
 
-    def stream(self, frames, timeout=None):
+    def stream(self, frames: Iterable[pb.PlanRequest],
+               timeout: Optional[float] = None) -> Iterator[PlanResult]:
         """A receding-horizon session (PlanStream): frames is an iterable of PlanRequest messages
         (plan_request(..., frame_id=k)), sent as it yields them; yields a PlanResult per reply.
         The server plans the newest frame and drops stale ones (response.frame_id,
