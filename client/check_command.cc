@@ -55,10 +55,11 @@ void SetVec3(const Vec3& v, v1::Vec3* out) {
 
 // Everything of the request but the items.
 std::string BuildCheckScene(const CheckCommandOptions& options, v1::CheckRequest* request,
-                            bool* depth_scene) {
+                            bool* is_depth_scene) {
   ConvexScene scene;
   v1::DepthScene depth;
   const bool depth_scene = !options.depth.path.empty();
+  *is_depth_scene = depth_scene;
   Status s;
   if (depth_scene) {
     const std::string problem = DepthSceneFromFile(options.depth, &depth);
@@ -94,7 +95,6 @@ std::string BuildCheckScene(const CheckCommandOptions& options, v1::CheckRequest
   request->set_skip_fast(options.skip_fast);
   request->set_ground_truth(options.ground_truth);
   request->set_ground_truth_tolerance(options.tolerance);
-  *depth_scene = depth.image != nullptr;
   return "";
 }
 

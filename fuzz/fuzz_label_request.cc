@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <memory>
 #include <vector>
 
 #include <google/protobuf/stubs/logging.h>
@@ -100,9 +101,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (!request.ParseFromArray(data, static_cast<int>(size))) return 0;
   const rapidplan::WireLimits limits;
   CheckProblem problem;
-  rapidplan::Status status = rapidplan::LabelSetupFromProto(request.setup(), limits, &problem);
+  std::shared_ptr<const rapidplan::DepthImage> image;
+  rapidplan::Status status =
+      rapidplan::LabelSetupFromProto(request.setup(), limits, &problem, &image);
   if (status.ok()) {
-    status = rapidplan::LabelRowsFromProto(request.trajectories(), request.setup(), limits, &problem);
+    status = rapidplan::LabelRowsFromProto(request.trajectories(), request.setup(), limits, image,
+                                           &problem);
   }
   if (std::getenv("RAPIDPLAN_FUZZ_VERBOSE")) {
     std::fprintf(stderr, "%s\n", status.ok() ? "valid" : status.message().c_str());
