@@ -2,6 +2,7 @@
 // same trajectories (convex scenes with and without the ground truth, a depth scene), streamed
 // chunks in order, and bad input (ragged rows, NaN, a chunk over the limit, a setup mid-stream, a
 // missing setup) answered with an error naming the chunk and row, the server still serving after.
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstring>
@@ -45,15 +46,20 @@ Job ConvexJob(const char* scenario, uint64_t seed, int n) {
 
 // A depth scenario's image, and `n` at-rest trajectories from its state to points in front of
 // the camera (camera frame).
-Job DepthJob(uint64_t seed, int n) {
+Job DepthJob(uint64_t seed, int n, double max_offset = 0) {
   Job job;
   Random rng(seed);
   EXPECT_TRUE(DrawScenarioProblem("rappids-160x120", rng, &job.problem));
   EXPECT_TRUE(job.problem.depth.has_value());
+  job.problem.limits.radius = std::max(job.problem.limits.radius, 0.2);
   for (int i = 0; i < n; ++i) {
     EndState end;
     end.position = Vec3(rng.Uniform(-2, 2), rng.Uniform(-1, 1), rng.Uniform(0.5, 6));
-    job.trajectories.push_back(MinJerkTrajectory(job.problem.initial, end, rng.Uniform(0.5, 3)));
+    VehicleState start = job.problem.initial;
+    // A start off the focal point (the centre of mass behind the camera): the vehicle's own
+    // space and the fast checker's radius then depend on the call's largest offset.
+    if (max_offset > 0) start.position += Vec3(0, 0, -rng.Uniform(0, max_offset));
+    job.trajectories.push_back(MinJerkTrajectory(start, end, rng.Uniform(0.5, 3)));
   }
   return job;
 }
@@ -287,6 +293,39 @@ TEST_F(LabelTest, DepthStreamGivesCheckLabelsPerChunk) {
     for (size_t i = 0; i < r.results().count(); ++i) {
       ExpectSameAsCheck(expected.results(static_cast<int>(i)), r.results(), i, false,
                         "chunk " + std::to_string(r.chunk_index()) + " row " + std::to_string(i));
+    }
+  }
+}
+
+// Offsets from the focal point that differ between chunks: each chunk's own space and radius are
+// its own, as a Check of that chunk has them (a stream must not carry one chunk's over).
+TEST_F(LabelTest, DepthOffsetsPerChunkGiveCheckLabels) {
+  Job job = DepthJob(8, 300, 0.15);
+  for (size_t i = 0; i < 100; ++i) job.trajectories[i].initial.position.setZero();  // chunk 0: none
+  for (bool ground_truth : {false, true}) {
+    const v1::CheckRequest whole = CheckRequestFor(job, ground_truth);
+    v1::LabelRequest request;
+    *request.mutable_setup() = SetupFor(whole);
+    request.mutable_trajectories()->set_data(Rows(job.trajectories, 0, job.trajectories.size()));
+    v1::LabelResponse response;
+    ASSERT_TRUE(CallLabel(request, &response).ok());
+    const v1::CheckResponse expected = CallCheck(whole);
+    for (size_t i = 0; i < job.trajectories.size(); ++i) {
+      ExpectSameAsCheck(expected.results(static_cast<int>(i)), response.results(), i, ground_truth,
+                        "one call, row " + std::to_string(i));
+    }
+    std::vector<v1::LabelChunkResult> results;
+    ASSERT_TRUE(Stream(Chunks(job, SetupFor(whole), 100), &results).ok());
+    ASSERT_EQ(results.size(), 3u);
+    for (const v1::LabelChunkResult& r : results) {
+      Job part = job;
+      part.trajectories.assign(job.trajectories.begin() + r.first_row(),
+                               job.trajectories.begin() + r.first_row() + r.results().count());
+      const v1::CheckResponse chunk_expected = CallCheck(CheckRequestFor(part, ground_truth));
+      for (size_t i = 0; i < r.results().count(); ++i) {
+        ExpectSameAsCheck(chunk_expected.results(static_cast<int>(i)), r.results(), i, ground_truth,
+                          "chunk " + std::to_string(r.chunk_index()) + " row " + std::to_string(i));
+      }
     }
   }
 }
