@@ -53,8 +53,22 @@ double DepthCheckRadius(const CheckProblem& problem) {
   return radius;
 }
 
+Status PrepareCheck(const CheckProblem& problem, PreparedCheck* prepared) {
+  *prepared = PreparedCheck{};
+  if (problem.options.ground_truth) {
+    const Status s = problem.depth
+                         ? DepthGroundTruth::Create(*problem.depth->image, &prepared->depth_truth)
+                         : GroundTruth::Create(problem.scene, problem.meshes, &prepared->truth);
+    if (!s.ok()) return s;
+  }
+  if (problem.options.fast && !problem.depth) {
+    prepared->indexes.emplace_back(problem.scene, problem.limits.radius);
+  }
+  return Status::Ok();
+}
+
 Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryCheck>* results,
-                         const std::function<bool()>& should_stop) {
+                         const std::function<bool()>& should_stop, PreparedCheck* prepared) {
   const CheckOptions& options = problem.options;
   const VehicleLimits& limits = problem.limits;
   // The fast checker cannot see meshes: a FREE from it would ignore them.
@@ -68,15 +82,16 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
   const int n = static_cast<int>(problem.trajectories.size());
   const int team = std::max(1, std::min(problem.threads, n));
   const double radius = problem.depth ? DepthCheckRadius(problem) : limits.radius;
-  std::unique_ptr<GroundTruth> truth;
-  std::unique_ptr<DepthGroundTruth> depth_truth;
-  if (options.ground_truth) {
-    const Status s = problem.depth ? DepthGroundTruth::Create(*problem.depth->image, &depth_truth)
-                                   : GroundTruth::Create(problem.scene, problem.meshes, &truth);
+  PreparedCheck own;
+  if (!prepared) {
+    const Status s = PrepareCheck(problem, &own);
     if (!s.ok()) return s;
+    prepared = &own;
   }
+  const GroundTruth* truth = prepared->truth.get();
+  const DepthGroundTruth* depth_truth = prepared->depth_truth.get();
   std::optional<PyramidChecker> pyramids;
-  std::vector<ObstacleIndex> indexes;  // one per thread (an index keeps scratch space)
+  std::vector<ObstacleIndex>& indexes = prepared->indexes;  // one per thread (scratch space)
   if (options.fast && problem.depth) {
     PyramidChecker::Options pyramid_options =
         PyramidOptionsFor(*problem.depth, radius, limits.min_section_time);
@@ -84,8 +99,7 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
     pyramids.emplace(*problem.depth->image, pyramid_options);
   } else if (options.fast) {
     indexes.reserve(team);
-    indexes.emplace_back(problem.scene, limits.radius);
-    for (int t = 1; t < team; ++t) indexes.push_back(indexes[0]);  // copying beats rebuilding
+    while (static_cast<int>(indexes.size()) < team) indexes.push_back(indexes[0]);  // copying beats rebuilding
   }
 
   results->assign(problem.trajectories.size(), TrajectoryCheck{});
@@ -109,7 +123,11 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
   auto independent_checks = [&](int i, bool feasibility_done) {
     const Trajectory& traj = problem.trajectories[i];
     TrajectoryCheck& r = (*results)[i];
-    if (!feasibility_done) r.feasibility = CheckInputFeasibility(traj, problem.gravity, limits);
+    if (!feasibility_done) {
+      const Clock::time_point start = Clock::now();
+      r.feasibility = CheckInputFeasibility(traj, problem.gravity, limits);
+      r.feasibility_us = Microseconds(Clock::now() - start);
+    }
     if (problem.scene.has_bounds) {
       r.bounds_checked = true;
       r.in_bounds = StaysInBox(traj, problem.scene.bounds, limits.radius);
@@ -158,7 +176,9 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
     TrajectoryBlock block;
     block.Assign(&problem.trajectories[first], count);
     Feasibility feasibility[kBatchBlock];
+    const Clock::time_point feasibility_start = Clock::now();
     CheckInputFeasibilityBlock(block, problem.gravity, limits, nullptr, feasibility, nullptr);
+    const double feasibility_us = Microseconds(Clock::now() - feasibility_start) / count;
     if (batched_fast) {
       const Clock::time_point start = Clock::now();
       CollisionLabel labels[kBatchBlock];
@@ -172,10 +192,16 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
         r.fast_checked = true;
       }
     }
+    // Items with work of their own (the scalar fast check, the bounds, the ground truth) poll
+    // before each; otherwise the block is done in well under a microsecond an item, and the poll
+    // before the block is enough.
+    const bool per_item_work = (fast_in_team && !batched_fast) || problem.scene.has_bounds ||
+                               truth != nullptr;
     for (int k = 0; k < count; ++k) {
-      if (k > 0 && stop.Stop()) return k;
+      if (k > 0 && per_item_work && stop.Stop()) return k;
       const int i = first + k;
       (*results)[i].feasibility = feasibility[k];
+      (*results)[i].feasibility_us = feasibility_us;
       if (fast_in_team && !batched_fast) fast_check(i, index);
       independent_checks(i, true);
     }

@@ -9,12 +9,15 @@
 #pragma once
 
 #include <functional>
+#include <memory>
 #include <vector>
 
 #include "kernels/convex_obstacle.h"
+#include "kernels/depth_ground_truth.h"
 #include "kernels/ground_truth.h"
 #include "kernels/labels.h"
 #include "kernels/min_jerk.h"
+#include "kernels/obstacle_index.h"
 #include "kernels/planner.h"
 #include "kernels/status.h"
 
@@ -56,6 +59,7 @@ struct CheckProblem {
 
 struct TrajectoryCheck {
   Feasibility feasibility = Feasibility::kUndecided;
+  double feasibility_us = 0;  // batched: the block's time, shared by its items
   bool fast_checked = false;
   CollisionLabel fast = CollisionLabel::kUndecided;
   double fast_us = 0;
@@ -70,13 +74,31 @@ struct TrajectoryCheck {
 // from the focal point (section 6.2), one radius for all items.
 double DepthCheckRadius(const CheckProblem& problem);
 
+// What a check builds from the scene, limits and options alone, kept between calls that share
+// them (a LabelStream's chunks): the ground truth's scene, and the fast checker's obstacle index
+// for convex scenes (one copy per thread of the team, added as a team needs them). Depth scenes'
+// pyramids depend on the trajectories (the radius is the largest of the call's) and are built
+// per call. Used by one call at a time.
+struct PreparedCheck {
+  std::unique_ptr<GroundTruth> truth;
+  std::unique_ptr<DepthGroundTruth> depth_truth;
+  std::vector<ObstacleIndex> indexes;
+};
+
+// Builds `prepared` for `problem`'s scene, limits and options (its trajectories are not used).
+Status PrepareCheck(const CheckProblem& problem, PreparedCheck* prepared);
+
 // Pre-condition: a validated problem (server/wire.cc's rules). Refused with InvalidArgument
 // whatever the caller validated: meshes with the fast checker on (it cannot see them, so its FREE
-// would be wrong), a depth scene without an image. `should_stop` is polled before each trajectory by whichever thread of
-// the team takes it, one thread at a time (it need not be thread-safe, only callable from any
+// would be wrong), a depth scene without an image. `should_stop` is polled before each trajectory
+// (before each block of kBatchBlock when the batched kernels do all of a block's work) by
+// whichever thread of the team takes it, one thread at a time (it need not be thread-safe, only callable from any
 // thread); once it says stop no further item starts, the call returns an Aborted status and
 // `results` holds what was done (with a team, not necessarily a prefix).
+// `prepared`: from PrepareCheck on a problem with the same scene, limits and options, or null to
+// build it for this call; the labels are the same either way.
 Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryCheck>* results,
-                         const std::function<bool()>& should_stop = nullptr);
+                         const std::function<bool()>& should_stop = nullptr,
+                         PreparedCheck* prepared = nullptr);
 
 }  // namespace rapidplan
