@@ -1,6 +1,8 @@
 # Proto <-> kernel conversion and validation; the client links it too.
-add_library(rapidplan_wire STATIC wire.cc)
-target_link_libraries(rapidplan_wire PUBLIC rapidplan_kernels rapidplan_scenes rapidplan_proto)
+add_library(rapidplan_wire STATIC wire.cc png_guard.cc)
+find_package(ZLIB REQUIRED)
+target_link_libraries(rapidplan_wire PUBLIC rapidplan_kernels rapidplan_scenes rapidplan_proto
+                      PRIVATE ZLIB::ZLIB)
 
 add_library(rapidplan_service STATIC planner_service.cc admission.cc stats.cc metrics_http.cc)
 target_link_libraries(rapidplan_service PUBLIC rapidplan_wire Threads::Threads PRIVATE spdlog::spdlog)

@@ -13,6 +13,7 @@
 #include "kernels/batch/batch_kernels.h"
 #include "kernels/embree_closest_point.h"
 #include "scenes/depth_io.h"
+#include "server/png_guard.h"
 
 namespace rapidplan {
 namespace {
@@ -500,7 +501,10 @@ std::shared_ptr<DepthImage> DepthImageFromProto(const v1::DepthScene& scene,
     }
     case v1::DEPTH_ENCODING_PNG16: {
       DepthPixels16 png;
-      status = DecodeDepthPng(data, "depth.image.data", intrinsics.width, intrinsics.height, &png);
+      status = CheckPngDecodeCost(data, "depth.image.data");
+      if (status.ok()) {
+        status = DecodeDepthPng(data, "depth.image.data", intrinsics.width, intrinsics.height, &png);
+      }
       if (status.ok()) {
         status = DepthImage::FromUint16(intrinsics, png.values.data(), png.values.size(), options, out.get());
       }

@@ -3,10 +3,12 @@ rapidplan_test(server_units_test server_units_test.cc LIBS rapidplan_service)
 
 # End to end: each starts the real rapidplan-server binary on a loopback port.
 foreach(name server_hardening_test server_stream_test server_tls_test server_simd_test
-             server_threads_test server_depth_real_test)
+             server_threads_test server_depth_real_test server_limits_test)
   rapidplan_test(${name} ${name}.cc LIBS rapidplan_wire rapidplan_scenes gRPC::grpc++)
   target_compile_definitions(${name} PRIVATE
                              RAPIDPLAN_SERVER_BINARY="$<TARGET_FILE:rapidplan-server>"
                              RAPIDPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(${name} rapidplan-server)
 endforeach()
+find_package(PNG REQUIRED)
+target_link_libraries(server_limits_test PRIVATE rapidplan_service PNG::PNG ZLIB::ZLIB)
