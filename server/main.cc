@@ -144,6 +144,34 @@ int main(int argc, char** argv) {
                  "most problems in one PlanBatch call")
       ->check(CLI::Range(1u, 1u << 20))
       ->capture_default_str();
+  app.add_option("--stream-idle-timeout-ms", options.stream_idle_timeout_ms,
+                 "a PlanStream session with no frame for this long (from its start or its last "
+                 "frame) ends and frees its planning slot")
+      ->check(CLI::Range(1u, 3600u * 1000u))
+      ->capture_default_str();
+  app.add_option("--max-call-ms", options.max_call_ms,
+                 "longest a Plan, PlanBatch or Check call may take, queueing included, whatever "
+                 "its deadline (0: no bound); PlanStream sessions are bounded by "
+                 "--stream-idle-timeout-ms instead")
+      ->check(CLI::Range(0u, 24u * 3600u * 1000u))
+      ->capture_default_str();
+  app.add_option("--max-reply-bytes", options.max_reply_bytes,
+                 "largest reply: a call whose reply could exceed it (estimated from the request "
+                 "before any work) is refused with RESOURCE_EXHAUSTED")
+      ->check(CLI::Range(uint64_t{1024}, uint64_t{1} << 31))
+      ->capture_default_str();
+  app.add_option("--max-batch-sample-points", options.max_batch_sample_points,
+                 "most sample points asked for by all problems of one PlanBatch")
+      ->check(CLI::Range(uint64_t{0}, uint64_t{1} << 40))
+      ->capture_default_str();
+  app.add_option("--max-batch-pixels", options.max_batch_pixels,
+                 "most depth-image pixels (width x height) in all problems of one PlanBatch")
+      ->check(CLI::Range(uint64_t{0}, uint64_t{1} << 40))
+      ->capture_default_str();
+  app.add_option("--max-batch-obstacles", options.max_batch_obstacles,
+                 "most obstacles in all problems of one PlanBatch")
+      ->check(CLI::Range(uint64_t{0}, uint64_t{1} << 40))
+      ->capture_default_str();
   app.add_option("--max-obstacles", options.limits.max_obstacles, "most obstacles in one scene")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
@@ -251,6 +279,8 @@ int main(int argc, char** argv) {
   int port = 0;
   builder.AddListeningPort(listen, credentials, &port);
   builder.SetMaxReceiveMessageSize(static_cast<int>(options.max_message_bytes));
+  // A backstop behind the estimate each call makes before its work (--max-reply-bytes).
+  builder.SetMaxSendMessageSize(static_cast<int>(std::min<uint64_t>(options.max_reply_bytes, INT32_MAX)));
   builder.RegisterService(&service);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (!server || port == 0) {

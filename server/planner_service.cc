@@ -24,14 +24,23 @@ double MillisecondsUntil(SystemClock::time_point t) {
   return std::chrono::duration<double, std::milli>(t - SystemClock::now()).count();
 }
 
-bool HasDeadline(const grpc::ServerContext* context) {
-  return context->deadline() != SystemClock::time_point::max();
-}
+// Serialised sizes, at most: a Vec3 of three doubles is 27 bytes and 2 of field header; a
+// Trajectory under 256, a PlanResponse without samples (trajectory, cost, stats with its SIMD
+// target name, frame ids) under 1024, a CheckResult without its trajectory under 64; a repeated
+// entry's header under 8.
+constexpr uint64_t kSampleBytes = 32;
+constexpr uint64_t kPlanReplyFixedBytes = 1024;
+constexpr uint64_t kCheckResultBytes = 64;
+constexpr uint64_t kTrajectoryBytes = 256;
+constexpr uint64_t kEntryHeaderBytes = 8;
 
+std::string Count(uint64_t n) { return std::to_string(n); }
+
+// `source`: " (--max-call-ms N)" when the server's bound was the deadline, else "".
 grpc::Status CountOnlyCutShort(const PlanProblem& problem, const PlanResult& result,
-                               const std::string& where) {
+                               const std::string& where, const std::string& source) {
   return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
-                      "deadline reached after " + std::to_string(result.stats.candidates) +
+                      "deadline" + source + " reached after " + std::to_string(result.stats.candidates) +
                           " of " + where + "budget.max_candidates = " +
                           std::to_string(problem.budget.max_candidates));
 }
@@ -73,14 +82,59 @@ PlanResult SolveUntil(PlanProblem problem, SystemClock::time_point plan_deadline
   });
 }
 
+uint64_t PlanReplyBytesBound(uint64_t sample_points) {
+  return kPlanReplyFixedBytes + kSampleBytes * sample_points;
+}
+
+uint64_t CheckReplyBytesBound(uint64_t items, uint64_t generated) {
+  return (kCheckResultBytes + kEntryHeaderBytes) * items + kTrajectoryBytes * generated;
+}
+
 PlannerService::PlannerService(const ServiceOptions& options)
     : options_(options), admission_(options.threads, options.max_queued_calls) {}
 
 Status PlannerService::ProblemFromProto(const v1::PlanRequest& request, PlanProblem* problem,
-                                        ReplyFrame* reply_frame) const {
-  const Status valid = PlanProblemFromProto(request, options_.limits, problem, reply_frame);
+                                        ReplyFrame* reply_frame,
+                                        const std::function<bool()>* stop) const {
+  const Status valid = PlanProblemFromProto(request, options_.limits, problem, reply_frame, stop);
   problem->use_scalar_path = options_.use_scalar_path;
   return valid;
+}
+
+std::function<bool()> PlannerService::ValidationStop(grpc::ServerContext* context,
+                                                    const CallDeadline& deadline) const {
+  // The clock every call, IsCancelled (~10 us) at most every 100 us.
+  auto next_cancel_poll = std::make_shared<SteadyClock::time_point>(SteadyClock::now());
+  return [context, deadline, next_cancel_poll] {
+    if (deadline.passed()) return true;
+    const auto now = SteadyClock::now();
+    if (now < *next_cancel_poll) return false;
+    *next_cancel_poll = now + std::chrono::microseconds(100);
+    return context->IsCancelled();
+  };
+}
+
+grpc::Status PlannerService::Stopped(const char* rpc, grpc::ServerContext* context,
+                                     const CallDeadline& deadline, const Status& status) {
+  if (status.code() != Status::Code::kAborted) return Rejected(rpc, context, status);
+  if (deadline.passed()) {
+    return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                        "deadline" + DeadlineSource(deadline) + " reached during validation, at " +
+                            status.message());
+  }
+  return grpc::Status(grpc::StatusCode::CANCELLED,
+                      "call cancelled during validation, at " + status.message());
+}
+
+grpc::Status PlannerService::Guarded(const char* rpc, grpc::ServerContext* context,
+                                     const std::function<grpc::Status()>& call) {
+  try {
+    return call();
+  } catch (const std::bad_alloc&) {
+    spdlog::warn("{} from {}: out of memory", rpc, context->peer());
+    return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                        "the server ran out of memory for this call; retry later or send less");
+  }
 }
 
 grpc::Status PlannerService::Rejected(const char* rpc, grpc::ServerContext* context,
@@ -107,8 +161,34 @@ ServerStatistics::Gauges PlannerService::Gauges() const {
 
 std::string PlannerService::PrometheusText() const { return stats_.PrometheusText(Gauges()); }
 
-grpc::Status PlannerService::Admit(grpc::ServerContext* context, AdmissionSlots* slots) {
-  switch (admission_.Acquire(context->deadline(), [context] { return context->IsCancelled(); })) {
+PlannerService::CallDeadline PlannerService::DeadlineOf(const grpc::ServerContext* context) const {
+  CallDeadline d;
+  d.at = context->deadline();
+  if (options_.max_call_ms > 0) {
+    const TimePoint bound = SystemClock::now() + std::chrono::milliseconds(options_.max_call_ms);
+    if (bound < d.at) {
+      d.at = bound;
+      d.server_bound = true;
+    }
+  }
+  return d;
+}
+
+std::string PlannerService::DeadlineSource(const CallDeadline& deadline) const {
+  return deadline.server_bound ? " (--max-call-ms " + Count(options_.max_call_ms) + ")" : "";
+}
+
+grpc::Status PlannerService::CheckReplySize(uint64_t bound, const std::string& what) const {
+  if (bound <= options_.max_reply_bytes) return grpc::Status::OK;
+  return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                      "the reply could reach " + Count(bound) + " bytes (" + what +
+                          "); the limit is " + Count(options_.max_reply_bytes) +
+                          " (--max-reply-bytes)");
+}
+
+grpc::Status PlannerService::Admit(grpc::ServerContext* context, const CallDeadline& deadline,
+                                   AdmissionSlots* slots) {
+  switch (admission_.Acquire(deadline.at, [context] { return context->IsCancelled(); })) {
     case Admission::Result::kAdmitted: slots->Add(1); return grpc::Status::OK;
     case Admission::Result::kQueueFull:
       return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
@@ -119,7 +199,8 @@ grpc::Status PlannerService::Admit(grpc::ServerContext* context, AdmissionSlots*
                               std::to_string(options_.max_queued_calls) + "); retry later");
     case Admission::Result::kDeadline:
       return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
-                          "the deadline passed while the call waited for one of the " +
+                          "the deadline" + DeadlineSource(deadline) +
+                              " passed while the call waited for one of the " +
                               std::to_string(options_.threads) + " planning slots");
     case Admission::Result::kCancelled:
       return grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled while queued");
@@ -134,17 +215,17 @@ uint32_t PlannerService::TakeTeam(uint32_t requested, uint32_t useful, Admission
   return slots->count();
 }
 
-grpc::Status PlannerService::PlanDeadline(grpc::ServerContext* context,
+grpc::Status PlannerService::PlanDeadline(const CallDeadline& deadline,
                                           TimePoint* plan_deadline) const {
   *plan_deadline = SystemClock::time_point::max();
-  if (!HasDeadline(context)) return grpc::Status::OK;
-  const double until_deadline_ms = MillisecondsUntil(context->deadline());
+  if (!deadline.has()) return grpc::Status::OK;
+  const double until_deadline_ms = MillisecondsUntil(deadline.at);
   const double margin_ms =
       options_.reply_margin_ms + options_.reply_margin_fraction * std::max(0.0, until_deadline_ms);
   const double left_ms = until_deadline_ms - margin_ms;
   if (left_ms <= 0) {
     return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
-                        "the call's deadline leaves no time to plan (" +
+                        "the call's deadline" + DeadlineSource(deadline) + " leaves no time to plan (" +
                             std::to_string(until_deadline_ms) + " ms left, reply margin " +
                             std::to_string(margin_ms) + " ms)");
   }
@@ -158,19 +239,31 @@ grpc::Status PlannerService::PlanDeadline(grpc::ServerContext* context,
 grpc::Status PlannerService::Plan(grpc::ServerContext* context, const v1::PlanRequest* request,
                                   v1::PlanResponse* response) {
   const auto start = SteadyClock::now();
-  return Finished("Plan", start, PlanImpl(context, request, response));
+  return Finished("Plan", start, Guarded("Plan", context, [&] {
+                    return PlanImpl(context, DeadlineOf(context), request, response);
+                  }));
 }
 
-grpc::Status PlannerService::PlanImpl(grpc::ServerContext* context,
+grpc::Status PlannerService::PlanImpl(grpc::ServerContext* context, const CallDeadline& deadline,
                                       const v1::PlanRequest* request, v1::PlanResponse* response) {
+  // Counted at most at the sample_points limit: beyond it validation names the field.
+  const uint32_t sample_points = std::min(request->sample_points(), options_.limits.max_sample_points);
+  if (grpc::Status s = CheckReplySize(PlanReplyBytesBound(sample_points),
+                                      "sample_points " + Count(sample_points));
+      !s.ok()) {
+    return s;
+  }
+  // Decoding and validation (images, polytopes) run in the call's slot, so that at most --threads
+  // of them run at once and a full queue refuses the call before any of it.
+  AdmissionSlots slots(&admission_);
+  if (grpc::Status s = Admit(context, deadline, &slots); !s.ok()) return s;
   PlanProblem problem;
   ReplyFrame frame;
-  const Status valid = ProblemFromProto(*request, &problem, &frame);
-  if (!valid.ok()) return Rejected("Plan", context, valid);
-  AdmissionSlots slots(&admission_);
-  if (grpc::Status s = Admit(context, &slots); !s.ok()) return s;
+  const std::function<bool()> stop = ValidationStop(context, deadline);
+  const Status valid = ProblemFromProto(*request, &problem, &frame, &stop);
+  if (!valid.ok()) return Stopped("Plan", context, deadline, valid);
   TimePoint plan_deadline;
-  if (grpc::Status s = PlanDeadline(context, &plan_deadline); !s.ok()) return s;
+  if (grpc::Status s = PlanDeadline(deadline, &plan_deadline); !s.ok()) return s;
   // A depth scene's search runs on one thread (PlanProblem::threads): no extra slots for it.
   problem.threads = static_cast<int>(
       TakeTeam(static_cast<uint32_t>(problem.threads), problem.depth ? 1 : options_.threads, &slots));
@@ -178,8 +271,12 @@ grpc::Status PlannerService::PlanImpl(grpc::ServerContext* context,
   const PlanResult result =
       SolveUntil(problem, plan_deadline, [context] { return context->IsCancelled(); }, &cut_short);
   stats_.AddCandidates(result.stats.candidates);
+  if (deadline.passed()) {
+    return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                        "deadline" + DeadlineSource(deadline) + " reached while planning");
+  }
   if (context->IsCancelled()) return grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled");
-  if (CountOnlyWasCut(problem, result, cut_short)) return CountOnlyCutShort(problem, result, "");
+  if (CountOnlyWasCut(problem, result, cut_short)) return CountOnlyCutShort(problem, result, "", DeadlineSource(deadline));
   PlanResultToProto(result, request->sample_points(), frame, response);
   response->set_frame_id(request->frame_id());
   return grpc::Status::OK;
@@ -191,10 +288,13 @@ grpc::Status PlannerService::PlanBatch(grpc::ServerContext* context,
                                        const v1::PlanBatchRequest* request,
                                        v1::PlanBatchResponse* response) {
   const auto start = SteadyClock::now();
-  return Finished("PlanBatch", start, PlanBatchImpl(context, request, response));
+  return Finished("PlanBatch", start, Guarded("PlanBatch", context, [&] {
+                    return PlanBatchImpl(context, DeadlineOf(context), request, response);
+                  }));
 }
 
 grpc::Status PlannerService::PlanBatchImpl(grpc::ServerContext* context,
+                                           const CallDeadline& deadline,
                                            const v1::PlanBatchRequest* request,
                                            v1::PlanBatchResponse* response) {
   const size_t n = static_cast<size_t>(request->problems_size());
@@ -209,20 +309,65 @@ grpc::Status PlannerService::PlanBatchImpl(grpc::ServerContext* context,
                                std::to_string(options_.max_batch_problems) +
                                " (--max-batch-problems)"));
   }
-  std::vector<PlanProblem> problems(n);
-  std::vector<ReplyFrame> frames(n);
-  for (size_t i = 0; i < n; ++i) {
-    const Status valid =
-        ProblemFromProto(request->problems(static_cast<int>(i)), &problems[i], &frames[i]);
-    if (!valid.ok()) {
-      return Rejected("PlanBatch", context,
-                      Status(valid.code(), "problems[" + std::to_string(i) + "]." + valid.message()));
+  // What the whole call asks for, counted before any problem is built or any image decoded.
+  uint64_t sample_points = 0, pixels = 0, obstacles = 0, reply_bytes = 0;
+  for (const v1::PlanRequest& p : request->problems()) {
+    // At most the per-problem limit each: beyond it validation names problems[i].sample_points.
+    const uint32_t samples = std::min(p.sample_points(), options_.limits.max_sample_points);
+    sample_points += samples;
+    // Likewise at most the per-scene limits: a problem beyond them is named by its own rule.
+    if (p.has_depth()) {
+      pixels += std::min(uint64_t{p.depth().image().intrinsics().width()} *
+                             p.depth().image().intrinsics().height(),
+                         options_.limits.max_image_pixels);
     }
+    obstacles += std::min<uint64_t>(static_cast<uint64_t>(p.convex().obstacles_size()),
+                                    options_.limits.max_obstacles);
+    reply_bytes += PlanReplyBytesBound(samples) + kEntryHeaderBytes;
+  }
+  // "problems: the batch <verb> <count> <what>; the limit is <limit> (<flag>)".
+  auto too_many = [&](const char* verb, uint64_t count, const char* what, uint64_t limit,
+                      const char* flag) {
+    return Rejected("PlanBatch", context,
+                    Status::InvalidArgument(std::string("problems: the batch ") + verb + " " +
+                                            Count(count) + " " + what + "; the limit is " +
+                                            Count(limit) + " (" + flag + ")"));
+  };
+  if (sample_points > options_.max_batch_sample_points) {
+    return too_many("asks for", sample_points, "sample points in all",
+                    options_.max_batch_sample_points, "--max-batch-sample-points");
+  }
+  if (pixels > options_.max_batch_pixels) {
+    return too_many("decodes to", pixels, "pixels", options_.max_batch_pixels, "--max-batch-pixels");
+  }
+  if (obstacles > options_.max_batch_obstacles) {
+    return too_many("has", obstacles, "obstacles in all", options_.max_batch_obstacles,
+                    "--max-batch-obstacles");
+  }
+  if (grpc::Status s = CheckReplySize(reply_bytes, Count(n) + " problems, " + Count(sample_points) +
+                                                       " sample points");
+      !s.ok()) {
+    return s;
   }
   AdmissionSlots slots(&admission_);
-  if (grpc::Status s = Admit(context, &slots); !s.ok()) return s;
+  if (grpc::Status s = Admit(context, deadline, &slots); !s.ok()) return s;
+  std::vector<PlanProblem> problems(n);
+  std::vector<ReplyFrame> frames(n);
+  const std::function<bool()> stop = ValidationStop(context, deadline);
+  for (size_t i = 0; i < n; ++i) {
+    const std::string path = "problems[" + Count(i) + "]";
+    const Status valid = stop() ? Status::Aborted("")
+                                : ProblemFromProto(request->problems(static_cast<int>(i)),
+                                                   &problems[i], &frames[i], &stop);
+    if (!valid.ok()) {
+      const bool aborted = valid.code() == Status::Code::kAborted;
+      return Stopped("PlanBatch", context, deadline,
+                     Status(valid.code(), path + (aborted && valid.message().empty() ? "" : ".") +
+                                              valid.message()));
+    }
+  }
   TimePoint plan_deadline;
-  if (grpc::Status s = PlanDeadline(context, &plan_deadline); !s.ok()) return s;
+  if (grpc::Status s = PlanDeadline(deadline, &plan_deadline); !s.ok()) return s;
 
   // The team: this call's slot plus any slots free right now, never more than the problems. Each
   // problem runs on one thread (budget.threads is not used): the batch already spreads across the
@@ -268,6 +413,10 @@ grpc::Status PlannerService::PlanBatchImpl(grpc::ServerContext* context,
   uint64_t candidates = 0;
   for (const PlanResult& r : results) candidates += r.stats.candidates;
   stats_.AddCandidates(candidates);
+  if (deadline.passed()) {
+    return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                        "deadline" + DeadlineSource(deadline) + " reached while planning the batch");
+  }
   if (cancelled || context->IsCancelled()) {
     return grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled");
   }
@@ -275,12 +424,14 @@ grpc::Status PlannerService::PlanBatchImpl(grpc::ServerContext* context,
     if (!done[i]) {
       const size_t solved = static_cast<size_t>(std::count(done.begin(), done.end(), 1));
       return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
-                          "deadline reached with " + std::to_string(solved) + " of " +
+                          "deadline" + DeadlineSource(deadline) + " reached with " +
+                              std::to_string(solved) + " of " +
                               std::to_string(n) + " problems solved (problems[" +
                               std::to_string(i) + "] was not started)");
     }
     if (CountOnlyWasCut(problems[i], results[i], cut[i])) {
-      return CountOnlyCutShort(problems[i], results[i], "problems[" + std::to_string(i) + "].");
+      return CountOnlyCutShort(problems[i], results[i], "problems[" + std::to_string(i) + "].",
+                               DeadlineSource(deadline));
     }
   }
   for (size_t i = 0; i < n; ++i) {
@@ -297,38 +448,50 @@ grpc::Status PlannerService::PlanBatchImpl(grpc::ServerContext* context,
 grpc::Status PlannerService::Check(grpc::ServerContext* context, const v1::CheckRequest* request,
                                    v1::CheckResponse* response) {
   const auto start = SteadyClock::now();
-  return Finished("Check", start, CheckImpl(context, request, response));
+  return Finished("Check", start, Guarded("Check", context, [&] {
+                    return CheckImpl(context, DeadlineOf(context), request, response);
+                  }));
 }
 
-grpc::Status PlannerService::CheckImpl(grpc::ServerContext* context,
+grpc::Status PlannerService::CheckImpl(grpc::ServerContext* context, const CallDeadline& deadline,
                                        const v1::CheckRequest* request,
                                        v1::CheckResponse* response) {
+  uint64_t generated = 0;
+  for (const v1::CheckItem& item : request->items()) generated += item.has_generated();
+  if (grpc::Status s = CheckReplySize(
+          CheckReplyBytesBound(static_cast<uint64_t>(request->items_size()), generated),
+          Count(request->items_size()) + " items, " + Count(generated) + " generated");
+      !s.ok()) {
+    return s;
+  }
+  // Validation (meshes, images, items) runs in the call's slot, as for Plan.
+  AdmissionSlots slots(&admission_);
+  if (grpc::Status s = Admit(context, deadline, &slots); !s.ok()) return s;
+  // Asked between validated items and before every checked item: the deadline (a clock read), and
+  // cancellation at most every 100 us (IsCancelled costs ~10 us). Called by one thread of the team
+  // at a time (the kernel serialises it), not always this one.
+  const std::function<bool()> stop = ValidationStop(context, deadline);
   CheckProblem problem;
   ReplyFrame frame;
-  const Status valid = CheckProblemFromProto(*request, options_.limits, &problem, &frame);
-  if (!valid.ok()) return Rejected("Check", context, valid);
+  const Status valid = CheckProblemFromProto(*request, options_.limits, &problem, &frame, &stop);
+  if (!valid.ok()) return Stopped("Check", context, deadline, valid);
   problem.use_scalar_path = options_.use_scalar_path;
-  AdmissionSlots slots(&admission_);
-  if (grpc::Status s = Admit(context, &slots); !s.ok()) return s;
   // A depth scene's fast checker runs on the calling thread (CheckProblem::threads): a team helps
   // it only with the ground truth.
   const bool team_helps = !problem.depth || problem.options.ground_truth;
   problem.threads = static_cast<int>(TakeTeam(
       static_cast<uint32_t>(problem.threads),
       team_helps ? static_cast<uint32_t>(problem.trajectories.size()) : 1, &slots));
-  const bool has_deadline = HasDeadline(context);
-  auto next_cancel_poll = SteadyClock::now();
   std::vector<TrajectoryCheck> results;
-  const Status status = CheckTrajectories(problem, &results, [&] {
-    // Before every item: the deadline (a clock read), and cancellation at most every 100 us
-    // (IsCancelled costs ~10 us). Called by one thread of the team at a time (the kernel
-    // serialises it), not always this one.
-    if (has_deadline && MillisecondsUntil(context->deadline()) <= 0) return true;
-    const auto now = SteadyClock::now();
-    if (now < next_cancel_poll) return false;
-    next_cancel_poll = now + std::chrono::microseconds(100);
-    return context->IsCancelled();
-  });
+  const Status status = CheckTrajectories(problem, &results, stop);
+  // The deadline first: a call past its own deadline is also cancelled in gRPC's eyes. Items all
+  // checked just after the server's bound are still answered.
+  if (deadline.passed() && (!status.ok() || !deadline.server_bound)) {
+    return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                        "deadline" + DeadlineSource(deadline) +
+                            " reached before every item was checked" +
+                            (status.ok() ? "" : " (" + status.message() + ")"));
+  }
   if (context->IsCancelled()) return grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled");
   if (!status.ok()) {
     if (status.code() == Status::Code::kAborted) {
@@ -348,7 +511,8 @@ grpc::Status PlannerService::PlanStream(
     grpc::ServerContext* context,
     grpc::ServerReaderWriter<v1::PlanResponse, v1::PlanRequest>* stream) {
   const auto start = SteadyClock::now();
-  return Finished("PlanStream", start, PlanStreamImpl(context, stream));
+  return Finished("PlanStream", start,
+                  Guarded("PlanStream", context, [&] { return PlanStreamImpl(context, stream); }));
 }
 
 grpc::Status PlannerService::PlanStreamImpl(
@@ -356,8 +520,10 @@ grpc::Status PlannerService::PlanStreamImpl(
     grpc::ServerReaderWriter<v1::PlanResponse, v1::PlanRequest>* stream) {
   // A session holds one planning slot for its life (frames arrive at camera rate; waiting in the
   // queue per frame would only add latency).
+  CallDeadline session_deadline;  // the stream's own; --max-call-ms does not apply to sessions
+  session_deadline.at = context->deadline();
   AdmissionSlots slots(&admission_);
-  if (grpc::Status s = Admit(context, &slots); !s.ok()) return s;
+  if (grpc::Status s = Admit(context, session_deadline, &slots); !s.ok()) return s;
 
   // The reader thread validates each frame as it arrives and keeps only the newest pending one
   // (latest frame wins); frames it replaces are counted and reported in the next reply. An
@@ -376,6 +542,9 @@ grpc::Status PlannerService::PlanStreamImpl(
     uint64_t dropped = 0;  // since the last reply
     bool ended = false;
     std::optional<grpc::Status> error;
+    // The last frame's arrival, the last reply or the session's start: idle time is measured
+    // from the latest.
+    SteadyClock::time_point last_activity = SteadyClock::now();
   } shared;
   std::thread reader([&] {
     v1::PlanRequest request;
@@ -396,6 +565,7 @@ grpc::Status PlannerService::PlanStreamImpl(
       frame.sample_points = request.sample_points();
       ++index;
       std::lock_guard<std::mutex> lock(shared.mutex);
+      shared.last_activity = SteadyClock::now();
       if (shared.pending) ++shared.dropped;
       shared.pending = std::move(frame);
       shared.changed.notify_all();
@@ -408,16 +578,24 @@ grpc::Status PlannerService::PlanStreamImpl(
   std::optional<v1::Trajectory> fallback;
   uint64_t fallback_frame_id = 0;
   bool write_failed = false;
+  bool idle = false;
+  const auto idle_timeout = std::chrono::duration_cast<SteadyClock::duration>(
+      std::chrono::milliseconds(options_.stream_idle_timeout_ms));
   for (;;) {
     Frame frame;
     uint64_t dropped = 0;
     {
       std::unique_lock<std::mutex> lock(shared.mutex);
-      // Woken by a frame or the end of reading; every 50 ms to notice a server shutdown.
+      // Woken by a frame or the end of reading; every 50 ms to notice a server shutdown or a
+      // session idle for longer than --stream-idle-timeout-ms (its slot goes back to other calls).
       while (!shared.pending && !shared.ended && !shared.error && !stopping_) {
+        if (SteadyClock::now() - shared.last_activity >= idle_timeout) {
+          idle = true;
+          break;
+        }
         shared.changed.wait_for(lock, std::chrono::milliseconds(50));
       }
-      if (!shared.pending) break;  // ended, an invalid frame, or shutting down
+      if (!shared.pending) break;  // ended, an invalid frame, idle, or shutting down
       frame = std::move(*shared.pending);
       shared.pending.reset();
       dropped = shared.dropped;
@@ -425,7 +603,7 @@ grpc::Status PlannerService::PlanStreamImpl(
     }
     stats_.AddFramesDropped(dropped);
     TimePoint plan_deadline;
-    if (!PlanDeadline(context, &plan_deadline).ok()) break;  // the call's deadline is over
+    if (!PlanDeadline(session_deadline, &plan_deadline).ok()) break;  // the call's deadline is over
     bool cut_short = false;
     frame.problem.threads = 1;  // the session holds one slot
     const PlanResult result = SolveUntil(frame.problem, plan_deadline,
@@ -448,6 +626,10 @@ grpc::Status PlannerService::PlanStreamImpl(
       write_failed = true;
       break;
     }
+    {
+      std::lock_guard<std::mutex> lock(shared.mutex);
+      shared.last_activity = SteadyClock::now();
+    }
     if (stopping_) break;
   }
   // The reader must be done with the stream before the handler returns. It is, once the client
@@ -460,6 +642,15 @@ grpc::Status PlannerService::PlanStreamImpl(
   if (!reader_done) context->TryCancel();
   reader.join();
   if (shared.error) return *shared.error;
+  if (idle) {
+    // The client sees CANCELLED (a client that neither sends nor half-closes can only be stopped
+    // by cancelling its stream); the log and the statistics keep the reason.
+    spdlog::warn("PlanStream from {}: no frame for {} ms (--stream-idle-timeout-ms): session ended",
+                 context->peer(), options_.stream_idle_timeout_ms);
+    return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                        "no frame for " + std::to_string(options_.stream_idle_timeout_ms) +
+                            " ms (--stream-idle-timeout-ms): session ended");
+  }
   if (stopping_) {
     return grpc::Status(grpc::StatusCode::UNAVAILABLE, "server shutting down: session ended");
   }

@@ -30,6 +30,19 @@ struct ServiceOptions {
   // The team of a Plan (convex scene) or Check call whose request says threads = 0. One: a call
   // that did not ask for more must not take every free slot from the callers that come after it.
   uint32_t default_request_threads = 1;
+  // A PlanStream session that receives no frame for this long (from its start or its last frame)
+  // ends and frees its slot: a stream that never sends would hold it forever.
+  uint32_t stream_idle_timeout_ms = 10000;
+  // Longest a Plan, PlanBatch or Check call may take, queueing included, whatever its own deadline
+  // (none is one too): the earlier of the two ends it with DEADLINE_EXCEEDED. 0: no server bound.
+  uint32_t max_call_ms = 120000;
+  // Replies are estimated from the request before any work (ReplyBytesBound): a call whose reply
+  // could exceed this is refused with RESOURCE_EXHAUSTED. gRPC's own send limit is set to it too.
+  uint64_t max_reply_bytes = 64u << 20;
+  // Per PlanBatch call, summed over its problems and checked before any problem is built.
+  uint64_t max_batch_sample_points = 1000000;
+  uint64_t max_batch_pixels = uint64_t{1} << 24;  // depth images' width x height
+  uint64_t max_batch_obstacles = uint64_t{1} << 18;
   // Taken off the time a call's deadline leaves before planning: a fixed part for serialising and
   // sending the reply, and a fraction for the stragglers (the last block of candidates, a busy
   // core).
@@ -65,27 +78,52 @@ class PlannerService final : public v1::Planner::Service {
  private:
   using TimePoint = std::chrono::system_clock::time_point;
 
-  grpc::Status PlanImpl(grpc::ServerContext* context, const v1::PlanRequest* request,
-                        v1::PlanResponse* response);
-  grpc::Status PlanBatchImpl(grpc::ServerContext* context, const v1::PlanBatchRequest* request,
-                             v1::PlanBatchResponse* response);
-  grpc::Status CheckImpl(grpc::ServerContext* context, const v1::CheckRequest* request,
-                         v1::CheckResponse* response);
+  // When a call must end: the earlier of its own deadline and --max-call-ms after it arrived.
+  struct CallDeadline {
+    TimePoint at = TimePoint::max();
+    bool server_bound = false;  // --max-call-ms is the earlier one
+    bool has() const { return at != TimePoint::max(); }
+    bool passed() const { return has() && std::chrono::system_clock::now() >= at; }
+  };
+  CallDeadline DeadlineOf(const grpc::ServerContext* context) const;
+  // " (--max-call-ms N)" when the server's bound is the one in force, else "".
+  std::string DeadlineSource(const CallDeadline& deadline) const;
+
+  grpc::Status PlanImpl(grpc::ServerContext* context, const CallDeadline& deadline,
+                        const v1::PlanRequest* request, v1::PlanResponse* response);
+  grpc::Status PlanBatchImpl(grpc::ServerContext* context, const CallDeadline& deadline,
+                             const v1::PlanBatchRequest* request, v1::PlanBatchResponse* response);
+  grpc::Status CheckImpl(grpc::ServerContext* context, const CallDeadline& deadline,
+                         const v1::CheckRequest* request, v1::CheckResponse* response);
+  // A reply that could exceed --max-reply-bytes: RESOURCE_EXHAUSTED naming the estimate.
+  grpc::Status CheckReplySize(uint64_t bound, const std::string& what) const;
   grpc::Status PlanStreamImpl(grpc::ServerContext* context,
                               grpc::ServerReaderWriter<v1::PlanResponse, v1::PlanRequest>* stream);
 
   // PlanProblemFromProto, then the service's choice of kernels.
   Status ProblemFromProto(const v1::PlanRequest& request, PlanProblem* problem,
-                          ReplyFrame* reply_frame) const;
+                          ReplyFrame* reply_frame, const std::function<bool()>* stop = nullptr) const;
+  // True once `deadline` passed or the call is cancelled (IsCancelled at most every 100 us); not
+  // thread-safe: one caller at a time.
+  std::function<bool()> ValidationStop(grpc::ServerContext* context,
+                                       const CallDeadline& deadline) const;
+  // A validation failure: kAborted (a stop) answers DEADLINE_EXCEEDED or CANCELLED naming where
+  // it stopped; others are Rejected.
+  grpc::Status Stopped(const char* rpc, grpc::ServerContext* context, const CallDeadline& deadline,
+                       const Status& status);
+  // Runs a call; std::bad_alloc becomes RESOURCE_EXHAUSTED rather than ending the process.
+  grpc::Status Guarded(const char* rpc, grpc::ServerContext* context,
+                       const std::function<grpc::Status()>& call);
   // Waits for one planning slot (the call's queue place); a status other than OK when refused.
-  grpc::Status Admit(grpc::ServerContext* context, AdmissionSlots* slots);
+  grpc::Status Admit(grpc::ServerContext* context, const CallDeadline& deadline,
+                     AdmissionSlots* slots);
   // Widens an admitted call's team to `requested` threads (0: default_request_threads), at most
   // `useful`, with the slots that are free right now (never waiting, never jumping the queue), so
   // planning threads never exceed --threads. Returns the team: slots->count().
   uint32_t TakeTeam(uint32_t requested, uint32_t useful, AdmissionSlots* slots);
-  // The time planning must end by: the call's deadline minus the reply margin (max() without a
-  // deadline). DEADLINE_EXCEEDED when that leaves no time.
-  grpc::Status PlanDeadline(grpc::ServerContext* context, TimePoint* plan_deadline) const;
+  // The time planning must end by: `deadline` minus the reply margin (max() without a deadline).
+  // DEADLINE_EXCEEDED when that leaves no time.
+  grpc::Status PlanDeadline(const CallDeadline& deadline, TimePoint* plan_deadline) const;
   // A request that failed validation: logged, and answered with its status.
   grpc::Status Rejected(const char* rpc, grpc::ServerContext* context, const Status& status);
   // Counts a finished call.
@@ -101,6 +139,12 @@ class PlannerService final : public v1::Planner::Service {
 
 // Maps a rapidplan status to the gRPC one.
 grpc::Status ToGrpc(const Status& status);
+
+// Upper bounds on the serialised size of replies, from what the request asks for: a PlanResponse
+// with `sample_points` samples, and a CheckResponse for `items` results of which `generated` echo
+// a trajectory.
+uint64_t PlanReplyBytesBound(uint64_t sample_points);
+uint64_t CheckReplyBytesBound(uint64_t items, uint64_t generated);
 
 // Plans one validated problem on the calling thread until its budget, `plan_deadline` or
 // `stop()`; `cut_short` is set when the deadline or stop() ended it. The budget's time is cut to

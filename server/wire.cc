@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <string>
@@ -32,6 +33,14 @@ class Checker {
   }
   void Unimplemented(const std::string& message) {
     if (ok()) status_ = Status::Unimplemented(message);
+  }
+  // Long validation (thousands of polytopes, items) asks `stop` between entries; a stop ends it
+  // with kAborted, the message the field path it stopped at.
+  void SetStop(const std::function<bool()>* stop) { stop_ = stop; }
+  void Poll(const std::string& where) {
+    if (ok() && stop_ && *stop_ && (*stop_)()) {
+      status_ = Status::Aborted(where);
+    }
   }
 
   // Finite, and below kMaxMagnitude: no quantity of this service comes near it (the largest are a
@@ -111,6 +120,7 @@ class Checker {
 
  private:
   Status status_;
+  const std::function<bool()>* stop_ = nullptr;
 };
 
 constexpr double kMinSectionTimeFloor = 1e-4;  // s
@@ -589,20 +599,34 @@ void ConvexSceneFromProto(const v1::ConvexScene& scene, const WireLimits& limits
                " entries; the limit is " + std::to_string(limits.max_obstacles));
     return;
   }
+  // Counts first, before anything is built: the meshes' vertices and triangles in all.
+  uint64_t mesh_vertices = 0, mesh_triangles = 0;
+  for (int i = 0; i < scene.obstacles_size() && meshes; ++i) {
+    const v1::Obstacle& o = scene.obstacles(i);
+    if (o.shape_case() != v1::Obstacle::kMesh) continue;
+    mesh_vertices += static_cast<uint64_t>(o.mesh().vertices_size());
+    mesh_triangles += static_cast<uint64_t>(o.mesh().indices_size()) / 3;
+    const std::string path = "convex.obstacles[" + std::to_string(i) + "].mesh";
+    if (mesh_triangles > limits.max_mesh_triangles) {
+      check.Fail(path + ": the scene's meshes exceed the limit of " +
+                 std::to_string(limits.max_mesh_triangles) + " triangles");
+      return;
+    }
+    if (mesh_vertices > limits.max_mesh_vertices) {
+      check.Fail(path + ".vertices: the scene's meshes have " + std::to_string(mesh_vertices) +
+                 " vertices so far; the limit is " + std::to_string(limits.max_mesh_vertices));
+      return;
+    }
+  }
   out->obstacles.reserve(scene.obstacles_size());
-  uint64_t mesh_triangles = 0;
   for (int i = 0; i < scene.obstacles_size() && check.ok(); ++i) {
     const v1::Obstacle& o = scene.obstacles(i);
     const std::string path = "convex.obstacles[" + std::to_string(i) + "]";
+    check.Poll(path);
+    if (!check.ok()) return;
     if (o.shape_case() == v1::Obstacle::kMesh && meshes) {
       if (o.has_motion()) {
         check.Fail(path + ".motion: meshes are static");
-        return;
-      }
-      mesh_triangles += o.mesh().indices_size() / 3;
-      if (mesh_triangles > limits.max_mesh_triangles) {
-        check.Fail(path + ".mesh: the scene's meshes exceed the limit of " +
-                   std::to_string(limits.max_mesh_triangles) + " triangles");
         return;
       }
       meshes->push_back(MeshFromProto(o.mesh(), path + ".mesh", check));
@@ -621,8 +645,10 @@ void ConvexSceneFromProto(const v1::ConvexScene& scene, const WireLimits& limits
 }  // namespace
 
 Status PlanProblemFromProto(const v1::PlanRequest& request, const WireLimits& limits,
-                            PlanProblem* problem, ReplyFrame* reply_frame) {
+                            PlanProblem* problem, ReplyFrame* reply_frame,
+                            const std::function<bool()>* stop) {
   Checker check;
+  check.SetStop(stop);
   PlanProblem p;
   ReplyFrame frame;
   const bool depth_scene = request.scene_case() == v1::PlanRequest::kDepth;
@@ -716,8 +742,10 @@ v1::Trajectory TrajectoryToProto(const Trajectory& t) {
 }
 
 Status CheckProblemFromProto(const v1::CheckRequest& request, const WireLimits& limits,
-                             CheckProblem* problem, ReplyFrame* reply_frame) {
+                             CheckProblem* problem, ReplyFrame* reply_frame,
+                             const std::function<bool()>* stop) {
   Checker check;
+  check.SetStop(stop);
   CheckProblem p;
   std::shared_ptr<DepthImage> check_image;  // the depth scene's, until its own space is applied
   FrameFromProto(request.state_frame(), request.scene_case() == v1::CheckRequest::kDepth, check);
@@ -764,7 +792,9 @@ Status CheckProblemFromProto(const v1::CheckRequest& request, const WireLimits& 
   const v1::Frame item_frame = p.depth ? (request.state_frame() == v1::FRAME_WORLD ? v1::FRAME_WORLD
                                                                                  : v1::FRAME_CAMERA)
                                        : v1::FRAME_WORLD;
+  if (check.ok()) p.trajectories.reserve(request.items_size());
   for (int i = 0; i < request.items_size() && check.ok(); ++i) {
+    if (i % 256 == 0) check.Poll("items[" + std::to_string(i) + "]");
     p.trajectories.push_back(CheckItemFromProto(request.items(i), limits, item_frame,
                                                 "items[" + std::to_string(i) + "]", check));
   }

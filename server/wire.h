@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,7 @@ struct WireLimits {
   uint32_t max_sample_points = 10000;
   uint32_t max_check_items = 100000;
   uint64_t max_mesh_triangles = 1000000;  // over all meshes of one scene
+  uint64_t max_mesh_vertices = 3000000;   // over all meshes of one scene (3 per triangle)
   double max_duration_s = 60.0;           // of a trajectory: Check items, Plan's sampler.duration.max
   uint64_t max_image_pixels = 1u << 22;   // of a depth image (2048 x 2048)
   // Budget.threads, CheckRequest.threads: more is an error rather than a team (the server gives at
@@ -46,9 +48,12 @@ struct ReplyFrame {
 };
 
 // problem->threads is Budget.threads as asked, 0 for the server's default (the server sizes the
-// team); likewise CheckProblem::threads from CheckRequest.threads.
+// team); likewise CheckProblem::threads from CheckRequest.threads. `stop`, when given, is asked
+// between obstacles and Check items: true ends the validation with kAborted (the server's deadline
+// and cancellation).
 Status PlanProblemFromProto(const v1::PlanRequest& request, const WireLimits& limits,
-                            PlanProblem* problem, ReplyFrame* reply_frame = nullptr);
+                            PlanProblem* problem, ReplyFrame* reply_frame = nullptr,
+                            const std::function<bool()>* stop = nullptr);
 
 // The SIMD target a server reports (ServerInfo.simd_target, PlanStats.simd_target): the Highway
 // target the batched kernels dispatch to on this machine (SimdTargetName(), e.g. "AVX3_ZEN4"), or
@@ -63,7 +68,8 @@ void PlanResultToProto(const PlanResult& result, uint32_t sample_points, const R
                        v1::PlanResponse* response);
 
 Status CheckProblemFromProto(const v1::CheckRequest& request, const WireLimits& limits,
-                             CheckProblem* problem, ReplyFrame* reply_frame = nullptr);
+                             CheckProblem* problem, ReplyFrame* reply_frame = nullptr,
+                             const std::function<bool()>* stop = nullptr);
 void CheckResultsToProto(const v1::CheckRequest& request, const CheckProblem& problem,
                          const ReplyFrame& frame, const std::vector<TrajectoryCheck>& results,
                          v1::CheckResponse* response);

@@ -21,10 +21,12 @@
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
+#include "kernels/planner.h"
 #include "kernels/random.h"
 #include "scenes/depth_io.h"
 #include "scenes/scenarios.h"
 #include "server/png_guard.h"
+#include "server/planner_service.h"
 #include "server/stats.h"
 #include "tests/server/e2e_helpers.h"
 #include "tests/support/server_process.h"
@@ -247,6 +249,392 @@ TEST(PngLimits, RawSizeCountsEveryAdam7Pass) {
   EXPECT_EQ(PngGray16RawBytes(8, 8, false), 8u * 17);
   // 1 x 1: only the first pass.
   EXPECT_EQ(PngGray16RawBytes(1, 1, true), 3u);
+}
+
+// ---------- PlanStream sessions ----------
+
+// --threads 1 and one stream that never sends a frame: before the idle timeout every other call
+// waited for its slot forever.
+TEST(StreamLimits, AnIdleSessionEndsAndFreesItsSlot) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY,
+                       {"--threads", "1", "--stream-idle-timeout-ms", "300"});
+  ASSERT_FALSE(server.address().empty());
+  Connection c(server);
+  grpc::ClientContext context;
+  context.set_deadline(testing::In(60s));
+  auto stream = c.stub->PlanStream(&context);
+  ASSERT_TRUE(Eventually([&] { return GetStats(c.stub.get()).running_calls() == 1; }));
+  v1::PlanResponse response;
+  const grpc::Status plan =
+      testing::CallPlan(c.stub.get(), testing::ScenarioRequest(1), &response, 20000ms);
+  EXPECT_TRUE(plan.ok()) << plan.error_message();
+  // The client sees its stream cancelled; the server counts the reason.
+  EXPECT_FALSE(stream->Finish().ok());
+  EXPECT_TRUE(Eventually(
+      [&] { return CallCount(GetStats(c.stub.get()), "PlanStream/DEADLINE_EXCEEDED") == 1; }));
+}
+
+// A session whose frames keep coming is not idle, however long its frames take to plan: the idle
+// time counts from the last frame or reply.
+TEST(StreamLimits, ABusySessionIsNotIdle) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY,
+                       {"--threads", "1", "--stream-idle-timeout-ms", "200"});
+  ASSERT_FALSE(server.address().empty());
+  Connection c(server);
+  grpc::ClientContext context;
+  context.set_deadline(testing::In(60s));
+  auto stream = c.stub->PlanStream(&context);
+  // Each frame plans for 400 ms, twice the idle timeout; the next is sent after its reply.
+  int replies = 0;
+  for (int k = 1; k <= 3; ++k) {
+    v1::PlanRequest frame = testing::TimedRequest(k, 400);
+    frame.set_frame_id(k);
+    ASSERT_TRUE(stream->Write(frame));
+    v1::PlanResponse response;
+    if (!stream->Read(&response)) break;
+    ++replies;
+  }
+  EXPECT_EQ(replies, 3);
+  stream->WritesDone();
+  EXPECT_TRUE(stream->Finish().ok());
+}
+
+// ---------- reply size ----------
+
+v1::PlanBatchRequest BatchOf(int n, uint32_t sample_points, const char* scenario = "stopping-prisms") {
+  v1::PlanBatchRequest batch;
+  for (int i = 0; i < n; ++i) {
+    v1::PlanRequest* p = batch.add_problems();
+    *p = testing::ScenarioRequest(static_cast<uint64_t>(i + 1), scenario);
+    p->set_sample_points(sample_points);
+  }
+  return batch;
+}
+
+grpc::Status CallBatch(v1::Planner::Stub* stub, const v1::PlanBatchRequest& request,
+                       v1::PlanBatchResponse* response, std::chrono::milliseconds deadline = 60s) {
+  grpc::ClientContext context;
+  context.set_deadline(testing::In(deadline));
+  context.set_wait_for_ready(true);
+  return stub->PlanBatch(&context, request, response);
+}
+
+// The probe: 1024 problems x 10000 samples (~350 kB) asked for a ~300 MB reply.
+TEST(ReplyLimits, ABatchAskingForTooManySamplesIsRefusedBeforePlanning) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
+  ASSERT_FALSE(server.address().empty());
+  grpc::ChannelArguments arguments;
+  arguments.SetMaxReceiveMessageSize(-1);
+  auto stub = v1::Planner::NewStub(
+      grpc::CreateCustomChannel(server.address(), grpc::InsecureChannelCredentials(), arguments));
+  Connection c(server);
+  v1::PlanBatchResponse response;
+  const grpc::Status refused = CallBatch(stub.get(), BatchOf(1024, 10000), &response);
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << refused.error_message();
+  EXPECT_EQ(refused.error_message(),
+            "problems: the batch asks for 10240000 sample points in all; the limit is 1000000 "
+            "(--max-batch-sample-points)");
+  EXPECT_EQ(GetStats(c.stub.get()).candidates_evaluated(), 0u);
+  // 100 x 10000 is within it, and the reply is within its estimate.
+  const grpc::Status ok = CallBatch(stub.get(), BatchOf(100, 10000), &response);
+  ASSERT_TRUE(ok.ok()) << ok.error_message();
+  uint64_t bound = 0;
+  for (int i = 0; i < 100; ++i) bound += PlanReplyBytesBound(10000) + 8;
+  EXPECT_LE(response.ByteSizeLong(), bound);
+}
+
+TEST(ReplyLimits, RepliesOverMaxReplyBytesAreRefusedBeforeAnyWork) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--max-reply-bytes", "100000"});
+  ASSERT_FALSE(server.address().empty());
+  Connection c(server);
+  v1::PlanRequest request = testing::ScenarioRequest(3);
+  request.set_sample_points(10000);
+  v1::PlanResponse response;
+  const grpc::Status refused = testing::CallPlan(c.stub.get(), request, &response);
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_EQ(refused.error_message(),
+            "the reply could reach 321024 bytes (sample_points 10000); the limit is 100000 "
+            "(--max-reply-bytes)");
+  request.set_sample_points(1000);
+  const grpc::Status ok = testing::CallPlan(c.stub.get(), request, &response);
+  ASSERT_TRUE(ok.ok()) << ok.error_message();
+  EXPECT_LE(response.ByteSizeLong(), PlanReplyBytesBound(1000));
+  EXPECT_EQ(GetStats(c.stub.get()).candidates_evaluated(), 100u);  // the refused call planned none
+}
+
+// ---------- counts per call, before anything is built ----------
+
+TEST(CountLimits, BatchPixelsAreCountedBeforeAnyImageIsDecoded) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
+  ASSERT_FALSE(server.address().empty());
+  Connection c(server);
+  // Five 2048 x 2048 PNG16 problems of ~9 kB each would decode to 8 MiB of pixels each.
+  v1::PlanRequest big = PngDepthRequest(0);
+  v1::DepthImage* image = big.mutable_depth()->mutable_image();
+  image->mutable_intrinsics()->set_width(2048);
+  image->mutable_intrinsics()->set_height(2048);
+  image->mutable_intrinsics()->set_cx(1024);
+  image->mutable_intrinsics()->set_cy(1024);
+  image->set_data(Gray16Png(2048, 2048, std::vector<uint16_t>(2048 * 2048, 3000), 0));
+  ASSERT_LT(image->data().size(), 64u << 10);
+  v1::PlanBatchRequest batch;
+  for (int i = 0; i < 5; ++i) *batch.add_problems() = big;
+  v1::PlanBatchResponse response;
+  const grpc::Status refused = CallBatch(c.stub.get(), batch, &response);
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(refused.error_message(),
+            "problems: the batch decodes to 20971520 pixels; the limit is 16777216 "
+            "(--max-batch-pixels)");
+}
+
+TEST(CountLimits, BatchObstaclesAreCountedBeforeAnyIsBuilt) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--max-batch-obstacles", "250"});
+  ASSERT_FALSE(server.address().empty());
+  Connection c(server);
+  v1::PlanBatchResponse response;
+  const grpc::Status refused = CallBatch(c.stub.get(), BatchOf(3, 0, "forest"), &response);
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(refused.error_message(),
+            "problems: the batch has 300 obstacles in all; the limit is 250 (--max-batch-obstacles)");
+  EXPECT_TRUE(CallBatch(c.stub.get(), BatchOf(2, 0, "forest"), &response).ok());
+}
+
+// A mesh's vertices are counted before any is converted: 3 x 10^6 of them per scene at most (3 per
+// triangle of the 10^6-triangle limit). Empty vertices cost 2 bytes each on the wire.
+TEST(CountLimits, MeshVerticesAreCountedBeforeAnyIsBuilt) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
+  ASSERT_FALSE(server.address().empty());
+  Connection c(server);
+  Random rng(4);
+  PlanProblem problem;
+  ASSERT_TRUE(DrawScenarioProblem("stopping-prisms", rng, &problem));
+  v1::PlanRequest plan;
+  PlanProblemToProto(problem, &plan);
+  v1::CheckRequest request;
+  *request.mutable_gravity() = plan.gravity();
+  *request.mutable_limits() = plan.limits();
+  v1::Mesh* mesh = request.mutable_convex()->add_obstacles()->mutable_mesh();
+  for (int i = 0; i < 3000001; ++i) mesh->add_vertices();
+  for (int i = 0; i < 3; ++i) mesh->add_indices(static_cast<uint32_t>(i));
+  request.set_skip_fast(true);
+  request.set_ground_truth(true);
+  *request.add_items()->mutable_explicit_() =
+      TrajectoryToProto(DrawCandidate(problem.initial, problem.sampler, rng));
+  grpc::ClientContext context;
+  context.set_deadline(testing::In(60s));
+  v1::CheckResponse response;
+  const grpc::Status refused = c.stub->Check(&context, request, &response);
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(refused.error_message(),
+            "convex.obstacles[0].mesh.vertices: the scene's meshes have 3000001 vertices so far; "
+            "the limit is 3000000");
+}
+
+// ---------- call time ----------
+
+// `n` items through a stopping-prisms scene, each labelled by the ground truth (~0.1 ms or more
+// each: far beyond any bound the tests set).
+v1::CheckRequest LongCheck(int n) {
+  Random rng(6);
+  PlanProblem problem;
+  EXPECT_TRUE(DrawScenarioProblem("stopping-prisms", rng, &problem));
+  v1::PlanRequest plan;
+  PlanProblemToProto(problem, &plan);
+  v1::CheckRequest request;
+  *request.mutable_gravity() = plan.gravity();
+  *request.mutable_limits() = plan.limits();
+  *request.mutable_convex() = plan.convex();
+  request.set_ground_truth(true);
+  for (int i = 0; i < n; ++i) {
+    *request.add_items()->mutable_explicit_() =
+        TrajectoryToProto(DrawCandidate(problem.initial, problem.sampler, rng));
+  }
+  return request;
+}
+
+// A prism over a regular 32-gon (34 planes, 64 vertices) centred at (x, y, 0), away from the
+// stopping-prisms scene: a valid polytope whose validation costs ~34^4 plane operations.
+v1::Obstacle Prism32(double x, double y) {
+  constexpr int kSides = 32;
+  constexpr double kPi = 3.14159265358979323846;
+  v1::Obstacle o;
+  v1::ConvexPolytope* p = o.mutable_polytope();
+  auto vec = [](v1::Vec3* v, double a, double b, double c) { v->set_x(a), v->set_y(b), v->set_z(c); };
+  for (int k = 0; k < kSides; ++k) {
+    const double mid = 2 * kPi * (k + 0.5) / kSides;
+    v1::Plane* plane = p->add_planes();
+    vec(plane->mutable_normal(), std::cos(mid), std::sin(mid), 0);
+    plane->set_offset(std::cos(mid) * x + std::sin(mid) * y + std::cos(kPi / kSides));
+  }
+  v1::Plane* top = p->add_planes();
+  vec(top->mutable_normal(), 0, 0, 1);
+  top->set_offset(1);
+  v1::Plane* bottom = p->add_planes();
+  vec(bottom->mutable_normal(), 0, 0, -1);
+  bottom->set_offset(1);
+  for (int k = 0; k < kSides; ++k) {
+    const double a = 2 * kPi * k / kSides;
+    vec(p->add_vertices(), x + std::cos(a), y + std::sin(a), 1);
+    vec(p->add_vertices(), x + std::cos(a), y + std::sin(a), -1);
+  }
+  return o;
+}
+
+TEST(CallTime, DISABLED_PrismValidationCost) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
+  Connection c(server);
+  for (int n : {1, 100, 1000}) {
+    v1::CheckRequest request = LongCheck(1);
+    for (int i = 0; i < n; ++i) *request.mutable_convex()->add_obstacles() = Prism32(100 + 3 * (i % 100), 3 * (i / 100));
+    const auto start = std::chrono::steady_clock::now();
+    grpc::ClientContext context;
+    v1::CheckResponse response;
+    const grpc::Status status = c.stub->Check(&context, request, &response);
+    std::printf("%d prisms: %s %.1f ms\n", n, status.error_message().c_str(),
+                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+  }
+}
+
+TEST(CallTime, MaxCallMsEndsCallsWithoutADeadline) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--max-call-ms", "300"});
+  ASSERT_FALSE(server.address().empty());
+  Connection c(server);
+  {
+    grpc::ClientContext context;  // no deadline
+    v1::CheckResponse response;
+    const grpc::Status status = c.stub->Check(&context, LongCheck(100000), &response);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+    EXPECT_NE(status.error_message().find("deadline (--max-call-ms 300) reached"), std::string::npos)
+        << status.error_message();
+  }
+  {
+    // A count-only plan of 10^8 candidates: minutes without the bound.
+    v1::PlanRequest request = testing::ScenarioRequest(5);
+    request.mutable_budget()->set_max_candidates(100000000);
+    grpc::ClientContext context;
+    v1::PlanResponse response;
+    const grpc::Status status = c.stub->Plan(&context, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+    EXPECT_NE(status.error_message().find("deadline (--max-call-ms 300) reached after"),
+              std::string::npos)
+        << status.error_message();
+  }
+  EXPECT_EQ(GetStats(c.stub.get()).running_calls(), 0u);
+}
+
+// A Check past its deadline is counted as DEADLINE_EXCEEDED, not CANCELLED (gRPC marks a call
+// past its deadline cancelled too).
+TEST(CallTime, ACheckPastItsDeadlineIsCountedAsDeadlineExceeded) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
+  ASSERT_FALSE(server.address().empty());
+  Connection c(server);
+  // ~3 s of work on the machines here (~30 us an item), ~0.3 s to send and parse: the deadline
+  // passes inside the service.
+  grpc::ClientContext context;
+  context.set_deadline(testing::In(1200ms));
+  v1::CheckResponse response;
+  const grpc::Status status = c.stub->Check(&context, LongCheck(100000), &response);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+  ASSERT_TRUE(Eventually([&] { return GetStats(c.stub.get()).running_calls() == 0; }));
+  const v1::ServerStats stats = GetStats(c.stub.get());
+  EXPECT_EQ(CallCount(stats, "Check/DEADLINE_EXCEEDED"), 1u);
+  EXPECT_EQ(CallCount(stats, "Check/CANCELLED"), 0u);
+}
+
+// 9000 polytopes take ~2.5 s to validate (~0.3 ms each); the deadline passes inside validation,
+// which stops there: counted as DEADLINE_EXCEEDED. Validated to the end before admission, the
+// call used to be admitted past its deadline and counted as CANCELLED.
+TEST(CallTime, ValidationStopsAtTheDeadline) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
+  ASSERT_FALSE(server.address().empty());
+  Connection c(server);
+  v1::CheckRequest request = LongCheck(1);
+  for (int i = 0; i < 9000; ++i) *request.mutable_convex()->add_obstacles() = Prism32(100 + 3 * (i % 100), 3 * (i / 100));
+  grpc::ClientContext context;
+  context.set_deadline(testing::In(1500ms));
+  v1::CheckResponse response;
+  const grpc::Status status = c.stub->Check(&context, request, &response);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << status.error_message();
+  ASSERT_TRUE(Eventually([&] {
+    const v1::ServerStats s = GetStats(c.stub.get());
+    return s.running_calls() == 0 && CallCount(s, "Check/DEADLINE_EXCEEDED") +
+                                             CallCount(s, "Check/CANCELLED") == 1;
+  }));
+  const v1::ServerStats stats = GetStats(c.stub.get());
+  EXPECT_EQ(CallCount(stats, "Check/DEADLINE_EXCEEDED"), 1u);
+  EXPECT_EQ(CallCount(stats, "Check/CANCELLED"), 0u);
+}
+
+TEST(CallTime, DISABLED_LongCheckCost) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
+  Connection c(server);
+  for (int n : {1000, 10000}) {
+    const auto start = std::chrono::steady_clock::now();
+    grpc::ClientContext context;
+    v1::CheckResponse response;
+    const grpc::Status status = c.stub->Check(&context, LongCheck(n), &response);
+    std::printf("%d items: %s %.1f ms\n", n, status.error_message().c_str(),
+                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+  }
+}
+
+// A measurement, not a test: run with --gtest_also_run_disabled_tests --gtest_filter='*ProbeCosts*'.
+// Each probe of the issue on a fresh server: the answer, the time to it, the server's peak RSS.
+std::string PeakRss(pid_t pid) {
+  std::string peak;
+  if (FILE* f = std::fopen(("/proc/" + std::to_string(pid) + "/status").c_str(), "r")) {
+    char line[256];
+    while (std::fgets(line, sizeof line, f)) {
+      if (std::strncmp(line, "VmHWM:", 6) == 0) peak = std::string(line + 6, std::strlen(line + 6) - 1);
+    }
+    std::fclose(f);
+  }
+  return peak;
+}
+
+TEST(Probes, DISABLED_ProbeCosts) {
+  auto run = [](const char* name, const std::function<grpc::Status(v1::Planner::Stub*)>& call) {
+    ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
+    grpc::ChannelArguments arguments;
+    arguments.SetMaxReceiveMessageSize(-1);
+    auto stub = v1::Planner::NewStub(
+        grpc::CreateCustomChannel(server.address(), grpc::InsecureChannelCredentials(), arguments));
+    const auto start = std::chrono::steady_clock::now();
+    const grpc::Status status = call(stub.get());
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    std::printf("%s: %s after %.0f ms (%s); server peak RSS %s\n", name,
+                StatusCodeName(status.error_code()), ms, status.error_message().substr(0, 120).c_str(),
+                PeakRss(server.pid()).c_str());
+  };
+  run("batch 1024 x 10000 samples", [](v1::Planner::Stub* stub) {
+    v1::PlanBatchResponse response;
+    return CallBatch(stub, BatchOf(1024, 10000), &response, 120s);
+  });
+  run("batch of 5 2048x2048 PNG16", [](v1::Planner::Stub* stub) {
+    v1::PlanRequest big = PngDepthRequest(0);
+    v1::DepthImage* image = big.mutable_depth()->mutable_image();
+    image->mutable_intrinsics()->set_width(2048);
+    image->mutable_intrinsics()->set_height(2048);
+    image->mutable_intrinsics()->set_cx(1024);
+    image->mutable_intrinsics()->set_cy(1024);
+    image->set_data(Gray16Png(2048, 2048, std::vector<uint16_t>(2048 * 2048, 3000), 0));
+    v1::PlanBatchRequest batch;
+    for (int i = 0; i < 5; ++i) *batch.add_problems() = big;
+    v1::PlanBatchResponse response;
+    return CallBatch(stub, batch, &response, 120s);
+  });
+  run("Check, one mesh of 3e7 empty vertices (60 MB)", [](v1::Planner::Stub* stub) {
+    v1::CheckRequest request = LongCheck(1);
+    request.set_skip_fast(true);
+    v1::Mesh* mesh = request.mutable_convex()->add_obstacles()->mutable_mesh();
+    for (int i = 0; i < 30000000; ++i) mesh->add_vertices();
+    for (int i = 0; i < 3; ++i) mesh->add_indices(static_cast<uint32_t>(i));
+    grpc::ClientContext context;
+    context.set_deadline(testing::In(120s));
+    v1::CheckResponse response;
+    return stub->Check(&context, request, &response);
+  });
 }
 
 }  // namespace
