@@ -106,6 +106,9 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
   };
   // What depends on no other item: feasibility (unless the batched block did it), the room
   // bounds, the ground truth (thread-safe).
+  // Inside one item's convex ground truth (up to ~1 s), every kStopPollQueries queries.
+  StopPoll stop(should_stop);
+  const std::function<bool()> stop_inside_item = [&stop] { return stop.Stop(); };
   auto independent_checks = [&](int i, bool feasibility_done) {
     const Trajectory& traj = problem.trajectories[i];
     TrajectoryCheck& r = (*results)[i];
@@ -120,7 +123,7 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
       // other items are (the pyramids share the largest).
       r.ground_truth =
           truth ? truth->Check(traj, limits.radius, options.tolerance,
-                               options.ground_truth_max_queries)
+                               options.ground_truth_max_queries, &stop_inside_item)
                 : depth_truth->Check(focal_path(traj), limits.radius + traj.initial.position.norm(),
                                      options.tolerance, options.ground_truth_max_queries);
       r.ground_truth_us = Microseconds(Clock::now() - start);
@@ -128,7 +131,6 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
     }
   };
 
-  StopPoll stop(should_stop);
   std::atomic<int> done{0};
   auto stopped_message = [&] { return "stopped after " + std::to_string(done.load()) + " trajectories"; };
   if (pyramids) {

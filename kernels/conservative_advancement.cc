@@ -114,8 +114,11 @@ VelocityQuartic VelocityQuartic::Of(const Trajectory& traj) {
 GroundTruthResult CheckByConservativeAdvancement(
     const Trajectory& traj, const std::vector<VelocityQuartic>& group_velocities,
     const GroupSignedDistance& signed_distance, double vehicle_radius, double tolerance,
-    int64_t max_queries) {
+    int64_t max_queries, const std::function<bool()>* stop) {
   GroundTruthResult result;
+  auto stopped = [&] {
+    return stop && *stop && result.queries > 0 && result.queries % kStopPollQueries == 0 && (*stop)();
+  };
   if (!ValidInput(traj, vehicle_radius, tolerance, max_queries)) {
     result.invalid_input = true;
     return result;
@@ -142,7 +145,7 @@ GroundTruthResult CheckByConservativeAdvancement(
   while (!events.empty()) {
     const auto [t, g] = events.top();
     events.pop();
-    if (result.queries >= max_queries) {
+    if (result.queries >= max_queries || stopped()) {
       result.query_limit_reached = true;
       result.first_contact_time = t;
       return result;
@@ -178,7 +181,10 @@ GroundTruthResult CheckByConservativeAdvancement(
   while (!open.empty()) {
     const Interval top = open.top();
     const double slack = std::max(kClearanceAccuracy * result.clearance, tolerance);
-    if (top.lower_bound >= result.clearance - slack || result.queries >= refinement_end) break;
+    if (top.lower_bound >= result.clearance - slack || result.queries >= refinement_end ||
+        stopped()) {
+      break;
+    }
     open.pop();
     const double length = top.b - top.a;
     const double travel = schedule.TravelBound(top.group, top.a, top.b);

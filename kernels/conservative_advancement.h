@@ -43,10 +43,13 @@ using GroupSignedDistance = std::function<double(size_t group, const Vec3& p, do
 // the obstacle groups, group g moving at `group_velocities[g]` relative to the trajectory and at
 // signed distance `signed_distance(g, x(t), t)`: contact means signed distance - vehicle_radius <=
 // `tolerance` (> 0). Each call of signed_distance counts as one query; at most `max_queries` (> 0)
-// are spent. No groups: FREE with infinite clearance.
+// are spent. No groups: FREE with infinite clearance. `stop`, when given, is asked every
+// kStopPollQueries queries; true ends the check as if the query budget were spent (COLLIDES with
+// query_limit_reached): a caller's deadline inside one long item.
+inline constexpr int64_t kStopPollQueries = 1024;
 GroundTruthResult CheckByConservativeAdvancement(
     const Trajectory& traj, const std::vector<VelocityQuartic>& group_velocities,
     const GroupSignedDistance& signed_distance, double vehicle_radius, double tolerance,
-    int64_t max_queries);
+    int64_t max_queries, const std::function<bool()>* stop = nullptr);
 
 }  // namespace rapidplan

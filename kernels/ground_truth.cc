@@ -463,7 +463,8 @@ bool GroundTruth::MeshIsClosed(int mesh_index) const {
 }
 
 GroundTruthResult GroundTruth::Check(const Trajectory& traj, double vehicle_radius,
-                                     double tolerance, int64_t max_queries) const {
+                                     double tolerance, int64_t max_queries,
+                                     const std::function<bool()>* stop) const {
   std::vector<VelocityQuartic> velocities;
   velocities.reserve(impl_->groups.size());
   for (const Impl::Group& group : impl_->groups) {
@@ -475,7 +476,7 @@ GroundTruthResult GroundTruth::Check(const Trajectory& traj, double vehicle_radi
       [&impl](size_t g, const Vec3& p_W, double t) {
         return impl.GroupSignedDistance(impl.groups[g], p_W, t);
       },
-      vehicle_radius, tolerance, max_queries);
+      vehicle_radius, tolerance, max_queries, stop);
 }
 
 }  // namespace rapidplan

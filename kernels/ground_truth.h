@@ -67,6 +67,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <vector>
@@ -104,9 +105,10 @@ class GroundTruth {
 
   // Labels `traj` (world frame, t in [0, duration]) for a vehicle sphere of radius
   // `vehicle_radius` >= 0; contact means clearance <= `tolerance` (> 0, e.g. 1e-6 m). Spends at
-  // most `max_queries` (> 0) distance evaluations.
+  // most `max_queries` (> 0) distance evaluations. `stop`: as CheckByConservativeAdvancement's.
   GroundTruthResult Check(const Trajectory& traj, double vehicle_radius, double tolerance,
-                          int64_t max_queries = kGroundTruthMaxQueries) const;
+                          int64_t max_queries = kGroundTruthMaxQueries,
+                          const std::function<bool()>* stop = nullptr) const;
 
   // Signed distance from p_W to the nearest obstacle surface with the obstacles at time t
   // (negative inside a solid obstacle or a closed mesh; +inf with no obstacles).

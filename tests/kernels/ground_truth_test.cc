@@ -11,6 +11,7 @@
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
+#include "kernels/conservative_advancement.h"
 #include "kernels/random.h"
 #include "scenes/scenarios.h"
 #include "tests/kernels/shapes.h"
@@ -652,6 +653,28 @@ TEST(GroundTruthCreate, NamesTheInvalidField) {
   EXPECT_NE(s.message().find("meshes[0].triangles[0]: vertex index 3"), std::string::npos)
       << s.message();
   EXPECT_FALSE(truth);
+}
+
+// A long item (1000 m/s for 60 s at 1 cm of clearance: millions of advancement steps) stops at
+// the first poll after `stop` turns true, rather than running its whole query budget.
+TEST(ConservativeAdvancement, StopEndsALongCheckAtTheNextPoll) {
+  Trajectory traj;
+  traj.initial.velocity = Vec3(1000, 0, 0);
+  traj.duration = 60;
+  const std::vector<VelocityQuartic> velocities = {VelocityQuartic::Of(traj)};
+  const GroupSignedDistance distance = [](size_t, const Vec3&, double) { return 0.01; };
+  const GroundTruthResult full =
+      CheckByConservativeAdvancement(traj, velocities, distance, 0.0, 1e-6, 100000);
+  EXPECT_TRUE(full.query_limit_reached);
+  EXPECT_EQ(full.queries, 100000);
+  int polls = 0;
+  const std::function<bool()> stop = [&polls] { return ++polls >= 3; };
+  const GroundTruthResult stopped =
+      CheckByConservativeAdvancement(traj, velocities, distance, 0.0, 1e-6, 100000, &stop);
+  EXPECT_TRUE(stopped.query_limit_reached);
+  EXPECT_EQ(stopped.label, full.label);  // what a spent budget answers
+  EXPECT_EQ(polls, 3);
+  EXPECT_EQ(stopped.queries, 3 * kStopPollQueries);
 }
 
 }  // namespace

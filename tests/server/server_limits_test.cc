@@ -637,5 +637,39 @@ TEST(Probes, DISABLED_ProbeCosts) {
   });
 }
 
+// A measurement, not a test: --gtest_also_run_disabled_tests --gtest_filter='*SlowItem*'. One
+// Check item whose ground truth spends its whole query budget (~1e6 queries), alone and then with a
+// 200 ms deadline: prints the item's time, and how long the deadline-bound call took to answer
+// and to free its slot.
+TEST(CallTime, DISABLED_SlowItem) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
+  Connection c(server);
+  v1::CheckRequest request = LongCheck(1);
+  v1::Trajectory* t = request.mutable_items(0)->mutable_explicit_();
+  t->mutable_alpha()->set_x(1e12), t->mutable_alpha()->set_y(-1e12), t->mutable_alpha()->set_z(1e12);
+  t->mutable_beta()->set_x(-1e12), t->mutable_beta()->set_y(1e12), t->mutable_beta()->set_z(-1e12);
+  t->set_duration(60);
+  {
+    grpc::ClientContext context;
+    v1::CheckResponse response;
+    const grpc::Status status = c.stub->Check(&context, request, &response);
+    std::printf("alone: %s, ground truth %.0f ms, query limit %d\n", status.error_message().c_str(),
+                response.results_size() ? response.results(0).ground_truth_us() / 1000 : -1.0,
+                response.results_size() ? response.results(0).ground_truth_query_limit_reached() : -1);
+  }
+  const auto start = std::chrono::steady_clock::now();
+  grpc::ClientContext context;
+  context.set_deadline(testing::In(200ms));
+  v1::CheckResponse response;
+  const grpc::Status status = c.stub->Check(&context, request, &response);
+  const double answered =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  while (GetStats(c.stub.get()).running_calls() != 0) std::this_thread::sleep_for(1ms);
+  const double freed =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  std::printf("200 ms deadline: %s after %.0f ms, slot free after %.0f ms\n",
+              StatusCodeName(status.error_code()), answered, freed);
+}
+
 }  // namespace
 }  // namespace rapidplan
