@@ -1,8 +1,9 @@
 // A minimal HTTP/1.1 endpoint for Prometheus scrapes: GET /metrics answers 200 with the text
 // exposition (Content-Type: text/plain; version=0.0.4) and closes the connection; other paths 404,
-// other methods 405, a malformed or oversized (> 8 KiB) request head 400. One thread, one
-// connection at a time, 2 s to send the request head. No Prometheus C++ client is packaged in
-// Debian 12, hence this.
+// other methods 405, a malformed or oversized (> 8 KiB, blank line included) request head 400.
+// One thread serves up to 64 connections at once (poll, non-blocking sockets; a 65th closes the
+// oldest), each with 2 s to send its head and 2 s to take the answer, so a slow or silent client
+// delays no other. No Prometheus C++ client is packaged in Debian 12, hence this.
 #pragma once
 
 #include <atomic>
@@ -26,7 +27,8 @@ class MetricsHttpServer {
 
  private:
   void Serve();
-  void HandleConnection(int fd);
+  // The answer to a complete request head.
+  std::string Answer(const std::string& head);
 
   std::function<std::string()> body_;
   int listen_fd_ = -1;

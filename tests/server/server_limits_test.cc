@@ -12,6 +12,7 @@
 #include <png.h>
 #include <zlib.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -669,6 +670,59 @@ TEST(CallTime, DISABLED_SlowItem) {
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   std::printf("200 ms deadline: %s after %.0f ms, slot free after %.0f ms\n",
               StatusCodeName(status.error_code()), answered, freed);
+}
+
+// ---------- /metrics ----------
+
+int ConnectTo(const std::string& address) {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<uint16_t>(std::stoi(address.substr(address.rfind(':') + 1))));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+    close(fd);
+    return -1;
+  }
+  return fd;
+}
+
+// The probe: 20 silent connections and 5 that trickle a byte every 100 ms. One connection at a
+// time with 2 s each, a scrape behind them waited ~50 s (HttpExchange gives up after 5 s).
+TEST(MetricsLimits, SilentAndTricklingClientsDoNotDelayAScrape) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--metrics-listen", "127.0.0.1:0"});
+  ASSERT_FALSE(server.metrics_address().empty());
+  std::vector<int> silent, trickling;
+  for (int i = 0; i < 20; ++i) silent.push_back(ConnectTo(server.metrics_address()));
+  for (int i = 0; i < 5; ++i) trickling.push_back(ConnectTo(server.metrics_address()));
+  std::atomic<bool> done{false};
+  std::thread trickle([&] {
+    const std::string head = "GET /metrics HTTP/1.1\r\nX-Slow: 1\r\n\r\n";
+    for (size_t k = 0; !done && k < head.size(); ++k) {
+      for (int fd : trickling) send(fd, head.data() + k, 1, MSG_NOSIGNAL);
+      std::this_thread::sleep_for(100ms);
+    }
+  });
+  for (int k = 0; k < 3; ++k) {
+    const std::string reply = testing::HttpExchange(server.metrics_address(), "GET /metrics HTTP/1.1\r\n\r\n");
+    EXPECT_EQ(reply.rfind("HTTP/1.1 200", 0), 0u) << "scrape " << k << ": " << reply.substr(0, 80);
+  }
+  done = true;
+  trickle.join();
+  for (int fd : silent) close(fd);
+  for (int fd : trickling) close(fd);
+}
+
+// 200 connections at once (above the 64 served together): the oldest are closed, and a scrape
+// still gets through.
+TEST(MetricsLimits, AConnectionFloodClosesTheOldestAndServesTheNewest) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--metrics-listen", "127.0.0.1:0"});
+  ASSERT_FALSE(server.metrics_address().empty());
+  std::vector<int> flood;
+  for (int i = 0; i < 200; ++i) flood.push_back(ConnectTo(server.metrics_address()));
+  const std::string reply = testing::HttpExchange(server.metrics_address(), "GET /metrics HTTP/1.1\r\n\r\n");
+  EXPECT_EQ(reply.rfind("HTTP/1.1 200", 0), 0u) << reply.substr(0, 80);
+  for (int fd : flood) close(fd);
 }
 
 }  // namespace

@@ -185,6 +185,22 @@ TEST(MetricsHttp, ServesMetricsAndRefusesEverythingElse) {
   server.Stop();
 }
 
+// The head limit is 8192 bytes, its closing blank line included.
+TEST(MetricsHttp, TheHeadLimitIs8KiBExactly) {
+  MetricsHttpServer server([] { return std::string("up 1\n"); });
+  std::string error;
+  ASSERT_TRUE(server.Start("127.0.0.1:0", &error)) << error;
+  auto head_of = [](size_t size) {
+    std::string head = "GET /metrics HTTP/1.1\r\nX-Pad: ";
+    head += std::string(size - head.size() - 4, 'p');
+    return head + "\r\n\r\n";
+  };
+  ASSERT_EQ(head_of(8192).size(), 8192u);
+  EXPECT_EQ(HttpExchange(server.port(), head_of(8192)).rfind("HTTP/1.1 200", 0), 0u);
+  EXPECT_EQ(HttpExchange(server.port(), head_of(8193)).rfind("HTTP/1.1 400", 0), 0u);
+  EXPECT_EQ(HttpExchange(server.port(), head_of(9216)).rfind("HTTP/1.1 400", 0), 0u);
+}
+
 TEST(MetricsHttp, BadAddressesAreErrorsNamingTheFlag) {
   MetricsHttpServer server([] { return std::string(); });
   std::string error;
