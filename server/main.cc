@@ -10,7 +10,15 @@
 #include <string>
 #include <thread>
 
+#include <netdb.h>
+#include <poll.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
 #include <unistd.h>
+
+#include <atomic>
+#include <condition_variable>
+#include <mutex>
 
 #include <CLI/CLI.hpp>
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
@@ -98,6 +106,52 @@ void EnsurePassiveOpenMpWait(char** argv) {
                std::strerror(errno));
 }
 
+// Raises the soft limit on open descriptors to the hard one: every connection costs one, and a
+// listener that hits the limit (1024 under systemd's default) stops accepting for good.
+void RaiseDescriptorLimit() {
+  rlimit limit{};
+  if (getrlimit(RLIMIT_NOFILE, &limit) != 0) return;
+  const rlim_t before = limit.rlim_cur;
+  if (limit.rlim_cur < limit.rlim_max) {
+    limit.rlim_cur = limit.rlim_max;
+    if (setrlimit(RLIMIT_NOFILE, &limit) != 0) limit.rlim_cur = before;
+  }
+  spdlog::info("open descriptors: at most {} (soft limit {} at start, hard limit {})",
+               static_cast<uint64_t>(limit.rlim_cur), static_cast<uint64_t>(before),
+               static_cast<uint64_t>(limit.rlim_max));
+}
+
+// Whether the gRPC listener at host:port still accepts: connects, sends the HTTP/2 client preface
+// and waits up to 2 s for any answer (the server's SETTINGS, a TLS alert, or a close). A listener
+// that has stopped accepting (descriptors exhausted) leaves the connection in its backlog,
+// unanswered.
+bool ListenerAnswers(const std::string& host, int port) {
+  addrinfo hints{};
+  hints.ai_family = AF_UNSPEC;
+  hints.ai_socktype = SOCK_STREAM;
+  addrinfo* found = nullptr;
+  std::string name = host;
+  if (name.size() >= 2 && name.front() == '[') name = name.substr(1, name.size() - 2);
+  if (name == "0.0.0.0" || name.empty()) name = "127.0.0.1";
+  if (name == "::") name = "::1";
+  if (getaddrinfo(name.c_str(), std::to_string(port).c_str(), &hints, &found) != 0) return true;
+  bool answered = false;
+  const int fd = socket(found->ai_family, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (fd >= 0) {
+    timeval timeout{2, 0};
+    setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &timeout, sizeof timeout);
+    if (connect(fd, found->ai_addr, found->ai_addrlen) == 0) {
+      static const char kPreface[] = "PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n\0\0\0\4\0\0\0\0\0";
+      send(fd, kPreface, sizeof kPreface - 1, MSG_NOSIGNAL);
+      pollfd p{fd, POLLIN, 0};
+      answered = poll(&p, 1, 2000) > 0;
+    }
+    close(fd);
+  }
+  freeaddrinfo(found);
+  return answered;
+}
+
 int UsageError(const std::string& message) {
   std::fprintf(stderr, "rapidplan-server: %s\n", message.c_str());
   return 2;
@@ -113,6 +167,9 @@ int main(int argc, char** argv) {
   rapidplan::ServiceOptions options;
   options.threads = std::max(1u, std::thread::hardware_concurrency());
   int64_t max_queued_calls = -1;
+  uint32_t handshake_timeout_ms = 10000;
+  uint32_t max_connection_idle_ms = 300000;
+  uint32_t listener_probe_ms = 5000;
 
   CLI::App app{
       "rapidplan-server: plans minimum-jerk quadcopter trajectories through convex obstacles and\n"
@@ -184,6 +241,22 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--max-message-bytes", options.max_message_bytes, "largest request accepted")
       ->check(CLI::Range(uint64_t{1024}, uint64_t{1} << 30))
+      ->capture_default_str();
+  app.add_option("--handshake-timeout-ms", handshake_timeout_ms,
+                 "a connection that has not completed its TLS and HTTP/2 handshake by then is "
+                 "closed (gRPC's default is 120 s)")
+      ->check(CLI::Range(100u, 600000u))
+      ->capture_default_str();
+  app.add_option("--max-connection-idle-ms", max_connection_idle_ms,
+                 "a connection with no call for this long is closed with GOAWAY (clients "
+                 "reconnect when they next call); 0: never")
+      ->check(CLI::Range(0u, 24u * 3600u * 1000u))
+      ->capture_default_str();
+  app.add_option("--listener-probe-ms", listener_probe_ms,
+                 "how often the server connects to its own gRPC port; while that gets no answer "
+                 "within 2 s (the listener stopped accepting, e.g. out of descriptors) health "
+                 "checks say NOT_SERVING; 0: no probe")
+      ->check(CLI::Range(0u, 3600u * 1000u))
       ->capture_default_str();
   app.add_option("--metrics-listen", metrics_listen,
                  "serve Prometheus text exposition at http://HOST:PORT/metrics (port 0 picks one, "
@@ -264,6 +337,7 @@ int main(int argc, char** argv) {
 
   spdlog::set_default_logger(spdlog::stderr_color_mt("rapidplan-server"));
   spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ %v");
+  RaiseDescriptorLimit();
 
   // Signals are taken by one thread with sigwait, so no handler runs inside gRPC's threads.
   sigset_t stop_signals;
@@ -281,6 +355,10 @@ int main(int argc, char** argv) {
   builder.SetMaxReceiveMessageSize(static_cast<int>(options.max_message_bytes));
   // A backstop behind the estimate each call makes before its work (--max-reply-bytes).
   builder.SetMaxSendMessageSize(static_cast<int>(std::min<uint64_t>(options.max_reply_bytes, INT32_MAX)));
+  builder.AddChannelArgument(GRPC_ARG_SERVER_HANDSHAKE_TIMEOUT_MS, static_cast<int>(handshake_timeout_ms));
+  if (max_connection_idle_ms > 0) {
+    builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_IDLE_MS, static_cast<int>(max_connection_idle_ms));
+  }
   builder.RegisterService(&service);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (!server || port == 0) {
@@ -316,12 +394,45 @@ int main(int argc, char** argv) {
   std::printf("listening on %s:%d\n", host.c_str(), port);
   std::fflush(stdout);
 
+  // The listener probe: health follows whether the gRPC port still accepts.
+  std::mutex probe_mutex;
+  std::condition_variable probe_stop;
+  bool probe_stopping = false;
+  std::thread probe;
+  if (listener_probe_ms > 0 && listen.rfind("unix:", 0) != 0) {
+    probe = std::thread([&] {
+      bool serving = true;
+      std::unique_lock<std::mutex> lock(probe_mutex);
+      while (!probe_stop.wait_for(lock, std::chrono::milliseconds(listener_probe_ms),
+                                  [&] { return probe_stopping; })) {
+        lock.unlock();
+        const bool answers = ListenerAnswers(host, port);
+        lock.lock();
+        if (answers == serving || probe_stopping) continue;
+        serving = answers;
+        server->GetHealthCheckService()->SetServingStatus(serving);
+        if (serving) {
+          spdlog::info("the gRPC listener answers again: health SERVING");
+        } else {
+          spdlog::error("the gRPC listener on {}:{} does not answer (out of descriptors?): health "
+                        "NOT_SERVING", host, port);
+        }
+      }
+    });
+  }
+
   int signal_number = 0;
   sigwait(&stop_signals, &signal_number);
+  {
+    std::lock_guard<std::mutex> lock(probe_mutex);
+    probe_stopping = true;
+  }
+  probe_stop.notify_all();  // joined after the server stops: a probe in flight takes up to 2 s
   spdlog::info("{} received: finishing calls in flight, then stopping", strsignal(signal_number));
   service.BeginShutdown();
   server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(10));
   server->Wait();
+  if (probe.joinable()) probe.join();
   metrics.Stop();
   spdlog::info("rapidplan-server stopped");
   return 0;

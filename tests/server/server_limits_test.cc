@@ -19,6 +19,7 @@
 #include <thread>
 #include <vector>
 
+#include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
@@ -722,6 +723,93 @@ TEST(MetricsLimits, AConnectionFloodClosesTheOldestAndServesTheNewest) {
   for (int i = 0; i < 200; ++i) flood.push_back(ConnectTo(server.metrics_address()));
   const std::string reply = testing::HttpExchange(server.metrics_address(), "GET /metrics HTTP/1.1\r\n\r\n");
   EXPECT_EQ(reply.rfind("HTTP/1.1 200", 0), 0u) << reply.substr(0, 80);
+  for (int fd : flood) close(fd);
+}
+
+// ---------- descriptor floods ----------
+
+// The server starts with a soft descriptor limit of 256 (the test lowers its own for the child,
+// then restores it); 300 idle TCP connections used to exhaust it, and the listener never accepted
+// again. The server raises the soft limit to the hard one at start.
+TEST(DescriptorLimits, AFloodAboveTheSoftLimitAtStartLeavesTheListenerAccepting) {
+  rlimit saved{};
+  ASSERT_EQ(getrlimit(RLIMIT_NOFILE, &saved), 0);
+  if (saved.rlim_max < 2048) GTEST_SKIP() << "hard descriptor limit " << saved.rlim_max;
+  rlimit low = saved;
+  low.rlim_cur = 256;
+  ASSERT_EQ(setrlimit(RLIMIT_NOFILE, &low), 0);
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
+  ASSERT_EQ(setrlimit(RLIMIT_NOFILE, &saved), 0);
+  ASSERT_FALSE(server.address().empty());
+  std::vector<int> flood;
+  for (int i = 0; i < 300; ++i) flood.push_back(ConnectTo(server.address()));
+  {
+    Connection c(server);  // a new connection, after the flood
+    v1::PlanResponse response;
+    const grpc::Status status =
+        testing::CallPlan(c.stub.get(), testing::ScenarioRequest(1), &response, 10000ms);
+    EXPECT_TRUE(status.ok()) << status.error_message();
+  }
+  for (int fd : flood) close(fd);
+  Connection c(server);
+  v1::PlanResponse response;
+  EXPECT_TRUE(testing::CallPlan(c.stub.get(), testing::ScenarioRequest(2), &response, 10000ms).ok());
+}
+
+// A connection that never completes its handshake is closed after --handshake-timeout-ms.
+TEST(DescriptorLimits, ConnectionsThatNeverHandshakeAreClosed) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--handshake-timeout-ms", "300"});
+  ASSERT_FALSE(server.address().empty());
+  const int fd = ConnectTo(server.address());
+  ASSERT_GE(fd, 0);
+  timeval timeout{20, 0};  // bounds the test; the server closes it long before
+  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
+  // The server's SETTINGS frame may come first; then an orderly close (0), not the timeout (-1).
+  char buffer[256];
+  ssize_t n;
+  while ((n = recv(fd, buffer, sizeof buffer, 0)) > 0) {
+  }
+  EXPECT_EQ(n, 0);
+  close(fd);
+}
+
+// With the hard limit too low to raise (lowered on the running server with prlimit), a flood
+// exhausts the descriptors: health checks then say NOT_SERVING rather than SERVING over a dead
+// listener.
+TEST(DescriptorLimits, HealthSaysNotServingWhileTheListenerIsDead) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--listener-probe-ms", "200"});
+  ASSERT_FALSE(server.address().empty());
+  auto channel = grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
+  // grpc.health.v1.Health/Check of the empty request; the reply's bytes: 08 01 SERVING, 08 02
+  // NOT_SERVING ("" when the call fails).
+  auto status_of = [&] {
+    grpc::ClientContext context;
+    context.set_deadline(testing::In(5s));
+    grpc::Slice empty("");
+    grpc::ByteBuffer request_bytes(&empty, 1), response_bytes;
+    grpc::GenericStub generic(channel);
+    grpc::CompletionQueue cq;
+    auto call = generic.PrepareUnaryCall(&context, "/grpc.health.v1.Health/Check", request_bytes, &cq);
+    call->StartCall();
+    grpc::Status status;
+    call->Finish(&response_bytes, &status, reinterpret_cast<void*>(1));
+    void* tag;
+    bool ok;
+    cq.Next(&tag, &ok);
+    std::string bytes;
+    std::vector<grpc::Slice> slices;
+    if (status.ok() && response_bytes.Dump(&slices).ok()) {
+      for (const auto& slice : slices) bytes.append(reinterpret_cast<const char*>(slice.begin()), slice.size());
+    }
+    return bytes;
+  };
+  const std::string kServing("\x08\x01", 2), kNotServing("\x08\x02", 2);
+  ASSERT_EQ(status_of(), kServing);
+  const rlimit tight{128, 128};
+  ASSERT_EQ(prlimit(server.pid(), RLIMIT_NOFILE, &tight, nullptr), 0);
+  std::vector<int> flood;
+  for (int i = 0; i < 200; ++i) flood.push_back(ConnectTo(server.address()));
+  EXPECT_TRUE(Eventually([&] { return status_of() == kNotServing; }));
   for (int fd : flood) close(fd);
 }
 
