@@ -10,7 +10,9 @@
 #include <string>
 #include <thread>
 
+#include <arpa/inet.h>
 #include <netdb.h>
+#include <netinet/in.h>
 #include <poll.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
@@ -21,6 +23,7 @@
 #include <mutex>
 
 #include <CLI/CLI.hpp>
+#include <grpc/support/log.h>
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
 #include <grpcpp/grpcpp.h>
@@ -29,16 +32,55 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include "server/log_limit.h"
 #include "server/metrics_http.h"
 #include "server/planner_service.h"
 
 namespace {
 
-// host:port with host 127.x.y.z, localhost, [::1] (or the unix: scheme, local by definition).
+// Splits "host:port" ("[v6]:port" for IPv6). False without a port of 1-5 digits: gRPC would
+// take "127.0.0.1" alone as host 127.0.0.1, port 443.
+bool SplitHostPort(const std::string& address, std::string* host, std::string* port) {
+  const size_t colon = address.rfind(':');
+  if (colon == std::string::npos || colon + 1 == address.size() || address.size() - colon - 1 > 5) {
+    return false;
+  }
+  *port = address.substr(colon + 1);
+  if (port->find_first_not_of("0123456789") != std::string::npos) return false;
+  *host = address.substr(0, colon);
+  // An IPv6 address without brackets ("::1") has colons left in the host.
+  return host->find(':') == std::string::npos || (host->front() == '[' && host->back() == ']');
+}
+
+// Whether `host` is loopback: localhost, or a name or address all of whose addresses are in
+// 127.0.0.0/8 or ::1 (a name such as "127.example.com" is resolved, not trusted on its spelling).
+bool IsLoopbackHost(std::string host) {
+  if (host == "localhost") return true;
+  if (host.size() >= 2 && host.front() == '[') host = host.substr(1, host.size() - 2);
+  addrinfo hints{};
+  hints.ai_family = AF_UNSPEC;
+  hints.ai_socktype = SOCK_STREAM;
+  addrinfo* found = nullptr;
+  if (host.empty() || getaddrinfo(host.c_str(), nullptr, &hints, &found) != 0) return false;
+  bool loopback = found != nullptr;
+  for (addrinfo* a = found; a; a = a->ai_next) {
+    if (a->ai_family == AF_INET) {
+      const uint32_t ip = ntohl(reinterpret_cast<sockaddr_in*>(a->ai_addr)->sin_addr.s_addr);
+      loopback = loopback && (ip >> 24) == 127;
+    } else if (a->ai_family == AF_INET6) {
+      loopback = loopback && IN6_IS_ADDR_LOOPBACK(&reinterpret_cast<sockaddr_in6*>(a->ai_addr)->sin6_addr);
+    } else {
+      loopback = false;
+    }
+  }
+  freeaddrinfo(found);
+  return loopback;
+}
+
 bool IsLoopback(const std::string& address) {
-  if (address.rfind("unix:", 0) == 0) return true;
-  const std::string host = address.substr(0, address.rfind(':'));
-  return host == "localhost" || host == "[::1]" || host.rfind("127.", 0) == 0;
+  if (address.rfind("unix:", 0) == 0) return true;  // local by definition
+  std::string host, port;
+  return SplitHostPort(address, &host, &port) && IsLoopbackHost(host);
 }
 
 bool ReadFile(const std::string& path, std::string* contents) {
@@ -150,6 +192,18 @@ bool ListenerAnswers(const std::string& host, int port) {
   }
   freeaddrinfo(found);
   return answered;
+}
+
+// gRPC's own log lines (failed handshakes, accept errors) through spdlog, at most 20 a second: a
+// client making handshakes fail must not fill the disk.
+void GrpcLog(gpr_log_func_args* args) {
+  static rapidplan::LogLimit limit(20);
+  std::string note;
+  if (!limit.Allow(&note)) return;
+  const auto level = args->severity == GPR_LOG_SEVERITY_ERROR  ? spdlog::level::err
+                     : args->severity == GPR_LOG_SEVERITY_INFO ? spdlog::level::info
+                                                               : spdlog::level::debug;
+  spdlog::log(level, "grpc: {}{} ({}:{})", args->message, note, args->file, args->line);
 }
 
 int UsageError(const std::string& message) {
@@ -278,13 +332,21 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   options.max_queued_calls = max_queued_calls >= 0 ? static_cast<uint32_t>(max_queued_calls)
                                                    : 4 * options.threads;
+  for (const auto& [flag, address] : {std::pair{"--listen", listen}, std::pair{"--metrics-listen", metrics_listen}}) {
+    std::string host, port;
+    if (address.empty() || address.rfind("unix:", 0) == 0 || SplitHostPort(address, &host, &port)) continue;
+    return UsageError(std::string(flag) + " " + address +
+                      " is not HOST:PORT ([IPv6]:PORT for IPv6; port 0 picks a free one)");
+  }
   if (!allow_remote && !IsLoopback(listen)) {
     return UsageError("--listen " + listen +
-                      " is not a loopback address; pass --allow-remote to serve other hosts");
+                      " is not a loopback address (127.0.0.0/8, ::1, localhost; names are resolved); "
+                      "pass --allow-remote to serve other hosts");
   }
   if (!metrics_listen.empty() && !allow_remote && !IsLoopback(metrics_listen)) {
     return UsageError("--metrics-listen " + metrics_listen +
-                      " is not a loopback address; pass --allow-remote to serve other hosts");
+                      " is not a loopback address (127.0.0.0/8, ::1, localhost; names are resolved); "
+                      "pass --allow-remote to serve other hosts");
   }
   if (tls_cert.empty() != tls_key.empty()) {
     return UsageError("--tls-cert and --tls-key go together");
@@ -337,6 +399,7 @@ int main(int argc, char** argv) {
 
   spdlog::set_default_logger(spdlog::stderr_color_mt("rapidplan-server"));
   spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ %v");
+  gpr_set_log_function(GrpcLog);
   RaiseDescriptorLimit();
 
   // Signals are taken by one thread with sigwait, so no handler runs inside gRPC's threads.

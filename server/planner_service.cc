@@ -139,7 +139,10 @@ grpc::Status PlannerService::Guarded(const char* rpc, grpc::ServerContext* conte
 
 grpc::Status PlannerService::Rejected(const char* rpc, grpc::ServerContext* context,
                                       const Status& status) {
-  spdlog::warn("{} from {}: {}", rpc, context->peer(), status.message());
+  std::string note;
+  if (rejected_log_.Allow(&note)) {
+    spdlog::warn("{} from {}: {}{}", rpc, context->peer(), status.message(), note);
+  }
   return ToGrpc(status);
 }
 
@@ -645,8 +648,11 @@ grpc::Status PlannerService::PlanStreamImpl(
   if (idle) {
     // The client sees CANCELLED (a client that neither sends nor half-closes can only be stopped
     // by cancelling its stream); the log and the statistics keep the reason.
-    spdlog::warn("PlanStream from {}: no frame for {} ms (--stream-idle-timeout-ms): session ended",
-                 context->peer(), options_.stream_idle_timeout_ms);
+    std::string note;
+    if (rejected_log_.Allow(&note)) {
+      spdlog::warn("PlanStream from {}: no frame for {} ms (--stream-idle-timeout-ms): session ended{}",
+                   context->peer(), options_.stream_idle_timeout_ms, note);
+    }
     return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
                         "no frame for " + std::to_string(options_.stream_idle_timeout_ms) +
                             " ms (--stream-idle-timeout-ms): session ended");

@@ -13,6 +13,7 @@
 
 #include "rapidplan/v1/planner.grpc.pb.h"
 #include "server/admission.h"
+#include "server/log_limit.h"
 #include "server/stats.h"
 #include "server/wire.h"
 
@@ -135,6 +136,7 @@ class PlannerService final : public v1::Planner::Service {
   Admission admission_;
   ServerStatistics stats_;
   std::atomic<bool> stopping_{false};
+  LogLimit rejected_log_{20};  // lines a second for rejected requests
 };
 
 // Maps a rapidplan status to the gRPC one.

@@ -8,6 +8,7 @@
 #include <netinet/in.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
+#include <sys/wait.h>
 #include <unistd.h>
 #include <png.h>
 #include <zlib.h>
@@ -811,6 +812,74 @@ TEST(DescriptorLimits, HealthSaysNotServingWhileTheListenerIsDead) {
   for (int i = 0; i < 200; ++i) flood.push_back(ConnectTo(server.address()));
   EXPECT_TRUE(Eventually([&] { return status_of() == kNotServing; }));
   for (int fd : flood) close(fd);
+}
+
+// ---------- addresses and logs ----------
+
+// Runs the server with `args` and returns its exit status and output; it should refuse at once
+// (`timeout` ends one that starts serving instead: status 124).
+std::pair<int, std::string> RunRefused(const std::string& args) {
+  const std::string command =
+      "timeout 10 " + std::string(RAPIDPLAN_SERVER_BINARY) + " " + args + " --listener-probe-ms 0 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  std::string output;
+  char buffer[256];
+  while (pipe && std::fgets(buffer, sizeof buffer, pipe)) output += buffer;
+  const int status = pipe ? pclose(pipe) : -1;
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+}
+
+TEST(Addresses, AListenAddressWithoutAPortIsRefused) {
+  // gRPC took "127.0.0.1" as port 443.
+  const auto [code, output] = RunRefused("--listen 127.0.0.1");
+  EXPECT_EQ(code, 2) << output;
+  EXPECT_NE(output.find("--listen 127.0.0.1 is not HOST:PORT"), std::string::npos) << output;
+  const auto [metrics_code, metrics_output] = RunRefused("--listen 127.0.0.1:0 --metrics-listen 127.0.0.1");
+  EXPECT_EQ(metrics_code, 2) << metrics_output;
+  EXPECT_NE(metrics_output.find("--metrics-listen 127.0.0.1 is not HOST:PORT"), std::string::npos);
+}
+
+TEST(Addresses, ANameIsLoopbackOnlyIfItResolvesToLoopback) {
+  // Spelled like 127.x but a name (.invalid never resolves): refused by the loopback rule.
+  const auto [code, output] = RunRefused("--listen 127.attacker.invalid:0");
+  EXPECT_EQ(code, 2) << output;
+  EXPECT_NE(output.find("is not a loopback address"), std::string::npos) << output;
+}
+
+// 200 invalid requests in a burst log at most ~20 lines a second, and the next line says how many
+// were left out.
+TEST(Logs, RejectedRequestsAreLoggedAtABoundedRate) {
+  const std::string log_path = ::testing::TempDir() + "/rapidplan-limits-log.txt";
+  {
+    ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"}, {}, log_path);
+    ASSERT_FALSE(server.address().empty());
+    Connection c(server);
+    v1::PlanRequest bad = testing::ScenarioRequest(1);
+    bad.mutable_state()->mutable_velocity()->set_x(std::nan(""));
+    v1::PlanResponse response;
+    for (int i = 0; i < 200; ++i) {
+      EXPECT_EQ(testing::CallPlan(c.stub.get(), bad, &response).error_code(),
+                grpc::StatusCode::INVALID_ARGUMENT);
+    }
+    // One more after the window: it carries the count of those not logged.
+    std::this_thread::sleep_for(1100ms);
+    EXPECT_EQ(testing::CallPlan(c.stub.get(), bad, &response).error_code(),
+              grpc::StatusCode::INVALID_ARGUMENT);
+  }
+  FILE* f = std::fopen(log_path.c_str(), "r");
+  ASSERT_NE(f, nullptr);
+  int lines = 0;
+  bool noted = false;
+  char line[1024];
+  while (std::fgets(line, sizeof line, f)) {
+    if (std::strstr(line, "state.velocity.x is NaN")) ++lines;
+    if (std::strstr(line, "similar lines not logged")) noted = true;
+  }
+  std::fclose(f);
+  std::remove(log_path.c_str());
+  EXPECT_GE(lines, 2);
+  EXPECT_LE(lines, 100);  // 20 a second; the burst takes a few seconds at most on a loaded machine
+  EXPECT_TRUE(noted);
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 // assertion fails first.
 #pragma once
 
+#include <fcntl.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -20,8 +21,10 @@ class ServerProcess {
   // Runs `binary --listen 127.0.0.1:0 extra_args...` and waits for its `listening on` line.
   // `environment` entries ("NAME=value") are set in the server's environment only. A
   // `metrics on 127.0.0.1:PORT` line before it (--metrics-listen) is kept as metrics_address().
+  // `stderr_path`, when given, receives the server's stderr (its log).
   explicit ServerProcess(const std::string& binary, const std::vector<std::string>& extra_args = {},
-                         const std::vector<std::string>& environment = {}) {
+                         const std::vector<std::string>& environment = {},
+                         const std::string& stderr_path = "") {
     // Everything the child needs is built before fork: after it, only async-signal-safe calls.
     std::vector<std::string> args = {binary, "--listen", "127.0.0.1:0"};
     args.insert(args.end(), extra_args.begin(), extra_args.end());
@@ -35,8 +38,10 @@ class ServerProcess {
     envp.push_back(nullptr);
     int out[2];
     if (pipe(out) != 0) return;
+    const int err = stderr_path.empty() ? -1 : open(stderr_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     pid_ = fork();
     if (pid_ == 0) {
+      if (err >= 0) dup2(err, STDERR_FILENO);
       dup2(out[1], STDOUT_FILENO);
       close(out[0]);
       close(out[1]);
@@ -44,6 +49,7 @@ class ServerProcess {
       _exit(127);
     }
     close(out[1]);
+    if (err >= 0) close(err);
     FILE* stream = fdopen(out[0], "r");
     char line[256];
     while (stream && std::fgets(line, sizeof line, stream)) {
