@@ -52,6 +52,10 @@ class AdmissionSlots {
   AdmissionSlots(const AdmissionSlots&) = delete;
   AdmissionSlots& operator=(const AdmissionSlots&) = delete;
   void Add(uint32_t n) { count_ += n; }
+  void ReleaseAll() {
+    if (admission_ && count_ > 0) admission_->Release(count_);
+    count_ = 0;
+  }
   uint32_t count() const { return count_; }
 
  private:

@@ -211,6 +211,21 @@ grpc::Status PlannerService::Admit(grpc::ServerContext* context, const CallDeadl
   return grpc::Status(grpc::StatusCode::INTERNAL, "admission");
 }
 
+bool PlannerService::AcquireStreamSlot(grpc::ServerContext* context, const CallDeadline& deadline,
+                                       AdmissionSlots* slots) {
+  for (;;) {
+    switch (admission_.Acquire(deadline.at, [&] { return stopping_ || context->IsCancelled(); })) {
+      case Admission::Result::kAdmitted: slots->Add(1); return true;
+      case Admission::Result::kQueueFull:
+        if (stopping_ || context->IsCancelled() || deadline.passed()) return false;
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        break;
+      case Admission::Result::kDeadline:
+      case Admission::Result::kCancelled: return false;
+    }
+  }
+}
+
 uint32_t PlannerService::TakeTeam(uint32_t requested, uint32_t useful, AdmissionSlots* slots) {
   if (requested == 0) requested = options_.default_request_threads;
   const uint32_t wanted = std::min({requested, useful, options_.threads});
@@ -521,12 +536,13 @@ grpc::Status PlannerService::PlanStream(
 grpc::Status PlannerService::PlanStreamImpl(
     grpc::ServerContext* context,
     grpc::ServerReaderWriter<v1::PlanResponse, v1::PlanRequest>* stream) {
-  // A session holds one planning slot for its life (frames arrive at camera rate; waiting in the
-  // queue per frame would only add latency).
+  // A session holds a planning slot while it has a frame to plan: taken when a frame is pending
+  // (waiting in the queue like any call; while the queue is full it keeps trying), kept while
+  // frames keep coming (a camera-rate stream takes it once), given back when a reply leaves no
+  // frame pending. A session that sends nothing holds no slot.
   CallDeadline session_deadline;  // the stream's own; --max-call-ms does not apply to sessions
   session_deadline.at = context->deadline();
   AdmissionSlots slots(&admission_);
-  if (grpc::Status s = Admit(context, session_deadline, &slots); !s.ok()) return s;
 
   // The reader thread validates each frame as it arrives and keeps only the newest pending one
   // (latest frame wins); frames it replaces are counted and reported in the next reply. An
@@ -605,10 +621,11 @@ grpc::Status PlannerService::PlanStreamImpl(
       shared.dropped = 0;
     }
     stats_.AddFramesDropped(dropped);
+    if (slots.count() == 0 && !AcquireStreamSlot(context, session_deadline, &slots)) break;
     TimePoint plan_deadline;
     if (!PlanDeadline(session_deadline, &plan_deadline).ok()) break;  // the call's deadline is over
     bool cut_short = false;
-    frame.problem.threads = 1;  // the session holds one slot
+    frame.problem.threads = 1;  // the session holds one slot while it plans
     const PlanResult result = SolveUntil(frame.problem, plan_deadline,
                                          [context] { return context->IsCancelled(); }, &cut_short);
     stats_.AddCandidates(result.stats.candidates);
@@ -632,6 +649,7 @@ grpc::Status PlannerService::PlanStreamImpl(
     {
       std::lock_guard<std::mutex> lock(shared.mutex);
       shared.last_activity = SteadyClock::now();
+      if (!shared.pending) slots.ReleaseAll();
     }
     if (stopping_) break;
   }

@@ -118,6 +118,10 @@ class PlannerService final : public v1::Planner::Service {
   // Waits for one planning slot (the call's queue place); a status other than OK when refused.
   grpc::Status Admit(grpc::ServerContext* context, const CallDeadline& deadline,
                      AdmissionSlots* slots);
+  // A PlanStream session's slot for its pending frame: waits in the queue (retrying every 10 ms
+  // while it is full) until admitted, the stream's deadline, cancellation or shutdown (false).
+  bool AcquireStreamSlot(grpc::ServerContext* context, const CallDeadline& deadline,
+                         AdmissionSlots* slots);
   // Widens an admitted call's team to `requested` threads (0: default_request_threads), at most
   // `useful`, with the slots that are free right now (never waiting, never jumping the queue), so
   // planning threads never exceed --threads. Returns the team: slots->count().

@@ -12,3 +12,7 @@ foreach(name server_hardening_test server_stream_test server_tls_test server_sim
 endforeach()
 find_package(PNG REQUIRED)
 target_link_libraries(server_limits_test PRIVATE rapidplan_service PNG::PNG ZLIB::ZLIB)
+
+# The soak's hostile client (scripts/soak --hostile); not a test.
+add_executable(soak_hostile soak_hostile.cc)
+target_link_libraries(soak_hostile PRIVATE rapidplan_wire rapidplan_scenes gRPC::grpc++ ZLIB::ZLIB)
