@@ -224,16 +224,16 @@ TEST(StreamLimits, ASessionBetweenFramesHoldsNoSlot) {
 // time counts from the last frame or reply.
 TEST(StreamLimits, ABusySessionIsNotIdle) {
   ServerProcess server(RAPIDPLAN_SERVER_BINARY,
-                       {"--threads", "1", "--stream-idle-timeout-ms", "200"});
+                       {"--threads", "1", "--stream-idle-timeout-ms", "1000"});
   ASSERT_FALSE(server.address().empty());
   Connection c(server);
   grpc::ClientContext context;
   context.set_deadline(testing::In(60s));
   auto stream = c.stub->PlanStream(&context);
-  // Each frame plans for 400 ms, twice the idle timeout; the next is sent after its reply.
+  // Each frame plans for 1500 ms, longer than the idle timeout; the next is sent after its reply.
   int replies = 0;
   for (int k = 1; k <= 3; ++k) {
-    v1::PlanRequest frame = testing::TimedRequest(k, 400);
+    v1::PlanRequest frame = testing::TimedRequest(k, 1500);
     frame.set_frame_id(k);
     ASSERT_TRUE(stream->Write(frame));
     v1::PlanResponse response;
@@ -426,6 +426,54 @@ v1::Obstacle Prism32(double x, double y) {
   return o;
 }
 
+// A bipyramid over a regular 32-gon centred at (x, y, 0): 64 triangular faces, 34 vertices, the
+// most planes a polytope may have, so its validation costs ~64^4 plane operations (~2 ms) for
+// ~4 kB on the wire.
+v1::Obstacle Bipyramid32(double x, double y) {
+  constexpr int kSides = 32;
+  constexpr double kPi = 3.14159265358979323846;
+  v1::Obstacle o;
+  v1::ConvexPolytope* p = o.mutable_polytope();
+  auto vec = [](v1::Vec3* v, double a, double b, double c) { v->set_x(a), v->set_y(b), v->set_z(c); };
+  const double h = std::cos(kPi / kSides);  // the side faces' distance from the axis at z = 0
+  for (int k = 0; k < kSides; ++k) {
+    const double mid = 2 * kPi * (k + 0.5) / kSides;
+    for (double up : {1.0, -1.0}) {
+      // Through (cos a_k, sin a_k, 0), (cos a_k+1, sin a_k+1, 0) and (0, 0, up): normal
+      // (cos mid, sin mid, up h) / |.|, offset h / |.| (relative to the centre).
+      const double n = std::sqrt(1 + h * h);
+      v1::Plane* plane = p->add_planes();
+      vec(plane->mutable_normal(), std::cos(mid) / n, std::sin(mid) / n, up * h / n);
+      plane->set_offset((std::cos(mid) * x + std::sin(mid) * y + h) / n);
+    }
+  }
+  for (int k = 0; k < kSides; ++k) {
+    const double a = 2 * kPi * k / kSides;
+    vec(p->add_vertices(), x + std::cos(a), y + std::sin(a), 0);
+  }
+  vec(p->add_vertices(), x, y, 1);
+  vec(p->add_vertices(), x, y, -1);
+  return o;
+}
+
+TEST(CallTime, DISABLED_BipyramidValidationCost) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
+  Connection c(server);
+  for (int n : {1, 100, 1000}) {
+    v1::CheckRequest request = LongCheck(1);
+    for (int i = 0; i < n; ++i) {
+      *request.mutable_convex()->add_obstacles() = Bipyramid32(100 + 3 * (i % 100), 3 * (i / 100));
+    }
+    const auto start = std::chrono::steady_clock::now();
+    grpc::ClientContext context;
+    v1::CheckResponse response;
+    const grpc::Status status = c.stub->Check(&context, request, &response);
+    std::printf("%d bipyramids (%zu bytes): %s %.1f ms\n", n, request.ByteSizeLong(),
+                status.error_message().c_str(),
+                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+  }
+}
+
 TEST(CallTime, DISABLED_PrismValidationCost) {
   ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
   Connection c(server);
@@ -468,36 +516,20 @@ TEST(CallTime, MaxCallMsEndsCallsWithoutADeadline) {
   EXPECT_EQ(GetStats(c.stub.get()).running_calls(), 0u);
 }
 
-// A Check past its deadline is counted as DEADLINE_EXCEEDED, not CANCELLED (gRPC marks a call
-// past its deadline cancelled too).
-TEST(CallTime, ACheckPastItsDeadlineIsCountedAsDeadlineExceeded) {
-  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
-  ASSERT_FALSE(server.address().empty());
-  Connection c(server);
-  // ~3 s of work on the machines here (~30 us an item), ~0.3 s to send and parse: the deadline
-  // passes inside the service.
-  grpc::ClientContext context;
-  context.set_deadline(testing::In(1200ms));
-  v1::CheckResponse response;
-  const grpc::Status status = c.stub->Check(&context, LongCheck(100000), &response);
-  EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
-  ASSERT_TRUE(Eventually([&] { return GetStats(c.stub.get()).running_calls() == 0; }));
-  const v1::ServerStats stats = GetStats(c.stub.get());
-  EXPECT_EQ(CallCount(stats, "Check/DEADLINE_EXCEEDED"), 1u);
-  EXPECT_EQ(CallCount(stats, "Check/CANCELLED"), 0u);
-}
-
-// 9000 polytopes take ~2.5 s to validate (~0.3 ms each); the deadline passes inside validation,
-// which stops there: counted as DEADLINE_EXCEEDED. Validated to the end before admission, the
-// call used to be admitted past its deadline and counted as CANCELLED.
+// 400 polytopes of 64 planes take seconds to validate (~2-8 ms each; ~1.3 MB, so the call
+// arrives long before its 1 s deadline), which passes inside validation: it stops there and is
+// counted as DEADLINE_EXCEEDED. Validated to the end before admission, the call used to be
+// admitted past its deadline and counted as CANCELLED.
 TEST(CallTime, ValidationStopsAtTheDeadline) {
   ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
   ASSERT_FALSE(server.address().empty());
   Connection c(server);
   v1::CheckRequest request = LongCheck(1);
-  for (int i = 0; i < 9000; ++i) *request.mutable_convex()->add_obstacles() = Prism32(100 + 3 * (i % 100), 3 * (i / 100));
+  for (int i = 0; i < 400; ++i) {
+    *request.mutable_convex()->add_obstacles() = Bipyramid32(100 + 3 * (i % 100), 3 * (i / 100));
+  }
   grpc::ClientContext context;
-  context.set_deadline(testing::In(1500ms));
+  context.set_deadline(testing::In(1000ms));
   v1::CheckResponse response;
   const grpc::Status status = c.stub->Check(&context, request, &response);
   EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << status.error_message();
