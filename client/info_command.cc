@@ -41,6 +41,12 @@ int RunInfoCommand(const InfoOptions& options) {
   PrintLimit("max batch problems", l.max_batch_problems(), "");
   PrintLimit("max budget", l.max_budget_ms(), " ms");
   PrintLimit("max queued calls", l.max_queued_calls(), "");
+  PrintLimit("max reply", static_cast<double>(l.max_reply_bytes()), " bytes");
+  PrintLimit("max call time", l.max_call_ms(), " ms");
+  PrintLimit("max batch samples", static_cast<double>(l.max_batch_sample_points()), "");
+  PrintLimit("max batch pixels", static_cast<double>(l.max_batch_pixels()), "");
+  PrintLimit("max batch obstacles", static_cast<double>(l.max_batch_obstacles()), "");
+  PrintLimit("stream idle timeout", l.stream_idle_timeout_ms(), " ms");
   return 0;
 }
 

@@ -701,6 +701,12 @@ grpc::Status PlannerService::GetServerInfo(grpc::ServerContext*, const v1::GetSe
   limits->set_max_image_pixels(static_cast<uint32_t>(options_.limits.max_image_pixels));
   limits->set_max_batch_problems(options_.max_batch_problems);
   limits->set_max_queued_calls(options_.max_queued_calls);
+  limits->set_max_reply_bytes(options_.max_reply_bytes);
+  limits->set_max_call_ms(options_.max_call_ms);
+  limits->set_max_batch_sample_points(options_.max_batch_sample_points);
+  limits->set_max_batch_pixels(options_.max_batch_pixels);
+  limits->set_max_batch_obstacles(options_.max_batch_obstacles);
+  limits->set_stream_idle_timeout_ms(options_.stream_idle_timeout_ms);
   return Finished("GetServerInfo", start, grpc::Status::OK);
 }
 

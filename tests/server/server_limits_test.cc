@@ -293,6 +293,17 @@ TEST(ReplyLimits, RepliesOverMaxReplyBytesAreRefusedBeforeAnyWork) {
   ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--max-reply-bytes", "100000"});
   ASSERT_FALSE(server.address().empty());
   Connection c(server);
+  {
+    grpc::ClientContext context;
+    v1::ServerInfo info;
+    ASSERT_TRUE(c.stub->GetServerInfo(&context, {}, &info).ok());
+    EXPECT_EQ(info.limits().max_reply_bytes(), 100000u);
+    EXPECT_EQ(info.limits().max_call_ms(), 120000u);
+    EXPECT_EQ(info.limits().max_batch_sample_points(), 1000000u);
+    EXPECT_EQ(info.limits().max_batch_pixels(), 1u << 24);
+    EXPECT_EQ(info.limits().max_batch_obstacles(), 1u << 18);
+    EXPECT_EQ(info.limits().stream_idle_timeout_ms(), 10000u);
+  }
   v1::PlanRequest request = testing::ScenarioRequest(3);
   request.set_sample_points(10000);
   v1::PlanResponse response;
