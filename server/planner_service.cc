@@ -25,11 +25,13 @@ double MillisecondsUntil(SystemClock::time_point t) {
 }
 
 // Serialised sizes, at most: a Vec3 of three doubles is 27 bytes and 2 of field header; a
-// Trajectory under 256, a PlanResponse without samples (trajectory, cost, stats with its SIMD
-// target name, frame ids) under 1024, a CheckResult without its trajectory under 64; a repeated
-// entry's header under 8.
+// Trajectory under 256; a PlanResponse without samples (trajectory, cost, stats with its SIMD
+// target name, frame ids, a depth frame's summary and its few diagnostics, each a code and a
+// sentence) under 4096, as are a CheckResponse's own summary and diagnostics; a CheckResult
+// without its trajectory under 64; a repeated entry's header under 8.
 constexpr uint64_t kSampleBytes = 32;
-constexpr uint64_t kPlanReplyFixedBytes = 1024;
+constexpr uint64_t kPlanReplyFixedBytes = 4096;
+constexpr uint64_t kCheckReplyFixedBytes = 4096;
 constexpr uint64_t kCheckResultBytes = 64;
 constexpr uint64_t kTrajectoryBytes = 256;
 constexpr uint64_t kEntryHeaderBytes = 8;
@@ -87,7 +89,8 @@ uint64_t PlanReplyBytesBound(uint64_t sample_points) {
 }
 
 uint64_t CheckReplyBytesBound(uint64_t items, uint64_t generated) {
-  return (kCheckResultBytes + kEntryHeaderBytes) * items + kTrajectoryBytes * generated;
+  return kCheckReplyFixedBytes + (kCheckResultBytes + kEntryHeaderBytes) * items +
+         kTrajectoryBytes * generated;
 }
 
 PlannerService::PlannerService(const ServiceOptions& options)

@@ -310,7 +310,7 @@ TEST(ReplyLimits, RepliesOverMaxReplyBytesAreRefusedBeforeAnyWork) {
   const grpc::Status refused = testing::CallPlan(c.stub.get(), request, &response);
   EXPECT_EQ(refused.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
   EXPECT_EQ(refused.error_message(),
-            "the reply could reach 321024 bytes (sample_points 10000); the limit is 100000 "
+            "the reply could reach 324096 bytes (sample_points 10000); the limit is 100000 "
             "(--max-reply-bytes)");
   request.set_sample_points(1000);
   const grpc::Status ok = testing::CallPlan(c.stub.get(), request, &response);
