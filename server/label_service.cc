@@ -93,7 +93,7 @@ grpc::Status PlannerService::LabelImpl(grpc::ServerContext* context,
   v1::LabelTimings* timings = response->mutable_timings();
   timings->set_decode_ms(MillisecondsSince(decode_start));
   AdmissionSlots slots(&admission_);
-  if (grpc::Status s = Admit(context, &slots); !s.ok()) return s;
+  if (grpc::Status s = Admit(context, DeadlineOf(context), &slots); !s.ok()) return s;
   // As Check: a depth scene's fast checker runs on one thread; a team helps the ground truth.
   const bool team_helps = !problem.depth || problem.options.ground_truth;
   problem.threads = static_cast<int>(TakeTeam(
@@ -116,7 +116,10 @@ grpc::Status PlannerService::LabelStreamImpl(
     grpc::ServerContext* context,
     grpc::ServerReaderWriter<v1::LabelChunkResult, v1::LabelChunk>* stream) {
   AdmissionSlots slots(&admission_);
-  if (grpc::Status s = Admit(context, &slots); !s.ok()) return s;
+  // A stream is bounded by its own deadline only (--max-call-ms is for one-shot calls).
+  CallDeadline stream_deadline;
+  stream_deadline.at = context->deadline();
+  if (grpc::Status s = Admit(context, stream_deadline, &slots); !s.ok()) return s;
   v1::LabelChunk chunk;
   v1::LabelSetup setup;
   CheckProblem problem;
