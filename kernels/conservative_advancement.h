@@ -4,7 +4,7 @@
 // fixed sampling step and fills a GroundTruthResult: speed bound per section, step schedule,
 // refinement of a FREE answer's clearance bracket, query budget, invalid-input answer. The method
 // and the meaning of every result field are stated in kernels/ground_truth.h
-// (../shared/METHOD-NOTES.md, "Continuous ground truth").
+// (the continuous ground truth: no fixed sampling step).
 //
 // Example (one static obstacle group, so the relative velocity is the trajectory's own):
 //   GroundTruthResult r = CheckByConservativeAdvancement(

@@ -3,7 +3,7 @@
 // time, aware of occlusions and of the field of view, with no fixed sampling step. It is the
 // depth-image counterpart of kernels/ground_truth.h and answers with the same GroundTruthResult.
 //
-// Known free space F (kernels/depth_image.h, ../shared/METHOD-NOTES.md "Pyramid validity"), with
+// Known free space F (kernels/depth_image.h, docs/depth-semantics.md), with
 // D(col, row) = min(OccupiedFrom(col, row), max_range) and l = fov_free_within:
 //  - in the field of view (z > 0, projecting into the image's pixel squares): p is free iff
 //    z < D of the pixel it projects into (what is behind a surface, and a no-return pixel from

@@ -23,7 +23,7 @@
 // Clearance c(t) = signed distance from the trajectory point x(t) to the nearest obstacle surface
 // minus the vehicle radius r.
 //
-// Conservative advancement (../shared/METHOD-NOTES.md, "Continuous ground truth"). The distance to
+// Conservative advancement. The distance to
 // a set is 1-Lipschitz, so for any obstacle group (the static triangle geometry, one sphere or
 // cylinder, one moving polyhedron) with relative speed s(t) = |x'(t) - displacement'(t)|:
 //     c(t') >= c(t) - integral_t^t' s(tau) dtau.

@@ -1,6 +1,6 @@
 // The three-valued answers every checker gives, and the vehicle limits they check against.
 //
-// Soundness contract (../shared/DESIGN.md): a fast checker may answer COLLIDES (or INFEASIBLE) for a
+// Soundness contract: a fast checker may answer COLLIDES (or INFEASIBLE) for a
 // trajectory that is in fact fine, which makes it conservative; it never answers FREE (FEASIBLE) for
 // one that the exact check rejects. UNDECIDED means a section got shorter than the minimum section
 // time before the check could settle it (the paper's "indeterminable").

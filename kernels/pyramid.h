@@ -7,7 +7,7 @@
 // apex at the origin of C, four lateral planes through the apex (the pixel-coordinate lines
 // u = u_min, u = u_max, v = v_min, v = v_max) and a base perpendicular to z_C at `depth`.
 //
-// The invariant (../shared/METHOD-NOTES.md, "Pyramid validity"): every point of a pyramid this
+// The invariant (docs/depth-semantics.md): every point of a pyramid this
 // file builds is at distance >= r (the vehicle radius) from occupied-or-unknown space: the
 // occupied part of every pixel's frustum, the space outside the field of view farther than
 // fov_free_within (l) from the camera, and everything beyond max_range. So the vehicle sphere

@@ -135,7 +135,7 @@ class BearerTokenProcessor final : public grpc::AuthMetadataProcessor {
 // The OpenMP wait policy: passive unless the caller chose one. An OpenMP thread that waits (for
 // the next team, or at a team's closing barrier) spins by default, for milliseconds, on a core that
 // admission control has given to another call; on the 2-core shared machines here that made a
-// 2-thread loop 10-17x slower than 1 thread (../shared/BUILD-NOTES.md). GCC's libgomp reads its
+// 2-thread loop 10-17x slower than 1 thread (measured on the shared 2-core machines here). GCC's libgomp reads its
 // environment in a library constructor, before main, so setenv here would come too late (measured:
 // a Check-sized loop run 50 times in 0.5 s burned 0.33 s of CPU waiting with setenv in main,
 // 0.014 s with the variable set before start). Hence: set it, and run this binary again, once.

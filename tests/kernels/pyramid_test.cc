@@ -24,7 +24,7 @@ using Vec3 = Eigen::Vector3d;
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
 // ---------------------------------------------------------------------------------------------
-// Brute force from the definition (../shared/METHOD-NOTES.md, "Pyramid validity"), sharing no
+// Brute force from the definition (docs/depth-semantics.md), sharing no
 // code with pyramid.cc: occupied-or-unknown space is the union of every pixel's frustum at
 // z >= OccupiedFrom, the outside of the field of view beyond l, and z >= max_range.
 
