@@ -31,6 +31,12 @@ const char* EndConditionName(EndCondition end) {
 
 }  // namespace
 
+std::string DiagnosticName(v1::DiagnosticCode code) {
+  std::string name = v1::DiagnosticCode_Name(code);
+  if (name.rfind("DIAGNOSTIC_", 0) == 0) name = name.substr(11);
+  return name;
+}
+
 std::string PlanResponseToJson(const PlanOptions& options, const v1::PlanResponse& response) {
   ordered_json j;
   j["found"] = response.found();
@@ -71,9 +77,7 @@ std::string PlanResponseToJson(const PlanOptions& options, const v1::PlanRespons
                                  {"refused", s.colliding_refused()}};
   ordered_json diagnostics = ordered_json::array();
   for (const v1::Diagnostic& d : response.diagnostics()) {
-    std::string code = v1::DiagnosticCode_Name(d.code());
-    if (code.rfind("DIAGNOSTIC_", 0) == 0) code = code.substr(11);
-    diagnostics.push_back({{"code", code}, {"message", d.message()}});
+    diagnostics.push_back({{"code", DiagnosticName(d.code())}, {"message", d.message()}});
   }
   j["diagnostics"] = std::move(diagnostics);
   if (response.has_depth_frame()) {

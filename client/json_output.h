@@ -12,6 +12,10 @@
 
 namespace rapidplan {
 
+// A diagnostic code as the client prints it: the wire name without "DIAGNOSTIC_"
+// (e.g. "START_NOT_FREE"), the same word the kernels use.
+std::string DiagnosticName(v1::DiagnosticCode code);
+
 // One object on one line: found, cost, duration, trajectory (initial state, alpha, beta, gamma), end_state,
 // stats, samples, and the request's seed and budget, so the query can be repeated.
 std::string PlanResponseToJson(const PlanOptions& options, const v1::PlanResponse& response);

@@ -178,11 +178,7 @@ struct WorkerTally {
     candidates.Record(static_cast<double>(std::max<uint64_t>(1, response.stats().candidates())));
     pyramids += response.stats().pyramids();
     plan_ms += response.stats().time_ms();
-    for (const v1::Diagnostic& d : response.diagnostics()) {
-      std::string code = v1::DiagnosticCode_Name(d.code());
-      if (code.rfind("DIAGNOSTIC_", 0) == 0) code = code.substr(11);
-      ++diagnostics[code];
-    }
+    for (const v1::Diagnostic& d : response.diagnostics()) ++diagnostics[DiagnosticName(d.code())];
   }
 
   // The parts common to every RPC; true when the call returned OK.

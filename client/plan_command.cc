@@ -232,10 +232,8 @@ std::string FormatDiagnostics(const google::protobuf::RepeatedPtrField<v1::Diagn
     out += line;
   }
   for (const v1::Diagnostic& d : diagnostics) {
-    std::string code = v1::DiagnosticCode_Name(d.code());
-    if (code.rfind("DIAGNOSTIC_", 0) == 0) code = code.substr(11);
-    out += (d.code() <= v1::DIAGNOSTIC_MOSTLY_NO_RETURN ? "warning: " : "why: ") + code + ": " +
-           d.message() + "\n";
+    out += (d.code() <= v1::DIAGNOSTIC_MOSTLY_NO_RETURN ? "warning: " : "why: ") +
+           DiagnosticName(d.code()) + ": " + d.message() + "\n";
   }
   return out;
 }
