@@ -15,6 +15,7 @@
 #include "kernels/planner.h"
 #include "kernels/polynomial_roots.h"
 #include "kernels/random.h"
+#include "scenes/depth_io.h"
 #include "scenes/scenarios.h"
 
 namespace rapidplan {
@@ -200,6 +201,27 @@ void BM_StoppingPlanTeam(benchmark::State& state) {
   state.counters["past_cost"] = static_cast<double>(stats.candidates - stats.rejected_by_cost);
 }
 BENCHMARK(BM_StoppingPlanTeam)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+// Interpreting a real frame (the TUM RGB-D desk, 640x480, 19 % no-return pixels): what a depth
+// request costs before its planning budget starts. Arg 1: the hole rule on (the default); 0: off.
+// Run from the repository's root (it reads scenes/examples/real/tum-desk-depth.png).
+void BM_DepthImageFromRealFrame(benchmark::State& state) {
+  DepthPixels16 png;
+  if (!ReadDepthPng("scenes/examples/real/tum-desk-depth.png", &png).ok()) {
+    state.SkipWithError("run from the repository's root: scenes/examples/real/ not found");
+    return;
+  }
+  const CameraIntrinsics kinect{640, 480, 525, 525, 319.5, 239.5};
+  DepthOptions options;
+  options.depth_scale = 0.0002;
+  if (state.range(0) == 0) options.hole_fill = DepthOptions::HoleFill::kNone;
+  DepthImage image;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(
+        DepthImage::FromUint16(kinect, png.values.data(), png.values.size(), options, &image).ok());
+  }
+}
+BENCHMARK(BM_DepthImageFromRealFrame)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace rapidplan
