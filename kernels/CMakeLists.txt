@@ -9,6 +9,7 @@ add_library(rapidplan_kernels STATIC
   check_trajectories.cc
   planner.cc
   plan_diagnostics.cc
+  validate.cc
 )
 target_include_directories(rapidplan_kernels PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
                                                   $<INSTALL_INTERFACE:include/rapidplan>)

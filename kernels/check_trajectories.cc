@@ -14,6 +14,7 @@
 #include "kernels/feasibility.h"
 #include "kernels/obstacle_index.h"
 #include "kernels/pyramid.h"
+#include "kernels/validate.h"
 
 namespace rapidplan {
 namespace {
@@ -55,6 +56,7 @@ double DepthCheckRadius(const CheckProblem& problem) {
 
 Status PrepareCheck(const CheckProblem& problem, PreparedCheck* prepared) {
   *prepared = PreparedCheck{};
+  if (Status valid = ValidateCheckSetup(problem); !valid.ok()) return valid;
   if (problem.options.ground_truth) {
     const Status s = problem.depth
                          ? DepthGroundTruth::Create(*problem.depth->image, &prepared->depth_truth)
@@ -78,6 +80,13 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
   }
   if (problem.depth && !problem.depth->image) {
     return Status::InvalidArgument("depth: the scene has no image");
+  }
+  // The whole setup is validated by PrepareCheck (here, or by the caller who prepared it); the
+  // trajectories on every call.
+  for (size_t i = 0; i < problem.trajectories.size(); ++i) {
+    if (!TrajectoryIsValid(problem.trajectories[i])) {
+      return ValidateTrajectory(problem.trajectories[i], "trajectories[" + std::to_string(i) + "]");
+    }
   }
   const int n = static_cast<int>(problem.trajectories.size());
   const int team = std::max(1, std::min(problem.threads, n));

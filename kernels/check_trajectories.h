@@ -85,12 +85,21 @@ struct PreparedCheck {
   std::vector<ObstacleIndex> indexes;
 };
 
-// Builds `prepared` for `problem`'s scene, limits and options (its trajectories are not used).
+// Builds `prepared` for `problem`'s scene, limits and options (its trajectories are not used);
+// refuses what ValidateCheckSetup refuses.
 Status PrepareCheck(const CheckProblem& problem, PreparedCheck* prepared);
 
-// Pre-condition: a validated problem (server/wire.cc's rules). Refused with InvalidArgument
-// whatever the caller validated: meshes with the fast checker on (it cannot see them, so its FREE
-// would be wrong), a depth scene without an image. `should_stop` is polled before each trajectory
+// What CheckTrajectories refuses, whatever the caller validated (kernels/validate.cc, with the
+// wire contract's field paths; trajectories are `trajectories[i]`): non-finite or out-of-range
+// numbers in gravity, limits, obstacles, meshes and trajectories (kernels/limits.h), meshes with
+// the fast checker on (it cannot see them, so its FREE would be wrong), nothing to check, a
+// depth scene without an image, a tolerance outside (0, 1] m. ValidateCheckSetup is all of it but
+// the trajectories (what PrepareCheck needs).
+Status ValidateCheckSetup(const CheckProblem& problem);
+Status ValidateCheckProblem(const CheckProblem& problem);
+
+// Labels every trajectory of a problem ValidateCheckProblem accepts (and refuses the others with
+// its status). `should_stop` is polled before each trajectory
 // (before each block of kBatchBlock when the batched kernels do all of a block's work) by
 // whichever thread of the team takes it, one thread at a time (it need not be thread-safe, only callable from any
 // thread); once it says stop no further item starts, the call returns an Aborted status and

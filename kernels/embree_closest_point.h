@@ -19,13 +19,10 @@
 
 #include <embree3/rtcore.h>
 
+#include "kernels/limits.h"
 #include "kernels/min_jerk.h"
 
 namespace rapidplan {
-
-// Coordinates beyond this (m) are rejected by the checkers: Embree holds vertices as floats, and
-// the query slack is relative to the geometry's size.
-inline constexpr double kMaxGeometryCoordinate = 1e9;
 
 // Embree selects candidates with float arithmetic on float copies of the vertices and of the query
 // point, each within a relative 2^-24 of its double value: keeping the query radius this much

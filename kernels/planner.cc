@@ -15,6 +15,7 @@
 #include "kernels/feasibility.h"
 #include "kernels/obstacle_index.h"
 #include "kernels/pyramid.h"
+#include "kernels/validate.h"
 
 namespace rapidplan {
 namespace {
@@ -186,23 +187,6 @@ constexpr int kCheapBlocksPerClockRead = 4;
 constexpr int kMostBlocksPerThread = 128;
 
 }  // namespace
-
-Status ValidatePlanProblem(const PlanProblem& p) {
-  if (!(p.budget.time_ms > 0) && p.budget.max_candidates == 0) {
-    return Status::InvalidArgument(
-        "budget: set time_ms or max_candidates (both are 0, which would never stop)");
-  }
-  if (!std::isfinite(p.budget.time_ms)) {
-    return Status::InvalidArgument("budget.time_ms is not finite");
-  }
-  if (p.depth && !p.depth->image) return Status::InvalidArgument("depth: the scene has no image");
-  const CandidateSampler& s = p.sampler;
-  if (!(std::isfinite(s.duration_min) && std::isfinite(s.duration_max) && s.duration_min > 0 &&
-        s.duration_min <= s.duration_max)) {
-    return Status::InvalidArgument("sampler.duration: need 0 < duration_min <= duration_max, both finite");
-  }
-  return Status::Ok();
-}
 
 PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_stop) {
   if (Status valid = ValidatePlanProblem(problem); !valid.ok()) {

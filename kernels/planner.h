@@ -160,9 +160,11 @@ struct PlanResult {
   Status status;
 };
 
-// What Plan refuses before searching, whatever the caller validated: a budget that would never
-// stop (no time limit and no candidate count), a depth scene without an image, an empty duration
-// range or one with a bound <= 0 or non-finite. InvalidArgument naming the field.
+// What Plan refuses before searching, whatever the caller validated (kernels/validate.cc, the
+// rules the server's wire conversion applies, with its field paths): non-finite or out-of-range
+// numbers in the state, gravity, limits, scene, sampler and cost (kernels/limits.h), a budget
+// that would never stop (no time limit and no candidate count), a depth scene without an image.
+// InvalidArgument naming the field, e.g. `sampler.duration.min exceeds sampler.duration.max`.
 Status ValidatePlanProblem(const PlanProblem& problem);
 
 // Draws one candidate from the sampler (the planner's own draw, exposed for tests and benchmarks).

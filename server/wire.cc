@@ -12,7 +12,9 @@
 #include <Eigen/Geometry>
 
 #include "kernels/batch/batch_kernels.h"
-#include "kernels/embree_closest_point.h"
+#include "kernels/field_checker.h"
+#include "kernels/limits.h"
+#include "kernels/validate.h"
 #include "scenes/depth_io.h"
 #include "scenes/trajectory_rows.h"
 #include "server/png_guard.h"
@@ -20,82 +22,21 @@
 namespace rapidplan {
 namespace {
 
-// Checks a value at a field path; the first failure is kept and later checks are skipped, so a
-// conversion reads as a straight list of rules.
-class Checker {
+// kernels/field_checker.h with the wire's vector and quaternion types: the same rules and the
+// same words as the kernels' own validators (kernels/validate.h).
+class Checker : public FieldChecker {
  public:
-  static constexpr double kMaxMagnitude = 1e12;
+  using FieldChecker::GeometryPositiveVector;
+  using FieldChecker::GeometryVector;
+  using FieldChecker::Vector;
 
-  bool ok() const { return status_.ok(); }
-  const Status& status() const { return status_; }
-
-  void Fail(const std::string& message) {
-    if (ok()) status_ = Status::InvalidArgument(message);
-  }
-  void Unimplemented(const std::string& message) {
-    if (ok()) status_ = Status::Unimplemented(message);
-  }
-  // Long validation (thousands of polytopes, items) asks `stop` between entries; a stop ends it
-  // with kAborted, the message the field path it stopped at.
-  void SetStop(const std::function<bool()>* stop) { stop_ = stop; }
-  void Poll(const std::string& where) {
-    if (ok() && stop_ && *stop_ && (*stop_)()) {
-      status_ = Status::Aborted(where);
-    }
-  }
-
-  // Finite, and below kMaxMagnitude: no quantity of this service comes near it (the largest are a
-  // very short trajectory's alpha, ~1e10), and far larger ones overflow inside the kernels (a
-  // squared 1e200 is inf).
-  double Finite(double value, const std::string& path) {
-    if (std::isnan(value)) Fail(path + " is NaN");
-    else if (std::isinf(value)) Fail(path + " is infinite");
-    else if (std::abs(value) > kMaxMagnitude) {
-      Fail(path + " is " + Format(value) + "; magnitudes above " + Format(kMaxMagnitude) +
-           " are rejected");
-    }
-    return value;
-  }
-  double Positive(double value, const std::string& path) {
-    Finite(value, path);
-    if (ok() && !(value > 0)) Fail(path + " must be positive, got " + Format(value));
-    return value;
-  }
-  double NonNegative(double value, const std::string& path) {
-    Finite(value, path);
-    if (ok() && value < 0) Fail(path + " must not be negative, got " + Format(value));
-    return value;
-  }
-  Vec3 Vector(const v1::Vec3& v, const std::string& path) {
-    return Vec3(Finite(v.x(), path + ".x"), Finite(v.y(), path + ".y"), Finite(v.z(), path + ".z"));
-  }
-  Vec3 PositiveVector(const v1::Vec3& v, const std::string& path) {
-    return Vec3(Positive(v.x(), path + ".x"), Positive(v.y(), path + ".y"),
-                Positive(v.z(), path + ".z"));
-  }
-  // Obstacle coordinates and sizes: finite and within kMaxGeometryCoordinate (1e9 m), the bound
-  // of the ground truth, which holds geometry as Embree floats; so a scene the wire accepts is
-  // one every checker takes.
-  double Geometry(double value, const std::string& path) {
-    Finite(value, path);
-    if (ok() && std::abs(value) > kMaxGeometryCoordinate) {
-      Fail(path + " is " + Format(value) + "; obstacle coordinates and sizes beyond " +
-           Format(kMaxGeometryCoordinate) + " m are rejected");
-    }
-    return value;
-  }
-  double GeometryPositive(double value, const std::string& path) {
-    Geometry(value, path);
-    if (ok() && !(value > 0)) Fail(path + " must be positive, got " + Format(value));
-    return value;
-  }
+  static Vec3 Of(const v1::Vec3& v) { return Vec3(v.x(), v.y(), v.z()); }
+  Vec3 Vector(const v1::Vec3& v, const std::string& path) { return Vector(Of(v), path); }
   Vec3 GeometryVector(const v1::Vec3& v, const std::string& path) {
-    return Vec3(Geometry(v.x(), path + ".x"), Geometry(v.y(), path + ".y"),
-                Geometry(v.z(), path + ".z"));
+    return GeometryVector(Of(v), path);
   }
   Vec3 GeometryPositiveVector(const v1::Vec3& v, const std::string& path) {
-    return Vec3(GeometryPositive(v.x(), path + ".x"), GeometryPositive(v.y(), path + ".y"),
-                GeometryPositive(v.z(), path + ".z"));
+    return GeometryPositiveVector(Of(v), path);
   }
   Eigen::Matrix3d Rotation(bool present, const v1::Quaternion& q, const std::string& path) {
     if (!present) return Eigen::Matrix3d::Identity();
@@ -106,29 +47,7 @@ class Checker {
     if (!ok()) return Eigen::Matrix3d::Identity();
     return Eigen::Quaterniond(w / norm, x / norm, y / norm, z / norm).toRotationMatrix();
   }
-  void Range(const Vec3& lo, const Vec3& hi, const std::string& path) {
-    static const char* kAxis[3] = {"x", "y", "z"};
-    for (int i = 0; i < 3 && ok(); ++i) {
-      if (lo[i] > hi[i]) Fail(path + ".min." + kAxis[i] + " exceeds " + path + ".max." + kAxis[i]);
-    }
-  }
-
-  static std::string Format(double v) {
-    char buffer[32];
-    std::snprintf(buffer, sizeof buffer, "%g", v);
-    return buffer;
-  }
-
- private:
-  Status status_;
-  const std::function<bool()>* stop_ = nullptr;
 };
-
-constexpr double kMinSectionTimeFloor = 1e-4;  // s
-
-// Most planes, and most vertices, of one polytope (validation rebuilds the corners from every
-// triple of planes: O(planes^4)).
-constexpr int kMaxPolytopeElements = 64;
 
 OrientedBox BoxFromProto(const v1::Box& box, const std::string& path, Checker& check) {
   OrientedBox b;
@@ -357,20 +276,16 @@ TriangleMesh MeshFromProto(const v1::Mesh& mesh, const std::string& path, Checke
 
 VehicleState StateFromProto(const v1::VehicleState& state, const std::string& path, Checker& check) {
   VehicleState out;
-  out.position = check.Vector(state.position(), path + ".position");
-  out.velocity = check.Vector(state.velocity(), path + ".velocity");
-  out.acceleration = check.Vector(state.acceleration(), path + ".acceleration");
+  out.position = Checker::Of(state.position());
+  out.velocity = Checker::Of(state.velocity());
+  out.acceleration = Checker::Of(state.acceleration());
+  CheckVehicleState(out, path, check);
   return out;
 }
 
 double DurationFromProto(double duration, const WireLimits& limits, const std::string& path,
                          Checker& check) {
-  check.Positive(duration, path);
-  if (check.ok() && duration > limits.max_duration_s) {
-    check.Fail(path + " is " + Checker::Format(duration) + " s; the limit is " +
-               Checker::Format(limits.max_duration_s) + " s");
-  }
-  return duration;
+  return check.Duration(duration, path, limits.max_duration_s);
 }
 
 Trajectory CheckItemFromProto(const v1::CheckItem& item, const WireLimits& limits, v1::Frame frame,
@@ -575,20 +490,12 @@ VehicleLimits LimitsFromProto(bool present, const v1::VehicleLimits& l, Checker&
                "min_section_time");
   }
   VehicleLimits out;
-  out.thrust_min = check.NonNegative(l.thrust_min(), "limits.thrust_min");
-  out.thrust_max = check.Positive(l.thrust_max(), "limits.thrust_max");
-  if (check.ok() && !(out.thrust_max > out.thrust_min)) {
-    check.Fail("limits.thrust_max must exceed limits.thrust_min");
-  }
-  out.body_rate_max = check.Positive(l.body_rate_max(), "limits.body_rate_max");
-  out.radius = check.NonNegative(l.radius(), "limits.radius");
-  out.min_section_time = check.Positive(l.min_section_time(), "limits.min_section_time");
-  // The checks split sections down to this length, so their work grows like T / min_section_time.
-  if (check.ok() && out.min_section_time < kMinSectionTimeFloor) {
-    check.Fail("limits.min_section_time is " + Checker::Format(out.min_section_time) +
-               " s; at least " + Checker::Format(kMinSectionTimeFloor) +
-               " s (a check's work grows like duration / min_section_time)");
-  }
+  out.thrust_min = l.thrust_min();
+  out.thrust_max = l.thrust_max();
+  out.body_rate_max = l.body_rate_max();
+  out.radius = l.radius();
+  out.min_section_time = l.min_section_time();
+  CheckVehicleLimits(out, check);
   return out;
 }
 
@@ -654,9 +561,7 @@ Status PlanProblemFromProto(const v1::PlanRequest& request, const WireLimits& li
   ReplyFrame frame;
   const bool depth_scene = request.scene_case() == v1::PlanRequest::kDepth;
   FrameFromProto(request.state_frame(), depth_scene, check);
-  p.initial.position = check.Vector(request.state().position(), "state.position");
-  p.initial.velocity = check.Vector(request.state().velocity(), "state.velocity");
-  p.initial.acceleration = check.Vector(request.state().acceleration(), "state.acceleration");
+  p.initial = StateFromProto(request.state(), "state", check);
   if (request.has_gravity()) p.gravity = check.Vector(request.gravity(), "gravity");
   p.limits = LimitsFromProto(request.has_limits(), request.limits(), check);
   switch (request.scene_case()) {
@@ -949,7 +854,7 @@ namespace {
 bool RowIsValid(const double* row, double max_duration_s) {
   bool ok = true;
   for (int c = 0; c < kTrajectoryRowColumns - 1; ++c) {
-    ok &= std::abs(row[c]) <= Checker::kMaxMagnitude;  // false for NaN
+    ok &= std::abs(row[c]) <= kMaxMagnitude;  // false for NaN
   }
   const double duration = row[kTrajectoryRowColumns - 1];
   return ok && duration > 0 && duration <= max_duration_s;

@@ -16,6 +16,7 @@
 
 #include "kernels/camera_frame.h"
 #include "kernels/check_trajectories.h"
+#include "kernels/limits.h"
 #include "kernels/planner.h"
 #include "kernels/status.h"
 #include "rapidplan/v1/planner.pb.h"
@@ -31,7 +32,7 @@ struct WireLimits {
   uint32_t max_check_items = 100000;
   uint64_t max_mesh_triangles = 1000000;  // over all meshes of one scene
   uint64_t max_mesh_vertices = 3000000;   // over all meshes of one scene (3 per triangle)
-  double max_duration_s = 60.0;           // of a trajectory: Check items, Plan's sampler.duration.max
+  double max_duration_s = kMaxTrajectoryDuration;  // of a trajectory: Check items, Plan's sampler.duration.max
   uint64_t max_image_pixels = 1u << 22;   // of a depth image (2048 x 2048)
   // Budget.threads, CheckRequest.threads: more is an error rather than a team (the server gives at
   // most its free planning slots anyway; a value this large is a client's mistake).

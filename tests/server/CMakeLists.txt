@@ -1,5 +1,7 @@
 # Server tests beyond server_e2e_test (registered in ../CMakeLists.txt).
 rapidplan_test(server_units_test server_units_test.cc LIBS rapidplan_service)
+# The wire conversion and the kernels refuse alike (no server).
+rapidplan_test(validation_parity_test validation_parity_test.cc LIBS rapidplan_wire rapidplan_scenes)
 
 # End to end: each starts the real rapidplan-server binary on a loopback port.
 foreach(name server_hardening_test server_stream_test server_tls_test server_simd_test
