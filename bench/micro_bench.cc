@@ -103,7 +103,7 @@ void BM_FivePrismCheck(benchmark::State& state) {
   const ConvexScene scene = StoppingPrismsScene();
   int i = 0;
   for (auto _ : state) {
-    // Algorithm 1 on every obstacle (the scene check itself now skips the ones its broad-phase
+    // Algorithm 1 on every obstacle (the scene check itself skips the ones its broad-phase
     // test shows untouched; that is BM_FivePrismCheckSceneTest).
     CollisionLabel label = CollisionLabel::kFree;
     for (const ConvexObstacle& obstacle : scene.obstacles) {

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The service's throughput and latency beside the in-process figures (bench/RESULTS.md, "The
-# service"): one rapidplan-server (--threads 2) on a free loopback port, and the load-test client
+# The service's throughput and latency beside the in-process figures (bench/RESULTS.md, "Service
+# throughput"): one rapidplan-server (--threads 2) on a free loopback port, and the load-test client
 # on the same machine, for
 #   1. RAPPIDS 640x480 at a 10 ms budget, closed loop, concurrency 1 and 2 (in-process figure:
 #      rapidplan-bench-paper --experiment rappids-budget);

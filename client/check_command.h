@@ -41,8 +41,7 @@ struct CheckCommandOptions {
   bool json = false;
   // Binary trajectory files.
   // 4096: a chunk's rows, trajectories and results stay in cache between the server's decoding,
-  // checking and encoding (bench/RESULTS.md: 0.10-0.12 us a trajectory beyond the checks against
-  // 0.19-0.20 us with 65536-row chunks).
+  // checking and encoding (bench/RESULTS.md, "Label service": chunk size).
   uint32_t chunk_rows = 4096;
   std::string output_path;  // .npy of the labels (LabelRecord rows), "" for none
   bool progress = false;    // a progress line on stderr

@@ -1,7 +1,7 @@
 // `loadtest --scenario-file SPEC.json`: a load-test scenario from files instead of a built-in one:
 // a convex scene JSON file (scenes/README.md) or a folder (or list) of depth images, plus the
-// distribution the initial states are drawn from. The format is documented in README.md ("The
-// client", "Scenario files"). Paths in the spec are relative to the spec file's folder.
+// distribution the initial states are drawn from. The format is documented in docs/client.md
+// ("Scenario files"). Paths in the spec are relative to the spec file's folder.
 //
 //   {
 //     "name": "room-random-starts",

@@ -1,4 +1,4 @@
-# libFuzzer targets (see README.md, "Fuzzing and soak"). Built only with -DRAPIDPLAN_FUZZ=ON and
+# libFuzzer targets (see docs/testing.md, "Fuzzing"). Built only with -DRAPIDPLAN_FUZZ=ON and
 # clang (scripts/fuzz configures build-fuzz/ that way); fuzz/instrument.cmake has instrumented
 # every library they link.
 set(RAPIDPLAN_FUZZ_TARGETS

@@ -27,7 +27,7 @@ struct CheckOptions {
   bool fast = true;           // run the fast checker
   bool ground_truth = false;  // run the exact ground truth
   double tolerance = 1e-6;    // m, the ground truth's contact tolerance
-  // Distance evaluations the ground truth may spend per item (beyond them its label is UNDECIDED,
+  // Distance evaluations the ground truth may spend per item (beyond them its label is COLLIDES,
   // query_limit_reached); > 0.
   int64_t ground_truth_max_queries = kGroundTruthMaxQueries;
 };

@@ -26,7 +26,7 @@
 // The rest is analytic and exact: the field-of-view planes beyond l (each a planar sector minus the
 // disk of radius l, a closed-form 2-D closest point), the sphere |p| = l outside the field of view
 // and the half-space z >= max_range.
-// Size (measured by depth_ground_truth_test, Release, a shared 2-core machine): an image of
+// Size (depth_ground_truth_test prints it; Release): an image of
 // all-distinct depths below max_range (a slanted floor: every pixel its own patch and both its
 // walls, the worst case) gives W H + (W - 1) H + W (H - 1) + 4 (W + H) quads: 58k quads at 160x120 (~40 ms,
 // ~10 MB), 925k at 640x480 (~0.6 s, ~125 MB: 40 bytes per quad here, Embree's float vertices and

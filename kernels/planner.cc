@@ -29,8 +29,7 @@ double Milliseconds(Clock::duration d) {
 // than once per candidate (a clock read costs about as much as generating a candidate).
 constexpr int kBlock = kBatchBlock;
 // Scenes with more obstacles than this go through the broad phase (kernels/obstacle_index.h):
-// it already makes the five-prism check 2.4x faster (bench/RESULTS.md); a lone obstacle gains
-// nothing from it.
+// it pays from two obstacles on (the five-prism check); a lone obstacle gains nothing from it.
 constexpr size_t kBroadPhaseThreshold = 1;
 // How often the caller's should_stop is polled: bounds how late a cancelled call stops.
 constexpr std::chrono::microseconds kPollInterval(100);

@@ -109,7 +109,7 @@ struct PlanProblem {
   // The team is std::threads woken per round by a condition variable, not OpenMP: a round is a
   // barrier the calling thread must pass to draw the next candidates in order, and a condition
   // variable sleeps while waiting whatever OMP_WAIT_POLICY says (a spinning OpenMP worker takes a
-  // core that a concurrent call on a shared machine needs; measured on the shared 2-core machines here).
+  // core that a concurrent call on a shared machine needs).
   int threads = 1;
 };
 

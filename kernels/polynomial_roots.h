@@ -1,4 +1,5 @@
-// Real roots of polynomials of degree <= 4 on a closed interval, in closed form.
+// Real roots of polynomials of degree <= 4 on a closed interval: Bernstein isolation first, then
+// monotone sections seeded by the closed forms (polynomial_roots.cc).
 //
 // Convention (used by every function in this file): coefficients are in increasing degree order,
 // p(t) = c[0] + c[1] t + c[2] t^2 + c[3] t^3 + c[4] t^4. Roots are returned sorted ascending, each

@@ -13,7 +13,7 @@
 //  2. Grow the expanded rectangle E (pixels) from p, one pixel per side per round, left, right,
 //     top, bottom, while the new strip's minimum is >= z_s + r' (one DepthMinima query per strip).
 //     D_E = the minimum of D over the WHOLE of E: the query pixel and every accepted strip
-//     (so nothing inside the initial rectangle can be skipped, unlike the defect this replaces).
+//     (so nothing inside the initial rectangle can be skipped).
 //     E's faces are u_L = c0 - 0.5, u_R = c1 + 0.5, v_T = r0 - 0.5, v_B = r1 + 0.5.
 //     The gallop (the same E and D_E, fewer queries). Every strip of rounds 1..m lies in E grown
 //     by m on each open side, R(m), and together with E they make it up; so all of them pass iff
@@ -99,7 +99,7 @@
 // other rays comes by the same bisection as above (min over faces of an affine a: concave, so
 // the corners decide). Its validity is computed for z >= z_n (1 - 1e-9), below the plane that
 // Contains and Algorithm 2 use, so rounding in depth-monotone sections cannot slip under it.
-// In Algorithm 2 a section walking from its deepest point can now also leave through the near
+// In Algorithm 2 a section walking from its deepest point can also leave through the near
 // plane; z is monotone on the section, so that crossing is found by bisection (kept on the
 // inside) and bounds the lateral-face search. What remains starts at depth ~z_n and is held by
 // another pyramid, frustum or the near ball.
@@ -107,14 +107,10 @@
 // floor surface z a = r' (heading out of the image at depth), each frustum ends on a face or near
 // plane a little short of the floor, the next query starts there, and its frustum reaches only
 // half of its own (smaller) gap deeper: the gaps shrink geometrically and the check never
-// arrives. Traced on a section 6.4 scene (1.81 ms budget): one trajectory built 25 frusta in a
-// row, near planes 1.52107 down to 1.51524 m, exits 1e-12 s apart, then hit the pyramid cap;
-// later checks walked the same nested frusta one by one, ~10 sections a check, some up to the
-// 64-section limit. So Shrink builds a frustum only when z_s - z_min >= near_cut_min_gap z_s: a
+// arrives (it builds frusta until the pyramid cap, and later checks walk the same nested frusta
+// one by one). So Shrink builds a frustum only when z_s - z_min >= near_cut_min_gap z_s: a
 // trajectory crossing the floor is refused a few frusta from it (it could not be certified
-// there anyway), and every frustum built reaches >= half that gap below its query. Measured on
-// 20 such scenes (bench/RESULTS.md): FREE 13.0 -> 14.4 %, pyramids per scene 347 -> 147,
-// sections per check 10.1 -> 4.3.
+// there anyway), and every frustum built reaches >= half that gap below its query.
 //
 // The near ball. Let R0 = DepthImage::KnownFreeRadius(): min(l, max_range, min over pixels j of
 // D_j k_j), k_j the shortest ray of pixel j (|p| / z). Every point p with |p| < R0 is known free:
@@ -152,7 +148,7 @@ int FloorLog2(unsigned n) { return 31 - __builtin_clz(n); }
 constexpr double kEndTail = 1e-9;
 
 // Monotone sections without roots. GETMONOTONICSECTIONS cuts [0, T] at the roots of the
-// z-velocity z'(t), a quartic; a root solve is ~240 ns, most of a check with whole pyramids. When
+// z-velocity z'(t), a quartic; a root solve is most of a check with whole pyramids. When
 // z' has Bernstein coefficients on [0, T] all >= -kMonotoneDip / T (or all <= kMonotoneDip / T),
 // z' >= -kMonotoneDip / T on [0, T] (convex hull), so z never falls by more than kMonotoneDip
 // between two times: [0, T] is one section whose depth exceeds its deep end's by at most
@@ -162,7 +158,7 @@ constexpr double kEndTail = 1e-9;
 // (a point kMonotoneDip below it lacks at most a kMonotoneDip <= 1e-12 m of that inset), so the
 // sphere of radius r stays in known free space. A plain tolerance is needed: a trajectory ending
 // at rest has z'(T) = z''(T) = 0, and its last two coefficients are rounding noise about 0.
-// Otherwise (z' really changes sign) the roots cut [0, T] as before.
+// Otherwise (z' really changes sign) the roots cut [0, T].
 // (DepthMonotoneOn and kMonotoneDip, pyramid.h, are defined below, outside this namespace.)
 
 // Walking from `deep` towards `shallow`, the first time at which n . s(t) = t q(t) turns negative
@@ -1079,9 +1075,6 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
   // fail. So a short tail [T (1 - kEndTail), T] is cut off as a section of its own (a piece of a
   // depth-monotone section is one), and being last on the stack it is popped first: a check
   // whose end point no pyramid holds fails in one step, and the first pass inflates there.
-  // Measured on the section 6.4 scenes against the root isolation alone (bench/RESULTS.md,
-  // seventh session): checking phase near-cut 1,150-1,172 -> 1,031-1,091 ns (4.23 -> 3.92
-  // sections a check), whole pyramids 454-476 -> 362-366 ns, FREE unchanged.
   if (depth_at(T) < depth_at(cuts[cut_count - 1]) && T * (1 - kEndTail) > cuts[cut_count - 1]) {
     cuts[cut_count++] = T * (1 - kEndTail);
   }

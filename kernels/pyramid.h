@@ -65,10 +65,9 @@ namespace rapidplan {
 //
 // Built lazily: the constructor only takes two buffers from a per-thread pool; a row's table is
 // built on the row's first query, every column's on the first column query (all at once, rows of
-// the image read contiguously, in SIMD lanes), GlobalMin on its first call (in lanes). Measured at
-// 640x480 on this machine: the constructor costs < 1 us from a thread's second request on; a
-// thread's first request pays the buffers' first touch once; building every line takes ~0.1 ms
-// (bench/RESULTS.md, "The planner at 640x480").
+// the image read contiguously, in SIMD lanes), GlobalMin on its first call (in lanes). From a
+// thread's second request on, the constructor reuses buffers already faulted in; a thread's first
+// request pays their first touch once.
 // Memory when every line is built: about 0.7 floats per pixel (0.05 MB at 160x120, 0.8 MB at
 // 640x480). `image` must outlive it. The const queries fill the lazy tables: not thread-safe.
 class DepthMinima {
@@ -215,7 +214,7 @@ class PyramidChecker {
     // When no whole pyramid can hold a query point for the field of view (a deep point near the
     // image border), build one cut by a near plane (pyramid.cc, "Near-cut pyramids"). On by
     // default: it halves the conservativeness and, in a planning budget, more candidates are
-    // certified free early, so more are then rejected by cost (bench/RESULTS.md); false gives
+    // certified free early, so more are then rejected by cost; false gives
     // the paper's whole pyramids only, for comparison.
     bool near_cut = true;
     // A near-cut pyramid is built only for a query at least this fraction of its depth above its

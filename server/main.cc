@@ -1,4 +1,4 @@
-// rapidplan-server: the gRPC planning service. See README.md for the flags and the contract.
+// rapidplan-server: the gRPC planning service. See docs/server.md for the flags and the contract.
 #include <cerrno>
 #include <csignal>
 #include <cstdio>
@@ -134,11 +134,10 @@ class BearerTokenProcessor final : public grpc::AuthMetadataProcessor {
 
 // The OpenMP wait policy: passive unless the caller chose one. An OpenMP thread that waits (for
 // the next team, or at a team's closing barrier) spins by default, for milliseconds, on a core that
-// admission control has given to another call; on the 2-core shared machines here that made a
-// 2-thread loop 10-17x slower than 1 thread (measured on the shared 2-core machines here). GCC's libgomp reads its
-// environment in a library constructor, before main, so setenv here would come too late (measured:
-// a Check-sized loop run 50 times in 0.5 s burned 0.33 s of CPU waiting with setenv in main,
-// 0.014 s with the variable set before start). Hence: set it, and run this binary again, once.
+// admission control has given to another call, which can make a 2-thread team slower than one
+// thread while another process holds a core. GCC's libgomp reads its environment in a library
+// constructor, before main, so setenv here would come too late (the workers would still spin).
+// Hence: set it, and run this binary again, once.
 void EnsurePassiveOpenMpWait(char** argv) {
   if (std::getenv("OMP_WAIT_POLICY") != nullptr) return;
   setenv("OMP_WAIT_POLICY", "passive", 1);
@@ -215,9 +214,8 @@ int UsageError(const std::string& message) {
 }  // namespace
 
 // Freed request-sized buffers (a Label call's rows and results, megabytes) stay in malloc's heaps
-// instead of going back to the kernel after every call: on this kind of VM re-faulting them cost
-// as much as decoding them (measured: Label decode 0.055 -> 0.027 us a trajectory, check 0.32 ->
-// 0.26 us). Memory in use is still bounded by the calls in flight.
+// instead of going back to the kernel after every call: re-faulting them can cost as much as
+// decoding them. Memory in use is still bounded by the calls in flight.
 void KeepFreedBuffers() {
   mallopt(M_MMAP_THRESHOLD, 256 << 20);
   mallopt(M_TRIM_THRESHOLD, 1 << 30);

@@ -4,8 +4,8 @@
 //
 // Validation errors name the field path, e.g. `state.velocity.x is NaN`,
 // `limits.thrust_max must exceed limits.thrust_min`,
-// `convex.obstacles[3].sphere.radius must be positive`. Shapes and scenes the kernels do not check
-// yet answer UNIMPLEMENTED with a message naming the field.
+// `convex.obstacles[3].sphere.radius must be positive`. Every shape and scene kind of the contract
+// is converted: nothing answers UNIMPLEMENTED.
 #pragma once
 
 #include <cstdint>
