@@ -1,6 +1,6 @@
 #!/usr/bin/python3
-"""Columnar labelling against today's Check, through the service on this machine (bench/RESULTS.md,
-"Labelling at scale"). Starts rapidplan-server (--threads 2) on a free loopback port and measures,
+"""Columnar labelling against Check, through the service on the local machine (bench/RESULTS.md,
+"Label service"). Starts rapidplan-server (--threads 2) on a free loopback port and measures,
 in one sitting:
 
   1. loadtest --rpc check and --rpc label, random-sphere, K trajectories a call, concurrency 1
