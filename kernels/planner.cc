@@ -307,7 +307,7 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
     CollisionLabel collision_label[kBlock];
     bool in_bounds[kBlock];
     // The clock is read at the stages' ends only where the stages have work: a read costs ~30 ns
-    // here, as much as generating and costing 16 candidates, and most blocks end at the cost
+    // on a VM, as much as generating and costing 16 candidates, and most blocks end at the cost
     // test once a good candidate is known. t0 is the previous block's end (drawing this block's
     // end states counts as generation; polling should_stop does not, see stop_requested).
     const Clock::time_point t0 = s.block_start;
