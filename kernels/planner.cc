@@ -30,8 +30,7 @@ double Milliseconds(Clock::duration d) {
 // than once per candidate (a clock read costs about as much as generating a candidate).
 constexpr int kBlock = kBatchBlock;
 // Scenes with more obstacles than this go through the broad phase (kernels/obstacle_index.h):
-// it already makes the five-prism check 2.4x faster (bench/RESULTS.md); a lone obstacle gains
-// nothing from it.
+// it pays from two obstacles on (the five-prism check); a lone obstacle gains nothing from it.
 constexpr size_t kBroadPhaseThreshold = 1;
 // How often the caller's should_stop is polled: bounds how late a cancelled call stops.
 constexpr std::chrono::microseconds kPollInterval(100);
@@ -292,7 +291,7 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
     CollisionLabel collision_label[kBlock];
     bool in_bounds[kBlock];
     // The clock is read at the stages' ends only where the stages have work: a read costs ~30 ns
-    // here, as much as generating and costing 16 candidates, and most blocks end at the cost
+    // on a VM, as much as generating and costing 16 candidates, and most blocks end at the cost
     // test once a good candidate is known. t0 is the previous block's end (drawing this block's
     // end states counts as generation; polling should_stop does not, see stop_requested).
     const Clock::time_point t0 = s.block_start;
