@@ -279,7 +279,7 @@ int main(int argc, char** argv) {
                        "built-in Monte Carlo scenario: " + rapidplan::KnownScenarios());
   load_cmd->add_option("--scenario-file", load.scenario_file,
                        "instead of --scenario: a JSON spec naming a convex scene file or depth "
-                       "images and the state distribution (README.md, \"Scenario files\")")
+                       "images and the state distribution (docs/client.md, \"Scenario files\")")
       ->check(CLI::ExistingFile);
   CLI::Option* requests = load_cmd->add_option(
       "--requests", load.requests, "send this many counted requests (give this or --duration)")

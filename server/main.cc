@@ -236,9 +236,9 @@ int main(int argc, char** argv) {
 
   CLI::App app{
       "rapidplan-server: plans minimum-jerk quadcopter trajectories through convex obstacles and\n"
-      "depth images. Serves rapidplan.v1.Planner (Plan, PlanBatch, PlanStream, Check,\n"
-      "GetServerInfo, GetStats) with gRPC health checking and server reflection. Stops gracefully\n"
-      "on SIGINT / SIGTERM: calls in flight finish first (up to 10 s).\n"
+      "depth images. Serves rapidplan.v1.Planner (Plan, PlanBatch, PlanStream, Check, Label,\n"
+      "LabelStream, GetServerInfo, GetStats) with gRPC health checking and server reflection.\n"
+      "Stops gracefully on SIGINT / SIGTERM: calls in flight finish first (up to 10 s).\n"
       "A bearer token is read from --token-file or the environment variable RAPIDPLAN_TOKEN."};
   bool allow_remote = false;
   app.add_option("--listen", listen,

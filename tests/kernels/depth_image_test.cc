@@ -218,7 +218,7 @@ TEST(DepthImageTest, SmallHolesBecomeSurfacesAtTheirRimsNearestDepth) {
   EXPECT_FLOAT_EQ(image.OccupiedFrom(20, 10), 0.1f);
 }
 
-// The defaults are the ones the README states and the real frames plan with.
+// The defaults are the ones docs/depth-semantics.md states and the real frames plan with.
 TEST(DepthImageTest, DefaultsAreTheNearFieldAndHolesUpTo32Pixels) {
   const DepthOptions d;
   EXPECT_EQ(d.no_return, DepthOptions::NoReturn::kUnknownBeyondNearField);
