@@ -223,7 +223,7 @@ std::vector<Trajectory> DepthSceneTrajectories(const PlanProblem& problem, int c
 
 // The planner's pyramid options for a depth scene.
 PyramidChecker::Options DepthSceneOptions(const PlanProblem& problem) {
-  return PyramidOptionsFor(*problem.depth, problem.limits.radius + problem.initial.position.norm(),
+  return PyramidOptionsFor(*problem.depth, FocalPointRadius(problem.initial, problem.limits.radius),
                            problem.limits.min_section_time);
 }
 

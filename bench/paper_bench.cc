@@ -617,9 +617,8 @@ json RappidsBudget(uint64_t scenes, uint64_t seed, int width, int height,
       ++found;
       std::unique_ptr<DepthGroundTruth> truth;
       Must(DepthGroundTruth::Create(*scene.problem.depth->image, &truth));
-      Trajectory s_C = r.best;
-      s_C.initial.position.setZero();
-      verified += truth->Check(s_C, scene.problem.limits.radius + scene.problem.initial.position.norm(),
+      const Trajectory s_C = FocalPointPath(r.best);
+      verified += truth->Check(s_C, FocalPointRadius(scene.problem.initial, scene.problem.limits.radius),
                                kTolerance).label == CollisionLabel::kFree;
     }
     std::sort(counts.begin(), counts.end());
@@ -719,8 +718,7 @@ json RealFrames(const std::string& directory, uint64_t seeds, uint64_t seed) {
           pyramids += r.stats.pyramids;
           if (!r.found) continue;
           ++found;
-          Trajectory s_C = r.best;
-          s_C.initial.position.setZero();
+          const Trajectory s_C = FocalPointPath(r.best);
           contradicted += truth->Check(s_C, radius, kTolerance).label == CollisionLabel::kCollides;
           behind_measured +=
               measured_truth->Check(s_C, radius, kTolerance).label == CollisionLabel::kCollides;

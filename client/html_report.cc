@@ -303,8 +303,7 @@ std::string DepthExampleSvg(const DepthExample& e, int k) {
   out += F("<image x=\"0\" y=\"0\" width=\"%.0f\" height=\"%.0f\" preserveAspectRatio=\"none\" "
            "href=\"data:image/png;base64,%s\"/>\n",
            sw, sh, Base64(png).c_str());
-  Trajectory s_C = e.trajectory;
-  s_C.initial.position.setZero();
+  const Trajectory s_C = FocalPointPath(e.trajectory);
   std::string pts;
   const int n = 100;
   double u = 0, v = 0;

@@ -146,8 +146,7 @@ void CheckCollisionTruth(const PlanProblem& p, const Trajectory& traj, std::vect
   bool left_fov = false;
   if (p.depth) {
     const DepthImage& image = *p.depth->image;
-    Trajectory s_C = traj;
-    s_C.initial.position.setZero();
+    const Trajectory s_C = FocalPointPath(traj);
     const double l = image.options().fov_free_within;
     for (int k = 0; k <= kSamples && !left_fov; ++k) {
       const double t = s_C.duration * k / kSamples;
@@ -173,7 +172,7 @@ void CheckCollisionTruth(const PlanProblem& p, const Trajectory& traj, std::vect
       out->push_back({"verifier_error", "depth ground truth: " + s.message()});
       return;
     }
-    r = truth->Check(s_C, p.limits.radius + p.initial.position.norm(), kGroundTruthTolerance);
+    r = truth->Check(s_C, FocalPointRadius(p.initial, p.limits.radius), kGroundTruthTolerance);
   } else {
     if (p.scene.has_bounds && !StaysInBox(traj, p.scene.bounds, p.limits.radius)) {
       out->push_back({"out_of_bounds", "the centre leaves the room (shrunk by the radius)"});

@@ -47,4 +47,18 @@ inline Trajectory ToWorld(const Trajectory& t_C, const CameraPose& camera) {
   return t_W;
 }
 
+// Depth scenes check the vehicle as the camera's focal point (section 6.2): with the orientation
+// held fixed, the focal point moves as the centre does, s_C(t) = x_C(t) - x_C(0), and a sphere
+// about it of radius r + |x_C(0)| (the centre's offset from the focal point) holds the vehicle's
+// sphere of radius r. Every depth check (pyramids, ground truth, the client's verification) goes
+// through these two, so that all of them check the same path and radius.
+inline Trajectory FocalPointPath(const Trajectory& traj_C) {
+  Trajectory s_C = traj_C;
+  s_C.initial.position.setZero();
+  return s_C;
+}
+inline double FocalPointRadius(const VehicleState& initial_C, double vehicle_radius) {
+  return vehicle_radius + initial_C.position.norm();
+}
+
 }  // namespace rapidplan

@@ -49,7 +49,7 @@ class StopPoll {
 double DepthCheckRadius(const CheckProblem& problem) {
   double radius = problem.limits.radius;
   for (const Trajectory& t : problem.trajectories) {
-    radius = std::max(radius, problem.limits.radius + t.initial.position.norm());
+    radius = std::max(radius, FocalPointRadius(t.initial, problem.limits.radius));
   }
   return radius;
 }
@@ -112,18 +112,12 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
   }
 
   results->assign(problem.trajectories.size(), TrajectoryCheck{});
-  // Depth scenes: the focal point's path.
-  auto focal_path = [](const Trajectory& traj) {
-    Trajectory s_C = traj;
-    s_C.initial.position.setZero();
-    return s_C;
-  };
   // The fast label: through this thread's index, or (index null) the pyramids.
   auto fast_check = [&](int i, ObstacleIndex* index) {
     const Trajectory& traj = problem.trajectories[i];
     TrajectoryCheck& r = (*results)[i];
     const Clock::time_point start = Clock::now();
-    r.fast = index ? index->Check(traj, limits.min_section_time) : pyramids->Check(focal_path(traj));
+    r.fast = index ? index->Check(traj, limits.min_section_time) : pyramids->Check(FocalPointPath(traj));
     r.fast_us = Microseconds(Clock::now() - start);
     r.fast_checked = true;
   };
@@ -151,7 +145,7 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
       r.ground_truth =
           truth ? truth->Check(traj, limits.radius, options.tolerance,
                                options.ground_truth_max_queries, &stop_inside_item)
-                : depth_truth->Check(focal_path(traj), limits.radius + traj.initial.position.norm(),
+                : depth_truth->Check(FocalPointPath(traj), FocalPointRadius(traj.initial, limits.radius),
                                      options.tolerance, options.ground_truth_max_queries);
       r.ground_truth_us = Microseconds(Clock::now() - start);
       r.ground_truth_checked = true;

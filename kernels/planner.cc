@@ -187,325 +187,375 @@ constexpr int kMostBlocksPerThread = 128;
 
 }  // namespace
 
-PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_stop) {
-  if (Status valid = ValidatePlanProblem(problem); !valid.ok()) {
-    PlanResult refused;
-    refused.status = std::move(valid);
-    return refused;
-  }
-  const Clock::time_point start = Clock::now();
-  const bool timed = problem.budget.time_ms > 0;
-  const Clock::time_point deadline =
-      start + std::chrono::duration_cast<Clock::duration>(
-                  std::chrono::duration<double, std::milli>(timed ? problem.budget.time_ms : 0));
-  const uint64_t max_candidates = problem.budget.max_candidates;
-  const VehicleLimits& limits = problem.limits;
-  const int threads = problem.depth ? 1 : std::max(1, problem.threads);
+namespace {
 
-  Random rng(problem.budget.seed);
-  PlanResult result;
+// One Plan call's search (Algorithm 3): candidates drawn in order from one generator, a block of
+// kBlock at a time, each block through cost, feasibility, room bounds and collision, against the
+// best found so far; on one thread, or on a team in rounds. The scalar or batched kernels are
+// chosen once, here, for the whole call; both take the same decisions in the same order, so the
+// results and statistics agree.
+class CandidateSearch {
+ public:
+  CandidateSearch(const PlanProblem& problem, const std::function<bool()>& should_stop,
+                  Clock::time_point start);
+  PlanResult Run();
 
-  // The collision check of a candidate: Algorithm 1 (through the broad phase for bigger scenes) or
-  // Algorithm 2 on the focal point's trajectory.
-  std::optional<PyramidChecker> pyramids;
-  const bool broad_phase = !problem.depth && problem.scene.obstacles.size() > kBroadPhaseThreshold;
-  if (problem.depth) {
-    PyramidChecker::Options options = PyramidOptionsFor(
-        *problem.depth, limits.radius + problem.initial.position.norm(), limits.min_section_time);
-    if (timed) options.deadline = deadline;
-    options.batched_scan = !problem.use_scalar_path;
-    pyramids.emplace(*problem.depth->image, options);
-  }
-  std::vector<SearchState> states(threads);
-  if (broad_phase) {
-    for (SearchState& s : states) s.index.emplace(problem.scene, limits.radius);
-  }
-  auto check_collision = [&](SearchState& s, const Trajectory& candidate) {
-    if (pyramids) {
-      Trajectory s_C = candidate;
-      s_C.initial.position.setZero();
-      return pyramids->Check(s_C);
-    }
-    if (s.index) return s.index->Check(candidate, limits.min_section_time);
-    return CheckCollision(candidate, problem.scene, limits.radius, limits.min_section_time);
-  };
+ private:
   // Draws the next block (up to kBlock candidates, fewer at the count limit) in the order of the
   // generator's draws; false when the count is reached.
-  uint64_t drawn = 0;
-  auto draw_block = [&](EndBlock* ends) {
-    int n = kBlock;
-    if (max_candidates > 0) n = static_cast<int>(std::min<uint64_t>(kBlock, max_candidates - drawn));
-    if (n == 0) return false;
-    ends->count = n;
-    if (!problem.depth) {
-      for (int i = 0; i < n; ++i) {
-        EndState end;
-        double duration;
-        DrawCandidateEnd(problem.sampler, rng, &end, &duration);
-        if (i == 0) ends->SetFlags(end);
-        ends->Set(i, end, duration);
-      }
-    } else {
-      // A pixel, a depth and a duration per candidate; the focal point comes to rest at the
-      // deprojected target, the centre (offset from it) with it. Written straight into the block:
-      // building an EndState per candidate cost more than generating the candidate.
-      const DepthImage& image = *problem.depth->image;
-      double u[kBlock], v[kBlock], z[kBlock];
-      for (int i = 0; i < n; ++i) {
-        u[i] = rng.Uniform(-0.5, image.width() - 0.5);
-        v[i] = rng.Uniform(-0.5, image.height() - 0.5);
-        z[i] = rng.Uniform(problem.depth->target_depth_min, problem.depth->target_depth_max);
-        ends->duration[i] = rng.Uniform(problem.sampler.duration_min, problem.sampler.duration_max);
-      }
-      for (int i = 0; i < n; ++i) {
-        const Vec3 p = image.Deproject(u[i], v[i], z[i]) + problem.initial.position;
-        for (int k = 0; k < 3; ++k) {
-          ends->position[k][i] = p[k];
-          ends->velocity[k][i] = 0.0;
-          ends->acceleration[k][i] = 0.0;
-        }
-      }
-      ends->SetFlags(EndState());  // at rest: nothing free
-    }
-    ends->PadLanes();
-    drawn += n;
-    return true;
-  };
+  bool DrawBlock(EndBlock* ends);
+  void DrawDepthEnds(int n, EndBlock* ends);
+  // Evaluates one block of candidates numbered first_index.. against s's best so far. Returns
+  // the time it ended, or Clock::time_point::min() for a block that read no clock.
+  Clock::time_point ProcessBlock(const EndBlock& ends, uint64_t first_index, SearchState& s);
+  void GenerateAndCost(const EndBlock& ends, SearchState& s, double* cost) const;
+  // The collision stage: room bounds and collision for the feasible candidates still cheaper
+  // than s's best, in order, the FREE ones becoming the best.
+  void CheckCandidates(int n, const double* cost, const bool* feasible, uint64_t first_index,
+                       SearchState& s);
+  // Algorithm 1 (through the broad phase for bigger scenes) or Algorithm 2 on the focal point's
+  // path.
+  CollisionLabel CheckCollisionOf(SearchState& s, const Trajectory& candidate);
+  // The deadline, or should_stop (polled every kPollInterval, on the calling thread only).
+  bool StopRequested(Clock::time_point now);
+  void SearchOnOneThread(PlanResult* result);
+  void SearchInRounds(PlanResult* result);
+  void CollectStats(PlanResult* result) const;
 
-  // The batched path works on structure-of-arrays blocks; both paths take the same decisions in
-  // the same order, so results and statistics agree.
-  const bool batched = !problem.use_scalar_path;
-  const bool batched_collision = batched && !problem.depth &&
-                                 problem.scene.obstacles.size() <= kBatchedSceneLimit;
+  const PlanProblem& problem_;
+  const std::function<bool()>& should_stop_;
+  const VehicleLimits& limits_;
+  const Clock::time_point start_;
+  const bool timed_;
+  const Clock::time_point deadline_;
+  const int threads_;
+  const bool batched_;
+  const bool batched_collision_;
+  Random rng_;
+  uint64_t drawn_ = 0;
+  Clock::time_point next_poll_;
+  std::optional<PyramidChecker> pyramids_;
+  std::vector<SearchState> states_;
+};
 
-  // Evaluates one block of candidates numbered first_index.. against s's best so far.
-  auto process_block = [&](const EndBlock& ends, uint64_t first_index, SearchState& s) {
-    const int n = ends.count;
-    PlanStats& stats = s.stats;
-    TrajectoryBlock& block = s.block;
-    Trajectory* const candidate = s.candidate;
-    double cost[kBlock];
-    bool feasible[kBlock];
-    uint8_t active[kBlock];
-    Feasibility feasibility_label[kBlock];
-    CollisionLabel collision_label[kBlock];
-    bool in_bounds[kBlock];
-    // The clock is read at the stages' ends only where the stages have work: a read costs ~30 ns
-    // on a VM, as much as generating and costing 16 candidates, and most blocks end at the cost
-    // test once a good candidate is known. t0 is the previous block's end (drawing this block's
-    // end states counts as generation; polling should_stop does not, see stop_requested).
-    const Clock::time_point t0 = s.block_start;
-    if (batched) {
-      GenerateBlock(problem.initial, ends, &block);
-      if (problem.cost.kind == CostFunction::Kind::kMinJerk) {
-        MinJerkCostBlock(block, cost);
-      } else {
-        for (int i = 0; i < n; ++i) cost[i] = problem.cost.Evaluate(block.Get(i));
-      }
-    } else {
-      for (int i = 0; i < n; ++i) {
-        candidate[i] = MinJerkTrajectory(problem.initial, ends.Get(i), ends.duration[i]);
-        cost[i] = problem.cost.Evaluate(candidate[i]);
-      }
-    }
-    bool any_active = false;
-    for (int i = 0; i < n; ++i) {
-      active[i] = cost[i] < s.best_cost;
-      any_active = any_active || active[i];
-      if (!active[i]) ++stats.rejected_by_cost;
-    }
-    if (!any_active) {  // nothing to check: the block was generation and cost only
-      stats.candidates += n;
-      // Such a block takes ~180 ns batched (~800 ns scalar), a clock read ~30 ns: read it every
-      // kCheapBlocksPerClockRead of them in a row (the deadline may then pass by at most 3 such
-      // blocks, < 1 us batched, ~2.5 us scalar). An unread block returns
-      // Clock::time_point::min(), which no deadline or poll test takes for late (it is only ever
-      // compared); its time goes into the next read's generation time, or is not counted when the
-      // candidate count or a team's round ends first.
-      if (++s.unclocked_blocks < kCheapBlocksPerClockRead) return Clock::time_point::min();
-      s.unclocked_blocks = 0;
-      const Clock::time_point t3 = Clock::now();
-      s.generate += t3 - t0;
-      s.block_start = t3;
-      return t3;
-    }
-    s.unclocked_blocks = 0;
-    const Clock::time_point t1 = Clock::now();
-    if (batched) {
-      CheckInputFeasibilityBlock(block, problem.gravity, limits, active, feasibility_label,
-                                 &s.counters);
-    } else {
-      for (int i = 0; i < n; ++i) {
-        if (active[i]) {
-          feasibility_label[i] = CheckInputFeasibility(candidate[i], problem.gravity, limits);
-        }
-      }
-    }
-    for (int i = 0; i < n; ++i) {
-      feasible[i] = false;
-      if (!active[i]) continue;
-      switch (feasibility_label[i]) {
-        case Feasibility::kFeasible: feasible[i] = true; break;
-        case Feasibility::kInfeasible: ++stats.infeasible; break;
-        case Feasibility::kUndecided: ++stats.feasibility_undecided; break;
-      }
-    }
-    const Clock::time_point t2 = Clock::now();
-    if (batched) {
-      for (int i = 0; i < n; ++i) {
-        if (feasible[i]) candidate[i] = block.Get(i);
-      }
-    }
-    if (batched_collision) {
-      // Labels of every candidate the sequential pass below may check (the best cost only falls
-      // within a block, so this is a superset), in one batched call.
-      for (int i = 0; i < kBlock; ++i) {
-        active[i] = i < n && feasible[i] && cost[i] < s.best_cost;
-        if (active[i]) {
-          in_bounds[i] = !problem.scene.has_bounds ||
-                         StaysInBox(candidate[i], problem.scene.bounds, limits.radius);
-          active[i] = in_bounds[i];
-        }
-      }
-      CheckCollisionBlock(block, problem.scene, limits.radius, limits.min_section_time, active,
-                          collision_label, &s.counters);
-    }
-    for (int i = 0; i < n; ++i) {
-      if (!feasible[i]) continue;
-      // Compared again: an earlier candidate of this block may have lowered the best cost.
-      if (!(cost[i] < s.best_cost)) {
-        ++stats.rejected_by_cost;
-        continue;
-      }
-      const bool stays = batched_collision ? in_bounds[i]
-                                           : !problem.scene.has_bounds ||
-                                                 StaysInBox(candidate[i], problem.scene.bounds,
-                                                            limits.radius);
-      if (!stays) {
-        ++stats.out_of_bounds;
-        continue;
-      }
-      switch (batched_collision ? collision_label[i] : check_collision(s, candidate[i])) {
-        case CollisionLabel::kFree:
-          ++stats.collision_free;
-          s.best_cost = cost[i];
-          s.found = true;
-          s.best = candidate[i];
-          s.best_index = first_index + i;
-          break;
-        case CollisionLabel::kCollides: ++stats.colliding; break;
-        case CollisionLabel::kUndecided: ++stats.collision_undecided; break;
-      }
-    }
-    const Clock::time_point t3 = Clock::now();
-    s.generate += t1 - t0;
-    s.feasibility += t2 - t1;
-    s.collision += t3 - t2;
-    s.block_start = t3;
-    stats.candidates += n;
-    return t3;
-  };
+CandidateSearch::CandidateSearch(const PlanProblem& problem,
+                                 const std::function<bool()>& should_stop, Clock::time_point start)
+    : problem_(problem),
+      should_stop_(should_stop),
+      limits_(problem.limits),
+      start_(start),
+      timed_(problem.budget.time_ms > 0),
+      deadline_(start + std::chrono::duration_cast<Clock::duration>(
+                            std::chrono::duration<double, std::milli>(
+                                timed_ ? problem.budget.time_ms : 0))),
+      threads_(problem.depth ? 1 : std::max(1, problem.threads)),
+      batched_(!problem.use_scalar_path),
+      batched_collision_(batched_ && !problem.depth &&
+                         problem.scene.obstacles.size() <= kBatchedSceneLimit),
+      rng_(problem.budget.seed),
+      next_poll_(start),
+      states_(threads_) {
+  if (problem.depth) {
+    PyramidChecker::Options options = PyramidOptionsFor(
+        *problem.depth, FocalPointRadius(problem.initial, limits_.radius), limits_.min_section_time);
+    if (timed_) options.deadline = deadline_;
+    options.batched_scan = batched_;
+    pyramids_.emplace(*problem.depth->image, options);
+  }
+  if (!problem.depth && problem.scene.obstacles.size() > kBroadPhaseThreshold) {
+    for (SearchState& s : states_) s.index.emplace(problem.scene, limits_.radius);
+  }
+}
 
-  Clock::time_point next_poll = start;
-  // should_stop may be costly (gRPC's IsCancelled takes ~10 us): poll it every kPollInterval.
-  auto stop_requested = [&](Clock::time_point now) {
-    if (timed && now >= deadline) return true;
-    if (should_stop && now >= next_poll) {
-      if (should_stop()) return true;
-      next_poll = now + kPollInterval;
-      // should_stop may take ~10 us (gRPC): not the next block's generation time. Only the
-      // calling thread polls, and its state is states[0] on one thread and in a team.
-      states[0].block_start = Clock::now();
+CollisionLabel CandidateSearch::CheckCollisionOf(SearchState& s, const Trajectory& candidate) {
+  if (pyramids_) return pyramids_->Check(FocalPointPath(candidate));
+  if (s.index) return s.index->Check(candidate, limits_.min_section_time);
+  return CheckCollision(candidate, problem_.scene, limits_.radius, limits_.min_section_time);
+}
+
+bool CandidateSearch::DrawBlock(EndBlock* ends) {
+  const uint64_t max_candidates = problem_.budget.max_candidates;
+  int n = kBlock;
+  if (max_candidates > 0) n = static_cast<int>(std::min<uint64_t>(kBlock, max_candidates - drawn_));
+  if (n == 0) return false;
+  ends->count = n;
+  if (problem_.depth) {
+    DrawDepthEnds(n, ends);
+  } else {
+    for (int i = 0; i < n; ++i) {
+      EndState end;
+      double duration;
+      DrawCandidateEnd(problem_.sampler, rng_, &end, &duration);
+      if (i == 0) ends->SetFlags(end);
+      ends->Set(i, end, duration);
     }
-    return false;
-  };
-  SearchState& first = states[0];
-  if (threads == 1) {
-    first.block_start = Clock::now();  // not the set-up above (index, pyramid checker)
-    EndBlock ends;
-    for (;;) {
-      const uint64_t first_index = drawn;
-      if (!draw_block(&ends)) break;
-      if (stop_requested(process_block(ends, first_index, first))) break;
+  }
+  ends->PadLanes();
+  drawn_ += n;
+  return true;
+}
+
+// A pixel, a depth and a duration per candidate; the focal point comes to rest at the
+// deprojected target, the centre (offset from it) with it. Written straight into the block:
+// building an EndState per candidate cost more than generating the candidate.
+void CandidateSearch::DrawDepthEnds(int n, EndBlock* ends) {
+  const DepthImage& image = *problem_.depth->image;
+  double u[kBlock], v[kBlock], z[kBlock];
+  for (int i = 0; i < n; ++i) {
+    u[i] = rng_.Uniform(-0.5, image.width() - 0.5);
+    v[i] = rng_.Uniform(-0.5, image.height() - 0.5);
+    z[i] = rng_.Uniform(problem_.depth->target_depth_min, problem_.depth->target_depth_max);
+    ends->duration[i] = rng_.Uniform(problem_.sampler.duration_min, problem_.sampler.duration_max);
+  }
+  for (int i = 0; i < n; ++i) {
+    const Vec3 p = image.Deproject(u[i], v[i], z[i]) + problem_.initial.position;
+    for (int k = 0; k < 3; ++k) {
+      ends->position[k][i] = p[k];
+      ends->velocity[k][i] = 0.0;
+      ends->acceleration[k][i] = 0.0;
+    }
+  }
+  ends->SetFlags(EndState());  // at rest: nothing free
+}
+
+void CandidateSearch::GenerateAndCost(const EndBlock& ends, SearchState& s, double* cost) const {
+  const int n = ends.count;
+  if (batched_) {
+    GenerateBlock(problem_.initial, ends, &s.block);
+    if (problem_.cost.kind == CostFunction::Kind::kMinJerk) {
+      MinJerkCostBlock(s.block, cost);
+    } else {
+      for (int i = 0; i < n; ++i) cost[i] = problem_.cost.Evaluate(s.block.Get(i));
     }
   } else {
-    // Rounds of blocks drawn in order (kFirstBlocksPerThread .. kMostBlocksPerThread per thread).
-    // Each thread takes the round's blocks from a shared counter (so in increasing order) and
-    // evaluates them against the best found before the round and its own since; the round's best
-    // joins the overall best, earlier candidates winning ties. A candidate cheaper than everything found before it is never
-    // rejected by cost, whichever thread takes it, so the result does not depend on the team.
-    // Double-buffered: the calling thread first draws the next round (drawing is sequential: one
-    // generator, in candidate order) while the others start on this one, then joins them; the
-    // others' wake-up at the start of a round overlaps the draw too.
-    // The calling thread polls should_stop between its blocks, as on one thread.
-    std::vector<EndBlock> rounds[2];
-    std::vector<uint64_t> first_index[2];
-    int blocks[2] = {0, 0};
-    int round_blocks = threads * kFirstBlocksPerThread;
-    auto draw_round = [&](int k) {
-      rounds[k].resize(round_blocks);
-      first_index[k].resize(round_blocks);
-      round_blocks = std::min(2 * round_blocks, threads * kMostBlocksPerThread);
-      blocks[k] = 0;
-      while (blocks[k] < static_cast<int>(rounds[k].size())) {
-        first_index[k][blocks[k]] = drawn;
-        if (!draw_block(&rounds[k][blocks[k]])) break;
-        ++blocks[k];
-      }
-    };
-    int current = 0;
-    std::atomic<int> next_block{0};
-    std::atomic<bool> stop_all{false};
-    double best_cost = std::numeric_limits<double>::infinity();
-    uint64_t best_index = 0;
-    RoundPool pool(threads, [&](int t) {
-      if (t == 0) draw_round(1 - current);
-      states[t].block_start = Clock::now();  // not the wait between rounds
-      for (;;) {
-        if (stop_all.load(std::memory_order_relaxed)) return;
-        const int b = next_block.fetch_add(1, std::memory_order_relaxed);
-        if (b >= blocks[current]) break;
-        const Clock::time_point now =
-            process_block(rounds[current][b], first_index[current][b], states[t]);
-        if (t == 0 ? stop_requested(now) : timed && now >= deadline) {
-          stop_all = true;
-          return;
-        }
-      }
-    });
-    draw_round(current);
-    while (blocks[current] > 0) {
-      for (SearchState& s : states) {
-        s.best_cost = best_cost;
-        s.found = false;
-      }
-      next_block = 0;
-      pool.Run();
-      for (SearchState& s : states) {
-        if (!s.found) continue;
-        if (!result.found || s.best_cost < best_cost ||
-            (s.best_cost == best_cost && s.best_index < best_index)) {
-          result.found = true;
-          best_cost = s.best_cost;
-          best_index = s.best_index;
-          result.best = s.best;
-          result.cost = s.best_cost;
-        }
-      }
-      if (stop_all || stop_requested(Clock::now())) break;
-      current = 1 - current;
+    for (int i = 0; i < n; ++i) {
+      s.candidate[i] = MinJerkTrajectory(problem_.initial, ends.Get(i), ends.duration[i]);
+      cost[i] = problem_.cost.Evaluate(s.candidate[i]);
     }
   }
-  if (threads == 1) {
-    result.found = first.found;
-    result.best = first.best;
-    result.cost = first.best_cost;
+}
+
+Clock::time_point CandidateSearch::ProcessBlock(const EndBlock& ends, uint64_t first_index,
+                                                SearchState& s) {
+  const int n = ends.count;
+  PlanStats& stats = s.stats;
+  double cost[kBlock];
+  bool feasible[kBlock];
+  uint8_t active[kBlock];
+  Feasibility feasibility_label[kBlock];
+  // The clock is read at the stages' ends only where the stages have work: a read costs as much
+  // as generating and costing a block of candidates on a VM, and most blocks end at the cost test
+  // once a good candidate is known. t0 is the previous block's end (drawing this block's end
+  // states counts as generation; polling should_stop does not, see StopRequested).
+  const Clock::time_point t0 = s.block_start;
+  GenerateAndCost(ends, s, cost);
+  bool any_active = false;
+  for (int i = 0; i < n; ++i) {
+    active[i] = cost[i] < s.best_cost;
+    any_active = any_active || active[i];
+    if (!active[i]) ++stats.rejected_by_cost;
   }
-  if (!result.found) result.cost = 0.0;
-  PlanStats& stats = result.stats;
+  if (!any_active) {  // nothing to check: the block was generation and cost only
+    stats.candidates += n;
+    // Read the clock every kCheapBlocksPerClockRead such blocks in a row (the deadline may then
+    // pass by at most 3 such blocks, a microsecond or two). An unread block returns
+    // Clock::time_point::min(), which no deadline or poll test takes for late (it is only ever
+    // compared); its time goes into the next read's generation time, or is not counted when the
+    // candidate count or a team's round ends first.
+    if (++s.unclocked_blocks < kCheapBlocksPerClockRead) return Clock::time_point::min();
+    s.unclocked_blocks = 0;
+    const Clock::time_point t3 = Clock::now();
+    s.generate += t3 - t0;
+    s.block_start = t3;
+    return t3;
+  }
+  s.unclocked_blocks = 0;
+  const Clock::time_point t1 = Clock::now();
+  if (batched_) {
+    CheckInputFeasibilityBlock(s.block, problem_.gravity, limits_, active, feasibility_label,
+                               &s.counters);
+  } else {
+    for (int i = 0; i < n; ++i) {
+      if (active[i]) {
+        feasibility_label[i] = CheckInputFeasibility(s.candidate[i], problem_.gravity, limits_);
+      }
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    feasible[i] = false;
+    if (!active[i]) continue;
+    switch (feasibility_label[i]) {
+      case Feasibility::kFeasible: feasible[i] = true; break;
+      case Feasibility::kInfeasible: ++stats.infeasible; break;
+      case Feasibility::kUndecided: ++stats.feasibility_undecided; break;
+    }
+  }
+  const Clock::time_point t2 = Clock::now();
+  CheckCandidates(n, cost, feasible, first_index, s);
+  const Clock::time_point t3 = Clock::now();
+  s.generate += t1 - t0;
+  s.feasibility += t2 - t1;
+  s.collision += t3 - t2;
+  s.block_start = t3;
+  stats.candidates += n;
+  return t3;
+}
+
+void CandidateSearch::CheckCandidates(int n, const double* cost, const bool* feasible,
+                                      uint64_t first_index, SearchState& s) {
+  PlanStats& stats = s.stats;
+  Trajectory* const candidate = s.candidate;
+  uint8_t active[kBlock];
+  CollisionLabel collision_label[kBlock];
+  bool in_bounds[kBlock];
+  if (batched_) {
+    for (int i = 0; i < n; ++i) {
+      if (feasible[i]) candidate[i] = s.block.Get(i);
+    }
+  }
+  if (batched_collision_) {
+    // Labels of every candidate the sequential pass below may check (the best cost only falls
+    // within a block, so this is a superset), in one batched call.
+    for (int i = 0; i < kBlock; ++i) {
+      active[i] = i < n && feasible[i] && cost[i] < s.best_cost;
+      if (active[i]) {
+        in_bounds[i] = !problem_.scene.has_bounds ||
+                       StaysInBox(candidate[i], problem_.scene.bounds, limits_.radius);
+        active[i] = in_bounds[i];
+      }
+    }
+    CheckCollisionBlock(s.block, problem_.scene, limits_.radius, limits_.min_section_time, active,
+                        collision_label, &s.counters);
+  }
+  for (int i = 0; i < n; ++i) {
+    if (!feasible[i]) continue;
+    // Compared again: an earlier candidate of this block may have lowered the best cost.
+    if (!(cost[i] < s.best_cost)) {
+      ++stats.rejected_by_cost;
+      continue;
+    }
+    const bool stays =
+        batched_collision_ ? in_bounds[i]
+                           : !problem_.scene.has_bounds ||
+                                 StaysInBox(candidate[i], problem_.scene.bounds, limits_.radius);
+    if (!stays) {
+      ++stats.out_of_bounds;
+      continue;
+    }
+    switch (batched_collision_ ? collision_label[i] : CheckCollisionOf(s, candidate[i])) {
+      case CollisionLabel::kFree:
+        ++stats.collision_free;
+        s.best_cost = cost[i];
+        s.found = true;
+        s.best = candidate[i];
+        s.best_index = first_index + i;
+        break;
+      case CollisionLabel::kCollides: ++stats.colliding; break;
+      case CollisionLabel::kUndecided: ++stats.collision_undecided; break;
+    }
+  }
+}
+
+bool CandidateSearch::StopRequested(Clock::time_point now) {
+  if (timed_ && now >= deadline_) return true;
+  if (should_stop_ && now >= next_poll_) {
+    if (should_stop_()) return true;
+    next_poll_ = now + kPollInterval;
+    // should_stop may take ~10 us (gRPC's IsCancelled): not the next block's generation time.
+    // Only the calling thread polls, and its state is states_[0] on one thread and in a team.
+    states_[0].block_start = Clock::now();
+  }
+  return false;
+}
+
+void CandidateSearch::SearchOnOneThread(PlanResult* result) {
+  SearchState& s = states_[0];
+  s.block_start = Clock::now();  // not the set-up (index, pyramid checker)
+  EndBlock ends;
+  for (;;) {
+    const uint64_t first_index = drawn_;
+    if (!DrawBlock(&ends)) break;
+    if (StopRequested(ProcessBlock(ends, first_index, s))) break;
+  }
+  result->found = s.found;
+  result->best = s.best;
+  result->cost = s.best_cost;
+}
+
+// Rounds of blocks drawn in order (kFirstBlocksPerThread .. kMostBlocksPerThread per thread).
+// Each thread takes the round's blocks from a shared counter (so in increasing order) and
+// evaluates them against the best found before the round and its own since; the round's best
+// joins the overall best, earlier candidates winning ties. A candidate cheaper than everything
+// found before it is never rejected by cost, whichever thread takes it, so the result does not
+// depend on the team. Double-buffered: the calling thread first draws the next round (drawing is
+// sequential: one generator, in candidate order) while the others start on this one, then joins
+// them; the others' wake-up at the start of a round overlaps the draw too. The calling thread
+// polls should_stop between its blocks, as on one thread.
+void CandidateSearch::SearchInRounds(PlanResult* result) {
+  std::vector<EndBlock> rounds[2];
+  std::vector<uint64_t> first_index[2];
+  int blocks[2] = {0, 0};
+  int round_blocks = threads_ * kFirstBlocksPerThread;
+  auto draw_round = [&](int k) {
+    rounds[k].resize(round_blocks);
+    first_index[k].resize(round_blocks);
+    round_blocks = std::min(2 * round_blocks, threads_ * kMostBlocksPerThread);
+    blocks[k] = 0;
+    while (blocks[k] < static_cast<int>(rounds[k].size())) {
+      first_index[k][blocks[k]] = drawn_;
+      if (!DrawBlock(&rounds[k][blocks[k]])) break;
+      ++blocks[k];
+    }
+  };
+  int current = 0;
+  std::atomic<int> next_block{0};
+  std::atomic<bool> stop_all{false};
+  double best_cost = std::numeric_limits<double>::infinity();
+  uint64_t best_index = 0;
+  RoundPool pool(threads_, [&](int t) {
+    if (t == 0) draw_round(1 - current);
+    states_[t].block_start = Clock::now();  // not the wait between rounds
+    for (;;) {
+      if (stop_all.load(std::memory_order_relaxed)) return;
+      const int b = next_block.fetch_add(1, std::memory_order_relaxed);
+      if (b >= blocks[current]) break;
+      const Clock::time_point now =
+          ProcessBlock(rounds[current][b], first_index[current][b], states_[t]);
+      if (t == 0 ? StopRequested(now) : timed_ && now >= deadline_) {
+        stop_all = true;
+        return;
+      }
+    }
+  });
+  draw_round(current);
+  while (blocks[current] > 0) {
+    for (SearchState& s : states_) {
+      s.best_cost = best_cost;
+      s.found = false;
+    }
+    next_block = 0;
+    pool.Run();
+    for (SearchState& s : states_) {
+      if (!s.found) continue;
+      if (!result->found || s.best_cost < best_cost ||
+          (s.best_cost == best_cost && s.best_index < best_index)) {
+        result->found = true;
+        best_cost = s.best_cost;
+        best_index = s.best_index;
+        result->best = s.best;
+        result->cost = s.best_cost;
+      }
+    }
+    if (stop_all || StopRequested(Clock::now())) break;
+    current = 1 - current;
+  }
+}
+
+void CandidateSearch::CollectStats(PlanResult* result) const {
+  PlanStats& stats = result->stats;
   Clock::duration generate{0}, feasibility{0}, collision{0};
   BatchCounters counters;
-  for (const SearchState& s : states) {
+  for (const SearchState& s : states_) {
     const PlanStats& t = s.stats;
     stats.candidates += t.candidates;
     stats.rejected_by_cost += t.rejected_by_cost;
@@ -520,15 +570,15 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
     collision += s.collision;
     counters.Add(s.counters);
   }
-  stats.threads = static_cast<uint32_t>(threads);
-  stats.simd_target = batched ? SimdTargetName() : "scalar";
+  stats.threads = static_cast<uint32_t>(threads_);
+  stats.simd_target = batched_ ? SimdTargetName() : "scalar";
   stats.feasibility_fallbacks = counters.feasibility_fallbacks;
   stats.collision_fallbacks = counters.collision_fallbacks;
   stats.generate_ms = Milliseconds(generate);
   stats.feasibility_ms = Milliseconds(feasibility);
   stats.collision_ms = Milliseconds(collision);
-  if (pyramids) {
-    const PyramidChecker::Stats& p = pyramids->stats();
+  if (pyramids_) {
+    const PyramidChecker::Stats& p = pyramids_->stats();
     stats.pyramids = static_cast<uint32_t>(p.pyramids_built);
     stats.pyramid_ms = Milliseconds(p.inflation_time);
     auto by = [&](InflationStatus cause) { return p.collides_by[static_cast<int>(cause)]; };
@@ -539,13 +589,36 @@ PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_
                               by(InflationStatus::kBudgetExhausted) +
                               by(InflationStatus::kInterrupted);
     const double checker_radius =
-        limits.radius + problem.initial.position.norm() + PyramidChecker::kClearanceMargin;
-    result.diagnostics = DepthSceneWarnings(*problem.depth->image, checker_radius);
-    result.depth_summary = SummarizeDepthScene(*problem.depth->image, checker_radius);
+        FocalPointRadius(problem_.initial, limits_.radius) + PyramidChecker::kClearanceMargin;
+    result->diagnostics = DepthSceneWarnings(*problem_.depth->image, checker_radius);
+    result->depth_summary = SummarizeDepthScene(*problem_.depth->image, checker_radius);
   }
-  if (!result.found) AppendNoPlanReasons(stats, &result.diagnostics);
-  stats.time_ms = Milliseconds(Clock::now() - start);
+}
+
+PlanResult CandidateSearch::Run() {
+  PlanResult result;
+  if (threads_ == 1) {
+    SearchOnOneThread(&result);
+  } else {
+    SearchInRounds(&result);
+  }
+  if (!result.found) result.cost = 0.0;
+  CollectStats(&result);
+  if (!result.found) AppendNoPlanReasons(result.stats, &result.diagnostics);
+  result.stats.time_ms = Milliseconds(Clock::now() - start_);
   return result;
+}
+
+}  // namespace
+
+PlanResult Plan(const PlanProblem& problem, const std::function<bool()>& should_stop) {
+  const Clock::time_point start = Clock::now();
+  if (Status valid = ValidatePlanProblem(problem); !valid.ok()) {
+    PlanResult refused;
+    refused.status = std::move(valid);
+    return refused;
+  }
+  return CandidateSearch(problem, should_stop, start).Run();
 }
 
 }  // namespace rapidplan

@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "kernels/camera_frame.h"
 #include "kernels/convex_obstacle.h"
 #include "kernels/depth_image.h"
 #include "kernels/labels.h"

@@ -390,11 +390,11 @@ TEST_F(ServerTest, DepthPlansAreVerifiedByTheDepthGroundTruth) {
     EXPECT_GT(response.stats().pyramids(), 0u);
     Trajectory s_C = TrajectoryFromProto(response.trajectory());
     EXPECT_LT((s_C.Velocity(0) - problem.initial.velocity).norm(), 1e-12);
-    s_C.initial.position.setZero();
+    s_C = FocalPointPath(s_C);  // the focal point's path, as the planner checked it
     std::unique_ptr<DepthGroundTruth> truth;
     ASSERT_TRUE(DepthGroundTruth::Create(*problem.depth->image, &truth).ok());
     const GroundTruthResult r =
-        truth->Check(s_C, problem.limits.radius + problem.initial.position.norm(), 1e-6);
+        truth->Check(s_C, FocalPointRadius(problem.initial, problem.limits.radius), 1e-6);
     EXPECT_EQ(r.label, CollisionLabel::kFree) << "problem " << k << " clearance " << r.clearance;
   }
   EXPECT_GT(found, 0);
