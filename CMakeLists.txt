@@ -86,11 +86,14 @@ if(RAPIDPLAN_FUZZ)
 endif()
 
 # The installed library: headers under include/rapidplan (kernels/..., scenes/...), the static
-# libraries, and a CMake package: find_package(rapidplan) gives rapidplan::kernels and
-# rapidplan::scenes (examples/consumer builds against it in CI, scripts/check-install).
+# libraries, and a CMake package: find_package(rapidplan) gives rapidplan::core (planning and the
+# fast checkers), rapidplan::reference (the Embree ground truths, rendering, batch labelling),
+# rapidplan::kernels (both) and rapidplan::scenes (examples/consumer builds against it in CI,
+# scripts/check-install).
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
-install(TARGETS rapidplan_kernels rapidplan_scenes EXPORT rapidplanTargets
+install(TARGETS rapidplan_core rapidplan_reference rapidplan_kernels rapidplan_scenes
+        EXPORT rapidplanTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY kernels scenes DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/rapidplan
         FILES_MATCHING PATTERN "*.h")

@@ -14,6 +14,7 @@
 #include "kernels/feasibility.h"
 #include "kernels/obstacle_index.h"
 #include "kernels/pyramid.h"
+#include "kernels/field_checker.h"
 #include "kernels/validate.h"
 
 namespace rapidplan {
@@ -45,6 +46,81 @@ class StopPoll {
 };
 
 }  // namespace
+
+namespace {
+
+// Meshes (ground truth only): at least one triangle each, vertices within the geometry limit,
+// indices in range (`meshes[i]`).
+void CheckMeshes(const std::vector<TriangleMesh>& meshes, FieldChecker& check) {
+  for (size_t m = 0; m < meshes.size() && check.ok(); ++m) {
+    const TriangleMesh& mesh = meshes[m];
+    const std::string path = "meshes[" + std::to_string(m) + "]";
+    if (mesh.triangles.empty()) {
+      check.Fail(path + ".triangles is empty; a mesh needs at least one triangle");
+      return;
+    }
+    for (size_t i = 0; i < mesh.vertices_W.size() && check.ok(); ++i) {
+      check.GeometryVector(mesh.vertices_W[i], path + ".vertices[" + std::to_string(i) + "]");
+    }
+    const int vertices = static_cast<int>(mesh.vertices_W.size());
+    for (size_t i = 0; i < mesh.triangles.size() && check.ok(); ++i) {
+      for (int k = 0; k < 3; ++k) {
+        const int index = mesh.triangles[i][k];
+        if (index < 0 || index >= vertices) {
+          check.Fail(path + ".triangles[" + std::to_string(i) + "] has index " +
+                     std::to_string(index) + "; the mesh has " + std::to_string(vertices) +
+                     " vertices");
+          break;
+        }
+      }
+    }
+  }
+}
+
+}  // namespace
+
+Status ValidateCheckSetup(const CheckProblem& p) {
+  FieldChecker check;
+  check.Vector(p.gravity, "gravity");
+  CheckVehicleLimits(p.limits, check);
+  if (p.depth) {
+    if (check.ok() && !p.depth->image) check.Fail("depth: the scene has no image");
+  } else {
+    CheckConvexScene(p.scene, check);
+    CheckMeshes(p.meshes, check);
+  }
+  const CheckOptions& o = p.options;
+  if (check.ok() && !o.fast && !o.ground_truth) {
+    check.Fail("skip_fast is set and ground_truth is not: nothing to check");
+  }
+  // The fast checker cannot see meshes: a FREE from it would ignore them.
+  if (check.ok() && o.fast && !p.depth && !p.meshes.empty()) {
+    check.Fail("convex: the scene has meshes, which only the ground truth checks; set skip_fast");
+  }
+  if (o.ground_truth) {
+    check.Positive(o.tolerance, "ground_truth_tolerance");
+    if (check.ok() && o.tolerance > kMaxGroundTruthTolerance) {
+      check.Fail("ground_truth_tolerance is " + FieldChecker::Format(o.tolerance) + " m; at most " +
+                 FieldChecker::Format(kMaxGroundTruthTolerance) + " m");
+    }
+    if (check.ok() && !(o.ground_truth_max_queries > 0)) {
+      check.Fail("ground_truth_max_queries must be positive, got " +
+                 std::to_string(o.ground_truth_max_queries));
+    }
+  }
+  return check.status();
+}
+
+Status ValidateCheckProblem(const CheckProblem& p) {
+  if (Status setup = ValidateCheckSetup(p); !setup.ok()) return setup;
+  FieldChecker check;
+  for (size_t i = 0; i < p.trajectories.size() && check.ok(); ++i) {
+    if (!TrajectoryIsValid(p.trajectories[i])) {
+      CheckTrajectory(p.trajectories[i], "trajectories[" + std::to_string(i) + "]", check);
+    }
+  }
+  return check.status();
+}
 
 double DepthCheckRadius(const CheckProblem& problem) {
   double radius = problem.limits.radius;

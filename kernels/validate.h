@@ -4,7 +4,8 @@
 // name the field with the wire contract's paths (`convex.obstacles[3].sphere.radius must be
 // positive, got -1`); the server's conversion words its refusals with the same FieldChecker
 // (kernels/field_checker.h), so the two agree. ValidatePlanProblem (kernels/planner.h) and
-// ValidateCheckProblem (kernels/check_trajectories.h) are built from these pieces.
+// ValidateCheckProblem (kernels/check_trajectories.h, with the meshes' rules) are built from these
+// pieces.
 //
 // Example:
 //   if (Status s = ValidateConvexScene(scene); !s.ok()) return s;
@@ -16,7 +17,6 @@
 
 #include "kernels/convex_obstacle.h"
 #include "kernels/field_checker.h"
-#include "kernels/ground_truth.h"
 #include "kernels/labels.h"
 #include "kernels/min_jerk.h"
 #include "kernels/status.h"
@@ -34,9 +34,6 @@ void CheckVehicleLimits(const VehicleLimits& limits, FieldChecker& check);
 // Every obstacle's shape and motion (`convex.obstacles[i].sphere.radius` ...) and the room bounds
 // (`convex.bounds`). Polls the checker's stop between obstacles (kAborted).
 void CheckConvexScene(const ConvexScene& scene, FieldChecker& check);
-// Meshes (ground truth only): at least one triangle each, vertices within the geometry limit,
-// indices in range (`meshes[i]`).
-void CheckMeshes(const std::vector<TriangleMesh>& meshes, FieldChecker& check);
 // A trajectory's coefficients finite and within kMaxMagnitude, its duration in
 // (0, kMaxTrajectoryDuration] (`path`.alpha.x ...). A single pass over the 19 numbers when they
 // are valid, so that a batch of millions costs little next to its labels.
