@@ -40,3 +40,4 @@ rapidplan_test(batch_planner_test kernels/batch_planner_test.cc LIBS rapidplan_k
 rapidplan_test(check_trajectories_test kernels/check_trajectories_test.cc LIBS rapidplan_kernels rapidplan_scenes)
 rapidplan_test(plan_diagnostics_test kernels/plan_diagnostics_test.cc LIBS rapidplan_kernels)
 rapidplan_test(validate_test kernels/validate_test.cc LIBS rapidplan_kernels rapidplan_scenes)
+rapidplan_test(status_test kernels/status_test.cc LIBS rapidplan_core)
