@@ -4,26 +4,13 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdarg>
 #include <cstdio>
 
 #include "kernels/depth_image.h"
+#include "kernels/text.h"
 
 namespace rapidplan {
 namespace {
-
-std::string F(const char* format, ...) __attribute__((format(printf, 1, 2)));
-std::string F(const char* format, ...) {
-  va_list args, copy;
-  va_start(args, format);
-  va_copy(copy, args);
-  const int n = std::vsnprintf(nullptr, 0, format, copy);
-  va_end(copy);
-  std::string out(n > 0 ? n : 0, '\0');
-  if (n > 0) std::vsnprintf(out.data(), out.size() + 1, format, args);
-  va_end(args);
-  return out;
-}
 
 std::string Escape(const std::string& text) {
   std::string out;
@@ -42,10 +29,10 @@ std::string Escape(const std::string& text) {
 std::string Number(double v) {
   if (v == 0) return "0";
   const double a = std::abs(v);
-  if (a >= 1e5 || a < 1e-3) return F("%.3g", v);
-  if (a >= 100) return F("%.0f", v);
-  if (a >= 10) return F("%.1f", v);
-  return F("%.3g", v);
+  if (a >= 1e5 || a < 1e-3) return Format("%.3g", v);
+  if (a >= 100) return Format("%.0f", v);
+  if (a >= 10) return Format("%.1f", v);
+  return Format("%.3g", v);
 }
 
 struct Axis {
@@ -114,7 +101,7 @@ class Chart {
 
   void Bar(double x0, double x1, double y, const char* colour) {
     const double px0 = X(x0), px1 = X(x1), py = Y(y);
-    body_ += F("<rect class=\"bar\" x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" "
+    body_ += Format("<rect class=\"bar\" x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" "
                "fill=\"%s\"/>\n",
                px0, py, std::max(0.5, px1 - px0 - 0.5), kHeight - kBottom - py, colour);
   }
@@ -122,20 +109,20 @@ class Chart {
             const char* dash = nullptr) {
     if (points.empty()) return;
     std::string pts;
-    for (const auto& [x, y] : points) pts += F("%.2f,%.2f ", X(x), Y(y));
-    body_ += F("<polyline class=\"series\" fill=\"none\" stroke=\"%s\" stroke-width=\"1.8\"%s "
+    for (const auto& [x, y] : points) pts += Format("%.2f,%.2f ", X(x), Y(y));
+    body_ += Format("<polyline class=\"series\" fill=\"none\" stroke=\"%s\" stroke-width=\"1.8\"%s "
                "points=\"%s\"/>\n",
                colour, dash ? (std::string(" stroke-dasharray=\"") + dash + "\"").c_str() : "",
                pts.c_str());
   }
   void Dot(double x, double y, const char* colour) {
-    body_ += F("<circle class=\"dot\" cx=\"%.2f\" cy=\"%.2f\" r=\"1.8\" fill=\"%s\"/>\n", X(x), Y(y),
+    body_ += Format("<circle class=\"dot\" cx=\"%.2f\" cy=\"%.2f\" r=\"1.8\" fill=\"%s\"/>\n", X(x), Y(y),
                colour);
   }
   void Legend(const std::vector<std::pair<std::string, std::string>>& entries) {
     double x = kLeft + 10;
     for (const auto& [label, colour] : entries) {
-      body_ += F("<rect x=\"%.1f\" y=\"%.1f\" width=\"12\" height=\"4\" fill=\"%s\"/>"
+      body_ += Format("<rect x=\"%.1f\" y=\"%.1f\" width=\"12\" height=\"4\" fill=\"%s\"/>"
                  "<text x=\"%.1f\" y=\"%.1f\" font-size=\"11\">%s</text>\n",
                  x, kTop + 4, colour.c_str(), x + 16, kTop + 9, Escape(label).c_str());
       x += 30 + 7 * label.size();
@@ -143,33 +130,33 @@ class Chart {
   }
 
   std::string Svg() const {
-    std::string out = F("<svg id=\"%s\" class=\"chart\" xmlns=\"http://www.w3.org/2000/svg\" "
+    std::string out = Format("<svg id=\"%s\" class=\"chart\" xmlns=\"http://www.w3.org/2000/svg\" "
                         "width=\"%.0f\" height=\"%.0f\" viewBox=\"0 0 %.0f %.0f\">\n",
                         id_.c_str(), kWidth, kHeight, kWidth, kHeight);
-    out += F("<rect x=\"0\" y=\"0\" width=\"%.0f\" height=\"%.0f\" fill=\"white\"/>\n", kWidth,
+    out += Format("<rect x=\"0\" y=\"0\" width=\"%.0f\" height=\"%.0f\" fill=\"white\"/>\n", kWidth,
              kHeight);
-    out += F("<text x=\"%.0f\" y=\"18\" font-size=\"14\" font-weight=\"bold\">%s</text>\n", kLeft,
+    out += Format("<text x=\"%.0f\" y=\"18\" font-size=\"14\" font-weight=\"bold\">%s</text>\n", kLeft,
              Escape(title_).c_str());
     const double x0 = kLeft, x1 = kWidth - kRight, y0 = kHeight - kBottom, y1 = kTop;
     for (double t : Ticks(x_)) {
       const double px = X(t);
-      out += F("<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"#ddd\"/>"
+      out += Format("<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"#ddd\"/>"
                "<text x=\"%.2f\" y=\"%.2f\" font-size=\"11\" text-anchor=\"middle\">%s</text>\n",
                px, y0, px, y1, px, y0 + 15, Number(t).c_str());
     }
     for (double t : Ticks(y_)) {
       const double py = Y(t);
-      out += F("<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"#ddd\"/>"
+      out += Format("<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"#ddd\"/>"
                "<text x=\"%.2f\" y=\"%.2f\" font-size=\"11\" text-anchor=\"end\">%s</text>\n",
                x0, py, x1, py, x0 - 5, py + 4, Number(t).c_str());
     }
     out += body_;
-    out += F("<line x1=\"%.0f\" y1=\"%.0f\" x2=\"%.0f\" y2=\"%.0f\" stroke=\"black\"/>"
+    out += Format("<line x1=\"%.0f\" y1=\"%.0f\" x2=\"%.0f\" y2=\"%.0f\" stroke=\"black\"/>"
              "<line x1=\"%.0f\" y1=\"%.0f\" x2=\"%.0f\" y2=\"%.0f\" stroke=\"black\"/>\n",
              x0, y0, x1, y0, x0, y0, x0, y1);
-    out += F("<text x=\"%.0f\" y=\"%.0f\" font-size=\"12\" text-anchor=\"middle\">%s</text>\n",
+    out += Format("<text x=\"%.0f\" y=\"%.0f\" font-size=\"12\" text-anchor=\"middle\">%s</text>\n",
              (x0 + x1) / 2, kHeight - 12, Escape(x_.label).c_str());
-    out += F("<text x=\"14\" y=\"%.0f\" font-size=\"12\" text-anchor=\"middle\" "
+    out += Format("<text x=\"14\" y=\"%.0f\" font-size=\"12\" text-anchor=\"middle\" "
              "transform=\"rotate(-90 14 %.0f)\">%s</text>\n",
              (y0 + y1) / 2, (y0 + y1) / 2, Escape(y_.label).c_str());
     out += "</svg>\n";
@@ -297,10 +284,10 @@ std::string DepthExampleSvg(const DepthExample& e, int k) {
   const std::string png = EncodeRgb8Png(w, h, pixels);
   const double scale = 480.0 / w;  // shown 480 px wide
   const double sw = w * scale, sh = h * scale;
-  std::string out = F("<svg id=\"depth-example-%d\" class=\"depth\" xmlns=\"http://www.w3.org/2000/svg\" "
+  std::string out = Format("<svg id=\"depth-example-%d\" class=\"depth\" xmlns=\"http://www.w3.org/2000/svg\" "
                       "width=\"%.0f\" height=\"%.0f\" viewBox=\"0 0 %.0f %.0f\">\n",
                       k, sw, sh, sw, sh);
-  out += F("<image x=\"0\" y=\"0\" width=\"%.0f\" height=\"%.0f\" preserveAspectRatio=\"none\" "
+  out += Format("<image x=\"0\" y=\"0\" width=\"%.0f\" height=\"%.0f\" preserveAspectRatio=\"none\" "
            "href=\"data:image/png;base64,%s\"/>\n",
            sw, sh, Base64(png).c_str());
   Trajectory s_C = e.trajectory;
@@ -312,14 +299,14 @@ std::string DepthExampleSvg(const DepthExample& e, int k) {
     const Vec3 p = s_C.Position(s_C.duration * i / n);
     if (!(p.z() > 1e-3)) continue;
     image.Project(p, &u, &v);
-    pts += F("%.1f,%.1f ", (u + 0.5) * scale, (v + 0.5) * scale);
+    pts += Format("%.1f,%.1f ", (u + 0.5) * scale, (v + 0.5) * scale);
   }
-  out += F("<polyline class=\"trajectory\" fill=\"none\" stroke=\"#ffb000\" stroke-width=\"2.5\" "
+  out += Format("<polyline class=\"trajectory\" fill=\"none\" stroke=\"#ffb000\" stroke-width=\"2.5\" "
            "points=\"%s\"/>\n", pts.c_str());
   const Vec3 end = s_C.Position(s_C.duration);
   if (end.z() > 1e-3) {
     image.Project(end, &u, &v);
-    out += F("<circle cx=\"%.1f\" cy=\"%.1f\" r=\"5\" fill=\"#d62728\"/>\n", (u + 0.5) * scale,
+    out += Format("<circle cx=\"%.1f\" cy=\"%.1f\" r=\"5\" fill=\"#d62728\"/>\n", (u + 0.5) * scale,
              (v + 0.5) * scale);
   }
   out += "</svg>\n";
@@ -418,18 +405,18 @@ std::string LoadtestReportToHtml(const LoadtestReport& r) {
   out += Row("load model", DescribeLoadModel(s));
   out += Row("requests counted", std::to_string(r.count));
   if (r.warmup_count) out += Row("warmup (not counted)", std::to_string(r.warmup_count));
-  out += Row("total", F("%.3f s", r.total_s));
-  out += Row("requests/s (achieved)", F("%.1f", r.rps));
+  out += Row("total", Format("%.3f s", r.total_s));
+  out += Row("requests/s (achieved)", Format("%.1f", r.rps));
   if (s.open_loop) {
-    out += Row("offered requests/s", F("%.1f", r.offered_rps));
-    out += Row("late / not sent", F("%llu / %llu (worst lateness %.1f ms)",
+    out += Row("offered requests/s", Format("%.1f", r.offered_rps));
+    out += Row("late / not sent", Format("%llu / %llu (worst lateness %.1f ms)",
                                    static_cast<unsigned long long>(r.late),
                                    static_cast<unsigned long long>(r.not_sent), r.max_lateness_ms));
   }
   out += Row("latency min / mean / max",
-             F("%.3f / %.3f / %.3f ms", l.min_ms, l.mean_ms, l.max_ms));
+             Format("%.3f / %.3f / %.3f ms", l.min_ms, l.mean_ms, l.max_ms));
   out += Row("latency p50 / p90 / p99 / p99.9",
-             F("%.3f / %.3f / %.3f / %.3f ms", l.p50_ms, l.p90_ms, l.p99_ms, l.p999_ms));
+             Format("%.3f / %.3f / %.3f / %.3f ms", l.p50_ms, l.p90_ms, l.p99_ms, l.p999_ms));
   std::string codes;
   for (const auto& [code, count] : r.status_codes) {
     codes += (codes.empty() ? "" : ", ") + code + " " + std::to_string(count);
@@ -441,7 +428,7 @@ std::string LoadtestReportToHtml(const LoadtestReport& r) {
   }
   out += Row("served by", targets);
   const PlannerSummary& p = r.planner;
-  out += Row("planner", F("mean candidates %.1f, mean pyramids %.1f, found %.1f %%, mean planning "
+  out += Row("planner", Format("mean candidates %.1f, mean pyramids %.1f, found %.1f %%, mean planning "
                           "time %.3f ms (server side)",
                           p.mean_candidates, p.mean_pyramids, 100 * p.found_fraction,
                           p.mean_plan_ms));
@@ -449,13 +436,13 @@ std::string LoadtestReportToHtml(const LoadtestReport& r) {
     std::string shares;
     for (const auto& [code, count] : p.diagnostics) {
       shares += (shares.empty() ? "" : ", ") + code + " " +
-                F("%.1f %%", p.problems ? 100.0 * count / p.problems : 0.0);
+                Format("%.1f %%", p.problems ? 100.0 * count / p.problems : 0.0);
     }
     out += Row("diagnostics (share of answers)", shares);
   }
   if (r.settings.rpc == "check") {
     const CheckSummary& k = r.check;
-    out += Row("check", F("%u trajectories a call, %.0f labelled per second; FREE %llu, COLLIDES "
+    out += Row("check", Format("%u trajectories a call, %.0f labelled per second; FREE %llu, COLLIDES "
                           "%llu, UNDECIDED %llu; %.3f us per fast check (server side)",
                           r.settings.trajectories_per_call, k.trajectories_per_s,
                           static_cast<unsigned long long>(k.free),
@@ -471,7 +458,7 @@ std::string LoadtestReportToHtml(const LoadtestReport& r) {
   if (r.verified) {
     const VerificationSummary& v = r.verification;
     out += "<h2>Verification</h2>\n<table id=\"verification\">\n";
-    out += Row("checked", F("%llu of %llu returned trajectories (%llu skipped: queue full)",
+    out += Row("checked", Format("%llu of %llu returned trajectories (%llu skipped: queue full)",
                             static_cast<unsigned long long>(v.checked),
                             static_cast<unsigned long long>(v.submitted),
                             static_cast<unsigned long long>(v.skipped_queue_full)));
@@ -502,7 +489,7 @@ std::string LoadtestReportToHtml(const LoadtestReport& r) {
            "<th>achieved/s</th><th>late</th><th>not sent</th><th>errors</th><th>p50 (ms)</th>"
            "<th>p99 (ms)</th></tr>\n";
     for (const StepReport& st : r.steps) {
-      out += F("<tr><td>%.2f</td><td>%.1f</td><td>%.1f</td><td>%llu</td><td>%llu</td><td>%llu</td>"
+      out += Format("<tr><td>%.2f</td><td>%.1f</td><td>%.1f</td><td>%llu</td><td>%llu</td><td>%llu</td>"
                "<td>%.3f</td><td>%.3f</td></tr>\n",
                st.start_s, st.target_rps, st.achieved_rps, static_cast<unsigned long long>(st.late),
                static_cast<unsigned long long>(st.not_sent),
@@ -521,13 +508,13 @@ std::string LoadtestReportToHtml(const LoadtestReport& r) {
       const char* rule = o.no_return == DepthOptions::NoReturn::kUnknown          ? "unknown from min range"
                          : o.no_return == DepthOptions::NoReturn::kFreeToMaxRange ? "free to max range"
                                                                                   : "unknown beyond the near field";
-      out += F("<p>request %llu; depth options: scale %g m, range %g-%g m, near field %g m, "
+      out += Format("<p>request %llu; depth options: scale %g m, range %g-%g m, near field %g m, "
                "no return %s, holes %s</p>\n",
                static_cast<unsigned long long>(r.depth_examples[k].index), o.depth_scale,
                o.min_range, o.max_range, o.fov_free_within, rule,
                o.hole_fill == DepthOptions::HoleFill::kNone
                    ? "not filled"
-                   : F("filled up to %d px", o.max_hole_width).c_str());
+                   : Format("filled up to %d px", o.max_hole_width).c_str());
       out += DepthExampleSvg(r.depth_examples[k], static_cast<int>(k));
     }
   }

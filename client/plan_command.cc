@@ -2,15 +2,14 @@
 
 #include <algorithm>
 #include <cstdio>
-#include <fstream>
 #include <memory>
 #include <optional>
-#include <sstream>
 
 #include <grpcpp/grpcpp.h>
 
 #include "client/json_output.h"
 #include "client/rpc.h"
+#include "kernels/text.h"
 #include "rapidplan/v1/planner.grpc.pb.h"
 #include "scenes/depth_io.h"
 #include "scenes/scene_json.h"
@@ -141,11 +140,8 @@ void DepthOptionsToProto(const DepthOptions& o, v1::DepthScene* out) {
 
 std::string DepthSceneFromFile(const DepthImageOptions& depth, v1::DepthScene* out) {
   if (depth.intrinsics.size() != 6) return "--intrinsics needs 6 numbers: width height fx fy cx cy";
-  std::ifstream file(depth.path, std::ios::binary);
-  if (!file) return depth.path + ": cannot be opened";
-  std::ostringstream bytes;
-  bytes << file.rdbuf();
-  std::string data = bytes.str();
+  std::string data;
+  if (!ReadFile(depth.path, &data).ok()) return depth.path + ": cannot be opened";
   out->Clear();
   v1::DepthImage* image = out->mutable_image();
   v1::CameraIntrinsics* k = image->mutable_intrinsics();

@@ -2,12 +2,12 @@
 
 #include <chrono>
 #include <cstdlib>
-#include <fstream>
-#include <sstream>
 
 #include <grpcpp/create_channel.h>
 #include <grpcpp/security/credentials.h>
 #include <grpcpp/support/channel_arguments.h>
+
+#include "kernels/text.h"
 
 namespace rapidplan {
 
@@ -30,23 +30,6 @@ ClientSecurity& Security() {
   return security;
 }
 
-// The file's bytes; false when it cannot be read.
-bool ReadAll(const std::string& path, std::string* out) {
-  std::ifstream file(path, std::ios::binary);
-  if (!file) return false;
-  std::stringstream text;
-  text << file.rdbuf();
-  *out = text.str();
-  return static_cast<bool>(file) || file.eof();
-}
-
-std::string Trim(const std::string& s) {
-  const auto begin = s.find_first_not_of(" \t\r\n");
-  if (begin == std::string::npos) return "";
-  const auto end = s.find_last_not_of(" \t\r\n");
-  return s.substr(begin, end - begin + 1);
-}
-
 }  // namespace
 
 std::string LoadClientSecurity(const std::string& ca_file, const std::string& cert_file,
@@ -62,14 +45,16 @@ std::string LoadClientSecurity(const std::string& ca_file, const std::string& ce
       {"--tls-key", {&key_file, &out->key_pem}}};
   for (const auto& [flag, io] : files) {
     if (io.first->empty()) continue;
-    if (!ReadAll(*io.first, io.second)) return std::string(flag) + ": cannot read " + *io.first;
+    if (!ReadFile(*io.first, io.second).ok()) {
+      return std::string(flag) + ": cannot read " + *io.first;
+    }
     if (io.second->find("-----BEGIN") == std::string::npos) {
       return std::string(flag) + ": " + *io.first + " is not a PEM file";
     }
   }
   if (!token_file.empty()) {
     std::string text;
-    if (!ReadAll(token_file, &text)) return "--token-file: cannot read " + token_file;
+    if (!ReadFile(token_file, &text).ok()) return "--token-file: cannot read " + token_file;
     out->token = Trim(text);
     if (out->token.empty()) return "--token-file: " + token_file + " is empty";
   } else if (const char* env = std::getenv("RAPIDPLAN_TOKEN")) {

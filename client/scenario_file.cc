@@ -3,13 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <set>
-#include <sstream>
 
 #include <nlohmann/json.hpp>
 
 #include "client/plan_command.h"
+#include "kernels/text.h"
 #include "scenes/scene_json.h"
 
 namespace rapidplan {
@@ -266,11 +265,9 @@ void Parse(const json& j, const fs::path& dir, ScenarioSpec* spec) {
 std::string LoadScenarioSpec(const std::string& path, ScenarioSpec* spec) {
   *spec = ScenarioSpec{};
   spec->path = path;
-  std::ifstream file(path);
-  if (!file) return path + ": cannot be read";
-  std::stringstream text;
-  text << file.rdbuf();
-  const json j = json::parse(text.str(), nullptr, /*allow_exceptions=*/false);
+  std::string text;
+  if (!ReadFile(path, &text).ok()) return path + ": cannot be read";
+  const json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) return path + ": not valid JSON";
   try {
     Parse(j, fs::path(path).parent_path(), spec);

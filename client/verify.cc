@@ -3,8 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdarg>
-#include <cstdio>
 #include <memory>
 
 #include <Eigen/Geometry>
@@ -12,6 +10,7 @@
 #include "kernels/depth_ground_truth.h"
 #include "kernels/feasibility.h"
 #include "kernels/ground_truth.h"
+#include "kernels/text.h"
 
 namespace rapidplan {
 namespace {
@@ -20,16 +19,6 @@ constexpr int kSamples = 1000;          // intervals of the sampled checks (1001
 constexpr double kStateTolerance = 1e-6;  // times (1 + |value|)
 constexpr double kGroundTruthTolerance = 1e-6;  // m, the ground truth's default
 constexpr std::size_t kExamples = 10;
-
-std::string Format(const char* format, ...) __attribute__((format(printf, 1, 2)));
-std::string Format(const char* format, ...) {
-  char buffer[512];
-  va_list args;
-  va_start(args, format);
-  std::vsnprintf(buffer, sizeof buffer, format, args);
-  va_end(args);
-  return buffer;
-}
 
 std::string Str(const Vec3& v) { return Format("(%.9g, %.9g, %.9g)", v.x(), v.y(), v.z()); }
 

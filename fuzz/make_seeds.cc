@@ -12,11 +12,11 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include "fuzz/fuzz_bytes.h"
+#include "kernels/text.h"
 #include "rapidplan/v1/planner.pb.h"
 #include "scenes/depth_io.h"
 
@@ -36,15 +36,14 @@ void Write(const std::string& target, const std::string& name, const std::string
   }
 }
 
-std::string ReadFile(const std::string& path) {
-  std::ifstream file(path, std::ios::binary);
-  if (!file) {
+// The file's bytes; exits with a message when it cannot be read.
+std::string ReadOrExit(const std::string& path) {
+  std::string bytes;
+  if (!rapidplan::ReadFile(path, &bytes).ok()) {
     std::fprintf(stderr, "fuzz_make_seeds: cannot read %s\n", path.c_str());
     std::exit(1);
   }
-  std::ostringstream content;
-  content << file.rdbuf();
-  return content.str();
+  return bytes;
 }
 
 template <typename Message>
@@ -204,7 +203,7 @@ void CheckRequests() {
 
 void Texts(const std::string& repo) {
   for (const char* name : {"room.json", "stopping-prisms.json", "thrown-ball.json"}) {
-    Write("fuzz_scene_json", name, ReadFile(repo + "/scenes/examples/" + name));
+    Write("fuzz_scene_json", name, ReadOrExit(repo + "/scenes/examples/" + name));
   }
   Write("fuzz_scene_json", "shapes.json",
         R"({"obstacles": [
@@ -215,7 +214,7 @@ void Texts(const std::string& repo) {
                 "vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]}}
 ]})");
   Write("fuzz_trajectory_json", "room-trajectories.json",
-        ReadFile(repo + "/scenes/examples/room-trajectories.json"));
+        ReadOrExit(repo + "/scenes/examples/room-trajectories.json"));
   Write("fuzz_trajectory_json", "flags.json",
         R"({"trajectories": [{"initial": {"position": [0, 0, 0]},
   "end": {"position": [2, 1, 0], "velocity": [1, 0, 0], "free_velocity": [false, false, true],
@@ -225,7 +224,7 @@ void Texts(const std::string& repo) {
 void DepthFiles(const std::string& repo) {
   // fuzz_depth_png: mode byte, expected width - 1, expected height - 1, then the PNG.
   Write("fuzz_depth_png", "strips-160x120-sized",
-        std::string("\x01\x9f\x77", 3) + ReadFile(repo + "/scenes/examples/strips-160x120.png"));
+        std::string("\x01\x9f\x77", 3) + ReadOrExit(repo + "/scenes/examples/strips-160x120.png"));
   Write("fuzz_depth_png", "small-6x5", std::string("\x00\x05\x04", 3) + Png16(6, 5));
   Write("fuzz_depth_png", "small-6x5-sized", std::string("\x01\x05\x04", 3) + Png16(6, 5));
   rapidplan::DepthPixels32 image{3, 2, {1.5f, 0.0f, NAN, INFINITY, 2.25f, 10.0f}};

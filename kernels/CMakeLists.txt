@@ -10,6 +10,7 @@ add_library(rapidplan_kernels STATIC
   planner.cc
   plan_diagnostics.cc
   validate.cc
+  text.cc
 )
 target_include_directories(rapidplan_kernels PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
                                                   $<INSTALL_INTERFACE:include/rapidplan>)

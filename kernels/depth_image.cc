@@ -3,24 +3,21 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <vector>
-#include <sstream>
 #include <string>
+#include <vector>
+
+#include "kernels/text.h"
 
 namespace rapidplan {
 namespace {
 
-std::string Format(double value) {
-  std::ostringstream out;
-  out << value;
-  return out.str();
-}
-
 Status Validate(const CameraIntrinsics& k, size_t count, const DepthOptions& o) {
-  if (k.width <= 0)
-    return Status::InvalidArgument("width: " + Format(k.width) + " is not a positive size");
+  if (k.width <= 0) {
+    return Status::InvalidArgument("width: " + std::to_string(k.width) + " is not a positive size");
+  }
   if (k.height <= 0) {
-    return Status::InvalidArgument("height: " + Format(k.height) + " is not a positive size");
+    return Status::InvalidArgument("height: " + std::to_string(k.height) +
+                                   " is not a positive size");
   }
   const uint64_t pixels = static_cast<uint64_t>(k.width) * static_cast<uint64_t>(k.height);
   if (count != pixels) {
@@ -33,7 +30,7 @@ Status Validate(const CameraIntrinsics& k, size_t count, const DepthOptions& o) 
   } focal[] = {{"fx", k.fx}, {"fy", k.fy}};
   for (const auto& f : focal) {
     if (!(std::isfinite(f.value) && f.value > 0)) {
-      return Status::InvalidArgument(std::string(f.name) + ": " + Format(f.value) +
+      return Status::InvalidArgument(std::string(f.name) + ": " + FormatG(f.value) +
                                      " is not a positive finite focal length");
     }
   }
@@ -43,34 +40,34 @@ Status Validate(const CameraIntrinsics& k, size_t count, const DepthOptions& o) 
   } centre[] = {{"cx", k.cx}, {"cy", k.cy}};
   for (const auto& c : centre) {
     if (!std::isfinite(c.value)) {
-      return Status::InvalidArgument(std::string(c.name) + ": " + Format(c.value) +
+      return Status::InvalidArgument(std::string(c.name) + ": " + FormatG(c.value) +
                                      " is not finite");
     }
   }
   if (!(std::isfinite(o.depth_scale) && o.depth_scale > 0)) {
-    return Status::InvalidArgument("depth_scale: " + Format(o.depth_scale) +
+    return Status::InvalidArgument("depth_scale: " + FormatG(o.depth_scale) +
                                    " is not positive and finite");
   }
   if (!(std::isfinite(o.min_range) && o.min_range > 0)) {
-    return Status::InvalidArgument("min_range: " + Format(o.min_range) +
+    return Status::InvalidArgument("min_range: " + FormatG(o.min_range) +
                                    " is not positive and finite");
   }
   if (!(std::isfinite(o.max_range) && o.max_range > o.min_range)) {
-    return Status::InvalidArgument("max_range: " + Format(o.max_range) +
+    return Status::InvalidArgument("max_range: " + FormatG(o.max_range) +
                                    " must be finite and greater than min_range (" +
-                                   Format(o.min_range) + ")");
+                                   FormatG(o.min_range) + ")");
   }
   if (!(std::isfinite(o.fov_free_within) && o.fov_free_within >= 0)) {
-    return Status::InvalidArgument("fov_free_within: " + Format(o.fov_free_within) +
+    return Status::InvalidArgument("fov_free_within: " + FormatG(o.fov_free_within) +
                                    " is not non-negative and finite");
   }
   if (o.hole_fill == DepthOptions::HoleFill::kNearestRim &&
       !(o.max_hole_width >= 1 && o.max_hole_width <= 4096)) {
-    return Status::InvalidArgument("max_hole_width: " + Format(o.max_hole_width) +
+    return Status::InvalidArgument("max_hole_width: " + std::to_string(o.max_hole_width) +
                                    " is not in [1, 4096] pixels");
   }
   if (!(std::isfinite(o.own_space_radius) && o.own_space_radius >= 0)) {
-    return Status::InvalidArgument("own_space_radius: " + Format(o.own_space_radius) +
+    return Status::InvalidArgument("own_space_radius: " + FormatG(o.own_space_radius) +
                                    " is not non-negative and finite");
   }
   // The field of view at max_range must stay within kMaxFieldOfViewExtent of the axis: the
@@ -87,11 +84,11 @@ Status Validate(const CameraIntrinsics& k, size_t count, const DepthOptions& o) 
         std::max(std::abs(-0.5 - a.centre), std::abs(a.size - 0.5 - a.centre)) / a.focal *
         o.max_range;
     if (!(extent <= kMaxFieldOfViewExtent)) {
-      return Status::InvalidArgument(
-          std::string(a.focal_name) + ": " + Format(a.focal) + " with " + a.centre_name + " " +
-          Format(a.centre) + " makes the field of view at max_range " + Format(extent) +
-          " m wide, beyond " + Format(kMaxFieldOfViewExtent) + " m (intrinsics too wide for the "
-          "image size)");
+      return Status::InvalidArgument(std::string(a.focal_name) + ": " + FormatG(a.focal) +
+                                     " with " + a.centre_name + " " + FormatG(a.centre) +
+                                     " makes the field of view at max_range " + FormatG(extent) +
+                                     " m wide, beyond " + FormatG(kMaxFieldOfViewExtent) +
+                                     " m (intrinsics too wide for the image size)");
     }
   }
   return Status::Ok();

@@ -18,17 +18,12 @@
 #include "kernels/embree_device.h"
 #include "kernels/obstacle_mesh.h"
 #include "kernels/random.h"
+#include "kernels/text.h"
 
 namespace rapidplan {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-std::string Format(double x) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%g", x);
-  return buffer;
-}
 
 // Entry parameter t >= 0 of the ray o + t d into the solid sphere, 0 if o is inside, +inf if it
 // misses.
@@ -87,7 +82,7 @@ Status Validate(const CameraPose& camera, const CameraIntrinsics& k, const Rende
   }
   if (!(std::isfinite(k.fx) && k.fx > 0 && std::isfinite(k.fy) && k.fy > 0)) {
     return Status::InvalidArgument("intrinsics: fx and fy must be finite and > 0, got " +
-                                   Format(k.fx) + ", " + Format(k.fy));
+                                   FormatG(k.fx) + ", " + FormatG(k.fy));
   }
   if (!(std::isfinite(k.cx) && std::isfinite(k.cy))) {
     return Status::InvalidArgument("intrinsics: cx and cy must be finite");
@@ -101,7 +96,8 @@ Status Validate(const CameraPose& camera, const CameraIntrinsics& k, const Rende
                                    " is not in [1, 16]");
   }
   if (!(std::isfinite(o.max_range) && o.max_range > 0)) {
-    return Status::InvalidArgument("max_range: " + Format(o.max_range) + " must be finite and > 0");
+    return Status::InvalidArgument("max_range: " + FormatG(o.max_range) +
+                                   " must be finite and > 0");
   }
   if (!(std::isfinite(o.time))) return Status::InvalidArgument("time must be finite");
   if (!(std::isfinite(o.noise_sigma0) && o.noise_sigma0 >= 0 && std::isfinite(o.noise_sigma2) &&
@@ -113,7 +109,7 @@ Status Validate(const CameraPose& camera, const CameraIntrinsics& k, const Rende
     return Status::InvalidArgument("min_depth_after_noise must be in (0, max_range)");
   }
   if (!(o.dropout >= 0 && o.dropout <= 1)) {
-    return Status::InvalidArgument("dropout: " + Format(o.dropout) + " is not in [0, 1]");
+    return Status::InvalidArgument("dropout: " + FormatG(o.dropout) + " is not in [0, 1]");
   }
   return Status::Ok();
 }

@@ -5,7 +5,8 @@
 #include <csetjmp>
 #include <cstring>
 #include <fstream>
-#include <sstream>
+
+#include "kernels/text.h"
 
 namespace rapidplan {
 namespace {
@@ -27,16 +28,6 @@ Status CheckSize(int64_t width, int64_t height, std::string_view source_name) {
     return Status::InvalidArgument(Prefix(source_name) + "size " + SizeText(width, height) +
                                    " is out of range (1 to 32768 per side, at most 2^26 pixels)");
   }
-  return Status::Ok();
-}
-
-Status ReadFile(const std::string& path, std::string* bytes) {
-  std::ifstream file(path, std::ios::binary);
-  if (!file) return Status::NotFound(path + ": cannot open");
-  std::ostringstream content;
-  content << file.rdbuf();
-  if (file.bad()) return Status::InvalidArgument(path + ": read error");
-  *bytes = std::move(content).str();
   return Status::Ok();
 }
 

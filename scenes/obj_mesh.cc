@@ -2,9 +2,9 @@
 
 #include <charconv>
 #include <cmath>
-#include <fstream>
-#include <sstream>
 #include <vector>
+
+#include "kernels/text.h"
 
 namespace rapidplan {
 namespace {
@@ -99,12 +99,14 @@ Status ParseObjMesh(std::string_view text, std::string_view source_name, Triangl
 }
 
 Status ReadObjMeshFile(const std::string& path, TriangleMesh* mesh) {
-  std::ifstream file(path, std::ios::binary);
-  if (!file) return Status::NotFound("cannot open OBJ file '" + path + "'");
-  std::ostringstream contents;
-  contents << file.rdbuf();
-  if (file.bad()) return Status::Internal("error reading OBJ file '" + path + "'");
-  return ParseObjMesh(contents.str(), path, mesh);
+  std::string contents;
+  if (const Status read = ReadFile(path, &contents); !read.ok()) {
+    if (read.code() == Status::Code::kNotFound) {
+      return Status::NotFound("cannot open OBJ file '" + path + "'");
+    }
+    return Status::Internal("error reading OBJ file '" + path + "'");
+  }
+  return ParseObjMesh(contents, path, mesh);
 }
 
 }  // namespace rapidplan

@@ -1,13 +1,13 @@
 #include "scenes/scene_json.h"
 
 #include <cmath>
-#include <fstream>
 #include <memory>
-#include <sstream>
 #include <vector>
 
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
+
+#include "kernels/text.h"
 
 namespace rapidplan {
 namespace {
@@ -216,11 +216,9 @@ Status ParseConvexSceneJson(const std::string& text, ConvexScene* scene) {
 }
 
 Status LoadConvexSceneFile(const std::string& path, ConvexScene* scene) {
-  std::ifstream in(path);
-  if (!in) return Status::NotFound("cannot open scene file " + path);
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  Status s = ParseConvexSceneJson(buffer.str(), scene);
+  std::string text;
+  if (!ReadFile(path, &text).ok()) return Status::NotFound("cannot open scene file " + path);
+  Status s = ParseConvexSceneJson(text, scene);
   if (!s.ok()) return Status(s.code(), path + ": " + s.message());
   return s;
 }

@@ -1,10 +1,10 @@
 #include "scenes/trajectory_json.h"
 
 #include <cmath>
-#include <fstream>
-#include <sstream>
 
 #include <nlohmann/json.hpp>
+
+#include "kernels/text.h"
 
 namespace rapidplan {
 namespace {
@@ -106,11 +106,9 @@ Status ParseTrajectoriesJson(const std::string& text, std::vector<TrajectoryEntr
 }
 
 Status LoadTrajectoriesFile(const std::string& path, std::vector<TrajectoryEntry>* entries) {
-  std::ifstream in(path);
-  if (!in) return Status::NotFound("cannot open trajectory file " + path);
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  Status s = ParseTrajectoriesJson(buffer.str(), entries);
+  std::string text;
+  if (!ReadFile(path, &text).ok()) return Status::NotFound("cannot open trajectory file " + path);
+  Status s = ParseTrajectoriesJson(text, entries);
   if (!s.ok()) return Status(s.code(), path + ": " + s.message());
   return s;
 }

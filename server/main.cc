@@ -4,9 +4,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <fstream>
 #include <memory>
-#include <sstream>
 #include <string>
 #include <thread>
 
@@ -33,11 +31,15 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include "kernels/text.h"
 #include "server/log_limit.h"
 #include "server/metrics_http.h"
 #include "server/planner_service.h"
 
 namespace {
+
+using rapidplan::ReadFile;
+using rapidplan::Trim;
 
 // Splits "host:port" ("[v6]:port" for IPv6). False without a port of 1-5 digits: gRPC would
 // take "127.0.0.1" alone as host 127.0.0.1, port 443.
@@ -82,21 +84,6 @@ bool IsLoopback(const std::string& address) {
   if (address.rfind("unix:", 0) == 0) return true;  // local by definition
   std::string host, port;
   return SplitHostPort(address, &host, &port) && IsLoopbackHost(host);
-}
-
-bool ReadFile(const std::string& path, std::string* contents) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return false;
-  std::ostringstream buffer;
-  buffer << in.rdbuf();
-  *contents = buffer.str();
-  return static_cast<bool>(in) || in.eof();
-}
-
-std::string Trimmed(const std::string& s) {
-  const size_t begin = s.find_first_not_of(" \t\r\n");
-  if (begin == std::string::npos) return "";
-  return s.substr(begin, s.find_last_not_of(" \t\r\n") - begin + 1);
 }
 
 // Checks "authorization: Bearer <token>" on every call except the health service's.
@@ -364,11 +351,11 @@ int main(int argc, char** argv) {
   if (!tls_client_ca.empty() && !tls) return UsageError("--tls-client-ca needs --tls-cert and --tls-key");
   std::string token;
   if (!token_file.empty()) {
-    if (!ReadFile(token_file, &token)) return UsageError("--token-file " + token_file + ": cannot read");
-    token = Trimmed(token);
+    if (!ReadFile(token_file, &token).ok()) return UsageError("--token-file " + token_file + ": cannot read");
+    token = Trim(token);
     if (token.empty()) return UsageError("--token-file " + token_file + " is empty");
   } else if (const char* env = std::getenv("RAPIDPLAN_TOKEN"); env && *env) {
-    token = Trimmed(env);
+    token = Trim(env);
   }
   if (!token.empty() && !tls) {
     return UsageError(
@@ -380,8 +367,8 @@ int main(int argc, char** argv) {
   if (tls) {
     grpc::SslServerCredentialsOptions ssl(GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE);
     grpc::SslServerCredentialsOptions::PemKeyCertPair pair;
-    if (!ReadFile(tls_cert, &pair.cert_chain)) return UsageError("--tls-cert " + tls_cert + ": cannot read");
-    if (!ReadFile(tls_key, &pair.private_key)) return UsageError("--tls-key " + tls_key + ": cannot read");
+    if (!ReadFile(tls_cert, &pair.cert_chain).ok()) return UsageError("--tls-cert " + tls_cert + ": cannot read");
+    if (!ReadFile(tls_key, &pair.private_key).ok()) return UsageError("--tls-key " + tls_key + ": cannot read");
     if (pair.cert_chain.find("-----BEGIN CERTIFICATE-----") == std::string::npos) {
       return UsageError("--tls-cert " + tls_cert + " holds no PEM certificate");
     }
@@ -390,7 +377,7 @@ int main(int argc, char** argv) {
     }
     ssl.pem_key_cert_pairs.push_back(pair);
     if (!tls_client_ca.empty()) {
-      if (!ReadFile(tls_client_ca, &ssl.pem_root_certs)) {
+      if (!ReadFile(tls_client_ca, &ssl.pem_root_certs).ok()) {
         return UsageError("--tls-client-ca " + tls_client_ca + ": cannot read");
       }
       if (ssl.pem_root_certs.find("-----BEGIN CERTIFICATE-----") == std::string::npos) {
