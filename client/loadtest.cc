@@ -44,12 +44,7 @@ constexpr uint32_t kMaxProblemsPerCall = 1024;
 constexpr uint32_t kMaxTrajectoriesPerCall = 100000;
 
 // splitmix64's output function: a bijection on 64 bits that spreads every input bit.
-uint64_t Mix64(uint64_t z) {
-  z += 0x9e3779b97f4a7c15ULL;
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  return z ^ (z >> 31);
-}
+uint64_t Mix64(uint64_t z) { return SplitMix64(&z); }
 
 double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
 

@@ -9,6 +9,16 @@
 
 namespace rapidplan {
 
+// splitmix64 (Steele, Lea and Flood): advances `*state` and returns its next output, a bijection
+// of the new state that spreads every input bit. Seeds Random, and derives independent seeds from
+// (seed, stream, index) tuples: SplitMix64(&z) with a copy z of the input.
+inline uint64_t SplitMix64(uint64_t* state) {
+  uint64_t z = (*state += 0x9e3779b97f4a7c15ULL);
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+
 class Random {
  public:
   explicit Random(uint64_t seed) {
@@ -34,12 +44,6 @@ class Random {
 
  private:
   static uint64_t Rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-  static uint64_t SplitMix64(uint64_t* state) {
-    uint64_t z = (*state += 0x9e3779b97f4a7c15ULL);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    return z ^ (z >> 31);
-  }
   uint64_t s_[4];
 };
 
