@@ -17,46 +17,12 @@
 #include <cstdlib>
 #include <vector>
 
-#include "kernels/check_trajectories.h"
 #include <google/protobuf/stubs/logging.h>
 
+#include "fuzz/check_problem_bounds.h"
+#include "kernels/check_trajectories.h"
 #include "rapidplan/v1/planner.pb.h"
 #include "server/wire.h"
-
-namespace {
-
-using rapidplan::CheckProblem;
-
-bool Small(const CheckProblem& p) {
-  const bool truth = p.options.ground_truth;
-  if (p.trajectories.size() > (truth ? 4u : 8u)) return false;
-  if (p.depth) {
-    const rapidplan::DepthImage& image = *p.depth->image;
-    return static_cast<uint64_t>(image.width()) * image.height() <= (truth ? 1024u : 4096u);
-  }
-  size_t triangles = 0;
-  for (const rapidplan::TriangleMesh& m : p.meshes) triangles += m.triangles.size();
-  return p.scene.obstacles.size() <= 16 && triangles <= 256;
-}
-
-// The largest coordinate the problem reaches (trajectory samples, obstacle reference points).
-double Extent(const CheckProblem& p) {
-  double extent = 0;
-  for (const rapidplan::Trajectory& t : p.trajectories) {
-    for (int i = 0; i <= 64; ++i) extent = std::max(extent, t.Position(t.duration * i / 64).norm());
-  }
-  for (const rapidplan::ConvexObstacle& o : p.scene.obstacles) {
-    extent = std::max({extent, o.center.norm(), o.half_extents.norm(), o.radius, o.height});
-    if (o.moving) {
-      for (const rapidplan::Trajectory& t : p.trajectories) {
-        extent = std::max(extent, o.Displacement(t.duration).norm());
-      }
-    }
-  }
-  return extent;
-}
-
-}  // namespace
 
 // protobuf logs every invalid UTF-8 string it parses; thousands of lines per second bury the
 // fuzzer's own output.
@@ -69,7 +35,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   rapidplan::v1::CheckRequest request;
   if (!request.ParseFromArray(data, static_cast<int>(size))) return 0;
   const rapidplan::WireLimits limits;
-  CheckProblem problem;
+  rapidplan::CheckProblem problem;
   rapidplan::ReplyFrame frame;
   const rapidplan::Status status =
       rapidplan::CheckProblemFromProto(request, limits, &problem, &frame);
@@ -83,24 +49,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     }
     return 0;
   }
-  if (!Small(problem)) return 0;
-  if (problem.depth) {
-    problem.depth->max_pyramids =
-        problem.depth->max_pyramids == 0 ? 16 : std::min<size_t>(problem.depth->max_pyramids, 16);
-    problem.depth->max_pyramid_time_ms = 0;
-  }
-
-  // Beyond room scale the soundness contract is not asserted (below), and the ground truth on a
-  // trajectory spanning ~1e10 m spends its whole query budget (10^6 distance queries: about 1 s
-  // in a release build, a minute under the sanitizers, past the fuzzer's timeout); the server
-  // bounds that by the call's deadline. Here the ground truth runs at room scale only.
-  const bool room_scale = Extent(problem) <= 1e3 && problem.options.tolerance <= 1e-6;
-  if (!room_scale) problem.options.ground_truth = false;
-  // At room scale too a graze along a 256-triangle mesh can spend the whole budget (the input
-  // fuzz/regressions/fuzz_check_request/ground-truth-query-budget-on-a-mesh: 14 s under the
-  // sanitizers). 10^4 queries settle every ordinary item; an item that needs more ends UNDECIDED
-  // (query_limit_reached), which the contract below does not assert on.
-  problem.options.ground_truth_max_queries = 10000;
+  if (!rapidplan::fuzz::SmallCheckProblem(problem)) return 0;
+  // Beyond room scale the soundness contract is not asserted (below) and the ground truth does
+  // not run (check_problem_bounds.h says why).
+  const bool room_scale = rapidplan::fuzz::RoomScale(problem);
+  rapidplan::fuzz::BoundLabelling(room_scale, &problem);
 
   std::vector<rapidplan::TrajectoryCheck> results;
   const rapidplan::Status checked = rapidplan::CheckTrajectories(problem, &results);

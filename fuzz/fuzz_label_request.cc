@@ -20,6 +20,7 @@
 
 #include <google/protobuf/stubs/logging.h>
 
+#include "fuzz/check_problem_bounds.h"
 #include "kernels/check_trajectories.h"
 #include "rapidplan/v1/planner.pb.h"
 #include "scenes/trajectory_rows.h"
@@ -33,34 +34,6 @@ using rapidplan::CheckProblem;
   std::fprintf(stderr, "fuzz_label_request: %s%s%s\n", what, detail.empty() ? "" : ": ",
                detail.c_str());
   std::abort();
-}
-
-bool Small(const CheckProblem& p) {
-  const bool truth = p.options.ground_truth;
-  if (p.trajectories.size() > (truth ? 4u : 8u)) return false;
-  if (p.depth) {
-    const rapidplan::DepthImage& image = *p.depth->image;
-    return static_cast<uint64_t>(image.width()) * image.height() <= (truth ? 1024u : 4096u);
-  }
-  size_t triangles = 0;
-  for (const rapidplan::TriangleMesh& m : p.meshes) triangles += m.triangles.size();
-  return p.scene.obstacles.size() <= 16 && triangles <= 256;
-}
-
-double Extent(const CheckProblem& p) {
-  double extent = 0;
-  for (const rapidplan::Trajectory& t : p.trajectories) {
-    for (int i = 0; i <= 64; ++i) extent = std::max(extent, t.Position(t.duration * i / 64).norm());
-  }
-  for (const rapidplan::ConvexObstacle& o : p.scene.obstacles) {
-    extent = std::max({extent, o.center.norm(), o.half_extents.norm(), o.radius, o.height});
-    if (o.moving) {
-      for (const rapidplan::Trajectory& t : p.trajectories) {
-        extent = std::max(extent, o.Displacement(t.duration).norm());
-      }
-    }
-  }
-  return extent;
 }
 
 // The same setup and rows as a CheckRequest of explicit items.
@@ -120,17 +93,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const rapidplan::Status check_status =
       rapidplan::CheckProblemFromProto(check_request, limits, &check_problem);
   if (!check_status.ok()) Fail("valid as Label, rejected as Check", check_status.message());
-  if (!Small(problem)) return 0;
-  const bool room_scale = Extent(problem) <= 1e3 && problem.options.tolerance <= 1e-6;
-  for (CheckProblem* p : {&problem, &check_problem}) {
-    if (p->depth) {
-      p->depth->max_pyramids =
-          p->depth->max_pyramids == 0 ? 16 : std::min<size_t>(p->depth->max_pyramids, 16);
-      p->depth->max_pyramid_time_ms = 0;
-    }
-    if (!room_scale) p->options.ground_truth = false;
-    p->options.ground_truth_max_queries = 10000;
-  }
+  if (!rapidplan::fuzz::SmallCheckProblem(problem)) return 0;
+  const bool room_scale = rapidplan::fuzz::RoomScale(problem);
+  for (CheckProblem* p : {&problem, &check_problem}) rapidplan::fuzz::BoundLabelling(room_scale, p);
 
   rapidplan::PreparedCheck prepared;
   status = rapidplan::PrepareCheck(problem, &prepared);
