@@ -306,188 +306,170 @@ grpc::Status LabelCalls(const CheckCommandOptions& options, const v1::LabelSetup
   return failed ? error : grpc::Status::OK;
 }
 
-int RunLabelCommand(const CheckCommandOptions& options, bool deadline_given) {
-  v1::LabelSetup setup;
-  std::string problem = BuildLabelSetup(options, &setup);
-  TrajectoryRowsReader reader;
+// The job's inputs: the setup from the flags, the rows file opened, and the output file created
+// with its .npy header (none without --output). Returns the problem to report, or "".
+std::string OpenLabelJob(const CheckCommandOptions& options, v1::LabelSetup* setup,
+                         TrajectoryRowsReader* reader, std::FILE** output) {
+  *output = nullptr;
+  std::string problem = BuildLabelSetup(options, setup);
   if (problem.empty()) {
-    const Status s = reader.Open(options.trajectories_path);
-    if (!s.ok()) problem = s.message();
-    else if (reader.rows() == 0) problem = options.trajectories_path + ": no trajectories";
+    const Status s = reader->Open(options.trajectories_path);
+    if (!s.ok()) {
+      problem = s.message();
+    } else if (reader->rows() == 0) {
+      problem = options.trajectories_path + ": no trajectories";
+    }
   }
-  std::FILE* output = nullptr;
   if (problem.empty() && !options.output_path.empty()) {
-    output = std::fopen(options.output_path.c_str(), "wb");
-    if (!output) problem = options.output_path + ": cannot write";
+    *output = std::fopen(options.output_path.c_str(), "wb");
+    if (!*output) problem = options.output_path + ": cannot write";
   }
-  if (!problem.empty()) {
-    std::fprintf(stderr, "error: %s\n", problem.c_str());
-    return 2;
-  }
-  if (output) {
+  if (problem.empty() && *output) {
     const std::string header =
-        NpyHeader(std::string("") + kLabelRecordDescr, "(" + std::to_string(reader.rows()) + ",)");
-    std::fwrite(header.data(), 1, header.size(), output);
+        NpyHeader(std::string("") + kLabelRecordDescr, "(" + std::to_string(reader->rows()) + ",)");
+    std::fwrite(header.data(), 1, header.size(), *output);
   }
-  // A comma list: one stream per server, chunk k to stream k mod S. A gRPC URI (dns:///name:port,
-  // ipv4:a,b), whose channel balances round robin over the name's addresses: Label calls of one
-  // chunk, kCallsInFlight at a time, which gRPC spreads. Either way the results are merged back in
-  // chunk order.
-  const bool calls_mode = IsUriTarget(options.target);
-  const std::vector<std::string> targets =
-      calls_mode ? std::vector<std::string>{options.target} : SplitTargets(options.target);
-  const size_t streams_count = calls_mode ? kCallsInFlight : targets.size();
-  const double deadline_ms = deadline_given && options.deadline_ms > 0 ? options.deadline_ms : 1e11;
-  const auto deadline = std::chrono::system_clock::now() +
-                        std::chrono::duration_cast<std::chrono::system_clock::duration>(
-                            std::chrono::duration<double, std::milli>(deadline_ms));
-  LabelTally tally;
-  std::atomic<uint64_t> labelled{0};
-  const auto start = std::chrono::steady_clock::now();
-  std::mutex progress_mutex;
-  std::condition_variable progress_wake;
-  bool done = false;
-  std::thread progress;
-  if (options.progress) {
-    progress = std::thread([&] {
-      const bool terminal = isatty(STDERR_FILENO) == 1;
-      const auto period = std::chrono::milliseconds(terminal ? 250 : 1000);
-      auto line = [&](bool last) {
-        const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-        const uint64_t n = labelled.load();
-        std::fprintf(stderr, "%slabelled %llu of %llu (%.1f %%), %.0f trajectories/s%s",
-                     terminal ? "\r" : "", static_cast<unsigned long long>(n),
-                     static_cast<unsigned long long>(reader.rows()), 100.0 * n / reader.rows(),
-                     s > 0 ? n / s : 0.0, terminal && !last ? "\x1b[K" : (terminal ? "\x1b[K\n" : "\n"));
-        std::fflush(stderr);
-      };
-      std::unique_lock<std::mutex> lock(progress_mutex);
-      while (!progress_wake.wait_for(lock, period, [&] { return done; })) line(false);
-      line(true);
-    });
+  return problem;
+}
+
+// --progress: a line on stderr every 250 ms on a terminal (rewritten in place), every second
+// otherwise, and a last one at Stop().
+class LabelProgress {
+ public:
+  // Rates count from `start`, the job's.
+  LabelProgress(bool enabled, std::chrono::steady_clock::time_point start, uint64_t rows,
+                const std::atomic<uint64_t>* labelled)
+      : start_(start), rows_(rows), labelled_(labelled) {
+    if (enabled) thread_ = std::thread([this] { Run(); });
   }
-  auto stop_progress = [&] {
+
+  void Stop() {
     {
-      std::lock_guard<std::mutex> lock(progress_mutex);
-      done = true;
+      std::lock_guard<std::mutex> lock(mutex_);
+      done_ = true;
     }
-    progress_wake.notify_all();
-    if (progress.joinable()) progress.join();
-  };
-  // Results wait in `pending` until every earlier chunk is written out.
-  std::mutex merge_mutex;
-  std::map<uint64_t, v1::LabelChunkResult> pending;
-  uint64_t next_chunk = 0;
-  bool output_ok = true;
-  auto merge = [&](uint64_t chunk, v1::LabelChunkResult&& result) {
-    std::lock_guard<std::mutex> lock(merge_mutex);
-    pending.emplace(chunk, std::move(result));
-    for (auto it = pending.begin(); it != pending.end() && it->first == next_chunk;
-         it = pending.erase(it), ++next_chunk) {
-      tally.Add(it->second.results(), it->second.timings());
-      labelled = tally.rows;
-      if (output) {
-        const std::string records = LabelRecords(it->second.results());
-        output_ok = output_ok && std::fwrite(records.data(), 1, records.size(), output) == records.size();
-      }
-    }
-  };
-  Status read_status;
-  grpc::Status status;
-  if (calls_mode) {
-    status = LabelCalls(options, setup, deadline, &reader, &read_status, merge);
-  } else {
-    struct Stream {
-      std::unique_ptr<v1::Planner::Stub> stub;
-      grpc::ClientContext context;
-      std::unique_ptr<grpc::ClientReaderWriter<v1::LabelChunk, v1::LabelChunkResult>> stream;
-      std::atomic<bool> writes_done{false};
+    wake_.notify_all();
+    if (thread_.joinable()) thread_.join();
+  }
+
+ private:
+  void Run() {
+    const bool terminal = isatty(STDERR_FILENO) == 1;
+    const auto period = std::chrono::milliseconds(terminal ? 250 : 1000);
+    auto line = [&](bool last) {
+      const double s =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+      const uint64_t n = labelled_->load();
+      std::fprintf(stderr, "%slabelled %llu of %llu (%.1f %%), %.0f trajectories/s%s",
+                   terminal ? "\r" : "", static_cast<unsigned long long>(n),
+                   static_cast<unsigned long long>(rows_), 100.0 * n / rows_, s > 0 ? n / s : 0.0,
+                   terminal && !last ? "\x1b[K" : (terminal ? "\x1b[K\n" : "\n"));
+      std::fflush(stderr);
     };
-    std::vector<std::unique_ptr<Stream>> streams;
-    for (const std::string& target : targets) {
-      auto s = std::make_unique<Stream>();
-      s->stub = v1::Planner::NewStub(MakeChannel(target, /*own_connection=*/true));
-      PrepareCall(&s->context, deadline_ms);
-      s->stream = s->stub->LabelStream(&s->context);
-      streams.push_back(std::move(s));
-    }
-    // The writer reads the file a chunk at a time as the streams take them (gRPC flow control
-    // blocks Write while a server is behind), so memory holds a few chunks, whatever the file.
-    std::thread writer([&] {
-      std::vector<v1::LabelChunk> chunks(streams_count);
-      for (v1::LabelChunk& chunk : chunks) *chunk.mutable_setup() = setup;
-      for (uint64_t k = 0;; ++k) {
-        const size_t s = k % streams_count;
-        v1::LabelChunk& chunk = chunks[s];
-        if (reader.Read(options.chunk_rows, chunk.mutable_trajectories()->mutable_data(),
-                        &read_status) == 0) {
-          break;
-        }
-        if (!streams[s]->stream->Write(chunk)) break;  // that stream failed: Finish says why
-        chunk.clear_setup();
+    std::unique_lock<std::mutex> lock(mutex_);
+    while (!wake_.wait_for(lock, period, [&] { return done_; })) line(false);
+    line(true);
+  }
+
+  const std::chrono::steady_clock::time_point start_;
+  const uint64_t rows_;
+  const std::atomic<uint64_t>* const labelled_;
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  bool done_ = false;
+  std::thread thread_;
+};
+
+// The comma-list mode of RunLabelCommand: one LabelStream per server in `targets`, chunk k to
+// stream k mod S; `merge` takes each result with its file chunk index. Returns the first real
+// error (the other streams are cancelled because of it), naming its server and its chunks.
+grpc::Status LabelStreams(const CheckCommandOptions& options, const v1::LabelSetup& setup,
+                          const std::vector<std::string>& targets, double deadline_ms,
+                          TrajectoryRowsReader* reader_in, Status* read_status,
+                          const std::function<void(uint64_t, v1::LabelChunkResult&&)>& merge) {
+  TrajectoryRowsReader& reader = *reader_in;
+  const size_t streams_count = targets.size();
+  grpc::Status status;
+  struct Stream {
+    std::unique_ptr<v1::Planner::Stub> stub;
+    grpc::ClientContext context;
+    std::unique_ptr<grpc::ClientReaderWriter<v1::LabelChunk, v1::LabelChunkResult>> stream;
+    std::atomic<bool> writes_done{false};
+  };
+  std::vector<std::unique_ptr<Stream>> streams;
+  for (const std::string& target : targets) {
+    auto s = std::make_unique<Stream>();
+    s->stub = v1::Planner::NewStub(MakeChannel(target, /*own_connection=*/true));
+    PrepareCall(&s->context, deadline_ms);
+    s->stream = s->stub->LabelStream(&s->context);
+    streams.push_back(std::move(s));
+  }
+  // The writer reads the file a chunk at a time as the streams take them (gRPC flow control
+  // blocks Write while a server is behind), so memory holds a few chunks, whatever the file.
+  std::thread writer([&] {
+    std::vector<v1::LabelChunk> chunks(streams_count);
+    for (v1::LabelChunk& chunk : chunks) *chunk.mutable_setup() = setup;
+    for (uint64_t k = 0;; ++k) {
+      const size_t s = k % streams_count;
+      v1::LabelChunk& chunk = chunks[s];
+      if (reader.Read(options.chunk_rows, chunk.mutable_trajectories()->mutable_data(),
+                      read_status) == 0) {
+        break;
       }
-      for (auto& st : streams) {
-        st->stream->WritesDone();
-        st->writes_done = true;
+      if (!streams[s]->stream->Write(chunk)) break;  // that stream failed: Finish says why
+      chunk.clear_setup();
+    }
+    for (auto& st : streams) {
+      st->stream->WritesDone();
+      st->writes_done = true;
+    }
+  });
+  std::atomic<bool> cancelling{false};
+  std::vector<std::thread> readers;
+  for (size_t s = 0; s < streams_count; ++s) {
+    readers.emplace_back([&, s] {
+      v1::LabelChunkResult result;
+      while (streams[s]->stream->Read(&result)) {
+        const uint64_t chunk = result.chunk_index() * streams_count + s;
+        merge(chunk, std::move(result));
+      }
+      // The server ends a stream before the client's half-close only on an error: then end the
+      // job (cancelling the others also unblocks the writer), and Finish below tells why.
+      // Only the first to end early does: a stream it cancelled must not cancel the one that
+      // failed, which keeps the server's status.
+      if (!streams[s]->writes_done && !cancelling.exchange(true)) {
+        for (size_t o = 0; o < streams_count; ++o) {
+          if (o != s) streams[o]->context.TryCancel();
+        }
       }
     });
-    std::atomic<bool> cancelling{false};
-    std::vector<std::thread> readers;
-    for (size_t s = 0; s < streams_count; ++s) {
-      readers.emplace_back([&, s] {
-        v1::LabelChunkResult result;
-        while (streams[s]->stream->Read(&result)) {
-          const uint64_t chunk = result.chunk_index() * streams_count + s;
-          merge(chunk, std::move(result));
-        }
-        // The server ends a stream before the client's half-close only on an error: then end the
-        // job (cancelling the others also unblocks the writer), and Finish below tells why.
-        // Only the first to end early does: a stream it cancelled must not cancel the one that
-        // failed, which keeps the server's status.
-        if (!streams[s]->writes_done && !cancelling.exchange(true)) {
-          for (size_t o = 0; o < streams_count; ++o) {
-            if (o != s) streams[o]->context.TryCancel();
-          }
-        }
-      });
-    }
-    for (std::thread& r : readers) r.join();
-    writer.join();
-    std::vector<grpc::Status> statuses;
-    for (auto& st : streams) statuses.push_back(st->stream->Finish());
-    // The first real error (the others were cancelled because of it). With several servers the
-    // server's chunk numbers are its own stream's: say which file chunks those are.
-    size_t failed = 0;
-    for (int pass = 0; pass < 2 && status.ok(); ++pass) {
-      for (size_t s = 0; s < streams_count && status.ok(); ++s) {
-        if (pass == 1 || statuses[s].error_code() != grpc::StatusCode::CANCELLED) {
-          status = statuses[s];
-          failed = s;
-        }
+  }
+  for (std::thread& r : readers) r.join();
+  writer.join();
+  std::vector<grpc::Status> statuses;
+  for (auto& st : streams) statuses.push_back(st->stream->Finish());
+  // The first real error (the others were cancelled because of it). With several servers the
+  // server's chunk numbers are its own stream's: say which file chunks those are.
+  size_t failed = 0;
+  for (int pass = 0; pass < 2 && status.ok(); ++pass) {
+    for (size_t s = 0; s < streams_count && status.ok(); ++s) {
+      if (pass == 1 || statuses[s].error_code() != grpc::StatusCode::CANCELLED) {
+        status = statuses[s];
+        failed = s;
       }
     }
-    if (!status.ok() && streams_count > 1) {
-      status = grpc::Status(status.error_code(),
-                            targets[failed] + " (its chunk j is the file's chunk j * " +
-                                std::to_string(streams_count) + " + " + std::to_string(failed) +
-                                "): " + status.error_message());
-    }
   }
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  stop_progress();
-  if (output) output_ok = (std::fclose(output) == 0) && output_ok;
-  if (!read_status.ok()) {
-    std::fprintf(stderr, "error: %s\n", read_status.message().c_str());
-    return 2;
+  if (!status.ok() && streams_count > 1) {
+    status = grpc::Status(status.error_code(),
+                          targets[failed] + " (its chunk j is the file's chunk j * " +
+                              std::to_string(streams_count) + " + " + std::to_string(failed) +
+                              "): " + status.error_message());
   }
-  if (!status.ok()) {
-    std::fprintf(stderr, "error: %s\n", FormatRpcError(status).c_str());
-    return 1;
-  }
-  if (!output_ok) {
-    std::fprintf(stderr, "error: %s: write failed\n", options.output_path.c_str());
-    return 1;
-  }
+  return status;
+}
+
+// The job's summary on stdout: one JSON object with --json, else two or three lines.
+void PrintLabelTally(const CheckCommandOptions& options, const LabelTally& tally, double seconds) {
   const double rate = seconds > 0 ? tally.rows / seconds : 0;
   if (options.json) {
     std::printf("{\"count\": %llu, \"seconds\": %.6f, \"trajectories_per_second\": %.1f, "
@@ -530,6 +512,71 @@ int RunLabelCommand(const CheckCommandOptions& options, bool deadline_given) {
                   static_cast<unsigned long long>(tally.unsettled));
     }
   }
+}
+
+int RunLabelCommand(const CheckCommandOptions& options, bool deadline_given) {
+  v1::LabelSetup setup;
+  TrajectoryRowsReader reader;
+  std::FILE* output = nullptr;
+  const std::string problem = OpenLabelJob(options, &setup, &reader, &output);
+  if (!problem.empty()) {
+    std::fprintf(stderr, "error: %s\n", problem.c_str());
+    return 2;
+  }
+  // A comma list: one stream per server, chunk k to stream k mod S. A gRPC URI (dns:///name:port,
+  // ipv4:a,b), whose channel balances round robin over the name's addresses: Label calls of one
+  // chunk, kCallsInFlight at a time, which gRPC spreads. Either way the results are merged back in
+  // chunk order.
+  const bool calls_mode = IsUriTarget(options.target);
+  const double deadline_ms = deadline_given && options.deadline_ms > 0 ? options.deadline_ms : 1e11;
+  const auto deadline = std::chrono::system_clock::now() +
+                        std::chrono::duration_cast<std::chrono::system_clock::duration>(
+                            std::chrono::duration<double, std::milli>(deadline_ms));
+  LabelTally tally;
+  std::atomic<uint64_t> labelled{0};
+  const auto start = std::chrono::steady_clock::now();
+  LabelProgress progress(options.progress, start, reader.rows(), &labelled);
+  // Results wait in `pending` until every earlier chunk is written out.
+  std::mutex merge_mutex;
+  std::map<uint64_t, v1::LabelChunkResult> pending;
+  uint64_t next_chunk = 0;
+  bool output_ok = true;
+  auto merge = [&](uint64_t chunk, v1::LabelChunkResult&& result) {
+    std::lock_guard<std::mutex> lock(merge_mutex);
+    pending.emplace(chunk, std::move(result));
+    for (auto it = pending.begin(); it != pending.end() && it->first == next_chunk;
+         it = pending.erase(it), ++next_chunk) {
+      tally.Add(it->second.results(), it->second.timings());
+      labelled = tally.rows;
+      if (output) {
+        const std::string records = LabelRecords(it->second.results());
+        output_ok =
+            output_ok && std::fwrite(records.data(), 1, records.size(), output) == records.size();
+      }
+    }
+  };
+  Status read_status;
+  const grpc::Status status =
+      calls_mode ? LabelCalls(options, setup, deadline, &reader, &read_status, merge)
+                 : LabelStreams(options, setup, SplitTargets(options.target), deadline_ms, &reader,
+                                &read_status, merge);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  progress.Stop();
+  if (output) output_ok = (std::fclose(output) == 0) && output_ok;
+  if (!read_status.ok()) {
+    std::fprintf(stderr, "error: %s\n", read_status.message().c_str());
+    return 2;
+  }
+  if (!status.ok()) {
+    std::fprintf(stderr, "error: %s\n", FormatRpcError(status).c_str());
+    return 1;
+  }
+  if (!output_ok) {
+    std::fprintf(stderr, "error: %s: write failed\n", options.output_path.c_str());
+    return 1;
+  }
+  PrintLabelTally(options, tally, seconds);
   return tally.contradicted > 0 ? 1 : 0;
 }
 
