@@ -10,6 +10,7 @@ add_library(rapidplan_client STATIC
   latency.cc
   load_model.cc
   loadtest.cc
+  loadtest_summary.cc
   plan_command.cc
   progress.cc
   rpc.cc

@@ -179,7 +179,7 @@ struct LoadtestReport {
 bool RunLoadtest(const LoadtestOptions& options, LoadtestReport* report, std::string* error,
                  const ScenarioSpec* spec = nullptr);
 
-// The ghz-like summary printed on stdout.
+// The ghz-like summary printed on stdout (loadtest_summary.cc).
 std::string FormatLoadtestSummary(const LoadtestReport& report);
 
 // Runs, prints the summary, writes the reports. Returns 0 when every counted request returned OK
