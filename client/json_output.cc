@@ -120,56 +120,67 @@ std::string PlanResponseToJson(const PlanOptions& options, const v1::PlanRespons
   return j.dump();
 }
 
-std::string LoadtestReportToJson(const LoadtestReport& r) {
-  ordered_json j;
-  j["count"] = r.count;
-  j["total_s"] = r.total_s;
-  j["rps"] = r.rps;
-  const LatencySummary& l = r.latency;
-  j["latency_ms"] = {{"min", l.min_ms},   {"mean", l.mean_ms}, {"p10", l.p10_ms},
-                     {"p25", l.p25_ms},   {"p50", l.p50_ms},   {"p75", l.p75_ms},
-                     {"p90", l.p90_ms},   {"p95", l.p95_ms},   {"p99", l.p99_ms},
-                     {"p999", l.p999_ms}, {"max", l.max_ms}};
-  // The log-bucketed histogram itself (non-empty buckets): [low_ms, high_ms, count].
+namespace {
+
+// The latency percentiles, in ms.
+ordered_json LatencyJson(const LatencySummary& l) {
+  ordered_json latency = {{"min", l.min_ms},   {"mean", l.mean_ms}, {"p10", l.p10_ms},
+                          {"p25", l.p25_ms},   {"p50", l.p50_ms},   {"p75", l.p75_ms},
+                          {"p90", l.p90_ms},   {"p95", l.p95_ms},   {"p99", l.p99_ms},
+                          {"p999", l.p999_ms}, {"max", l.max_ms}};
+  return latency;
+}
+
+// The log-bucketed histogram itself (non-empty buckets): [low_ms, high_ms, count].
+ordered_json HistogramJson(const LogHistogram& h) {
   ordered_json buckets = ordered_json::array();
-  const LogHistogram& h = r.latency_histogram;
   for (std::size_t b = 0; b < h.counts().size(); ++b) {
     if (h.counts()[b] == 0) continue;
     buckets.push_back({LogHistogram::BucketLow(b), LogHistogram::BucketHigh(b), h.counts()[b]});
   }
-  j["latency_histogram_ms"] = std::move(buckets);
-  j["status_codes"] = ordered_json::object();
-  for (const auto& [code, count] : r.status_codes) j["status_codes"][code] = count;
-  j["targets"] = ordered_json::object();
-  for (const auto& [peer, count] : r.targets) j["targets"][peer] = count;
-  j["errors"] = ordered_json::array();
+  return buckets;
+}
+
+// status_codes, targets (the peers that answered), errors and errors_not_listed.
+void AddOutcomesJson(const LoadtestReport& r, ordered_json* j) {
+  (*j)["status_codes"] = ordered_json::object();
+  for (const auto& [code, count] : r.status_codes) (*j)["status_codes"][code] = count;
+  (*j)["targets"] = ordered_json::object();
+  for (const auto& [peer, count] : r.targets) (*j)["targets"][peer] = count;
+  (*j)["errors"] = ordered_json::array();
   for (const auto& [message, count] : r.errors) {
-    j["errors"].push_back({{"message", message}, {"count", count}});
+    (*j)["errors"].push_back({{"message", message}, {"count", count}});
   }
-  j["errors_not_listed"] = r.errors_not_listed;
-  if (r.settings.open_loop) {
-    j["open_loop"] = {{"offered_rps", r.offered_rps},
-                      {"late", r.late},
-                      {"not_sent", r.not_sent},
-                      {"max_lateness_ms", r.max_lateness_ms}};
-    ordered_json steps = ordered_json::array();
-    for (const StepReport& s : r.steps) {
-      steps.push_back({{"start_s", s.start_s},
-                       {"duration_s", s.duration_s},
-                       {"target_rps", s.target_rps},
-                       {"achieved_rps", s.achieved_rps},
-                       {"sent", s.sent},
-                       {"done", s.done},
-                       {"errors", s.errors},
-                       {"late", s.late},
-                       {"not_sent", s.not_sent},
-                       {"p50_ms", s.p50_ms},
-                       {"p99_ms", s.p99_ms}});
-    }
-    j["steps"] = std::move(steps);
+  (*j)["errors_not_listed"] = r.errors_not_listed;
+}
+
+// open_loop and steps, for an open-loop run only.
+void AddOpenLoopJson(const LoadtestReport& r, ordered_json* j) {
+  if (!r.settings.open_loop) return;
+  (*j)["open_loop"] = {{"offered_rps", r.offered_rps},
+                       {"late", r.late},
+                       {"not_sent", r.not_sent},
+                       {"max_lateness_ms", r.max_lateness_ms}};
+  ordered_json steps = ordered_json::array();
+  for (const StepReport& s : r.steps) {
+    steps.push_back({{"start_s", s.start_s},
+                     {"duration_s", s.duration_s},
+                     {"target_rps", s.target_rps},
+                     {"achieved_rps", s.achieved_rps},
+                     {"sent", s.sent},
+                     {"done", s.done},
+                     {"errors", s.errors},
+                     {"late", s.late},
+                     {"not_sent", s.not_sent},
+                     {"p50_ms", s.p50_ms},
+                     {"p99_ms", s.p99_ms}});
   }
+  (*j)["steps"] = std::move(steps);
+}
+
+ordered_json TimelineJson(const std::vector<TimelinePoint>& points) {
   ordered_json timeline = ordered_json::array();
-  for (const TimelinePoint& p : r.timeline) {
+  for (const TimelinePoint& p : points) {
     timeline.push_back({{"start_s", p.start_s},
                         {"width_s", p.width_s},
                         {"done", p.done},
@@ -178,57 +189,66 @@ std::string LoadtestReportToJson(const LoadtestReport& r) {
                         {"p99_ms", p.p99_ms},
                         {"max_ms", p.max_ms}});
   }
-  j["timeline"] = std::move(timeline);
+  return timeline;
+}
+
+// planner, and batch, check or label for those RPCs.
+void AddRpcJson(const LoadtestReport& r, ordered_json* j) {
   const PlannerSummary& p = r.planner;
   const LogHistogram& c = r.candidates_histogram;
-  j["planner"] = {{"ok_responses", p.ok},
-                  {"mean_candidates", p.mean_candidates},
-                  {"candidates_p50", c.Percentile(50)},
-                  {"candidates_p99", c.Percentile(99)},
-                  {"candidates_max", c.max()},
-                  {"mean_pyramids", p.mean_pyramids},
-                  {"found_fraction", p.found_fraction},
-                  {"mean_plan_ms", p.mean_plan_ms},
-                  {"diagnostics", ordered_json::object()}};
+  (*j)["planner"] = {{"ok_responses", p.ok},
+                     {"mean_candidates", p.mean_candidates},
+                     {"candidates_p50", c.Percentile(50)},
+                     {"candidates_p99", c.Percentile(99)},
+                     {"candidates_max", c.max()},
+                     {"mean_pyramids", p.mean_pyramids},
+                     {"found_fraction", p.found_fraction},
+                     {"mean_plan_ms", p.mean_plan_ms},
+                     {"diagnostics", ordered_json::object()}};
   for (const auto& [code, count] : p.diagnostics) {
-    j["planner"]["diagnostics"][code] = {
-        {"answers", count}, {"fraction", p.problems ? static_cast<double>(count) / p.problems : 0.0}};
+    (*j)["planner"]["diagnostics"][code] = {
+        {"answers", count},
+        {"fraction", p.problems ? static_cast<double>(count) / p.problems : 0.0}};
   }
   if (r.settings.rpc == "batch") {
-    j["batch"] = {{"problems_per_call", r.settings.problems_per_call},
-                  {"problems", p.problems},
-                  {"problems_per_s", p.problems_per_s}};
+    (*j)["batch"] = {{"problems_per_call", r.settings.problems_per_call},
+                     {"problems", p.problems},
+                     {"problems_per_s", p.problems_per_s}};
   }
   if (r.settings.rpc == "check") {
     const CheckSummary& k = r.check;
-    j["check"] = {{"trajectories_per_call", r.settings.trajectories_per_call},
-                  {"trajectories", k.trajectories},
-                  {"trajectories_per_s", k.trajectories_per_s},
-                  {"free", k.free},
-                  {"collides", k.collides},
-                  {"undecided", k.undecided},
-                  {"infeasible", k.infeasible},
-                  {"mean_fast_us", k.mean_fast_us}};
+    (*j)["check"] = {{"trajectories_per_call", r.settings.trajectories_per_call},
+                     {"trajectories", k.trajectories},
+                     {"trajectories_per_s", k.trajectories_per_s},
+                     {"free", k.free},
+                     {"collides", k.collides},
+                     {"undecided", k.undecided},
+                     {"infeasible", k.infeasible},
+                     {"mean_fast_us", k.mean_fast_us}};
   }
   if (r.settings.rpc == "label") {
     const CheckSummary& k = r.check;
     const double per = k.trajectories > 0 ? 1000.0 / k.trajectories : 0.0;
-    j["label"] = {{"trajectories_per_call", r.settings.trajectories_per_call},
-                  {"trajectories", k.trajectories},
-                  {"trajectories_per_second", k.trajectories_per_s},
-                  {"free", k.free},
-                  {"collides", k.collides},
-                  {"undecided", k.undecided},
-                  {"infeasible", k.infeasible},
-                  {"mean_fast_us", k.mean_fast_us},
-                  {"server_decode_us", k.decode_ms * per},
-                  {"server_check_us", k.check_ms * per},
-                  {"server_feasibility_us", k.feasibility_ms * per},
-                  {"server_beyond_fast_and_feasibility_us",
-                   (k.decode_ms + k.check_ms + k.encode_ms - k.feasibility_ms) * per - k.mean_fast_us},
-                  {"server_encode_us", k.encode_ms * per}};
+    (*j)["label"] = {
+        {"trajectories_per_call", r.settings.trajectories_per_call},
+        {"trajectories", k.trajectories},
+        {"trajectories_per_second", k.trajectories_per_s},
+        {"free", k.free},
+        {"collides", k.collides},
+        {"undecided", k.undecided},
+        {"infeasible", k.infeasible},
+        {"mean_fast_us", k.mean_fast_us},
+        {"server_decode_us", k.decode_ms * per},
+        {"server_check_us", k.check_ms * per},
+        {"server_feasibility_us", k.feasibility_ms * per},
+        {"server_beyond_fast_and_feasibility_us",
+         (k.decode_ms + k.check_ms + k.encode_ms - k.feasibility_ms) * per - k.mean_fast_us},
+        {"server_encode_us", k.encode_ms * per}};
   }
-  ordered_json& v = j["verification"];
+}
+
+ordered_json VerificationJson(const LoadtestReport& r) {
+  ordered_json v;
   v["enabled"] = r.verified;
   const VerificationSummary& vs = r.verification;
   v["submitted"] = vs.submitted;
@@ -243,8 +263,12 @@ std::string LoadtestReportToJson(const LoadtestReport& r) {
     v["violations"][kind] = it == vs.violations.end() ? 0 : it->second;
   }
   v["examples"] = vs.examples;
+  return v;
+}
+
+ordered_json SettingsJson(const LoadtestReport& r) {
   const LoadtestOptions& s = r.settings;
-  ordered_json& settings = j["settings"];
+  ordered_json settings;
   settings["target"] = s.target;
   settings["scenario"] = s.scenario;
   if (!s.scenario_file.empty()) settings["scenario_file"] = s.scenario_file;
@@ -275,6 +299,24 @@ std::string LoadtestReportToJson(const LoadtestReport& r) {
                         {"source", s.override_budget ? "flags" : "scenario"}};
   settings["verify"] = s.verify;
   settings["connections"] = "one per worker";
+  return settings;
+}
+
+}  // namespace
+
+std::string LoadtestReportToJson(const LoadtestReport& r) {
+  ordered_json j;
+  j["count"] = r.count;
+  j["total_s"] = r.total_s;
+  j["rps"] = r.rps;
+  j["latency_ms"] = LatencyJson(r.latency);
+  j["latency_histogram_ms"] = HistogramJson(r.latency_histogram);
+  AddOutcomesJson(r, &j);
+  AddOpenLoopJson(r, &j);
+  j["timeline"] = TimelineJson(r.timeline);
+  AddRpcJson(r, &j);
+  j["verification"] = VerificationJson(r);
+  j["settings"] = SettingsJson(r);
   return j.dump(2);
 }
 
