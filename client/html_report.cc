@@ -101,64 +101,72 @@ class Chart {
 
   void Bar(double x0, double x1, double y, const char* colour) {
     const double px0 = X(x0), px1 = X(x1), py = Y(y);
-    body_ += Format("<rect class=\"bar\" x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" "
-               "fill=\"%s\"/>\n",
-               px0, py, std::max(0.5, px1 - px0 - 0.5), kHeight - kBottom - py, colour);
+    body_ += Format(
+        "<rect class=\"bar\" x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" "
+        "fill=\"%s\"/>\n",
+        px0, py, std::max(0.5, px1 - px0 - 0.5), kHeight - kBottom - py, colour);
   }
   void Line(const std::vector<std::pair<double, double>>& points, const char* colour,
             const char* dash = nullptr) {
     if (points.empty()) return;
     std::string pts;
     for (const auto& [x, y] : points) pts += Format("%.2f,%.2f ", X(x), Y(y));
-    body_ += Format("<polyline class=\"series\" fill=\"none\" stroke=\"%s\" stroke-width=\"1.8\"%s "
-               "points=\"%s\"/>\n",
-               colour, dash ? (std::string(" stroke-dasharray=\"") + dash + "\"").c_str() : "",
-               pts.c_str());
+    body_ += Format(
+        "<polyline class=\"series\" fill=\"none\" stroke=\"%s\" stroke-width=\"1.8\"%s "
+        "points=\"%s\"/>\n",
+        colour, dash ? (std::string(" stroke-dasharray=\"") + dash + "\"").c_str() : "",
+        pts.c_str());
   }
   void Dot(double x, double y, const char* colour) {
-    body_ += Format("<circle class=\"dot\" cx=\"%.2f\" cy=\"%.2f\" r=\"1.8\" fill=\"%s\"/>\n", X(x), Y(y),
-               colour);
+    body_ += Format("<circle class=\"dot\" cx=\"%.2f\" cy=\"%.2f\" r=\"1.8\" fill=\"%s\"/>\n", X(x),
+                    Y(y), colour);
   }
   void Legend(const std::vector<std::pair<std::string, std::string>>& entries) {
     double x = kLeft + 10;
     for (const auto& [label, colour] : entries) {
-      body_ += Format("<rect x=\"%.1f\" y=\"%.1f\" width=\"12\" height=\"4\" fill=\"%s\"/>"
-                 "<text x=\"%.1f\" y=\"%.1f\" font-size=\"11\">%s</text>\n",
-                 x, kTop + 4, colour.c_str(), x + 16, kTop + 9, Escape(label).c_str());
+      body_ += Format(
+          "<rect x=\"%.1f\" y=\"%.1f\" width=\"12\" height=\"4\" fill=\"%s\"/>"
+          "<text x=\"%.1f\" y=\"%.1f\" font-size=\"11\">%s</text>\n",
+          x, kTop + 4, colour.c_str(), x + 16, kTop + 9, Escape(label).c_str());
       x += 30 + 7 * label.size();
     }
   }
 
   std::string Svg() const {
-    std::string out = Format("<svg id=\"%s\" class=\"chart\" xmlns=\"http://www.w3.org/2000/svg\" "
-                        "width=\"%.0f\" height=\"%.0f\" viewBox=\"0 0 %.0f %.0f\">\n",
-                        id_.c_str(), kWidth, kHeight, kWidth, kHeight);
+    std::string out = Format(
+        "<svg id=\"%s\" class=\"chart\" xmlns=\"http://www.w3.org/2000/svg\" "
+        "width=\"%.0f\" height=\"%.0f\" viewBox=\"0 0 %.0f %.0f\">\n",
+        id_.c_str(), kWidth, kHeight, kWidth, kHeight);
     out += Format("<rect x=\"0\" y=\"0\" width=\"%.0f\" height=\"%.0f\" fill=\"white\"/>\n", kWidth,
-             kHeight);
-    out += Format("<text x=\"%.0f\" y=\"18\" font-size=\"14\" font-weight=\"bold\">%s</text>\n", kLeft,
-             Escape(title_).c_str());
+                  kHeight);
+    out += Format("<text x=\"%.0f\" y=\"18\" font-size=\"14\" font-weight=\"bold\">%s</text>\n",
+                  kLeft, Escape(title_).c_str());
     const double x0 = kLeft, x1 = kWidth - kRight, y0 = kHeight - kBottom, y1 = kTop;
     for (double t : Ticks(x_)) {
       const double px = X(t);
-      out += Format("<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"#ddd\"/>"
-               "<text x=\"%.2f\" y=\"%.2f\" font-size=\"11\" text-anchor=\"middle\">%s</text>\n",
-               px, y0, px, y1, px, y0 + 15, Number(t).c_str());
+      out += Format(
+          "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"#ddd\"/>"
+          "<text x=\"%.2f\" y=\"%.2f\" font-size=\"11\" text-anchor=\"middle\">%s</text>\n",
+          px, y0, px, y1, px, y0 + 15, Number(t).c_str());
     }
     for (double t : Ticks(y_)) {
       const double py = Y(t);
-      out += Format("<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"#ddd\"/>"
-               "<text x=\"%.2f\" y=\"%.2f\" font-size=\"11\" text-anchor=\"end\">%s</text>\n",
-               x0, py, x1, py, x0 - 5, py + 4, Number(t).c_str());
+      out += Format(
+          "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"#ddd\"/>"
+          "<text x=\"%.2f\" y=\"%.2f\" font-size=\"11\" text-anchor=\"end\">%s</text>\n",
+          x0, py, x1, py, x0 - 5, py + 4, Number(t).c_str());
     }
     out += body_;
-    out += Format("<line x1=\"%.0f\" y1=\"%.0f\" x2=\"%.0f\" y2=\"%.0f\" stroke=\"black\"/>"
-             "<line x1=\"%.0f\" y1=\"%.0f\" x2=\"%.0f\" y2=\"%.0f\" stroke=\"black\"/>\n",
-             x0, y0, x1, y0, x0, y0, x0, y1);
+    out += Format(
+        "<line x1=\"%.0f\" y1=\"%.0f\" x2=\"%.0f\" y2=\"%.0f\" stroke=\"black\"/>"
+        "<line x1=\"%.0f\" y1=\"%.0f\" x2=\"%.0f\" y2=\"%.0f\" stroke=\"black\"/>\n",
+        x0, y0, x1, y0, x0, y0, x0, y1);
     out += Format("<text x=\"%.0f\" y=\"%.0f\" font-size=\"12\" text-anchor=\"middle\">%s</text>\n",
-             (x0 + x1) / 2, kHeight - 12, Escape(x_.label).c_str());
-    out += Format("<text x=\"14\" y=\"%.0f\" font-size=\"12\" text-anchor=\"middle\" "
-             "transform=\"rotate(-90 14 %.0f)\">%s</text>\n",
-             (y0 + y1) / 2, (y0 + y1) / 2, Escape(y_.label).c_str());
+                  (x0 + x1) / 2, kHeight - 12, Escape(x_.label).c_str());
+    out += Format(
+        "<text x=\"14\" y=\"%.0f\" font-size=\"12\" text-anchor=\"middle\" "
+        "transform=\"rotate(-90 14 %.0f)\">%s</text>\n",
+        (y0 + y1) / 2, (y0 + y1) / 2, Escape(y_.label).c_str());
     out += "</svg>\n";
     return out;
   }
@@ -284,12 +292,14 @@ std::string DepthExampleSvg(const DepthExample& e, int k) {
   const std::string png = EncodeRgb8Png(w, h, pixels);
   const double scale = 480.0 / w;  // shown 480 px wide
   const double sw = w * scale, sh = h * scale;
-  std::string out = Format("<svg id=\"depth-example-%d\" class=\"depth\" xmlns=\"http://www.w3.org/2000/svg\" "
-                      "width=\"%.0f\" height=\"%.0f\" viewBox=\"0 0 %.0f %.0f\">\n",
-                      k, sw, sh, sw, sh);
-  out += Format("<image x=\"0\" y=\"0\" width=\"%.0f\" height=\"%.0f\" preserveAspectRatio=\"none\" "
-           "href=\"data:image/png;base64,%s\"/>\n",
-           sw, sh, Base64(png).c_str());
+  std::string out = Format(
+      "<svg id=\"depth-example-%d\" class=\"depth\" xmlns=\"http://www.w3.org/2000/svg\" "
+      "width=\"%.0f\" height=\"%.0f\" viewBox=\"0 0 %.0f %.0f\">\n",
+      k, sw, sh, sw, sh);
+  out += Format(
+      "<image x=\"0\" y=\"0\" width=\"%.0f\" height=\"%.0f\" preserveAspectRatio=\"none\" "
+      "href=\"data:image/png;base64,%s\"/>\n",
+      sw, sh, Base64(png).c_str());
   Trajectory s_C = e.trajectory;
   s_C.initial.position.setZero();
   std::string pts;
@@ -301,13 +311,15 @@ std::string DepthExampleSvg(const DepthExample& e, int k) {
     image.Project(p, &u, &v);
     pts += Format("%.1f,%.1f ", (u + 0.5) * scale, (v + 0.5) * scale);
   }
-  out += Format("<polyline class=\"trajectory\" fill=\"none\" stroke=\"#ffb000\" stroke-width=\"2.5\" "
-           "points=\"%s\"/>\n", pts.c_str());
+  out += Format(
+      "<polyline class=\"trajectory\" fill=\"none\" stroke=\"#ffb000\" stroke-width=\"2.5\" "
+      "points=\"%s\"/>\n",
+      pts.c_str());
   const Vec3 end = s_C.Position(s_C.duration);
   if (end.z() > 1e-3) {
     image.Project(end, &u, &v);
     out += Format("<circle cx=\"%.1f\" cy=\"%.1f\" r=\"5\" fill=\"#d62728\"/>\n", (u + 0.5) * scale,
-             (v + 0.5) * scale);
+                  (v + 0.5) * scale);
   }
   out += "</svg>\n";
   return out;
@@ -389,135 +401,175 @@ std::string Base64(const std::string& bytes) {
   return out;
 }
 
-std::string LoadtestReportToHtml(const LoadtestReport& r) {
+namespace {
+
+// The page's head: title and style sheet.
+std::string PageHead(const LoadtestOptions& s) {
+  return "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n"
+         "<title>rapidplan load test: " +
+         Escape(s.scenario) +
+         "</title>\n"
+         "<style>body{font-family:sans-serif;margin:20px;max-width:900px}"
+         "table{border-collapse:collapse;margin:8px 0}th,td{border:1px solid #ccc;padding:3px 8px;"
+         "text-align:left;font-size:13px}th{background:#f4f4f4}svg{display:block;margin:10px 0}"
+         ".bad{color:#b00;font-weight:bold}</style>\n</head><body>\n";
+}
+
+// The summary table: settings, throughput, latency, status codes, planner and checker figures.
+void AppendSummaryTable(const LoadtestReport& r, std::string* out) {
   const LoadtestOptions& s = r.settings;
   const LatencySummary& l = r.latency;
-  std::string out =
-      "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n"
-      "<title>rapidplan load test: " + Escape(s.scenario) + "</title>\n"
-      "<style>body{font-family:sans-serif;margin:20px;max-width:900px}"
-      "table{border-collapse:collapse;margin:8px 0}th,td{border:1px solid #ccc;padding:3px 8px;"
-      "text-align:left;font-size:13px}th{background:#f4f4f4}svg{display:block;margin:10px 0}"
-      ".bad{color:#b00;font-weight:bold}</style>\n</head><body>\n";
-  out += "<h1>rapidplan load test</h1>\n<h2>Summary</h2>\n<table id=\"summary\">\n";
-  out += Row("target", s.target);
-  out += Row("scenario (seed)", s.scenario + " (" + std::to_string(s.seed) + ")");
-  out += Row("load model", DescribeLoadModel(s));
-  out += Row("requests counted", std::to_string(r.count));
-  if (r.warmup_count) out += Row("warmup (not counted)", std::to_string(r.warmup_count));
-  out += Row("total", Format("%.3f s", r.total_s));
-  out += Row("requests/s (achieved)", Format("%.1f", r.rps));
+  *out += "<h1>rapidplan load test</h1>\n<h2>Summary</h2>\n<table id=\"summary\">\n";
+  *out += Row("target", s.target);
+  *out += Row("scenario (seed)", s.scenario + " (" + std::to_string(s.seed) + ")");
+  *out += Row("load model", DescribeLoadModel(s));
+  *out += Row("requests counted", std::to_string(r.count));
+  if (r.warmup_count) *out += Row("warmup (not counted)", std::to_string(r.warmup_count));
+  *out += Row("total", Format("%.3f s", r.total_s));
+  *out += Row("requests/s (achieved)", Format("%.1f", r.rps));
   if (s.open_loop) {
-    out += Row("offered requests/s", Format("%.1f", r.offered_rps));
-    out += Row("late / not sent", Format("%llu / %llu (worst lateness %.1f ms)",
-                                   static_cast<unsigned long long>(r.late),
-                                   static_cast<unsigned long long>(r.not_sent), r.max_lateness_ms));
+    *out += Row("offered requests/s", Format("%.1f", r.offered_rps));
+    *out +=
+        Row("late / not sent",
+            Format("%llu / %llu (worst lateness %.1f ms)", static_cast<unsigned long long>(r.late),
+                   static_cast<unsigned long long>(r.not_sent), r.max_lateness_ms));
   }
-  out += Row("latency min / mean / max",
-             Format("%.3f / %.3f / %.3f ms", l.min_ms, l.mean_ms, l.max_ms));
-  out += Row("latency p50 / p90 / p99 / p99.9",
-             Format("%.3f / %.3f / %.3f / %.3f ms", l.p50_ms, l.p90_ms, l.p99_ms, l.p999_ms));
+  *out += Row("latency min / mean / max",
+              Format("%.3f / %.3f / %.3f ms", l.min_ms, l.mean_ms, l.max_ms));
+  *out += Row("latency p50 / p90 / p99 / p99.9",
+              Format("%.3f / %.3f / %.3f / %.3f ms", l.p50_ms, l.p90_ms, l.p99_ms, l.p999_ms));
   std::string codes;
   for (const auto& [code, count] : r.status_codes) {
     codes += (codes.empty() ? "" : ", ") + code + " " + std::to_string(count);
   }
-  out += Row("status codes", codes);
+  *out += Row("status codes", codes);
   std::string targets;
   for (const auto& [peer, count] : r.targets) {
     targets += (targets.empty() ? "" : ", ") + peer + " " + std::to_string(count);
   }
-  out += Row("served by", targets);
+  *out += Row("served by", targets);
   const PlannerSummary& p = r.planner;
-  out += Row("planner", Format("mean candidates %.1f, mean pyramids %.1f, found %.1f %%, mean planning "
-                          "time %.3f ms (server side)",
-                          p.mean_candidates, p.mean_pyramids, 100 * p.found_fraction,
-                          p.mean_plan_ms));
+  *out += Row("planner",
+              Format("mean candidates %.1f, mean pyramids %.1f, found %.1f %%, mean planning "
+                     "time %.3f ms (server side)",
+                     p.mean_candidates, p.mean_pyramids, 100 * p.found_fraction, p.mean_plan_ms));
   if (!p.diagnostics.empty()) {
     std::string shares;
     for (const auto& [code, count] : p.diagnostics) {
       shares += (shares.empty() ? "" : ", ") + code + " " +
                 Format("%.1f %%", p.problems ? 100.0 * count / p.problems : 0.0);
     }
-    out += Row("diagnostics (share of answers)", shares);
+    *out += Row("diagnostics (share of answers)", shares);
   }
   if (r.settings.rpc == "check") {
     const CheckSummary& k = r.check;
-    out += Row("check", Format("%u trajectories a call, %.0f labelled per second; FREE %llu, COLLIDES "
-                          "%llu, UNDECIDED %llu; %.3f us per fast check (server side)",
-                          r.settings.trajectories_per_call, k.trajectories_per_s,
-                          static_cast<unsigned long long>(k.free),
-                          static_cast<unsigned long long>(k.collides),
-                          static_cast<unsigned long long>(k.undecided), k.mean_fast_us));
+    *out +=
+        Row("check", Format("%u trajectories a call, %.0f labelled per second; FREE %llu, COLLIDES "
+                            "%llu, UNDECIDED %llu; %.3f us per fast check (server side)",
+                            r.settings.trajectories_per_call, k.trajectories_per_s,
+                            static_cast<unsigned long long>(k.free),
+                            static_cast<unsigned long long>(k.collides),
+                            static_cast<unsigned long long>(k.undecided), k.mean_fast_us));
   }
-  out += "</table>\n";
-  if (!r.errors.empty()) {
-    out += "<h2>Errors</h2>\n<table>\n";
-    for (const auto& [message, count] : r.errors) out += Row(std::to_string(count), message);
-    out += "</table>\n";
-  }
-  if (r.verified) {
-    const VerificationSummary& v = r.verification;
-    out += "<h2>Verification</h2>\n<table id=\"verification\">\n";
-    out += Row("checked", Format("%llu of %llu returned trajectories (%llu skipped: queue full)",
-                            static_cast<unsigned long long>(v.checked),
-                            static_cast<unsigned long long>(v.submitted),
-                            static_cast<unsigned long long>(v.skipped_queue_full)));
-    for (const auto& [kind, count] : v.violations) out += Row(kind, std::to_string(count));
-    out += "</table>\n";
-    const uint64_t bad = v.total_violations();
-    out += bad || v.skipped_queue_full
-               ? "<p class=\"bad\">" + std::to_string(bad) + " violations</p>\n"
-               : "<p>No violation.</p>\n";
-    for (const std::string& e : v.examples) out += "<p class=\"bad\">" + Escape(e) + "</p>\n";
-  }
+  *out += "</table>\n";
+}
 
-  out += "<h2>Charts</h2>\n";
+void AppendErrors(const LoadtestReport& r, std::string* out) {
+  if (r.errors.empty()) return;
+  *out += "<h2>Errors</h2>\n<table>\n";
+  for (const auto& [message, count] : r.errors) *out += Row(std::to_string(count), message);
+  *out += "</table>\n";
+}
+
+// --verify: the counts by kind and the examples (nothing without it).
+void AppendVerification(const LoadtestReport& r, std::string* out) {
+  if (!r.verified) return;
+  const VerificationSummary& v = r.verification;
+  *out += "<h2>Verification</h2>\n<table id=\"verification\">\n";
+  *out += Row("checked", Format("%llu of %llu returned trajectories (%llu skipped: queue full)",
+                                static_cast<unsigned long long>(v.checked),
+                                static_cast<unsigned long long>(v.submitted),
+                                static_cast<unsigned long long>(v.skipped_queue_full)));
+  for (const auto& [kind, count] : v.violations) *out += Row(kind, std::to_string(count));
+  *out += "</table>\n";
+  const uint64_t bad = v.total_violations();
+  *out += bad || v.skipped_queue_full
+              ? "<p class=\"bad\">" + std::to_string(bad) + " violations</p>\n"
+              : "<p>No violation.</p>\n";
+  for (const std::string& e : v.examples) *out += "<p class=\"bad\">" + Escape(e) + "</p>\n";
+}
+
+void AppendCharts(const LoadtestReport& r, std::string* out) {
+  *out += "<h2>Charts</h2>\n";
   if (r.latency_histogram.count() > 0) {
-    out += LogHistogramChart("latency-histogram", "Latency histogram", "latency (ms, log scale)",
-                             "requests", r.latency_histogram, 40);
+    *out += LogHistogramChart("latency-histogram", "Latency histogram", "latency (ms, log scale)",
+                              "requests", r.latency_histogram, 40);
   }
   if (!r.timeline.empty()) {
-    out += LatencyOverTime(r);
-    out += ThroughputOverTime(r);
+    *out += LatencyOverTime(r);
+    *out += ThroughputOverTime(r);
   }
   if (r.candidates_histogram.count() > 0) {
-    out += LogHistogramChart("candidates-distribution", "Candidates evaluated per answer",
-                             "candidates (log scale)", "answers", r.candidates_histogram, 30);
+    *out += LogHistogramChart("candidates-distribution", "Candidates evaluated per answer",
+                              "candidates (log scale)", "answers", r.candidates_histogram, 30);
   }
-  if (!r.steps.empty() && s.schedule.kind != LoadSchedule::Kind::kConst) {
-    out += "<h2>Schedule steps</h2>\n<table id=\"steps\"><tr><th>start (s)</th><th>target/s</th>"
-           "<th>achieved/s</th><th>late</th><th>not sent</th><th>errors</th><th>p50 (ms)</th>"
-           "<th>p99 (ms)</th></tr>\n";
-    for (const StepReport& st : r.steps) {
-      out += Format("<tr><td>%.2f</td><td>%.1f</td><td>%.1f</td><td>%llu</td><td>%llu</td><td>%llu</td>"
-               "<td>%.3f</td><td>%.3f</td></tr>\n",
-               st.start_s, st.target_rps, st.achieved_rps, static_cast<unsigned long long>(st.late),
-               static_cast<unsigned long long>(st.not_sent),
-               static_cast<unsigned long long>(st.errors), st.p50_ms, st.p99_ms);
-    }
-    out += "</table>\n";
+}
+
+// One row a step of a stepped or ramped schedule (none for a constant rate).
+void AppendScheduleSteps(const LoadtestReport& r, std::string* out) {
+  if (r.steps.empty() || r.settings.schedule.kind == LoadSchedule::Kind::kConst) return;
+  *out +=
+      "<h2>Schedule steps</h2>\n<table id=\"steps\"><tr><th>start (s)</th><th>target/s</th>"
+      "<th>achieved/s</th><th>late</th><th>not sent</th><th>errors</th><th>p50 (ms)</th>"
+      "<th>p99 (ms)</th></tr>\n";
+  for (const StepReport& st : r.steps) {
+    *out += Format(
+        "<tr><td>%.2f</td><td>%.1f</td><td>%.1f</td><td>%llu</td><td>%llu</td><td>%llu</td>"
+        "<td>%.3f</td><td>%.3f</td></tr>\n",
+        st.start_s, st.target_rps, st.achieved_rps, static_cast<unsigned long long>(st.late),
+        static_cast<unsigned long long>(st.not_sent), static_cast<unsigned long long>(st.errors),
+        st.p50_ms, st.p99_ms);
   }
-  if (!r.depth_examples.empty()) {
-    out += "<h2>Depth images with the returned trajectories</h2>\n<p>Near is bright, far is "
-           "dark; magenta pixels have no return (unknown beyond the no-return rule's depth), "
-           "violet ones are sensor holes filled at their rim's depth, red ones read too close; "
-           "the orange line is the focal point's path projected onto the image, the red dot its "
-           "end.</p>\n";
-    for (std::size_t k = 0; k < r.depth_examples.size(); ++k) {
-      const DepthOptions& o = r.depth_examples[k].problem->depth->image->options();
-      const char* rule = o.no_return == DepthOptions::NoReturn::kUnknown          ? "unknown from min range"
-                         : o.no_return == DepthOptions::NoReturn::kFreeToMaxRange ? "free to max range"
-                                                                                  : "unknown beyond the near field";
-      out += Format("<p>request %llu; depth options: scale %g m, range %g-%g m, near field %g m, "
-               "no return %s, holes %s</p>\n",
-               static_cast<unsigned long long>(r.depth_examples[k].index), o.depth_scale,
-               o.min_range, o.max_range, o.fov_free_within, rule,
-               o.hole_fill == DepthOptions::HoleFill::kNone
-                   ? "not filled"
-                   : Format("filled up to %d px", o.max_hole_width).c_str());
-      out += DepthExampleSvg(r.depth_examples[k], static_cast<int>(k));
-    }
+  *out += "</table>\n";
+}
+
+// Depth scenarios: a few images with the returned trajectories drawn on them.
+void AppendDepthExamples(const LoadtestReport& r, std::string* out) {
+  if (r.depth_examples.empty()) return;
+  *out +=
+      "<h2>Depth images with the returned trajectories</h2>\n<p>Near is bright, far is "
+      "dark; magenta pixels have no return (unknown beyond the no-return rule's depth), "
+      "violet ones are sensor holes filled at their rim's depth, red ones read too close; "
+      "the orange line is the focal point's path projected onto the image, the red dot its "
+      "end.</p>\n";
+  for (std::size_t k = 0; k < r.depth_examples.size(); ++k) {
+    const DepthOptions& o = r.depth_examples[k].problem->depth->image->options();
+    const char* rule = o.no_return == DepthOptions::NoReturn::kUnknown ? "unknown from min range"
+                       : o.no_return == DepthOptions::NoReturn::kFreeToMaxRange
+                           ? "free to max range"
+                           : "unknown beyond the near field";
+    *out += Format(
+        "<p>request %llu; depth options: scale %g m, range %g-%g m, near field %g m, "
+        "no return %s, holes %s</p>\n",
+        static_cast<unsigned long long>(r.depth_examples[k].index), o.depth_scale, o.min_range,
+        o.max_range, o.fov_free_within, rule,
+        o.hole_fill == DepthOptions::HoleFill::kNone
+            ? "not filled"
+            : Format("filled up to %d px", o.max_hole_width).c_str());
+    *out += DepthExampleSvg(r.depth_examples[k], static_cast<int>(k));
   }
+}
+
+}  // namespace
+
+std::string LoadtestReportToHtml(const LoadtestReport& r) {
+  std::string out = PageHead(r.settings);
+  AppendSummaryTable(r, &out);
+  AppendErrors(r, &out);
+  AppendVerification(r, &out);
+  AppendCharts(r, &out);
+  AppendScheduleSteps(r, &out);
+  AppendDepthExamples(r, &out);
   out += "</body></html>\n";
   return out;
 }
