@@ -17,17 +17,14 @@
 #include <cstdlib>
 #include <vector>
 
-#include <google/protobuf/stubs/logging.h>
-
 #include "fuzz/check_problem_bounds.h"
+#include "fuzz/request_target.h"
 #include "kernels/check_trajectories.h"
 #include "rapidplan/v1/planner.pb.h"
 #include "server/wire.h"
 
-// protobuf logs every invalid UTF-8 string it parses; thousands of lines per second bury the
-// fuzzer's own output.
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  google::protobuf::SetLogHandler(nullptr);
+  rapidplan::fuzz::SilenceProtobufLogs();
   return 0;
 }
 
@@ -39,16 +36,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   rapidplan::ReplyFrame frame;
   const rapidplan::Status status =
       rapidplan::CheckProblemFromProto(request, limits, &problem, &frame);
-  if (std::getenv("RAPIDPLAN_FUZZ_VERBOSE")) {
-    std::fprintf(stderr, "%s\n", status.ok() ? "valid" : status.message().c_str());
-  }
-  if (!status.ok()) {
-    if (status.message().empty()) {
-      std::fprintf(stderr, "fuzz_check_request: a rejection without a message\n");
-      std::abort();
-    }
-    return 0;
-  }
+  if (!rapidplan::fuzz::CheckValidation("fuzz_check_request", status)) return 0;
   if (!rapidplan::fuzz::SmallCheckProblem(problem)) return 0;
   // Beyond room scale the soundness contract is not asserted (below) and the ground truth does
   // not run (check_problem_bounds.h says why).

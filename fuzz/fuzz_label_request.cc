@@ -18,9 +18,8 @@
 #include <memory>
 #include <vector>
 
-#include <google/protobuf/stubs/logging.h>
-
 #include "fuzz/check_problem_bounds.h"
+#include "fuzz/request_target.h"
 #include "kernels/check_trajectories.h"
 #include "rapidplan/v1/planner.pb.h"
 #include "scenes/trajectory_rows.h"
@@ -65,7 +64,7 @@ bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 }  // namespace
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  google::protobuf::SetLogHandler(nullptr);
+  rapidplan::fuzz::SilenceProtobufLogs();
   return 0;
 }
 
@@ -81,13 +80,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     status = rapidplan::LabelRowsFromProto(request.trajectories(), request.setup(), limits, image,
                                            &problem);
   }
-  if (std::getenv("RAPIDPLAN_FUZZ_VERBOSE")) {
-    std::fprintf(stderr, "%s\n", status.ok() ? "valid" : status.message().c_str());
-  }
-  if (!status.ok()) {
-    if (status.message().empty()) Fail("a rejection without a message");
-    return 0;
-  }
+  if (!rapidplan::fuzz::CheckValidation("fuzz_label_request", status)) return 0;
   rapidplan::v1::CheckRequest check_request = AsCheck(request);
   CheckProblem check_problem;
   const rapidplan::Status check_status =

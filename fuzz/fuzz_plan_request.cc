@@ -14,9 +14,8 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "fuzz/request_target.h"
 #include "kernels/planner.h"
-#include <google/protobuf/stubs/logging.h>
-
 #include "rapidplan/v1/planner.pb.h"
 #include "server/wire.h"
 
@@ -32,10 +31,8 @@ bool Small(const rapidplan::PlanProblem& p) {
 
 }  // namespace
 
-// protobuf logs every invalid UTF-8 string it parses; thousands of lines per second bury the
-// fuzzer's own output.
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  google::protobuf::SetLogHandler(nullptr);
+  rapidplan::fuzz::SilenceProtobufLogs();
   return 0;
 }
 
@@ -46,16 +43,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   rapidplan::PlanProblem problem;
   rapidplan::ReplyFrame frame;
   const rapidplan::Status status = rapidplan::PlanProblemFromProto(request, limits, &problem, &frame);
-  if (std::getenv("RAPIDPLAN_FUZZ_VERBOSE")) {
-    std::fprintf(stderr, "%s\n", status.ok() ? "valid" : status.message().c_str());
-  }
-  if (!status.ok()) {
-    if (status.message().empty()) {
-      std::fprintf(stderr, "fuzz_plan_request: a rejection without a message\n");
-      std::abort();
-    }
-    return 0;
-  }
+  if (!rapidplan::fuzz::CheckValidation("fuzz_plan_request", status)) return 0;
 
   // The client's direction: the converted problem as a request must be valid too.
   rapidplan::v1::PlanRequest again;
