@@ -31,6 +31,18 @@ Status CheckSize(int64_t width, int64_t height, std::string_view source_name) {
   return Status::Ok();
 }
 
+// An image to encode: its size in range and one value a pixel.
+template <typename Pixels>
+Status CheckImage(const Pixels& image) {
+  if (Status s = CheckSize(image.width, image.height, "image"); !s.ok()) return s;
+  const size_t count = static_cast<size_t>(image.width) * image.height;
+  if (image.values.size() != count) {
+    return Status::InvalidArgument("image: " + std::to_string(image.values.size()) +
+                                   " values; width * height is " + std::to_string(count));
+  }
+  return Status::Ok();
+}
+
 Status WriteFile(const std::string& path, const std::string& bytes) {
   std::ofstream file(path, std::ios::binary | std::ios::trunc);
   if (!file) return Status::NotFound(path + ": cannot open for writing");
@@ -227,12 +239,7 @@ Status ReadDepthPng(const std::string& path, DepthPixels16* out) {
 }
 
 Status EncodeDepthPng(const DepthPixels16& image, std::string* bytes) {
-  if (Status s = CheckSize(image.width, image.height, "image"); !s.ok()) return s;
-  const size_t count = static_cast<size_t>(image.width) * image.height;
-  if (image.values.size() != count) {
-    return Status::InvalidArgument("image: " + std::to_string(image.values.size()) +
-                                   " values; width * height is " + std::to_string(count));
-  }
+  if (Status s = CheckImage(image); !s.ok()) return s;
   PngState state;
   state.buffer.resize(2 * static_cast<size_t>(image.width));
   PngHandle handle(/*write=*/true, &state);
@@ -319,12 +326,8 @@ Status ReadDepthFloat(const std::string& path, DepthPixels32* out) {
 }
 
 Status EncodeDepthFloat(const DepthPixels32& image, std::string* bytes) {
-  if (Status s = CheckSize(image.width, image.height, "image"); !s.ok()) return s;
-  const size_t count = static_cast<size_t>(image.width) * image.height;
-  if (image.values.size() != count) {
-    return Status::InvalidArgument("image: " + std::to_string(image.values.size()) +
-                                   " values; width * height is " + std::to_string(count));
-  }
+  if (Status s = CheckImage(image); !s.ok()) return s;
+  const size_t count = image.values.size();  // width * height, checked
   std::string encoded = std::string(kFloatMagic) + std::to_string(image.width) + " " +
                         std::to_string(image.height) + "\n";
   const size_t header = encoded.size();
