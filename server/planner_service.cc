@@ -303,6 +303,61 @@ grpc::Status PlannerService::PlanImpl(grpc::ServerContext* context, const CallDe
   return grpc::Status::OK;
 }
 
+namespace {
+
+// What a PlanBatch team leaves: each problem's result, whether a worker reached it (`done`) and
+// whether the deadline or a cancellation cut it short, and whether the call was cancelled.
+struct BatchResults {
+  std::vector<PlanResult> results;
+  std::vector<char> done, cut;
+  bool cancelled = false;
+};
+
+// Solves `problems` on `team` threads, each taking the next problem not started until none is
+// left, `plan_deadline` passes or the call is cancelled (which this thread watches for).
+BatchResults SolveBatch(const std::vector<PlanProblem>& problems, uint32_t team,
+                        SystemClock::time_point plan_deadline, grpc::ServerContext* context) {
+  const size_t n = problems.size();
+  BatchResults out;
+  out.results.resize(n);
+  out.done.assign(n, 0);
+  out.cut.assign(n, 0);
+  std::atomic<size_t> next{0};
+  std::atomic<bool> cancelled{false};
+  std::mutex mutex;
+  std::condition_variable finished;
+  uint32_t running = team;
+  auto work = [&] {
+    for (;;) {
+      const size_t i = next.fetch_add(1);
+      if (i >= n || cancelled.load() || SystemClock::now() >= plan_deadline) break;
+      bool cut_short = false;
+      out.results[i] = SolveUntil(
+          problems[i], plan_deadline, [&] { return cancelled.load(); }, &cut_short);
+      out.cut[i] = cut_short;
+      out.done[i] = 1;
+    }
+    std::lock_guard<std::mutex> lock(mutex);
+    if (--running == 0) finished.notify_all();
+  };
+  std::vector<std::thread> workers;
+  workers.reserve(team);
+  for (uint32_t k = 0; k < team; ++k) workers.emplace_back(work);
+  {
+    // This thread only watches for cancellation (IsCancelled from one thread, every 5 ms).
+    std::unique_lock<std::mutex> lock(mutex);
+    while (running > 0) {
+      finished.wait_for(lock, std::chrono::milliseconds(5));
+      if (running > 0 && context->IsCancelled()) cancelled = true;
+    }
+  }
+  for (std::thread& w : workers) w.join();
+  out.cancelled = cancelled.load();
+  return out;
+}
+
+}  // namespace
+
 // ---------- PlanBatch ----------
 
 grpc::Status PlannerService::PlanBatch(grpc::ServerContext* context,
@@ -314,10 +369,8 @@ grpc::Status PlannerService::PlanBatch(grpc::ServerContext* context,
                   }));
 }
 
-grpc::Status PlannerService::PlanBatchImpl(grpc::ServerContext* context,
-                                           const CallDeadline& deadline,
-                                           const v1::PlanBatchRequest* request,
-                                           v1::PlanBatchResponse* response) {
+grpc::Status PlannerService::CheckBatchSize(grpc::ServerContext* context,
+                                            const v1::PlanBatchRequest* request) {
   const size_t n = static_cast<size_t>(request->problems_size());
   if (n == 0) {
     return Rejected("PlanBatch", context,
@@ -370,6 +423,15 @@ grpc::Status PlannerService::PlanBatchImpl(grpc::ServerContext* context,
       !s.ok()) {
     return s;
   }
+  return grpc::Status::OK;
+}
+
+grpc::Status PlannerService::PlanBatchImpl(grpc::ServerContext* context,
+                                           const CallDeadline& deadline,
+                                           const v1::PlanBatchRequest* request,
+                                           v1::PlanBatchResponse* response) {
+  if (grpc::Status s = CheckBatchSize(context, request); !s.ok()) return s;
+  const size_t n = static_cast<size_t>(request->problems_size());
   AdmissionSlots slots(&admission_);
   if (grpc::Status s = Admit(context, deadline, &slots); !s.ok()) return s;
   std::vector<PlanProblem> problems(n);
@@ -398,38 +460,11 @@ grpc::Status PlannerService::PlanBatchImpl(grpc::ServerContext* context,
   const uint32_t team = slots.count();
   for (PlanProblem& p : problems) p.threads = 1;
 
-  std::vector<PlanResult> results(n);
-  std::vector<char> done(n, 0), cut(n, 0);
-  std::atomic<size_t> next{0};
-  std::atomic<bool> cancelled{false};
-  std::mutex mutex;
-  std::condition_variable finished;
-  uint32_t running = team;
-  auto work = [&] {
-    for (;;) {
-      const size_t i = next.fetch_add(1);
-      if (i >= n || cancelled.load() || SystemClock::now() >= plan_deadline) break;
-      bool cut_short = false;
-      results[i] = SolveUntil(problems[i], plan_deadline, [&] { return cancelled.load(); },
-                              &cut_short);
-      cut[i] = cut_short;
-      done[i] = 1;
-    }
-    std::lock_guard<std::mutex> lock(mutex);
-    if (--running == 0) finished.notify_all();
-  };
-  std::vector<std::thread> workers;
-  workers.reserve(team);
-  for (uint32_t k = 0; k < team; ++k) workers.emplace_back(work);
-  {
-    // This thread only watches for cancellation (IsCancelled from one thread, every 5 ms).
-    std::unique_lock<std::mutex> lock(mutex);
-    while (running > 0) {
-      finished.wait_for(lock, std::chrono::milliseconds(5));
-      if (running > 0 && context->IsCancelled()) cancelled = true;
-    }
-  }
-  for (std::thread& w : workers) w.join();
+  BatchResults batch = SolveBatch(problems, team, plan_deadline, context);
+  const std::vector<PlanResult>& results = batch.results;
+  const std::vector<char>& done = batch.done;
+  const std::vector<char>& cut = batch.cut;
+  const bool cancelled = batch.cancelled;
 
   uint64_t candidates = 0;
   for (const PlanResult& r : results) candidates += r.stats.candidates;
@@ -526,6 +561,96 @@ grpc::Status PlannerService::CheckImpl(grpc::ServerContext* context, const CallD
   return grpc::Status::OK;
 }
 
+namespace {
+
+// A PlanStream frame, validated, waiting to be planned.
+struct StreamFrame {
+  PlanProblem problem;
+  ReplyFrame reply_frame;
+  uint64_t frame_id = 0;
+  uint32_t sample_points = 0;
+};
+
+// What a PlanStream session's reader thread and its planning loop share.
+struct StreamShared {
+  std::mutex mutex;
+  std::condition_variable changed;
+  std::optional<StreamFrame> pending;
+  uint64_t dropped = 0;  // since the last reply
+  bool ended = false;
+  std::optional<grpc::Status> error;
+  // The last frame's arrival, the last reply or the session's start: idle time is measured
+  // from the latest.
+  SteadyClock::time_point last_activity = SteadyClock::now();
+};
+
+// Takes the pending frame into `*frame` and the count of frames it replaced into `*dropped`,
+// waiting while none is pending. False when none will come: reading ended, a frame was invalid,
+// the server is stopping, or the session was idle for `idle_timeout` (then `*idle` is set).
+bool NextFrame(StreamShared* shared, SteadyClock::duration idle_timeout,
+               const std::atomic<bool>& stopping, StreamFrame* frame, uint64_t* dropped,
+               bool* idle) {
+  std::unique_lock<std::mutex> lock(shared->mutex);
+  // Woken by a frame or the end of reading; every 50 ms to notice a server shutdown or a
+  // session idle for longer than --stream-idle-timeout-ms (its slot goes back to other calls).
+  while (!shared->pending && !shared->ended && !shared->error && !stopping) {
+    if (SteadyClock::now() - shared->last_activity >= idle_timeout) {
+      *idle = true;
+      break;
+    }
+    shared->changed.wait_for(lock, std::chrono::milliseconds(50));
+  }
+  if (!shared->pending) return false;  // ended, an invalid frame, idle, or shutting down
+  *frame = std::move(*shared->pending);
+  shared->pending.reset();
+  *dropped = shared->dropped;
+  shared->dropped = 0;
+  return true;
+}
+
+// A found trajectory becomes the session's fallback; a reply without one carries the last
+// fallback, marked as such.
+void KeepOrUseFallback(bool found, uint64_t frame_id, std::optional<v1::Trajectory>* fallback,
+                       uint64_t* fallback_frame_id, v1::PlanResponse* response) {
+  if (found) {
+    *fallback = response->trajectory();
+    *fallback_frame_id = frame_id;
+  } else if (*fallback) {
+    *response->mutable_trajectory() = **fallback;
+    response->set_fallback(true);
+    response->set_fallback_frame_id(*fallback_frame_id);
+  }
+}
+
+// How a session that saw no invalid frame ends: idle, the server stopping, cancelled, the
+// client gone, or OK.
+grpc::Status SessionEnd(bool idle, bool stopping, bool write_failed, grpc::ServerContext* context,
+                        uint32_t idle_timeout_ms, LogLimit* log) {
+  if (idle) {
+    // The client sees CANCELLED (a client that neither sends nor half-closes can only be stopped
+    // by cancelling its stream); the log and the statistics keep the reason.
+    std::string note;
+    if (log->Allow(&note)) {
+      spdlog::warn(
+          "PlanStream from {}: no frame for {} ms (--stream-idle-timeout-ms): session ended{}",
+          context->peer(), idle_timeout_ms, note);
+    }
+    return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                        "no frame for " + std::to_string(idle_timeout_ms) +
+                            " ms (--stream-idle-timeout-ms): session ended");
+  }
+  if (stopping) {
+    return grpc::Status(grpc::StatusCode::UNAVAILABLE, "server shutting down: session ended");
+  }
+  if (context->IsCancelled()) {
+    return grpc::Status(grpc::StatusCode::CANCELLED, "stream cancelled");
+  }
+  if (write_failed) return grpc::Status(grpc::StatusCode::UNAVAILABLE, "the client went away");
+  return grpc::Status::OK;
+}
+
+}  // namespace
+
 // ---------- PlanStream ----------
 
 grpc::Status PlannerService::PlanStream(
@@ -551,28 +676,12 @@ grpc::Status PlannerService::PlanStreamImpl(
   // (latest frame wins); frames it replaces are counted and reported in the next reply. An
   // invalid frame ends the reading, and the session ends with its error once the frame being
   // planned is answered.
-  struct Frame {
-    PlanProblem problem;
-    ReplyFrame reply_frame;
-    uint64_t frame_id = 0;
-    uint32_t sample_points = 0;
-  };
-  struct Shared {
-    std::mutex mutex;
-    std::condition_variable changed;
-    std::optional<Frame> pending;
-    uint64_t dropped = 0;  // since the last reply
-    bool ended = false;
-    std::optional<grpc::Status> error;
-    // The last frame's arrival, the last reply or the session's start: idle time is measured
-    // from the latest.
-    SteadyClock::time_point last_activity = SteadyClock::now();
-  } shared;
+  StreamShared shared;
   std::thread reader([&] {
     v1::PlanRequest request;
     uint64_t index = 0;
     while (stream->Read(&request)) {
-      Frame frame;
+      StreamFrame frame;
       const Status valid =
           ProblemFromProto(request, &frame.problem, &frame.reply_frame);
       if (!valid.ok()) {
@@ -604,25 +713,9 @@ grpc::Status PlannerService::PlanStreamImpl(
   const auto idle_timeout = std::chrono::duration_cast<SteadyClock::duration>(
       std::chrono::milliseconds(options_.stream_idle_timeout_ms));
   for (;;) {
-    Frame frame;
+    StreamFrame frame;
     uint64_t dropped = 0;
-    {
-      std::unique_lock<std::mutex> lock(shared.mutex);
-      // Woken by a frame or the end of reading; every 50 ms to notice a server shutdown or a
-      // session idle for longer than --stream-idle-timeout-ms (its slot goes back to other calls).
-      while (!shared.pending && !shared.ended && !shared.error && !stopping_) {
-        if (SteadyClock::now() - shared.last_activity >= idle_timeout) {
-          idle = true;
-          break;
-        }
-        shared.changed.wait_for(lock, std::chrono::milliseconds(50));
-      }
-      if (!shared.pending) break;  // ended, an invalid frame, idle, or shutting down
-      frame = std::move(*shared.pending);
-      shared.pending.reset();
-      dropped = shared.dropped;
-      shared.dropped = 0;
-    }
+    if (!NextFrame(&shared, idle_timeout, stopping_, &frame, &dropped, &idle)) break;
     stats_.AddFramesDropped(dropped);
     if (slots.count() == 0 && !AcquireStreamSlot(context, session_deadline, &slots)) break;
     TimePoint plan_deadline;
@@ -637,14 +730,7 @@ grpc::Status PlannerService::PlanStreamImpl(
     PlanResultToProto(result, frame.sample_points, frame.reply_frame, &response);
     response.set_frame_id(frame.frame_id);
     response.set_frames_dropped(dropped);
-    if (result.found) {
-      fallback = response.trajectory();
-      fallback_frame_id = frame.frame_id;
-    } else if (fallback) {
-      *response.mutable_trajectory() = *fallback;
-      response.set_fallback(true);
-      response.set_fallback_frame_id(fallback_frame_id);
-    }
+    KeepOrUseFallback(result.found, frame.frame_id, &fallback, &fallback_frame_id, &response);
     if (!stream->Write(response)) {
       write_failed = true;
       break;
@@ -666,26 +752,8 @@ grpc::Status PlannerService::PlanStreamImpl(
   if (!reader_done) context->TryCancel();
   reader.join();
   if (shared.error) return *shared.error;
-  if (idle) {
-    // The client sees CANCELLED (a client that neither sends nor half-closes can only be stopped
-    // by cancelling its stream); the log and the statistics keep the reason.
-    std::string note;
-    if (rejected_log_.Allow(&note)) {
-      spdlog::warn("PlanStream from {}: no frame for {} ms (--stream-idle-timeout-ms): session ended{}",
-                   context->peer(), options_.stream_idle_timeout_ms, note);
-    }
-    return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
-                        "no frame for " + std::to_string(options_.stream_idle_timeout_ms) +
-                            " ms (--stream-idle-timeout-ms): session ended");
-  }
-  if (stopping_) {
-    return grpc::Status(grpc::StatusCode::UNAVAILABLE, "server shutting down: session ended");
-  }
-  if (context->IsCancelled()) {
-    return grpc::Status(grpc::StatusCode::CANCELLED, "stream cancelled");
-  }
-  if (write_failed) return grpc::Status(grpc::StatusCode::UNAVAILABLE, "the client went away");
-  return grpc::Status::OK;
+  return SessionEnd(idle, stopping_, write_failed, context, options_.stream_idle_timeout_ms,
+                    &rejected_log_);
 }
 
 // ---------- info and statistics ----------

@@ -100,6 +100,9 @@ class PlannerService final : public v1::Planner::Service {
                         const v1::PlanRequest* request, v1::PlanResponse* response);
   grpc::Status PlanBatchImpl(grpc::ServerContext* context, const CallDeadline& deadline,
                              const v1::PlanBatchRequest* request, v1::PlanBatchResponse* response);
+  // PlanBatch's bounds on the whole call, checked before any problem is built or any image
+  // decoded: the problem count, sample points, pixels, obstacles and the reply's size.
+  grpc::Status CheckBatchSize(grpc::ServerContext* context, const v1::PlanBatchRequest* request);
   grpc::Status CheckImpl(grpc::ServerContext* context, const CallDeadline& deadline,
                          const v1::CheckRequest* request, v1::CheckResponse* response);
   // A reply that could exceed --max-reply-bytes: RESOURCE_EXHAUSTED naming the estimate.
