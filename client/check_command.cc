@@ -419,9 +419,10 @@ grpc::Status LabelStreams(const CheckCommandOptions& options, const v1::LabelSet
       if (!streams[s]->stream->Write(chunk)) break;  // that stream failed: Finish says why
       chunk.clear_setup();
     }
+    // The flag first: a stream that ends right after its half-close has not ended early.
     for (auto& st : streams) {
-      st->stream->WritesDone();
       st->writes_done = true;
+      st->stream->WritesDone();
     }
   });
   std::atomic<bool> cancelling{false};
