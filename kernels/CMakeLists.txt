@@ -14,6 +14,7 @@ add_library(rapidplan_core STATIC
   planner.cc
   plan_diagnostics.cc
   validate.cc
+  text.cc
   # Depth images and pyramids (chapter 6, Algorithm 2).
   depth_image.cc
   pyramid.cc

@@ -12,13 +12,13 @@
 #pragma once
 
 #include <cmath>
-#include <cstdio>
 #include <functional>
 #include <string>
 
 #include "kernels/limits.h"
 #include "kernels/min_jerk.h"
 #include "kernels/status.h"
+#include "kernels/text.h"
 
 namespace rapidplan {
 
@@ -118,11 +118,7 @@ class FieldChecker {
     return duration;
   }
 
-  static std::string Format(double v) {
-    char buffer[32];
-    std::snprintf(buffer, sizeof buffer, "%g", v);
-    return buffer;
-  }
+  static std::string Format(double v) { return FormatG(v); }
 
  private:
   Status status_;
