@@ -972,13 +972,157 @@ InflationStatus PyramidChecker::Inflate(const Vec3& s, int* index) {
 
 // ---- PyramidChecker: Algorithm 2 ----
 
+namespace {
+
+// A trajectory of the focal point, s(t) = c1 t + ... + c5 t^5 (s(0) = 0), and its depth z(t).
+struct FocalPath {
+  Eigen::Vector3d c[6];
+  Eigen::Vector3d Position(double t) const {
+    Eigen::Vector3d p = c[5];
+    for (int k = 4; k >= 1; --k) p = p * t + c[k];
+    return Eigen::Vector3d(p * t);
+  }
+  double Depth(double t) const {
+    double z = c[5].z();
+    for (int k = 4; k >= 1; --k) z = z * t + c[k].z();
+    return z * t;
+  }
+  double DepthAndSlope(double t, double* slope) const {  // Depth(t), and z'(t) on the way
+    double z = c[5].z(), dz = 0;
+    for (int k = 4; k >= 1; --k) {
+      dz = dz * t + z;
+      z = z * t + c[k].z();
+    }
+    *slope = dz * t + z;
+    return z * t;
+  }
+};
+
+// A depth-monotone piece [deep, shallow] (in either order) of a trajectory still to be covered.
+struct Section {
+  double deep, shallow;
+  int skip;  // the pyramid this section just left (it cannot make progress on it)
+};
+
+// GETMONOTONICSECTIONS: cuts [0, T] at `turns` (the z-velocity's roots) and, when the path ends
+// shallower than its last section's start, before a tail of its own ("The end point first" in
+// Check); writes the sections to `stack` in time order, so the one ending at T pops first.
+// Returns how many (at most 6: four turns, the tail, the end).
+int MonotoneSections(const FocalPath& path, const RealRoots& turns, double T, Section stack[6]) {
+  double cuts[7];  // 0, up to 4 turns, the tail, T
+  int cut_count = 0;
+  cuts[cut_count++] = 0;
+  for (int i = 0; i < turns.count; ++i) {
+    if (turns.t[i] > cuts[cut_count - 1] && turns.t[i] < T) cuts[cut_count++] = turns.t[i];
+  }
+  if (path.Depth(T) < path.Depth(cuts[cut_count - 1]) && T * (1 - kEndTail) > cuts[cut_count - 1]) {
+    cuts[cut_count++] = T * (1 - kEndTail);
+  }
+  cuts[cut_count++] = T;
+  int size = 0;
+  for (int i = 0; i + 1 < cut_count; ++i) {
+    const double a = cuts[i], b = cuts[i + 1];
+    const bool deeper_at_b = path.Depth(b) >= path.Depth(a);
+    stack[size++] = Section{deeper_at_b ? b : a, deeper_at_b ? a : b, -1};
+  }
+  return size;
+}
+
+// Where the section, walked from its deep end, first leaves a near-cut pyramid's near plane z =
+// near (a time at which it is still inside), or section.shallow when it does not.
+// z is monotone on the section and z(deep) >= near (deep is inside), so the crossing is bracketed
+// by [inside: z >= near, outside: z < near]; `inside` is always a sound exit. Newton's method on
+// z(t) - near from the secant point, z and z' by one Horner pass, kept inside the bracket (a step
+// leaving it, or rounding that puts the secant point on an end, bisects instead). It stops once
+// the bracket is 1e-10 s wide, or the Newton step is below 1e-10 s at an inside point (the
+// crossing is then within ~that step: any point inside is sound, and a shorter remainder only
+// cheaper); a step that small from an outside point is tried twice over, which lands inside when
+// the iteration converges. About 3 evaluations where regula falsi (Illinois) took ~8; at most 60.
+double NearPlaneExit(const FocalPath& path, double near, const Section& section, double z_deep,
+                     double z_shallow) {
+  double inside = section.deep, outside = section.shallow;
+  const double f_in = z_deep - near, f_out = z_shallow - near;
+  double t = inside + (outside - inside) * (f_in / (f_in - f_out));
+  for (int i = 0; i < 60 && std::abs(outside - inside) > 1e-10; ++i) {
+    if (!(t > std::min(inside, outside) && t < std::max(inside, outside))) {
+      t = 0.5 * (inside + outside);
+      if (t == inside || t == outside) break;
+    }
+    double dz;
+    const double f = path.DepthAndSlope(t, &dz) - near;
+    (f >= 0 ? inside : outside) = t;
+    const double step = f / dz;
+    if (std::abs(step) <= 1e-10) {
+      if (f >= 0) break;
+      t -= 2 * step;
+    } else {
+      t -= step;
+    }
+  }
+  return inside;
+}
+
+// FINDDEEPESTCOLLISIONTIME: the section's depth never exceeds its deepest point's, which is
+// inside the pyramid, so it cannot cross the base; the first lateral-face exit, walking from the
+// deepest point, is the deepest crossing. n . s(t) = t q(t) with q the quartic
+// n . (c1 + c2 t + ... + c5 t^4) (the root t = 0 factored out, as s(0) = 0).
+// z_deep, z_shallow: the depths of the section's ends (the same for every pyramid tried).
+// batched_scan: the four faces' Bernstein tests in lanes first.
+double ExitTime(const Pyramid& pyramid, const Section& section, const FocalPath& path,
+                double z_deep, double z_shallow, bool batched_scan) {
+  double exit = section.shallow;
+  if (pyramid.near > 0 && z_shallow < pyramid.near) {
+    exit = NearPlaneExit(path, pyramid.near, section, z_deep, z_shallow);
+    if (exit == section.deep) return exit;
+  }
+  // The faces whose Bernstein test passes on [deep, exit] leave `exit` as it is; the lanes run
+  // that test for all four, and the scalar loop takes over from the first face that fails it
+  // (from there on each face's interval depends on the previous faces' exits). That first face
+  // has failed the test on the interval FaceExit would use (exit has not moved yet), so FaceExit
+  // skips it there; later faces are tested again on their own, shorter, interval.
+  const Eigen::Vector3d* c = path.c;
+  int face = 0;
+  bool lanes_failed = false;
+  if (batched_scan) {
+    const int positive = PositiveFaces(pyramid.normal, c, std::min(section.deep, exit),
+                                       std::max(section.deep, exit));
+    while (face < 4 && (positive >> face & 1)) ++face;
+    lanes_failed = face < 4;
+  }
+  for (; face < 4; ++face) {
+    const Eigen::Vector3d& n = pyramid.normal[face];
+    const double q[5] = {PlaneDot(n, c[1]), PlaneDot(n, c[2]), PlaneDot(n, c[3]),
+                         PlaneDot(n, c[4]), PlaneDot(n, c[5])};
+    // Only the part up to the best exit so far matters.
+    exit = FaceExit(q, section.deep, exit, lanes_failed);
+    lanes_failed = false;
+    if (exit == section.deep) break;
+  }
+  return exit;
+}
+
+}  // namespace
+
+int PyramidChecker::LastContaining(const Vec3& p, int from) const {
+  if (options_.batched_scan) return table_.LastContaining(p, from);
+  while (from >= 0 && !pyramids_[from].Contains(p)) --from;
+  return from;
+}
+
+bool PyramidChecker::InNearBall(const Vec3& p) const {
+  if (!options_.near_ball) return false;
+  const double radius = NearBallRadius();
+  return p.squaredNorm() < radius * radius;
+}
+
 CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
   ++stats_.checks;
   const double T = traj.duration;
-  Vec3 c[6];
-  traj.PositionCoefficients(c);
+  FocalPath path;
+  const Vec3* const c = path.c;
+  traj.PositionCoefficients(path.c);
   bool finite = std::isfinite(T);
-  for (const Vec3& ck : c) finite = finite && ck.allFinite();
+  for (const Vec3& ck : path.c) finite = finite && ck.allFinite();
   auto collides = [&](InflationStatus cause) {
     ++stats_.collides_by[static_cast<int>(cause)];
     return CollisionLabel::kCollides;
@@ -987,42 +1131,8 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
     return collides(InflationStatus::kOutsideFieldOfView);
   }
 
-  auto position = [&](double t) {
-    Vec3 p = c[5];
-    for (int k = 4; k >= 1; --k) p = p * t + c[k];
-    return Vec3(p * t);
-  };
-  auto depth_at = [&](double t) {
-    double z = c[5].z();
-    for (int k = 4; k >= 1; --k) z = z * t + c[k].z();
-    return z * t;
-  };
-  auto depth_and_slope_at = [&](double t, double* slope) {  // depth_at(t), and z'(t) on the way
-    double z = c[5].z(), dz = 0;
-    for (int k = 4; k >= 1; --k) {
-      dz = dz * t + z;
-      z = z * t + c[k].z();
-    }
-    *slope = dz * t + z;
-    return z * t;
-  };
-
-  struct Section {
-    double deep, shallow;
-    int skip;  // the pyramid this section just left (it cannot make progress on it)
-  };
-  // Each pop pushes at most one section back, so the stack never outgrows the initial sections
-  // (at most 6: the z-velocity quartic has at most 4 roots, and the end point's tail).
-  Section stack[6];
-  int size = 0;
-  // FINDCONTAININGPYRAMID's scan: the largest i <= from whose pyramid holds p, -1 for none
-  // (newest first: a new pyramid was built for points like these).
-  auto last_containing = [&](const Vec3& p, int from) {
-    if (options_.batched_scan) return table_.LastContaining(p, from);
-    while (from >= 0 && !pyramids_[from].Contains(p)) --from;
-    return from;
-  };
-  // The end point's scan below, kept for the first section's (the same point, most often).
+  // The end point's scan below (FINDCONTAININGPYRAMID's, newest first: LastContaining), kept for
+  // the first section's (the same point, most often).
   Vec3 scanned_point(0, 0, 0);
   int scanned_from = -2, scanned_index = -1;
   // GETMONOTONICSECTIONS: cut [0, T] at the roots of the z-velocity, a quartic.
@@ -1042,16 +1152,11 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
     // away (~1e-8 m), and where the two points are answered differently (a point within that of a
     // pyramid's face, or the tail walked to a short remainder, UNDECIDED), this answer is the
     // conservative one. On the 10^6-case depth verify set no label changed.
-    const Vec3 end = position(T);
+    const Vec3 end = path.Position(T);
     scanned_point = end;
     scanned_from = static_cast<int>(pyramids_.size()) - 1;
-    scanned_index = last_containing(end, scanned_from);
-    bool covered = scanned_index >= 0;
-    if (!covered && options_.near_ball) {
-      const double radius = NearBallRadius();
-      covered = end.squaredNorm() < radius * radius;
-    }
-    if (!covered) {
+    scanned_index = LastContaining(end, scanned_from);
+    if (scanned_index < 0 && !InNearBall(end)) {
       Query query;
       const InflationStatus answer = AnswerWithoutGrowing(end, &query);
       if (answer != InflationStatus::kBuilt) {
@@ -1063,111 +1168,34 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
     }
     turns = RealRootsInInterval(dz, 4, 0, T);
   }
-  double cuts[7];  // 0, up to 4 turns, the tail, T
-  int cut_count = 0;
-  cuts[cut_count++] = 0;
-  for (int i = 0; i < turns.count; ++i) {
-    if (turns.t[i] > cuts[cut_count - 1] && turns.t[i] < T) cuts[cut_count++] = turns.t[i];
-  }
   // The end point first. A trajectory that ends shallower than its last section's start (it
   // turned back in depth on its way to rest) would walk that section from the deep start and
   // reach its end point last, yet the end point, where the vehicle stops, is where most checks
   // fail. So a short tail [T (1 - kEndTail), T] is cut off as a section of its own (a piece of a
   // depth-monotone section is one), and being last on the stack it is popped first: a check
   // whose end point no pyramid holds fails in one step, and the first pass inflates there.
-  if (depth_at(T) < depth_at(cuts[cut_count - 1]) && T * (1 - kEndTail) > cuts[cut_count - 1]) {
-    cuts[cut_count++] = T * (1 - kEndTail);
-  }
-  cuts[cut_count++] = T;
-  for (int i = 0; i + 1 < cut_count; ++i) {
-    const double a = cuts[i], b = cuts[i + 1];
-    const bool deeper_at_b = depth_at(b) >= depth_at(a);
-    stack[size++] = Section{deeper_at_b ? b : a, deeper_at_b ? a : b, -1};
-  }
-
-  // FINDDEEPESTCOLLISIONTIME: the section's depth never exceeds its deepest point's, which is
-  // inside the pyramid, so it cannot cross the base; the first lateral-face exit, walking from
-  // the deepest point, is the deepest crossing. n . s(t) = t q(t) with q the quartic
-  // n . (c1 + c2 t + ... + c5 t^4) (the root t = 0 factored out, as s(0) = 0).
-  // z_deep, z_shallow: depth_at of the section's ends (the same for every pyramid tried).
-  auto exit_time = [&](const Pyramid& pyramid, const Section& section, double z_deep,
-                       double z_shallow) {
-    double exit = section.shallow;
-    if (pyramid.near > 0 && z_shallow < pyramid.near) {
-      // The near plane: z is monotone on the section and z(deep) >= near (deep is inside), so
-      // the crossing is bracketed by [inside: z >= near, outside: z < near]; `inside` is always a
-      // sound exit. Newton's method on z(t) - near from the secant point, z and z' by one Horner
-      // pass, kept inside the bracket (a step leaving it, or rounding that puts the secant point
-      // on an end, bisects instead). It stops once the bracket is 1e-10 s wide, or the Newton
-      // step is below 1e-10 s at an inside point (the crossing is then within ~that step: any
-      // point inside is sound, and a shorter remainder only cheaper); a step that small from an
-      // outside point is tried twice over, which lands inside when the iteration converges.
-      // About 3 evaluations where regula falsi (Illinois) took ~8; at most 60.
-      double inside = section.deep, outside = section.shallow;
-      const double f_in = z_deep - pyramid.near, f_out = z_shallow - pyramid.near;
-      double t = inside + (outside - inside) * (f_in / (f_in - f_out));
-      for (int i = 0; i < 60 && std::abs(outside - inside) > 1e-10; ++i) {
-        if (!(t > std::min(inside, outside) && t < std::max(inside, outside))) {
-          t = 0.5 * (inside + outside);
-          if (t == inside || t == outside) break;
-        }
-        double dz;
-        const double f = depth_and_slope_at(t, &dz) - pyramid.near;
-        (f >= 0 ? inside : outside) = t;
-        const double step = f / dz;
-        if (std::abs(step) <= 1e-10) {
-          if (f >= 0) break;
-          t -= 2 * step;
-        } else {
-          t -= step;
-        }
-      }
-      exit = inside;
-      if (exit == section.deep) return exit;
-    }
-    // The faces whose Bernstein test passes on [deep, exit] leave `exit` as it is; the lanes run
-    // that test for all four, and the scalar loop takes over from the first face that fails it
-    // (from there on each face's interval depends on the previous faces' exits). That first face
-    // has failed the test on the interval FaceExit would use (exit has not moved yet), so FaceExit
-    // skips it there; later faces are tested again on their own, shorter, interval.
-    int face = 0;
-    bool lanes_failed = false;
-    if (options_.batched_scan) {
-      const int positive = PositiveFaces(pyramid.normal, c, std::min(section.deep, exit),
-                                         std::max(section.deep, exit));
-      while (face < 4 && (positive >> face & 1)) ++face;
-      lanes_failed = face < 4;
-    }
-    for (; face < 4; ++face) {
-      const Vec3& n = pyramid.normal[face];
-      const double q[5] = {PlaneDot(n, c[1]), PlaneDot(n, c[2]), PlaneDot(n, c[3]),
-                           PlaneDot(n, c[4]), PlaneDot(n, c[5])};
-      // Only the part up to the best exit so far matters.
-      exit = FaceExit(q, section.deep, exit, lanes_failed);
-      lanes_failed = false;
-      if (exit == section.deep) break;
-    }
-    return exit;
-  };
+  // Each pop pushes at most one section back, so the stack never outgrows the initial sections.
+  Section stack[6];
+  int size = MonotoneSections(path, turns, T, stack);
 
   int popped = 0;
   while (size > 0) {
     if (++popped > kMaxSections) return CollisionLabel::kUndecided;
     ++stats_.sections;
     const Section section = stack[--size];
-    const Vec3 deepest = position(section.deep);
-    // The ends' depths, for every pyramid tried (deepest.z() is depth_at(section.deep)).
-    const double z_deep = deepest.z(), z_shallow = depth_at(section.shallow);
+    const Vec3 deepest = path.Position(section.deep);
+    // The ends' depths, for every pyramid tried (deepest.z() is Depth(section.deep)).
+    const double z_deep = deepest.z(), z_shallow = path.Depth(section.shallow);
     int used = -1;
     double exit = section.deep;
     // FINDCONTAININGPYRAMID, from the newest pyramid (an earlier section may have built some).
     const int newest_now = static_cast<int>(pyramids_.size()) - 1;
     const int first = newest_now == scanned_from && deepest == scanned_point
                           ? scanned_index
-                          : last_containing(deepest, newest_now);
-    for (int i = first; i >= 0; i = last_containing(deepest, i - 1)) {
+                          : LastContaining(deepest, newest_now);
+    for (int i = first; i >= 0; i = LastContaining(deepest, i - 1)) {
       if (i == section.skip) continue;
-      exit = exit_time(pyramids_[i], section, z_deep, z_shallow);
+      exit = ExitTime(pyramids_[i], section, path, z_deep, z_shallow, options_.batched_scan);
       if (exit != section.deep) {
         used = i;
         break;
@@ -1176,15 +1204,11 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
     if (used < 0) {
       // No cached pyramid: the near ball may hold the whole section (both ends inside it is
       // necessary, and cheap to test first).
-      if (options_.near_ball) {
-        const double radius = NearBallRadius();
-        if (deepest.squaredNorm() < radius * radius &&
-            position(section.shallow).squaredNorm() < radius * radius &&
-            InBall(c, std::min(section.deep, section.shallow),
-                   std::max(section.deep, section.shallow), radius)) {
-          ++stats_.near_ball_sections;
-          continue;
-        }
+      if (InNearBall(deepest) && InNearBall(path.Position(section.shallow)) &&
+          InBall(c, std::min(section.deep, section.shallow),
+                 std::max(section.deep, section.shallow), NearBallRadius())) {
+        ++stats_.near_ball_sections;
+        continue;
       }
       // A remainder this short that no cached pyramid covers is typically the tail of a
       // trajectory leaving the field of view at the apex, shrinking with every pyramid.
@@ -1197,7 +1221,7 @@ CollisionLabel PyramidChecker::Check(const Trajectory& traj) {
         return collides(last_inflation_fov_limited_ ? InflationStatus::kOutsideFieldOfView
                                                     : inflated);
       }
-      exit = exit_time(pyramids_[used], section, z_deep, z_shallow);
+      exit = ExitTime(pyramids_[used], section, path, z_deep, z_shallow, options_.batched_scan);
       if (exit == section.deep) return collides(InflationStatus::kNoValidPyramid);
     }
     if (exit != section.shallow) stack[size++] = Section{exit, section.shallow, used};

@@ -313,6 +313,11 @@ class PyramidChecker {
     bool fov_limited = false;
   };
   InflationStatus AnswerWithoutGrowing(const Vec3& s_C, Query* query) const;
+  // FINDCONTAININGPYRAMID's scan: the largest i <= from whose pyramid holds p, -1 for none
+  // (newest first: a new pyramid was built for points like these).
+  int LastContaining(const Vec3& p, int from) const;
+  // Whether p is inside the near ball (Options::near_ball on, radius NearBallRadius()).
+  bool InNearBall(const Vec3& p) const;
   // Counts such an answer in stats_ as Inflate does (refused or failed, failure-cache hits);
   // returns it.
   InflationStatus CountWithoutGrowing(InflationStatus answer, const Query& query);
