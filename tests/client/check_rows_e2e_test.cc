@@ -2,12 +2,6 @@
 // the real client binary streams the file through LabelStream to the real server on loopback.
 // Its labels (--output) equal those of the JSON path (Check) for the same trajectories; a bad file
 // or a bad row is an error naming the file, or the chunk and row. And loadtest --rpc label.
-#include <fcntl.h>
-#include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -23,68 +17,20 @@
 
 #include "kernels/random.h"
 #include "scenes/trajectory_rows.h"
+#include "tests/support/process.h"
 #include "tests/support/server_process.h"
-
-extern char** environ;
+#include "tests/support/temp_files.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
 
 using nlohmann::json;
 
-struct ProcessResult {
-  int exit_code = -1;
-  std::string out, err;
-};
-
-std::string TempPath(const std::string& name) {
-  const ::testing::TestInfo* test = ::testing::UnitTest::GetInstance()->current_test_info();
-  return ::testing::TempDir() + "rapidplan-rows-" + std::to_string(getpid()) + "-" + test->name() +
-         "-" + name;
-}
-
-std::string ReadFile(const std::string& path) {
-  std::ifstream file(path, std::ios::binary);
-  std::stringstream text;
-  text << file.rdbuf();
-  return text.str();
-}
-
-// Runs rapidplan-client with `args` (output through files), killed after two minutes.
-ProcessResult RunClient(std::vector<std::string> args) {
-  const std::string out_path = TempPath("stdout"), err_path = TempPath("stderr");
-  posix_spawn_file_actions_t files;
-  posix_spawn_file_actions_init(&files);
-  posix_spawn_file_actions_addopen(&files, STDOUT_FILENO, out_path.c_str(),
-                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&files, STDERR_FILENO, err_path.c_str(),
-                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  args.insert(args.begin(), RAPIDPLAN_CLIENT_BINARY);
-  std::vector<char*> argv;
-  for (std::string& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  ProcessResult result;
-  pid_t pid = -1;
-  const int spawned = posix_spawn(&pid, RAPIDPLAN_CLIENT_BINARY, &files, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&files);
-  if (spawned != 0) return result;
-  int status = 0;
-  const auto until = std::chrono::steady_clock::now() + std::chrono::minutes(2);
-  while (waitpid(pid, &status, WNOHANG) == 0) {
-    if (std::chrono::steady_clock::now() > until) {
-      kill(pid, SIGKILL);
-      waitpid(pid, &status, 0);
-      break;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  if (WIFEXITED(status)) result.exit_code = WEXITSTATUS(status);
-  result.out = ReadFile(out_path);
-  result.err = ReadFile(err_path);
-  std::remove(out_path.c_str());
-  std::remove(err_path.c_str());
-  return result;
-}
+using testing::ProcessResult;
+using testing::ReadFile;
+using testing::RunClient;
+using testing::TempPath;
 
 // Trajectories through the room of scenes/examples/room.json (some hit the ball or the pillar,
 // some leave the room).
@@ -145,7 +91,7 @@ TEST_F(CheckRowsTest, BinaryFileGivesTheLabelsOfTheJsonFile) {
   const std::string json_path = TempPath("t.json"), npy_path = TempPath("t.npy"),
                     raw_path = TempPath("t.f64"), labels_path = TempPath("labels.npy");
   WriteJsonTrajectories(json_path, trajectories);
-  ASSERT_TRUE(WriteTrajectoriesNpy(npy_path, trajectories).ok());
+  ASSERT_OK(WriteTrajectoriesNpy(npy_path, trajectories));
   {
     std::string raw;
     for (const Trajectory& t : trajectories) AppendTrajectoryRow(t, &raw);
@@ -239,7 +185,7 @@ TEST_F(CheckRowsTest, BadFilesAndRowsAreNamed) {
   std::vector<Trajectory> trajectories = RoomTrajectories(2000);
   trajectories[1500].beta.y() = std::nan("");
   const std::string nan_path = TempPath("nan.npy");
-  ASSERT_TRUE(WriteTrajectoriesNpy(nan_path, trajectories).ok());
+  ASSERT_OK(WriteTrajectoriesNpy(nan_path, trajectories));
   std::vector<std::string> args = Args(nan_path);
   args.insert(args.end(), {"--chunk-rows", "700"});
   run = RunClient(args);
@@ -257,7 +203,7 @@ TEST_F(CheckRowsTest, TwoServersGiveOneServersLabels) {
   ASSERT_FALSE(second.address().empty());
   std::vector<Trajectory> trajectories = RoomTrajectories(5000);
   const std::string npy = TempPath("t.npy"), one = TempPath("one.npy"), two = TempPath("two.npy");
-  ASSERT_TRUE(WriteTrajectoriesNpy(npy, trajectories).ok());
+  ASSERT_OK(WriteTrajectoriesNpy(npy, trajectories));
   std::vector<std::string> args = Args(npy);
   args.insert(args.end(), {"--ground-truth", "--chunk-rows", "600", "--output", one});
   ProcessResult run = RunClient(args);
@@ -282,7 +228,7 @@ TEST_F(CheckRowsTest, TwoServersGiveOneServersLabels) {
 
   // Row 2000 is in file chunk 3 (rows 1800-2399): the second server's chunk 1, its row 200.
   trajectories[2000].duration = 100;
-  ASSERT_TRUE(WriteTrajectoriesNpy(npy, trajectories).ok());
+  ASSERT_OK(WriteTrajectoriesNpy(npy, trajectories));
   args = Args(npy);
   args[2] = server_.address() + "," + second.address();
   args.insert(args.end(), {"--chunk-rows", "600"});

@@ -18,19 +18,14 @@
 #include <gtest/gtest.h>
 
 #include "client/rpc.h"
+#include "tests/support/process.h"
+#include "tests/support/temp_files.h"
 #include "rapidplan/v1/planner.grpc.pb.h"
 
 namespace rapidplan {
 namespace {
 
-namespace fs = std::filesystem;
-
-std::string ReadFile(const fs::path& path) {
-  std::ifstream file(path);
-  std::stringstream text;
-  text << file.rdbuf();
-  return text.str();
-}
+using testing::ReadFile;
 
 class EchoInfo final : public v1::Planner::Service {
   grpc::Status GetServerInfo(grpc::ServerContext* context, const v1::GetServerInfoRequest*,
@@ -50,12 +45,10 @@ class TlsTest : public ::testing::Test {
  protected:
   void SetUp() override {
     if (std::system("command -v openssl >/dev/null 2>&1") != 0) GTEST_SKIP() << "openssl is absent";
-    dir_ = fs::path(::testing::TempDir()) /
-           ("rapidplan-tls-" + std::to_string(getpid()) + "-" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(dir_);
-    std::ofstream(dir_ / "san.ext") << "subjectAltName=IP:127.0.0.1,DNS:localhost\n";
-    const std::string d = dir_.string();
+    dir_ = std::make_unique<testing::TempDir>();
+    ASSERT_TRUE(dir_->ok());
+    std::ofstream(Path("san.ext")) << "subjectAltName=IP:127.0.0.1,DNS:localhost\n";
+    const std::string d = dir_->path();
     const std::string script =
         "cd '" + d + "' && "
         "openssl req -x509 -newkey rsa:2048 -nodes -keyout ca.key -out ca.pem -days 1 "
@@ -71,7 +64,7 @@ class TlsTest : public ::testing::Test {
   void TearDown() override {
     if (server_) server_->Shutdown();
     SetClientSecurity(ClientSecurity{});
-    if (!dir_.empty()) fs::remove_all(dir_);
+    dir_.reset();
   }
 
   // Starts the TLS server; `require_client_cert` for mutual TLS.
@@ -79,8 +72,8 @@ class TlsTest : public ::testing::Test {
     grpc::SslServerCredentialsOptions options(
         require_client_cert ? GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY
                             : GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE);
-    options.pem_root_certs = ReadFile(dir_ / "ca.pem");
-    options.pem_key_cert_pairs.push_back({ReadFile(dir_ / "server.key"), ReadFile(dir_ / "server.pem")});
+    options.pem_root_certs = ReadFile(Path("ca.pem"));
+    options.pem_key_cert_pairs.push_back({ReadFile(Path("server.key")), ReadFile(Path("server.pem"))});
     grpc::ServerBuilder builder;
     int port = 0;
     builder.AddListeningPort("127.0.0.1:0", grpc::SslServerCredentials(options), &port);
@@ -99,9 +92,9 @@ class TlsTest : public ::testing::Test {
     return status.ok() ? info.version() : "error: " + FormatRpcError(status);
   }
 
-  std::string Path(const char* name) const { return (dir_ / name).string(); }
+  std::string Path(const char* name) const { return dir_->Path(name); }
 
-  fs::path dir_;
+  std::unique_ptr<testing::TempDir> dir_;  // made in SetUp, after the openssl check
   EchoInfo service_;
   std::unique_ptr<grpc::Server> server_;
 };
@@ -144,16 +137,11 @@ TEST_F(TlsTest, TheTokenComesFromTheEnvironmentWithoutAFile) {
 
 TEST_F(TlsTest, TheClientBinaryTakesTheFlags) {
   const std::string target = StartServer(true);
-  const std::string command = std::string(RAPIDPLAN_CLIENT_BINARY) + " info --target " + target +
-                              " --tls-ca " + Path("ca.pem") + " --tls-cert " + Path("client.pem") +
-                              " --tls-key " + Path("client.key") + " --token-file " + Path("token") +
-                              " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  ASSERT_NE(pipe, nullptr);
-  std::string out;
-  char buffer[256];
-  while (std::fgets(buffer, sizeof buffer, pipe)) out += buffer;
-  EXPECT_EQ(pclose(pipe), 0) << out;
+  const testing::ProcessResult run = testing::RunProcess(
+      {RAPIDPLAN_CLIENT_BINARY, "info", "--target", target, "--tls-ca", Path("ca.pem"), "--tls-cert",
+       Path("client.pem"), "--tls-key", Path("client.key"), "--token-file", Path("token")});
+  const std::string out = run.output();
+  EXPECT_EQ(run.exit_code, 0) << out;
   EXPECT_NE(out.find("auth=Bearer s3cret-token;peer=vehicle-7"), std::string::npos) << out;
 }
 
@@ -163,7 +151,7 @@ TEST(LoadClientSecurity, ErrorsNameTheFlag) {
   EXPECT_EQ(LoadClientSecurity("", "", "a.key", "", &s), "--tls-key needs --tls-cert");
   EXPECT_NE(LoadClientSecurity("/nonexistent/ca.pem", "", "", "", &s).find("--tls-ca: cannot read"),
             std::string::npos);
-  const std::string not_pem = ::testing::TempDir() + "rapidplan-not-pem-" + std::to_string(getpid());
+  const std::string not_pem = testing::TempPath("not.pem");
   std::ofstream(not_pem) << "hello\n";
   EXPECT_NE(LoadClientSecurity(not_pem, "", "", "", &s).find("is not a PEM file"), std::string::npos);
   std::ofstream(not_pem) << "\n  \n";

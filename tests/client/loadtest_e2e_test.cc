@@ -2,12 +2,7 @@
 // on loopback ports, balanced by gRPC's round_robin, every answer verified; the JSON report's
 // fields; the HTML report rendered by headless Chromium (Debian's `chromium`, installed by
 // scripts/install-deps; the rendering test skips, saying so, only when it is absent).
-#include <fcntl.h>
 #include <png.h>
-#include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <chrono>
 #include <cstring>
@@ -20,76 +15,27 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "tests/support/process.h"
 #include "tests/support/server_process.h"
-
-extern char** environ;
+#include "tests/support/temp_files.h"
 
 namespace rapidplan {
 namespace {
 
 using nlohmann::json;
 
-struct ProcessResult {
-  int exit_code = -1;  // -1: killed by a signal or by the timeout
-  std::string out, err;
-};
+using testing::ProcessResult;
+using testing::ReadFile;
+using testing::TempPath;
 
-std::string TempPath(const std::string& name) {
-  const ::testing::TestInfo* test = ::testing::UnitTest::GetInstance()->current_test_info();
-  return ::testing::TempDir() + "rapidplan-loadtest-" + std::to_string(getpid()) + "-" +
-         test->name() + "-" + name;
-}
+using testing::RunClient;
 
-std::string ReadFile(const std::string& path) {
-  std::ifstream file(path);
-  std::stringstream text;
-  text << file.rdbuf();
-  return text.str();
-}
-
-// Runs `binary args...`, stdout and stderr through files; killed after `timeout`.
-ProcessResult RunProcess(const std::string& binary, const std::vector<std::string>& args,
-                  std::chrono::seconds timeout = std::chrono::seconds(180)) {
-  const std::string out_path = TempPath("stdout"), err_path = TempPath("stderr");
-  posix_spawn_file_actions_t files;
-  posix_spawn_file_actions_init(&files);
-  posix_spawn_file_actions_addopen(&files, STDOUT_FILENO, out_path.c_str(),
-                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&files, STDERR_FILENO, err_path.c_str(),
-                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  std::vector<std::string> argv_strings = {binary};
-  argv_strings.insert(argv_strings.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (std::string& a : argv_strings) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  ProcessResult result;
-  pid_t pid = -1;
-  const int spawned = posix_spawnp(&pid, binary.c_str(), &files, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&files);
-  if (spawned != 0) {
-    result.err = "posix_spawn failed: " + std::string(strerror(spawned));
-    return result;
-  }
-  int status = 0;
-  const auto until = std::chrono::steady_clock::now() + timeout;
-  while (waitpid(pid, &status, WNOHANG) == 0) {
-    if (std::chrono::steady_clock::now() > until) {
-      kill(pid, SIGKILL);
-      waitpid(pid, &status, 0);
-      break;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  if (WIFEXITED(status)) result.exit_code = WEXITSTATUS(status);
-  result.out = ReadFile(out_path);
-  result.err = ReadFile(err_path);
-  std::remove(out_path.c_str());
-  std::remove(err_path.c_str());
-  return result;
-}
-
-ProcessResult RunClient(const std::vector<std::string>& args) {
-  return RunProcess(RAPIDPLAN_CLIENT_BINARY, args);
+// Runs `binary args...` (chromium, sh), killed after three minutes.
+ProcessResult RunProcess(const std::string& binary, std::vector<std::string> args) {
+  args.insert(args.begin(), binary);
+  testing::RunOptions options;
+  options.timeout = std::chrono::seconds(180);
+  return testing::RunProcess(args, options);
 }
 
 // Every field the interface names, with sane values.

@@ -8,6 +8,7 @@
 
 #include "scenes/scenarios.h"
 #include "server/wire.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
@@ -44,7 +45,7 @@ TEST(BuildPlanRequest, PassesTheServersValidationWithTheFlagsValues) {
 
   PlanProblem problem;
   const Status status = PlanProblemFromProto(request, WireLimits{}, &problem);
-  ASSERT_TRUE(status.ok()) << status.message();
+  ASSERT_OK(status);
   EXPECT_EQ(problem.initial.velocity, Vec3(4, 0, 0));
   EXPECT_EQ(problem.sampler.end_position_min, Vec3(-1, -1, -1));
   EXPECT_EQ(problem.sampler.end_position_max, Vec3::Constant(2.5));  // default side

@@ -12,6 +12,8 @@
 
 #include "scenes/depth_io.h"
 #include "scenes/depth_scenarios.h"
+#include "tests/support/status_matchers.h"
+#include "tests/support/temp_files.h"
 
 namespace rapidplan {
 namespace {
@@ -21,9 +23,8 @@ namespace fs = std::filesystem;
 class ScenarioFileTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::path(::testing::TempDir()) /
-           ("rapidplan-spec-" + std::to_string(getpid()) + "-" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    ASSERT_TRUE(scratch_.ok());
+    dir_ = scratch_.path();
     fs::create_directories(dir_ / "frames");
     std::ofstream(dir_ / "scene.json")
         << R"({"obstacles": [{"sphere": {"center": [1, 0, 0], "radius": 0.3}}],
@@ -35,10 +36,9 @@ class ScenarioFileTest : public ::testing::Test {
       png.width = 160;
       png.height = 120;
       for (float d : scene.depth) png.values.push_back(static_cast<uint16_t>(std::lround(d * 1000)));
-      ASSERT_TRUE(WriteDepthPng((dir_ / "frames" / ("f" + std::to_string(k) + ".png")).string(), png).ok());
+      ASSERT_OK(WriteDepthPng((dir_ / "frames" / ("f" + std::to_string(k) + ".png")).string(), png));
     }
   }
-  void TearDown() override { fs::remove_all(dir_); }
 
   std::string Write(const std::string& name, const std::string& text) {
     const fs::path path = dir_ / name;
@@ -46,6 +46,7 @@ class ScenarioFileTest : public ::testing::Test {
     return path.string();
   }
 
+  testing::TempDir scratch_;  // removed with the fixture
   fs::path dir_;
 };
 

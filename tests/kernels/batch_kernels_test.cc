@@ -18,6 +18,7 @@
 #include "kernels/random.h"
 #include "scenes/scenarios.h"
 #include "tests/kernels/shapes.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
@@ -345,7 +346,7 @@ TEST_P(BatchKernels, SceneLabelsAreTheScalarLabels) {
   mixed.obstacles.push_back(ConvexObstacle::MakeCylinder(Vec3(0, -2, -1), Vec3(0, 0.2, 1), 0.3, 3));
   const testing::PolytopeSpec spec = testing::RandomPolytope(rng);
   auto polytope = std::make_shared<Polytope>();
-  ASSERT_TRUE(Polytope::Create(spec.normals, spec.offsets, spec.vertices, polytope.get()).ok());
+  ASSERT_OK(Polytope::Create(spec.normals, spec.offsets, spec.vertices, polytope.get()));
   mixed.obstacles.push_back(ConvexObstacle::MakePolytope(polytope));
   BatchCounters counters;
   int counts[3] = {0, 0, 0};

@@ -13,6 +13,7 @@
 
 #include "kernels/planner.h"
 #include "scenes/scenarios.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
@@ -67,11 +68,11 @@ TEST(CheckTrajectoriesTeam, ConvexLabelsDoNotDependOnTheTeam) {
   for (const char* scenario : {"stopping-prisms", "random-sphere", "forest"}) {
     CheckProblem problem = ScenarioCheck(scenario, 7, 3000);
     std::vector<TrajectoryCheck> one, many;
-    ASSERT_TRUE(CheckTrajectories(problem, &one).ok());
+    ASSERT_OK(CheckTrajectories(problem, &one));
     for (const TrajectoryCheck& r : one) collides += r.fast == CollisionLabel::kCollides;
     for (int threads : {2, 3}) {
       problem.threads = threads;
-      ASSERT_TRUE(CheckTrajectories(problem, &many).ok());
+      ASSERT_OK(CheckTrajectories(problem, &many));
       ExpectSameChecks(one, many, std::string(scenario) + ", " + std::to_string(threads) + " threads");
     }
   }
@@ -94,12 +95,12 @@ TEST(CheckTrajectoriesBatched, LabelsAreTheScalarPathsOnes) {
     }
     std::vector<TrajectoryCheck> scalar, batched;
     problem.use_scalar_path = true;
-    ASSERT_TRUE(CheckTrajectories(problem, &scalar).ok());
+    ASSERT_OK(CheckTrajectories(problem, &scalar));
     problem.use_scalar_path = false;
-    ASSERT_TRUE(CheckTrajectories(problem, &batched).ok());
+    ASSERT_OK(CheckTrajectories(problem, &batched));
     ExpectSameChecks(scalar, batched, scenario);
     problem.threads = 2;
-    ASSERT_TRUE(CheckTrajectories(problem, &batched).ok());
+    ASSERT_OK(CheckTrajectories(problem, &batched));
     ExpectSameChecks(scalar, batched, scenario + ", 2 threads");
   }
 }
@@ -109,9 +110,9 @@ TEST(CheckTrajectoriesTeam, GroundTruthDoesNotDependOnTheTeam) {
     CheckProblem problem = ScenarioCheck(scenario, 11, 200);
     problem.options.ground_truth = true;
     std::vector<TrajectoryCheck> one, many;
-    ASSERT_TRUE(CheckTrajectories(problem, &one).ok());
+    ASSERT_OK(CheckTrajectories(problem, &one));
     problem.threads = 2;
-    ASSERT_TRUE(CheckTrajectories(problem, &many).ok());
+    ASSERT_OK(CheckTrajectories(problem, &many));
     ExpectSameChecks(one, many, scenario);
     for (const TrajectoryCheck& r : many) ASSERT_TRUE(r.ground_truth_checked && r.fast_checked);
   }
@@ -122,9 +123,9 @@ TEST(CheckTrajectoriesTeam, GroundTruthDoesNotDependOnTheTeam) {
 TEST(CheckTrajectoriesTeam, DepthFastLabelsKeepTheItemOrder) {
   CheckProblem problem = ScenarioCheck("rappids-640x480", 5, 2000);
   std::vector<TrajectoryCheck> one, many;
-  ASSERT_TRUE(CheckTrajectories(problem, &one).ok());
+  ASSERT_OK(CheckTrajectories(problem, &one));
   problem.threads = 2;
-  ASSERT_TRUE(CheckTrajectories(problem, &many).ok());
+  ASSERT_OK(CheckTrajectories(problem, &many));
   ExpectSameChecks(one, many, "rappids-640x480");
 }
 
@@ -166,7 +167,7 @@ TEST(CheckTrajectoriesTest, MeshesWithTheFastCheckerAreRefused) {
   EXPECT_NE(refused.message().find("set skip_fast"), std::string::npos) << refused.message();
   problem.options.fast = false;
   problem.options.ground_truth = true;
-  ASSERT_TRUE(CheckTrajectories(problem, &results).ok());
+  ASSERT_OK(CheckTrajectories(problem, &results));
   ASSERT_EQ(results.size(), 1u);
   EXPECT_EQ(results[0].ground_truth.label, CollisionLabel::kCollides);
 }

@@ -8,6 +8,7 @@
 #include "kernels/random.h"
 #include "scenes/scenarios.h"
 #include "tests/kernels/shapes.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
@@ -240,7 +241,7 @@ TEST(ConvexObstacle, RandomPolytopesFreeNeverContradicted) {
     const Trajectory traj = DrawRandomSphereTrajectory(rng);
     const testing::PolytopeSpec spec = testing::RandomPolytope(rng);
     auto polytope = std::make_shared<Polytope>();
-    ASSERT_TRUE(Polytope::Create(spec.normals, spec.offsets, spec.vertices, polytope.get()).ok());
+    ASSERT_OK(Polytope::Create(spec.normals, spec.offsets, spec.vertices, polytope.get()));
     const ConvexObstacle o = ConvexObstacle::MakePolytope(polytope);
     ExpectSound(traj, o, rng.Uniform(0, 0.5), trial, &counts);
   }

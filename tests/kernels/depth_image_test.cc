@@ -1,4 +1,5 @@
 #include "kernels/depth_image.h"
+#include "tests/support/status_matchers.h"
 
 #include <algorithm>
 #include <cmath>
@@ -24,7 +25,7 @@ CameraIntrinsics Intrinsics(int width, int height) {
 TEST(DepthImageTest, Uint16IsMillimetresByDefault) {
   const std::vector<uint16_t> data = {1500, 2000, 10000, 1};
   DepthImage image;
-  ASSERT_TRUE(DepthImage::FromUint16(Intrinsics(2, 2), data.data(), data.size(), {}, &image).ok());
+  ASSERT_OK(DepthImage::FromUint16(Intrinsics(2, 2), data.data(), data.size(), {}, &image));
   EXPECT_FLOAT_EQ(image.OccupiedFrom(0, 0), 1.5f);
   EXPECT_FLOAT_EQ(image.OccupiedFrom(1, 0), 2.0f);
   EXPECT_FLOAT_EQ(image.OccupiedFrom(0, 1), 10.0f);   // exactly max_range: still a return
@@ -36,7 +37,7 @@ TEST(DepthImageTest, Uint16HonoursTheScale) {
   DepthOptions options;
   options.depth_scale = 0.01;
   DepthImage image;
-  ASSERT_TRUE(DepthImage::FromUint16(Intrinsics(1, 1), data.data(), 1, options, &image).ok());
+  ASSERT_OK(DepthImage::FromUint16(Intrinsics(1, 1), data.data(), 1, options, &image));
   EXPECT_FLOAT_EQ(image.OccupiedFrom(0, 0), 2.5f);
 }
 
@@ -45,8 +46,8 @@ TEST(DepthImageTest, DecodedDepthIsNeverRoundedUp) {
   const std::vector<float> data = {0.1f, 2.3f};
   const std::vector<uint16_t> raw = {100, 2300};
   DepthImage f, u;
-  ASSERT_TRUE(DepthImage::FromFloat32(Intrinsics(2, 1), data.data(), 2, {}, &f).ok());
-  ASSERT_TRUE(DepthImage::FromUint16(Intrinsics(2, 1), raw.data(), 2, {}, &u).ok());
+  ASSERT_OK(DepthImage::FromFloat32(Intrinsics(2, 1), data.data(), 2, {}, &f));
+  ASSERT_OK(DepthImage::FromUint16(Intrinsics(2, 1), raw.data(), 2, {}, &u));
   EXPECT_LE(static_cast<double>(u.OccupiedFrom(0, 0)), 0.1);
   EXPECT_LE(static_cast<double>(u.OccupiedFrom(1, 0)), 2.3);
   EXPECT_EQ(f.OccupiedFrom(1, 0), 2.3f);
@@ -118,9 +119,9 @@ TEST(DepthImageTest, Uint16NoReturnRulesUnderEachPolicy) {
   options.min_range = 0.3;
   options.max_range = 8.0;
   DepthImage unknown, free;
-  ASSERT_TRUE(DepthImage::FromUint16(Intrinsics(3, 1), data.data(), 3, options, &unknown).ok());
+  ASSERT_OK(DepthImage::FromUint16(Intrinsics(3, 1), data.data(), 3, options, &unknown));
   options.no_return = DepthOptions::NoReturn::kFreeToMaxRange;
-  ASSERT_TRUE(DepthImage::FromUint16(Intrinsics(3, 1), data.data(), 3, options, &free).ok());
+  ASSERT_OK(DepthImage::FromUint16(Intrinsics(3, 1), data.data(), 3, options, &free));
   EXPECT_FLOAT_EQ(unknown.OccupiedFrom(0, 0), 0.3f);
   EXPECT_FLOAT_EQ(unknown.OccupiedFrom(1, 0), 8.0f);
   EXPECT_FLOAT_EQ(free.OccupiedFrom(0, 0), 8.0f);
@@ -138,7 +139,7 @@ TEST(DepthImageTest, OwnSpaceFreesWhatTheSensorCouldNotSee) {
   options.min_range = 0.1;
   options.own_space_radius = 0.3;
   DepthImage image;
-  ASSERT_TRUE(DepthImage::FromFloat32(Intrinsics(3, 1), data.data(), 3, options, &image).ok());
+  ASSERT_OK(DepthImage::FromFloat32(Intrinsics(3, 1), data.data(), 3, options, &image));
   EXPECT_FLOAT_EQ(image.OccupiedFrom(0, 0), static_cast<float>(0.3 / LongestRay(0, 0)));
   EXPECT_FLOAT_EQ(image.OccupiedFrom(1, 0), static_cast<float>(0.3 / LongestRay(1, 0)));
   EXPECT_FLOAT_EQ(image.OccupiedFrom(2, 0), 0.1f);
@@ -161,7 +162,7 @@ TEST(DepthImageTest, KnownFreeRadiusIsTheDistanceToTheNearestOccupiedPoint) {
   DepthOptions options = Strict();
   options.fov_free_within = 5;
   DepthImage image;
-  ASSERT_TRUE(DepthImage::FromFloat32(k, data.data(), data.size(), options, &image).ok());
+  ASSERT_OK(DepthImage::FromFloat32(k, data.data(), data.size(), options, &image));
   double nearest = 1e9;
   for (int row = 0; row < 10; ++row) {
     for (int col = 0; col < 20; ++col) {
@@ -199,7 +200,7 @@ TEST(DepthImageTest, SmallHolesBecomeSurfacesAtTheirRimsNearestDepth) {
   options.hole_fill = DepthOptions::HoleFill::kNearestRim;
   options.max_hole_width = 6;  // interior holes up to 6 wide, border strips up to 3
   DepthImage image;
-  ASSERT_TRUE(DepthImage::FromFloat32(Intrinsics(W, H), data.data(), data.size(), options, &image).ok());
+  ASSERT_OK(DepthImage::FromFloat32(Intrinsics(W, H), data.data(), data.size(), options, &image));
   EXPECT_FLOAT_EQ(image.OccupiedFrom(6, 8), 3.0f);   // filled at the rim's nearest depth
   EXPECT_FLOAT_EQ(image.OccupiedFrom(24, 9), 0.1f);  // too wide: unknown from min_range
   EXPECT_FLOAT_EQ(image.OccupiedFrom(20, 3), 0.1f);  // the whole region, rim pixels included
@@ -208,12 +209,12 @@ TEST(DepthImageTest, SmallHolesBecomeSurfacesAtTheirRimsNearestDepth) {
   EXPECT_EQ(image.pixel_counts().holes_filled, 4u * 8 + 2 * 20);
   EXPECT_EQ(image.pixel_counts().no_return, 4u * 8 + 10 * 14 + 2 * 20 + 4 * 20);
   options.max_hole_width = 10;
-  ASSERT_TRUE(DepthImage::FromFloat32(Intrinsics(W, H), data.data(), data.size(), options, &image).ok());
+  ASSERT_OK(DepthImage::FromFloat32(Intrinsics(W, H), data.data(), data.size(), options, &image));
   EXPECT_FLOAT_EQ(image.OccupiedFrom(24, 9), 5.0f);
   EXPECT_FLOAT_EQ(image.OccupiedFrom(39, 10), 5.0f);
   // An image of nothing but no-return pixels has no rim: nothing is filled.
   std::vector<float> empty(W * H, nan);
-  ASSERT_TRUE(DepthImage::FromFloat32(Intrinsics(W, H), empty.data(), empty.size(), options, &image).ok());
+  ASSERT_OK(DepthImage::FromFloat32(Intrinsics(W, H), empty.data(), empty.size(), options, &image));
   EXPECT_EQ(image.pixel_counts().holes_filled, 0u);
   EXPECT_FLOAT_EQ(image.OccupiedFrom(20, 10), 0.1f);
 }
@@ -231,7 +232,7 @@ TEST(DepthImageTest, DefaultsAreTheNearFieldAndHolesUpTo32Pixels) {
 TEST(DepthImageTest, RowMajorLayout) {
   const std::vector<float> data = {1, 2, 3, 4, 5, 6};  // 3 wide, 2 high
   DepthImage image;
-  ASSERT_TRUE(DepthImage::FromFloat32(Intrinsics(3, 2), data.data(), 6, {}, &image).ok());
+  ASSERT_OK(DepthImage::FromFloat32(Intrinsics(3, 2), data.data(), 6, {}, &image));
   EXPECT_EQ(image.width(), 3);
   EXPECT_EQ(image.height(), 2);
   EXPECT_FLOAT_EQ(image.OccupiedFrom(2, 0), 3.0f);
@@ -317,7 +318,7 @@ TEST(DepthImageTest, ProjectDeprojectRoundTripWithUnequalFocalLengthsAndOffCentr
   k.cy = 30.9;
   const std::vector<float> data(64 * 48, 5.0f);
   DepthImage image;
-  ASSERT_TRUE(DepthImage::FromFloat32(k, data.data(), data.size(), {}, &image).ok());
+  ASSERT_OK(DepthImage::FromFloat32(k, data.data(), data.size(), {}, &image));
   // The definition: (u, v) = (fx x / z + cx, fy y / z + cy).
   double u, v;
   image.Project(Eigen::Vector3d(1.0, -0.5, 2.0), &u, &v);

@@ -14,6 +14,7 @@
 #include "kernels/ground_truth.h"
 #include "kernels/pyramid.h"
 #include "scenes/depth_scenarios.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
@@ -24,7 +25,7 @@ std::vector<float> Render(const ConvexScene& world, const RenderOptions& options
                           const CameraPose& camera = ForwardCamera(Vec3::Zero())) {
   std::vector<float> depth;
   const Status s = RenderDepth(world, {}, camera, kCamera, options, &depth);
-  EXPECT_TRUE(s.ok()) << s.message();
+  EXPECT_OK(s);
   return depth;
 }
 
@@ -199,11 +200,11 @@ TEST(DepthRenderTest, FreeOnRenderedImagesHoldsAgainstTheImageAndNearlyAgainstTh
     options.samples_per_axis = scene % 2 ? 3 : 1;
     const RenderedWorld world = RenderForestWorld(camera, 100 + scene, options);
     DepthImage image;
-    ASSERT_TRUE(DepthImage::FromFloat32(camera, world.depth.data(), world.depth.size(), {}, &image).ok());
+    ASSERT_OK(DepthImage::FromFloat32(camera, world.depth.data(), world.depth.size(), {}, &image));
     std::unique_ptr<DepthGroundTruth> image_truth;
-    ASSERT_TRUE(DepthGroundTruth::Create(image, &image_truth).ok());
+    ASSERT_OK(DepthGroundTruth::Create(image, &image_truth));
     std::unique_ptr<GroundTruth> world_truth;
-    ASSERT_TRUE(GroundTruth::Create(world.world_W, {}, &world_truth).ok());
+    ASSERT_OK(GroundTruth::Create(world.world_W, {}, &world_truth));
     PyramidChecker::Options checker_options;
     checker_options.vehicle_radius = r;
     PyramidChecker checker(image, checker_options);

@@ -5,6 +5,7 @@
 #include "kernels/planner.h"
 #include "scenes/scenarios.h"
 #include "tests/kernels/shapes.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
@@ -28,7 +29,7 @@ ConvexScene MixedScene(Random& rng, int count) {
       case 3: {
         const testing::PolytopeSpec spec = testing::RandomPolytope(rng);
         auto p = std::make_shared<Polytope>();
-        EXPECT_TRUE(Polytope::Create(spec.normals, spec.offsets, spec.vertices, p.get()).ok());
+        EXPECT_OK(Polytope::Create(spec.normals, spec.offsets, spec.vertices, p.get()));
         scene.obstacles.push_back(ConvexObstacle::MakePolytope(p));
         break;
       }

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "kernels/planner.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
@@ -23,7 +24,7 @@ PlanProblem WallProblem(float depth) {
   const CameraIntrinsics k{64, 48, 60, 60, 31.5, 23.5};
   const std::vector<float> pixels(64 * 48, depth);
   auto image = std::make_shared<DepthImage>();
-  EXPECT_TRUE(DepthImage::FromFloat32(k, pixels.data(), pixels.size(), {}, image.get()).ok());
+  EXPECT_OK(DepthImage::FromFloat32(k, pixels.data(), pixels.size(), {}, image.get()));
   PlanProblem p;
   p.gravity = Vec3(0, 9.81, 0);
   p.limits.radius = 0.2;
@@ -108,7 +109,7 @@ TEST(PlanValidationTest, PlanRefusesAProblemThatWouldNeverStop) {
   PlanProblem backwards = WallProblem(8);
   backwards.sampler.duration_min = 3;
   EXPECT_NE(Plan(backwards).status.message().find("sampler.duration"), std::string::npos);
-  EXPECT_TRUE(Plan(WallProblem(8)).status.ok());
+  EXPECT_OK(Plan(WallProblem(8)).status);
 }
 
 }  // namespace

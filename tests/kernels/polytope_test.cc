@@ -9,6 +9,7 @@
 
 #include "kernels/random.h"
 #include "tests/kernels/shapes.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
@@ -18,7 +19,7 @@ using Vec3 = Eigen::Vector3d;
 TEST(Polytope, CreateRejectsInconsistentDescriptions) {
   const testing::PolytopeSpec cube = testing::Cube();
   Polytope p;
-  EXPECT_TRUE(Polytope::Create(cube.normals, cube.offsets, cube.vertices, &p).ok());
+  EXPECT_OK(Polytope::Create(cube.normals, cube.offsets, cube.vertices, &p));
 
   std::vector<Vec3> moved = cube.vertices;
   moved[4].x() += 2.5;
@@ -62,7 +63,7 @@ TEST(Polytope, ClosestPointSatisfiesTheOptimalityCondition) {
   for (int trial = 0; trial < 3000; ++trial) {
     const testing::PolytopeSpec spec = testing::RandomPolytope(rng);
     Polytope p;
-    ASSERT_TRUE(Polytope::Create(spec.normals, spec.offsets, spec.vertices, &p).ok());
+    ASSERT_OK(Polytope::Create(spec.normals, spec.offsets, spec.vertices, &p));
     for (int k = 0; k < 20; ++k) {
       const Vec3 x(rng.Uniform(-4, 4), rng.Uniform(-4, 4), rng.Uniform(-4, 4));
       const Vec3 q = p.ClosestPoint(x);
@@ -106,7 +107,7 @@ TEST(Polytope, SliverTetrahedronClosestPointIsOnTheEdge) {
     offsets.push_back(n.dot(a));
   }
   Polytope p;
-  ASSERT_TRUE(Polytope::Create(normals, offsets, vertices, &p).ok());
+  ASSERT_OK(Polytope::Create(normals, offsets, vertices, &p));
   ASSERT_FALSE(p.Contains(x));
   const Vec3 q = p.ClosestPoint(x);
   EXPECT_NEAR((x - q).norm(), exact, 1e-12);

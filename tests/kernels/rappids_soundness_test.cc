@@ -12,6 +12,7 @@
 #include "kernels/pyramid.h"
 #include "kernels/random.h"
 #include "scenes/depth_scenarios.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
@@ -33,7 +34,7 @@ Tally CheckScenes(uint64_t seed, int scenes, int per_scene, bool near_cut, int m
                                         synthetic.depth.size(), DepthOptions{}, &image)
                     .ok());
     std::unique_ptr<DepthGroundTruth> truth;
-    EXPECT_TRUE(DepthGroundTruth::Create(image, &truth).ok());
+    EXPECT_OK(DepthGroundTruth::Create(image, &truth));
     PyramidChecker::Options options;
     options.vehicle_radius = kRadius;
     options.near_cut = near_cut;

@@ -13,14 +13,17 @@
 #include <gtest/gtest.h>
 
 #include "kernels/random.h"
+#include "tests/support/png_bytes.h"
+#include "tests/support/temp_files.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
 
-std::string TempPath(const std::string& name) { return ::testing::TempDir() + "depth_io_test_" + name; }
+using testing::TempPath;
 
 void WriteBytes(const std::string& path, const std::string& bytes) {
-  std::ofstream(path, std::ios::binary) << bytes;
+  ASSERT_TRUE(testing::WriteFile(path, bytes)) << path;
 }
 
 bool Contains(const std::string& text, const std::string& part) {
@@ -42,33 +45,18 @@ DepthPixels16 RandomPixels16(int width, int height, uint64_t seed) {
 
 // An 8-bit grayscale PNG, written with libpng directly (DepthIo writes 16-bit only).
 std::string EightBitPng(int width, int height) {
-  std::string bytes;
-  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
-  png_infop info = png_create_info_struct(png);
-  png_set_write_fn(
-      png, &bytes,
-      [](png_structp p, png_bytep data, size_t length) {
-        static_cast<std::string*>(png_get_io_ptr(p))->append(reinterpret_cast<char*>(data), length);
-      },
-      nullptr);
-  png_set_IHDR(png, info, width, height, 8, PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE,
-               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-  png_write_info(png, info);
-  std::vector<png_byte> row(width, 128);
-  for (int r = 0; r < height; ++r) png_write_row(png, row.data());
-  png_write_end(png, nullptr);
-  png_destroy_write_struct(&png, &info);
-  return bytes;
+  return testing::GrayPngBytes(width, height, 8, false,
+                               std::vector<png_byte>(static_cast<size_t>(width) * height, 128));
 }
 
 TEST(DepthPng, WritesAndReadsBack16BitValuesAndSizes) {
   for (const auto& [width, height] : {std::pair{1, 1}, std::pair{3, 5}, std::pair{64, 48}, std::pair{161, 7}}) {
     const DepthPixels16 image = RandomPixels16(width, height, width * 1000 + height);
     const std::string path = TempPath("roundtrip.png");
-    ASSERT_TRUE(WriteDepthPng(path, image).ok());
+    ASSERT_OK(WriteDepthPng(path, image));
     DepthPixels16 back;
     const Status s = ReadDepthPng(path, &back);
-    ASSERT_TRUE(s.ok()) << s.message();
+    ASSERT_OK(s);
     EXPECT_EQ(back.width, width);
     EXPECT_EQ(back.height, height);
     EXPECT_EQ(back.values, image.values);
@@ -79,10 +67,10 @@ TEST(DepthPng, WritesAndReadsBack16BitValuesAndSizes) {
 TEST(DepthPng, EncodesAndDecodesInMemory) {
   const DepthPixels16 image = RandomPixels16(20, 10, 3);
   std::string bytes;
-  ASSERT_TRUE(EncodeDepthPng(image, &bytes).ok());
+  ASSERT_OK(EncodeDepthPng(image, &bytes));
   EXPECT_EQ(bytes.substr(1, 3), "PNG");
   DepthPixels16 back;
-  ASSERT_TRUE(DecodeDepthPng(bytes, "request.depth.image.data", &back).ok());
+  ASSERT_OK(DecodeDepthPng(bytes, "request.depth.image.data", &back));
   EXPECT_EQ(back.values, image.values);
   EXPECT_EQ(back.width, 20);
 }
@@ -91,13 +79,13 @@ TEST(DepthPng, EncodesAndDecodesInMemory) {
 // size was compared with the request's intrinsics. The expected size is now checked first.
 TEST(DepthPng, AnUnexpectedSizeIsRefusedFromTheHeader) {
   std::string bytes;
-  ASSERT_TRUE(EncodeDepthPng(RandomPixels16(64, 48, 4), &bytes).ok());
+  ASSERT_OK(EncodeDepthPng(RandomPixels16(64, 48, 4), &bytes));
   DepthPixels16 out;
   const Status s = DecodeDepthPng(bytes, "depth.png", 32, 24, &out);
   EXPECT_FALSE(s.ok());
   EXPECT_NE(s.message().find("a 64 x 48 PNG; expected 32 x 24"), std::string::npos) << s.message();
   EXPECT_TRUE(out.values.empty());
-  EXPECT_TRUE(DecodeDepthPng(bytes, "depth.png", 64, 48, &out).ok());
+  EXPECT_OK(DecodeDepthPng(bytes, "depth.png", 64, 48, &out));
 }
 
 TEST(DepthPng, RejectsAnEightBitPng) {
@@ -110,7 +98,7 @@ TEST(DepthPng, RejectsAnEightBitPng) {
 
 TEST(DepthPng, RejectsTruncatedFiles) {
   std::string bytes;
-  ASSERT_TRUE(EncodeDepthPng(RandomPixels16(64, 48, 4), &bytes).ok());
+  ASSERT_OK(EncodeDepthPng(RandomPixels16(64, 48, 4), &bytes));
   // Cut inside the image data, inside the header chunk, and just before the end chunk's CRC.
   for (const size_t keep : {bytes.size() / 2, size_t{20}, bytes.size() - 2}) {
     const std::string path = TempPath("truncated.png");
@@ -128,7 +116,7 @@ TEST(DepthPng, RejectsWhatIsNotAPng) {
   Status s = DecodeDepthPng("RPDEPTH1 1 1\n\0\0\0\0", "x.png", &out);
   EXPECT_EQ(s.message(), "x.png: not a PNG file (no PNG signature)");
   std::string bytes;
-  ASSERT_TRUE(EncodeDepthPng(RandomPixels16(8, 8, 5), &bytes).ok());
+  ASSERT_OK(EncodeDepthPng(RandomPixels16(8, 8, 5), &bytes));
   bytes[40] ^= 0x5a;  // inside a chunk: its CRC no longer matches
   s = DecodeDepthPng(bytes, "corrupt.png", &out);
   EXPECT_EQ(s.code(), Status::Code::kInvalidArgument);
@@ -156,10 +144,10 @@ TEST(DepthFloat, RoundTripsEveryFloatIncludingNoReturns) {
                   std::numeric_limits<float>::infinity(), 123.456f, -1.0f, 1e-30f, 3.0f, 2.25f,
                   9.99f, 10.0f, 0.1f, 7.0f, 8.0f, 65.535f};
   const std::string path = TempPath("roundtrip.rpd");
-  ASSERT_TRUE(WriteDepthFloat(path, image).ok());
+  ASSERT_OK(WriteDepthFloat(path, image));
   DepthPixels32 back;
   const Status s = ReadDepthFloat(path, &back);
-  ASSERT_TRUE(s.ok()) << s.message();
+  ASSERT_OK(s);
   EXPECT_EQ(back.width, 5);
   EXPECT_EQ(back.height, 3);
   ASSERT_EQ(back.values.size(), image.values.size());
@@ -175,7 +163,7 @@ TEST(DepthFloat, MatchesTheDocumentedByteLayout) {
   image.height = 1;
   image.values = {1.5f, 0.0f};
   std::string bytes;
-  ASSERT_TRUE(EncodeDepthFloat(image, &bytes).ok());
+  ASSERT_OK(EncodeDepthFloat(image, &bytes));
   EXPECT_EQ(bytes, std::string("RPDEPTH1 2 1\n\x00\x00\xc0\x3f\x00\x00\x00\x00", 21));
 }
 
@@ -218,10 +206,10 @@ TEST(LoadDepthImage, ReadsBothFormatsAndChecksTheSize) {
   png.height = 2;
   png.values = {1500, 0, 2000, 3000, 4000, 5000, 6000, 7000};
   const std::string png_path = TempPath("load.png");
-  ASSERT_TRUE(WriteDepthPng(png_path, png).ok());
+  ASSERT_OK(WriteDepthPng(png_path, png));
   DepthImage image;
   Status s = LoadDepthImage(png_path, in, options, &image);
-  ASSERT_TRUE(s.ok()) << s.message();
+  ASSERT_OK(s);
   EXPECT_FLOAT_EQ(image.OccupiedFrom(0, 0), 1.5f);
   EXPECT_FLOAT_EQ(image.OccupiedFrom(3, 1), 7.0f);
 
@@ -230,9 +218,9 @@ TEST(LoadDepthImage, ReadsBothFormatsAndChecksTheSize) {
   rpd.height = 2;
   rpd.values = {2.5f, 1, 1, 1, 1, 1, 1, 1};
   const std::string rpd_path = TempPath("load.rpd");
-  ASSERT_TRUE(WriteDepthFloat(rpd_path, rpd).ok());
+  ASSERT_OK(WriteDepthFloat(rpd_path, rpd));
   s = LoadDepthImage(rpd_path, in, options, &image);
-  ASSERT_TRUE(s.ok()) << s.message();
+  ASSERT_OK(s);
   EXPECT_FLOAT_EQ(image.OccupiedFrom(0, 0), 2.5f);
 
   in.width = 8;

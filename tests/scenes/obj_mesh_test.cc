@@ -10,6 +10,8 @@
 #include <unistd.h>
 
 #include "kernels/random.h"
+#include "tests/support/temp_files.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
@@ -43,7 +45,7 @@ const char kCubeObj[] =
 TEST(ObjMesh, ParsesQuadsNegativeIndicesAndIgnoresTheRest) {
   TriangleMesh mesh;
   const Status s = ParseObjMesh(kCubeObj, "cube.obj", &mesh);
-  ASSERT_TRUE(s.ok()) << s.message();
+  ASSERT_OK(s);
   ASSERT_EQ(mesh.vertices_W.size(), 8u);
   ASSERT_EQ(mesh.triangles.size(), 12u);
   EXPECT_EQ(mesh.vertices_W[7], Vec3(1, 1, 1));
@@ -81,16 +83,12 @@ TEST(ObjMesh, ErrorsNameTheLine) {
 }
 
 TEST(ObjMesh, ReadsAFile) {
-  const std::string path = ::testing::TempDir() + "obj_mesh_test_cube_" +
-                           std::to_string(getpid()) + ".obj";
-  {
-    std::ofstream file(path);
-    file << kCubeObj;
-  }
+  const std::string path = testing::TempPath("cube.obj");
+  ASSERT_TRUE(testing::WriteFile(path, kCubeObj));
   TriangleMesh mesh;
   const Status s = ReadObjMeshFile(path, &mesh);
   std::remove(path.c_str());
-  ASSERT_TRUE(s.ok()) << s.message();
+  ASSERT_OK(s);
   EXPECT_EQ(mesh.triangles.size(), 12u);
 
   const Status missing = ReadObjMeshFile(path, &mesh);
@@ -101,7 +99,7 @@ TEST(ObjMesh, ReadsAFile) {
 // The OBJ cube as a ground-truth obstacle, moved to (3, 0, 0) and scaled to half-size 0.5.
 TriangleMesh PlacedCube() {
   TriangleMesh mesh;
-  EXPECT_TRUE(ParseObjMesh(kCubeObj, "cube.obj", &mesh).ok());
+  EXPECT_OK(ParseObjMesh(kCubeObj, "cube.obj", &mesh));
   for (Vec3& v : mesh.vertices_W) v = Vec3(3, 0, 0) + 0.5 * v;
   return mesh;
 }
@@ -109,7 +107,7 @@ TriangleMesh PlacedCube() {
 TEST(ObjMeshGroundTruth, DistancesEqualTheBoxItMeshes) {
   const ConvexObstacle box = ConvexObstacle::MakeBox(Vec3(3, 0, 0), Vec3(0.5, 0.5, 0.5));
   std::unique_ptr<GroundTruth> truth;
-  ASSERT_TRUE(GroundTruth::Create(ConvexScene{}, {PlacedCube()}, &truth).ok());
+  ASSERT_OK(GroundTruth::Create(ConvexScene{}, {PlacedCube()}, &truth));
   EXPECT_TRUE(truth->MeshIsClosed(0));
   Random rng(7);
   for (int k = 0; k < 2000; ++k) {
@@ -126,7 +124,7 @@ TEST(ObjMeshGroundTruth, DistancesEqualTheBoxItMeshes) {
 
 TEST(ObjMeshGroundTruth, TrajectoryThroughTheCubeCollidesAndPastItIsFree) {
   std::unique_ptr<GroundTruth> truth;
-  ASSERT_TRUE(GroundTruth::Create(ConvexScene{}, {PlacedCube()}, &truth).ok());
+  ASSERT_OK(GroundTruth::Create(ConvexScene{}, {PlacedCube()}, &truth));
   const double radius = 0.1;
 
   const GroundTruthResult through =
@@ -152,7 +150,7 @@ TEST(ObjMeshGroundTruth, OpenMeshesAreSurfacesOnly) {
   TriangleMesh open = PlacedCube();
   open.triangles.erase(open.triangles.begin() + 2, open.triangles.begin() + 4);  // z = +1 quad
   std::unique_ptr<GroundTruth> truth;
-  ASSERT_TRUE(GroundTruth::Create(ConvexScene{}, {open}, &truth).ok());
+  ASSERT_OK(GroundTruth::Create(ConvexScene{}, {open}, &truth));
   EXPECT_FALSE(truth->MeshIsClosed(0));
   const double radius = 0.1;
   const GroundTruthResult inside =

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "scenes/scenarios.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
@@ -18,7 +19,7 @@ TEST(SceneJson, ParsesSpheresBoxesMotionAndBounds) {
     ],
     "bounds": {"center": [0, 0, 0], "half_extents": [1.7, 2.7, 1.55]}
   })", &scene);
-  ASSERT_TRUE(s.ok()) << s.message();
+  ASSERT_OK(s);
   ASSERT_EQ(scene.obstacles.size(), 2u);
   EXPECT_EQ(scene.obstacles[0].kind, ConvexObstacle::Kind::kSphere);
   EXPECT_TRUE(scene.obstacles[0].moving);
@@ -64,7 +65,7 @@ TEST(SceneJson, ErrorsNameTheJsonPath) {
 TEST(SceneJson, RoundTrips) {
   const ConvexScene original = StoppingPrismsScene();
   ConvexScene parsed;
-  ASSERT_TRUE(ParseConvexSceneJson(ConvexSceneToJson(original), &parsed).ok());
+  ASSERT_OK(ParseConvexSceneJson(ConvexSceneToJson(original), &parsed));
   ASSERT_EQ(parsed.obstacles.size(), original.obstacles.size());
   for (size_t i = 0; i < parsed.obstacles.size(); ++i) {
     EXPECT_LT((parsed.obstacles[i].center - original.obstacles[i].center).norm(), 1e-12);
@@ -76,7 +77,7 @@ TEST(SceneJson, RoundTrips) {
 TEST(SceneJson, StoppingPrismsExampleIsTheBuiltInScene) {
   ConvexScene file;
   const Status s = LoadConvexSceneFile(RAPIDPLAN_SOURCE_DIR "/scenes/examples/stopping-prisms.json", &file);
-  ASSERT_TRUE(s.ok()) << s.message();
+  ASSERT_OK(s);
   const ConvexScene built_in = StoppingPrismsScene();
   ASSERT_EQ(file.obstacles.size(), built_in.obstacles.size());
   for (size_t i = 0; i < file.obstacles.size(); ++i) {

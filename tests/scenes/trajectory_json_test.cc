@@ -1,4 +1,5 @@
 #include "scenes/trajectory_json.h"
+#include "tests/support/status_matchers.h"
 
 #include <gtest/gtest.h>
 
@@ -13,7 +14,7 @@ TEST(TrajectoryJson, ReadsExplicitAndGeneratedEntries) {
     {"initial": {"position": [0, 0, 1]},
      "end": {"position": [2, 1, 0], "free_acceleration": [true, false, true]}, "duration": 1.5}
   ]})", &entries);
-  ASSERT_TRUE(s.ok()) << s.message();
+  ASSERT_OK(s);
   ASSERT_EQ(entries.size(), 2u);
   EXPECT_FALSE(entries[0].generated);
   EXPECT_EQ(entries[0].Resolve().alpha, Vec3(1, 2, 3));

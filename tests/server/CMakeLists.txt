@@ -11,6 +11,10 @@ foreach(name server_hardening_test server_stream_test server_tls_test server_sim
                              RAPIDPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(${name} rapidplan-server)
 endforeach()
+# The disconnecting client of Faults.DisconnectedClientFreesItsSlot is the real client.
+target_compile_definitions(server_hardening_test PRIVATE
+                           RAPIDPLAN_CLIENT_BINARY="$<TARGET_FILE:rapidplan-client>")
+add_dependencies(server_hardening_test rapidplan-client)
 find_package(PNG REQUIRED)
 target_link_libraries(server_limits_test PRIVATE rapidplan_service PNG::PNG ZLIB::ZLIB)
 

@@ -12,8 +12,9 @@
 #include <gtest/gtest.h>
 
 #include "scenes/real_frames.h"
-#include "tests/server/e2e_helpers.h"
+#include "tests/support/server_calls.h"
 #include "tests/support/server_process.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
@@ -107,7 +108,7 @@ class RealDepthTest : public ::testing::Test {
     context.set_deadline(testing::In(std::chrono::seconds(60)));
     v1::CheckResponse response;
     const grpc::Status status = stub_->Check(&context, request, &response);
-    EXPECT_TRUE(status.ok()) << status.error_message();
+    EXPECT_OK(status);
     return response.results_size() ? response.results(0) : v1::CheckResult();
   }
 
@@ -132,7 +133,7 @@ TEST_F(RealDepthTest, EveryFramePlansAndNoPlanPassesBehindAMeasuredSurface) {
         v1::PlanResponse response;
         const grpc::Status status =
             testing::CallPlan(stub_.get(), FramePlan(frame, scene, speed, seed), &response);
-        ASSERT_TRUE(status.ok()) << status.error_message();
+        ASSERT_OK(status);
         ASSERT_TRUE(response.found());
         EXPECT_GT(response.depth_frame().no_return(), 0u);  // real frames have holes
         EXPECT_GT(response.depth_frame().start_clearance(), 0);
@@ -155,7 +156,7 @@ TEST_F(RealDepthTest, TheStrictRuleSaysTheStartIsNotFree) {
   scene.set_no_return(v1::NO_RETURN_UNKNOWN);
   scene.set_hole_fill(v1::HOLE_FILL_NONE);
   v1::PlanResponse response;
-  ASSERT_TRUE(testing::CallPlan(stub_.get(), FramePlan(frame, scene, 0, 1), &response).ok());
+  ASSERT_OK(testing::CallPlan(stub_.get(), FramePlan(frame, scene, 0, 1), &response));
   EXPECT_FALSE(response.found());
   EXPECT_LE(response.depth_frame().start_clearance(), 0);
   EXPECT_TRUE(HasDiagnostic(response.diagnostics(), v1::DIAGNOSTIC_START_NOT_FREE));
@@ -171,7 +172,7 @@ TEST_F(RealDepthTest, TheStrictRuleSaysTheStartIsNotFree) {
   item->mutable_alpha()->set_z(1);
   grpc::ClientContext context;
   v1::CheckResponse checked;
-  ASSERT_TRUE(stub_->Check(&context, check, &checked).ok());
+  ASSERT_OK(stub_->Check(&context, check, &checked));
   EXPECT_TRUE(HasDiagnostic(checked.diagnostics(), v1::DIAGNOSTIC_START_NOT_FREE));
   EXPECT_EQ(checked.depth_frame().pixels(), 640u * 480);
   EXPECT_EQ(checked.results(0).fast(), v1::LABEL_COLLIDES);
@@ -182,9 +183,9 @@ TEST_F(RealDepthTest, TheHoleRuleFillsTheFramesSmallHoles) {
   const RealDepthFrame& frame = RealDepthFrames()[0];
   v1::DepthScene scene = FrameScene(frame);
   v1::PlanResponse filled, unfilled;
-  ASSERT_TRUE(testing::CallPlan(stub_.get(), FramePlan(frame, scene, 0, 1), &filled).ok());
+  ASSERT_OK(testing::CallPlan(stub_.get(), FramePlan(frame, scene, 0, 1), &filled));
   scene.set_hole_fill(v1::HOLE_FILL_NONE);
-  ASSERT_TRUE(testing::CallPlan(stub_.get(), FramePlan(frame, scene, 0, 1), &unfilled).ok());
+  ASSERT_OK(testing::CallPlan(stub_.get(), FramePlan(frame, scene, 0, 1), &unfilled));
   EXPECT_GT(filled.depth_frame().holes_filled(), 0u);
   EXPECT_EQ(unfilled.depth_frame().holes_filled(), 0u);
   EXPECT_TRUE(filled.found());
@@ -198,10 +199,10 @@ TEST_F(RealDepthTest, AWrongDepthScaleIsWarnedAbout) {
   v1::DepthScene scene = FrameScene(frame);
   scene.mutable_image()->set_depth_scale(0.001);
   v1::PlanResponse response;
-  ASSERT_TRUE(testing::CallPlan(stub_.get(), FramePlan(frame, scene, 0, 1), &response).ok());
+  ASSERT_OK(testing::CallPlan(stub_.get(), FramePlan(frame, scene, 0, 1), &response));
   EXPECT_TRUE(HasDiagnostic(response.diagnostics(), v1::DIAGNOSTIC_MOSTLY_BEYOND_MAX_RANGE));
   scene.mutable_image()->set_depth_scale(0.000002);  // 100x too small: most below min_range
-  ASSERT_TRUE(testing::CallPlan(stub_.get(), FramePlan(frame, scene, 0, 1), &response).ok());
+  ASSERT_OK(testing::CallPlan(stub_.get(), FramePlan(frame, scene, 0, 1), &response));
   EXPECT_TRUE(HasDiagnostic(response.diagnostics(), v1::DIAGNOSTIC_MOSTLY_BELOW_MIN_RANGE));
 }
 
@@ -225,7 +226,7 @@ TEST_F(RealDepthTest, Rep118FloatCodesAreReadAsTheStandardSays) {
                                 &response).ok());
   EXPECT_TRUE(response.found());
   EXPECT_EQ(response.depth_frame().no_detection(), 64u * 48);
-  ASSERT_TRUE(testing::CallPlan(stub_.get(), FramePlan(frame, scene_of(25.0f), 0, 1), &response).ok());
+  ASSERT_OK(testing::CallPlan(stub_.get(), FramePlan(frame, scene_of(25.0f), 0, 1), &response));
   EXPECT_TRUE(response.found());  // beyond max_range (10 m): free to it
   EXPECT_EQ(response.depth_frame().readings_beyond_max_range(), 64u * 48);
   EXPECT_TRUE(HasDiagnostic(response.diagnostics(), v1::DIAGNOSTIC_MOSTLY_BEYOND_MAX_RANGE));
@@ -236,7 +237,7 @@ TEST_F(RealDepthTest, Rep118FloatCodesAreReadAsTheStandardSays) {
   EXPECT_EQ(response.depth_frame().too_close(), 64u * 48);
   EXPECT_TRUE(HasDiagnostic(response.diagnostics(), v1::DIAGNOSTIC_START_NOT_FREE));
   v1::DepthScene no_return = scene_of(std::numeric_limits<float>::quiet_NaN());
-  ASSERT_TRUE(testing::CallPlan(stub_.get(), FramePlan(frame, no_return, 0, 1), &response).ok());
+  ASSERT_OK(testing::CallPlan(stub_.get(), FramePlan(frame, no_return, 0, 1), &response));
   EXPECT_EQ(response.depth_frame().no_return(), 64u * 48);
   EXPECT_TRUE(HasDiagnostic(response.diagnostics(), v1::DIAGNOSTIC_MOSTLY_NO_RETURN));
   EXPECT_FALSE(response.found());  // all unknown beyond the near field; targets 1-2 m deep
@@ -287,7 +288,7 @@ TEST_F(RealDepthTest, StreamRepliesCarryTheDiagnostics) {
   EXPECT_EQ(reply.depth_frame().pixels(), 640u * 480);
   while (stream->Read(&reply)) {
   }
-  EXPECT_TRUE(stream->Finish().ok());
+  EXPECT_OK(stream->Finish());
 }
 
 }  // namespace

@@ -19,7 +19,11 @@
 #include "rapidplan/v1/planner.grpc.pb.h"
 #include "scenes/scenarios.h"
 #include "server/wire.h"
+#include "tests/support/bad_requests.h"
+#include "tests/support/requests.h"
+#include "tests/support/server_calls.h"
 #include "tests/support/server_process.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
@@ -35,11 +39,8 @@ class ServerTest : public ::testing::Test {
   }
 
   v1::PlanRequest StoppingRequest(uint64_t seed) {
-    Random rng(seed);
-    PlanProblem problem;
-    EXPECT_TRUE(DrawScenarioProblem("stopping-prisms", rng, &problem));
     v1::PlanRequest request;
-    PlanProblemToProto(problem, &request);
+    EXPECT_TRUE(testing::DrawScenarioRequest("stopping-prisms", seed, &request));
     return request;
   }
 
@@ -62,9 +63,9 @@ TEST_F(ServerTest, PlanAnswersAreVerifiedAgainstTheKernels) {
     const v1::PlanRequest request = StoppingRequest(seed);
     v1::PlanResponse response;
     const grpc::Status status = Call(request, &response);
-    ASSERT_TRUE(status.ok()) << status.error_message();
+    ASSERT_OK(status);
     PlanProblem problem;
-    ASSERT_TRUE(PlanProblemFromProto(request, WireLimits{}, &problem).ok());
+    ASSERT_OK(PlanProblemFromProto(request, WireLimits{}, &problem));
     const PlanResult local = Plan(problem);
     ASSERT_EQ(response.found(), local.found) << "seed " << seed;
     EXPECT_EQ(response.stats().candidates(), 100u);
@@ -91,7 +92,7 @@ TEST_F(ServerTest, SamplesFollowTheTrajectory) {
   request.set_sample_points(11);
   request.set_frame_id(77);
   v1::PlanResponse response;
-  ASSERT_TRUE(Call(request, &response).ok());
+  ASSERT_OK(Call(request, &response));
   ASSERT_TRUE(response.found());
   EXPECT_EQ(response.frame_id(), 77u);
   ASSERT_EQ(response.samples_size(), 11);
@@ -100,150 +101,20 @@ TEST_F(ServerTest, SamplesFollowTheTrajectory) {
   EXPECT_LT((last - traj.Position(traj.duration)).norm(), 1e-12);
 }
 
-struct BadRequestCase {
-  const char* name;
-  std::function<void(v1::PlanRequest*)> mutate;
-  grpc::StatusCode code;
-  const char* message;  // a substring the error must contain
-};
-
 TEST_F(ServerTest, MalformedRequestsAreRejectedWithTheFieldNamed) {
-  const double nan = std::nan("");
-  const std::vector<BadRequestCase> cases = {
-      {"nan velocity", [&](auto* r) { r->mutable_state()->mutable_velocity()->set_x(nan); },
-       grpc::StatusCode::INVALID_ARGUMENT, "state.velocity.x is NaN"},
-      {"inf position", [](auto* r) { r->mutable_state()->mutable_position()->set_z(INFINITY); },
-       grpc::StatusCode::INVALID_ARGUMENT, "state.position.z is infinite"},
-      {"thrust order", [](auto* r) { r->mutable_limits()->set_thrust_max(4); },
-       grpc::StatusCode::INVALID_ARGUMENT, "limits.thrust_max must exceed limits.thrust_min"},
-      {"no limits", [](auto* r) { r->clear_limits(); }, grpc::StatusCode::INVALID_ARGUMENT,
-       "limits is missing"},
-      {"negative radius", [](auto* r) { r->mutable_limits()->set_radius(-0.1); },
-       grpc::StatusCode::INVALID_ARGUMENT, "limits.radius must not be negative"},
-      {"zero section time", [](auto* r) { r->mutable_limits()->set_min_section_time(0); },
-       grpc::StatusCode::INVALID_ARGUMENT, "limits.min_section_time must be positive"},
-      {"sphere radius",
-       [](auto* r) {
-         auto* s = r->mutable_convex()->add_obstacles()->mutable_sphere();
-         s->set_radius(0);
-       },
-       grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[5].sphere.radius must be positive"},
-      {"box extents",
-       [](auto* r) { r->mutable_convex()->mutable_obstacles(3)->mutable_box()->mutable_half_extents()->set_y(-1); },
-       grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[3].box.half_extents.y must be positive"},
-      {"an obstacle size beyond the ground truth's geometry bound",
-       [](auto* r) { r->mutable_convex()->mutable_obstacles(3)->mutable_box()->mutable_half_extents()->set_z(6.4e9); },
-       grpc::StatusCode::INVALID_ARGUMENT,
-       "convex.obstacles[3].box.half_extents.z is 6.4e+09; obstacle coordinates and sizes beyond 1e+09 m are rejected"},
-      {"zero quaternion",
-       [](auto* r) {
-         auto* q = r->mutable_convex()->mutable_obstacles(0)->mutable_box()->mutable_orientation();
-         q->set_w(0), q->set_x(0), q->set_y(0), q->set_z(0);
-       },
-       grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[0].box.orientation must be a non-zero"},
-      {"no shape", [](auto* r) { r->mutable_convex()->add_obstacles(); },
-       grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[5] has no shape"},
-      {"no scene", [](auto* r) { r->clear_convex(); }, grpc::StatusCode::INVALID_ARGUMENT,
-       "scene is missing"},
-      {"empty depth scene", [](auto* r) { r->mutable_depth(); }, grpc::StatusCode::INVALID_ARGUMENT,
-       "depth.image is missing"},
-      {"cylinder axis",
-       [](auto* r) {
-         auto* c = r->mutable_convex()->add_obstacles()->mutable_cylinder();
-         c->set_radius(1), c->set_height(1);
-       },
-       grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[5].cylinder.axis must be non-zero"},
-      {"cylinder height",
-       [](auto* r) {
-         auto* c = r->mutable_convex()->add_obstacles()->mutable_cylinder();
-         c->mutable_axis()->set_z(1), c->set_radius(1), c->set_height(-2);
-       },
-       grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[5].cylinder.height must be positive"},
-      {"polytope too small", [](auto* r) { r->mutable_convex()->add_obstacles()->mutable_polytope(); },
-       grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[5].polytope.planes has 0 entries"},
-      {"polytope vertex outside",
-       [](auto* r) {
-         auto* p = r->mutable_convex()->add_obstacles()->mutable_polytope();
-         const double n[4][3] = {{0, 0, -1}, {0, -1, 0}, {-1, 0, 0}, {1, 1, 1}};
-         const double offsets[4] = {0, 0, 0, 1};
-         for (int i = 0; i < 4; ++i) {
-           auto* plane = p->add_planes();
-           plane->mutable_normal()->set_x(n[i][0]), plane->mutable_normal()->set_y(n[i][1]);
-           plane->mutable_normal()->set_z(n[i][2]), plane->set_offset(offsets[i]);
-         }
-         const double v[4][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 2}};
-         for (auto& c : v) {
-           auto* vertex = p->add_vertices();
-           vertex->set_x(c[0]), vertex->set_y(c[1]), vertex->set_z(c[2]);
-         }
-       },
-       grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[5].polytope.vertices[3] is outside planes[3]"},
-      {"mesh in a plan", [](auto* r) { r->mutable_convex()->add_obstacles()->mutable_mesh(); },
-       grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[5].mesh: meshes are for the ground truth only"},
-      {"too many motion terms",
-       [](auto* r) {
-         auto* m = r->mutable_convex()->mutable_obstacles(1)->mutable_motion();
-         for (int k = 0; k < 6; ++k) m->add_coefficients();
-       },
-       grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[1].motion.coefficients has 6"},
-      {"duration order",
-       [](auto* r) { r->mutable_sampler()->mutable_duration()->set_min(3); },
-       grpc::StatusCode::INVALID_ARGUMENT, "sampler.duration.min exceeds sampler.duration.max"},
-      {"endless duration", [](auto* r) { r->mutable_sampler()->mutable_duration()->set_max(1e9); },
-       grpc::StatusCode::INVALID_ARGUMENT, "sampler.duration.max is 1e+09 s; the limit is 60 s"},
-      {"zero duration", [](auto* r) { r->mutable_sampler()->mutable_duration()->set_min(0); },
-       grpc::StatusCode::INVALID_ARGUMENT, "sampler.duration.min must be positive"},
-      {"box order", [](auto* r) { r->mutable_sampler()->mutable_box()->mutable_min()->set_y(9); },
-       grpc::StatusCode::INVALID_ARGUMENT, "sampler.box.min.y exceeds sampler.box.max.y"},
-      {"no sampler box", [](auto* r) { r->mutable_sampler()->clear_box(); },
-       grpc::StatusCode::INVALID_ARGUMENT, "sampler.box is missing"},
-      {"unknown end condition",
-       [](auto* r) { r->mutable_sampler()->set_end(static_cast<v1::EndCondition>(42)); },
-       grpc::StatusCode::INVALID_ARGUMENT, "sampler.end: unknown value 42"},
-      {"unknown frame", [](auto* r) { r->set_state_frame(static_cast<v1::Frame>(9)); },
-       grpc::StatusCode::INVALID_ARGUMENT, "state_frame: unknown value 9"},
-      {"camera frame", [](auto* r) { r->set_state_frame(v1::FRAME_CAMERA); },
-       grpc::StatusCode::INVALID_ARGUMENT, "state_frame: FRAME_CAMERA"},
-      {"no budget",
-       [](auto* r) {
-         r->mutable_budget()->set_time_ms(0);
-         r->mutable_budget()->set_max_candidates(0);
-       },
-       grpc::StatusCode::INVALID_ARGUMENT, "budget: set time_ms or max_candidates"},
-      {"huge budget", [](auto* r) { r->mutable_budget()->set_time_ms(1e5); },
-       grpc::StatusCode::INVALID_ARGUMENT, "budget.time_ms is 100000; the limit is 10000"},
-      {"absurd magnitude", [](auto* r) { r->mutable_state()->mutable_position()->set_y(1e200); },
-       grpc::StatusCode::INVALID_ARGUMENT, "state.position.y is 1e+200; magnitudes above 1e+12"},
-      {"huge quaternion",
-       [](auto* r) {
-         auto* q = r->mutable_convex()->mutable_obstacles(0)->mutable_box()->mutable_orientation();
-         q->set_w(1e200), q->set_x(1e200);
-       },
-       grpc::StatusCode::INVALID_ARGUMENT, "convex.obstacles[0].box.orientation.w is 1e+200"},
-      {"tiny section time", [](auto* r) { r->mutable_limits()->set_min_section_time(1e-9); },
-       grpc::StatusCode::INVALID_ARGUMENT, "limits.min_section_time is 1e-09 s; at least 0.0001 s"},
-      {"nan budget", [&](auto* r) { r->mutable_budget()->set_time_ms(nan); },
-       grpc::StatusCode::INVALID_ARGUMENT, "budget.time_ms is NaN"},
-      {"zero exploration direction",
-       [](auto* r) { r->mutable_cost()->mutable_exploration(); },
-       grpc::StatusCode::INVALID_ARGUMENT, "cost.exploration.direction must be non-zero"},
-      {"too many samples", [](auto* r) { r->set_sample_points(1u << 30); },
-       grpc::StatusCode::INVALID_ARGUMENT, "sample_points is"},
-      {"empty request", [](auto* r) { r->Clear(); }, grpc::StatusCode::INVALID_ARGUMENT,
-       "limits is missing"},
-  };
-  for (const BadRequestCase& c : cases) {
+  for (const auto& bad : testing::BadPlanRequests()) {
     v1::PlanRequest request = StoppingRequest(1);
-    c.mutate(&request);
+    bad.mutate(&request);
     v1::PlanResponse response;
     const grpc::Status status = Call(request, &response);
-    EXPECT_EQ(status.error_code(), c.code) << c.name << ": " << status.error_message();
-    EXPECT_NE(status.error_message().find(c.message), std::string::npos)
-        << c.name << ": got \"" << status.error_message() << "\"";
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT)
+        << bad.message << ": " << status.error_message();
+    EXPECT_NE(status.error_message().find(bad.message), std::string::npos)
+        << "expected \"" << bad.message << "\", got \"" << status.error_message() << "\"";
   }
   // The server is still healthy after all of that.
   v1::PlanResponse response;
-  EXPECT_TRUE(Call(StoppingRequest(2), &response).ok());
+  EXPECT_OK(Call(StoppingRequest(2), &response));
 }
 
 v1::CheckRequest CheckRequestFor(const PlanProblem& problem) {
@@ -284,7 +155,7 @@ TEST_F(ServerTest, CheckLabelsTrajectoriesWithTheGroundTruth) {
   context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
   v1::CheckResponse response;
   const grpc::Status status = stub_->Check(&context, request, &response);
-  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_OK(status);
   ASSERT_EQ(response.results_size(), 300);
   int free = 0, collides = 0;
   for (int i = 0; i < 300; ++i) {
@@ -320,43 +191,7 @@ TEST_F(ServerTest, MalformedCheckRequestsAreRejectedWithTheFieldNamed) {
   PlanProblem problem;
   ASSERT_TRUE(DrawScenarioProblem("stopping-prisms", rng, &problem));
   const Trajectory t = DrawCandidate(problem.initial, problem.sampler, rng);
-  const std::vector<std::pair<std::function<void(v1::CheckRequest*)>, const char*>> cases = {
-      {[](auto* r) { r->clear_items(); }, "items is empty"},
-      {[](auto* r) { r->set_skip_fast(true), r->set_ground_truth(false); }, "nothing to check"},
-      {[](auto* r) { r->add_items(); }, "items[1] has no trajectory"},
-      {[](auto* r) { r->mutable_items(0)->mutable_explicit_()->mutable_alpha()->set_y(std::nan("")); },
-       "items[0].explicit.alpha.y is NaN"},
-      {[](auto* r) { r->mutable_items(0)->mutable_explicit_()->set_duration(0); },
-       "items[0].explicit.duration must be positive"},
-      {[](auto* r) { r->mutable_items(0)->mutable_explicit_()->set_duration(1e6); },
-       "items[0].explicit.duration is 1e+06 s; the limit is 60 s"},
-      {[](auto* r) { r->mutable_items(0)->mutable_explicit_()->set_frame(v1::FRAME_CAMERA); },
-       "items[0].explicit.frame"},
-      {[](auto* r) { r->set_ground_truth_tolerance(-1); }, "ground_truth_tolerance must be positive"},
-      {[](auto* r) { r->set_ground_truth_tolerance(5); }, "ground_truth_tolerance is 5 m; at most 1 m"},
-      {[](auto* r) {
-         auto* mesh = r->mutable_convex()->add_obstacles()->mutable_mesh();
-         mesh->add_vertices(), mesh->add_indices(0), mesh->add_indices(0), mesh->add_indices(0);
-       },
-       "the scene has meshes, which only the ground truth checks; set skip_fast"},
-      {[](auto* r) {
-         r->set_skip_fast(true);
-         auto* mesh = r->mutable_convex()->add_obstacles()->mutable_mesh();
-         mesh->add_vertices(), mesh->add_indices(0), mesh->add_indices(4), mesh->add_indices(0);
-       },
-       "convex.obstacles[5].mesh.indices[1] is 4; the mesh has 1 vertices"},
-      {[](auto* r) {
-         r->set_skip_fast(true);
-         r->mutable_convex()->add_obstacles()->mutable_mesh()->add_indices(0);
-       },
-       "convex.obstacles[5].mesh.indices has 1 entries"},
-      {[](auto* r) { r->mutable_depth(); }, "depth.image is missing"},
-      {[](auto* r) {
-         for (int i = 0; i < 100001; ++i) r->add_items();
-       },
-       "items has 100002 entries; the limit is 100000"},
-  };
-  for (const auto& [mutate, expected] : cases) {
+  for (const auto& [mutate, expected] : testing::BadCheckRequests()) {
     v1::CheckRequest request = CheckRequestFor(problem);
     *request.add_items()->mutable_explicit_() = TrajectoryToProto(t);
     mutate(&request);
@@ -382,7 +217,7 @@ TEST_F(ServerTest, DepthPlansAreVerifiedByTheDepthGroundTruth) {
     PlanProblemToProto(problem, &request);
     v1::PlanResponse response;
     const grpc::Status status = Call(request, &response);
-    ASSERT_TRUE(status.ok()) << status.error_message();
+    ASSERT_OK(status);
     EXPECT_EQ(response.stats().candidates(), 100u);
     if (!response.found()) continue;
     ++found;
@@ -392,7 +227,7 @@ TEST_F(ServerTest, DepthPlansAreVerifiedByTheDepthGroundTruth) {
     EXPECT_LT((s_C.Velocity(0) - problem.initial.velocity).norm(), 1e-12);
     s_C.initial.position.setZero();
     std::unique_ptr<DepthGroundTruth> truth;
-    ASSERT_TRUE(DepthGroundTruth::Create(*problem.depth->image, &truth).ok());
+    ASSERT_OK(DepthGroundTruth::Create(*problem.depth->image, &truth));
     const GroundTruthResult r =
         truth->Check(s_C, problem.limits.radius + problem.initial.position.norm(), 1e-6);
     EXPECT_EQ(r.label, CollisionLabel::kFree) << "problem " << k << " clearance " << r.clearance;
@@ -410,7 +245,7 @@ TEST_F(ServerTest, DepthPlanInTheWorldFrameMatchesTheCameraFrame) {
   for (int k = 0; k < 30 && !answer_C.found(); ++k) {
     ASSERT_TRUE(DrawScenarioProblem("rappids-160x120", rng, &problem));
     PlanProblemToProto(problem, &in_camera);
-    ASSERT_TRUE(Call(in_camera, &answer_C).ok());
+    ASSERT_OK(Call(in_camera, &answer_C));
   }
   ASSERT_TRUE(answer_C.found());
   // Camera looking along +x of W (z_C = x_W, x_C = -y_W, y_C = -z_W), focal point at (1, 2, 3).
@@ -432,7 +267,7 @@ TEST_F(ServerTest, DepthPlanInTheWorldFrameMatchesTheCameraFrame) {
   pose->mutable_position()->set_x(1), pose->mutable_position()->set_y(2), pose->mutable_position()->set_z(3);
   v1::PlanResponse answer_W;
   const grpc::Status status = Call(in_world, &answer_W);
-  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_OK(status);
   ASSERT_TRUE(answer_W.found());
   EXPECT_EQ(answer_W.trajectory().frame(), v1::FRAME_WORLD);
   const Trajectory expected_W = ToWorld(TrajectoryFromProto(answer_C.trajectory()), camera);
@@ -466,7 +301,7 @@ TEST_F(ServerTest, DepthCheckAgreesWithTheGroundTruthAndRejectsBadImages) {
   context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
   v1::CheckResponse response;
   const grpc::Status status = stub_->Check(&context, request, &response);
-  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_OK(status);
   int free = 0;
   for (const v1::CheckResult& r : response.results()) {
     EXPECT_FALSE(r.fast() == v1::LABEL_FREE && r.ground_truth() == v1::LABEL_COLLIDES);
@@ -474,30 +309,7 @@ TEST_F(ServerTest, DepthCheckAgreesWithTheGroundTruthAndRejectsBadImages) {
   }
   EXPECT_GT(free, 0);
 
-  const std::vector<std::pair<std::function<void(v1::PlanRequest*)>, const char*>> bad = {
-      {[](auto* r) { r->mutable_depth()->mutable_image()->mutable_intrinsics()->set_width(0); },
-       "depth.image.intrinsics: 0 x 120 is not a positive size"},
-      {[](auto* r) { r->mutable_depth()->mutable_image()->mutable_data()->resize(100); },
-       "depth.image.data has 100 bytes; 160 x 120 float32 pixels need 76800"},
-      {[](auto* r) { r->mutable_depth()->mutable_image()->mutable_intrinsics()->set_fx(std::nan("")); },
-       "depth.image.intrinsics.fx is NaN"},
-      {[](auto* r) { r->mutable_depth()->mutable_image()->mutable_intrinsics()->set_fy(1e-30); },
-       "depth: fy: 1e-30 with cy 60 makes the field of view at max_range"},
-      {[](auto* r) { r->mutable_depth()->mutable_image()->set_encoding(v1::DEPTH_ENCODING_UNSPECIFIED); },
-       "depth.image.encoding is unspecified"},
-      {[](auto* r) { r->mutable_depth()->mutable_image()->set_encoding(v1::DEPTH_ENCODING_PNG16); },
-       "depth.image.data"},
-      {[](auto* r) { r->mutable_depth()->mutable_image()->mutable_intrinsics()->set_width(100000); },
-       "the limit is"},
-      {[](auto* r) { r->mutable_depth()->set_no_return(static_cast<v1::NoReturn>(7)); },
-       "depth.no_return: unknown value 7"},
-      {[](auto* r) { r->mutable_sampler()->mutable_box(); }, "sampler.box: depth scenes draw end points from pixels"},
-      {[](auto* r) { r->mutable_sampler()->mutable_pixel()->mutable_depth()->set_min(0); },
-       "sampler.pixel.depth.min must be positive"},
-      {[](auto* r) { r->set_state_frame(v1::FRAME_WORLD); },
-       "depth.camera_in_world.orientation is missing"},
-  };
-  for (const auto& [mutate, expected] : bad) {
+  for (const auto& [mutate, expected] : testing::BadDepthPlanRequests()) {
     v1::PlanRequest r = plan;
     mutate(&r);
     v1::PlanResponse answer;
@@ -530,51 +342,28 @@ TEST_F(ServerTest, DeadlineBoundsTheBudget) {
   // A 1 s deadline against a 10 s budget: the answer comes (OK) with the planning cut short of
   // the deadline. Generous on purpose: on a loaded shared machine a 200 ms deadline was missed.
   const grpc::Status status = Call(request, &response, std::chrono::milliseconds(1000));
-  EXPECT_TRUE(status.ok()) << status.error_message();
+  EXPECT_OK(status);
   EXPECT_LT(response.stats().time_ms(), 1000);
 }
 
 TEST_F(ServerTest, HealthAndServerInfo) {
   grpc::ClientContext context;
   v1::ServerInfo info;
-  ASSERT_TRUE(stub_->GetServerInfo(&context, v1::GetServerInfoRequest(), &info).ok());
+  ASSERT_OK(stub_->GetServerInfo(&context, v1::GetServerInfoRequest(), &info));
   EXPECT_EQ(info.threads(), 2u);
   EXPECT_FALSE(info.version().empty());
   EXPECT_EQ(info.limits().max_obstacles(), 10000u);
   EXPECT_EQ(info.limits().max_image_pixels(), 1u << 22);
 
-  grpc::ClientContext health_context;
-  // grpc.health.v1.HealthCheckRequest{service: ""} is the empty message.
-  grpc::Slice empty("");
-  grpc::ByteBuffer request_bytes(&empty, 1), response_bytes;
-  grpc::GenericStub generic(channel_);
-  grpc::CompletionQueue cq;
-  auto call = generic.PrepareUnaryCall(&health_context, "/grpc.health.v1.Health/Check",
-                                       request_bytes, &cq);
-  call->StartCall();
-  grpc::Status status;
-  call->Finish(&response_bytes, &status, reinterpret_cast<void*>(1));
-  void* tag;
-  bool ok;
-  ASSERT_TRUE(cq.Next(&tag, &ok));
-  EXPECT_TRUE(status.ok()) << status.error_message();
-  std::vector<grpc::Slice> slices;
-  ASSERT_TRUE(response_bytes.Dump(&slices).ok());
   std::string bytes;
-  for (const auto& s : slices) bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
+  EXPECT_OK(testing::HealthCheck(channel_, &bytes));
   EXPECT_EQ(bytes, std::string("\x08\x01", 2));  // status: SERVING
 }
 
 // The server listens on loopback unless told otherwise (it has no authentication yet).
 TEST(ServerStart, NonLoopbackAddressNeedsAllowRemote) {
-  const std::string command = std::string(RAPIDPLAN_SERVER_BINARY) + " --listen 0.0.0.0:0 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  ASSERT_NE(pipe, nullptr);
-  std::string output;
-  char buffer[256];
-  while (std::fgets(buffer, sizeof buffer, pipe)) output += buffer;
-  const int status = pclose(pipe);
-  EXPECT_EQ(WEXITSTATUS(status), 2);
+  const auto [code, output] = testing::RunServerToExit(RAPIDPLAN_SERVER_BINARY, "--listen 0.0.0.0:0");
+  EXPECT_EQ(code, 2) << output;
   EXPECT_NE(output.find("pass --allow-remote"), std::string::npos) << output;
 }
 
@@ -589,7 +378,7 @@ TEST_F(ServerTest, SigtermLetsCallsInFlightFinish) {
   std::this_thread::sleep_for(std::chrono::milliseconds(250));
   kill(server_.pid(), SIGTERM);
   caller.join();
-  EXPECT_TRUE(status.ok()) << status.error_message();
+  EXPECT_OK(status);
   EXPECT_GT(response.stats().candidates(), 0u);
   ASSERT_TRUE(server_.WaitForExit(std::chrono::seconds(15)));
   EXPECT_TRUE(WIFEXITED(server_.exit_status()));

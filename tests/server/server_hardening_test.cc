@@ -20,8 +20,9 @@
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
-#include "tests/server/e2e_helpers.h"
+#include "tests/support/server_calls.h"
 #include "tests/support/server_process.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
@@ -32,16 +33,9 @@ using testing::CallPlan;
 using testing::Eventually;
 using testing::GetStats;
 using testing::ScenarioRequest;
+using testing::Connection;
 using testing::ServerProcess;
 using testing::TimedRequest;
-
-struct Connection {
-  explicit Connection(const ServerProcess& server)
-      : channel(grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials())),
-        stub(v1::Planner::NewStub(channel)) {}
-  std::shared_ptr<grpc::Channel> channel;
-  std::unique_ptr<v1::Planner::Stub> stub;
-};
 
 // A Plan call on its own thread, with its own context (so it can be cancelled).
 struct AsyncPlan {
@@ -72,7 +66,7 @@ TEST(Backpressure, CallsBeyondTheQueueAreRefusedAtOnceWithTheLimitNamed) {
   {
     grpc::ClientContext context;
     v1::ServerInfo info;
-    ASSERT_TRUE(c.stub->GetServerInfo(&context, {}, &info).ok());
+    ASSERT_OK(c.stub->GetServerInfo(&context, {}, &info));
     EXPECT_EQ(info.threads(), 1u);
     EXPECT_EQ(info.limits().max_queued_calls(), 2u);
     EXPECT_EQ(info.limits().max_batch_problems(), 1024u);
@@ -88,9 +82,9 @@ TEST(Backpressure, CallsBeyondTheQueueAreRefusedAtOnceWithTheLimitNamed) {
   EXPECT_EQ(refused.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
   EXPECT_NE(refused.error_message().find("--max-queued-calls 2"), std::string::npos)
       << refused.error_message();
-  EXPECT_TRUE(running.Wait().ok());
-  EXPECT_TRUE(queued1.Wait().ok());
-  EXPECT_TRUE(queued2.Wait().ok());
+  EXPECT_OK(running.Wait());
+  EXPECT_OK(queued1.Wait());
+  EXPECT_OK(queued2.Wait());
   const v1::ServerStats stats = GetStats(c.stub.get());
   EXPECT_EQ(CallCount(stats, "Plan/OK"), 3u);
   EXPECT_EQ(CallCount(stats, "Plan/RESOURCE_EXHAUSTED"), 1u);
@@ -118,9 +112,9 @@ TEST(Backpressure, QueuedCallsLeaveAtTheirDeadlineOrWhenCancelled) {
   cancelled.context.TryCancel();
   EXPECT_EQ(cancelled.Wait().error_code(), grpc::StatusCode::CANCELLED);
   EXPECT_TRUE(Eventually([&] { return GetStats(c.stub.get()).queued_calls() == 0; }));
-  EXPECT_TRUE(running.Wait().ok());
+  EXPECT_OK(running.Wait());
   v1::PlanResponse response;
-  EXPECT_TRUE(CallPlan(c.stub.get(), ScenarioRequest(4), &response).ok());
+  EXPECT_OK(CallPlan(c.stub.get(), ScenarioRequest(4), &response));
 }
 
 // gRPC's own check, with the limit from --max-message-bytes: RESOURCE_EXHAUSTED, and the server
@@ -140,10 +134,10 @@ TEST(Backpressure, MessagesOverTheSizeLimitAreResourceExhausted) {
   v1::PlanResponse response;
   const grpc::Status status = CallPlan(c.stub.get(), big, &response);
   EXPECT_EQ(status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << status.error_message();
-  EXPECT_TRUE(CallPlan(c.stub.get(), ScenarioRequest(1), &response).ok());
+  EXPECT_OK(CallPlan(c.stub.get(), ScenarioRequest(1), &response));
   grpc::ClientContext context;
   v1::ServerInfo info;
-  ASSERT_TRUE(c.stub->GetServerInfo(&context, {}, &info).ok());
+  ASSERT_OK(c.stub->GetServerInfo(&context, {}, &info));
   EXPECT_EQ(info.limits().max_message_bytes(), 65536u);
 }
 
@@ -172,7 +166,7 @@ TEST(Statistics, GetStatsAndMetricsCountTheCallsMade) {
   Connection c(server);
   for (uint64_t seed = 1; seed <= 5; ++seed) {
     v1::PlanResponse response;
-    ASSERT_TRUE(CallPlan(c.stub.get(), ScenarioRequest(seed), &response).ok());
+    ASSERT_OK(CallPlan(c.stub.get(), ScenarioRequest(seed), &response));
     ASSERT_EQ(response.stats().candidates(), 100u);
   }
   for (int k = 0; k < 2; ++k) {
@@ -219,27 +213,23 @@ TEST(Statistics, GetStatsAndMetricsCountTheCallsMade) {
   EXPECT_GT(m.at("rapidplan_uptime_seconds"), 0);
   // And the reference parser (Debian's python3-prometheus-client, hence /usr/bin/python3) reads it
   // the same way.
-  const std::string command = "/usr/bin/python3 " RAPIDPLAN_SOURCE_DIR
-                              "/tests/server/check_exposition.py 5 2 500";
-  FILE* parser = popen(command.c_str(), "w");
-  ASSERT_NE(parser, nullptr);
-  std::fwrite(body.data(), 1, body.size(), parser);
-  const int parsed = pclose(parser);
-  EXPECT_TRUE(WIFEXITED(parsed) && WEXITSTATUS(parsed) == 0) << "check_exposition.py refused it";
+  testing::RunOptions parser;
+  parser.stdin_path = testing::TempPath("metrics.txt");
+  ASSERT_TRUE(testing::WriteFile(parser.stdin_path, body));
+  const testing::ProcessResult parsed = testing::RunProcess(
+      {"/usr/bin/python3", RAPIDPLAN_SOURCE_DIR "/tests/server/check_exposition.py", "5", "2", "500"},
+      parser);
+  std::remove(parser.stdin_path.c_str());
+  EXPECT_EQ(parsed.exit_code, 0) << "check_exposition.py refused it: " << parsed.output();
   EXPECT_EQ(testing::HttpExchange(server.metrics_address(), "GET /other HTTP/1.1\r\n\r\n")
                 .rfind("HTTP/1.1 404", 0),
             0u);
 }
 
 TEST(Statistics, MetricsAddressFollowsTheLoopbackRule) {
-  const std::string command =
-      std::string(RAPIDPLAN_SERVER_BINARY) + " --metrics-listen 0.0.0.0:0 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  ASSERT_NE(pipe, nullptr);
-  std::string output;
-  char buffer[256];
-  while (std::fgets(buffer, sizeof buffer, pipe)) output += buffer;
-  EXPECT_EQ(WEXITSTATUS(pclose(pipe)), 2);
+  const auto [code, output] =
+      testing::RunServerToExit(RAPIDPLAN_SERVER_BINARY, "--metrics-listen 0.0.0.0:0");
+  EXPECT_EQ(code, 2) << output;
   EXPECT_NE(output.find("--metrics-listen 0.0.0.0:0 is not a loopback address"), std::string::npos)
       << output;
 }
@@ -261,12 +251,12 @@ TEST(PlanBatch, ResultsEqualIndividualPlanCallsInRequestOrder) {
   context.set_deadline(testing::In(60s));
   v1::PlanBatchResponse response;
   const grpc::Status status = c.stub->PlanBatch(&context, batch, &response);
-  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_OK(status);
   ASSERT_EQ(response.results_size(), batch.problems_size());
   int found = 0;
   for (int i = 0; i < batch.problems_size(); ++i) {
     v1::PlanResponse single;
-    ASSERT_TRUE(CallPlan(c.stub.get(), batch.problems(i), &single).ok());
+    ASSERT_OK(CallPlan(c.stub.get(), batch.problems(i), &single));
     const v1::PlanResponse& r = response.results(i);
     EXPECT_EQ(r.frame_id(), batch.problems(i).frame_id());
     EXPECT_EQ(r.found(), single.found()) << i;
@@ -312,49 +302,10 @@ TEST(PlanBatch, TeamUsesFreeSlotsUpToTheProblemCount) {
   call.join();
   EXPECT_TRUE(two);
   EXPECT_EQ(most, 2u);
-  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_OK(status);
   ASSERT_EQ(response.results_size(), 2);
   for (const v1::PlanResponse& r : response.results()) EXPECT_GT(r.stats().candidates(), 0u);
   EXPECT_EQ(GetStats(c.stub.get()).running_calls(), 0u);
-}
-
-// A measurement, not a test (no timing assertions on a shared machine): run with
-// --gtest_also_run_disabled_tests --gtest_filter='*BatchThroughput*'. Prints problems/s for
-// separate Plan calls from one client, and for one PlanBatch with --threads 1 and 2.
-TEST(PlanBatch, DISABLED_BatchThroughput) {
-  for (uint64_t candidates : {100u, 2000u}) {
-    std::vector<v1::PlanRequest> problems;
-    for (uint64_t seed = 1; seed <= 200; ++seed) {
-      v1::PlanRequest r = ScenarioRequest(seed);
-      r.mutable_budget()->set_max_candidates(candidates);
-      problems.push_back(r);
-    }
-    for (const char* threads : {"1", "2"}) {
-      ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", threads});
-      ASSERT_FALSE(server.address().empty());
-      Connection c(server);
-      auto start = std::chrono::steady_clock::now();
-      for (const v1::PlanRequest& r : problems) {
-        v1::PlanResponse response;
-        ASSERT_TRUE(CallPlan(c.stub.get(), r, &response).ok());
-      }
-      const double plan_s =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      v1::PlanBatchRequest batch;
-      for (const v1::PlanRequest& r : problems) *batch.add_problems() = r;
-      start = std::chrono::steady_clock::now();
-      grpc::ClientContext context;
-      context.set_deadline(testing::In(120s));
-      v1::PlanBatchResponse response;
-      ASSERT_TRUE(c.stub->PlanBatch(&context, batch, &response).ok());
-      const double batch_s =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      std::printf("%llu candidates, --threads %s: Plan one by one %.0f problems/s, PlanBatch %.0f "
-                  "problems/s (x%.2f)\n",
-                  static_cast<unsigned long long>(candidates), threads, 200 / plan_s, 200 / batch_s,
-                  plan_s / batch_s);
-    }
-  }
 }
 
 TEST(PlanBatch, BadProblemsAndLimitsAreNamed) {
@@ -398,7 +349,7 @@ TEST(PlanBatch, BadProblemsAndLimitsAreNamed) {
   s = call(slow, 300ms);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << s.error_message();
   v1::PlanResponse response;
-  EXPECT_TRUE(CallPlan(c.stub.get(), ScenarioRequest(1), &response).ok());
+  EXPECT_OK(CallPlan(c.stub.get(), ScenarioRequest(1), &response));
 }
 
 // ---------- faults ----------
@@ -414,37 +365,27 @@ TEST(Faults, CancelledCallFreesItsSlot) {
   // With the only slot still held, this call would wait for the 8 s plan and miss its deadline.
   v1::PlanResponse response;
   const grpc::Status status = CallPlan(c.stub.get(), ScenarioRequest(2), &response, 4000ms);
-  EXPECT_TRUE(status.ok()) << status.error_message();
+  EXPECT_OK(status);
   EXPECT_TRUE(Eventually([&] { return GetStats(c.stub.get()).running_calls() == 0; }));
-}
-
-// Run only as a child of the next test (the environment names the server): a client that makes
-// an 8 s call and is killed in the middle of it.
-TEST(DisconnectingClient, PlanUntilKilled) {
-  const char* target = std::getenv("RAPIDPLAN_TEST_DISCONNECT_TARGET");
-  if (!target) GTEST_SKIP() << "a helper process for Faults.DisconnectedClientFreesItsSlot";
-  auto channel = grpc::CreateChannel(target, grpc::InsecureChannelCredentials());
-  auto stub = v1::Planner::NewStub(channel);
-  v1::PlanResponse response;
-  CallPlan(stub.get(), TimedRequest(1, 8000), &response);
 }
 
 TEST(Faults, DisconnectedClientFreesItsSlot) {
   ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
   ASSERT_FALSE(server.address().empty());
   Connection c(server);
-  // This test binary again, as the client process, killed mid-call (its socket closes with it).
-  std::string self(4096, '\0');
-  self.resize(static_cast<size_t>(readlink("/proc/self/exe", self.data(), self.size())));
-  std::string filter = "--gtest_filter=DisconnectingClient.PlanUntilKilled";
-  std::string env = "RAPIDPLAN_TEST_DISCONNECT_TARGET=" + server.address();
-  char* argv[] = {self.data(), filter.data(), nullptr};
-  char* envp[] = {env.data(), nullptr};
+  // The real client in an 8 s Plan call, killed mid-call (its socket closes with it).
+  std::string client = RAPIDPLAN_CLIENT_BINARY, plan = "plan", target_flag = "--target",
+              target = server.address(), scene_flag = "--scene",
+              scene = RAPIDPLAN_SOURCE_DIR "/scenes/examples/stopping-prisms.json", budget_flag = "--budget-ms",
+              budget = "8000";
+  char* argv[] = {client.data(), plan.data(), target_flag.data(), target.data(), scene_flag.data(),
+                  scene.data(), budget_flag.data(), budget.data(), nullptr};
   posix_spawn_file_actions_t quiet;
   posix_spawn_file_actions_init(&quiet);
   posix_spawn_file_actions_addopen(&quiet, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&quiet, STDERR_FILENO, "/dev/null", O_WRONLY, 0);
   pid_t child = 0;
-  ASSERT_EQ(posix_spawn(&child, self.c_str(), &quiet, nullptr, argv, envp), 0);
+  ASSERT_EQ(posix_spawn(&child, client.c_str(), &quiet, nullptr, argv, environ), 0);
   posix_spawn_file_actions_destroy(&quiet);
   const bool started = Eventually([&] { return GetStats(c.stub.get()).running_calls() == 1; });
   kill(child, SIGKILL);
@@ -452,7 +393,7 @@ TEST(Faults, DisconnectedClientFreesItsSlot) {
   ASSERT_TRUE(started);
   v1::PlanResponse response;
   const grpc::Status status = CallPlan(c.stub.get(), ScenarioRequest(2), &response, 4000ms);
-  EXPECT_TRUE(status.ok()) << status.error_message();
+  EXPECT_OK(status);
   EXPECT_TRUE(Eventually([&] {
     return CallCount(GetStats(c.stub.get()), "Plan/CANCELLED") == 1;
   }));
@@ -520,7 +461,7 @@ TEST(Faults, BurstFarAboveTheQueueIsRefusedThenServiceRecovers) {
   EXPECT_GT(exhausted, 0);
   EXPECT_GE(ok, 1);
   v1::PlanResponse response;
-  EXPECT_TRUE(CallPlan(c.stub.get(), ScenarioRequest(1), &response).ok());
+  EXPECT_OK(CallPlan(c.stub.get(), ScenarioRequest(1), &response));
   const v1::ServerStats stats = GetStats(c.stub.get());
   EXPECT_EQ(CallCount(stats, "Plan/RESOURCE_EXHAUSTED"), static_cast<uint64_t>(exhausted.load()));
   EXPECT_EQ(CallCount(stats, "Plan/OK"), static_cast<uint64_t>(ok.load()) + 1);
@@ -575,7 +516,7 @@ TEST(Faults, MalformedAndTruncatedMessagesAreRefusedAndTheServerKeepsServing) {
   const std::string reply = testing::HttpExchange(server.address(), "GET / HTTP/1.1\r\n\r\n\x01\x02");
   (void)reply;
   v1::PlanResponse response;
-  EXPECT_TRUE(CallPlan(c.stub.get(), ScenarioRequest(1), &response).ok());
+  EXPECT_OK(CallPlan(c.stub.get(), ScenarioRequest(1), &response));
   EXPECT_EQ(response.stats().candidates(), 100u);
 }
 

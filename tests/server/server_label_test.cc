@@ -19,8 +19,9 @@
 #include "scenes/scenarios.h"
 #include "scenes/trajectory_rows.h"
 #include "server/wire.h"
-#include "tests/server/e2e_helpers.h"
+#include "tests/support/server_calls.h"
 #include "tests/support/server_process.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
@@ -142,7 +143,7 @@ class LabelTest : public ::testing::Test {
     context.set_deadline(testing::In(60s));
     v1::CheckResponse response;
     const grpc::Status status = stub_->Check(&context, request, &response);
-    EXPECT_TRUE(status.ok()) << status.error_message();
+    EXPECT_OK(status);
     return response;
   }
 
@@ -189,7 +190,7 @@ class LabelTest : public ::testing::Test {
     v1::ServerInfo info;
     grpc::ClientContext context;
     context.set_deadline(testing::In(10s));
-    EXPECT_TRUE(stub_->GetServerInfo(&context, v1::GetServerInfoRequest(), &info).ok());
+    EXPECT_OK(stub_->GetServerInfo(&context, v1::GetServerInfoRequest(), &info));
   }
 
   ServerProcess server_{RAPIDPLAN_SERVER_BINARY, {"--threads", "2", "--max-check-items", "2000"}};
@@ -208,7 +209,7 @@ TEST_F(LabelTest, LabelGivesCheckLabels) {
       request.mutable_trajectories()->set_data(Rows(job.trajectories, 0, job.trajectories.size()));
       v1::LabelResponse response;
       const grpc::Status status = CallLabel(request, &response);
-      ASSERT_TRUE(status.ok()) << status.error_message();
+      ASSERT_OK(status);
       const v1::LabelColumns& columns = response.results();
       ASSERT_EQ(columns.count(), job.trajectories.size());
       ASSERT_EQ(columns.fast().size(), job.trajectories.size());
@@ -234,7 +235,7 @@ TEST_F(LabelTest, DepthSceneLabelGivesCheckLabels) {
     request.mutable_trajectories()->set_data(Rows(job.trajectories, 0, job.trajectories.size()));
     v1::LabelResponse response;
     const grpc::Status status = CallLabel(request, &response);
-    ASSERT_TRUE(status.ok()) << status.error_message();
+    ASSERT_OK(status);
     // Per-trajectory times when asked: the fast checker's, and the ground truth's with it.
     EXPECT_EQ(response.results().fast_us().size(), 8 * job.trajectories.size());
     EXPECT_EQ(response.results().ground_truth_us().size(),
@@ -258,7 +259,7 @@ TEST_F(LabelTest, StreamedChunksGiveCheckLabelsInOrder) {
     const v1::LabelSetup setup = SetupFor(whole);
     std::vector<v1::LabelChunkResult> results;
     const grpc::Status status = Stream(Chunks(job, setup, chunk_rows), &results);
-    ASSERT_TRUE(status.ok()) << status.error_message();
+    ASSERT_OK(status);
     ASSERT_EQ(results.size(), (job.trajectories.size() + chunk_rows - 1) / chunk_rows);
     for (size_t k = 0; k < results.size(); ++k) {
       const v1::LabelChunkResult& r = results[k];
@@ -283,7 +284,7 @@ TEST_F(LabelTest, DepthStreamGivesCheckLabelsPerChunk) {
   const v1::CheckRequest whole = CheckRequestFor(job, false);
   std::vector<v1::LabelChunkResult> results;
   const grpc::Status status = Stream(Chunks(job, SetupFor(whole), 100), &results);
-  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_OK(status);
   ASSERT_EQ(results.size(), 3u);
   for (const v1::LabelChunkResult& r : results) {
     Job part = job;
@@ -308,14 +309,14 @@ TEST_F(LabelTest, DepthOffsetsPerChunkGiveCheckLabels) {
     *request.mutable_setup() = SetupFor(whole);
     request.mutable_trajectories()->set_data(Rows(job.trajectories, 0, job.trajectories.size()));
     v1::LabelResponse response;
-    ASSERT_TRUE(CallLabel(request, &response).ok());
+    ASSERT_OK(CallLabel(request, &response));
     const v1::CheckResponse expected = CallCheck(whole);
     for (size_t i = 0; i < job.trajectories.size(); ++i) {
       ExpectSameAsCheck(expected.results(static_cast<int>(i)), response.results(), i, ground_truth,
                         "one call, row " + std::to_string(i));
     }
     std::vector<v1::LabelChunkResult> results;
-    ASSERT_TRUE(Stream(Chunks(job, SetupFor(whole), 100), &results).ok());
+    ASSERT_OK(Stream(Chunks(job, SetupFor(whole), 100), &results));
     ASSERT_EQ(results.size(), 3u);
     for (const v1::LabelChunkResult& r : results) {
       Job part = job;

@@ -31,9 +31,11 @@
 #include "server/png_guard.h"
 #include "server/planner_service.h"
 #include "server/stats.h"
-#include "tests/server/e2e_helpers.h"
-#include "tests/server/hostile_requests.h"
+#include "tests/support/server_calls.h"
+#include "tests/support/hostile_requests.h"
+#include "tests/support/png_bytes.h"
 #include "tests/support/server_process.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
@@ -43,17 +45,13 @@ using testing::CallCount;
 using testing::Eventually;
 using testing::GetStats;
 using testing::AppendChunk;
+using testing::BatchOf;
+using testing::Bipyramid32;
+using testing::CallBatch;
 using testing::Gray16Png;
 using testing::PngDepthRequest;
+using testing::Connection;
 using testing::ServerProcess;
-
-struct Connection {
-  explicit Connection(const ServerProcess& server)
-      : channel(grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials())),
-        stub(v1::Planner::NewStub(channel)) {}
-  std::shared_ptr<grpc::Channel> channel;
-  std::unique_ptr<v1::Planner::Stub> stub;
-};
 
 // ---------- PNG depth images ----------
 
@@ -63,7 +61,7 @@ TEST(PngLimits, CompressedDataAfterTheLastRowIsRefusedWithoutInflatingIt) {
   Connection c(server);
   v1::PlanResponse response;
   const grpc::Status plain = testing::CallPlan(c.stub.get(), PngDepthRequest(0), &response);
-  ASSERT_TRUE(plain.ok()) << plain.error_message();
+  ASSERT_OK(plain);
   // 32 MiB of zeros after the rows: ~33 kB of stream, within what a 160 x 120 image may need, so
   // only inflating tells; the server stops at the last row. 256 MiB of them (~250 kB): refused from
   // the chunk list before any inflation.
@@ -81,39 +79,7 @@ TEST(PngLimits, CompressedDataAfterTheLastRowIsRefusedWithoutInflatingIt) {
               std::string::npos)
         << refused.error_message();
   }
-  EXPECT_TRUE(testing::CallPlan(c.stub.get(), PngDepthRequest(0), &response).ok());
-}
-
-// A measurement, not a test: run with --gtest_also_run_disabled_tests
-// --gtest_filter='*BloatedPngCost*'. The probe of the issue: a 2048 x 2048 PNG16 whose stream
-// holds 2 GiB of zeros after the rows (~2 MB on the wire), sent with a 30 s deadline; prints the
-// time to the answer and the server's peak RSS.
-TEST(PngLimits, DISABLED_BloatedPngCost) {
-  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
-  ASSERT_FALSE(server.address().empty());
-  Connection c(server);
-  v1::PlanRequest request = PngDepthRequest(0);
-  v1::DepthImage* image = request.mutable_depth()->mutable_image();
-  image->mutable_intrinsics()->set_width(2048);
-  image->mutable_intrinsics()->set_height(2048);
-  image->mutable_intrinsics()->set_cx(1024);
-  image->mutable_intrinsics()->set_cy(1024);
-  image->set_data(Gray16Png(2048, 2048, std::vector<uint16_t>(2048 * 2048, 3000), uint64_t{2} << 30));
-  std::printf("payload %zu bytes\n", image->data().size());
-  const auto start = std::chrono::steady_clock::now();
-  v1::PlanResponse response;
-  const grpc::Status status = testing::CallPlan(c.stub.get(), request, &response, 30000ms);
-  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-  std::string peak;
-  if (FILE* f = std::fopen(("/proc/" + std::to_string(server.pid()) + "/status").c_str(), "r")) {
-    char line[256];
-    while (std::fgets(line, sizeof line, f)) {
-      if (std::strncmp(line, "VmHWM", 5) == 0) peak = line;
-    }
-    std::fclose(f);
-  }
-  std::printf("answer %s after %.1f ms: %s; server %s", StatusCodeName(status.error_code()), ms,
-              status.error_message().c_str(), peak.c_str());
+  EXPECT_OK(testing::CallPlan(c.stub.get(), PngDepthRequest(0), &response));
 }
 
 TEST(PngLimits, ImageDataFarBeyondTheImageIsRefusedFromTheChunkList) {
@@ -128,7 +94,7 @@ TEST(PngLimits, ImageDataFarBeyondTheImageIsRefusedFromTheChunkList) {
   EXPECT_NE(s.message().find("bytes of compressed image data; a 2 x 2 16-bit image needs at most"),
             std::string::npos)
       << s.message();
-  EXPECT_TRUE(CheckPngDecodeCost(Gray16Png(2, 2, {1, 2, 3, 4}, 0), "x").ok());
+  EXPECT_OK(CheckPngDecodeCost(Gray16Png(2, 2, {1, 2, 3, 4}, 0), "x"));
 }
 
 // Interlaced files written by libpng pass the guard and decode (the Adam7 row sizes are right:
@@ -136,29 +102,13 @@ TEST(PngLimits, ImageDataFarBeyondTheImageIsRefusedFromTheChunkList) {
 TEST(PngLimits, InterlacedPngsPassTheGuard) {
   for (const auto& [width, height] : {std::pair{1, 1}, std::pair{3, 5}, std::pair{161, 7},
                                       std::pair{64, 48}, std::pair{9, 17}}) {
-    std::string bytes;
-    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
-    png_infop info = png_create_info_struct(png);
-    png_set_write_fn(
-        png, &bytes,
-        [](png_structp p, png_bytep data, size_t length) {
-          static_cast<std::string*>(png_get_io_ptr(p))->append(reinterpret_cast<char*>(data), length);
-        },
-        nullptr);
-    png_set_IHDR(png, info, width, height, 16, PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_ADAM7,
-                 PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-    png_write_info(png, info);
     std::vector<png_byte> pixels(2 * static_cast<size_t>(width) * height);
     for (size_t i = 0; i < pixels.size(); ++i) pixels[i] = static_cast<png_byte>(i * 7 + 3);
-    std::vector<png_bytep> rows(height);
-    for (int r = 0; r < height; ++r) rows[r] = pixels.data() + 2 * static_cast<size_t>(width) * r;
-    png_write_image(png, rows.data());
-    png_write_end(png, nullptr);
-    png_destroy_write_struct(&png, &info);
+    const std::string bytes = testing::GrayPngBytes(width, height, 16, true, pixels);
     const Status guard = CheckPngDecodeCost(bytes, "x");
     EXPECT_TRUE(guard.ok()) << width << " x " << height << ": " << guard.message();
     DepthPixels16 decoded;
-    EXPECT_TRUE(DecodeDepthPng(bytes, "x", width, height, &decoded).ok());
+    EXPECT_OK(DecodeDepthPng(bytes, "x", width, height, &decoded));
   }
 }
 
@@ -186,7 +136,7 @@ TEST(StreamLimits, AnIdleSessionHoldsNoSlotAndEnds) {
   v1::PlanResponse response;
   const grpc::Status plan =
       testing::CallPlan(c.stub.get(), testing::ScenarioRequest(1), &response, 20000ms);
-  EXPECT_TRUE(plan.ok()) << plan.error_message();
+  EXPECT_OK(plan);
   // The client sees its stream cancelled; the server counts the reason.
   EXPECT_FALSE(stream->Finish().ok());
   EXPECT_TRUE(Eventually(
@@ -210,14 +160,14 @@ TEST(StreamLimits, ASessionBetweenFramesHoldsNoSlot) {
   v1::PlanResponse response;
   const grpc::Status plan =
       testing::CallPlan(c.stub.get(), testing::ScenarioRequest(2), &response, 5000ms);
-  EXPECT_TRUE(plan.ok()) << plan.error_message();
+  EXPECT_OK(plan);
   // The session still works.
   frame.set_frame_id(2);
   ASSERT_TRUE(stream->Write(frame));
   ASSERT_TRUE(stream->Read(&reply));
   EXPECT_EQ(reply.frame_id(), 2u);
   stream->WritesDone();
-  EXPECT_TRUE(stream->Finish().ok());
+  EXPECT_OK(stream->Finish());
 }
 
 // A session whose frames keep coming is not idle, however long its frames take to plan: the idle
@@ -242,28 +192,10 @@ TEST(StreamLimits, ABusySessionIsNotIdle) {
   }
   EXPECT_EQ(replies, 3);
   stream->WritesDone();
-  EXPECT_TRUE(stream->Finish().ok());
+  EXPECT_OK(stream->Finish());
 }
 
 // ---------- reply size ----------
-
-v1::PlanBatchRequest BatchOf(int n, uint32_t sample_points, const char* scenario = "stopping-prisms") {
-  v1::PlanBatchRequest batch;
-  for (int i = 0; i < n; ++i) {
-    v1::PlanRequest* p = batch.add_problems();
-    *p = testing::ScenarioRequest(static_cast<uint64_t>(i + 1), scenario);
-    p->set_sample_points(sample_points);
-  }
-  return batch;
-}
-
-grpc::Status CallBatch(v1::Planner::Stub* stub, const v1::PlanBatchRequest& request,
-                       v1::PlanBatchResponse* response, std::chrono::milliseconds deadline = 60s) {
-  grpc::ClientContext context;
-  context.set_deadline(testing::In(deadline));
-  context.set_wait_for_ready(true);
-  return stub->PlanBatch(&context, request, response);
-}
 
 // The probe: 1024 problems x 10000 samples (~350 kB) asked for a ~300 MB reply.
 TEST(ReplyLimits, ABatchAskingForTooManySamplesIsRefusedBeforePlanning) {
@@ -283,7 +215,7 @@ TEST(ReplyLimits, ABatchAskingForTooManySamplesIsRefusedBeforePlanning) {
   EXPECT_EQ(GetStats(c.stub.get()).candidates_evaluated(), 0u);
   // 100 x 10000 is within it, and the reply is within its estimate.
   const grpc::Status ok = CallBatch(stub.get(), BatchOf(100, 10000), &response);
-  ASSERT_TRUE(ok.ok()) << ok.error_message();
+  ASSERT_OK(ok);
   uint64_t bound = 0;
   for (int i = 0; i < 100; ++i) bound += PlanReplyBytesBound(10000) + 8;
   EXPECT_LE(response.ByteSizeLong(), bound);
@@ -296,7 +228,7 @@ TEST(ReplyLimits, RepliesOverMaxReplyBytesAreRefusedBeforeAnyWork) {
   {
     grpc::ClientContext context;
     v1::ServerInfo info;
-    ASSERT_TRUE(c.stub->GetServerInfo(&context, {}, &info).ok());
+    ASSERT_OK(c.stub->GetServerInfo(&context, {}, &info));
     EXPECT_EQ(info.limits().max_reply_bytes(), 100000u);
     EXPECT_EQ(info.limits().max_call_ms(), 120000u);
     EXPECT_EQ(info.limits().max_batch_sample_points(), 1000000u);
@@ -314,7 +246,7 @@ TEST(ReplyLimits, RepliesOverMaxReplyBytesAreRefusedBeforeAnyWork) {
             "(--max-reply-bytes)");
   request.set_sample_points(1000);
   const grpc::Status ok = testing::CallPlan(c.stub.get(), request, &response);
-  ASSERT_TRUE(ok.ok()) << ok.error_message();
+  ASSERT_OK(ok);
   EXPECT_LE(response.ByteSizeLong(), PlanReplyBytesBound(1000));
   EXPECT_EQ(GetStats(c.stub.get()).candidates_evaluated(), 100u);  // the refused call planned none
 }
@@ -326,13 +258,8 @@ TEST(CountLimits, BatchPixelsAreCountedBeforeAnyImageIsDecoded) {
   ASSERT_FALSE(server.address().empty());
   Connection c(server);
   // Five 2048 x 2048 PNG16 problems of ~9 kB each would decode to 8 MiB of pixels each.
-  v1::PlanRequest big = PngDepthRequest(0);
+  v1::PlanRequest big = testing::Png2048DepthRequest(0);
   v1::DepthImage* image = big.mutable_depth()->mutable_image();
-  image->mutable_intrinsics()->set_width(2048);
-  image->mutable_intrinsics()->set_height(2048);
-  image->mutable_intrinsics()->set_cx(1024);
-  image->mutable_intrinsics()->set_cy(1024);
-  image->set_data(Gray16Png(2048, 2048, std::vector<uint16_t>(2048 * 2048, 3000), 0));
   ASSERT_LT(image->data().size(), 64u << 10);
   v1::PlanBatchRequest batch;
   for (int i = 0; i < 5; ++i) *batch.add_problems() = big;
@@ -353,7 +280,7 @@ TEST(CountLimits, BatchObstaclesAreCountedBeforeAnyIsBuilt) {
   EXPECT_EQ(refused.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_EQ(refused.error_message(),
             "problems: the batch has 300 obstacles in all; the limit is 250 (--max-batch-obstacles)");
-  EXPECT_TRUE(CallBatch(c.stub.get(), BatchOf(2, 0, "forest"), &response).ok());
+  EXPECT_OK(CallBatch(c.stub.get(), BatchOf(2, 0, "forest"), &response));
 }
 
 // A mesh's vertices are counted before any is converted: 3 x 10^6 of them per scene at most (3 per
@@ -391,114 +318,7 @@ TEST(CountLimits, MeshVerticesAreCountedBeforeAnyIsBuilt) {
 
 // `n` items through a stopping-prisms scene, each labelled by the ground truth (~0.1 ms or more
 // each: far beyond any bound the tests set).
-v1::CheckRequest LongCheck(int n) {
-  Random rng(6);
-  PlanProblem problem;
-  EXPECT_TRUE(DrawScenarioProblem("stopping-prisms", rng, &problem));
-  v1::PlanRequest plan;
-  PlanProblemToProto(problem, &plan);
-  v1::CheckRequest request;
-  *request.mutable_gravity() = plan.gravity();
-  *request.mutable_limits() = plan.limits();
-  *request.mutable_convex() = plan.convex();
-  request.set_ground_truth(true);
-  for (int i = 0; i < n; ++i) {
-    *request.add_items()->mutable_explicit_() =
-        TrajectoryToProto(DrawCandidate(problem.initial, problem.sampler, rng));
-  }
-  return request;
-}
-
-// A prism over a regular 32-gon (34 planes, 64 vertices) centred at (x, y, 0), away from the
-// stopping-prisms scene: a valid polytope whose validation costs ~34^4 plane operations.
-v1::Obstacle Prism32(double x, double y) {
-  constexpr int kSides = 32;
-  constexpr double kPi = 3.14159265358979323846;
-  v1::Obstacle o;
-  v1::ConvexPolytope* p = o.mutable_polytope();
-  auto vec = [](v1::Vec3* v, double a, double b, double c) { v->set_x(a), v->set_y(b), v->set_z(c); };
-  for (int k = 0; k < kSides; ++k) {
-    const double mid = 2 * kPi * (k + 0.5) / kSides;
-    v1::Plane* plane = p->add_planes();
-    vec(plane->mutable_normal(), std::cos(mid), std::sin(mid), 0);
-    plane->set_offset(std::cos(mid) * x + std::sin(mid) * y + std::cos(kPi / kSides));
-  }
-  v1::Plane* top = p->add_planes();
-  vec(top->mutable_normal(), 0, 0, 1);
-  top->set_offset(1);
-  v1::Plane* bottom = p->add_planes();
-  vec(bottom->mutable_normal(), 0, 0, -1);
-  bottom->set_offset(1);
-  for (int k = 0; k < kSides; ++k) {
-    const double a = 2 * kPi * k / kSides;
-    vec(p->add_vertices(), x + std::cos(a), y + std::sin(a), 1);
-    vec(p->add_vertices(), x + std::cos(a), y + std::sin(a), -1);
-  }
-  return o;
-}
-
-// A bipyramid over a regular 32-gon centred at (x, y, 0): 64 triangular faces, 34 vertices, the
-// most planes a polytope may have, so its validation costs ~64^4 plane operations (~2 ms) for
-// ~4 kB on the wire.
-v1::Obstacle Bipyramid32(double x, double y) {
-  constexpr int kSides = 32;
-  constexpr double kPi = 3.14159265358979323846;
-  v1::Obstacle o;
-  v1::ConvexPolytope* p = o.mutable_polytope();
-  auto vec = [](v1::Vec3* v, double a, double b, double c) { v->set_x(a), v->set_y(b), v->set_z(c); };
-  const double h = std::cos(kPi / kSides);  // the side faces' distance from the axis at z = 0
-  for (int k = 0; k < kSides; ++k) {
-    const double mid = 2 * kPi * (k + 0.5) / kSides;
-    for (double up : {1.0, -1.0}) {
-      // Through (cos a_k, sin a_k, 0), (cos a_k+1, sin a_k+1, 0) and (0, 0, up): normal
-      // (cos mid, sin mid, up h) / |.|, offset h / |.| (relative to the centre).
-      const double n = std::sqrt(1 + h * h);
-      v1::Plane* plane = p->add_planes();
-      vec(plane->mutable_normal(), std::cos(mid) / n, std::sin(mid) / n, up * h / n);
-      plane->set_offset((std::cos(mid) * x + std::sin(mid) * y + h) / n);
-    }
-  }
-  for (int k = 0; k < kSides; ++k) {
-    const double a = 2 * kPi * k / kSides;
-    vec(p->add_vertices(), x + std::cos(a), y + std::sin(a), 0);
-  }
-  vec(p->add_vertices(), x, y, 1);
-  vec(p->add_vertices(), x, y, -1);
-  return o;
-}
-
-TEST(CallTime, DISABLED_BipyramidValidationCost) {
-  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
-  Connection c(server);
-  for (int n : {1, 100, 1000}) {
-    v1::CheckRequest request = LongCheck(1);
-    for (int i = 0; i < n; ++i) {
-      *request.mutable_convex()->add_obstacles() = Bipyramid32(100 + 3 * (i % 100), 3 * (i / 100));
-    }
-    const auto start = std::chrono::steady_clock::now();
-    grpc::ClientContext context;
-    v1::CheckResponse response;
-    const grpc::Status status = c.stub->Check(&context, request, &response);
-    std::printf("%d bipyramids (%zu bytes): %s %.1f ms\n", n, request.ByteSizeLong(),
-                status.error_message().c_str(),
-                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
-  }
-}
-
-TEST(CallTime, DISABLED_PrismValidationCost) {
-  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
-  Connection c(server);
-  for (int n : {1, 100, 1000}) {
-    v1::CheckRequest request = LongCheck(1);
-    for (int i = 0; i < n; ++i) *request.mutable_convex()->add_obstacles() = Prism32(100 + 3 * (i % 100), 3 * (i / 100));
-    const auto start = std::chrono::steady_clock::now();
-    grpc::ClientContext context;
-    v1::CheckResponse response;
-    const grpc::Status status = c.stub->Check(&context, request, &response);
-    std::printf("%d prisms: %s %.1f ms\n", n, status.error_message().c_str(),
-                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
-  }
-}
+v1::CheckRequest LongCheck(int n) { return testing::DrawCheckRequest("stopping-prisms", 6, n, true); }
 
 TEST(CallTime, MaxCallMsEndsCallsWithoutADeadline) {
   ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--max-call-ms", "300"});
@@ -554,126 +374,7 @@ TEST(CallTime, ValidationStopsAtTheDeadline) {
   EXPECT_EQ(CallCount(stats, "Check/CANCELLED"), 0u);
 }
 
-TEST(CallTime, DISABLED_LongCheckCost) {
-  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
-  Connection c(server);
-  for (int n : {1000, 10000}) {
-    const auto start = std::chrono::steady_clock::now();
-    grpc::ClientContext context;
-    v1::CheckResponse response;
-    const grpc::Status status = c.stub->Check(&context, LongCheck(n), &response);
-    std::printf("%d items: %s %.1f ms\n", n, status.error_message().c_str(),
-                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
-  }
-}
-
-// A measurement, not a test: run with --gtest_also_run_disabled_tests --gtest_filter='*ProbeCosts*'.
-// Each probe of the issue on a fresh server: the answer, the time to it, the server's peak RSS.
-std::string PeakRss(pid_t pid) {
-  std::string peak;
-  if (FILE* f = std::fopen(("/proc/" + std::to_string(pid) + "/status").c_str(), "r")) {
-    char line[256];
-    while (std::fgets(line, sizeof line, f)) {
-      if (std::strncmp(line, "VmHWM:", 6) == 0) peak = std::string(line + 6, std::strlen(line + 6) - 1);
-    }
-    std::fclose(f);
-  }
-  return peak;
-}
-
-TEST(Probes, DISABLED_ProbeCosts) {
-  auto run = [](const char* name, const std::function<grpc::Status(v1::Planner::Stub*)>& call) {
-    ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
-    grpc::ChannelArguments arguments;
-    arguments.SetMaxReceiveMessageSize(-1);
-    auto stub = v1::Planner::NewStub(
-        grpc::CreateCustomChannel(server.address(), grpc::InsecureChannelCredentials(), arguments));
-    const auto start = std::chrono::steady_clock::now();
-    const grpc::Status status = call(stub.get());
-    const double ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-    std::printf("%s: %s after %.0f ms (%s); server peak RSS %s\n", name,
-                StatusCodeName(status.error_code()), ms, status.error_message().substr(0, 120).c_str(),
-                PeakRss(server.pid()).c_str());
-  };
-  run("batch 1024 x 10000 samples", [](v1::Planner::Stub* stub) {
-    v1::PlanBatchResponse response;
-    return CallBatch(stub, BatchOf(1024, 10000), &response, 120s);
-  });
-  run("batch of 5 2048x2048 PNG16", [](v1::Planner::Stub* stub) {
-    v1::PlanRequest big = PngDepthRequest(0);
-    v1::DepthImage* image = big.mutable_depth()->mutable_image();
-    image->mutable_intrinsics()->set_width(2048);
-    image->mutable_intrinsics()->set_height(2048);
-    image->mutable_intrinsics()->set_cx(1024);
-    image->mutable_intrinsics()->set_cy(1024);
-    image->set_data(Gray16Png(2048, 2048, std::vector<uint16_t>(2048 * 2048, 3000), 0));
-    v1::PlanBatchRequest batch;
-    for (int i = 0; i < 5; ++i) *batch.add_problems() = big;
-    v1::PlanBatchResponse response;
-    return CallBatch(stub, batch, &response, 120s);
-  });
-  run("Check, one mesh of 3e7 empty vertices (60 MB)", [](v1::Planner::Stub* stub) {
-    v1::CheckRequest request = LongCheck(1);
-    request.set_skip_fast(true);
-    v1::Mesh* mesh = request.mutable_convex()->add_obstacles()->mutable_mesh();
-    for (int i = 0; i < 30000000; ++i) mesh->add_vertices();
-    for (int i = 0; i < 3; ++i) mesh->add_indices(static_cast<uint32_t>(i));
-    grpc::ClientContext context;
-    context.set_deadline(testing::In(120s));
-    v1::CheckResponse response;
-    return stub->Check(&context, request, &response);
-  });
-}
-
-// A measurement, not a test: --gtest_also_run_disabled_tests --gtest_filter='*SlowItem*'. One
-// Check item whose ground truth spends its whole query budget (~1e6 queries), alone and then with a
-// 200 ms deadline: prints the item's time, and how long the deadline-bound call took to answer
-// and to free its slot.
-TEST(CallTime, DISABLED_SlowItem) {
-  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
-  Connection c(server);
-  v1::CheckRequest request = LongCheck(1);
-  v1::Trajectory* t = request.mutable_items(0)->mutable_explicit_();
-  t->mutable_alpha()->set_x(1e12), t->mutable_alpha()->set_y(-1e12), t->mutable_alpha()->set_z(1e12);
-  t->mutable_beta()->set_x(-1e12), t->mutable_beta()->set_y(1e12), t->mutable_beta()->set_z(-1e12);
-  t->set_duration(60);
-  {
-    grpc::ClientContext context;
-    v1::CheckResponse response;
-    const grpc::Status status = c.stub->Check(&context, request, &response);
-    std::printf("alone: %s, ground truth %.0f ms, query limit %d\n", status.error_message().c_str(),
-                response.results_size() ? response.results(0).ground_truth_us() / 1000 : -1.0,
-                response.results_size() ? response.results(0).ground_truth_query_limit_reached() : -1);
-  }
-  const auto start = std::chrono::steady_clock::now();
-  grpc::ClientContext context;
-  context.set_deadline(testing::In(200ms));
-  v1::CheckResponse response;
-  const grpc::Status status = c.stub->Check(&context, request, &response);
-  const double answered =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-  while (GetStats(c.stub.get()).running_calls() != 0) std::this_thread::sleep_for(1ms);
-  const double freed =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-  std::printf("200 ms deadline: %s after %.0f ms, slot free after %.0f ms\n",
-              StatusCodeName(status.error_code()), answered, freed);
-}
-
 // ---------- /metrics ----------
-
-int ConnectTo(const std::string& address) {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_port = htons(static_cast<uint16_t>(std::stoi(address.substr(address.rfind(':') + 1))));
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
-    close(fd);
-    return -1;
-  }
-  return fd;
-}
 
 // The probe: 20 silent connections and 5 that trickle a byte every 100 ms. One connection at a
 // time with 2 s each, a scrape behind them waited ~50 s (HttpExchange gives up after 5 s).
@@ -681,8 +382,8 @@ TEST(MetricsLimits, SilentAndTricklingClientsDoNotDelayAScrape) {
   ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--metrics-listen", "127.0.0.1:0"});
   ASSERT_FALSE(server.metrics_address().empty());
   std::vector<int> silent, trickling;
-  for (int i = 0; i < 20; ++i) silent.push_back(ConnectTo(server.metrics_address()));
-  for (int i = 0; i < 5; ++i) trickling.push_back(ConnectTo(server.metrics_address()));
+  for (int i = 0; i < 20; ++i) silent.push_back(testing::ConnectLoopback(server.metrics_address()));
+  for (int i = 0; i < 5; ++i) trickling.push_back(testing::ConnectLoopback(server.metrics_address()));
   std::atomic<bool> done{false};
   std::thread trickle([&] {
     const std::string head = "GET /metrics HTTP/1.1\r\nX-Slow: 1\r\n\r\n";
@@ -707,7 +408,7 @@ TEST(MetricsLimits, AConnectionFloodClosesTheOldestAndServesTheNewest) {
   ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--metrics-listen", "127.0.0.1:0"});
   ASSERT_FALSE(server.metrics_address().empty());
   std::vector<int> flood;
-  for (int i = 0; i < 200; ++i) flood.push_back(ConnectTo(server.metrics_address()));
+  for (int i = 0; i < 200; ++i) flood.push_back(testing::ConnectLoopback(server.metrics_address()));
   const std::string reply = testing::HttpExchange(server.metrics_address(), "GET /metrics HTTP/1.1\r\n\r\n");
   EXPECT_EQ(reply.rfind("HTTP/1.1 200", 0), 0u) << reply.substr(0, 80);
   for (int fd : flood) close(fd);
@@ -729,25 +430,25 @@ TEST(DescriptorLimits, AFloodAboveTheSoftLimitAtStartLeavesTheListenerAccepting)
   ASSERT_EQ(setrlimit(RLIMIT_NOFILE, &saved), 0);
   ASSERT_FALSE(server.address().empty());
   std::vector<int> flood;
-  for (int i = 0; i < 300; ++i) flood.push_back(ConnectTo(server.address()));
+  for (int i = 0; i < 300; ++i) flood.push_back(testing::ConnectLoopback(server.address()));
   {
     Connection c(server);  // a new connection, after the flood
     v1::PlanResponse response;
     const grpc::Status status =
         testing::CallPlan(c.stub.get(), testing::ScenarioRequest(1), &response, 10000ms);
-    EXPECT_TRUE(status.ok()) << status.error_message();
+    EXPECT_OK(status);
   }
   for (int fd : flood) close(fd);
   Connection c(server);
   v1::PlanResponse response;
-  EXPECT_TRUE(testing::CallPlan(c.stub.get(), testing::ScenarioRequest(2), &response, 10000ms).ok());
+  EXPECT_OK(testing::CallPlan(c.stub.get(), testing::ScenarioRequest(2), &response, 10000ms));
 }
 
 // A connection that never completes its handshake is closed after --handshake-timeout-ms.
 TEST(DescriptorLimits, ConnectionsThatNeverHandshakeAreClosed) {
   ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--handshake-timeout-ms", "300"});
   ASSERT_FALSE(server.address().empty());
-  const int fd = ConnectTo(server.address());
+  const int fd = testing::ConnectLoopback(server.address());
   ASSERT_GE(fd, 0);
   timeval timeout{20, 0};  // bounds the test; the server closes it long before
   setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
@@ -770,24 +471,8 @@ TEST(DescriptorLimits, HealthSaysNotServingWhileTheListenerIsDead) {
   // grpc.health.v1.Health/Check of the empty request; the reply's bytes: 08 01 SERVING, 08 02
   // NOT_SERVING ("" when the call fails).
   auto status_of = [&] {
-    grpc::ClientContext context;
-    context.set_deadline(testing::In(5s));
-    grpc::Slice empty("");
-    grpc::ByteBuffer request_bytes(&empty, 1), response_bytes;
-    grpc::GenericStub generic(channel);
-    grpc::CompletionQueue cq;
-    auto call = generic.PrepareUnaryCall(&context, "/grpc.health.v1.Health/Check", request_bytes, &cq);
-    call->StartCall();
-    grpc::Status status;
-    call->Finish(&response_bytes, &status, reinterpret_cast<void*>(1));
-    void* tag;
-    bool ok;
-    cq.Next(&tag, &ok);
     std::string bytes;
-    std::vector<grpc::Slice> slices;
-    if (status.ok() && response_bytes.Dump(&slices).ok()) {
-      for (const auto& slice : slices) bytes.append(reinterpret_cast<const char*>(slice.begin()), slice.size());
-    }
+    testing::HealthCheck(channel, &bytes);
     return bytes;
   };
   const std::string kServing("\x08\x01", 2), kNotServing("\x08\x02", 2);
@@ -795,24 +480,16 @@ TEST(DescriptorLimits, HealthSaysNotServingWhileTheListenerIsDead) {
   const rlimit tight{128, 128};
   ASSERT_EQ(prlimit(server.pid(), RLIMIT_NOFILE, &tight, nullptr), 0);
   std::vector<int> flood;
-  for (int i = 0; i < 200; ++i) flood.push_back(ConnectTo(server.address()));
+  for (int i = 0; i < 200; ++i) flood.push_back(testing::ConnectLoopback(server.address()));
   EXPECT_TRUE(Eventually([&] { return status_of() == kNotServing; }));
   for (int fd : flood) close(fd);
 }
 
 // ---------- addresses and logs ----------
 
-// Runs the server with `args` and returns its exit status and output; it should refuse at once
-// (`timeout` ends one that starts serving instead: status 124).
+// Runs the server with `args` and returns its exit code and output; it should refuse at once.
 std::pair<int, std::string> RunRefused(const std::string& args) {
-  const std::string command =
-      "timeout 10 " + std::string(RAPIDPLAN_SERVER_BINARY) + " " + args + " --listener-probe-ms 0 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  std::string output;
-  char buffer[256];
-  while (pipe && std::fgets(buffer, sizeof buffer, pipe)) output += buffer;
-  const int status = pipe ? pclose(pipe) : -1;
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+  return testing::RunServerToExit(RAPIDPLAN_SERVER_BINARY, args + " --listener-probe-ms 0");
 }
 
 TEST(Addresses, AListenAddressWithoutAPortIsRefused) {
@@ -835,7 +512,7 @@ TEST(Addresses, ANameIsLoopbackOnlyIfItResolvesToLoopback) {
 // 200 invalid requests in a burst log at most ~20 lines a second, and the next line says how many
 // were left out.
 TEST(Logs, RejectedRequestsAreLoggedAtABoundedRate) {
-  const std::string log_path = ::testing::TempDir() + "/rapidplan-limits-log.txt";
+  const std::string log_path = testing::TempPath("server.log");
   {
     ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"}, {}, log_path);
     ASSERT_FALSE(server.address().empty());

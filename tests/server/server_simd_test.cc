@@ -15,8 +15,9 @@
 #include "scenes/scenarios.h"
 #include "rapidplan/v1/planner.grpc.pb.h"
 #include "server/wire.h"
-#include "tests/server/e2e_helpers.h"
+#include "tests/support/server_calls.h"
 #include "tests/support/server_process.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
@@ -34,7 +35,7 @@ struct Connection {
     grpc::ClientContext context;
     context.set_deadline(testing::In(std::chrono::seconds(10)));
     v1::ServerInfo info;
-    EXPECT_TRUE(stub->GetServerInfo(&context, v1::GetServerInfoRequest(), &info).ok());
+    EXPECT_OK(stub->GetServerInfo(&context, v1::GetServerInfoRequest(), &info));
     return info;
   }
   std::unique_ptr<v1::Planner::Stub> stub;
@@ -76,8 +77,8 @@ TEST_F(ServerSimd, ScalarPathGivesTheSameTrajectoriesAndSaysSo) {
       v1::PlanResponse a, b;
       const grpc::Status sa = CallPlan(batched.stub.get(), request, &a);
       const grpc::Status sb = CallPlan(scalar.stub.get(), request, &b);
-      ASSERT_TRUE(sa.ok()) << sa.error_message();
-      ASSERT_TRUE(sb.ok()) << sb.error_message();
+      ASSERT_OK(sa);
+      ASSERT_OK(sb);
       EXPECT_EQ(a.stats().simd_target(), SimdTargetName());
       EXPECT_EQ(b.stats().simd_target(), kForcedScalarSimdTarget);
       ASSERT_EQ(a.found(), b.found());
@@ -122,7 +123,7 @@ TEST_F(ServerSimd, CheckGivesTheSameLabelsOnBothPaths) {
     grpc::ClientContext context;
     context.set_deadline(testing::In(std::chrono::seconds(30)));
     const grpc::Status status = c->stub->Check(&context, request, response);
-    ASSERT_TRUE(status.ok()) << status.error_message();
+    ASSERT_OK(status);
   }
   ASSERT_EQ(a.results_size(), 1000);
   ASSERT_EQ(b.results_size(), 1000);
@@ -145,7 +146,7 @@ TEST_F(ServerSimd, PlanBatchRepliesNameThePath) {
     context.set_deadline(testing::In(std::chrono::seconds(20)));
     v1::PlanBatchResponse response;
     const grpc::Status status = c->stub->PlanBatch(&context, request, &response);
-    ASSERT_TRUE(status.ok()) << status.error_message();
+    ASSERT_OK(status);
     ASSERT_EQ(response.results_size(), 4);
     for (const v1::PlanResponse& r : response.results()) {
       EXPECT_EQ(r.stats().simd_target(),
@@ -155,13 +156,9 @@ TEST_F(ServerSimd, PlanBatchRepliesNameThePath) {
 }
 
 TEST(ServerSimdFlags, HelpDocumentsScalarPath) {
-  FILE* pipe = popen(RAPIDPLAN_SERVER_BINARY " --help", "r");
-  ASSERT_NE(pipe, nullptr);
-  std::string text;
-  char buffer[4096];
-  while (size_t n = std::fread(buffer, 1, sizeof buffer, pipe)) text.append(buffer, n);
-  EXPECT_EQ(pclose(pipe), 0);
-  EXPECT_NE(text.find("--scalar-path"), std::string::npos) << text;
+  const testing::ProcessResult help = testing::RunProcess({RAPIDPLAN_SERVER_BINARY, "--help"});
+  EXPECT_EQ(help.exit_code, 0) << help.err;
+  EXPECT_NE(help.out.find("--scalar-path"), std::string::npos) << help.out;
 }
 
 }  // namespace

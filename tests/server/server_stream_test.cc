@@ -12,8 +12,9 @@
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
-#include "tests/server/e2e_helpers.h"
+#include "tests/support/server_calls.h"
 #include "tests/support/server_process.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
@@ -54,7 +55,7 @@ StreamRun OfferFrames(v1::Planner::Stub* stub, double rate_hz, uint64_t frames, 
 }
 
 void ExpectNoFrameLostSilently(const StreamRun& run) {
-  ASSERT_TRUE(run.status.ok()) << run.status.error_message();
+  ASSERT_OK(run.status);
   ASSERT_FALSE(run.replies.empty());
   uint64_t dropped = 0, previous = 0;
   for (const v1::PlanResponse& r : run.replies) {
@@ -163,7 +164,7 @@ TEST_F(StreamTest, AFrameWithoutATrajectoryGetsTheLastFeasibleOneAsFallback) {
     EXPECT_EQ(reply.stats().infeasible() + reply.stats().feasibility_undecided(),
               reply.stats().candidates());
   }
-  EXPECT_TRUE(stream.Finish().ok());
+  EXPECT_OK(stream.Finish());
 }
 
 TEST_F(StreamTest, AnInvalidFrameEndsTheSessionWithItsFieldNamed) {
@@ -183,12 +184,12 @@ TEST_F(StreamTest, AnInvalidFrameEndsTheSessionWithItsFieldNamed) {
       << status.error_message();
   // The server keeps serving.
   v1::PlanResponse response;
-  EXPECT_TRUE(testing::CallPlan(stub_.get(), testing::ScenarioRequest(1), &response).ok());
+  EXPECT_OK(testing::CallPlan(stub_.get(), testing::ScenarioRequest(1), &response));
 }
 
 TEST_F(StreamTest, AnEmptySessionEndsCleanly) {
   const StreamRun run = OfferFrames(stub_.get(), 30, 0, 5);
-  EXPECT_TRUE(run.status.ok()) << run.status.error_message();
+  EXPECT_OK(run.status);
   EXPECT_TRUE(run.replies.empty());
 }
 
@@ -231,7 +232,7 @@ TEST_F(StreamTest, ACancelledSessionFreesItsSlot) {
   v1::PlanResponse response;
   const grpc::Status status =
       testing::CallPlan(stub.get(), testing::ScenarioRequest(2), &response, 3000ms);
-  EXPECT_TRUE(status.ok()) << status.error_message();
+  EXPECT_OK(status);
 }
 
 }  // namespace

@@ -16,8 +16,9 @@
 #include "rapidplan/v1/planner.grpc.pb.h"
 #include "scenes/scenarios.h"
 #include "server/wire.h"
-#include "tests/server/e2e_helpers.h"
+#include "tests/support/server_calls.h"
 #include "tests/support/server_process.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
@@ -57,9 +58,9 @@ TEST_F(ServerThreadsTest, PlanWithATeamGivesTheSameTrajectoryAndReportsTheTeam) 
     for (uint64_t seed : {1, 2, 3}) {
       SCOPED_TRACE(std::string(scenario) + " seed " + std::to_string(seed));
       v1::PlanResponse one, two, defaulted;
-      ASSERT_TRUE(CallPlan(stub_.get(), LargePlan(seed, scenario, 1), &one).ok());
-      ASSERT_TRUE(CallPlan(stub_.get(), LargePlan(seed, scenario, 2), &two).ok());
-      ASSERT_TRUE(CallPlan(stub_.get(), LargePlan(seed, scenario, 0), &defaulted).ok());
+      ASSERT_OK(CallPlan(stub_.get(), LargePlan(seed, scenario, 1), &one));
+      ASSERT_OK(CallPlan(stub_.get(), LargePlan(seed, scenario, 2), &two));
+      ASSERT_OK(CallPlan(stub_.get(), LargePlan(seed, scenario, 0), &defaulted));
       EXPECT_EQ(one.stats().threads(), 1u);
       EXPECT_EQ(two.stats().threads(), 2u);
       EXPECT_EQ(defaulted.stats().threads(), 1u);  // the server default
@@ -75,30 +76,17 @@ TEST_F(ServerThreadsTest, PlanWithATeamGivesTheSameTrajectoryAndReportsTheTeam) 
 
 TEST_F(ServerThreadsTest, TeamIsCutToTheSlotsAndDepthScenesUseOne) {
   v1::PlanResponse response;
-  ASSERT_TRUE(CallPlan(stub_.get(), LargePlan(4, "stopping-prisms", 8), &response).ok());
+  ASSERT_OK(CallPlan(stub_.get(), LargePlan(4, "stopping-prisms", 8), &response));
   EXPECT_EQ(response.stats().threads(), 2u);  // --threads 2
   v1::PlanRequest depth = LargePlan(4, "rappids-160x120", 2);
   depth.mutable_budget()->set_max_candidates(2000);
-  ASSERT_TRUE(CallPlan(stub_.get(), depth, &response).ok());
+  ASSERT_OK(CallPlan(stub_.get(), depth, &response));
   EXPECT_EQ(response.stats().threads(), 1u);
 }
 
-// A Check request of `count` candidates of a scenario's problem.
 v1::CheckRequest CheckOf(const char* scenario, uint64_t seed, int count, bool ground_truth) {
-  Random rng(seed);
-  PlanProblem problem;
-  EXPECT_TRUE(DrawScenarioProblem(scenario, rng, &problem));
-  v1::PlanRequest plan;
-  PlanProblemToProto(problem, &plan);
-  v1::CheckRequest request;
-  *request.mutable_gravity() = plan.gravity();
-  *request.mutable_limits() = plan.limits();
-  *request.mutable_convex() = plan.convex();
-  request.set_ground_truth(ground_truth);
-  for (int i = 0; i < count; ++i) {
-    *request.add_items()->mutable_explicit_() =
-        TrajectoryToProto(DrawCandidate(problem.initial, problem.sampler, rng));
-  }
+  v1::CheckRequest request = testing::DrawCheckRequest(scenario, seed, count, ground_truth);
+  EXPECT_EQ(request.items_size(), count) << scenario;
   return request;
 }
 
@@ -108,9 +96,9 @@ TEST(ServerDefaultTeam, ThreadsZeroTakesTheServerDefault) {
   auto stub = v1::Planner::NewStub(
       grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials()));
   v1::PlanResponse response;
-  ASSERT_TRUE(CallPlan(stub.get(), LargePlan(5, "stopping-prisms", 0), &response).ok());
+  ASSERT_OK(CallPlan(stub.get(), LargePlan(5, "stopping-prisms", 0), &response));
   EXPECT_EQ(response.stats().threads(), 2u);
-  ASSERT_TRUE(CallPlan(stub.get(), LargePlan(5, "stopping-prisms", 1), &response).ok());
+  ASSERT_OK(CallPlan(stub.get(), LargePlan(5, "stopping-prisms", 1), &response));
   EXPECT_EQ(response.stats().threads(), 1u);
 }
 
@@ -158,9 +146,9 @@ TEST_F(ServerThreadsTest, CheckWithATeamGivesTheSameLabelsInRequestOrder) {
     v1::CheckRequest request = CheckOf(c.scenario, 9, c.count, c.ground_truth);
     v1::CheckResponse one, two;
     request.set_threads(1);
-    ASSERT_TRUE(CallCheck(stub_.get(), request, &one).ok());
+    ASSERT_OK(CallCheck(stub_.get(), request, &one));
     request.set_threads(2);
-    ASSERT_TRUE(CallCheck(stub_.get(), request, &two).ok());
+    ASSERT_OK(CallCheck(stub_.get(), request, &two));
     ASSERT_EQ(two.results_size(), c.count);
     EXPECT_EQ(Bytes(WithoutTimes(one)), Bytes(WithoutTimes(two)));
     int free = 0, collides = 0;
@@ -212,46 +200,6 @@ TEST(ServerWaitPolicy, OpenMpWaitsPassivelyUnlessTheCallerChose) {
   const std::string environment = EnvironmentOf(chosen.pid());
   EXPECT_NE(environment.find(std::string("OMP_WAIT_POLICY=active") + '\0'), std::string::npos);
   EXPECT_EQ(environment.find("OMP_WAIT_POLICY=passive"), std::string::npos);
-}
-
-// Not a test (no timing is asserted): run by hand with --gtest_also_run_disabled_tests
-// --gtest_filter='*TeamThroughput*' (under flock /tmp/rapidplan-bench.lock on a shared machine).
-// Through the server (--threads 2), 1 and 2 threads alternating, medians of 7: a Check of 20,000
-// stopping-prism trajectories (fast checker) and a 200,000-candidate stopping-prisms Plan.
-TEST_F(ServerThreadsTest, DISABLED_TeamThroughput) {
-  const v1::CheckRequest check = CheckOf("stopping-prisms", 12, 20000, false);
-  v1::PlanRequest plan = LargePlan(6, "stopping-prisms", 1);
-  plan.mutable_budget()->set_max_candidates(200000);
-  auto seconds = [](auto&& call) {
-    const auto start = std::chrono::steady_clock::now();
-    call();
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  };
-  std::vector<double> check_s[2], plan_s[2];
-  for (int run = 0; run < 7; ++run) {
-    for (uint32_t threads : {1u, 2u}) {
-      v1::CheckRequest c = check;
-      c.set_threads(threads);
-      v1::CheckResponse check_response;
-      check_s[threads - 1].push_back(
-          seconds([&] { ASSERT_TRUE(CallCheck(stub_.get(), c, &check_response).ok()); }));
-      plan.mutable_budget()->set_threads(threads);
-      v1::PlanResponse plan_response;
-      plan_s[threads - 1].push_back(
-          seconds([&] { ASSERT_TRUE(CallPlan(stub_.get(), plan, &plan_response).ok()); }));
-      ASSERT_EQ(plan_response.stats().threads(), threads);
-    }
-  }
-  auto median = [](std::vector<double> v) {
-    std::sort(v.begin(), v.end());
-    return v[v.size() / 2];
-  };
-  std::printf("Check 20000 items: 1 thread %.1f ms, 2 threads %.1f ms (x%.2f)\n",
-              1e3 * median(check_s[0]), 1e3 * median(check_s[1]),
-              median(check_s[0]) / median(check_s[1]));
-  std::printf("Plan 200000 candidates: 1 thread %.1f ms, 2 threads %.1f ms (x%.2f)\n",
-              1e3 * median(plan_s[0]), 1e3 * median(plan_s[1]),
-              median(plan_s[0]) / median(plan_s[1]));
 }
 
 }  // namespace

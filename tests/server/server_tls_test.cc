@@ -14,21 +14,16 @@
 #include <grpcpp/security/credentials.h>
 #include <gtest/gtest.h>
 
-#include "tests/server/e2e_helpers.h"
+#include "tests/support/server_calls.h"
 #include "tests/support/server_process.h"
+#include "tests/support/temp_files.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
 
 using namespace std::chrono_literals;
 using testing::ServerProcess;
-
-std::string Read(const std::string& path) {
-  std::ifstream in(path);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 int Run(const std::string& command) {
   const int status = std::system((command + " >/dev/null 2>&1").c_str());
@@ -39,9 +34,7 @@ int Run(const std::string& command) {
 class Certificates {
  public:
   Certificates() {
-    char dir_template[] = "/tmp/rapidplan-tls-XXXXXX";
-    dir_ = mkdtemp(dir_template);
-    const std::string d = dir_ + "/";
+    const std::string d = dir_.path() + "/";
     const std::string key = "-newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes";
     ok_ = Run("openssl req -x509 " + key + " -keyout " + d + "ca.key -out " + d +
               "ca.pem -days 1 -subj /CN=rapidplan-test-ca") == 0;
@@ -53,15 +46,12 @@ class Certificates {
                      "other.pem -days 1 -subj /CN=someone-else") == 0;
     std::ofstream(d + "token") << "s3cret-token\n";
   }
-  ~Certificates() {
-    if (!dir_.empty()) Run("rm -rf " + dir_);
-  }
   bool ok() const { return ok_; }
-  std::string Path(const std::string& name) const { return dir_ + "/" + name; }
+  std::string Path(const std::string& name) const { return dir_.Path(name); }
 
  private:
   bool Sign(const std::string& name, const std::string& cn, const std::string& extensions) {
-    const std::string d = dir_ + "/";
+    const std::string d = dir_.path() + "/";
     std::ofstream(d + name + ".ext") << extensions;
     return Run("openssl req -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes -keyout " + d +
                name + ".key -out " + d + name + ".csr -subj /CN=" + cn) == 0 &&
@@ -69,7 +59,7 @@ class Certificates {
                "ca.key -CAcreateserial -days 1 -out " + d + name + ".pem -extfile " + d + name +
                ".ext") == 0;
   }
-  std::string dir_;
+  testing::TempDir dir_;
   bool ok_ = false;
 };
 
@@ -83,10 +73,10 @@ class TlsTest : public ::testing::Test {
   std::shared_ptr<grpc::Channel> TlsChannel(const ServerProcess& server,
                                             const std::string& client = "") {
     grpc::SslCredentialsOptions options;
-    options.pem_root_certs = Read(certificates_->Path("ca.pem"));
+    options.pem_root_certs = testing::ReadFile(certificates_->Path("ca.pem"));
     if (!client.empty()) {
-      options.pem_private_key = Read(certificates_->Path(client + ".key"));
-      options.pem_cert_chain = Read(certificates_->Path(client + ".pem"));
+      options.pem_private_key = testing::ReadFile(certificates_->Path(client + ".key"));
+      options.pem_cert_chain = testing::ReadFile(certificates_->Path(client + ".pem"));
     }
     grpc::ChannelArguments args;
     args.SetSslTargetNameOverride("localhost");
@@ -119,11 +109,11 @@ TEST_F(TlsTest, TlsServerRefusesPlaintextAndServesTlsClients) {
   ASSERT_FALSE(server.address().empty());
   EXPECT_FALSE(Plan(grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials())).ok());
   const grpc::Status status = Plan(TlsChannel(server));
-  EXPECT_TRUE(status.ok()) << status.error_message();
+  EXPECT_OK(status);
   // The same with the IP address in the certificate's SAN, no name override.
   grpc::SslCredentialsOptions options;
-  options.pem_root_certs = Read(certificates_->Path("ca.pem"));
-  EXPECT_TRUE(Plan(grpc::CreateChannel(server.address(), grpc::SslCredentials(options))).ok());
+  options.pem_root_certs = testing::ReadFile(certificates_->Path("ca.pem"));
+  EXPECT_OK(Plan(grpc::CreateChannel(server.address(), grpc::SslCredentials(options))));
 }
 
 TEST_F(TlsTest, MutualTlsRequiresAClientCertificateFromTheGivenCa) {
@@ -135,7 +125,7 @@ TEST_F(TlsTest, MutualTlsRequiresAClientCertificateFromTheGivenCa) {
   EXPECT_FALSE(Plan(TlsChannel(server)).ok());           // no client certificate
   EXPECT_FALSE(Plan(TlsChannel(server, "other")).ok());  // signed by another CA
   const grpc::Status status = Plan(TlsChannel(server, "client"));
-  EXPECT_TRUE(status.ok()) << status.error_message();
+  EXPECT_OK(status);
 }
 
 TEST_F(TlsTest, BearerTokenFromAFileIsChecked) {
@@ -153,23 +143,11 @@ TEST_F(TlsTest, BearerTokenFromAFileIsChecked) {
   s = Plan(channel, "s3cret-token-and-more");
   EXPECT_EQ(s.error_code(), grpc::StatusCode::UNAUTHENTICATED) << s.error_message();
   s = Plan(channel, "s3cret-token");
-  EXPECT_TRUE(s.ok()) << s.error_message();
+  EXPECT_OK(s);
 
   // Health checks need no token (load balancers probe without one).
-  grpc::ClientContext context;
-  context.set_deadline(testing::In(5s));
-  grpc::Slice empty("");
-  grpc::ByteBuffer request(&empty, 1), response;
-  grpc::GenericStub generic(channel);
-  grpc::CompletionQueue cq;
-  auto call = generic.PrepareUnaryCall(&context, "/grpc.health.v1.Health/Check", request, &cq);
-  call->StartCall();
-  grpc::Status health;
-  call->Finish(&response, &health, reinterpret_cast<void*>(1));
-  void* tag;
-  bool ok;
-  ASSERT_TRUE(cq.Next(&tag, &ok));
-  EXPECT_TRUE(health.ok()) << health.error_message();
+  std::string reply;
+  EXPECT_OK(testing::HealthCheck(channel, &reply));
 }
 
 TEST_F(TlsTest, BearerTokenFromTheEnvironmentIsChecked) {
@@ -179,22 +157,13 @@ TEST_F(TlsTest, BearerTokenFromTheEnvironmentIsChecked) {
   const auto channel = TlsChannel(server);
   EXPECT_EQ(Plan(channel).error_code(), grpc::StatusCode::UNAUTHENTICATED);
   EXPECT_EQ(Plan(channel, "s3cret-token").error_code(), grpc::StatusCode::UNAUTHENTICATED);
-  EXPECT_TRUE(Plan(channel, "env-token").ok());
+  EXPECT_OK(Plan(channel, "env-token"));
 }
 
-// Runs the server with `flags` and returns its exit code and stderr (it must refuse to start).
+// Runs the server with `flags` and returns its exit code and output (it must refuse to start).
 std::pair<int, std::string> RunRefused(const std::string& flags) {
-  // `timeout`: a server that starts after all is stopped rather than hanging the test.
-  const std::string listen =
-      flags.find("--listen") == std::string::npos ? " --listen 127.0.0.1:0 " : " ";
-  const std::string command = "timeout 10 " + std::string(RAPIDPLAN_SERVER_BINARY) + listen +
-                              flags + " 2>&1 </dev/null";
-  FILE* pipe = popen(command.c_str(), "r");
-  std::string output;
-  char buffer[512];
-  while (pipe && std::fgets(buffer, sizeof buffer, pipe)) output += buffer;
-  const int status = pipe ? pclose(pipe) : -1;
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+  const std::string listen = flags.find("--listen") == std::string::npos ? "--listen 127.0.0.1:0 " : "";
+  return testing::RunServerToExit(RAPIDPLAN_SERVER_BINARY, listen + flags);
 }
 
 TEST_F(TlsTest, InconsistentSecurityFlagsAreRefusedAtStart) {

@@ -1,8 +1,5 @@
 // The server's parts without gRPC: admission (slots + bounded queue), statistics and their
 // Prometheus text, and the metrics HTTP endpoint on a real loopback socket.
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -17,6 +14,7 @@
 #include "server/admission.h"
 #include "server/metrics_http.h"
 #include "server/stats.h"
+#include "tests/support/http.h"
 
 namespace rapidplan {
 namespace {
@@ -133,24 +131,8 @@ TEST(Statistics, CountsAndHistogramsMatchTheRecordedCalls) {
   }
 }
 
-// One HTTP exchange on a real socket: sends `request`, returns all the server sent back.
 std::string HttpExchange(int port, const std::string& request) {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_port = htons(static_cast<uint16_t>(port));
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0) {
-    close(fd);
-    return "";
-  }
-  send(fd, request.data(), request.size(), MSG_NOSIGNAL);
-  std::string reply;
-  char buffer[4096];
-  ssize_t n;
-  while ((n = recv(fd, buffer, sizeof buffer, 0)) > 0) reply.append(buffer, static_cast<size_t>(n));
-  close(fd);
-  return reply;
+  return testing::HttpExchange("127.0.0.1:" + std::to_string(port), request);
 }
 
 TEST(MetricsHttp, ServesMetricsAndRefusesEverythingElse) {
@@ -174,12 +156,8 @@ TEST(MetricsHttp, ServesMetricsAndRefusesEverythingElse) {
   EXPECT_EQ(head.rfind("HTTP/1.1 200", 0), 0u);
   EXPECT_EQ(head.substr(head.find("\r\n\r\n") + 4), "");
   // A client that connects and sends nothing does not wedge it (2 s head timeout).
-  const int idle = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_port = htons(static_cast<uint16_t>(server.port()));
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ASSERT_EQ(connect(idle, reinterpret_cast<sockaddr*>(&address), sizeof address), 0);
+  const int idle = testing::ConnectLoopback("127.0.0.1:" + std::to_string(server.port()));
+  ASSERT_GE(idle, 0);
   EXPECT_EQ(HttpExchange(server.port(), "GET /metrics HTTP/1.1\r\n\r\n").rfind("HTTP/1.1 200", 0), 0u);
   close(idle);
   server.Stop();

@@ -3,9 +3,6 @@
 // 1024 x 10000 samples, PlanStream sessions that never send a frame (held until the server ends
 // them), and a flood of idle TCP connections. Prints one JSON object of outcome counts; exits 1 if
 // any probe got an answer other than the refusal it should (an OK, or the wrong code).
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -21,25 +18,14 @@
 #include <grpcpp/grpcpp.h>
 
 #include "rapidplan/v1/planner.grpc.pb.h"
-#include "tests/server/hostile_requests.h"
+#include "tests/support/hostile_requests.h"
+#include "tests/support/http.h"
+#include "tests/support/requests.h"
 
 namespace {
 
 using namespace std::chrono_literals;
 using rapidplan::v1::Planner;
-
-int ConnectTo(const std::string& address) {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_port = htons(static_cast<uint16_t>(std::stoi(address.substr(address.rfind(':') + 1))));
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
-    close(fd);
-    return -1;
-  }
-  return fd;
-}
 
 }  // namespace
 
@@ -77,7 +63,7 @@ int main(int argc, char** argv) {
   rapidplan::v1::PlanBatchRequest batch;
   for (int i = 0; i < 1024; ++i) {
     rapidplan::v1::PlanRequest* p = batch.add_problems();
-    *p = rapidplan::testing::ScenarioRequestFor(static_cast<uint64_t>(i + 1));
+    rapidplan::testing::DrawScenarioRequest("stopping-prisms", static_cast<uint64_t>(i + 1), p);
     p->set_sample_points(10000);
   }
   std::vector<std::thread> workers;
@@ -121,7 +107,7 @@ int main(int argc, char** argv) {
     while (std::chrono::steady_clock::now() < until) {
       std::vector<int> fds;
       for (int i = 0; i < flood; ++i) {
-        const int fd = ConnectTo(target);
+        const int fd = rapidplan::testing::ConnectLoopback(target);
         if (fd >= 0) fds.push_back(fd);
       }
       {

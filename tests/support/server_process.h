@@ -10,9 +10,13 @@
 
 #include <chrono>
 #include <cstdio>
+#include <sstream>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
+
+#include "tests/support/process.h"
 
 namespace rapidplan::testing {
 
@@ -105,5 +109,18 @@ class ServerProcess {
   bool exited_ = false;
   int status_ = 0;
 };
+
+// Runs `binary` with the space-separated `flags` to its end and returns its exit code and
+// stdout + stderr: for flags the server must refuse at start. One that starts serving instead is
+// killed after 10 s (exit code -1).
+inline std::pair<int, std::string> RunServerToExit(const std::string& binary, const std::string& flags) {
+  std::vector<std::string> argv = {binary};
+  std::istringstream words(flags);
+  for (std::string word; words >> word;) argv.push_back(word);
+  RunOptions options;
+  options.timeout = std::chrono::seconds(10);
+  const ProcessResult run = RunProcess(argv, options);
+  return {run.exit_code, run.output()};
+}
 
 }  // namespace rapidplan::testing

@@ -1,6 +1,6 @@
-// Hostile requests shared by server_limits_test and the soak's hostile client: PNG16 depth images
-// built byte by byte (so their compressed stream can hold more than the image), and depth Plan
-// requests carrying them.
+// Hostile requests shared by server_limits_test and the soak's hostile client (no GoogleTest):
+// PNG16 depth images built byte by byte (so their compressed stream can hold more than the
+// image), depth Plan requests carrying them, and polytopes that are costly to validate.
 #pragma once
 
 #include <zlib.h>
@@ -11,11 +11,8 @@
 #include <string>
 #include <vector>
 
-#include "kernels/planner.h"
-#include "kernels/random.h"
 #include "rapidplan/v1/planner.pb.h"
-#include "scenes/scenarios.h"
-#include "server/wire.h"
+#include "tests/support/requests.h"
 
 namespace rapidplan::testing {
 
@@ -84,11 +81,8 @@ inline std::string Gray16Png(int width, int height, const std::vector<uint16_t>&
 
 // A depth Plan request (rappids-160x120) with its image sent as PNG16 in millimetres.
 inline v1::PlanRequest PngDepthRequest(uint64_t extra_zeros) {
-  Random rng(21);
-  PlanProblem problem;
-  if (!DrawScenarioProblem("rappids-160x120", rng, &problem)) return {};
   v1::PlanRequest request;
-  PlanProblemToProto(problem, &request);
+  if (!DrawScenarioRequest("rappids-160x120", 21, &request)) return {};
   v1::DepthImage* image = request.mutable_depth()->mutable_image();
   const int width = static_cast<int>(image->intrinsics().width());
   const int height = static_cast<int>(image->intrinsics().height());
@@ -106,13 +100,75 @@ inline v1::PlanRequest PngDepthRequest(uint64_t extra_zeros) {
   return request;
 }
 
-// A stopping-prisms Plan request drawn from `seed` (100 candidates).
-inline v1::PlanRequest ScenarioRequestFor(uint64_t seed) {
-  Random rng(seed);
-  PlanProblem problem;
-  v1::PlanRequest request;
-  if (DrawScenarioProblem("stopping-prisms", rng, &problem)) PlanProblemToProto(problem, &request);
+// PngDepthRequest's problem with a 2048 x 2048 PNG16 image (every pixel 3 m; ~9 kB on the wire
+// without extra zeros), the largest image the default limits accept.
+inline v1::PlanRequest Png2048DepthRequest(uint64_t extra_zeros) {
+  v1::PlanRequest request = PngDepthRequest(0);
+  v1::DepthImage* image = request.mutable_depth()->mutable_image();
+  image->mutable_intrinsics()->set_width(2048);
+  image->mutable_intrinsics()->set_height(2048);
+  image->mutable_intrinsics()->set_cx(1024);
+  image->mutable_intrinsics()->set_cy(1024);
+  image->set_data(Gray16Png(2048, 2048, std::vector<uint16_t>(2048 * 2048, 3000), extra_zeros));
   return request;
+}
+
+// A prism over a regular 32-gon (34 planes, 64 vertices) centred at (x, y, 0), away from the
+// stopping-prisms scene: a valid polytope whose validation costs ~34^4 plane operations.
+inline v1::Obstacle Prism32(double x, double y) {
+  constexpr int kSides = 32;
+  constexpr double kPi = 3.14159265358979323846;
+  v1::Obstacle o;
+  v1::ConvexPolytope* p = o.mutable_polytope();
+  auto vec = [](v1::Vec3* v, double a, double b, double c) { v->set_x(a), v->set_y(b), v->set_z(c); };
+  for (int k = 0; k < kSides; ++k) {
+    const double mid = 2 * kPi * (k + 0.5) / kSides;
+    v1::Plane* plane = p->add_planes();
+    vec(plane->mutable_normal(), std::cos(mid), std::sin(mid), 0);
+    plane->set_offset(std::cos(mid) * x + std::sin(mid) * y + std::cos(kPi / kSides));
+  }
+  v1::Plane* top = p->add_planes();
+  vec(top->mutable_normal(), 0, 0, 1);
+  top->set_offset(1);
+  v1::Plane* bottom = p->add_planes();
+  vec(bottom->mutable_normal(), 0, 0, -1);
+  bottom->set_offset(1);
+  for (int k = 0; k < kSides; ++k) {
+    const double a = 2 * kPi * k / kSides;
+    vec(p->add_vertices(), x + std::cos(a), y + std::sin(a), 1);
+    vec(p->add_vertices(), x + std::cos(a), y + std::sin(a), -1);
+  }
+  return o;
+}
+
+// A bipyramid over a regular 32-gon centred at (x, y, 0): 64 triangular faces, 34 vertices, the
+// most planes a polytope may have, so its validation costs ~64^4 plane operations (~2 ms) for
+// ~4 kB on the wire.
+inline v1::Obstacle Bipyramid32(double x, double y) {
+  constexpr int kSides = 32;
+  constexpr double kPi = 3.14159265358979323846;
+  v1::Obstacle o;
+  v1::ConvexPolytope* p = o.mutable_polytope();
+  auto vec = [](v1::Vec3* v, double a, double b, double c) { v->set_x(a), v->set_y(b), v->set_z(c); };
+  const double h = std::cos(kPi / kSides);  // the side faces' distance from the axis at z = 0
+  for (int k = 0; k < kSides; ++k) {
+    const double mid = 2 * kPi * (k + 0.5) / kSides;
+    for (double up : {1.0, -1.0}) {
+      // Through (cos a_k, sin a_k, 0), (cos a_k+1, sin a_k+1, 0) and (0, 0, up): normal
+      // (cos mid, sin mid, up h) / |.|, offset h / |.| (relative to the centre).
+      const double n = std::sqrt(1 + h * h);
+      v1::Plane* plane = p->add_planes();
+      vec(plane->mutable_normal(), std::cos(mid) / n, std::sin(mid) / n, up * h / n);
+      plane->set_offset((std::cos(mid) * x + std::sin(mid) * y + h) / n);
+    }
+  }
+  for (int k = 0; k < kSides; ++k) {
+    const double a = 2 * kPi * k / kSides;
+    vec(p->add_vertices(), x + std::cos(a), y + std::sin(a), 0);
+  }
+  vec(p->add_vertices(), x, y, 1);
+  vec(p->add_vertices(), x, y, -1);
+  return o;
 }
 
 }  // namespace rapidplan::testing
