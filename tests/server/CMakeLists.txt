@@ -21,3 +21,6 @@ target_link_libraries(server_limits_test PRIVATE rapidplan_service PNG::PNG ZLIB
 # The soak's hostile client (scripts/soak --hostile); not a test.
 add_executable(soak_hostile soak_hostile.cc)
 target_link_libraries(soak_hostile PRIVATE rapidplan_wire rapidplan_scenes gRPC::grpc++ ZLIB::ZLIB)
+
+# server/wire.h on its own: conversion round trips and the validation rules, no server.
+rapidplan_test(wire_test wire_test.cc LIBS rapidplan_wire rapidplan_scenes)
