@@ -9,4 +9,4 @@ add_test(NAME python_pip_install_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/pip_install_test.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(python_package_test python_pip_install_test PROPERTIES
   ENVIRONMENT "RAPIDPLAN_SERVER_BINARY=$<TARGET_FILE:rapidplan-server>;PYTHONDONTWRITEBYTECODE=1"
-  TIMEOUT 300)
+  TIMEOUT 300 LABELS e2e)

@@ -1,11 +1,11 @@
 # Server tests beyond server_e2e_test (registered in ../CMakeLists.txt).
-rapidplan_test(server_units_test server_units_test.cc LIBS rapidplan_service)
+rapidplan_test(server_units_test LABEL unit server_units_test.cc LIBS rapidplan_service)
 
 # End to end: each starts the real rapidplan-server binary on a loopback port.
 foreach(name server_hardening_test server_stream_test server_tls_test server_simd_test
              server_threads_test server_depth_real_test server_label_test
              server_limits_test)
-  rapidplan_test(${name} ${name}.cc LIBS rapidplan_wire rapidplan_scenes gRPC::grpc++)
+  rapidplan_test(${name} LABEL e2e ${name}.cc LIBS rapidplan_wire rapidplan_scenes gRPC::grpc++)
   target_compile_definitions(${name} PRIVATE
                              RAPIDPLAN_SERVER_BINARY="$<TARGET_FILE:rapidplan-server>"
                              RAPIDPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -23,4 +23,4 @@ add_executable(soak_hostile soak_hostile.cc)
 target_link_libraries(soak_hostile PRIVATE rapidplan_wire rapidplan_scenes gRPC::grpc++ ZLIB::ZLIB)
 
 # server/wire.h on its own: conversion round trips and the validation rules, no server.
-rapidplan_test(wire_test wire_test.cc LIBS rapidplan_wire rapidplan_scenes)
+rapidplan_test(wire_test LABEL unit wire_test.cc LIBS rapidplan_wire rapidplan_scenes)
