@@ -25,10 +25,12 @@ std::string Kinds(const std::vector<Violation>& v) {
   return out;
 }
 
-// A problem of the scenario and the planner's own answer, for the first seed that finds one.
+// A problem of the scenario and the planner's own answer, for the first of kSeedsTried seeds from
+// `seed` that finds one; a failure (not a hang) when none does.
+constexpr uint64_t kSeedsTried = 50;
 void PlannedAnswer(const std::string& scenario, uint64_t seed, PlanProblem* problem,
                    Trajectory* answer) {
-  for (uint64_t s = seed;; ++s) {
+  for (uint64_t s = seed; s < seed + kSeedsTried; ++s) {
     Random rng(s);
     ASSERT_TRUE(DrawScenarioProblem(scenario, rng, problem));
     const PlanResult result = Plan(*problem);
@@ -37,6 +39,7 @@ void PlannedAnswer(const std::string& scenario, uint64_t seed, PlanProblem* prob
       return;
     }
   }
+  FAIL() << scenario << ": no plan found for seeds " << seed << " to " << seed + kSeedsTried - 1;
 }
 
 TEST(VerifyPlanAnswer, ThePlannersAnswersPassOnEveryScenario) {

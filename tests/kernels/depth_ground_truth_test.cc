@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 
 #include "kernels/random.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
@@ -28,14 +29,14 @@ DepthImage MakeImage(const CameraIntrinsics& in, const std::vector<float>& metre
                      const DepthOptions& options) {
   DepthImage image;
   const Status s = DepthImage::FromFloat32(in, metres.data(), metres.size(), options, &image);
-  EXPECT_TRUE(s.ok()) << s.message();
+  EXPECT_OK(s);
   return image;
 }
 
 std::unique_ptr<DepthGroundTruth> MakeTruth(const DepthImage& image) {
   std::unique_ptr<DepthGroundTruth> truth;
   const Status s = DepthGroundTruth::Create(image, &truth);
-  EXPECT_TRUE(s.ok()) << s.message();
+  EXPECT_OK(s);
   return truth;
 }
 
@@ -676,17 +677,7 @@ std::vector<float> TwoStrips(const CameraIntrinsics& in, Random& rng, double max
   return metres;
 }
 
-// Resident memory of this process (Linux), MB; 0 where /proc is not available.
-double ResidentMegabytes() {
-  std::FILE* file = std::fopen("/proc/self/statm", "r");
-  if (file == nullptr) return 0;
-  long pages = 0, resident = 0;
-  const int read = std::fscanf(file, "%ld %ld", &pages, &resident);
-  std::fclose(file);
-  return read == 2 ? resident * 4096.0 / (1 << 20) : 0;
-}
-
-TEST(DepthGroundTruthSize, ReportsQuadsAndBuildTime) {
+TEST(DepthGroundTruthSize, CountsTheQuads) {
   struct Case {
     const char* name;
     CameraIntrinsics in;
@@ -699,12 +690,7 @@ TEST(DepthGroundTruthSize, ReportsQuadsAndBuildTime) {
   for (const Case& c : cases) {
     Random rng(70);
     const DepthImage image = MakeImage(c.in, c.floor ? SlantedFloor(c.in) : TwoStrips(c.in, rng, 10), DepthOptions());
-    const double resident_before = ResidentMegabytes();
-    const auto start = std::chrono::steady_clock::now();
     const auto truth = MakeTruth(image);
-    const double megabytes = ResidentMegabytes() - resident_before;
-    const double ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     ASSERT_NE(truth, nullptr);
     const int64_t pixels = static_cast<int64_t>(c.in.width) * c.in.height;
     if (c.floor) {
@@ -712,20 +698,19 @@ TEST(DepthGroundTruthSize, ReportsQuadsAndBuildTime) {
       const int64_t walls = (c.in.width - 1) * c.in.height + c.in.width * (c.in.height - 1);
       EXPECT_EQ(truth->quad_count(), pixels + walls + 2 * 2 * (c.in.width + c.in.height));
     }
-    std::printf("[ size ] %s: %lld quads (%lld triangles), built in %.1f ms, +%.0f MB resident\n",
-                c.name, static_cast<long long>(truth->quad_count()),
-                static_cast<long long>(2 * truth->quad_count()), ms, megabytes);
+    std::printf("[ size ] %s: %lld quads (%lld triangles)\n", c.name,
+                static_cast<long long>(truth->quad_count()),
+                static_cast<long long>(2 * truth->quad_count()));
   }
 }
 
-TEST(DepthGroundTruthSpeed, ReportsTimePerCheckAt160x120) {
+TEST(DepthGroundTruthCheck, TwoStripsAt160x120HaveFreeAndCollidingTrajectories) {
   const CameraIntrinsics in = CameraIntrinsics{160, 120, 96.66, 96.66, 79.5, 59.5};
   Random rng(80);
   const auto truth = MakeTruth(MakeImage(in, TwoStrips(in, rng, 10), DepthOptions()));
   constexpr int kTrajectories = 200;
   int free = 0;
   int64_t queries = 0;
-  const auto start = std::chrono::steady_clock::now();
   for (int i = 0; i < kTrajectories; ++i) {
     const VehicleState initial{Vec3::Zero(),
                                Vec3(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(0, 4)),
@@ -738,12 +723,8 @@ TEST(DepthGroundTruthSpeed, ReportsTimePerCheckAt160x120) {
     free += r.label == CollisionLabel::kFree;
     queries += r.queries;
   }
-  const double us =
-      std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
-  std::printf("[ speed ] 160x120 two strips: %.1f us per Check (%.0f queries, %.2f us per query), "
-              "%d of %d FREE\n",
-              us / kTrajectories, static_cast<double>(queries) / kTrajectories, us / queries, free,
-              kTrajectories);
+  std::printf("[ labels ] 160x120 two strips: %.0f queries per Check, %d of %d FREE\n",
+              static_cast<double>(queries) / kTrajectories, free, kTrajectories);
   EXPECT_GT(free, 0);
   EXPECT_LT(free, kTrajectories);
 }

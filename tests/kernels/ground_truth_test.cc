@@ -15,6 +15,7 @@
 #include "kernels/random.h"
 #include "scenes/scenarios.h"
 #include "tests/kernels/shapes.h"
+#include "tests/support/status_matchers.h"
 
 namespace rapidplan {
 namespace {
@@ -41,14 +42,14 @@ ConvexObstacle ThrownBall(const Vec3& release, const Vec3& v0, double radius) {
 ConvexObstacle RandomPolytopeObstacle(Random& rng) {
   const testing::PolytopeSpec spec = testing::RandomPolytope(rng);
   auto polytope = std::make_shared<Polytope>();
-  EXPECT_TRUE(Polytope::Create(spec.normals, spec.offsets, spec.vertices, polytope.get()).ok());
+  EXPECT_OK(Polytope::Create(spec.normals, spec.offsets, spec.vertices, polytope.get()));
   return ConvexObstacle::MakePolytope(polytope);
 }
 
 std::unique_ptr<GroundTruth> Build(const ConvexScene& scene) {
   std::unique_ptr<GroundTruth> truth;
   const Status status = GroundTruth::Create(scene, {}, &truth);
-  EXPECT_TRUE(status.ok()) << status.message();
+  EXPECT_OK(status);
   return truth;
 }
 
@@ -167,7 +168,7 @@ TriangleMesh TorusMesh(const Vec3& center) {
 TEST(GroundTruthDistance, ClosedNonConvexMeshHasAnInsideByRayParity) {
   const Vec3 center(0.5, -0.5, 0.25);
   std::unique_ptr<GroundTruth> truth;
-  ASSERT_TRUE(GroundTruth::Create(ConvexScene{}, {TorusMesh(center)}, &truth).ok());
+  ASSERT_OK(GroundTruth::Create(ConvexScene{}, {TorusMesh(center)}, &truth));
   ASSERT_TRUE(truth->MeshIsClosed(0));
   Random rng(14);
   int inside = 0;
@@ -209,7 +210,6 @@ TEST(GroundTruthProperty, FastCheckerNeverSaysFreeWhenGroundTruthCollides) {
   int contradictions = 0, limit_hits = 0;
   long trajectories = 0, queries = 0;
   double worst_excess = -INFINITY;  // how far a FREE clearance exceeds the 1000-sample minimum
-  double check_seconds = 0;
   for (int scene_index = 0; scene_index < 500; ++scene_index) {
     // One to four obstacles: the random sphere of section 5.4, a rotated box (down to thin
     // plates), a thrown ball crossing the volume, and sometimes a cylinder or a polytope.
@@ -239,9 +239,7 @@ TEST(GroundTruthProperty, FastCheckerNeverSaysFreeWhenGroundTruthCollides) {
       const Trajectory traj = DrawRandomSphereTrajectory(rng);
       const double radius = rng.Uniform(0, 0.5);
       const CollisionLabel fast = CheckCollision(traj, scene, radius, 0.002);
-      const auto start = std::chrono::steady_clock::now();
       const GroundTruthResult gt = truth->Check(traj, radius, kTolerance);
-      check_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       queries += gt.queries;
       limit_hits += gt.query_limit_reached;
       confusion.Add(gt.label, fast);
@@ -275,9 +273,8 @@ TEST(GroundTruthProperty, FastCheckerNeverSaysFreeWhenGroundTruthCollides) {
               confusion.counts[0][2]);
   std::printf("  GT COLLIDES  %10ld %14ld %15ld\n", confusion.counts[1][0], confusion.counts[1][1],
               confusion.counts[1][2]);
-  std::printf("ground truth: %.1f us and %.0f queries per check (mean), %d query-limit hits\n",
-              1e6 * check_seconds / trajectories, static_cast<double>(queries) / trajectories,
-              limit_hits);
+  std::printf("ground truth: %.0f queries per check (mean), %d query-limit hits\n",
+              static_cast<double>(queries) / trajectories, limit_hits);
   std::printf("FREE clearance minus the 1000-sample minimum: at most %.2e m\n", worst_excess);
   EXPECT_EQ(contradictions, 0);
   EXPECT_EQ(limit_hits, 0);
