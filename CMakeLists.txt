@@ -19,6 +19,16 @@ endif()
 # machine.
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
+# Sanitizers for every target (scripts/sanitize builds the unit tests with
+# -DRAPIDPLAN_SANITIZE=address,undefined into build-asan/). Any finding aborts the process, so a
+# test with a finding fails. Empty (off) in the normal build.
+set(RAPIDPLAN_SANITIZE "" CACHE STRING "Comma-separated -fsanitize= list, e.g. address,undefined")
+if(RAPIDPLAN_SANITIZE)
+  add_compile_options(-fsanitize=${RAPIDPLAN_SANITIZE} -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=${RAPIDPLAN_SANITIZE})
+endif()
+
 # libFuzzer targets (fuzz/, run by scripts/fuzz): clang only, every library instrumented with
 # ASan + UBSan. Off in the normal build.
 option(RAPIDPLAN_FUZZ "Build the libFuzzer targets in fuzz/ (clang; ASan + UBSan everywhere)" OFF)
