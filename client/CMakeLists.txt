@@ -3,6 +3,9 @@
 find_package(PNG REQUIRED)
 add_library(rapidplan_client STATIC
   check_command.cc
+  fly.cc
+  fly_report.cc
+  fly_world.cc
   histogram.cc
   html_report.cc
   info_command.cc

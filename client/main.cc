@@ -4,6 +4,7 @@
 //   rapidplan-client loadtest --target ADDR --scenario NAME (--requests N | --duration S) ...
 //   rapidplan-client check    --target ADDR --scene FILE --trajectories FILE [--ground-truth]
 //   rapidplan-client info     --target ADDR
+//   rapidplan-client fly      --target ADDR[,ADDR...] --world tunnel|forest|FILE --flights N --seed K
 //
 // What a user needs to know:
 //  - Exit codes: 0 success; 1 an RPC failed (printed as `error: CODE: message` on stderr) or, for
@@ -36,6 +37,7 @@
 #include <CLI/CLI.hpp>
 
 #include "client/check_command.h"
+#include "client/fly.h"
 #include "client/info_command.h"
 #include "client/loadtest.h"
 #include "client/plan_command.h"
@@ -478,8 +480,119 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
 
+  // ---------- fly ----------
+  rapidplan::FlyOptions fly;
+  std::vector<double> fly_start, fly_goal, fly_direction, fly_resolution;
+  double fly_goal_radius = 0;
+  bool fly_no_noise = false;
+  CLI::App* fly_cmd = app.add_subcommand(
+      "fly",
+      "Closed-loop flights through a rendered world (docs/flight.md): at every camera frame the\n"
+      "vehicle's state and a depth image rendered from its camera (noise and dropout on by\n"
+      "default, sent as a 16-bit PNG in millimetres) go over PlanStream in the world frame; the\n"
+      "vehicle tracks the newest plan from its arrival (measured latency plus --extra-delay-ms, in\n"
+      "simulated time), keeps its plan when a stage finds none, and turns its exploration\n"
+      "direction 90 degrees right when at rest and stuck. Tracking is perfect. The flown path is\n"
+      "judged against the world with the exact ground truth: any contact ends the flight as a\n"
+      "collision. Exit code 0 when no flight collided or failed, else 1.");
+  fly_cmd->add_option("--target", fly.target,
+                      "server address host:port; several as a comma list of ip:port (gRPC "
+                      "round_robin: each flight's stream goes to the next server)")
+      ->required();
+  fly_cmd->add_option("--world", fly.world,
+                      "tunnel (the paper's U-shaped tunnel, seeded obstacles), forest (seeded "
+                      "trunks) or an OBJ file (needs --start and --goal)")
+      ->capture_default_str();
+  fly_cmd->add_option("--flights", fly.flights, "number of flights (Monte Carlo)")->capture_default_str();
+  fly_cmd->add_option("--seed", fly.seed, "seed of the worlds, the sensor noise and the planner")
+      ->capture_default_str();
+  fly_cmd->add_option("--parallel", fly.parallel,
+                      "flights at a time (0: as many as --target addresses)")
+      ->capture_default_str();
+  fly_cmd->add_option("--report-json", fly.report_json, "write the JSON report to this file");
+  fly_cmd->add_option("--report-html", fly.report_html,
+                      "write a self-contained HTML report (top and side views, charts, depth frames)");
+  fly_cmd->add_flag("--quiet", fly.quiet, "no line per flight on stderr");
+  AddVec3(fly_cmd, "--start", &fly_start, "start position (m, world frame)", "the world's");
+  AddVec3(fly_cmd, "--goal", &fly_goal, "centre of the goal region (m)", "the world's");
+  fly_cmd->add_option("--goal-radius", fly_goal_radius, "radius of the goal region (m; default: the world's, 1.5)");
+  AddVec3(fly_cmd, "--direction", &fly_direction, "initial exploration direction (horizontal)",
+          "the world's");
+  fly_cmd->add_option("--rate", fly.rate_hz, "camera frame rate (Hz)")->capture_default_str();
+  fly_cmd->add_option("--resolution", fly_resolution, "image width and height (pixels)")
+      ->expected(2)->default_str("640 480");
+  fly_cmd->add_option("--focal", fly.focal_px, "focal length fx = fy (pixels; D435-like at 640x480)")
+      ->capture_default_str();
+  fly_cmd->add_option("--min-range", fly.min_range, "sensor minimum range (m)")->capture_default_str();
+  fly_cmd->add_option("--max-range", fly.max_range, "sensor maximum range (m); rays meeting nothing "
+                      "read it")->capture_default_str();
+  fly_cmd->add_option("--fov-free-within", fly.fov_free_within, "the paper's l (m)")->capture_default_str();
+  fly_cmd->add_flag("--no-noise", fly_no_noise, "a perfect sensor: no depth noise, no dropout");
+  fly_cmd->add_option("--noise-sigma0", fly.noise_sigma0, "depth noise sigma(z) = s0 + s2 z^2: s0 (m)")
+      ->capture_default_str();
+  fly_cmd->add_option("--noise-sigma2", fly.noise_sigma2, "... s2 (1/m)")->capture_default_str();
+  fly_cmd->add_option("--dropout", fly.dropout, "no-return probability per pixel")->capture_default_str();
+  fly_cmd->add_option("--edge-dropout", fly.edge_dropout,
+                      "no-return probability of a pixel on the far side of a depth edge")
+      ->capture_default_str();
+  fly_cmd->add_option("--blobs", fly.blobs, "no-return blobs per frame (radius 2-10 px)")
+      ->capture_default_str();
+  fly_cmd->add_option("--state-noise-position", fly.state_noise_position,
+                      "sigma of the estimated position sent (m per axis)")->capture_default_str();
+  fly_cmd->add_option("--state-noise-velocity", fly.state_noise_velocity,
+                      "sigma of the estimated velocity sent (m/s per axis)")->capture_default_str();
+  fly_cmd->add_option("--budget-ms", fly.budget_ms, "planning time per frame (ms)")->capture_default_str();
+  fly_cmd->add_option("--candidates", fly.candidates, "most candidates per frame (0: no count limit)")
+      ->capture_default_str();
+  fly_cmd->add_option("--target-depth-min", fly.target_depth_min,
+                      "candidates end at a pixel deprojected to a depth from here (m)")
+      ->capture_default_str();
+  fly_cmd->add_option("--target-depth-max", fly.target_depth_max, "... to here (m)")->capture_default_str();
+  fly_cmd->add_option("--duration-min", fly.duration_min, "shortest candidate (s)")->capture_default_str();
+  fly_cmd->add_option("--duration-max", fly.duration_max, "longest candidate (s)")->capture_default_str();
+  fly_cmd->add_option("--guidance", fly.guidance,
+                      "explore: the cost (6.6) along the exploration direction (the paper); goal: "
+                      "the distance to the goal")
+      ->capture_default_str();
+  fly_cmd->add_option("--stuck-stages", fly.stuck_stages,
+                      "stages at rest finding nothing before the direction turns right")
+      ->capture_default_str();
+  fly_cmd->add_option("--thrust-min", fly.thrust_min, "least mass-normalised thrust (m/s^2)")
+      ->capture_default_str();
+  fly_cmd->add_option("--thrust-max", fly.thrust_max, "greatest mass-normalised thrust (m/s^2)")
+      ->capture_default_str();
+  fly_cmd->add_option("--body-rate-max", fly.body_rate_max, "greatest body rate (rad/s)")
+      ->capture_default_str();
+  fly_cmd->add_option("--radius", fly.radius, "vehicle radius (m)")->capture_default_str();
+  fly_cmd->add_option("--extra-delay-ms", fly.extra_delay_ms,
+                      "simulated delay added to every reply's latency (ms)")->capture_default_str();
+  fly_cmd->add_option("--sim-latency-ms", fly.sim_latency_ms,
+                      "simulate this latency instead of the measured one (ms; < 0: measured); with "
+                      "--candidates and --budget-ms 0 a flight is then deterministic")
+      ->capture_default_str();
+  fly_cmd->add_option("--max-time", fly.max_time_s, "end a flight after this simulated time (s)")
+      ->capture_default_str();
+  fly_cmd->add_option("--report-frames", fly.frames_per_report,
+                      "depth frames of flight 0 shown in the HTML report")->capture_default_str();
+  fly_cmd->callback([&] {
+    if (!fly_start.empty()) fly.overrides.start = ToVec3(fly_start);
+    if (!fly_goal.empty()) fly.overrides.goal = ToVec3(fly_goal);
+    if (!fly_direction.empty()) fly.overrides.direction = ToVec3(fly_direction);
+    if (fly_cmd->count("--goal-radius")) {
+      if (!(fly_goal_radius > 0)) throw CLI::ValidationError("--goal-radius must be positive");
+      fly.overrides.goal_radius = fly_goal_radius;
+    }
+    if (!fly_resolution.empty()) {
+      fly.width = static_cast<int>(fly_resolution[0]);
+      fly.height = static_cast<int>(fly_resolution[1]);
+      if (!fly_cmd->count("--focal")) fly.focal_px = 386.0 * fly.width / 640.0;
+    }
+    if (fly_no_noise) fly.noise = false;
+    Check(rapidplan::ValidateFlyOptions(fly));
+  });
+
   SecurityFlags security;
-  for (CLI::App* command : {plan_cmd, load_cmd, check_cmd, info_cmd}) {
+  for (CLI::App* command : {plan_cmd, load_cmd, check_cmd, info_cmd, fly_cmd}) {
     AddSecurityFlags(command, &security);
   }
 
@@ -499,5 +612,6 @@ int main(int argc, char** argv) {
   if (*plan_cmd) return rapidplan::RunPlanCommand(plan);
   if (*load_cmd) return rapidplan::RunLoadtestCommand(load);
   if (*check_cmd) return rapidplan::RunCheckCommand(check, check_deadline->count() > 0);
+  if (*fly_cmd) return rapidplan::RunFlyCommand(fly);
   return rapidplan::RunInfoCommand(info);
 }
