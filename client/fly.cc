@@ -275,7 +275,6 @@ FlightResult Flight::Run() {
   tracked_.hover = world_.start;
   Vec3 direction = world_.initial_direction;
   const double tick = 1.0 / o_.rate_hz;
-  const double start_to_goal = (world_.goal - world_.start).norm();
   const bool record_shots = r.index == 0 && o_.frames_per_report > 0;
   const int shot_every = std::max(1, static_cast<int>(std::lround(o_.rate_hz)));
   std::vector<double> latencies;
@@ -395,7 +394,11 @@ FlightResult Flight::Run() {
     r.colliding_left_fov += reply.stats().colliding_left_field_of_view();
     r.colliding_no_pyramid += reply.stats().colliding_no_pyramid();
     r.colliding_refused += reply.stats().colliding_refused();
-    for (const v1::Diagnostic& d : reply.diagnostics()) ++r.diagnostics[DiagnosticName(d.code())];
+    for (const v1::Diagnostic& d : reply.diagnostics()) {
+      ++r.diagnostics[DiagnosticName(d.code())];
+      r.stage_log.back().diagnostic += (r.stage_log.back().diagnostic.empty() ? "" : ",") +
+                                       DiagnosticName(d.code());
+    }
 
     FlyFrameShot shot;
     const bool take_shot = record_shots && tick_index % shot_every == 0;
@@ -492,7 +495,8 @@ FlightResult Flight::Run() {
   }
   const Vec3 final_position = r.path.empty() ? world_.start : r.path.back().position;
   r.goal_distance = (final_position - world_.goal).norm();
-  r.progress = start_to_goal - r.goal_distance;
+  r.route_length = RouteLength(world_);
+  r.progress = r.reached_goal ? r.route_length : RouteProgress(world_, final_position);
   if (!std::isfinite(r.min_clearance)) r.min_clearance = 0;
   // Keep a few evenly spaced depth frames.
   if (static_cast<int>(r.shots.size()) > o_.frames_per_report) {

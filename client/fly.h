@@ -47,6 +47,7 @@ struct FlyOptions {
   uint64_t seed = 1;
   int parallel = 0;  // flights at a time; 0 = as many as addresses in target
   std::string report_json, report_html;
+  bool report_stages = false;  // the JSON rows also list every stage
   bool quiet = false;
 
   // Sensor (D435-like at 640x480).
@@ -95,6 +96,7 @@ struct FlyStage {
   uint64_t candidates = 0;
   uint32_t pyramids = 0;
   double start_clearance = 0;
+  std::string diagnostic;   // the reply's diagnostics, by name, comma-separated
 };
 
 // A point of the flown path (at stage captures and switches).
@@ -129,7 +131,8 @@ struct FlightResult {
   double min_clearance = 0;  // m, over the flown path (ground truth)
   double max_switch_jump = 0;  // m
   double goal_distance = 0;   // m, from the final position to the goal's centre
-  double progress = 0;        // m, start-to-goal distance minus goal_distance
+  double route_length = 0;    // m, the world's route from the start to the goal
+  double progress = 0;        // m, along the route, of the final position
   std::map<std::string, uint64_t> diagnostics;  // code name -> stages with it
   // Colliding candidates by cause, summed over the stages (PlanStats).
   uint64_t colliding_occupied = 0, colliding_left_fov = 0, colliding_no_pyramid = 0,

@@ -397,10 +397,22 @@ std::string FlyReportToJson(const FlyReport& report) {
     r["min_clearance_m"] = f.min_clearance;
     r["max_switch_jump_m"] = f.max_switch_jump;
     r["goal_distance_m"] = f.goal_distance;
+    r["route_length_m"] = f.route_length;
     r["progress_m"] = f.progress;
     r["diagnostics"] = f.diagnostics;
     r["candidates_by_cause"] = Causes(f.colliding_occupied, f.colliding_left_fov,
                                       f.colliding_no_pyramid, f.colliding_refused, f.infeasible);
+    if (report.options.report_stages) {
+      json stages = json::array();
+      for (const FlyStage& st : f.stage_log) {
+        stages.push_back({st.t, st.position.x(), st.position.y(), st.position.z(), st.speed,
+                          st.found, st.latency_ms, st.candidates, st.pyramids, st.start_clearance,
+                          st.diagnostic});
+      }
+      r["stage_log"] = std::move(stages);
+      r["stage_log_columns"] = {"t_s", "x", "y", "z", "speed_mps", "found", "latency_ms",
+                                "candidates", "pyramids", "start_clearance_m", "diagnostic"};
+    }
     rows.push_back(std::move(r));
   }
   j["flight_rows"] = std::move(rows);

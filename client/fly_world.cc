@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "kernels/random.h"
 #include "scenes/obj_mesh.h"
@@ -94,6 +95,9 @@ void MakeTunnel(uint64_t seed, FlyWorld* world) {
   world->goal = Vec3(2.0, -kMiddle - kWidth / 2, kHeight / 2);
   world->goal_radius = 1.5;
   world->initial_direction = Vec3::UnitX();
+  const double x_turn = kLegLength + kWidth / 2;
+  world->route = {world->start, Vec3(x_turn, kWidth / 2, kHeight / 2),
+                  Vec3(x_turn, -kMiddle - kWidth / 2, kHeight / 2), world->goal};
   world->extent_min = lo;
   world->extent_max = hi;
 }
@@ -139,6 +143,28 @@ std::string MakeObjWorld(const std::string& path, FlyWorld* world) {
 
 }  // namespace
 
+double RouteLength(const FlyWorld& world) {
+  double length = 0;
+  for (size_t i = 1; i < world.route.size(); ++i) length += (world.route[i] - world.route[i - 1]).norm();
+  return length;
+}
+
+double RouteProgress(const FlyWorld& world, const Vec3& p) {
+  double best_distance = std::numeric_limits<double>::infinity(), best = 0, along = 0;
+  for (size_t i = 1; i < world.route.size(); ++i) {
+    const Vec3 a = world.route[i - 1], ab = world.route[i] - a;
+    const double length = ab.norm();
+    const double s = length > 0 ? std::clamp((p - a).dot(ab) / (length * length), 0.0, 1.0) : 0;
+    const double d = (a + s * ab - p).norm();
+    if (d < best_distance) {
+      best_distance = d;
+      best = along + s * length;
+    }
+    along += length;
+  }
+  return best;
+}
+
 std::string MakeFlyWorld(const std::string& spec, uint64_t seed, const FlyWorldOverrides& overrides,
                          FlyWorld* out) {
   FlyWorld world;
@@ -164,6 +190,8 @@ std::string MakeFlyWorld(const std::string& spec, uint64_t seed, const FlyWorldO
     if (d.norm() < 1e-9) return "--direction must have a horizontal component";
     world.initial_direction = d.normalized();
   }
+  const bool tunnel_route = spec == "tunnel" && !overrides.start && !overrides.goal;
+  if (!tunnel_route) world.route = {world.start, world.goal};
   // The drawing extent covers the start and the goal as well.
   const Vec3 r = Vec3::Constant(world.goal_radius);
   world.extent_min = world.extent_min.cwiseMin(world.start).cwiseMin(world.goal - r);

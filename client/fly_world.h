@@ -40,6 +40,9 @@ struct FlyWorld {
   Vec3 goal = Vec3::Zero();             // centre of the goal region (a ball)
   double goal_radius = 1.5;             // m
   Vec3 initial_direction = Vec3::UnitX();  // horizontal unit vector: exploration and camera yaw
+  // The way to the goal, for measuring progress: a polyline from the start to the goal (the
+  // tunnel's centre line; a straight line elsewhere). Not given to the planner.
+  std::vector<Vec3> route;
   // Axis-aligned extent of the world, for drawing (top and side views).
   Vec3 extent_min = Vec3::Zero(), extent_max = Vec3::Zero();
 };
@@ -49,6 +52,10 @@ struct FlyWorldOverrides {
   std::optional<Vec3> start, goal, direction;
   std::optional<double> goal_radius;
 };
+
+// Length of the route, and how far along it the point nearest to p lies (m).
+double RouteLength(const FlyWorld& world);
+double RouteProgress(const FlyWorld& world, const Vec3& p);
 
 // "tunnel", "forest" or the path of an OBJ file (which needs --start and --goal). Returns "" or an
 // error message (an unreadable OBJ file, a start inside an obstacle).

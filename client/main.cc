@@ -513,6 +513,8 @@ int main(int argc, char** argv) {
   fly_cmd->add_option("--report-html", fly.report_html,
                       "write a self-contained HTML report (top and side views, charts, depth frames)");
   fly_cmd->add_flag("--quiet", fly.quiet, "no line per flight on stderr");
+  fly_cmd->add_flag("--report-stages", fly.report_stages,
+                    "the JSON report also lists every stage of every flight");
   AddVec3(fly_cmd, "--start", &fly_start, "start position (m, world frame)", "the world's");
   AddVec3(fly_cmd, "--goal", &fly_goal, "centre of the goal region (m)", "the world's");
   fly_cmd->add_option("--goal-radius", fly_goal_radius, "radius of the goal region (m; default: the world's, 1.5)");

@@ -1,0 +1,227 @@
+// `rapidplan-client fly` end to end: the real client flies a short seeded tunnel flight against a
+// real rapidplan-server on loopback (PlanStream, Embree rendering and ground truth, no mocks). The
+// flight is bounded in simulated time and made deterministic (a candidate budget instead of a time
+// budget, a fixed simulated latency); the test asserts no collision, progress along the tunnel,
+// the JSON report's fields, and the HTML report rendered by headless Chromium (Debian's
+// `chromium`; the rendering test skips, saying so, only when it is absent). No timing assertions.
+#include <fcntl.h>
+#include <png.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "tests/support/server_process.h"
+
+extern char** environ;
+
+namespace rapidplan {
+namespace {
+
+using nlohmann::json;
+
+struct ProcessResult {
+  int exit_code = -1;  // -1: killed by a signal or by the timeout
+  std::string out, err;
+};
+
+std::string TempPath(const std::string& name) {
+  const ::testing::TestInfo* test = ::testing::UnitTest::GetInstance()->current_test_info();
+  return ::testing::TempDir() + "rapidplan-fly-" + std::to_string(getpid()) + "-" + test->name() +
+         "-" + name;
+}
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream file(path);
+  std::stringstream text;
+  text << file.rdbuf();
+  return text.str();
+}
+
+// Runs `binary args...`, stdout and stderr through files; killed after `timeout`.
+ProcessResult RunProcess(const std::string& binary, const std::vector<std::string>& args,
+                         std::chrono::seconds timeout = std::chrono::seconds(600)) {
+  const std::string out_path = TempPath("stdout"), err_path = TempPath("stderr");
+  posix_spawn_file_actions_t files;
+  posix_spawn_file_actions_init(&files);
+  posix_spawn_file_actions_addopen(&files, STDOUT_FILENO, out_path.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&files, STDERR_FILENO, err_path.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  std::vector<std::string> argv_strings = {binary};
+  argv_strings.insert(argv_strings.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& a : argv_strings) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  ProcessResult result;
+  pid_t pid = -1;
+  const int spawned = posix_spawnp(&pid, binary.c_str(), &files, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&files);
+  if (spawned != 0) {
+    result.err = "posix_spawn failed: " + std::string(strerror(spawned));
+    return result;
+  }
+  int status = 0;
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  while (waitpid(pid, &status, WNOHANG) == 0) {
+    if (std::chrono::steady_clock::now() > until) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (WIFEXITED(status)) result.exit_code = WEXITSTATUS(status);
+  result.out = ReadFile(out_path);
+  result.err = ReadFile(err_path);
+  std::remove(out_path.c_str());
+  std::remove(err_path.c_str());
+  return result;
+}
+
+ProcessResult RunClient(const std::vector<std::string>& args) {
+  return RunProcess(RAPIDPLAN_CLIENT_BINARY, args);
+}
+
+// A short seeded tunnel flight: 160x120 frames (the D435-like field of view), noise and dropout
+// on, 6 s of simulated time, 1500 candidates a frame, 40 ms simulated latency.
+std::vector<std::string> ShortFlight(const std::string& target, const std::string& max_time = "6") {
+  return {"fly", "--target", target, "--world", "tunnel", "--flights", "1", "--seed", "3",
+          "--resolution", "160", "120", "--max-time", max_time, "--budget-ms", "0", "--candidates",
+          "1500", "--sim-latency-ms", "40", "--quiet"};
+}
+
+class FlyE2E : public ::testing::Test {
+ protected:
+  void SetUp() override { ASSERT_FALSE(server_.address().empty()) << "the server did not start"; }
+  testing::ServerProcess server_{RAPIDPLAN_SERVER_BINARY, {"--threads", "1"}};
+};
+
+// The flight and its report: every field the issue names, no collision, progress.
+TEST_F(FlyE2E, ShortTunnelFlightMakesProgressWithoutCollision) {
+  const std::string report = TempPath("report.json");
+  std::vector<std::string> args = ShortFlight(server_.address());
+  args.insert(args.end(), {"--report-json", report});
+  const ProcessResult run = RunClient(args);
+  ASSERT_EQ(run.exit_code, 0) << run.out << run.err;
+  EXPECT_NE(run.out.find("collisions 0"), std::string::npos) << run.out;
+  const json r = json::parse(ReadFile(report), nullptr, /*allow_exceptions=*/false);
+  ASSERT_FALSE(r.is_discarded()) << "the report is not JSON";
+  for (const char* k : {"flights", "collisions", "goal_reached_fraction", "stage_success_fraction",
+                        "top_speed_mps", "mean_speed_mps", "latency_ms", "diagnostics",
+                        "candidates_per_stage", "pyramids_per_stage", "min_clearance_m",
+                        "settings", "flight_rows"}) {
+    EXPECT_TRUE(r.contains(k)) << k;
+  }
+  EXPECT_EQ(r["flights"], 1);
+  EXPECT_EQ(r["collisions"], 0);
+  EXPECT_EQ(r["errors"], 0);
+  ASSERT_EQ(r["flight_rows"].size(), 1u);
+  const json& f = r["flight_rows"][0];
+  for (const char* k : {"reached_goal", "time_s", "distance_m", "mean_speed_mps", "top_speed_mps",
+                        "stage_success_fraction", "candidates_per_stage", "pyramids_per_stage",
+                        "latency_ms", "fallbacks", "min_clearance_m", "diagnostics",
+                        "candidates_by_cause", "progress_m"}) {
+    EXPECT_TRUE(f.contains(k)) << k;
+  }
+  EXPECT_FALSE(f["collided"].get<bool>());
+  EXPECT_NE(f["end"], "error") << f.dump();
+  EXPECT_GT(f["stages"].get<uint64_t>(), 10u);
+  EXPECT_GT(f["stage_success_fraction"].get<double>(), 0.0);
+  EXPECT_GT(f["min_clearance_m"].get<double>(), 0.0);
+  // The vehicle started at rest 1 m into the first leg; after 6 s it is well down the tunnel.
+  EXPECT_GT(f["progress_m"].get<double>(), 5.0) << f.dump();
+  EXPECT_GT(f["distance_m"].get<double>(), 5.0);
+  EXPECT_GT(r["top_speed_mps"].get<double>(), 0.5);
+  std::remove(report.c_str());
+}
+
+TEST(FlyUsage, BadFlagsNameTheFlag) {
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"--flights", "0"}, "--flights"},
+      {{"--guidance", "wander"}, "--guidance"},
+      {{"--dropout", "1.5"}, "--dropout"},
+      {{"--min-range", "20"}, "--min-range"},
+      {{"--world", "/nonexistent/world.obj", "--start", "0", "0", "1", "--goal", "5", "0", "1"},
+       "--world"},
+      {{"--world", "/nonexistent/world.obj"}, "--start"},
+  };
+  for (const auto& [extra, flag] : cases) {
+    std::vector<std::string> args = {"fly", "--target", "127.0.0.1:1"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const ProcessResult run = RunClient(args);
+    EXPECT_EQ(run.exit_code, 2) << flag << ": " << run.err;
+    EXPECT_NE(run.err.find(flag), std::string::npos) << run.err;
+  }
+}
+
+// ---------- the HTML report in a real browser ----------
+
+bool HaveChromium() { return RunProcess("sh", {"-c", "command -v chromium"}).exit_code == 0; }
+
+// Fraction of pixels of a PNG that are not (near) white; -1 if it cannot be read.
+double InkFraction(const std::string& path) {
+  png_image image;
+  std::memset(&image, 0, sizeof image);
+  image.version = PNG_IMAGE_VERSION;
+  if (!png_image_begin_read_from_file(&image, path.c_str())) return -1;
+  image.format = PNG_FORMAT_GRAY;
+  std::vector<png_byte> pixels(PNG_IMAGE_SIZE(image));
+  if (!png_image_finish_read(&image, nullptr, pixels.data(), 0, nullptr)) return -1;
+  std::size_t ink = 0;
+  for (png_byte p : pixels) ink += p < 200 ? 1 : 0;
+  return pixels.empty() ? -1 : static_cast<double>(ink) / pixels.size();
+}
+
+TEST_F(FlyE2E, TheHtmlReportRendersInHeadlessChromium) {
+  if (!HaveChromium()) {
+    GTEST_SKIP() << "chromium is not installed (scripts/install-deps installs it): the HTML "
+                    "report was not rendered";
+  }
+  const std::string html = TempPath("report.html"), shot = TempPath("shot.png");
+  std::vector<std::string> args = ShortFlight(server_.address(), "3");
+  args.insert(args.end(), {"--report-html", html});
+  const ProcessResult run = RunClient(args);
+  ASSERT_EQ(run.exit_code, 0) << run.out << run.err;
+  const std::vector<std::string> common = {"--headless", "--no-sandbox", "--disable-gpu",
+                                           "--virtual-time-budget=3000"};
+  std::vector<std::string> dump = common;
+  dump.insert(dump.end(), {"--dump-dom", "file://" + html});
+  const ProcessResult dom = RunProcess("chromium", dump);
+  ASSERT_EQ(dom.exit_code, 0) << dom.err;
+  // The DOM as the browser parsed it: every view and chart is an SVG element with drawn content.
+  for (const char* id : {"top-view", "side-view", "top-view-0", "speed-over-time",
+                         "stage-success-over-time", "depth-frame-0"}) {
+    EXPECT_NE(dom.out.find(std::string("<svg id=\"") + id + "\""), std::string::npos) << id;
+  }
+  EXPECT_NE(dom.out.find("<polyline class=\"path\""), std::string::npos) << "no flown path drawn";
+  EXPECT_NE(dom.out.find("class=\"obstacle\""), std::string::npos) << "no obstacle drawn";
+  EXPECT_NE(dom.out.find("<polyline class=\"series\""), std::string::npos);
+  EXPECT_NE(dom.out.find("<polyline class=\"trajectory\""), std::string::npos);
+  EXPECT_NE(dom.out.find("data:image/png;base64,"), std::string::npos);
+
+  std::vector<std::string> screenshot = common;
+  screenshot.insert(screenshot.end(),
+                    {"--window-size=900,2400", "--screenshot=" + shot, "file://" + html});
+  const ProcessResult png = RunProcess("chromium", screenshot);
+  ASSERT_EQ(png.exit_code, 0) << png.err;
+  const double ink = InkFraction(shot);
+  // Tables, the grey obstacles of three views, charts and depth frames: far from a blank page.
+  EXPECT_GT(ink, 0.05) << "the screenshot " << shot << " looks blank";
+  std::remove(html.c_str());
+  if (ink > 0.05) std::remove(shot.c_str());
+}
+
+}  // namespace
+}  // namespace rapidplan
