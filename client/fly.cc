@@ -418,8 +418,26 @@ FlightResult Flight::Run() {
       next.t0 = tk;
       // The plan starts from the estimate; the vehicle flies it from where it is.
       next.traj.initial.position += state.position - estimate.position;
-      r.max_switch_jump = std::max(r.max_switch_jump,
-                                   (next.At(t).position - tracked_.At(t).position).norm());
+      // The switch moves the vehicle from the old plan's position to the new one's: that
+      // straight segment is judged too, so no jump can pass through an obstacle unseen.
+      const Vec3 from = tracked_.At(t).position, to = next.At(t).position;
+      const double jump = (to - from).norm();
+      r.max_switch_jump = std::max(r.max_switch_jump, jump);
+      if (jump > 0) {
+        constexpr double kJumpTime = 1e-3;  // s, nominal: only the swept segment matters
+        const GroundTruthResult g = truth_.Check(
+            Trajectory::ConstantVelocity(from, (to - from) / kJumpTime, kJumpTime), o_.radius,
+            kTolerance);
+        r.min_clearance = std::min(r.min_clearance, g.clearance);
+        if (g.label != CollisionLabel::kFree) {
+          r.collided = true;
+          r.collision_time = t;
+          r.collision_point = from + (to - from) * std::clamp(
+              std::isfinite(g.first_contact_time) ? g.first_contact_time / kJumpTime : 0.0, 0.0, 1.0);
+          r.end = "collision";
+          break;
+        }
+      }
       tracked_ = next;
       Record(t);
       if (take_shot) {

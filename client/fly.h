@@ -16,12 +16,13 @@
 //     feasible trajectory); after a trajectory's end (at rest) it hovers there.
 //  3. Tracking is perfect: the vehicle's state is the trajectory's. At a switch the position
 //     jumps by the two trajectories' difference after the latency (both start from the frame's
-//     state); the largest jump is reported.
+//     state); the jump is judged as a straight segment and the largest is reported.
 //  4. Guidance: "explore" (the paper) sends the cost (6.6) along the exploration direction and
 //     turns that direction 90 degrees right (about +z) when the vehicle is at rest and
 //     `stuck_stages` stages in a row found nothing; "goal" sends the goal-distance cost with the
 //     goal, and turns the same way when stuck. The camera looks along the direction, level.
-//  5. Judging: every piece of the flown path (each trajectory between switches, and hovering) is
+//  5. Judging: every piece of the flown path (each trajectory between switches, each jump, and
+//     hovering) is
 //     checked against the world's obstacles with the exact ground truth (kernels/ground_truth.h);
 //     any contact ends the flight as a collision. The flight ends at the goal region, at a
 //     collision, or after max_time_s.
