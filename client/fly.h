@@ -22,9 +22,8 @@
 //     `stuck_stages` stages in a row found nothing; "goal" sends the goal-distance cost with the
 //     goal, and turns the same way when stuck. The camera looks along the direction, level.
 //  5. Judging: every piece of the flown path (each trajectory between switches, each jump, and
-//     hovering) is
-//     checked against the world's obstacles with the exact ground truth (kernels/ground_truth.h);
-//     any contact ends the flight as a collision. The flight ends at the goal region, at a
+//     hovering) is checked against the world's obstacles with the exact ground truth
+//     (kernels/ground_truth.h); any contact ends the flight as a collision. The flight ends at the goal region, at a
 //     collision, or after max_time_s.
 // Worlds, noise and planner seeds are drawn from (seed, flight index[, frame]): a run is
 // deterministic given the seed and the server's answers (and, with measured latency, its timing).
