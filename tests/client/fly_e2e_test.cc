@@ -147,6 +147,55 @@ TEST_F(FlyE2E, ShortTunnelFlightMakesProgressWithoutCollision) {
   std::remove(report.c_str());
 }
 
+// An OBJ world: a closed 30 m corridor with four pillars, each a closed box mesh, written here.
+std::string WriteCorridorObj(const std::string& path) {
+  std::ofstream out(path);
+  int vertices = 0;
+  const auto box = [&](double x0, double y0, double z0, double x1, double y1, double z1) {
+    for (int i = 0; i < 8; ++i) {
+      out << "v " << (i & 1 ? x1 : x0) << " " << (i & 2 ? y1 : y0) << " " << (i & 4 ? z1 : z0)
+          << "\n";
+    }
+    const int faces[6][4] = {{0, 1, 3, 2}, {4, 6, 7, 5}, {0, 4, 5, 1},
+                             {2, 3, 7, 6}, {0, 2, 6, 4}, {1, 5, 7, 3}};
+    for (const auto& f : faces) {
+      out << "f " << vertices + f[0] + 1 << " " << vertices + f[1] + 1 << " "
+          << vertices + f[2] + 1 << " " << vertices + f[3] + 1 << "\n";
+    }
+    vertices += 8;
+  };
+  box(-1, -3, -0.2, 31, 3, 0);    // floor
+  box(-1, -3, 3, 31, 3, 3.2);     // ceiling
+  box(-1, -3.2, 0, 31, -3, 3);    // walls
+  box(-1, 3, 0, 31, 3.2, 3);
+  box(-1.2, -3, 0, -1, 3, 3);
+  box(31, -3, 0, 31.2, 3, 3);
+  for (const auto& [x, y] : std::vector<std::pair<double, double>>{{6, 0.5}, {12, -1}, {18, 1.2}, {24, 0}}) {
+    box(x - 0.3, y - 0.3, 0, x + 0.3, y + 0.3, 3);
+  }
+  return path;
+}
+
+TEST_F(FlyE2E, ObjWorldFlightMakesProgressWithoutCollision) {
+  const std::string obj = WriteCorridorObj(TempPath("corridor.obj"));
+  const std::string report = TempPath("report.json");
+  const ProcessResult run = RunClient(
+      {"fly", "--target", server_.address(), "--world", obj, "--start", "0", "0", "1.5", "--goal",
+       "28", "0", "1.5", "--flights", "1", "--seed", "5", "--resolution", "160", "120",
+       "--max-time", "4", "--budget-ms", "0", "--candidates", "1500", "--sim-latency-ms", "40",
+       "--quiet", "--report-json", report});
+  ASSERT_EQ(run.exit_code, 0) << run.out << run.err;
+  const json r = json::parse(ReadFile(report), nullptr, /*allow_exceptions=*/false);
+  ASSERT_FALSE(r.is_discarded());
+  EXPECT_EQ(r["collisions"], 0);
+  const json& f = r["flight_rows"][0];
+  EXPECT_FALSE(f["collided"].get<bool>());
+  EXPECT_GT(f["progress_m"].get<double>(), 5.0) << f.dump();
+  EXPECT_GT(f["min_clearance_m"].get<double>(), 0.0);
+  std::remove(report.c_str());
+  std::remove(obj.c_str());
+}
+
 TEST(FlyUsage, BadFlagsNameTheFlag) {
   const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
       {{"--flights", "0"}, "--flights"},
