@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <thread>
@@ -179,8 +180,7 @@ class Flight {
     const VehicleState s = tracked_.At(t);
     result_.path.push_back({t, s.position, s.velocity.norm()});
   }
-  v1::PlanRequest Request(uint64_t frame_id, double t, const VehicleState& state,
-                          const CameraPose& camera, std::string png);
+  v1::PlanRequest Request(const VehicleState& state, const CameraPose& camera, std::string png);
 
   const FlyOptions& o_;
   const FlyWorld& world_;
@@ -223,8 +223,8 @@ bool Flight::Judge(double ta, double tb) {
   return true;
 }
 
-v1::PlanRequest Flight::Request(uint64_t frame_id, double t, const VehicleState& state,
-                                const CameraPose& camera, std::string png) {
+v1::PlanRequest Flight::Request(const VehicleState& state, const CameraPose& camera,
+                                std::string png) {
   v1::PlanRequest req;
   *req.mutable_state()->mutable_position() = ToProto(state.position);
   *req.mutable_state()->mutable_velocity() = ToProto(state.velocity);
@@ -265,7 +265,6 @@ v1::PlanRequest Flight::Request(uint64_t frame_id, double t, const VehicleState&
   sampler->mutable_duration()->set_min(o_.duration_min);
   sampler->mutable_duration()->set_max(o_.duration_max);
   sampler->set_end(v1::END_CONDITION_AT_REST);
-  (void)t;
   return req;
 }
 
@@ -340,7 +339,7 @@ FlightResult Flight::Run() {
       estimate.position[i] += o_.state_noise_position * Normal(rng);
       estimate.velocity[i] += o_.state_noise_velocity * Normal(rng);
     }
-    v1::PlanRequest req = Request(tick_index + 1, tk, estimate, camera, std::move(png));
+    v1::PlanRequest req = Request(estimate, camera, std::move(png));
     if (o_.guidance == "goal") {
       *req.mutable_cost()->mutable_goal()->mutable_goal() = ToProto(world_.goal);
     } else {

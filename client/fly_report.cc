@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
+#include <limits>
+#include <map>
 
 #include <nlohmann/json.hpp>
 
@@ -239,6 +241,13 @@ std::string WorldView(const std::string& id, const FlyWorld& world,
   }
   for (const TriangleMesh& m : world.meshes_W) {
     for (const Eigen::Vector3i& t : m.triangles) {
+      Eigen::Vector2d lo(1e300, 1e300), hi(-1e300, -1e300);
+      for (int k = 0; k < 3; ++k) {
+        const Eigen::Vector2d q(m.vertices_W[t[k]][a], m.vertices_W[t[k]][b]);
+        lo = lo.cwiseMin(q);
+        hi = hi.cwiseMax(q);
+      }
+      if (hi.x() - lo.x() > span_a / 2 && hi.y() - lo.y() > span_b / 2) continue;  // a floor
       out += "<polygon class=\"obstacle\" points=\"";
       for (int k = 0; k < 3; ++k) {
         const Vec3& p = m.vertices_W[t[k]];
