@@ -4,17 +4,12 @@
 // budget, a fixed simulated latency); the test asserts no collision, progress along the tunnel,
 // the JSON report's fields, and the HTML report rendered by headless Chromium (Debian's
 // `chromium`; the rendering test skips, saying so, only when it is absent). No timing assertions.
-#include <fcntl.h>
 #include <png.h>
 #include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -22,76 +17,24 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "tests/support/process.h"
 #include "tests/support/server_process.h"
-
-extern char** environ;
+#include "tests/support/temp_files.h"
 
 namespace rapidplan {
 namespace {
 
 using nlohmann::json;
 
-struct ProcessResult {
-  int exit_code = -1;  // -1: killed by a signal or by the timeout
-  std::string out, err;
-};
+using testing::ProcessResult;
+using testing::ReadFile;
+using testing::RunClient;
+using testing::TempPath;
 
-std::string TempPath(const std::string& name) {
-  const ::testing::TestInfo* test = ::testing::UnitTest::GetInstance()->current_test_info();
-  return ::testing::TempDir() + "rapidplan-fly-" + std::to_string(getpid()) + "-" + test->name() +
-         "-" + name;
-}
-
-std::string ReadFile(const std::string& path) {
-  std::ifstream file(path);
-  std::stringstream text;
-  text << file.rdbuf();
-  return text.str();
-}
-
-// Runs `binary args...`, stdout and stderr through files; killed after `timeout`.
-ProcessResult RunProcess(const std::string& binary, const std::vector<std::string>& args,
-                         std::chrono::seconds timeout = std::chrono::seconds(600)) {
-  const std::string out_path = TempPath("stdout"), err_path = TempPath("stderr");
-  posix_spawn_file_actions_t files;
-  posix_spawn_file_actions_init(&files);
-  posix_spawn_file_actions_addopen(&files, STDOUT_FILENO, out_path.c_str(),
-                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&files, STDERR_FILENO, err_path.c_str(),
-                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  std::vector<std::string> argv_strings = {binary};
-  argv_strings.insert(argv_strings.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (std::string& a : argv_strings) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  ProcessResult result;
-  pid_t pid = -1;
-  const int spawned = posix_spawnp(&pid, binary.c_str(), &files, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&files);
-  if (spawned != 0) {
-    result.err = "posix_spawn failed: " + std::string(strerror(spawned));
-    return result;
-  }
-  int status = 0;
-  const auto until = std::chrono::steady_clock::now() + timeout;
-  while (waitpid(pid, &status, WNOHANG) == 0) {
-    if (std::chrono::steady_clock::now() > until) {
-      kill(pid, SIGKILL);
-      waitpid(pid, &status, 0);
-      break;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  if (WIFEXITED(status)) result.exit_code = WEXITSTATUS(status);
-  result.out = ReadFile(out_path);
-  result.err = ReadFile(err_path);
-  std::remove(out_path.c_str());
-  std::remove(err_path.c_str());
-  return result;
-}
-
-ProcessResult RunClient(const std::vector<std::string>& args) {
-  return RunProcess(RAPIDPLAN_CLIENT_BINARY, args);
+// Runs `program args...` to its end (tests/support/process.h).
+ProcessResult RunProgram(const std::string& program, std::vector<std::string> args) {
+  args.insert(args.begin(), program);
+  return testing::RunProcess(args);
 }
 
 // A short seeded tunnel flight: 160x120 frames (the D435-like field of view), noise and dropout
@@ -217,7 +160,7 @@ TEST(FlyUsage, BadFlagsNameTheFlag) {
 
 // ---------- the HTML report in a real browser ----------
 
-bool HaveChromium() { return RunProcess("sh", {"-c", "command -v chromium"}).exit_code == 0; }
+bool HaveChromium() { return RunProgram("sh", {"-c", "command -v chromium"}).exit_code == 0; }
 
 // Fraction of pixels of a PNG that are not (near) white; -1 if it cannot be read.
 double InkFraction(const std::string& path) {
@@ -247,7 +190,7 @@ TEST_F(FlyE2E, TheHtmlReportRendersInHeadlessChromium) {
                                            "--virtual-time-budget=3000"};
   std::vector<std::string> dump = common;
   dump.insert(dump.end(), {"--dump-dom", "file://" + html});
-  const ProcessResult dom = RunProcess("chromium", dump);
+  const ProcessResult dom = RunProgram("chromium", dump);
   ASSERT_EQ(dom.exit_code, 0) << dom.err;
   // The DOM as the browser parsed it: every view and chart is an SVG element with drawn content.
   for (const char* id : {"top-view", "side-view", "top-view-0", "speed-over-time",
@@ -263,7 +206,7 @@ TEST_F(FlyE2E, TheHtmlReportRendersInHeadlessChromium) {
   std::vector<std::string> screenshot = common;
   screenshot.insert(screenshot.end(),
                     {"--window-size=900,2400", "--screenshot=" + shot, "file://" + html});
-  const ProcessResult png = RunProcess("chromium", screenshot);
+  const ProcessResult png = RunProgram("chromium", screenshot);
   ASSERT_EQ(png.exit_code, 0) << png.err;
   const double ink = InkFraction(shot);
   // Tables, the grey obstacles of three views, charts and depth frames: far from a blank page.
