@@ -145,12 +145,192 @@ Status PrepareCheck(const CheckProblem& problem, PreparedCheck* prepared) {
   return Status::Ok();
 }
 
+namespace {
+
+// One CheckTrajectories call over a validated problem and its prepared scene: the depth scenes'
+// fast labels in item order on the calling thread, then the rest on an OpenMP team a block of
+// kBatchBlock items at a time, batched or scalar as chosen once here.
+class CheckRun {
+ public:
+  CheckRun(const CheckProblem& problem, PreparedCheck* prepared,
+           const std::function<bool()>& should_stop, std::vector<TrajectoryCheck>* results);
+  Status Run();
+
+ private:
+  // The fast label: through this thread's index, or (index null) the pyramids.
+  void FastCheck(int i, ObstacleIndex* index);
+  // What depends on no other item: feasibility (unless the batched block did it), the room
+  // bounds, the ground truth (thread-safe).
+  void IndependentChecks(int i, bool feasibility_done);
+  // A block of kBatchBlock items from `first`: feasibility and the fast label in SIMD lanes (the
+  // labels the scalar kernels give), then the per-item checks. Returns how many of its items it
+  // finished (fewer when stopped).
+  int CheckBlock(int first, ObstacleIndex* index);
+  int CheckBlockScalar(int first, int count, ObstacleIndex* index);
+  std::string StoppedMessage() const {
+    return "stopped after " + std::to_string(done_.load()) + " trajectories";
+  }
+
+  const CheckProblem& problem_;
+  const CheckOptions& options_;
+  const VehicleLimits& limits_;
+  std::vector<TrajectoryCheck>& results_;
+  const int n_;
+  const int team_;
+  const GroundTruth* truth_;
+  const DepthGroundTruth* depth_truth_;
+  std::vector<ObstacleIndex>& indexes_;  // one per thread (scratch space)
+  std::optional<PyramidChecker> pyramids_;
+  bool fast_in_team_ = false, batched_ = false, batched_fast_ = false;
+  // Inside one item's convex ground truth (up to ~1 s), every kStopPollQueries queries.
+  StopPoll stop_;
+  const std::function<bool()> stop_inside_item_;
+  std::atomic<int> done_{0};
+};
+
+CheckRun::CheckRun(const CheckProblem& problem, PreparedCheck* prepared,
+                   const std::function<bool()>& should_stop, std::vector<TrajectoryCheck>* results)
+    : problem_(problem),
+      options_(problem.options),
+      limits_(problem.limits),
+      results_(*results),
+      n_(static_cast<int>(problem.trajectories.size())),
+      team_(std::max(1, std::min(problem.threads, n_))),
+      truth_(prepared->truth.get()),
+      depth_truth_(prepared->depth_truth.get()),
+      indexes_(prepared->indexes),
+      stop_(should_stop),
+      stop_inside_item_([this] { return stop_.Stop(); }) {
+  if (options_.fast && problem.depth) {
+    PyramidChecker::Options pyramid_options =
+        PyramidOptionsFor(*problem.depth, DepthCheckRadius(problem), limits_.min_section_time);
+    pyramid_options.batched_scan = !problem.use_scalar_path;
+    pyramids_.emplace(*problem.depth->image, pyramid_options);
+  } else if (options_.fast) {
+    indexes_.reserve(team_);
+    // Copying beats rebuilding.
+    while (static_cast<int>(indexes_.size()) < team_) indexes_.push_back(indexes_[0]);
+  }
+  fast_in_team_ = options_.fast && !pyramids_;
+  batched_ = !problem.depth && !problem.use_scalar_path;
+  batched_fast_ =
+      fast_in_team_ && batched_ && problem.scene.obstacles.size() <= kBatchedSceneLimit;
+  results_.assign(problem.trajectories.size(), TrajectoryCheck{});
+}
+
+void CheckRun::FastCheck(int i, ObstacleIndex* index) {
+  const Trajectory& traj = problem_.trajectories[i];
+  TrajectoryCheck& r = results_[i];
+  const Clock::time_point start = Clock::now();
+  r.fast = index ? index->Check(traj, limits_.min_section_time)
+                 : pyramids_->Check(FocalPointPath(traj));
+  r.fast_us = Microseconds(Clock::now() - start);
+  r.fast_checked = true;
+}
+
+void CheckRun::IndependentChecks(int i, bool feasibility_done) {
+  const Trajectory& traj = problem_.trajectories[i];
+  TrajectoryCheck& r = results_[i];
+  if (!feasibility_done) {
+    const Clock::time_point start = Clock::now();
+    r.feasibility = CheckInputFeasibility(traj, problem_.gravity, limits_);
+    r.feasibility_us = Microseconds(Clock::now() - start);
+  }
+  if (problem_.scene.has_bounds) {
+    r.bounds_checked = true;
+    r.in_bounds = StaysInBox(traj, problem_.scene.bounds, limits_.radius);
+  }
+  if (truth_ || depth_truth_) {
+    const Clock::time_point start = Clock::now();
+    // The depth ground truth with this item's own enlarged radius: exact for it, whatever the
+    // other items are (the pyramids share the largest).
+    r.ground_truth =
+        truth_ ? truth_->Check(traj, limits_.radius, options_.tolerance,
+                               options_.ground_truth_max_queries, &stop_inside_item_)
+               : depth_truth_->Check(FocalPointPath(traj), FocalPointRadius(traj.initial, limits_.radius),
+                                     options_.tolerance, options_.ground_truth_max_queries);
+    r.ground_truth_us = Microseconds(Clock::now() - start);
+    r.ground_truth_checked = true;
+  }
+}
+
+int CheckRun::CheckBlockScalar(int first, int count, ObstacleIndex* index) {
+  for (int i = first; i < first + count; ++i) {
+    if (i > first && stop_.Stop()) return i - first;  // items can take milliseconds (the ground truth)
+    if (fast_in_team_) FastCheck(i, index);
+    IndependentChecks(i, false);
+  }
+  return count;
+}
+
+int CheckRun::CheckBlock(int first, ObstacleIndex* index) {
+  const int count = std::min(kBatchBlock, n_ - first);
+  if (!batched_) return CheckBlockScalar(first, count, index);
+  TrajectoryBlock block;
+  block.Assign(&problem_.trajectories[first], count);
+  Feasibility feasibility[kBatchBlock];
+  const Clock::time_point feasibility_start = Clock::now();
+  CheckInputFeasibilityBlock(block, problem_.gravity, limits_, nullptr, feasibility, nullptr);
+  const double feasibility_us = Microseconds(Clock::now() - feasibility_start) / count;
+  if (batched_fast_) {
+    const Clock::time_point start = Clock::now();
+    CollisionLabel labels[kBatchBlock];
+    CheckCollisionBlock(block, problem_.scene, limits_.radius, limits_.min_section_time, nullptr,
+                        labels, nullptr);
+    const double us = Microseconds(Clock::now() - start) / count;  // the block's time, shared
+    for (int k = 0; k < count; ++k) {
+      TrajectoryCheck& r = results_[first + k];
+      r.fast = labels[k];
+      r.fast_us = us;
+      r.fast_checked = true;
+    }
+  }
+  // Items with work of their own (the scalar fast check, the bounds, the ground truth) poll
+  // before each; otherwise the block is done in well under a microsecond an item, and the poll
+  // before the block is enough.
+  const bool per_item_work = (fast_in_team_ && !batched_fast_) || problem_.scene.has_bounds ||
+                             truth_ != nullptr;
+  for (int k = 0; k < count; ++k) {
+    if (k > 0 && per_item_work && stop_.Stop()) return k;
+    const int i = first + k;
+    results_[i].feasibility = feasibility[k];
+    results_[i].feasibility_us = feasibility_us;
+    if (fast_in_team_ && !batched_fast_) FastCheck(i, index);
+    IndependentChecks(i, true);
+  }
+  return count;
+}
+
+Status CheckRun::Run() {
+  if (pyramids_) {
+    for (int i = 0; i < n_; ++i) {
+      if (stop_.Stop()) return Status::Aborted(StoppedMessage());
+      FastCheck(i, nullptr);
+      done_.fetch_add(1, std::memory_order_relaxed);
+    }
+    done_ = 0;
+  }
+  const int blocks = (n_ + kBatchBlock - 1) / kBatchBlock;
+  // Dynamic schedule: items differ by orders of magnitude (a grazing ground-truth query takes
+  // milliseconds, most take microseconds). The caller sizes the team from the cores it may use,
+  // and the server's OpenMP threads wait passively (server/main.cc), so the team never spins on a
+  // core another call was given.
+#pragma omp parallel for schedule(dynamic, 1) num_threads(team_) if (team_ > 1)
+  for (int b = 0; b < blocks; ++b) {
+    if (stop_.Stop()) continue;  // an OpenMP loop cannot break: the remaining blocks are skipped
+    ObstacleIndex* index = fast_in_team_ ? &indexes_[omp_get_thread_num()] : nullptr;
+    done_.fetch_add(CheckBlock(b * kBatchBlock, index), std::memory_order_relaxed);
+  }
+  if (stop_.stopped()) return Status::Aborted(StoppedMessage());
+  return Status::Ok();
+}
+
+}  // namespace
+
 Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryCheck>* results,
                          const std::function<bool()>& should_stop, PreparedCheck* prepared) {
-  const CheckOptions& options = problem.options;
-  const VehicleLimits& limits = problem.limits;
   // The fast checker cannot see meshes: a FREE from it would ignore them.
-  if (options.fast && !problem.depth && !problem.meshes.empty()) {
+  if (problem.options.fast && !problem.depth && !problem.meshes.empty()) {
     return Status::InvalidArgument(
         "convex: the scene has meshes, which only the ground truth checks; set skip_fast");
   }
@@ -164,143 +344,12 @@ Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryChec
       return ValidateTrajectory(problem.trajectories[i], "trajectories[" + std::to_string(i) + "]");
     }
   }
-  const int n = static_cast<int>(problem.trajectories.size());
-  const int team = std::max(1, std::min(problem.threads, n));
-  const double radius = problem.depth ? DepthCheckRadius(problem) : limits.radius;
   PreparedCheck own;
   if (!prepared) {
-    const Status s = PrepareCheck(problem, &own);
-    if (!s.ok()) return s;
+    if (Status s = PrepareCheck(problem, &own); !s.ok()) return s;
     prepared = &own;
   }
-  const GroundTruth* truth = prepared->truth.get();
-  const DepthGroundTruth* depth_truth = prepared->depth_truth.get();
-  std::optional<PyramidChecker> pyramids;
-  std::vector<ObstacleIndex>& indexes = prepared->indexes;  // one per thread (scratch space)
-  if (options.fast && problem.depth) {
-    PyramidChecker::Options pyramid_options =
-        PyramidOptionsFor(*problem.depth, radius, limits.min_section_time);
-    pyramid_options.batched_scan = !problem.use_scalar_path;
-    pyramids.emplace(*problem.depth->image, pyramid_options);
-  } else if (options.fast) {
-    indexes.reserve(team);
-    while (static_cast<int>(indexes.size()) < team) indexes.push_back(indexes[0]);  // copying beats rebuilding
-  }
-
-  results->assign(problem.trajectories.size(), TrajectoryCheck{});
-  // The fast label: through this thread's index, or (index null) the pyramids.
-  auto fast_check = [&](int i, ObstacleIndex* index) {
-    const Trajectory& traj = problem.trajectories[i];
-    TrajectoryCheck& r = (*results)[i];
-    const Clock::time_point start = Clock::now();
-    r.fast = index ? index->Check(traj, limits.min_section_time) : pyramids->Check(FocalPointPath(traj));
-    r.fast_us = Microseconds(Clock::now() - start);
-    r.fast_checked = true;
-  };
-  // What depends on no other item: feasibility (unless the batched block did it), the room
-  // bounds, the ground truth (thread-safe).
-  // Inside one item's convex ground truth (up to ~1 s), every kStopPollQueries queries.
-  StopPoll stop(should_stop);
-  const std::function<bool()> stop_inside_item = [&stop] { return stop.Stop(); };
-  auto independent_checks = [&](int i, bool feasibility_done) {
-    const Trajectory& traj = problem.trajectories[i];
-    TrajectoryCheck& r = (*results)[i];
-    if (!feasibility_done) {
-      const Clock::time_point start = Clock::now();
-      r.feasibility = CheckInputFeasibility(traj, problem.gravity, limits);
-      r.feasibility_us = Microseconds(Clock::now() - start);
-    }
-    if (problem.scene.has_bounds) {
-      r.bounds_checked = true;
-      r.in_bounds = StaysInBox(traj, problem.scene.bounds, limits.radius);
-    }
-    if (truth || depth_truth) {
-      const Clock::time_point start = Clock::now();
-      // The depth ground truth with this item's own enlarged radius: exact for it, whatever the
-      // other items are (the pyramids share the largest).
-      r.ground_truth =
-          truth ? truth->Check(traj, limits.radius, options.tolerance,
-                               options.ground_truth_max_queries, &stop_inside_item)
-                : depth_truth->Check(FocalPointPath(traj), FocalPointRadius(traj.initial, limits.radius),
-                                     options.tolerance, options.ground_truth_max_queries);
-      r.ground_truth_us = Microseconds(Clock::now() - start);
-      r.ground_truth_checked = true;
-    }
-  };
-
-  std::atomic<int> done{0};
-  auto stopped_message = [&] { return "stopped after " + std::to_string(done.load()) + " trajectories"; };
-  if (pyramids) {
-    for (int i = 0; i < n; ++i) {
-      if (stop.Stop()) return Status::Aborted(stopped_message());
-      fast_check(i, nullptr);
-      done.fetch_add(1, std::memory_order_relaxed);
-    }
-    done = 0;
-  }
-  const bool fast_in_team = options.fast && !pyramids;
-  const bool batched = !problem.depth && !problem.use_scalar_path;
-  const bool batched_fast = fast_in_team && batched && problem.scene.obstacles.size() <= kBatchedSceneLimit;
-  // A block of kBatchBlock items: feasibility and the fast label in SIMD lanes (the labels the
-  // scalar kernels give), then the per-item checks.
-  // Returns how many of its items it finished (fewer when stopped).
-  auto check_block = [&](int first, ObstacleIndex* index) -> int {
-    const int count = std::min(kBatchBlock, n - first);
-    if (!batched) {
-      for (int i = first; i < first + count; ++i) {
-        if (i > first && stop.Stop()) return i - first;  // items can take milliseconds (the ground truth)
-        if (fast_in_team) fast_check(i, index);
-        independent_checks(i, false);
-      }
-      return count;
-    }
-    TrajectoryBlock block;
-    block.Assign(&problem.trajectories[first], count);
-    Feasibility feasibility[kBatchBlock];
-    const Clock::time_point feasibility_start = Clock::now();
-    CheckInputFeasibilityBlock(block, problem.gravity, limits, nullptr, feasibility, nullptr);
-    const double feasibility_us = Microseconds(Clock::now() - feasibility_start) / count;
-    if (batched_fast) {
-      const Clock::time_point start = Clock::now();
-      CollisionLabel labels[kBatchBlock];
-      CheckCollisionBlock(block, problem.scene, limits.radius, limits.min_section_time, nullptr,
-                          labels, nullptr);
-      const double us = Microseconds(Clock::now() - start) / count;  // the block's time, shared
-      for (int k = 0; k < count; ++k) {
-        TrajectoryCheck& r = (*results)[first + k];
-        r.fast = labels[k];
-        r.fast_us = us;
-        r.fast_checked = true;
-      }
-    }
-    // Items with work of their own (the scalar fast check, the bounds, the ground truth) poll
-    // before each; otherwise the block is done in well under a microsecond an item, and the poll
-    // before the block is enough.
-    const bool per_item_work = (fast_in_team && !batched_fast) || problem.scene.has_bounds ||
-                               truth != nullptr;
-    for (int k = 0; k < count; ++k) {
-      if (k > 0 && per_item_work && stop.Stop()) return k;
-      const int i = first + k;
-      (*results)[i].feasibility = feasibility[k];
-      (*results)[i].feasibility_us = feasibility_us;
-      if (fast_in_team && !batched_fast) fast_check(i, index);
-      independent_checks(i, true);
-    }
-    return count;
-  };
-  const int blocks = (n + kBatchBlock - 1) / kBatchBlock;
-  // Dynamic schedule: items differ by orders of magnitude (a grazing ground-truth query takes
-  // milliseconds, most take microseconds). The caller sizes the team from the cores it may use,
-  // and the server's OpenMP threads wait passively (server/main.cc), so the team never spins on a
-  // core another call was given.
-#pragma omp parallel for schedule(dynamic, 1) num_threads(team) if (team > 1)
-  for (int b = 0; b < blocks; ++b) {
-    if (stop.Stop()) continue;  // an OpenMP loop cannot break: the remaining blocks are skipped
-    done.fetch_add(check_block(b * kBatchBlock, fast_in_team ? &indexes[omp_get_thread_num()] : nullptr),
-                   std::memory_order_relaxed);
-  }
-  if (stop.stopped()) return Status::Aborted(stopped_message());
-  return Status::Ok();
+  return CheckRun(problem, prepared, should_stop, results).Run();
 }
 
 }  // namespace rapidplan
