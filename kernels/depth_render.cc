@@ -116,45 +116,50 @@ Status Validate(const CameraPose& camera, const CameraIntrinsics& k, const Rende
 
 }  // namespace
 
-Status RenderDepth(const ConvexScene& world_W, const std::vector<TriangleMesh>& meshes_W,
-                   const CameraPose& camera, const CameraIntrinsics& k,
-                   const RenderOptions& options, std::vector<float>* depth_out) {
-  if (Status s = Validate(camera, k, options); !s.ok()) return s;
+namespace {
 
-  // Triangle geometry at `time`, and the analytic shapes.
-  std::vector<ObstacleMesh> triangle_sets;
+// The world as the renderer casts rays into it: triangle sets (boxes, polytopes, meshes, for
+// Embree) and round shapes (spheres, cylinders, intersected in closed form), at `time`.
+struct RenderWorld {
   struct Round {
     bool cylinder;
     Vec3 center;  // sphere centre / cylinder base centre
     Eigen::Matrix3d R_WB;
     double radius, height;
   };
+  std::vector<ObstacleMesh> triangle_sets;
   std::vector<Round> rounds;
-  bool camera_inside = false;
+  bool camera_inside = false;  // inside a box, cylinder or polytope: every pixel reads 0
+  EmbreeDevice device;
+  EmbreeScene scene;  // null when there are no triangles
+};
+
+Status GatherWorld(const ConvexScene& world_W, const std::vector<TriangleMesh>& meshes_W,
+                   const CameraPose& camera, double time, RenderWorld* out) {
   for (const ConvexObstacle& o : world_W.obstacles) {
-    const Vec3 shift = o.Displacement(options.time);
+    const Vec3 shift = o.Displacement(time);
     ConvexObstacle at = o;
     at.moving = false;
     at.center += shift;
     switch (o.kind) {
       case ConvexObstacle::Kind::kSphere:
-        rounds.push_back({false, at.center, o.R_WB, o.radius, 0});
+        out->rounds.push_back({false, at.center, o.R_WB, o.radius, 0});
         break;
       case ConvexObstacle::Kind::kCylinder:
-        rounds.push_back({true, at.center, o.R_WB, o.radius, o.height});
+        out->rounds.push_back({true, at.center, o.R_WB, o.radius, o.height});
         break;
       case ConvexObstacle::Kind::kBox:
-        triangle_sets.push_back(BoxMesh(at));
+        out->triangle_sets.push_back(BoxMesh(at));
         break;
       case ConvexObstacle::Kind::kPolytope: {
         ObstacleMesh mesh = PolytopeMesh(*o.polytope);
         for (Vec3& v : mesh.vertices_W) v += shift;
-        triangle_sets.push_back(std::move(mesh));
+        out->triangle_sets.push_back(std::move(mesh));
         break;
       }
     }
     if (o.kind != ConvexObstacle::Kind::kSphere && o.Distance(camera.p_WC - shift) == 0) {
-      camera_inside = true;
+      out->camera_inside = true;
     }
   }
   for (size_t m = 0; m < meshes_W.size(); ++m) {
@@ -174,75 +179,91 @@ Status RenderDepth(const ConvexScene& world_W, const std::vector<TriangleMesh>& 
         return Status::InvalidArgument("meshes[" + std::to_string(m) + "]: a vertex is not finite");
       }
     }
-    triangle_sets.push_back({mesh.vertices_W, mesh.triangles});
+    out->triangle_sets.push_back({mesh.vertices_W, mesh.triangles});
   }
+  return Status::Ok();
+}
 
-  EmbreeDevice device;
-  EmbreeScene scene;
-  if (!triangle_sets.empty()) {
-    if (Status s = CreateEmbreeDevice(&device); !s.ok()) return s;
-    EmbreeErrorScope errors(device.get());
-    scene.reset(rtcNewScene(device.get()));
-    if (Status s = errors.Check("rtcNewScene"); !s.ok()) return s;
-    rtcSetSceneFlags(scene.get(), RTC_SCENE_FLAG_ROBUST);
-    for (const ObstacleMesh& g : triangle_sets) {
-      if (g.triangles.empty()) continue;
-      RTCGeometry geometry = rtcNewGeometry(device.get(), RTC_GEOMETRY_TYPE_TRIANGLE);
-      auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
-          geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float),
-          g.vertices_W.size()));
-      auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
-          geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
-          g.triangles.size()));
-      if (vertices != nullptr && indices != nullptr) {
-        for (size_t i = 0; i < g.vertices_W.size(); ++i) {
-          for (int c = 0; c < 3; ++c) vertices[3 * i + c] = static_cast<float>(g.vertices_W[i][c]);
-        }
-        for (size_t i = 0; i < g.triangles.size(); ++i) {
-          for (int c = 0; c < 3; ++c) indices[3 * i + c] = static_cast<unsigned>(g.triangles[i][c]);
-        }
-        rtcCommitGeometry(geometry);
-        rtcAttachGeometry(scene.get(), geometry);
+// The Embree scene of the world's triangle sets (none when there are no triangles).
+Status BuildTriangleScene(RenderWorld* world) {
+  if (world->triangle_sets.empty()) return Status::Ok();
+  if (Status s = CreateEmbreeDevice(&world->device); !s.ok()) return s;
+  EmbreeErrorScope errors(world->device.get());
+  world->scene.reset(rtcNewScene(world->device.get()));
+  if (Status s = errors.Check("rtcNewScene"); !s.ok()) return s;
+  rtcSetSceneFlags(world->scene.get(), RTC_SCENE_FLAG_ROBUST);
+  for (const ObstacleMesh& g : world->triangle_sets) {
+    if (g.triangles.empty()) continue;
+    RTCGeometry geometry = rtcNewGeometry(world->device.get(), RTC_GEOMETRY_TYPE_TRIANGLE);
+    auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
+        geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float),
+        g.vertices_W.size()));
+    auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
+        geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
+        g.triangles.size()));
+    if (vertices != nullptr && indices != nullptr) {
+      for (size_t i = 0; i < g.vertices_W.size(); ++i) {
+        for (int c = 0; c < 3; ++c) vertices[3 * i + c] = static_cast<float>(g.vertices_W[i][c]);
       }
-      rtcReleaseGeometry(geometry);
-      if (Status s = errors.Check("render geometry set-up"); !s.ok()) return s;
+      for (size_t i = 0; i < g.triangles.size(); ++i) {
+        for (int c = 0; c < 3; ++c) indices[3 * i + c] = static_cast<unsigned>(g.triangles[i][c]);
+      }
+      rtcCommitGeometry(geometry);
+      rtcAttachGeometry(world->scene.get(), geometry);
     }
-    rtcCommitScene(scene.get());
-    if (Status s = errors.Check("rtcCommitScene"); !s.ok()) return s;
+    rtcReleaseGeometry(geometry);
+    if (Status s = errors.Check("render geometry set-up"); !s.ok()) return s;
   }
+  rtcCommitScene(world->scene.get());
+  return errors.Check("rtcCommitScene");
+}
 
+// Depth along the ray through pixel coordinates (u, v) to the first surface, or +inf; Embree
+// is asked only for hits nearer than the round shapes' and max_range (slightly beyond).
+double CastRay(const RenderWorld& world, const CameraPose& camera, const CameraIntrinsics& k,
+               double max_range, double u, double v) {
   const Vec3& o = camera.p_WC;
-  auto cast = [&](double u, double v) {  // depth of the first surface on the ray, or +inf
-    const Vec3 d = camera.R_WC * Vec3((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
-    double best = kInf;
-    for (const Round& r : rounds) {
-      const double t = r.cylinder ? CylinderEntry(r.R_WB.transpose() * (o - r.center),
-                                                  r.R_WB.transpose() * d, r.radius, r.height)
-                                  : SphereEntry(o, d, r.center, r.radius);
-      best = std::min(best, t);
-    }
-    if (scene.get() != nullptr) {
-      RTCIntersectContext context;
-      rtcInitIntersectContext(&context);
-      RTCRayHit hit;
-      hit.ray.org_x = static_cast<float>(o.x());
-      hit.ray.org_y = static_cast<float>(o.y());
-      hit.ray.org_z = static_cast<float>(o.z());
-      hit.ray.dir_x = static_cast<float>(d.x());
-      hit.ray.dir_y = static_cast<float>(d.y());
-      hit.ray.dir_z = static_cast<float>(d.z());
-      hit.ray.tnear = 0.0f;
-      hit.ray.tfar = static_cast<float>(std::min(best, options.max_range * 1.001));
-      hit.ray.mask = 0xFFFFFFFFu;
-      hit.ray.flags = 0;
-      hit.ray.time = 0.0f;
-      hit.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-      hit.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-      rtcIntersect1(scene.get(), &context, &hit);
-      if (hit.hit.geomID != RTC_INVALID_GEOMETRY_ID) best = std::min(best, double(hit.ray.tfar));
-    }
-    return best;
-  };
+  const Vec3 d = camera.R_WC * Vec3((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
+  double best = kInf;
+  for (const RenderWorld::Round& r : world.rounds) {
+    const double t = r.cylinder ? CylinderEntry(r.R_WB.transpose() * (o - r.center),
+                                                r.R_WB.transpose() * d, r.radius, r.height)
+                                : SphereEntry(o, d, r.center, r.radius);
+    best = std::min(best, t);
+  }
+  if (world.scene.get() != nullptr) {
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    RTCRayHit hit;
+    hit.ray.org_x = static_cast<float>(o.x());
+    hit.ray.org_y = static_cast<float>(o.y());
+    hit.ray.org_z = static_cast<float>(o.z());
+    hit.ray.dir_x = static_cast<float>(d.x());
+    hit.ray.dir_y = static_cast<float>(d.y());
+    hit.ray.dir_z = static_cast<float>(d.z());
+    hit.ray.tnear = 0.0f;
+    hit.ray.tfar = static_cast<float>(std::min(best, max_range * 1.001));
+    hit.ray.mask = 0xFFFFFFFFu;
+    hit.ray.flags = 0;
+    hit.ray.time = 0.0f;
+    hit.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    hit.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(world.scene.get(), &context, &hit);
+    if (hit.hit.geomID != RTC_INVALID_GEOMETRY_ID) best = std::min(best, double(hit.ray.tfar));
+  }
+  return best;
+}
+
+}  // namespace
+
+Status RenderDepth(const ConvexScene& world_W, const std::vector<TriangleMesh>& meshes_W,
+                   const CameraPose& camera, const CameraIntrinsics& k,
+                   const RenderOptions& options, std::vector<float>* depth_out) {
+  if (Status s = Validate(camera, k, options); !s.ok()) return s;
+  RenderWorld world;
+  if (Status s = GatherWorld(world_W, meshes_W, camera, options.time, &world); !s.ok()) return s;
+  if (Status s = BuildTriangleScene(&world); !s.ok()) return s;
+  auto cast = [&](double u, double v) { return CastRay(world, camera, k, options.max_range, u, v); };
 
   const int s = options.samples_per_axis;
   // REP 118: NaN is "no return" (+inf would say "nothing within range", which a dropped pixel
@@ -253,7 +274,7 @@ Status RenderDepth(const ConvexScene& world_W, const std::vector<TriangleMesh>& 
   for (int row = 0; row < k.height; ++row) {
     for (int col = 0; col < k.width; ++col) {
       float& out = (*depth_out)[static_cast<size_t>(row) * k.width + col];
-      if (camera_inside) {
+      if (world.camera_inside) {
         out = 0.0f;
         continue;
       }

@@ -457,6 +457,9 @@ constexpr int kSectionQueue = 4096;
 //  - otherwise it is split, unless shorter than min_section_time or too deep: a short one is an
 //    UNDECIDED leaf when that is clear (see the loop), else the scalar kernel decides;
 //  - a candidate with no section left open is FEASIBLE, or UNDECIDED if it had such a leaf.
+// One function on purpose (longer than the ~120 lines the rest of the code keeps to): its SIMD
+// lane state stays in registers from one step to the next; split into functions, the vectors would
+// go through memory or depend on forced inlining of every piece.
 void FeasibilityCodesImpl(const TrajectoryBlock& block, const Vec3& gravity,
                           const VehicleLimits& limits, const uint8_t* live, double* codes) {
   const D d;
@@ -815,6 +818,9 @@ constexpr const auto& kWeight4 = kBernsteinWeight4;
 //    [ts, t_split] backward: a bisection the lanes can follow.
 // Any other half (its first crossing after a critical point on the free side, where the scalar
 // section would start at a root) is kFallback, as is every decision not clear by its margin.
+// One function on purpose (longer than the ~120 lines the rest of the code keeps to): its SIMD
+// lane state stays in registers from one step to the next; split into functions, the vectors would
+// go through memory or depend on forced inlining of every piece.
 HWY_INLINE V SectionCodes(const D d, const ObstacleLanes& o, const V c[6][3], V delta_x, V ts,
                           V tf, V inflation, V min_section_time) {
   const V zero = hn::Zero(d);
@@ -984,6 +990,9 @@ constexpr int kCollisionQueue = 4096;
 // Per pair, the lanes keep the leaf with the lowest key that is not FREE and drop sections beyond
 // it: the label is that leaf's, FREE when there is none. A section the lanes cannot follow gets
 // the scalar kernel's own step (CollisionSections::Expand) and its children go back to the ring.
+// One function on purpose (longer than the ~120 lines the rest of the code keeps to): its SIMD
+// lane state stays in registers from one step to the next; split into functions, the vectors would
+// go through memory or depend on forced inlining of every piece.
 void ConvexPairsImpl(const TrajectoryBlock& block, const ConvexObstacle* const* obstacles,
                      int obstacle_count, double vehicle_radius, double min_section_time,
                      const uint8_t* live, double* codes, uint8_t* collided, uint8_t* used_scalar,
