@@ -11,38 +11,13 @@
 
 #include "client/html_report.h"
 #include "client/latency.h"
+#include "kernels/text.h"
 
 namespace rapidplan {
 namespace {
 
 using nlohmann::json;
 
-std::string F(const char* format, ...) __attribute__((format(printf, 1, 2)));
-std::string F(const char* format, ...) {
-  va_list args, copy;
-  va_start(args, format);
-  va_copy(copy, args);
-  const int n = std::vsnprintf(nullptr, 0, format, copy);
-  va_end(copy);
-  std::string out(n > 0 ? n : 0, '\0');
-  if (n > 0) std::vsnprintf(out.data(), out.size() + 1, format, args);
-  va_end(args);
-  return out;
-}
-
-std::string Escape(const std::string& text) {
-  std::string out;
-  for (char c : text) {
-    switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
-    }
-  }
-  return out;
-}
 
 // The summary over flights.
 struct Summary {
@@ -160,7 +135,7 @@ json Settings(const FlyOptions& o) {
 // Speed to a colour: blue (0) through green and yellow to red (vmax).
 std::string SpeedColour(double v, double vmax) {
   const double x = vmax > 0 ? std::clamp(v / vmax, 0.0, 1.0) : 0;
-  return F("hsl(%.0f,85%%,45%%)", 240 * (1 - x));
+  return Format("hsl(%.0f,85%%,45%%)", 240 * (1 - x));
 }
 
 // A view of the world: x across, y (top) or z (side) up.
@@ -182,7 +157,7 @@ struct View {
 std::string ObstacleShape(const ConvexObstacle& o, const View& v, int a, int b) {
   if (o.kind == ConvexObstacle::Kind::kCylinder && b == 1 &&
       std::abs(o.R_WB.col(2).z()) > 0.999) {
-    return F("<circle class=\"obstacle\" cx=\"%.1f\" cy=\"%.1f\" r=\"%.2f\"/>", v.X(o.center.x()),
+    return Format("<circle class=\"obstacle\" cx=\"%.1f\" cy=\"%.1f\" r=\"%.2f\"/>", v.X(o.center.x()),
              v.Y(o.center.y()), std::max(0.8, o.radius * v.scale));
   }
   if (o.kind == ConvexObstacle::Kind::kBox) {
@@ -199,7 +174,7 @@ std::string ObstacleShape(const ConvexObstacle& o, const View& v, int a, int b) 
       lo = lo.cwiseMin(p);
       hi = hi.cwiseMax(p);
     }
-    return F("<rect class=\"obstacle\" x=\"%.1f\" y=\"%.1f\" width=\"%.2f\" height=\"%.2f\"/>",
+    return Format("<rect class=\"obstacle\" x=\"%.1f\" y=\"%.1f\" width=\"%.2f\" height=\"%.2f\"/>",
              v.X(lo.x()), v.Y(hi.y()), std::max(0.8, (hi.x() - lo.x()) * v.scale),
              std::max(0.8, (hi.y() - lo.y()) * v.scale));
   }
@@ -211,7 +186,7 @@ std::string ObstacleShape(const ConvexObstacle& o, const View& v, int a, int b) 
     lo = o.center - Vec3::Constant(o.radius);
     hi = o.center + Vec3::Constant(o.radius);
   }
-  return F("<rect class=\"obstacle\" x=\"%.1f\" y=\"%.1f\" width=\"%.2f\" height=\"%.2f\"/>",
+  return Format("<rect class=\"obstacle\" x=\"%.1f\" y=\"%.1f\" width=\"%.2f\" height=\"%.2f\"/>",
            v.X(lo[a]), v.Y(hi[b]), std::max(0.8, (hi[a] - lo[a]) * v.scale),
            std::max(0.8, (hi[b] - lo[b]) * v.scale));
 }
@@ -223,9 +198,9 @@ std::string WorldView(const std::string& id, const FlyWorld& world,
   const int a = 0;
   const View v(world.extent_min[a], world.extent_max[a], world.extent_min[b], world.extent_max[b],
                width);
-  std::string out = F("<svg id=\"%s\" width=\"%d\" height=\"%d\" viewBox=\"0 0 %d %d\">\n",
+  std::string out = Format("<svg id=\"%s\" width=\"%d\" height=\"%d\" viewBox=\"0 0 %d %d\">\n",
                       id.c_str(), v.width, v.height, v.width, v.height);
-  out += F("<rect x=\"0\" y=\"0\" width=\"%d\" height=\"%d\" fill=\"#fafafa\"/>\n", v.width, v.height);
+  out += Format("<rect x=\"0\" y=\"0\" width=\"%d\" height=\"%d\" fill=\"#fafafa\"/>\n", v.width, v.height);
   // Walls, floor and ceiling are drawn only from above (from the side they would cover the view).
   // Floors and ceilings (from above) and walls along the view (from the side) would cover it:
   // boxes whose projection spans more than half the view in both directions are left out.
@@ -251,14 +226,14 @@ std::string WorldView(const std::string& id, const FlyWorld& world,
       out += "<polygon class=\"obstacle\" points=\"";
       for (int k = 0; k < 3; ++k) {
         const Vec3& p = m.vertices_W[t[k]];
-        out += F("%.1f,%.1f ", v.X(p[a]), v.Y(p[b]));
+        out += Format("%.1f,%.1f ", v.X(p[a]), v.Y(p[b]));
       }
       out += "\"/>\n";
     }
   }
-  out += F("<circle class=\"goal\" cx=\"%.1f\" cy=\"%.1f\" r=\"%.1f\"/>\n", v.X(world.goal[a]),
+  out += Format("<circle class=\"goal\" cx=\"%.1f\" cy=\"%.1f\" r=\"%.1f\"/>\n", v.X(world.goal[a]),
            v.Y(world.goal[b]), world.goal_radius * v.scale);
-  out += F("<circle class=\"start\" cx=\"%.1f\" cy=\"%.1f\" r=\"4\"/>\n", v.X(world.start[a]),
+  out += Format("<circle class=\"start\" cx=\"%.1f\" cy=\"%.1f\" r=\"4\"/>\n", v.X(world.start[a]),
            v.Y(world.start[b]));
   for (const FlightResult* f : flights) {
     // Consecutive points of one speed colour make one polyline.
@@ -266,10 +241,10 @@ std::string WorldView(const std::string& id, const FlyWorld& world,
     size_t i = 0;
     while (i + 1 < p.size()) {
       const std::string colour = SpeedColour(p[i + 1].speed, vmax);
-      std::string points = F("%.1f,%.1f ", v.X(p[i].position[a]), v.Y(p[i].position[b]));
+      std::string points = Format("%.1f,%.1f ", v.X(p[i].position[a]), v.Y(p[i].position[b]));
       size_t j = i + 1;
       for (; j < p.size(); ++j) {
-        points += F("%.1f,%.1f ", v.X(p[j].position[a]), v.Y(p[j].position[b]));
+        points += Format("%.1f,%.1f ", v.X(p[j].position[a]), v.Y(p[j].position[b]));
         if (j + 1 >= p.size() || SpeedColour(p[j + 1].speed, vmax) != colour) break;
       }
       out += "<polyline class=\"path\" stroke=\"" + colour + "\" points=\"" + points + "\"/>\n";
@@ -277,18 +252,18 @@ std::string WorldView(const std::string& id, const FlyWorld& world,
     }
     for (const FlyStage& st : f->stage_log) {
       if (!st.fallback) continue;
-      out += F("<circle class=\"fallback\" cx=\"%.1f\" cy=\"%.1f\" r=\"1.6\"/>", v.X(st.position[a]),
+      out += Format("<circle class=\"fallback\" cx=\"%.1f\" cy=\"%.1f\" r=\"1.6\"/>", v.X(st.position[a]),
                v.Y(st.position[b]));
     }
     out += "\n";
     if (f->collided) {
       const double x = v.X(f->collision_point[a]), y = v.Y(f->collision_point[b]);
-      out += F("<path class=\"collision\" d=\"M%.1f %.1fL%.1f %.1fM%.1f %.1fL%.1f %.1f\"/>\n", x - 6,
+      out += Format("<path class=\"collision\" d=\"M%.1f %.1fL%.1f %.1fM%.1f %.1fL%.1f %.1f\"/>\n", x - 6,
                y - 6, x + 6, y + 6, x - 6, y + 6, x + 6, y - 6);
     }
   }
-  out += F("<text x=\"%d\" y=\"%d\">x (m) &#8594;</text>", v.margin, v.height - 8);
-  out += F("<text x=\"4\" y=\"%d\">%s</text>", v.margin - 10, b == 1 ? "y (m) &#8593;" : "z (m) &#8593;");
+  out += Format("<text x=\"%d\" y=\"%d\">x (m) &#8594;</text>", v.margin, v.height - 8);
+  out += Format("<text x=\"4\" y=\"%d\">%s</text>", v.margin - 10, b == 1 ? "y (m) &#8593;" : "z (m) &#8593;");
   out += "</svg>\n";
   return out;
 }
@@ -307,23 +282,23 @@ std::string LineChart(const std::string& id, const std::vector<std::vector<std::
   if (y_max <= 0) y_max = 1;
   const auto X = [&](double x) { return ml + x / x_max * (width - ml - mr); };
   const auto Y = [&](double y) { return height - mb - y / y_max * (height - mt - mb); };
-  std::string out = F("<svg id=\"%s\" width=\"%d\" height=\"%d\" viewBox=\"0 0 %d %d\">\n", id.c_str(),
+  std::string out = Format("<svg id=\"%s\" width=\"%d\" height=\"%d\" viewBox=\"0 0 %d %d\">\n", id.c_str(),
                       width, height, width, height);
-  out += F("<line class=\"axis\" x1=\"%d\" y1=\"%d\" x2=\"%d\" y2=\"%d\"/>", ml, height - mb,
+  out += Format("<line class=\"axis\" x1=\"%d\" y1=\"%d\" x2=\"%d\" y2=\"%d\"/>", ml, height - mb,
            width - mr, height - mb);
-  out += F("<line class=\"axis\" x1=\"%d\" y1=\"%d\" x2=\"%d\" y2=\"%d\"/>\n", ml, mt, ml, height - mb);
+  out += Format("<line class=\"axis\" x1=\"%d\" y1=\"%d\" x2=\"%d\" y2=\"%d\"/>\n", ml, mt, ml, height - mb);
   for (int k = 0; k <= 4; ++k) {
     const double y = y_max * k / 4, x = x_max * k / 4;
-    out += F("<text x=\"4\" y=\"%.1f\">%.2g</text>", Y(y) + 4, y);
-    out += F("<text x=\"%.1f\" y=\"%d\">%.3g</text>", X(x) - 8, height - mb + 15, x);
+    out += Format("<text x=\"4\" y=\"%.1f\">%.2g</text>", Y(y) + 4, y);
+    out += Format("<text x=\"%.1f\" y=\"%d\">%.3g</text>", X(x) - 8, height - mb + 15, x);
   }
-  out += F("<text x=\"%d\" y=\"%d\">%s</text>", width / 2 - 40, height - 4, x_label.c_str());
-  out += F("<text x=\"%d\" y=\"12\">%s</text>\n", ml + 5, y_label.c_str());
+  out += Format("<text x=\"%d\" y=\"%d\">%s</text>", width / 2 - 40, height - 4, x_label.c_str());
+  out += Format("<text x=\"%d\" y=\"12\">%s</text>\n", ml + 5, y_label.c_str());
   int index = 0;
   for (const auto& s : series) {
     std::string points;
-    for (const auto& [x, y] : s) points += F("%.1f,%.1f ", X(x), Y(y));
-    out += F("<polyline class=\"series\" stroke=\"hsl(%d,70%%,40%%)\" points=\"%s\"/>\n",
+    for (const auto& [x, y] : s) points += Format("%.1f,%.1f ", X(x), Y(y));
+    out += Format("<polyline class=\"series\" stroke=\"hsl(%d,70%%,40%%)\" points=\"%s\"/>\n",
              (index++ * 67) % 360, points.c_str());
   }
   out += "</svg>\n";
@@ -333,13 +308,13 @@ std::string LineChart(const std::string& id, const std::vector<std::vector<std::
 std::string DepthFrame(const std::string& id, const FlyFrameShot& shot) {
   const int scale = 3;
   const int w = shot.width * scale, h = shot.height * scale;
-  std::string out = F("<svg id=\"%s\" width=\"%d\" height=\"%d\" viewBox=\"0 0 %d %d\">\n", id.c_str(),
+  std::string out = Format("<svg id=\"%s\" width=\"%d\" height=\"%d\" viewBox=\"0 0 %d %d\">\n", id.c_str(),
                       w, h, shot.width, shot.height);
-  out += F("<image width=\"%d\" height=\"%d\" href=\"data:image/png;base64,%s\"/>\n", shot.width,
+  out += Format("<image width=\"%d\" height=\"%d\" href=\"data:image/png;base64,%s\"/>\n", shot.width,
            shot.height, Base64(EncodeGray8Png(shot.width, shot.height, shot.gray)).c_str());
   if (!shot.plan_px.empty()) {
     std::string points;
-    for (const auto& [u, v] : shot.plan_px) points += F("%.1f,%.1f ", u, v);
+    for (const auto& [u, v] : shot.plan_px) points += Format("%.1f,%.1f ", u, v);
     out += "<polyline class=\"trajectory\" points=\"" + points + "\"/>\n";
   }
   out += "</svg>\n";
@@ -431,17 +406,17 @@ std::string FlyReportToJson(const FlyReport& report) {
 std::string FlySummaryText(const FlyReport& report) {
   const Summary s = Summarize(report);
   std::string out;
-  out += F("flights %d, collisions %d, errors %d, goal reached %.1f %%\n", s.flights, s.collisions,
+  out += Format("flights %d, collisions %d, errors %d, goal reached %.1f %%\n", s.flights, s.collisions,
            s.errors, 100 * s.goal_fraction());
-  out += F("stages %llu, with a collision-free trajectory %.1f %% (fallbacks %llu, turns %llu)\n",
+  out += Format("stages %llu, with a collision-free trajectory %.1f %% (fallbacks %llu, turns %llu)\n",
            static_cast<unsigned long long>(s.stages), 100 * s.stage_success(),
            static_cast<unsigned long long>(s.fallbacks), static_cast<unsigned long long>(s.turns));
-  out += F("distance %.1f m in %.1f s simulated; mean speed %.2f m/s, top %.2f m/s\n", s.distance_m,
+  out += Format("distance %.1f m in %.1f s simulated; mean speed %.2f m/s, top %.2f m/s\n", s.distance_m,
            s.time_s, s.mean_speed(), s.top_speed);
-  out += F("per stage: %.0f candidates, %.2f pyramids (successful stages: %.0f, %.2f)\n",
+  out += Format("per stage: %.0f candidates, %.2f pyramids (successful stages: %.0f, %.2f)\n",
            s.candidates_per_stage, s.pyramids_per_stage, s.candidates_per_found_stage,
            s.pyramids_per_found_stage);
-  out += F("latency p50 %.1f ms, p99 %.1f ms; min clearance %.3f m; wall %.1f s\n", s.latency_p50,
+  out += Format("latency p50 %.1f ms, p99 %.1f ms; min clearance %.3f m; wall %.1f s\n", s.latency_p50,
            s.latency_p99, s.min_clearance, report.wall_s);
   return out;
 }
@@ -459,41 +434,41 @@ std::string FlyReportToHtml(const FlyReport& report) {
       ".goal{fill:rgba(0,160,0,0.15);stroke:#0a0}.start{fill:#000}.axis{stroke:#444}"
       ".series{fill:none;stroke-width:1.5}.trajectory{fill:none;stroke:#f22;stroke-width:1.2}"
       "</style></head><body>\n<h1>rapidplan flight report</h1>\n";
-  out += F("<p>%d flight(s) in world <b>%s</b>, seed %llu, against %s. Closed loop over "
+  out += Format("<p>%d flight(s) in world <b>%s</b>, seed %llu, against %s. Closed loop over "
            "PlanStream; perfect tracking; judged by the exact ground truth against the world. "
            "Wall time %.1f s.</p>\n",
-           s.flights, Escape(o.world).c_str(), static_cast<unsigned long long>(o.seed),
-           Escape(o.target).c_str(), report.wall_s);
+           s.flights, HtmlEscape(o.world).c_str(), static_cast<unsigned long long>(o.seed),
+           HtmlEscape(o.target).c_str(), report.wall_s);
   out += "<h2>Summary</h2><table>\n";
   const auto row = [&](const std::string& k, const std::string& v) {
     out += "<tr><th>" + k + "</th><td>" + v + "</td></tr>\n";
   };
-  row("flights", F("%d", s.flights));
-  row("collisions", F("%d", s.collisions));
-  row("errors", F("%d", s.errors));
-  row("goal reached", F("%.1f %%", 100 * s.goal_fraction()));
-  row("stages with a collision-free trajectory", F("%.1f %% of %llu", 100 * s.stage_success(),
+  row("flights", Format("%d", s.flights));
+  row("collisions", Format("%d", s.collisions));
+  row("errors", Format("%d", s.errors));
+  row("goal reached", Format("%.1f %%", 100 * s.goal_fraction()));
+  row("stages with a collision-free trajectory", Format("%.1f %% of %llu", 100 * s.stage_success(),
                                                    static_cast<unsigned long long>(s.stages)));
-  row("top speed / mean speed", F("%.2f / %.2f m/s", s.top_speed, s.mean_speed()));
-  row("distance / time (simulated)", F("%.1f m / %.1f s", s.distance_m, s.time_s));
-  row("candidates, pyramids per stage", F("%.0f, %.2f", s.candidates_per_stage, s.pyramids_per_stage));
-  row("... per successful stage", F("%.0f, %.2f", s.candidates_per_found_stage, s.pyramids_per_found_stage));
-  row("latency p50 / p99", F("%.1f / %.1f ms", s.latency_p50, s.latency_p99));
-  row("fallbacks, turns, frames skipped", F("%llu, %llu, %llu", static_cast<unsigned long long>(s.fallbacks),
+  row("top speed / mean speed", Format("%.2f / %.2f m/s", s.top_speed, s.mean_speed()));
+  row("distance / time (simulated)", Format("%.1f m / %.1f s", s.distance_m, s.time_s));
+  row("candidates, pyramids per stage", Format("%.0f, %.2f", s.candidates_per_stage, s.pyramids_per_stage));
+  row("... per successful stage", Format("%.0f, %.2f", s.candidates_per_found_stage, s.pyramids_per_found_stage));
+  row("latency p50 / p99", Format("%.1f / %.1f ms", s.latency_p50, s.latency_p99));
+  row("fallbacks, turns, frames skipped", Format("%llu, %llu, %llu", static_cast<unsigned long long>(s.fallbacks),
                                             static_cast<unsigned long long>(s.turns),
                                             static_cast<unsigned long long>(s.skipped)));
-  row("min clearance to the world", F("%.3f m", s.min_clearance));
-  row("settings", F("%dx%d at %.0f Hz, f %.0f px, range %.2f-%.1f m, noise %s, budget %.0f ms, "
+  row("min clearance to the world", Format("%.3f m", s.min_clearance));
+  row("settings", Format("%dx%d at %.0f Hz, f %.0f px, range %.2f-%.1f m, noise %s, budget %.0f ms, "
                     "radius %.2f m, thrust %.0f-%.0f m/s&#178;, %.0f rad/s, guidance %s",
                     o.width, o.height, o.rate_hz, o.focal_px, o.min_range, o.max_range,
                     o.noise ? "on" : "off", o.budget_ms, o.radius, o.thrust_min, o.thrust_max,
-                    o.body_rate_max, Escape(o.guidance).c_str()));
+                    o.body_rate_max, HtmlEscape(o.guidance).c_str()));
   out += "</table>\n<h2>Why stages failed</h2><table><tr><th>diagnostic</th><th>stages</th></tr>\n";
   for (const auto& [name, count] : s.diagnostics) {
-    out += F("<tr><td>%s</td><td>%llu</td></tr>\n", Escape(name).c_str(),
+    out += Format("<tr><td>%s</td><td>%llu</td></tr>\n", HtmlEscape(name).c_str(),
              static_cast<unsigned long long>(count));
   }
-  out += F("</table><table><tr><th>candidates</th><th>infeasible</th><th>occupied or unknown</th>"
+  out += Format("</table><table><tr><th>candidates</th><th>infeasible</th><th>occupied or unknown</th>"
            "<th>left field of view</th><th>no pyramid</th><th>refused (cap, time)</th></tr>"
            "<tr><td>all stages</td><td>%llu</td><td>%llu</td><td>%llu</td><td>%llu</td><td>%llu</td>"
            "</tr></table>\n",
@@ -506,7 +481,7 @@ std::string FlyReportToHtml(const FlyReport& report) {
   const double vmax = std::max(0.5, s.top_speed);
   std::vector<const FlightResult*> all;
   for (const FlightResult& f : report.flights) all.push_back(&f);
-  out += F("<h2>Paths</h2><p>Colour: speed from 0 (blue) to %.2f m/s (red); orange dots: stages "
+  out += Format("<h2>Paths</h2><p>Colour: speed from 0 (blue) to %.2f m/s (red); orange dots: stages "
            "that found nothing (fallback); red cross: collision; green: the goal region. All "
            "flights over flight 0's world (each flight has its own seeded obstacles).</p>\n",
            vmax);
@@ -514,9 +489,9 @@ std::string FlyReportToHtml(const FlyReport& report) {
   out += "<h3>From the side</h3>\n" + WorldView("side-view", report.world, all, 2, vmax, 860);
   for (size_t k = 0; k < report.flights.size() && k < 3; ++k) {
     const FlightResult& f = report.flights[k];
-    out += F("<h3>Flight %zu over its own world: %s, %.1f m in %.1f s</h3>\n", k, f.end.c_str(),
+    out += Format("<h3>Flight %zu over its own world: %s, %.1f m in %.1f s</h3>\n", k, f.end.c_str(),
              f.distance_m, f.time_s);
-    out += WorldView(F("top-view-%zu", k), report.worlds[k], {&f}, 1, vmax, 860);
+    out += WorldView(Format("top-view-%zu", k), report.worlds[k], {&f}, 1, vmax, 860);
   }
 
   std::vector<std::vector<std::pair<double, double>>> speeds, success(1);
@@ -548,17 +523,17 @@ std::string FlyReportToHtml(const FlyReport& report) {
            "trajectory planned on the frame in red when the stage found one.</p>\n";
     int k = 0;
     for (const FlyFrameShot& shot : report.flights[0].shots) {
-      out += F("<p>t = %.2f s: %s</p>\n", shot.t, shot.found ? "found" : "nothing found");
-      out += DepthFrame(F("depth-frame-%d", k++), shot);
+      out += Format("<p>t = %.2f s: %s</p>\n", shot.t, shot.found ? "found" : "nothing found");
+      out += DepthFrame(Format("depth-frame-%d", k++), shot);
     }
   }
   out += "<h2>Flights</h2><table><tr><th>flight</th><th>end</th><th>time s</th><th>distance m</th>"
          "<th>mean / top m/s</th><th>stage success</th><th>cand. / pyr. per stage</th>"
          "<th>latency p50 / p99 ms</th><th>fallbacks</th><th>min clearance m</th></tr>\n";
   for (const FlightResult& f : report.flights) {
-    out += F("<tr><td>%d</td><td>%s</td><td>%.1f</td><td>%.1f</td><td>%.2f / %.2f</td><td>%.1f %%"
+    out += Format("<tr><td>%d</td><td>%s</td><td>%.1f</td><td>%.1f</td><td>%.2f / %.2f</td><td>%.1f %%"
              "</td><td>%.0f / %.2f</td><td>%.1f / %.1f</td><td>%llu</td><td>%.3f</td></tr>\n",
-             f.index, Escape(f.end).c_str(), f.time_s, f.distance_m, f.mean_speed, f.top_speed,
+             f.index, HtmlEscape(f.end).c_str(), f.time_s, f.distance_m, f.mean_speed, f.top_speed,
              f.stages ? 100.0 * f.stages_found / f.stages : 0.0, f.candidates_per_stage,
              f.pyramids_per_stage, f.latency_p50_ms, f.latency_p99_ms,
              static_cast<unsigned long long>(f.fallbacks), f.min_clearance);

@@ -12,19 +12,6 @@
 namespace rapidplan {
 namespace {
 
-std::string Escape(const std::string& text) {
-  std::string out;
-  for (char c : text) {
-    switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
-    }
-  }
-  return out;
-}
 
 std::string Number(double v) {
   if (v == 0) return "0";
@@ -127,7 +114,7 @@ class Chart {
       body_ += Format(
           "<rect x=\"%.1f\" y=\"%.1f\" width=\"12\" height=\"4\" fill=\"%s\"/>"
           "<text x=\"%.1f\" y=\"%.1f\" font-size=\"11\">%s</text>\n",
-          x, kTop + 4, colour.c_str(), x + 16, kTop + 9, Escape(label).c_str());
+          x, kTop + 4, colour.c_str(), x + 16, kTop + 9, HtmlEscape(label).c_str());
       x += 30 + 7 * label.size();
     }
   }
@@ -140,7 +127,7 @@ class Chart {
     out += Format("<rect x=\"0\" y=\"0\" width=\"%.0f\" height=\"%.0f\" fill=\"white\"/>\n", kWidth,
                   kHeight);
     out += Format("<text x=\"%.0f\" y=\"18\" font-size=\"14\" font-weight=\"bold\">%s</text>\n",
-                  kLeft, Escape(title_).c_str());
+                  kLeft, HtmlEscape(title_).c_str());
     const double x0 = kLeft, x1 = kWidth - kRight, y0 = kHeight - kBottom, y1 = kTop;
     for (double t : Ticks(x_)) {
       const double px = X(t);
@@ -162,11 +149,11 @@ class Chart {
         "<line x1=\"%.0f\" y1=\"%.0f\" x2=\"%.0f\" y2=\"%.0f\" stroke=\"black\"/>\n",
         x0, y0, x1, y0, x0, y0, x0, y1);
     out += Format("<text x=\"%.0f\" y=\"%.0f\" font-size=\"12\" text-anchor=\"middle\">%s</text>\n",
-                  (x0 + x1) / 2, kHeight - 12, Escape(x_.label).c_str());
+                  (x0 + x1) / 2, kHeight - 12, HtmlEscape(x_.label).c_str());
     out += Format(
         "<text x=\"14\" y=\"%.0f\" font-size=\"12\" text-anchor=\"middle\" "
         "transform=\"rotate(-90 14 %.0f)\">%s</text>\n",
-        (y0 + y1) / 2, (y0 + y1) / 2, Escape(y_.label).c_str());
+        (y0 + y1) / 2, (y0 + y1) / 2, HtmlEscape(y_.label).c_str());
     out += "</svg>\n";
     return out;
   }
@@ -325,7 +312,7 @@ std::string DepthExampleSvg(const DepthExample& e, int k) {
 }
 
 std::string Row(const std::string& name, const std::string& value) {
-  return "<tr><th>" + Escape(name) + "</th><td>" + Escape(value) + "</td></tr>\n";
+  return "<tr><th>" + HtmlEscape(name) + "</th><td>" + HtmlEscape(value) + "</td></tr>\n";
 }
 
 void PngWrite(png_structp png, png_bytep data, png_size_t length) {
@@ -373,6 +360,20 @@ std::string EncodeRgb8Png(int width, int height, const std::vector<uint8_t>& pix
   return EncodePng8(width, height, 3, pixels);
 }
 
+std::string HtmlEscape(const std::string& text) {
+  std::string out;
+  for (char c : text) {
+    switch (c) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
 std::string Base64(const std::string& bytes) {
   static const char* kTable = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
   std::string out;
@@ -406,7 +407,7 @@ namespace {
 std::string PageHead(const LoadtestOptions& s) {
   return "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n"
          "<title>rapidplan load test: " +
-         Escape(s.scenario) +
+         HtmlEscape(s.scenario) +
          "</title>\n"
          "<style>body{font-family:sans-serif;margin:20px;max-width:900px}"
          "table{border-collapse:collapse;margin:8px 0}th,td{border:1px solid #ccc;padding:3px 8px;"
@@ -495,7 +496,7 @@ void AppendVerification(const LoadtestReport& r, std::string* out) {
   *out += bad || v.skipped_queue_full
               ? "<p class=\"bad\">" + std::to_string(bad) + " violations</p>\n"
               : "<p>No violation.</p>\n";
-  for (const std::string& e : v.examples) *out += "<p class=\"bad\">" + Escape(e) + "</p>\n";
+  for (const std::string& e : v.examples) *out += "<p class=\"bad\">" + HtmlEscape(e) + "</p>\n";
 }
 
 void AppendCharts(const LoadtestReport& r, std::string* out) {

@@ -36,5 +36,7 @@ std::string EncodeGray8Png(int width, int height, const std::vector<uint8_t>& pi
 std::string EncodeRgb8Png(int width, int height, const std::vector<uint8_t>& pixels);
 
 std::string Base64(const std::string& bytes);
+// `text` with &, <, > and " as HTML entities (for text and attribute values).
+std::string HtmlEscape(const std::string& text);
 
 }  // namespace rapidplan

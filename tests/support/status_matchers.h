@@ -12,17 +12,7 @@
 
 namespace rapidplan::testing {
 
-inline const char* StatusCodeText(Status::Code code) {
-  switch (code) {
-    case Status::Code::kOk: return "OK";
-    case Status::Code::kInvalidArgument: return "INVALID_ARGUMENT";
-    case Status::Code::kUnimplemented: return "UNIMPLEMENTED";
-    case Status::Code::kNotFound: return "NOT_FOUND";
-    case Status::Code::kAborted: return "ABORTED";
-    case Status::Code::kInternal: return "INTERNAL";
-  }
-  return "UNKNOWN";
-}
+inline const char* StatusCodeText(Status::Code code) { return ToString(code); }
 
 inline std::string DescribeStatus(const Status& status) {
   return std::string(StatusCodeText(status.code())) + ": " + status.message();
