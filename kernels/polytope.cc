@@ -11,6 +11,138 @@
 
 namespace rapidplan {
 
+namespace {
+
+using Vec3 = Eigen::Vector3d;
+
+// Every vertex inside every half-space and a corner of at least three faces, every face touched
+// by at least three vertices. Fills, per vertex, the faces it lies on.
+Status CheckIncidence(const std::vector<Vec3>& normals, const std::vector<double>& offsets,
+                      const std::vector<Vec3>& vertices, double tolerance,
+                      std::vector<std::vector<int>>* vertex_faces) {
+  std::vector<int> face_vertex_count(normals.size(), 0);
+  vertex_faces->assign(vertices.size(), {});
+  for (size_t v = 0; v < vertices.size(); ++v) {
+    for (size_t f = 0; f < normals.size(); ++f) {
+      const double excess = normals[f].dot(vertices[v]) - offsets[f];
+      if (excess > tolerance) {
+        return Status::InvalidArgument("vertices[" + std::to_string(v) + "] is outside planes[" +
+                                       std::to_string(f) + "] by " + std::to_string(excess) + " m");
+      }
+      if (excess > -tolerance) {
+        ++face_vertex_count[f];
+        (*vertex_faces)[v].push_back(static_cast<int>(f));
+      }
+    }
+    if ((*vertex_faces)[v].size() < 3) {
+      return Status::InvalidArgument("vertices[" + std::to_string(v) + "] lies on " +
+                                     std::to_string((*vertex_faces)[v].size()) +
+                                     " planes; a corner lies on at least 3");
+    }
+  }
+  for (size_t f = 0; f < normals.size(); ++f) {
+    if (face_vertex_count[f] < 3) {
+      return Status::InvalidArgument("planes[" + std::to_string(f) + "] touches " +
+                                     std::to_string(face_vertex_count[f]) +
+                                     " vertices; a face needs 3");
+    }
+  }
+  return Status::Ok();
+}
+
+// The incidence counts do not prove the two descriptions agree (a cube's planes with two corners
+// left out pass them). So the corners are rebuilt from the planes: every intersection of three
+// planes that lies in all half-spaces is a corner of the solid the planes describe; that set must
+// be exactly the given vertices. O(F^3 * F), hence the limit on planes.
+Status CheckCornersFromPlanes(const std::vector<Vec3>& normals, const std::vector<double>& offsets,
+                              const std::vector<Vec3>& vertices, double tolerance) {
+  std::vector<bool> matched(vertices.size(), false);
+  const size_t F = normals.size();
+  for (size_t i = 0; i < F; ++i) {
+    for (size_t j = i + 1; j < F; ++j) {
+      for (size_t k = j + 1; k < F; ++k) {
+        Eigen::Matrix3d A;
+        A.row(0) = normals[i];
+        A.row(1) = normals[j];
+        A.row(2) = normals[k];
+        if (std::abs(A.determinant()) < 1e-9) continue;  // no single meeting point
+        const Vec3 corner = A.inverse() * Vec3(offsets[i], offsets[j], offsets[k]);
+        bool in_solid = true;
+        for (size_t f = 0; f < F && in_solid; ++f) {
+          in_solid = normals[f].dot(corner) - offsets[f] <= 1e3 * tolerance;
+        }
+        if (!in_solid) continue;
+        bool given = false;
+        for (size_t v = 0; v < vertices.size(); ++v) {
+          if ((vertices[v] - corner).norm() <= 1e3 * tolerance) {
+            matched[v] = true;
+            given = true;
+          }
+        }
+        if (!given) {
+          char where[96];
+          std::snprintf(where, sizeof where, "(%.6g, %.6g, %.6g)", corner.x(), corner.y(), corner.z());
+          return Status::InvalidArgument("planes[" + std::to_string(i) + "], planes[" +
+                                         std::to_string(j) + "] and planes[" + std::to_string(k) +
+                                         "] meet at a corner " + where +
+                                         " that is not among the vertices");
+        }
+      }
+    }
+  }
+  for (size_t v = 0; v < vertices.size(); ++v) {
+    if (!matched[v]) {
+      return Status::InvalidArgument("vertices[" + std::to_string(v) +
+                                     "] is not a corner of the solid the planes describe");
+    }
+  }
+  return Status::Ok();
+}
+
+// Each face's vertices in counter-clockwise order about its normal, by the angle about their
+// mean in the face's plane: ClosestPoint's fan of triangles then covers the face's polygon.
+std::vector<std::vector<int>> OrderedFaceVertices(
+    const std::vector<Vec3>& normals, const std::vector<Vec3>& vertices,
+    const std::vector<std::vector<int>>& vertex_faces) {
+  std::vector<std::vector<int>> face_vertices(normals.size());
+  for (size_t v = 0; v < vertices.size(); ++v) {
+    for (int f : vertex_faces[v]) face_vertices[f].push_back(static_cast<int>(v));
+  }
+  for (size_t f = 0; f < normals.size(); ++f) {
+    std::vector<int>& fv = face_vertices[f];
+    const Vec3& n = normals[f];
+    const Vec3 u = n.unitOrthogonal(), w = n.cross(u);
+    Vec3 mean = Vec3::Zero();
+    for (int v : fv) mean += vertices[v];
+    mean /= static_cast<double>(fv.size());
+    std::vector<std::pair<double, int>> by_angle;
+    for (int v : fv) {
+      const Vec3 r = vertices[v] - mean;
+      by_angle.emplace_back(std::atan2(r.dot(w), r.dot(u)), v);
+    }
+    std::sort(by_angle.begin(), by_angle.end());
+    for (size_t i = 0; i < fv.size(); ++i) fv[i] = by_angle[i].second;
+  }
+  return face_vertices;
+}
+
+// Pairs of vertices sharing at least two faces.
+std::vector<std::pair<int, int>> Edges(const std::vector<std::vector<int>>& vertex_faces) {
+  std::vector<std::pair<int, int>> edges;
+  for (size_t a = 0; a < vertex_faces.size(); ++a) {
+    for (size_t b = a + 1; b < vertex_faces.size(); ++b) {
+      int shared = 0;
+      for (int f : vertex_faces[a]) {
+        shared += std::count(vertex_faces[b].begin(), vertex_faces[b].end(), f) > 0;
+      }
+      if (shared >= 2) edges.emplace_back(static_cast<int>(a), static_cast<int>(b));
+    }
+  }
+  return edges;
+}
+
+}  // namespace
+
 Status Polytope::Create(const std::vector<Vec3>& normals, const std::vector<double>& offsets,
                         const std::vector<Vec3>& vertices, Polytope* out) {
   if (normals.size() != offsets.size()) return Status::InvalidArgument("planes: normals and offsets differ in count");
@@ -35,109 +167,16 @@ Status Polytope::Create(const std::vector<Vec3>& normals, const std::vector<doub
     p.offsets_.push_back(offsets[i] / length);
   }
   p.vertices_ = vertices;
-  // Every vertex inside every half-space, and a corner of at least three faces; every face
-  // touched by at least three vertices: then the two descriptions agree.
-  std::vector<int> face_vertex_count(normals.size(), 0);
-  std::vector<std::vector<int>> vertex_faces(vertices.size());
-  for (size_t v = 0; v < vertices.size(); ++v) {
-    for (size_t f = 0; f < normals.size(); ++f) {
-      const double excess = p.normals_[f].dot(vertices[v]) - p.offsets_[f];
-      if (excess > p.tolerance_) {
-        return Status::InvalidArgument("vertices[" + std::to_string(v) + "] is outside planes[" +
-                                       std::to_string(f) + "] by " + std::to_string(excess) + " m");
-      }
-      if (excess > -p.tolerance_) {
-        ++face_vertex_count[f];
-        vertex_faces[v].push_back(static_cast<int>(f));
-      }
-    }
-    if (vertex_faces[v].size() < 3) {
-      return Status::InvalidArgument("vertices[" + std::to_string(v) + "] lies on " +
-                                     std::to_string(vertex_faces[v].size()) +
-                                     " planes; a corner lies on at least 3");
-    }
+  std::vector<std::vector<int>> vertex_faces;
+  if (Status s = CheckIncidence(p.normals_, p.offsets_, vertices, p.tolerance_, &vertex_faces);
+      !s.ok()) {
+    return s;
   }
-  for (size_t f = 0; f < normals.size(); ++f) {
-    if (face_vertex_count[f] < 3) {
-      return Status::InvalidArgument("planes[" + std::to_string(f) + "] touches " +
-                                     std::to_string(face_vertex_count[f]) +
-                                     " vertices; a face needs 3");
-    }
+  if (Status s = CheckCornersFromPlanes(p.normals_, p.offsets_, vertices, p.tolerance_); !s.ok()) {
+    return s;
   }
-  // The counts above do not prove the two descriptions agree (a cube's planes with two corners
-  // left out pass them). So also rebuild the corners from the planes: every intersection of
-  // three planes that lies in all half-spaces is a corner of the solid the planes describe; that
-  // set must be exactly the given vertices. O(F^3 * F), hence the limit on planes.
-  std::vector<bool> matched(vertices.size(), false);
-  const size_t F = p.normals_.size();
-  for (size_t i = 0; i < F; ++i) {
-    for (size_t j = i + 1; j < F; ++j) {
-      for (size_t k = j + 1; k < F; ++k) {
-        Eigen::Matrix3d A;
-        A.row(0) = p.normals_[i];
-        A.row(1) = p.normals_[j];
-        A.row(2) = p.normals_[k];
-        if (std::abs(A.determinant()) < 1e-9) continue;  // no single meeting point
-        const Vec3 corner = A.inverse() * Vec3(p.offsets_[i], p.offsets_[j], p.offsets_[k]);
-        bool in_solid = true;
-        for (size_t f = 0; f < F && in_solid; ++f) {
-          in_solid = p.normals_[f].dot(corner) - p.offsets_[f] <= 1e3 * p.tolerance_;
-        }
-        if (!in_solid) continue;
-        bool given = false;
-        for (size_t v = 0; v < vertices.size(); ++v) {
-          if ((vertices[v] - corner).norm() <= 1e3 * p.tolerance_) {
-            matched[v] = true;
-            given = true;
-          }
-        }
-        if (!given) {
-          char where[96];
-          std::snprintf(where, sizeof where, "(%.6g, %.6g, %.6g)", corner.x(), corner.y(), corner.z());
-          return Status::InvalidArgument("planes[" + std::to_string(i) + "], planes[" +
-                                         std::to_string(j) + "] and planes[" + std::to_string(k) +
-                                         "] meet at a corner " + where +
-                                         " that is not among the vertices");
-        }
-      }
-    }
-  }
-  for (size_t v = 0; v < vertices.size(); ++v) {
-    if (!matched[v]) {
-      return Status::InvalidArgument("vertices[" + std::to_string(v) +
-                                     "] is not a corner of the solid the planes describe");
-    }
-  }
-  // Each face's vertices in counter-clockwise order about its normal, by the angle about their
-  // mean in the face's plane: ClosestPoint's fan of triangles then covers the face's polygon.
-  p.face_vertices_.assign(F, {});
-  for (size_t v = 0; v < vertices.size(); ++v) {
-    for (int f : vertex_faces[v]) p.face_vertices_[f].push_back(static_cast<int>(v));
-  }
-  for (size_t f = 0; f < F; ++f) {
-    std::vector<int>& fv = p.face_vertices_[f];
-    const Vec3& n = p.normals_[f];
-    const Vec3 u = n.unitOrthogonal(), w = n.cross(u);
-    Vec3 mean = Vec3::Zero();
-    for (int v : fv) mean += vertices[v];
-    mean /= static_cast<double>(fv.size());
-    std::vector<std::pair<double, int>> by_angle;
-    for (int v : fv) {
-      const Vec3 r = vertices[v] - mean;
-      by_angle.emplace_back(std::atan2(r.dot(w), r.dot(u)), v);
-    }
-    std::sort(by_angle.begin(), by_angle.end());
-    for (size_t i = 0; i < fv.size(); ++i) fv[i] = by_angle[i].second;
-  }
-  for (size_t a = 0; a < vertices.size(); ++a) {
-    for (size_t b = a + 1; b < vertices.size(); ++b) {
-      int shared = 0;
-      for (int f : vertex_faces[a]) {
-        shared += std::count(vertex_faces[b].begin(), vertex_faces[b].end(), f) > 0;
-      }
-      if (shared >= 2) p.edges_.emplace_back(static_cast<int>(a), static_cast<int>(b));
-    }
-  }
+  p.face_vertices_ = OrderedFaceVertices(p.normals_, vertices, vertex_faces);
+  p.edges_ = Edges(vertex_faces);
   *out = std::move(p);
   return Status::Ok();
 }
