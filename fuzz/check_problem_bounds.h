@@ -4,7 +4,7 @@
 //
 //   if (!SmallCheckProblem(problem)) return 0;
 //   const bool room_scale = RoomScale(problem);
-//   BoundLabelling(room_scale, &problem);
+//   if (!BoundLabelling(room_scale, &problem)) return 0;
 //   // CheckTrajectories(problem, ...); assert the soundness contract only when room_scale
 #pragma once
 
@@ -60,8 +60,9 @@ inline bool RoomScale(const CheckProblem& p) {
 // along a 256-triangle mesh can spend the whole budget (the input
 // fuzz/regressions/fuzz_check_request/ground-truth-query-budget-on-a-mesh); 10^4 queries settle
 // every ordinary item, and an item that needs more ends with query_limit_reached, which the
-// contract does not assert on.
-inline void BoundLabelling(bool room_scale, CheckProblem* p) {
+// contract does not assert on. Returns false when nothing is left to check (a skip_fast request
+// beyond room scale), which the kernels refuse: the input is then done.
+inline bool BoundLabelling(bool room_scale, CheckProblem* p) {
   if (p->depth) {
     p->depth->max_pyramids =
         p->depth->max_pyramids == 0 ? 16 : std::min<size_t>(p->depth->max_pyramids, 16);
@@ -69,6 +70,7 @@ inline void BoundLabelling(bool room_scale, CheckProblem* p) {
   }
   if (!room_scale) p->options.ground_truth = false;
   p->options.ground_truth_max_queries = 10000;
+  return p->options.fast || p->options.ground_truth;
 }
 
 }  // namespace rapidplan::fuzz

@@ -41,7 +41,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   // Beyond room scale the soundness contract is not asserted (below) and the ground truth does
   // not run (check_problem_bounds.h says why).
   const bool room_scale = rapidplan::fuzz::RoomScale(problem);
-  rapidplan::fuzz::BoundLabelling(room_scale, &problem);
+  if (!rapidplan::fuzz::BoundLabelling(room_scale, &problem)) return 0;
 
   std::vector<rapidplan::TrajectoryCheck> results;
   const rapidplan::Status checked = rapidplan::CheckTrajectories(problem, &results);

@@ -88,7 +88,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (!check_status.ok()) Fail("valid as Label, rejected as Check", check_status.message());
   if (!rapidplan::fuzz::SmallCheckProblem(problem)) return 0;
   const bool room_scale = rapidplan::fuzz::RoomScale(problem);
-  for (CheckProblem* p : {&problem, &check_problem}) rapidplan::fuzz::BoundLabelling(room_scale, p);
+  bool something_to_check = true;
+  for (CheckProblem* p : {&problem, &check_problem}) {
+    something_to_check &= rapidplan::fuzz::BoundLabelling(room_scale, p);
+  }
+  if (!something_to_check) return 0;
 
   rapidplan::PreparedCheck prepared;
   status = rapidplan::PrepareCheck(problem, &prepared);
