@@ -585,39 +585,25 @@ InflationStatus PyramidChecker::Grow(int col, int row, double threshold, Clock::
   return InflationStatus::kBuilt;
 }
 
-InflationStatus PyramidChecker::Shrink(const Vec3& s, const int rect[4], double expanded_depth,
-                                       Pyramid* out, double bound[4]) const {
-  // bound: the rectangle Q before the field-of-view inset, or empty while it is not known (see
-  // "Failure cache" below for why a failure with the query outside it is repeated deeper).
-  bound[0] = bound[2] = std::numeric_limits<double>::infinity();
-  bound[1] = bound[3] = -std::numeric_limits<double>::infinity();
-  const CameraIntrinsics& k = image_.intrinsics();
-  const int width = image_.width(), height = image_.height();
-  const double r = options_.vehicle_radius + kClearanceMargin;
-  const double l = image_.options().fov_free_within;
-  if (!(l > r)) return InflationStatus::kNoValidPyramid;
-  const int c0 = rect[0], c1 = rect[1], r0 = rect[2], r1 = rect[3];
-  const double face[4] = {c0 - 0.5, c1 + 0.5, r0 - 0.5, r1 + 0.5};
-  const double norm[4] = {std::hypot(k.fx, face[0] - k.cx), std::hypot(k.fx, face[1] - k.cx),
-                          std::hypot(k.fy, face[2] - k.cy), std::hypot(k.fy, face[3] - k.cy)};
-  double u_s, v_s;
-  image_.Project(s, &u_s, &v_s);
-  const double z_s = s.z();
+namespace {
 
-  // (a), (d): the base.
-  double depth = expanded_depth - r;
-  // (b): the rings around E. A strip that needs its face moved in, with slack = D - r': a whole
-  // pyramid needs mu >= need / slack (impossible when slack <= 0), a frustum cut at z_n
-  // mu >= need / max(z_n, slack) ("Near-cut pyramids").
-  struct RingNeed {
-    int side;
-    double need, slack;
-  };
-  thread_local std::vector<RingNeed> needs;
-  needs.clear();
-  double mu[4] = {0, 0, 0, 0};
-  bool whole_possible = true;
-  const double image_min = minima_.GlobalMin();
+// A strip of ring m around E that needs side's face moved in by `need` (at unit depth), with
+// slack = D - r' ("Near-cut pyramids").
+struct RingNeed {
+  int side;
+  double need, slack;
+};
+
+// (b): the rings around E, from the innermost out. A strip that needs its face moved in, with
+// slack = D - r': a whole pyramid needs mu >= need / slack (impossible when slack <= 0), a
+// frustum cut at z_n mu >= need / max(z_n, slack). A strip deep enough behind the query lowers
+// the base (`depth`) instead. Returns false when no pyramid is possible (a strip no whole pyramid
+// can clear, without near cuts).
+bool ScanRings(const DepthMinima& minima, int width, int height, const int rect[4],
+               const double norm[4], double r, double z_s, bool near_cut, double* depth,
+               double mu[4], bool* whole_possible, std::vector<RingNeed>* needs) {
+  const int c0 = rect[0], c1 = rect[1], r0 = rect[2], r1 = rect[3];
+  const double image_min = minima.GlobalMin();
   const double norm_max = std::max(std::max(norm[0], norm[1]), std::max(norm[2], norm[3]));
   const double ring_bound = r * norm_max / image_min;  // gaps beyond this need nothing
   const int rings =
@@ -631,193 +617,254 @@ InflationStatus PyramidChecker::Shrink(const Vec3& s, const int rect[4], double 
         const int col = side == 0 ? c0 - m : c1 + m;
         const int lo = std::max(0, r0 - m), hi = std::min(height - 1, r1 + m);
         if (col < 0 || col >= width) continue;
-        strip = minima_.ColumnMin(col, lo, hi);
+        strip = minima.ColumnMin(col, lo, hi);
       } else {
         const int row = side == 2 ? r0 - m : r1 + m;
         const int lo = std::max(0, c0 - m + 1), hi = std::min(width - 1, c1 + m - 1);
         if (row < 0 || row >= height || lo > hi) continue;
-        strip = minima_.RowMin(row, lo, hi);
+        strip = minima.RowMin(row, lo, hi);
       }
       const double D = strip;
       const double need = r - D * gap / norm[side];
       if (need <= 0) continue;
       if (D >= z_s + r) {
-        depth = std::min(depth, D - r);
+        *depth = std::min(*depth, D - r);
         continue;
       }
       if (D > r) {
         mu[side] = std::max(mu[side], need / (D - r));
       } else {
-        whole_possible = false;
-        if (!options_.near_cut) return InflationStatus::kNoValidPyramid;
+        *whole_possible = false;
+        if (!near_cut) return false;
       }
-      if (options_.near_cut) needs.push_back({side, need, D - r});
+      if (near_cut) needs->push_back({side, need, D - r});
     }
   }
-  // The faces' insets a frustum cut at z_n needs for the rings.
-  auto ring_insets = [&](double z_n, double out_mu[4]) {
-    out_mu[0] = out_mu[1] = out_mu[2] = out_mu[3] = 0;
-    for (const RingNeed& n : needs) {
-      out_mu[n.side] = std::max(out_mu[n.side], n.need / std::max(z_n, n.slack));
-    }
-  };
-  // (c): the field of view.
-  const double image_face[4] = {-0.5, width - 0.5, -0.5, height - 0.5};
-  const double image_norm[4] = {
-      std::hypot(k.fx, image_face[0] - k.cx), std::hypot(k.fx, image_face[1] - k.cx),
-      std::hypot(k.fy, image_face[2] - k.cy), std::hypot(k.fy, image_face[3] - k.cy)};
-  Pyramid& p = *out;
-  const double* active_mu = mu;  // the rings' insets set_rect applies
-  auto set_rect = [&](double mu_fov) {
-    p.u_min = std::max(face[0] + active_mu[0] * norm[0], image_face[0] + mu_fov * image_norm[0]);
-    p.u_max = std::min(face[1] - active_mu[1] * norm[1], image_face[1] - mu_fov * image_norm[1]);
-    p.v_min = std::max(face[2] + active_mu[2] * norm[2], image_face[2] + mu_fov * image_norm[2]);
-    p.v_max = std::min(face[3] - active_mu[3] * norm[3], image_face[3] - mu_fov * image_norm[3]);
-    return p.u_min < p.u_max && p.v_min < p.v_max;
-  };
-  auto ray_length = [&](double u, double v) {  // |p| / z on the ray through (u, v)
-    return std::sqrt(1 + std::pow((u - k.cx) / k.fx, 2) + std::pow((v - k.cy) / k.fy, 2));
-  };
-  auto corner_length = [&]() {  // the largest ray_length over the current rectangle's corners
+  return true;
+}
+
+// The faces' insets a frustum cut at z_n needs for the rings.
+void RingInsets(const std::vector<RingNeed>& needs, double z_n, double out_mu[4]) {
+  out_mu[0] = out_mu[1] = out_mu[2] = out_mu[3] = 0;
+  for (const RingNeed& n : needs) {
+    out_mu[n.side] = std::max(out_mu[n.side], n.need / std::max(z_n, n.slack));
+  }
+}
+
+// The lateral faces of a pyramid being shrunk, as a rectangle of pixel coordinates in *p: E's
+// faces moved in by the rings' insets (`mu`, per unit depth) and the image's faces by a uniform
+// field-of-view inset.
+class FaceRectangle {
+ public:
+  FaceRectangle(const CameraIntrinsics& k, int width, int height, const int rect[4], Pyramid* p)
+      : k_(k),
+        face_{rect[0] - 0.5, rect[1] + 0.5, rect[2] - 0.5, rect[3] + 0.5},
+        norm_{std::hypot(k.fx, face_[0] - k.cx), std::hypot(k.fx, face_[1] - k.cx),
+              std::hypot(k.fy, face_[2] - k.cy), std::hypot(k.fy, face_[3] - k.cy)},
+        image_face_{-0.5, width - 0.5, -0.5, height - 0.5},
+        image_norm_{std::hypot(k.fx, image_face_[0] - k.cx), std::hypot(k.fx, image_face_[1] - k.cx),
+                    std::hypot(k.fy, image_face_[2] - k.cy), std::hypot(k.fy, image_face_[3] - k.cy)},
+        p_(*p) {}
+
+  const double* face() const { return face_; }
+  const double* norm() const { return norm_; }
+  // The rings' insets SetRect applies.
+  void UseInsets(const double* mu) { mu_ = mu; }
+  bool SetRect(double mu_fov) {
+    p_.u_min = std::max(face_[0] + mu_[0] * norm_[0], image_face_[0] + mu_fov * image_norm_[0]);
+    p_.u_max = std::min(face_[1] - mu_[1] * norm_[1], image_face_[1] - mu_fov * image_norm_[1]);
+    p_.v_min = std::max(face_[2] + mu_[2] * norm_[2], image_face_[2] + mu_fov * image_norm_[2]);
+    p_.v_max = std::min(face_[3] - mu_[3] * norm_[3], image_face_[3] - mu_fov * image_norm_[3]);
+    return p_.u_min < p_.u_max && p_.v_min < p_.v_max;
+  }
+  // |p| / z on the ray through (u, v).
+  double RayLength(double u, double v) const {
+    return std::sqrt(1 + std::pow((u - k_.cx) / k_.fx, 2) + std::pow((v - k_.cy) / k_.fy, 2));
+  }
+  // The largest RayLength over the current rectangle's corners.
+  double CornerLength() const {
     double corner = 0;
-    for (double u : {p.u_min, p.u_max}) {
-      for (double v : {p.v_min, p.v_max}) corner = std::max(corner, ray_length(u, v));
+    for (double u : {p_.u_min, p_.u_max}) {
+      for (double v : {p_.v_min, p_.v_max}) corner = std::max(corner, RayLength(u, v));
     }
     return corner;
-  };
-  auto fov_distance = [&](double u, double v) {  // a(u, v): per unit depth, by (*)
+  }
+  // a(u, v): the angle to the outside of the field of view, per unit depth, by (*).
+  double FovDistance(double u, double v) const {
     return std::min(
-        std::min((u - image_face[0]) / image_norm[0], (image_face[1] - u) / image_norm[1]),
-        std::min((v - image_face[2]) / image_norm[2], (image_face[3] - v) / image_norm[3]));
-  };
-  auto holds_query = [&]() {
-    return u_s >= p.u_min && u_s <= p.u_max && v_s >= p.v_min && v_s <= p.v_max;
-  };
+        std::min((u - image_face_[0]) / image_norm_[0], (image_face_[1] - u) / image_norm_[1]),
+        std::min((v - image_face_[2]) / image_norm_[2], (image_face_[3] - v) / image_norm_[3]));
+  }
+  bool Holds(double u, double v) const {
+    return u >= p_.u_min && u <= p_.u_max && v >= p_.v_min && v <= p_.v_max;
+  }
   // Every ray of the rectangle must satisfy a >= needed(u, v), a = min over the image faces of
   // (pixel distance / image_norm) (the angle to the outside of the field of view, by (*)). For
   // one face, a - rho k is concave on the pixel rectangle (affine minus a norm), so its minimum
   // is at a corner: the four corners decide. Rays of a smaller rectangle are a subset, so the
   // smallest uniform inset that passes is found by bisection from `hi`, which passes.
-  auto inset_until = [&](double hi, auto needed) {
+  template <typename Needed>
+  bool InsetUntil(double hi, Needed needed) {
     auto corners_pass = [&]() {
-      for (double u : {p.u_min, p.u_max}) {
-        for (double v : {p.v_min, p.v_max}) {
-          if (!(fov_distance(u, v) >= needed(u, v))) return false;
+      for (double u : {p_.u_min, p_.u_max}) {
+        for (double v : {p_.v_min, p_.v_max}) {
+          if (!(FovDistance(u, v) >= needed(u, v))) return false;
         }
       }
       return true;
     };
-    if (set_rect(0) && corners_pass()) return true;
+    if (SetRect(0) && corners_pass()) return true;
     // `hi` passes in exact arithmetic, possibly with equality at a corner: widen it by a
     // rounding's worth so that it passes in floating point too.
     hi = hi * (1 + 1e-9) + 1e-12;
     double lo = 0;
     for (int i = 0; i < 40; ++i) {
       const double mid = 0.5 * (lo + hi);
-      if (set_rect(mid) && corners_pass()) {
+      if (SetRect(mid) && corners_pass()) {
         hi = mid;
       } else {
         lo = mid;
       }
     }
-    return set_rect(hi) && corners_pass();
+    return SetRect(hi) && corners_pass();
+  }
+  void CopyTo(double bound[4]) const {
+    bound[0] = p_.u_min;
+    bound[1] = p_.u_max;
+    bound[2] = p_.v_min;
+    bound[3] = p_.v_max;
+  }
+
+ private:
+  const CameraIntrinsics& k_;
+  const double face_[4];
+  const double norm_[4];
+  const double image_face_[4];
+  const double image_norm_[4];
+  Pyramid& p_;
+  const double* mu_ = nullptr;
+};
+
+// A frustum cut at z_n = (z_min + z_s) / 2, z_min the least cut at which the query's ray is
+// inside every ring's inset (and, unless the frustum is shallow enough to need no inset, the
+// field of view's: a_s >= r' / z_n). Sets p->near and *depth; false when none holds the query.
+bool FitFrustum(FaceRectangle& rect, const std::vector<RingNeed>& needs, double u_s, double v_s,
+                double z_s, double r, double l, double min_gap, double* depth, Pyramid* p) {
+  const double* face = rect.face();
+  const double* norm = rect.norm();
+  auto query_angle = [&](int side) {  // the query's angle inside E's face, per unit depth
+    switch (side) {
+      case 0: return (u_s - face[0]) / norm[0];
+      case 1: return (face[1] - u_s) / norm[1];
+      case 2: return (v_s - face[2]) / norm[2];
+      default: return (face[3] - v_s) / norm[3];
+    }
   };
-  // The failure cache's bound: with frusta, the rectangle with the insets any frustum of a
-  // query this inflation's E serves (z_n < z' <= expanded_depth - r') could have at least.
+  double z_ring = 0;
+  for (const RingNeed& n : needs) {
+    if (n.slack * query_angle(n.side) >= n.need) continue;  // passes at any cut
+    const double a = query_angle(n.side);
+    z_ring = std::max(z_ring, a > 0 ? n.need / a : std::numeric_limits<double>::infinity());
+  }
+  double frustum_mu[4];
+  rect.UseInsets(frustum_mu);
+  auto try_frustum = [&](double z_min, bool fov_inset) {
+    if (!(z_min < z_s * (1 - min_gap))) return false;
+    const double z_near = 0.5 * (z_min + z_s);
+    RingInsets(needs, z_near, frustum_mu);
+    if (!rect.SetRect(0)) return false;
+    double frustum_depth = *depth;
+    if (fov_inset) {
+      const double needed = r / (z_near * (1 - 1e-9));
+      if (!rect.InsetUntil(needed, [&](double, double) { return needed; })) return false;
+    } else {
+      frustum_depth = std::min(*depth, (l - r) / rect.CornerLength());
+    }
+    if (!rect.Holds(u_s, v_s) || !(z_s <= frustum_depth)) return false;
+    p->near = z_near;
+    *depth = frustum_depth;
+    return true;
+  };
+  const double a_s = rect.FovDistance(u_s, v_s);
+  const double z_fov = a_s > 0 ? r / a_s : std::numeric_limits<double>::infinity();
+  return try_frustum(z_ring, false) || try_frustum(std::max(z_ring, z_fov), true);
+}
+
+}  // namespace
+
+InflationStatus PyramidChecker::Shrink(const Vec3& s, const int rect[4], double expanded_depth,
+                                       Pyramid* out, double bound[4]) const {
+  // bound: the rectangle Q before the field-of-view inset, or empty while it is not known (see
+  // "Failure cache" below for why a failure with the query outside it is repeated deeper).
+  bound[0] = bound[2] = std::numeric_limits<double>::infinity();
+  bound[1] = bound[3] = -std::numeric_limits<double>::infinity();
+  const CameraIntrinsics& k = image_.intrinsics();
+  const double r = options_.vehicle_radius + kClearanceMargin;
+  const double l = image_.options().fov_free_within;
+  if (!(l > r)) return InflationStatus::kNoValidPyramid;
+  Pyramid& p = *out;
+  FaceRectangle faces(k, image_.width(), image_.height(), rect, out);
+  double u_s, v_s;
+  image_.Project(s, &u_s, &v_s);
+  const double z_s = s.z();
+
+  // (a), (d): the base; (b): the rings around E.
+  double depth = expanded_depth - r;
+  thread_local std::vector<RingNeed> needs;
+  needs.clear();
+  double mu[4] = {0, 0, 0, 0};
+  bool whole_possible = true;
+  if (!ScanRings(minima_, image_.width(), image_.height(), rect, faces.norm(), r, z_s,
+                 options_.near_cut, &depth, mu, &whole_possible, &needs)) {
+    return InflationStatus::kNoValidPyramid;
+  }
+  // (c): the field of view, by FaceRectangle. The failure cache's bound: with frusta, the
+  // rectangle with the insets any frustum of a query this inflation's E serves
+  // (z_n < z' <= expanded_depth - r') could have at least.
   double cache_mu[4];
   if (options_.near_cut) {
-    ring_insets(expanded_depth - r, cache_mu);
-    active_mu = cache_mu;
-    if (set_rect(0)) {
-      bound[0] = p.u_min;
-      bound[1] = p.u_max;
-      bound[2] = p.v_min;
-      bound[3] = p.v_max;
-    }
-    active_mu = mu;
+    RingInsets(needs, expanded_depth - r, cache_mu);
+    faces.UseInsets(cache_mu);
+    if (faces.SetRect(0)) faces.CopyTo(bound);
   }
+  faces.UseInsets(mu);
 
   // The whole pyramid, if the rings allow one.
   bool whole = false;
   double whole_depth = depth;
-  if (whole_possible && set_rect(0)) {
-    if (!options_.near_cut) {
-      bound[0] = p.u_min;
-      bound[1] = p.u_max;
-      bound[2] = p.v_min;
-      bound[3] = p.v_max;
-    }
-    const double corner = corner_length();
+  if (whole_possible && faces.SetRect(0)) {
+    if (!options_.near_cut) faces.CopyTo(bound);
+    const double corner = faces.CornerLength();
     const double depth_fov = (l - r) / corner;
     if (z_s <= depth_fov) {
       whole_depth = std::min(depth, depth_fov);
-      whole = holds_query();
+      whole = faces.Holds(u_s, v_s);
     } else {
       const double rho = r / (l - r);
-      whole = inset_until(rho * corner, [&](double u, double v) { return rho * ray_length(u, v); }) &&
-              holds_query();
+      whole = faces.InsetUntil(rho * corner,
+                               [&](double u, double v) { return rho * faces.RayLength(u, v); }) &&
+              faces.Holds(u_s, v_s);
     }
   }
   if (whole) {
     depth = whole_depth;
     p.near = 0;
-  } else {
-    // A frustum cut at z_n = (z_min + z_s) / 2, z_min the least cut at which the query's ray is
-    // inside every ring's inset (and, unless the frustum is shallow enough to need no inset,
-    // the field of view's: a_s >= r' / z_n).
-    if (!options_.near_cut) return InflationStatus::kNoValidPyramid;
-    auto query_angle = [&](int side) {  // the query's angle inside E's face, per unit depth
-      switch (side) {
-        case 0: return (u_s - face[0]) / norm[0];
-        case 1: return (face[1] - u_s) / norm[1];
-        case 2: return (v_s - face[2]) / norm[2];
-        default: return (face[3] - v_s) / norm[3];
-      }
-    };
-    double z_ring = 0;
-    for (const RingNeed& n : needs) {
-      if (n.slack * query_angle(n.side) >= n.need) continue;  // passes at any cut
-      const double a = query_angle(n.side);
-      z_ring = std::max(z_ring, a > 0 ? n.need / a : std::numeric_limits<double>::infinity());
-    }
-    double frustum_mu[4];
-    active_mu = frustum_mu;
-    auto try_frustum = [&](double z_min, bool fov_inset) {
-      if (!(z_min < z_s * (1 - options_.near_cut_min_gap))) return false;
-      const double z_near = 0.5 * (z_min + z_s);
-      ring_insets(z_near, frustum_mu);
-      if (!set_rect(0)) return false;
-      double frustum_depth = depth;
-      if (fov_inset) {
-        const double needed = r / (z_near * (1 - 1e-9));
-        if (!inset_until(needed, [&](double, double) { return needed; })) return false;
-      } else {
-        frustum_depth = std::min(depth, (l - r) / corner_length());
-      }
-      if (!holds_query() || !(z_s <= frustum_depth)) return false;
-      p.near = z_near;
-      depth = frustum_depth;
-      return true;
-    };
-    const double a_s = fov_distance(u_s, v_s);
-    const double z_fov = a_s > 0 ? r / a_s : std::numeric_limits<double>::infinity();
-    if (!try_frustum(z_ring, false) && !try_frustum(std::max(z_ring, z_fov), true)) {
-      return InflationStatus::kNoValidPyramid;
-    }
+  } else if (!options_.near_cut ||
+             !FitFrustum(faces, needs, u_s, v_s, z_s, r, l, options_.near_cut_min_gap, &depth,
+                         &p)) {
+    return InflationStatus::kNoValidPyramid;
   }
   p.depth = depth;
   if (!(z_s <= depth) || !(z_s >= p.near)) return InflationStatus::kNoValidPyramid;
-  if (!(u_s >= p.u_min && u_s <= p.u_max && v_s >= p.v_min && v_s <= p.v_max)) {
-    return InflationStatus::kNoValidPyramid;
-  }
+  if (!faces.Holds(u_s, v_s)) return InflationStatus::kNoValidPyramid;
   p.normal[Pyramid::kLeft] = Vec3(k.fx, 0, -(p.u_min - k.cx)).normalized();
   p.normal[Pyramid::kRight] = Vec3(-k.fx, 0, p.u_max - k.cx).normalized();
   p.normal[Pyramid::kTop] = Vec3(0, k.fy, -(p.v_min - k.cy)).normalized();
   p.normal[Pyramid::kBottom] = Vec3(0, -k.fy, p.v_max - k.cy).normalized();
-  p.col_min = c0;
-  p.col_max = c1;
-  p.row_min = r0;
-  p.row_max = r1;
+  p.col_min = rect[0];
+  p.col_max = rect[1];
+  p.row_min = rect[2];
+  p.row_max = rect[3];
   p.expanded_depth = expanded_depth;
   return InflationStatus::kBuilt;
 }
