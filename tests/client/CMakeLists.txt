@@ -44,7 +44,7 @@ target_compile_definitions(check_rows_e2e_test PRIVATE
 add_dependencies(check_rows_e2e_test rapidplan-server rapidplan-client)
 
 # `fly`: a short seeded closed-loop flight, the real client and server; the HTML report in chromium.
-rapidplan_test(fly_e2e_test fly_e2e_test.cc LIBS nlohmann_json::nlohmann_json PNG::PNG)
+rapidplan_test(fly_e2e_test LABEL e2e fly_e2e_test.cc LIBS nlohmann_json::nlohmann_json PNG::PNG)
 target_include_directories(fly_e2e_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(fly_e2e_test PRIVATE
   RAPIDPLAN_SERVER_BINARY="$<TARGET_FILE:rapidplan-server>"
