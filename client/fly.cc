@@ -182,6 +182,38 @@ class Flight {
   }
   v1::PlanRequest Request(const VehicleState& state, const CameraPose& camera, std::string png);
 
+  using Stream = grpc::ClientReaderWriter<v1::PlanRequest, v1::PlanResponse>;
+  // One camera frame: the true state, the estimate sent, the camera, its depth image, the request.
+  struct Frame {
+    double tk = 0;  // its camera tick's time
+    VehicleState state, estimate;
+    double speed = 0;
+    CameraPose camera;
+    std::vector<float> depth;
+    v1::PlanRequest request;
+  };
+  // The stages of one frame, in Run's order. A stage returning false ends the flight and has set
+  // result_.end.
+  // Renders the frame at tk (turning the direction toward the goal under goal guidance first).
+  bool Capture(double tk, Frame* f);
+  // Sends the request and takes its reply; on failure the stream is finished.
+  bool RoundTrip(Stream* stream, const v1::PlanRequest& req, v1::PlanResponse* reply,
+                 double* latency_ms);
+  // Judges and records the path flown under the old plan until the reply's arrival.
+  bool FlyUntil(double arrival);
+  // Adds the reply's statistics to the stage log and the flight's totals.
+  void LogStage(const Frame& f, const v1::PlanResponse& reply, double latency_ms);
+  // A found plan: tracks it from the frame's tick, judging the switch's jump; with `shot`, draws
+  // the plan into it.
+  bool SwitchPlan(const Frame& f, const v1::PlanResponse& reply, FlyFrameShot* shot);
+  // No plan found: keeps the old one; turns right when at rest and stuck for --stuck-stages.
+  void KeepPlan();
+  // True (result_.end "goal") when the vehicle is in the goal region at t_.
+  bool AtGoal();
+  void FinishStream(Stream* stream);
+  // The flight's totals, speeds, latency percentiles, progress and kept depth frames.
+  void Summarise(std::vector<double> latencies);
+
   const FlyOptions& o_;
   const FlyWorld& world_;
   const GroundTruth& truth_;
@@ -189,6 +221,10 @@ class Flight {
   CameraIntrinsics intrinsics_;
   Tracked tracked_;
   FlightResult result_;
+  Vec3 direction_ = Vec3::Zero();  // the exploration direction
+  int stuck_ = 0;                  // stages at rest that found nothing, since the last turn
+  double t_ = 0;                   // the path is judged up to here
+  uint64_t tick_index_ = 0;        // the current frame's camera tick
 };
 
 bool Flight::Judge(double ta, double tb) {
@@ -272,215 +308,250 @@ FlightResult Flight::Run() {
   FlightResult& r = result_;
   r.min_clearance = std::numeric_limits<double>::infinity();
   tracked_.hover = world_.start;
-  Vec3 direction = world_.initial_direction;
+  direction_ = world_.initial_direction;
   const double tick = 1.0 / o_.rate_hz;
   const bool record_shots = r.index == 0 && o_.frames_per_report > 0;
   const int shot_every = std::max(1, static_cast<int>(std::lround(o_.rate_hz)));
   std::vector<double> latencies;
-  int stuck = 0;
-  double t = 0;          // the path is judged up to here
-  uint64_t tick_index = 0;
   bool finished = false;  // the stream's status is in
   grpc::ClientContext context;
   PrepareCall(&context, (o_.max_time_s * 20 + 60) * 1000);
-  std::unique_ptr<grpc::ClientReaderWriter<v1::PlanRequest, v1::PlanResponse>> stream =
-      stub_->PlanStream(&context);
+  std::unique_ptr<Stream> stream = stub_->PlanStream(&context);
   Record(0);
   while (true) {
-    const double tk = tick_index * tick;
+    const double tk = tick_index_ * tick;
     if (tk >= o_.max_time_s) {
       r.end = "timeout";
       break;
     }
-    // Capture: state, camera, image.
-    VehicleState state = tracked_.At(tk);
-    const double speed = state.velocity.norm();
-    if (o_.guidance == "goal" && speed >= kAtRestSpeed) {
-      Vec3 to_goal = world_.goal - state.position;
-      to_goal.z() = 0;
-      if (to_goal.norm() > 1e-6) direction = to_goal.normalized();
-    }
-    const CameraPose camera = LevelCamera(state.position, direction);
-    Random rng(Mix(o_.seed, r.index, tick_index + 1));
-    RenderOptions render;
-    render.max_range = o_.max_range;
-    render.background = RenderOptions::Background::kMaxRange;
-    if (o_.noise) {
-      render.noise_sigma0 = o_.noise_sigma0;
-      render.noise_sigma2 = o_.noise_sigma2;
-      render.dropout = o_.dropout;
-    }
-    render.seed = rng.Next();
-    std::vector<float> depth;
-    Status s = RenderDepth(world_.obstacles_W, world_.meshes_W, camera, intrinsics_, render, &depth);
-    if (!s.ok()) {
-      r.end = "error";
-      r.error = "render: " + s.message();
-      break;
-    }
-    if (o_.noise) AddStructuredDropout(o_, rng, o_.width, o_.height, &depth);
-    DepthPixels16 pixels;
-    pixels.width = o_.width;
-    pixels.height = o_.height;
-    pixels.values.resize(depth.size());
-    for (size_t i = 0; i < depth.size(); ++i) {
-      const float z = depth[i];
-      pixels.values[i] = z > 0 ? static_cast<uint16_t>(std::min(65535.0, std::round(z * 1000.0))) : 0;
-    }
-    std::string png;
-    s = EncodeDepthPng(pixels, &png);
-    if (!s.ok()) {
-      r.end = "error";
-      r.error = "png: " + s.message();
-      break;
-    }
-    VehicleState estimate = state;
-    for (int i = 0; i < 3; ++i) {
-      estimate.position[i] += o_.state_noise_position * Normal(rng);
-      estimate.velocity[i] += o_.state_noise_velocity * Normal(rng);
-    }
-    v1::PlanRequest req = Request(estimate, camera, std::move(png));
-    if (o_.guidance == "goal") {
-      *req.mutable_cost()->mutable_goal()->mutable_goal() = ToProto(world_.goal);
-    } else {
-      *req.mutable_cost()->mutable_exploration()->mutable_direction() = ToProto(direction);
-    }
-    req.mutable_budget()->set_time_ms(o_.budget_ms);
-    req.mutable_budget()->set_max_candidates(o_.candidates);
-    req.mutable_budget()->set_seed(rng.Next());
-    req.set_frame_id(tick_index + 1);
-
-    // The round trip.
-    const auto sent = std::chrono::steady_clock::now();
+    Frame frame;
+    if (!Capture(tk, &frame)) break;
     v1::PlanResponse reply;
-    if (!stream->Write(req) || !stream->Read(&reply)) {
-      const grpc::Status status = stream->Finish();
+    double latency_ms = 0;
+    if (!RoundTrip(stream.get(), frame.request, &reply, &latency_ms)) {
       finished = true;
-      r.end = "error";
-      r.error = "PlanStream: " + FormatRpcError(status);
       break;
     }
-    const double latency_ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - sent).count();
     latencies.push_back(latency_ms);
     const double delay_s =
         ((o_.sim_latency_ms >= 0 ? o_.sim_latency_ms : latency_ms) + o_.extra_delay_ms) / 1000;
-    const double arrival = tk + delay_s;
-
-    // The path flown while the frame was planned, under the old plan.
-    if (!Judge(t, arrival)) {
-      r.end = "collision";
-      break;
-    }
-    t = arrival;
-    Record(t);
-
-    FlyStage stage;
-    stage.t = tk;
-    stage.position = state.position;
-    stage.speed = speed;
-    stage.found = reply.found();
-    stage.fallback = !reply.found();
-    stage.latency_ms = latency_ms;
-    stage.candidates = reply.stats().candidates();
-    stage.pyramids = reply.stats().pyramids();
-    stage.start_clearance = reply.depth_frame().start_clearance();
-    r.stage_log.push_back(stage);
-    ++r.stages;
-    r.infeasible += reply.stats().infeasible();
-    r.collision_free_candidates += reply.stats().collision_free();
-    r.colliding_occupied += reply.stats().colliding_occupied();
-    r.colliding_left_fov += reply.stats().colliding_left_field_of_view();
-    r.colliding_no_pyramid += reply.stats().colliding_no_pyramid();
-    r.colliding_refused += reply.stats().colliding_refused();
-    for (const v1::Diagnostic& d : reply.diagnostics()) {
-      ++r.diagnostics[DiagnosticName(d.code())];
-      r.stage_log.back().diagnostic += (r.stage_log.back().diagnostic.empty() ? "" : ",") +
-                                       DiagnosticName(d.code());
-    }
+    if (!FlyUntil(tk + delay_s)) break;
+    LogStage(frame, reply, latency_ms);
 
     FlyFrameShot shot;
-    const bool take_shot = record_shots && tick_index % shot_every == 0;
+    const bool take_shot = record_shots && tick_index_ % shot_every == 0;
     if (take_shot) {
       const int factor = std::max(1, o_.width / 160);
-      shot = Thumbnail(depth, o_.width, o_.height, factor, o_.max_range);
+      shot = Thumbnail(frame.depth, o_.width, o_.height, factor, o_.max_range);
       shot.t = tk;
       shot.found = reply.found();
     }
-
     if (reply.found()) {
-      ++r.stages_found;
-      stuck = 0;
-      Tracked next;
-      next.valid = true;
-      next.traj = TrajectoryFromWire(reply.trajectory());
-      next.t0 = tk;
-      // The plan starts from the estimate; the vehicle flies it from where it is.
-      next.traj.initial.position += state.position - estimate.position;
-      // The switch moves the vehicle from the old plan's position to the new one's: that
-      // straight segment is judged too, so no jump can pass through an obstacle unseen.
-      const Vec3 from = tracked_.At(t).position, to = next.At(t).position;
-      const double jump = (to - from).norm();
-      r.max_switch_jump = std::max(r.max_switch_jump, jump);
-      if (jump > 0) {
-        constexpr double kJumpTime = 1e-3;  // s, nominal: only the swept segment matters
-        const GroundTruthResult g = truth_.Check(
-            Trajectory::ConstantVelocity(from, (to - from) / kJumpTime, kJumpTime), o_.radius,
-            kTolerance);
-        r.min_clearance = std::min(r.min_clearance, g.clearance);
-        if (g.label != CollisionLabel::kFree) {
-          r.collided = true;
-          r.collision_time = t;
-          r.collision_point = from + (to - from) * std::clamp(
-              std::isfinite(g.first_contact_time) ? g.first_contact_time / kJumpTime : 0.0, 0.0, 1.0);
-          r.end = "collision";
-          break;
-        }
-      }
-      tracked_ = next;
-      Record(t);
-      if (take_shot) {
-        const double factor = static_cast<double>(o_.width) / shot.width;
-        for (int i = 0; i <= 40; ++i) {
-          const Vec3 p_C = camera.R_WC.transpose() *
-                           (next.traj.Position(next.traj.duration * i / 40) - camera.p_WC);
-          if (p_C.z() <= 0.05) continue;
-          const double u = intrinsics_.fx * p_C.x() / p_C.z() + intrinsics_.cx;
-          const double v = intrinsics_.fy * p_C.y() / p_C.z() + intrinsics_.cy;
-          shot.plan_px.emplace_back(u / factor, v / factor);
-        }
-      }
+      if (!SwitchPlan(frame, reply, take_shot ? &shot : nullptr)) break;
     } else {
-      ++r.fallbacks;
-      if (tracked_.At(t).velocity.norm() < kAtRestSpeed && ++stuck >= o_.stuck_stages) {
-        direction = TurnRight(direction);
-        ++r.turns;
-        stuck = 0;
-      }
+      KeepPlan();
     }
     if (take_shot) r.shots.push_back(std::move(shot));
-
-    const Vec3 p = tracked_.At(t).position;
-    if ((p - world_.goal).norm() <= world_.goal_radius) {
-      r.end = "goal";
-      r.reached_goal = true;
-      break;
-    }
+    if (AtGoal()) break;
     // The next frame: the first camera tick not before the reply's arrival.
-    const uint64_t next_tick = std::max<uint64_t>(tick_index + 1, std::ceil(t / tick - 1e-9));
-    r.frames_skipped += next_tick - tick_index - 1;
-    tick_index = next_tick;
+    const uint64_t next_tick = std::max<uint64_t>(tick_index_ + 1, std::ceil(t_ / tick - 1e-9));
+    r.frames_skipped += next_tick - tick_index_ - 1;
+    tick_index_ = next_tick;
   }
-  if (!finished) {
-    stream->WritesDone();
+  if (!finished) FinishStream(stream.get());
+  Summarise(std::move(latencies));
+  return r;
+}
+
+bool Flight::Capture(double tk, Frame* f) {
+  FlightResult& r = result_;
+  f->tk = tk;
+  f->state = tracked_.At(tk);
+  f->speed = f->state.velocity.norm();
+  if (o_.guidance == "goal" && f->speed >= kAtRestSpeed) {
+    Vec3 to_goal = world_.goal - f->state.position;
+    to_goal.z() = 0;
+    if (to_goal.norm() > 1e-6) direction_ = to_goal.normalized();
+  }
+  f->camera = LevelCamera(f->state.position, direction_);
+  Random rng(Mix(o_.seed, r.index, tick_index_ + 1));
+  RenderOptions render;
+  render.max_range = o_.max_range;
+  render.background = RenderOptions::Background::kMaxRange;
+  if (o_.noise) {
+    render.noise_sigma0 = o_.noise_sigma0;
+    render.noise_sigma2 = o_.noise_sigma2;
+    render.dropout = o_.dropout;
+  }
+  render.seed = rng.Next();
+  Status s = RenderDepth(world_.obstacles_W, world_.meshes_W, f->camera, intrinsics_, render,
+                         &f->depth);
+  if (!s.ok()) {
+    r.end = "error";
+    r.error = "render: " + s.message();
+    return false;
+  }
+  if (o_.noise) AddStructuredDropout(o_, rng, o_.width, o_.height, &f->depth);
+  DepthPixels16 pixels;
+  pixels.width = o_.width;
+  pixels.height = o_.height;
+  pixels.values.resize(f->depth.size());
+  for (size_t i = 0; i < f->depth.size(); ++i) {
+    const float z = f->depth[i];
+    pixels.values[i] = z > 0 ? static_cast<uint16_t>(std::min(65535.0, std::round(z * 1000.0))) : 0;
+  }
+  std::string png;
+  s = EncodeDepthPng(pixels, &png);
+  if (!s.ok()) {
+    r.end = "error";
+    r.error = "png: " + s.message();
+    return false;
+  }
+  f->estimate = f->state;
+  for (int i = 0; i < 3; ++i) {
+    f->estimate.position[i] += o_.state_noise_position * Normal(rng);
+    f->estimate.velocity[i] += o_.state_noise_velocity * Normal(rng);
+  }
+  v1::PlanRequest& req = f->request;
+  req = Request(f->estimate, f->camera, std::move(png));
+  if (o_.guidance == "goal") {
+    *req.mutable_cost()->mutable_goal()->mutable_goal() = ToProto(world_.goal);
+  } else {
+    *req.mutable_cost()->mutable_exploration()->mutable_direction() = ToProto(direction_);
+  }
+  req.mutable_budget()->set_time_ms(o_.budget_ms);
+  req.mutable_budget()->set_max_candidates(o_.candidates);
+  req.mutable_budget()->set_seed(rng.Next());
+  req.set_frame_id(tick_index_ + 1);
+  return true;
+}
+
+bool Flight::RoundTrip(Stream* stream, const v1::PlanRequest& req, v1::PlanResponse* reply,
+                       double* latency_ms) {
+  const auto sent = std::chrono::steady_clock::now();
+  if (!stream->Write(req) || !stream->Read(reply)) {
     const grpc::Status status = stream->Finish();
-    if (!status.ok() && r.end != "error" && r.end != "collision") {
-      r.end = "error";
-      r.error = "PlanStream: " + FormatRpcError(status);
+    result_.end = "error";
+    result_.error = "PlanStream: " + FormatRpcError(status);
+    return false;
+  }
+  *latency_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - sent).count();
+  return true;
+}
+
+bool Flight::FlyUntil(double arrival) {
+  if (!Judge(t_, arrival)) {
+    result_.end = "collision";
+    return false;
+  }
+  t_ = arrival;
+  Record(t_);
+  return true;
+}
+
+void Flight::LogStage(const Frame& f, const v1::PlanResponse& reply, double latency_ms) {
+  FlightResult& r = result_;
+  FlyStage stage;
+  stage.t = f.tk;
+  stage.position = f.state.position;
+  stage.speed = f.speed;
+  stage.found = reply.found();
+  stage.fallback = !reply.found();
+  stage.latency_ms = latency_ms;
+  stage.candidates = reply.stats().candidates();
+  stage.pyramids = reply.stats().pyramids();
+  stage.start_clearance = reply.depth_frame().start_clearance();
+  r.stage_log.push_back(stage);
+  ++r.stages;
+  r.infeasible += reply.stats().infeasible();
+  r.collision_free_candidates += reply.stats().collision_free();
+  r.colliding_occupied += reply.stats().colliding_occupied();
+  r.colliding_left_fov += reply.stats().colliding_left_field_of_view();
+  r.colliding_no_pyramid += reply.stats().colliding_no_pyramid();
+  r.colliding_refused += reply.stats().colliding_refused();
+  for (const v1::Diagnostic& d : reply.diagnostics()) {
+    ++r.diagnostics[DiagnosticName(d.code())];
+    r.stage_log.back().diagnostic += (r.stage_log.back().diagnostic.empty() ? "" : ",") +
+                                     DiagnosticName(d.code());
+  }
+}
+
+bool Flight::SwitchPlan(const Frame& f, const v1::PlanResponse& reply, FlyFrameShot* shot) {
+  FlightResult& r = result_;
+  ++r.stages_found;
+  stuck_ = 0;
+  Tracked next;
+  next.valid = true;
+  next.traj = TrajectoryFromWire(reply.trajectory());
+  next.t0 = f.tk;
+  // The plan starts from the estimate; the vehicle flies it from where it is.
+  next.traj.initial.position += f.state.position - f.estimate.position;
+  // The switch moves the vehicle from the old plan's position to the new one's: that
+  // straight segment is judged too, so no jump can pass through an obstacle unseen.
+  const Vec3 from = tracked_.At(t_).position, to = next.At(t_).position;
+  const double jump = (to - from).norm();
+  r.max_switch_jump = std::max(r.max_switch_jump, jump);
+  if (jump > 0) {
+    constexpr double kJumpTime = 1e-3;  // s, nominal: only the swept segment matters
+    const GroundTruthResult g = truth_.Check(
+        Trajectory::ConstantVelocity(from, (to - from) / kJumpTime, kJumpTime), o_.radius,
+        kTolerance);
+    r.min_clearance = std::min(r.min_clearance, g.clearance);
+    if (g.label != CollisionLabel::kFree) {
+      r.collided = true;
+      r.collision_time = t_;
+      r.collision_point = from + (to - from) * std::clamp(
+          std::isfinite(g.first_contact_time) ? g.first_contact_time / kJumpTime : 0.0, 0.0, 1.0);
+      r.end = "collision";
+      return false;
     }
   }
+  tracked_ = next;
+  Record(t_);
+  if (shot) {
+    const double factor = static_cast<double>(o_.width) / shot->width;
+    for (int i = 0; i <= 40; ++i) {
+      const Vec3 p_C = f.camera.R_WC.transpose() *
+                       (next.traj.Position(next.traj.duration * i / 40) - f.camera.p_WC);
+      if (p_C.z() <= 0.05) continue;
+      const double u = intrinsics_.fx * p_C.x() / p_C.z() + intrinsics_.cx;
+      const double v = intrinsics_.fy * p_C.y() / p_C.z() + intrinsics_.cy;
+      shot->plan_px.emplace_back(u / factor, v / factor);
+    }
+  }
+  return true;
+}
 
-  r.time_s = r.collided ? r.collision_time : t;
+void Flight::KeepPlan() {
+  ++result_.fallbacks;
+  if (tracked_.At(t_).velocity.norm() < kAtRestSpeed && ++stuck_ >= o_.stuck_stages) {
+    direction_ = TurnRight(direction_);
+    ++result_.turns;
+    stuck_ = 0;
+  }
+}
+
+bool Flight::AtGoal() {
+  const Vec3 p = tracked_.At(t_).position;
+  if ((p - world_.goal).norm() > world_.goal_radius) return false;
+  result_.end = "goal";
+  result_.reached_goal = true;
+  return true;
+}
+
+void Flight::FinishStream(Stream* stream) {
+  stream->WritesDone();
+  const grpc::Status status = stream->Finish();
+  if (!status.ok() && result_.end != "error" && result_.end != "collision") {
+    result_.end = "error";
+    result_.error = "PlanStream: " + FormatRpcError(status);
+  }
+}
+
+void Flight::Summarise(std::vector<double> latencies) {
+  FlightResult& r = result_;
+  r.time_s = r.collided ? r.collision_time : t_;
   if (r.collided) r.path.push_back({r.collision_time, r.collision_point, 0});
   for (size_t i = 1; i < r.path.size(); ++i) {
     r.distance_m += (r.path[i].position - r.path[i - 1].position).norm();
@@ -523,7 +594,6 @@ FlightResult Flight::Run() {
     }
     r.shots = std::move(kept);
   }
-  return r;
 }
 
 int CountAddresses(const std::string& target) {
