@@ -25,6 +25,7 @@
 #include "kernels/random.h"
 #include "rapidplan/v1/planner.grpc.pb.h"
 #include "scenes/depth_io.h"
+#include "server/wire.h"
 
 namespace rapidplan {
 namespace {
@@ -49,19 +50,6 @@ v1::Vec3 ToProto(const Vec3& v) {
   out.set_x(v.x());
   out.set_y(v.y());
   out.set_z(v.z());
-  return out;
-}
-Vec3 FromProto(const v1::Vec3& v) { return Vec3(v.x(), v.y(), v.z()); }
-
-Trajectory TrajectoryFromWire(const v1::Trajectory& t) {
-  Trajectory out;
-  out.initial.position = FromProto(t.initial().position());
-  out.initial.velocity = FromProto(t.initial().velocity());
-  out.initial.acceleration = FromProto(t.initial().acceleration());
-  out.alpha = FromProto(t.alpha());
-  out.beta = FromProto(t.beta());
-  out.gamma = FromProto(t.gamma());
-  out.duration = t.duration();
   return out;
 }
 
@@ -483,7 +471,7 @@ bool Flight::SwitchPlan(const Frame& f, const v1::PlanResponse& reply, FlyFrameS
   stuck_ = 0;
   Tracked next;
   next.valid = true;
-  next.traj = TrajectoryFromWire(reply.trajectory());
+  next.traj = TrajectoryFromProto(reply.trajectory());
   next.t0 = f.tk;
   // The plan starts from the estimate; the vehicle flies it from where it is.
   next.traj.initial.position += f.state.position - f.estimate.position;
