@@ -4,12 +4,10 @@
 // budget, a fixed simulated latency); the test asserts no collision, progress along the tunnel,
 // the JSON report's fields, and the HTML report rendered by headless Chromium (Debian's
 // `chromium`; the rendering test skips, saying so, only when it is absent). No timing assertions.
-#include <png.h>
 #include <signal.h>
 #include <unistd.h>
 
 #include <chrono>
-#include <cstring>
 #include <string>
 #include <thread>
 #include <vector>
@@ -17,6 +15,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "tests/support/browser.h"
 #include "tests/support/process.h"
 #include "tests/support/server_process.h"
 #include "tests/support/temp_files.h"
@@ -160,21 +159,8 @@ TEST(FlyUsage, BadFlagsNameTheFlag) {
 
 // ---------- the HTML report in a real browser ----------
 
-bool HaveChromium() { return RunProgram("sh", {"-c", "command -v chromium"}).exit_code == 0; }
-
-// Fraction of pixels of a PNG that are not (near) white; -1 if it cannot be read.
-double InkFraction(const std::string& path) {
-  png_image image;
-  std::memset(&image, 0, sizeof image);
-  image.version = PNG_IMAGE_VERSION;
-  if (!png_image_begin_read_from_file(&image, path.c_str())) return -1;
-  image.format = PNG_FORMAT_GRAY;
-  std::vector<png_byte> pixels(PNG_IMAGE_SIZE(image));
-  if (!png_image_finish_read(&image, nullptr, pixels.data(), 0, nullptr)) return -1;
-  std::size_t ink = 0;
-  for (png_byte p : pixels) ink += p < 200 ? 1 : 0;
-  return pixels.empty() ? -1 : static_cast<double>(ink) / pixels.size();
-}
+using testing::HaveChromium;
+using testing::InkFraction;
 
 TEST_F(FlyE2E, TheHtmlReportRendersInHeadlessChromium) {
   if (!HaveChromium()) {
