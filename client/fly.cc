@@ -45,14 +45,6 @@ double Normal(Random& rng) {
   return std::sqrt(-2 * std::log(u)) * std::cos(2 * M_PI * v);
 }
 
-v1::Vec3 ToProto(const Vec3& v) {
-  v1::Vec3 out;
-  out.set_x(v.x());
-  out.set_y(v.y());
-  out.set_z(v.z());
-  return out;
-}
-
 // The same motion from time s on: the state at s, the jerk polynomial re-expanded about s.
 Trajectory ShiftedBy(const Trajectory& t, double s, double duration) {
   Trajectory out;

@@ -222,14 +222,6 @@ void CostFromProto(const v1::PlanRequest& request, Checker& check, CostFunction*
   }
 }
 
-v1::Vec3 ToProto(const Vec3& v) {
-  v1::Vec3 out;
-  out.set_x(v.x());
-  out.set_y(v.y());
-  out.set_z(v.z());
-  return out;
-}
-
 Vec3 FromProto(const v1::Vec3& v) { return Vec3(v.x(), v.y(), v.z()); }
 
 v1::Quaternion QuaternionToProto(const Eigen::Matrix3d& R) {
@@ -551,6 +543,14 @@ void ConvexSceneFromProto(const v1::ConvexScene& scene, const WireLimits& limits
 }
 
 }  // namespace
+
+v1::Vec3 ToProto(const Vec3& v) {
+  v1::Vec3 out;
+  out.set_x(v.x());
+  out.set_y(v.y());
+  out.set_z(v.z());
+  return out;
+}
 
 Status PlanProblemFromProto(const v1::PlanRequest& request, const WireLimits& limits,
                             PlanProblem* problem, ReplyFrame* reply_frame,

@@ -76,6 +76,7 @@ void CheckResultsToProto(const v1::CheckRequest& request, const CheckProblem& pr
                          const ReplyFrame& frame, const std::vector<TrajectoryCheck>& results,
                          v1::CheckResponse* response);
 v1::Trajectory TrajectoryToProto(const Trajectory& traj);
+v1::Vec3 ToProto(const Vec3& v);
 
 // Label / LabelStream (the columnar Check). The setup as a CheckProblem without trajectories
 // (errors name the field as CheckProblemFromProto's do), and for a depth scene its image before
