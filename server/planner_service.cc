@@ -292,6 +292,7 @@ grpc::Status PlannerService::PlanImpl(grpc::ServerContext* context, const CallDe
   const PlanResult result =
       SolveUntil(problem, plan_deadline, [context] { return context->IsCancelled(); }, &cut_short);
   stats_.AddCandidates(result.stats.candidates);
+  if (!result.status.ok()) return ToGrpc(result.status);  // refused by the kernels themselves
   if (deadline.passed()) {
     return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
                         "deadline" + DeadlineSource(deadline) + " reached while planning");

@@ -628,6 +628,13 @@ Status PlanProblemFromProto(const v1::PlanRequest& request, const WireLimits& li
     check.Fail("sample_points is " + std::to_string(request.sample_points()) +
                "; the limit is " + std::to_string(limits.max_sample_points));
   }
+  // The kernels' own rules on the problem as converted (a depth scene's state, gravity and cost
+  // vectors moved into the camera frame can leave limits the request's own numbers keep).
+  if (check.ok()) {
+    if (Status kernel = ValidatePlanProblem(p); !kernel.ok()) {
+      check.Fail(kernel.message() + (frame.to_world ? " (in the camera frame)" : ""));
+    }
+  }
   if (!check.ok()) return check.status();
   *problem = std::move(p);
   if (reply_frame) *reply_frame = frame;
@@ -726,6 +733,15 @@ Status CheckProblemFromProto(const v1::CheckRequest& request, const WireLimits& 
     if (check.ok() && frame.to_world) {
       for (Trajectory& t : p.trajectories) t = ToCamera(t, frame.camera);
       p.gravity = frame.camera.R_WC.transpose() * p.gravity;
+    }
+  }
+  // Every trajectory as the kernels will check it: a generated one's coefficients, and a depth
+  // scene's in the camera frame, can leave the limits that the request's own numbers keep.
+  for (size_t i = 0; i < p.trajectories.size() && check.ok(); ++i) {
+    if (!TrajectoryIsValid(p.trajectories[i])) {
+      const Status why = ValidateTrajectory(p.trajectories[i], "items[" + std::to_string(i) + "]");
+      check.Fail(why.message() + (frame.to_world ? " (the trajectory as checked, in the camera frame)"
+                                                 : " (the trajectory as checked)"));
     }
   }
   if (check.ok() && check_image) {
