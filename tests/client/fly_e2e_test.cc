@@ -30,12 +30,6 @@ using testing::ReadFile;
 using testing::RunClient;
 using testing::TempPath;
 
-// Runs `program args...` to its end (tests/support/process.h).
-ProcessResult RunProgram(const std::string& program, std::vector<std::string> args) {
-  args.insert(args.begin(), program);
-  return testing::RunProcess(args);
-}
-
 // A short seeded tunnel flight: 160x120 frames (the D435-like field of view), noise and dropout
 // on, 6 s of simulated time, 1500 candidates a frame, 40 ms simulated latency.
 std::vector<std::string> ShortFlight(const std::string& target, const std::string& max_time = "6") {
@@ -172,11 +166,7 @@ TEST_F(FlyE2E, TheHtmlReportRendersInHeadlessChromium) {
   args.insert(args.end(), {"--report-html", html});
   const ProcessResult run = RunClient(args);
   ASSERT_EQ(run.exit_code, 0) << run.out << run.err;
-  const std::vector<std::string> common = {"--headless", "--no-sandbox", "--disable-gpu",
-                                           "--virtual-time-budget=3000"};
-  std::vector<std::string> dump = common;
-  dump.insert(dump.end(), {"--dump-dom", "file://" + html});
-  const ProcessResult dom = RunProgram("chromium", dump);
+  const ProcessResult dom = testing::ChromiumDumpDom(html);
   ASSERT_EQ(dom.exit_code, 0) << dom.err;
   // The DOM as the browser parsed it: every view and chart is an SVG element with drawn content.
   for (const char* id : {"top-view", "side-view", "top-view-0", "speed-over-time",
@@ -189,10 +179,7 @@ TEST_F(FlyE2E, TheHtmlReportRendersInHeadlessChromium) {
   EXPECT_NE(dom.out.find("<polyline class=\"trajectory\""), std::string::npos);
   EXPECT_NE(dom.out.find("data:image/png;base64,"), std::string::npos);
 
-  std::vector<std::string> screenshot = common;
-  screenshot.insert(screenshot.end(),
-                    {"--window-size=900,2400", "--screenshot=" + shot, "file://" + html});
-  const ProcessResult png = RunProgram("chromium", screenshot);
+  const ProcessResult png = testing::ChromiumScreenshot(html, shot, 900, 2400);
   ASSERT_EQ(png.exit_code, 0) << png.err;
   const double ink = InkFraction(shot);
   // Tables, the grey obstacles of three views, charts and depth frames: far from a blank page.

@@ -29,14 +29,6 @@ using testing::TempPath;
 
 using testing::RunClient;
 
-// Runs `binary args...` (chromium, sh), killed after three minutes.
-ProcessResult RunProcess(const std::string& binary, std::vector<std::string> args) {
-  args.insert(args.begin(), binary);
-  testing::RunOptions options;
-  options.timeout = std::chrono::seconds(180);
-  return testing::RunProcess(args, options);
-}
-
 // Every field the interface names, with sane values.
 void ExpectReportFields(const json& r, uint64_t count) {
   ASSERT_FALSE(r.is_discarded()) << "the report is not JSON";
@@ -302,11 +294,7 @@ TEST_F(LoadtestE2E, TheHtmlReportRendersInHeadlessChromium) {
       {"loadtest", "--target", Targets(), "--scenario", "rappids-160x120", "--requests", "40",
        "--concurrency", "2", "--report-html", html, "--quiet"});
   ASSERT_EQ(run.exit_code, 0) << run.out << run.err;
-  const std::vector<std::string> common = {"--headless", "--no-sandbox", "--disable-gpu",
-                                           "--virtual-time-budget=3000"};
-  std::vector<std::string> dump = common;
-  dump.insert(dump.end(), {"--dump-dom", "file://" + html});
-  const ProcessResult dom = RunProcess("chromium", dump);
+  const ProcessResult dom = testing::ChromiumDumpDom(html);
   ASSERT_EQ(dom.exit_code, 0) << dom.err;
   // The DOM as the browser parsed it: every chart is an SVG element with drawn content.
   for (const char* id : {"latency-histogram", "latency-over-time", "throughput-over-time",
@@ -318,10 +306,7 @@ TEST_F(LoadtestE2E, TheHtmlReportRendersInHeadlessChromium) {
   EXPECT_NE(dom.out.find("<polyline class=\"trajectory\""), std::string::npos);
   EXPECT_NE(dom.out.find("data:image/png;base64,"), std::string::npos);
 
-  std::vector<std::string> screenshot = common;
-  screenshot.insert(screenshot.end(),
-                    {"--window-size=900,3000", "--screenshot=" + shot, "file://" + html});
-  const ProcessResult png = RunProcess("chromium", screenshot);
+  const ProcessResult png = testing::ChromiumScreenshot(html, shot, 900, 3000);
   ASSERT_EQ(png.exit_code, 0) << png.err;
   const double ink = InkFraction(shot);
   // Text, axes, bars and three mostly dark depth images: far from a blank page.

@@ -1,6 +1,7 @@
 // Headless Chromium for the tests that render a self-contained HTML report (the load-test and
 // flight reports): whether it is installed, and how much of a screenshot is drawn on.
 //   if (!testing::HaveChromium()) GTEST_SKIP() << "chromium is not installed";
+//   const testing::ProcessResult dom = testing::ChromiumDumpDom(html);  // dom.out: the DOM
 //   EXPECT_GT(testing::InkFraction(screenshot_png), 0.05);
 #pragma once
 
@@ -17,6 +18,26 @@ namespace rapidplan::testing {
 
 inline bool HaveChromium() {
   return RunProcess({"sh", "-c", "command -v chromium"}).exit_code == 0;
+}
+
+// Headless Chromium on a local file: the DOM as the browser parsed it (stdout), or a screenshot
+// of a width x height window written to `png_path`.
+inline const std::vector<std::string>& HeadlessChromiumFlags() {
+  static const std::vector<std::string> flags = {"chromium", "--headless", "--no-sandbox",
+                                                 "--disable-gpu", "--virtual-time-budget=3000"};
+  return flags;
+}
+inline ProcessResult ChromiumDumpDom(const std::string& html_path) {
+  std::vector<std::string> argv = HeadlessChromiumFlags();
+  argv.insert(argv.end(), {"--dump-dom", "file://" + html_path});
+  return RunProcess(argv);
+}
+inline ProcessResult ChromiumScreenshot(const std::string& html_path, const std::string& png_path,
+                                        int width, int height) {
+  std::vector<std::string> argv = HeadlessChromiumFlags();
+  argv.insert(argv.end(), {"--window-size=" + std::to_string(width) + "," + std::to_string(height),
+                           "--screenshot=" + png_path, "file://" + html_path});
+  return RunProcess(argv);
 }
 
 // Fraction of pixels of a PNG that are not (near) white; -1 if it cannot be read.
