@@ -12,10 +12,9 @@
 
 namespace rapidplan::testing {
 
-inline const char* StatusCodeText(Status::Code code) { return ToString(code); }
 
 inline std::string DescribeStatus(const Status& status) {
-  return std::string(StatusCodeText(status.code())) + ": " + status.message();
+  return std::string(ToString(status.code())) + ": " + status.message();
 }
 
 // Any status with error_code() and error_message() (grpc::Status), without including gRPC here.
