@@ -77,18 +77,10 @@ void CheckMeshes(const std::vector<TriangleMesh>& meshes, FieldChecker& check) {
   }
 }
 
-}  // namespace
-
-Status ValidateCheckSetup(const CheckProblem& p) {
-  FieldChecker check;
-  check.Vector(p.gravity, "gravity");
-  CheckVehicleLimits(p.limits, check);
-  if (p.depth) {
-    if (check.ok() && !p.depth->image) check.Fail("depth: the scene has no image");
-  } else {
-    CheckConvexScene(p.scene, check);
-    CheckMeshes(p.meshes, check);
-  }
+// What there is to check and with what, in O(1): the rules CheckTrajectories applies on every
+// call, even with a scene prepared earlier.
+void CheckWhatToCheck(const CheckProblem& p, FieldChecker& check) {
+  if (check.ok() && p.depth && !p.depth->image) check.Fail("depth: the scene has no image");
   const CheckOptions& o = p.options;
   if (check.ok() && !o.fast && !o.ground_truth) {
     check.Fail("skip_fast is set and ground_truth is not: nothing to check");
@@ -97,6 +89,44 @@ Status ValidateCheckSetup(const CheckProblem& p) {
   if (check.ok() && o.fast && !p.depth && !p.meshes.empty()) {
     check.Fail("convex: the scene has meshes, which only the ground truth checks; set skip_fast");
   }
+}
+
+// Every trajectory: one branch-free pass, the detailed message only for the first bad one.
+void CheckEachTrajectory(const CheckProblem& p, FieldChecker& check) {
+  for (size_t i = 0; i < p.trajectories.size() && check.ok(); ++i) {
+    if (!TrajectoryIsValid(p.trajectories[i])) {
+      CheckTrajectory(p.trajectories[i], "trajectories[" + std::to_string(i) + "]", check);
+    }
+  }
+}
+
+// PrepareCheck on a problem whose setup is already validated.
+Status PrepareValidated(const CheckProblem& problem, PreparedCheck* prepared) {
+  *prepared = PreparedCheck{};
+  if (problem.options.ground_truth) {
+    const Status s = problem.depth
+                         ? DepthGroundTruth::Create(*problem.depth->image, &prepared->depth_truth)
+                         : GroundTruth::Create(problem.scene, problem.meshes, &prepared->truth);
+    if (!s.ok()) return s;
+  }
+  if (problem.options.fast && !problem.depth) {
+    prepared->indexes.emplace_back(problem.scene, problem.limits.radius);
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status ValidateCheckSetup(const CheckProblem& p) {
+  FieldChecker check;
+  check.Vector(p.gravity, "gravity");
+  CheckVehicleLimits(p.limits, check);
+  if (!p.depth) {
+    CheckConvexScene(p.scene, check);
+    CheckMeshes(p.meshes, check);
+  }
+  CheckWhatToCheck(p, check);
+  const CheckOptions& o = p.options;
   if (o.ground_truth) {
     check.Positive(o.tolerance, "ground_truth_tolerance");
     if (check.ok() && o.tolerance > kMaxGroundTruthTolerance) {
@@ -114,11 +144,7 @@ Status ValidateCheckSetup(const CheckProblem& p) {
 Status ValidateCheckProblem(const CheckProblem& p) {
   if (Status setup = ValidateCheckSetup(p); !setup.ok()) return setup;
   FieldChecker check;
-  for (size_t i = 0; i < p.trajectories.size() && check.ok(); ++i) {
-    if (!TrajectoryIsValid(p.trajectories[i])) {
-      CheckTrajectory(p.trajectories[i], "trajectories[" + std::to_string(i) + "]", check);
-    }
-  }
+  CheckEachTrajectory(p, check);
   return check.status();
 }
 
@@ -133,16 +159,7 @@ double DepthCheckRadius(const CheckProblem& problem) {
 Status PrepareCheck(const CheckProblem& problem, PreparedCheck* prepared) {
   *prepared = PreparedCheck{};
   if (Status valid = ValidateCheckSetup(problem); !valid.ok()) return valid;
-  if (problem.options.ground_truth) {
-    const Status s = problem.depth
-                         ? DepthGroundTruth::Create(*problem.depth->image, &prepared->depth_truth)
-                         : GroundTruth::Create(problem.scene, problem.meshes, &prepared->truth);
-    if (!s.ok()) return s;
-  }
-  if (problem.options.fast && !problem.depth) {
-    prepared->indexes.emplace_back(problem.scene, problem.limits.radius);
-  }
-  return Status::Ok();
+  return PrepareValidated(problem, prepared);
 }
 
 namespace {
@@ -329,25 +346,19 @@ Status CheckRun::Run() {
 
 Status CheckTrajectories(const CheckProblem& problem, std::vector<TrajectoryCheck>* results,
                          const std::function<bool()>& should_stop, PreparedCheck* prepared) {
-  // The fast checker cannot see meshes: a FREE from it would ignore them.
-  if (problem.options.fast && !problem.depth && !problem.meshes.empty()) {
-    return Status::InvalidArgument(
-        "convex: the scene has meshes, which only the ground truth checks; set skip_fast");
-  }
-  if (problem.depth && !problem.depth->image) {
-    return Status::InvalidArgument("depth: the scene has no image");
-  }
-  // The whole setup is validated by PrepareCheck (here, or by the caller who prepared it); the
-  // trajectories on every call.
-  for (size_t i = 0; i < problem.trajectories.size(); ++i) {
-    if (!TrajectoryIsValid(problem.trajectories[i])) {
-      return ValidateTrajectory(problem.trajectories[i], "trajectories[" + std::to_string(i) + "]");
-    }
-  }
+  // Without a prepared scene, the whole problem is validated once; with one, its setup was
+  // validated when it was prepared (PrepareCheck), and what to check and the trajectories are
+  // validated on every call.
   PreparedCheck own;
   if (!prepared) {
-    if (Status s = PrepareCheck(problem, &own); !s.ok()) return s;
+    if (Status valid = ValidateCheckProblem(problem); !valid.ok()) return valid;
+    if (Status s = PrepareValidated(problem, &own); !s.ok()) return s;
     prepared = &own;
+  } else {
+    FieldChecker check;
+    CheckWhatToCheck(problem, check);
+    CheckEachTrajectory(problem, check);
+    if (!check.ok()) return check.status();
   }
   return CheckRun(problem, prepared, should_stop, results).Run();
 }
