@@ -628,11 +628,13 @@ Status PlanProblemFromProto(const v1::PlanRequest& request, const WireLimits& li
     check.Fail("sample_points is " + std::to_string(request.sample_points()) +
                "; the limit is " + std::to_string(limits.max_sample_points));
   }
-  // The kernels' own rules on the problem as converted (a depth scene's state, gravity and cost
-  // vectors moved into the camera frame can leave limits the request's own numbers keep).
-  if (check.ok()) {
+  // The kernels' own rules on the problem as converted, where the conversion changed numbers: a
+  // depth scene's state, gravity and cost vectors moved into the camera frame can leave limits
+  // the request's own numbers keep. (Otherwise the rules above are the kernels', word for word:
+  // tests/server/validation_parity_test.cc.)
+  if (check.ok() && frame.to_world) {
     if (Status kernel = ValidatePlanProblem(p); !kernel.ok()) {
-      check.Fail(kernel.message() + (frame.to_world ? " (in the camera frame)" : ""));
+      check.Fail(kernel.message() + " (in the camera frame)");
     }
   }
   if (!check.ok()) return check.status();
@@ -735,10 +737,13 @@ Status CheckProblemFromProto(const v1::CheckRequest& request, const WireLimits& 
       p.gravity = frame.camera.R_WC.transpose() * p.gravity;
     }
   }
-  // Every trajectory as the kernels will check it: a generated one's coefficients, and a depth
-  // scene's in the camera frame, can leave the limits that the request's own numbers keep.
+  // Every trajectory the conversion made or moved, as the kernels will check it: a generated
+  // one's coefficients, and a depth scene's in the camera frame, can leave the limits that the
+  // request's own numbers keep (explicit items were checked as they were read).
   for (size_t i = 0; i < p.trajectories.size() && check.ok(); ++i) {
-    if (!TrajectoryIsValid(p.trajectories[i])) {
+    const bool converted =
+        frame.to_world || request.items(static_cast<int>(i)).has_generated();
+    if (converted && !TrajectoryIsValid(p.trajectories[i])) {
       const Status why = ValidateTrajectory(p.trajectories[i], "items[" + std::to_string(i) + "]");
       check.Fail(why.message() + (frame.to_world ? " (the trajectory as checked, in the camera frame)"
                                                  : " (the trajectory as checked)"));
