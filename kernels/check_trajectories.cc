@@ -264,8 +264,10 @@ void CheckRun::IndependentChecks(int i, bool feasibility_done) {
     r.ground_truth =
         truth_ ? truth_->Check(traj, limits_.radius, options_.tolerance,
                                options_.ground_truth_max_queries, &stop_inside_item_)
-               : depth_truth_->Check(FocalPointPath(traj), FocalPointRadius(traj.initial, limits_.radius),
-                                     options_.tolerance, options_.ground_truth_max_queries);
+               : depth_truth_->Check(FocalPointPath(traj),
+                                     FocalPointRadius(traj.initial, limits_.radius),
+                                     options_.tolerance, options_.ground_truth_max_queries,
+                                     &stop_inside_item_);
     r.ground_truth_us = Microseconds(Clock::now() - start);
     r.ground_truth_checked = true;
   }
@@ -306,7 +308,7 @@ int CheckRun::CheckBlock(int first, ObstacleIndex* index) {
   // before each; otherwise the block is done in well under a microsecond an item, and the poll
   // before the block is enough.
   const bool per_item_work = (fast_in_team_ && !batched_fast_) || problem_.scene.has_bounds ||
-                             truth_ != nullptr;
+                             truth_ != nullptr || depth_truth_ != nullptr;
   for (int k = 0; k < count; ++k) {
     if (k > 0 && per_item_work && stop_.Stop()) return k;
     const int i = first + k;

@@ -405,13 +405,14 @@ bool DepthGroundTruth::IsKnownFree(const Vec3& p_C) const {
 int64_t DepthGroundTruth::quad_count() const { return static_cast<int64_t>(impl_->quads.size()); }
 
 GroundTruthResult DepthGroundTruth::Check(const Trajectory& s_c, double vehicle_radius,
-                                          double tolerance, int64_t max_queries) const {
+                                          double tolerance, int64_t max_queries,
+                                          const std::function<bool()>* stop) const {
   // One obstacle group, the static image: the relative velocity is the trajectory's own.
   const Impl& impl = *impl_;
   return CheckByConservativeAdvancement(
       s_c, {VelocityQuartic::Of(s_c)},
       [&impl](size_t /*group*/, const Vec3& p_C, double /*t*/) { return impl.SignedDistance(p_C); },
-      vehicle_radius, tolerance, max_queries);
+      vehicle_radius, tolerance, max_queries, stop);
 }
 
 }  // namespace rapidplan

@@ -70,6 +70,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 
 #include "kernels/depth_image.h"
@@ -94,9 +95,12 @@ class DepthGroundTruth {
 
   // Labels `s_c` (camera frame C, t in [0, duration]; usually starting at the focal point) for a
   // vehicle sphere of radius `vehicle_radius` >= 0; contact means clearance <= `tolerance` (> 0,
-  // e.g. 1e-6 m). Spends at most `max_queries` (> 0) distance evaluations.
+  // e.g. 1e-6 m). Spends at most `max_queries` (> 0) distance evaluations. `stop`: as
+  // CheckByConservativeAdvancement's (asked every kStopPollQueries queries; true answers as a spent
+  // budget would), so a caller's deadline ends even one long item.
   GroundTruthResult Check(const Trajectory& s_c, double vehicle_radius, double tolerance,
-                          int64_t max_queries = kGroundTruthMaxQueries) const;
+                          int64_t max_queries = kGroundTruthMaxQueries,
+                          const std::function<bool()>* stop = nullptr) const;
 
   // Signed distance from p_C to the boundary of the known free space: > 0 inside it (the distance
   // to occupied-or-unknown space), <= 0 outside (see the header comment).

@@ -152,6 +152,34 @@ TEST(CheckTrajectoriesTeam, ShouldStopIsSerialisedAndStopsTheTeam) {
   EXPECT_LT(checked, 20000);
 }
 
+// A depth scene's ground truth is stopped inside an item, not only between items: one item that
+// needs ~10^6 distance queries (1.5e-6 rad off a shadow wall, as in depth_ground_truth_test) ends
+// at the poll after should_stop turns true.
+TEST(CheckTrajectoriesTest, ShouldStopEndsALongDepthGroundTruthItem) {
+  const CameraIntrinsics in{64, 48, 40, 40, 31.5, 23.5};
+  std::vector<float> metres(64 * 48, 8.0f);
+  for (int row = 0; row < 48; ++row) {
+    for (int col = 0; col < 32; ++col) metres[static_cast<size_t>(row) * 64 + col] = 1.0f;
+  }
+  auto image = std::make_shared<DepthImage>();
+  ASSERT_OK(DepthImage::FromFloat32(in, metres.data(), metres.size(), DepthOptions(), image.get()));
+  CheckProblem problem;
+  problem.depth.emplace();
+  problem.depth->image = image;
+  problem.limits.radius = 0;
+  problem.options.fast = false;
+  problem.options.ground_truth = true;
+  Trajectory path;
+  path.initial.velocity = Vec3(6 * 1.5e-6, 0, 6);
+  path.duration = 1;
+  problem.trajectories = {path};
+  int calls = 0;
+  std::vector<TrajectoryCheck> results;
+  const Status status = CheckTrajectories(problem, &results, [&calls] { return ++calls >= 3; });
+  EXPECT_EQ(status.code(), Status::Code::kAborted) << status;
+  EXPECT_EQ(calls, 3);
+}
+
 // A library caller cannot get a FREE through a mesh: the fast checker does not see meshes, so a
 // problem asking for it with meshes is refused (the server refuses it too, with the same words).
 TEST(CheckTrajectoriesTest, MeshesWithTheFastCheckerAreRefused) {

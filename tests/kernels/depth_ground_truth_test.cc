@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <string>
@@ -12,6 +13,7 @@
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
+#include "kernels/conservative_advancement.h"
 #include "kernels/random.h"
 #include "tests/support/status_matchers.h"
 
@@ -629,6 +631,42 @@ TEST(DepthGroundTruthCheck, RejectsInvalidInputAndHonoursTheQueryBudget) {
   EXPECT_EQ(r.label, CollisionLabel::kCollides);
   EXPECT_TRUE(r.query_limit_reached);
   EXPECT_EQ(r.queries, 3);
+}
+
+// A path from the focal point 1.5e-6 rad off the shadow wall x = 0 (near pixels on the left at
+// 1 m, far ones on the right at 8 m): its clearance grows from 1.5 um at z = 1 to 9 um at z = 6,
+// so conservative advancement needs ~10^6 queries, the longest item the default budget allows.
+struct GrazingShadowWall {
+  GrazingShadowWall() {
+    std::vector<float> metres(64 * 48, 8.0f);
+    FillBlock(in, 0, 31, 0, 47, 1.0f, &metres);  // the plane u = 31.5 = cx is x = 0
+    truth = MakeTruth(MakeImage(in, metres, DepthOptions()));
+    path = StraightLine(Vec3::Zero(), Vec3(6 * 1.5e-6, 0, 6), 1.0);
+  }
+  CameraIntrinsics in = SmallCamera();
+  std::unique_ptr<DepthGroundTruth> truth;
+  Trajectory path;
+};
+
+// `stop` is asked every kStopPollQueries queries inside one item, and ends it as a spent budget.
+TEST(DepthGroundTruthCheck, StopEndsALongCheckAtTheNextPoll) {
+  const GrazingShadowWall scene;
+  const GroundTruthResult full = scene.truth->Check(scene.path, 0.0, kTolerance, 100000);
+  EXPECT_TRUE(full.query_limit_reached);
+  EXPECT_EQ(full.queries, 100000);
+  int polls = 0;
+  const std::function<bool()> stop = [&polls] { return ++polls >= 3; };
+  const GroundTruthResult stopped =
+      scene.truth->Check(scene.path, 0.0, kTolerance, kGroundTruthMaxQueries, &stop);
+  EXPECT_TRUE(stopped.query_limit_reached);
+  EXPECT_EQ(stopped.label, CollisionLabel::kCollides);  // what a spent budget answers
+  EXPECT_EQ(polls, 3);
+  EXPECT_EQ(stopped.queries, 3 * kStopPollQueries);
+  // Not stopped, the same item answers the same: the stop only ends it sooner.
+  const std::function<bool()> never = [] { return false; };
+  const GroundTruthResult unstopped = scene.truth->Check(scene.path, 0.0, kTolerance, 100000, &never);
+  EXPECT_EQ(unstopped.queries, full.queries);
+  EXPECT_EQ(unstopped.label, full.label);
 }
 
 TEST(DepthGroundTruthCreate, RejectsAnEmptyImage) {

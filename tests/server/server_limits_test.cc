@@ -15,7 +15,11 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
+#include <fstream>
+#include <iterator>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -372,6 +376,87 @@ TEST(CallTime, ValidationStopsAtTheDeadline) {
   const v1::ServerStats stats = GetStats(c.stub.get());
   EXPECT_EQ(CallCount(stats, "Check/DEADLINE_EXCEEDED"), 1u);
   EXPECT_EQ(CallCount(stats, "Check/CANCELLED"), 0u);
+}
+
+// The server's CPU time so far (user + system), from /proc.
+double CpuSeconds(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::istringstream fields(stat.substr(stat.rfind(')') + 2));  // after "pid (comm) "
+  std::string field;
+  unsigned long long utime = 0, stime = 0;
+  for (int i = 3; i <= 15 && fields >> field; ++i) {
+    if (i == 14) utime = std::stoull(field);
+    if (i == 15) stime = std::stoull(field);
+  }
+  return static_cast<double>(utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+// A depth Check of `items` copies of one long ground-truth item: a path from the focal point
+// 1.5e-6 rad off the shadow wall x = 0 (near pixels on the left at 1 m, far ones at 8 m), which
+// needs the whole default query budget (10^6 distance queries, ~0.7 s here).
+v1::CheckRequest LongDepthCheck(int items) {
+  const CameraIntrinsics in{64, 48, 40, 40, 31.5, 23.5};
+  std::vector<float> metres(64 * 48, 8.0f);
+  for (int row = 0; row < 48; ++row) {
+    for (int col = 0; col < 32; ++col) metres[static_cast<size_t>(row) * 64 + col] = 1.0f;
+  }
+  auto image = std::make_shared<DepthImage>();
+  EXPECT_OK(DepthImage::FromFloat32(in, metres.data(), metres.size(), DepthOptions(), image.get()));
+  PlanProblem problem;
+  problem.depth.emplace();
+  problem.depth->image = image;
+  problem.limits.radius = 0;
+  v1::PlanRequest plan;
+  PlanProblemToProto(problem, &plan);
+  v1::CheckRequest request;
+  request.set_state_frame(v1::FRAME_CAMERA);
+  *request.mutable_gravity() = plan.gravity();
+  *request.mutable_limits() = plan.limits();
+  *request.mutable_depth() = plan.depth();
+  request.set_skip_fast(true);
+  request.set_ground_truth(true);
+  Trajectory path;
+  path.initial.velocity = Vec3(6 * 1.5e-6, 0, 6);
+  path.duration = 1;
+  for (int i = 0; i < items; ++i) {
+    *request.add_items()->mutable_explicit_() = TrajectoryToProto(path);
+    request.mutable_items(i)->mutable_explicit_()->set_frame(v1::FRAME_CAMERA);
+  }
+  return request;
+}
+
+// The depth ground truth polls the deadline inside an item, not only between items: a 50 ms
+// deadline ends a call whose first item alone needs ~10^6 queries after a fraction of that item's
+// work. Measured as the server's CPU time against the same item run to its end in the same test
+// (a ratio, not a time): polled only between items, the stopped call still did the whole item.
+TEST(CallTime, TheDepthGroundTruthStopsInsideAnItem) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
+  ASSERT_FALSE(server.address().empty());
+  Connection c(server);
+  double whole_item_s = 0;
+  {
+    const double before = CpuSeconds(server.pid());
+    grpc::ClientContext context;
+    context.set_deadline(testing::In(60s));
+    v1::CheckResponse response;
+    ASSERT_OK(c.stub->Check(&context, LongDepthCheck(1), &response));
+    ASSERT_EQ(response.results_size(), 1);
+    EXPECT_EQ(response.results(0).ground_truth(), v1::LABEL_COLLIDES);
+    EXPECT_TRUE(response.results(0).ground_truth_query_limit_reached());
+    whole_item_s = CpuSeconds(server.pid()) - before;
+  }
+  const double before = CpuSeconds(server.pid());
+  grpc::ClientContext context;
+  context.set_deadline(testing::In(50ms));
+  v1::CheckResponse response;
+  const grpc::Status status = c.stub->Check(&context, LongDepthCheck(8), &response);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << status.error_message();
+  ASSERT_TRUE(Eventually([&] { return GetStats(c.stub.get()).running_calls() == 0; }));
+  const double stopped_s = CpuSeconds(server.pid()) - before;
+  std::printf("[ cpu ] whole item %.3f s, call stopped at 50 ms %.3f s\n", whole_item_s, stopped_s);
+  EXPECT_LT(stopped_s, 0.5 * whole_item_s);
+  EXPECT_EQ(CallCount(GetStats(c.stub.get()), "Check/DEADLINE_EXCEEDED"), 1u);
 }
 
 // ---------- /metrics ----------
