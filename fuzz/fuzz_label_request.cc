@@ -2,7 +2,8 @@
 // and the rows' validation and conversion (server/wire.h, the server's default limits) and, when
 // the request is valid and small, the labelling twice: as Label runs it (PrepareCheck once, then
 // CheckTrajectories with it, as a stream's chunk) and as Check would (the same rows as a
-// CheckRequest's explicit items, CheckProblemFromProto, CheckTrajectories on its own).
+// CheckRequest's explicit items, or its end states as generated items, CheckProblemFromProto,
+// CheckTrajectories on its own).
 //
 // Small: at most 8 rows (4 with the ground truth), 16 obstacles, 256 mesh triangles, 4096 depth
 // pixels (1024 with the ground truth); the ground truth at room scale only, 10^4 queries an item
@@ -48,13 +49,36 @@ rapidplan::v1::CheckRequest AsCheck(const rapidplan::v1::LabelRequest& label) {
   check.set_ground_truth(s.ground_truth());
   check.set_ground_truth_tolerance(s.ground_truth_tolerance());
   check.set_threads(s.threads());
-  const std::string& data = label.trajectories().data();
+  const bool generated = label.has_end_states();
+  const std::string& data = generated ? label.end_states().data() : label.trajectories().data();
+  auto vec3 = [](const double* v) {
+    rapidplan::v1::Vec3 out;
+    out.set_x(v[0]);
+    out.set_y(v[1]);
+    out.set_z(v[2]);
+    return out;
+  };
   for (size_t at = 0; at + 152 <= data.size(); at += 152) {
     double row[19];
     std::memcpy(row, data.data() + at, sizeof row);
-    rapidplan::v1::Trajectory* t = check.add_items()->mutable_explicit_();
-    *t = rapidplan::TrajectoryToProto(rapidplan::TrajectoryFromRow(row));
-    t->set_frame(rapidplan::v1::FRAME_UNSPECIFIED);
+    if (!generated) {
+      rapidplan::v1::Trajectory* t = check.add_items()->mutable_explicit_();
+      *t = rapidplan::TrajectoryToProto(rapidplan::TrajectoryFromRow(row));
+      t->set_frame(rapidplan::v1::FRAME_UNSPECIFIED);
+      continue;
+    }
+    rapidplan::v1::GeneratedTrajectory* g = check.add_items()->mutable_generated();
+    *g->mutable_initial()->mutable_position() = vec3(row);
+    *g->mutable_initial()->mutable_velocity() = vec3(row + 3);
+    *g->mutable_initial()->mutable_acceleration() = vec3(row + 6);
+    rapidplan::v1::TrajectorySpec* spec = g->mutable_spec();
+    *spec->mutable_end_position() = vec3(row + 9);
+    *spec->mutable_end_velocity() = vec3(row + 12);
+    *spec->mutable_end_acceleration() = vec3(row + 15);
+    *spec->mutable_free_position() = label.end_states().free_position();
+    *spec->mutable_free_velocity() = label.end_states().free_velocity();
+    *spec->mutable_free_acceleration() = label.end_states().free_acceleration();
+    spec->set_duration(row[18]);
   }
   return check;
 }
@@ -77,8 +101,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   rapidplan::Status status =
       rapidplan::LabelSetupFromProto(request.setup(), limits, &problem, &image);
   if (status.ok()) {
-    status = rapidplan::LabelRowsFromProto(request.trajectories(), request.setup(), limits, image,
-                                           &problem);
+    status = rapidplan::LabelRowsFromProto(request, limits, image, &problem);
   }
   if (!rapidplan::fuzz::CheckValidation("fuzz_label_request", status)) return 0;
   rapidplan::v1::CheckRequest check_request = AsCheck(request);

@@ -87,8 +87,7 @@ grpc::Status PlannerService::LabelImpl(grpc::ServerContext* context,
   std::shared_ptr<const DepthImage> image;
   Status valid = LabelSetupFromProto(request->setup(), options_.limits, &problem, &image);
   if (!valid.ok()) return Rejected("Label", context, Prefixed("setup.", valid));
-  valid = LabelRowsFromProto(request->trajectories(), request->setup(), options_.limits, image,
-                             &problem);
+  valid = LabelRowsFromProto(*request, options_.limits, image, &problem);
   if (!valid.ok()) return Rejected("Label", context, valid);
   v1::LabelTimings* timings = response->mutable_timings();
   timings->set_decode_ms(MillisecondsSince(decode_start));
@@ -155,7 +154,7 @@ grpc::Status PlannerService::LabelStreamImpl(
                                           "scene, limits or options"));
     }
     const Status valid =
-        LabelRowsFromProto(chunk.trajectories(), setup, options_.limits, image, &problem);
+        LabelRowsFromProto(chunk, setup, options_.limits, image, &problem);
     if (!valid.ok()) return Rejected("LabelStream", context, Prefixed(where, valid));
     v1::LabelChunkResult result;
     result.set_chunk_index(index);

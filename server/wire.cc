@@ -870,8 +870,11 @@ Status LabelSetupFromProto(const v1::LabelSetup& setup, const WireLimits& limits
 
 namespace {
 
+constexpr size_t kRowBytes = sizeof(double) * kTrajectoryRowColumns;
+
 // Whether every value of a row is one the wire takes (Checker::Finite; the duration positive and
-// within the limit): the fast test on every row; the slow one names the failing column.
+// within the limit): the fast test on every row; the slow one names the failing column. The same
+// for both row kinds: every value of a generated item's initial state and spec is Finite too.
 bool RowIsValid(const double* row, double max_duration_s) {
   bool ok = true;
   for (int c = 0; c < kTrajectoryRowColumns - 1; ++c) {
@@ -881,63 +884,143 @@ bool RowIsValid(const double* row, double max_duration_s) {
   return ok && duration > 0 && duration <= max_duration_s;
 }
 
-Status RowError(const double* row, const WireLimits& limits, const std::string& path) {
-  static const char* kNames[6] = {"initial.position", "initial.velocity", "initial.acceleration",
-                                  "alpha", "beta", "gamma"};
+Status RowError(const double* row, const WireLimits& limits, bool end_states,
+                const std::string& path) {
+  static const char* kTrajectoryNames[6] = {"initial.position", "initial.velocity",
+                                            "initial.acceleration", "alpha", "beta", "gamma"};
+  static const char* kEndStateNames[6] = {"initial.position", "initial.velocity",
+                                          "initial.acceleration", "end_position", "end_velocity",
+                                          "end_acceleration"};
   static const char* kAxis[3] = {"x", "y", "z"};
+  const char** names = end_states ? kEndStateNames : kTrajectoryNames;
   Checker check;
   for (int c = 0; c < kTrajectoryRowColumns - 1 && check.ok(); ++c) {
-    check.Finite(row[c], path + "." + kNames[c / 3] + "." + kAxis[c % 3] + " (column " +
+    check.Finite(row[c], path + "." + names[c / 3] + "." + kAxis[c % 3] + " (column " +
                              std::to_string(c) + ")");
   }
   DurationFromProto(row[kTrajectoryRowColumns - 1], limits, path + ".duration (column 18)", check);
   return check.ok() ? Status::InvalidArgument(path + " is invalid") : check.status();
 }
 
-}  // namespace
+// The rows' bytes and what they are: the one of `trajectories` and `end_states` that is set.
+struct RowsField {
+  const std::string* data = nullptr;
+  const v1::EndStateRows* end_states = nullptr;  // null: explicit trajectories
+  const char* name = "trajectories";
+};
 
-Status LabelRowsFromProto(const v1::TrajectoryRows& rows, const v1::LabelSetup& setup,
-                          const WireLimits& limits,
-                          const std::shared_ptr<const DepthImage>& base_image,
-                          CheckProblem* problem, ReplyFrame* reply_frame) {
-  const std::string& data = rows.data();
-  constexpr size_t kRowBytes = sizeof(double) * kTrajectoryRowColumns;
-  if (data.size() % kRowBytes != 0) {
+template <typename Message>
+Status RowsFieldOf(const Message& m, RowsField* field) {
+  const bool trajectories = m.has_trajectories(), end_states = m.has_end_states();
+  if (trajectories && end_states) {
     return Status::InvalidArgument(
-        "trajectories.data has " + std::to_string(data.size()) +
+        "trajectories and end_states are both set: send explicit trajectories or end states to "
+        "generate from, not both");
+  }
+  if (end_states) {
+    field->data = &m.end_states().data();
+    field->end_states = &m.end_states();
+    field->name = "end_states";
+  } else {
+    field->data = &m.trajectories().data();  // the default instance's empty bytes when unset
+  }
+  return Status::Ok();
+}
+
+Status CountRows(const RowsField& field, const WireLimits& limits, size_t* rows) {
+  const size_t bytes = field.data->size();
+  if (bytes % kRowBytes != 0) {
+    return Status::InvalidArgument(
+        std::string(field.name) + ".data has " + std::to_string(bytes) +
         " bytes, not a whole number of rows of " + std::to_string(kTrajectoryRowColumns) +
         " float64 columns (" + std::to_string(kRowBytes) + " bytes a row)");
   }
-  const size_t n = data.size() / kRowBytes;
-  if (n == 0) return Status::InvalidArgument("trajectories.data is empty: nothing to check");
+  const size_t n = bytes / kRowBytes;
+  if (n == 0) {
+    return Status::InvalidArgument(std::string(field.name) +
+                                   ".data is empty: nothing to check (set trajectories or "
+                                   "end_states)");
+  }
   if (n > limits.max_check_items) {
-    return Status::InvalidArgument("trajectories has " + std::to_string(n) +
+    return Status::InvalidArgument(std::string(field.name) + " has " + std::to_string(n) +
                                    " rows; the limit is " + std::to_string(limits.max_check_items) +
                                    " a call or chunk (--max-check-items)");
   }
+  *rows = n;
+  return Status::Ok();
+}
+
+void AxesFromProto(const v1::Axes& axes, Eigen::Array<bool, 3, 1>* out) {
+  *out << axes.x(), axes.y(), axes.z();
+}
+
+Status RowsFromProto(const RowsField& field, const v1::LabelSetup& setup,
+                     const WireLimits& limits, const std::shared_ptr<const DepthImage>& base_image,
+                     CheckProblem* problem, ReplyFrame* reply_frame) {
+  size_t n = 0;
+  if (Status s = CountRows(field, limits, &n); !s.ok()) return s;
+  const char* data = field.data->data();
+  const bool generate = field.end_states != nullptr;
+  // Check's generated item: GeneratedTrajectory{initial, spec} with these free axes.
+  EndState end;
+  if (generate) {
+    AxesFromProto(field.end_states->free_position(), &end.free_position);
+    AxesFromProto(field.end_states->free_velocity(), &end.free_velocity);
+    AxesFromProto(field.end_states->free_acceleration(), &end.free_acceleration);
+  }
+  const std::string row_path = generate ? "end_states row " : "row ";
   std::vector<Trajectory>& out = problem->trajectories;
-  out.clear();
-  out.reserve(n);
+  out.resize(n);  // a stream's chunks reuse the vector's room
   double row[kTrajectoryRowColumns];
   for (size_t i = 0; i < n; ++i) {
-    std::memcpy(row, data.data() + i * kRowBytes, kRowBytes);  // little-endian hosts only
+    std::memcpy(row, data + i * kRowBytes, kRowBytes);  // little-endian hosts only
     if (!RowIsValid(row, limits.max_duration_s)) {
       out.clear();
-      return RowError(row, limits, "row " + std::to_string(i));
+      return RowError(row, limits, generate, row_path + std::to_string(i));
     }
-    out.push_back(TrajectoryFromRow(row));
+    if (!generate) {
+      out[i] = TrajectoryFromRow(row);
+      continue;
+    }
+    VehicleState initial;
+    initial.position = Vec3(row[0], row[1], row[2]);
+    initial.velocity = Vec3(row[3], row[4], row[5]);
+    initial.acceleration = Vec3(row[6], row[7], row[8]);
+    end.position = Vec3(row[9], row[10], row[11]);
+    end.velocity = Vec3(row[12], row[13], row[14]);
+    end.acceleration = Vec3(row[15], row[16], row[17]);
+    out[i] = MinJerkTrajectory(initial, end, row[18]);
   }
   ReplyFrame frame;
   if (problem->depth) {
     // As CheckProblemFromProto: the frame from the first trajectory, gravity from the setup's.
     Checker check;
     frame = DepthFrameFromProto(setup.state_frame(), setup.depth(), out[0].initial.position, check);
-    if (!check.ok()) return check.status();
+    if (!check.ok()) {
+      out.clear();
+      return check.status();
+    }
     problem->gravity = setup.has_gravity() ? FromProto(setup.gravity()) : Vec3(0, 0, -9.81);
     if (frame.to_world) {
       for (Trajectory& t : out) t = ToCamera(t, frame.camera);
       problem->gravity = frame.camera.R_WC.transpose() * problem->gravity;
     }
+  }
+  // As CheckProblemFromProto: every trajectory the conversion made or moved, as the kernels will
+  // check it (a generated one's coefficients, and one moved into the camera frame, can leave the
+  // limits the row's own numbers keep).
+  if (generate || frame.to_world) {
+    for (size_t i = 0; i < n; ++i) {
+      if (TrajectoryIsValid(out[i])) continue;
+      const Status why = ValidateTrajectory(out[i], row_path + std::to_string(i));
+      out.clear();
+      return Status::InvalidArgument(why.message() +
+                                     (frame.to_world
+                                          ? " (the trajectory as checked, in the camera frame)"
+                                          : " (the trajectory as checked)"));
+    }
+  }
+  if (problem->depth) {
     // As CheckProblemFromProto: the vehicle's own space from these trajectories' largest offset,
     // on a copy (the setup's image serves every call or chunk; own space only grows).
     const double own_space = 2 * problem->limits.radius - DepthCheckRadius(*problem);
@@ -951,6 +1034,55 @@ Status LabelRowsFromProto(const v1::TrajectoryRows& rows, const v1::LabelSetup& 
   }
   if (reply_frame) *reply_frame = frame;
   return Status::Ok();
+}
+
+template <typename Message>
+Status MessageRowCount(const Message& m, const WireLimits& limits, size_t* rows) {
+  RowsField field;
+  if (Status s = RowsFieldOf(m, &field); !s.ok()) return s;
+  return CountRows(field, limits, rows);
+}
+
+template <typename Message>
+Status MessageRowsFromProto(const Message& m, const v1::LabelSetup& setup,
+                            const WireLimits& limits,
+                            const std::shared_ptr<const DepthImage>& base_image,
+                            CheckProblem* problem, ReplyFrame* reply_frame) {
+  RowsField field;
+  if (Status s = RowsFieldOf(m, &field); !s.ok()) return s;
+  return RowsFromProto(field, setup, limits, base_image, problem, reply_frame);
+}
+
+}  // namespace
+
+Status LabelRowCount(const v1::LabelRequest& request, const WireLimits& limits, size_t* rows) {
+  return MessageRowCount(request, limits, rows);
+}
+
+Status LabelRowCount(const v1::LabelChunk& chunk, const WireLimits& limits, size_t* rows) {
+  return MessageRowCount(chunk, limits, rows);
+}
+
+Status LabelRowsFromProto(const v1::TrajectoryRows& rows, const v1::LabelSetup& setup,
+                          const WireLimits& limits,
+                          const std::shared_ptr<const DepthImage>& base_image,
+                          CheckProblem* problem, ReplyFrame* reply_frame) {
+  RowsField field;
+  field.data = &rows.data();
+  return RowsFromProto(field, setup, limits, base_image, problem, reply_frame);
+}
+
+Status LabelRowsFromProto(const v1::LabelRequest& request, const WireLimits& limits,
+                          const std::shared_ptr<const DepthImage>& base_image,
+                          CheckProblem* problem, ReplyFrame* reply_frame) {
+  return MessageRowsFromProto(request, request.setup(), limits, base_image, problem, reply_frame);
+}
+
+Status LabelRowsFromProto(const v1::LabelChunk& chunk, const v1::LabelSetup& setup,
+                          const WireLimits& limits,
+                          const std::shared_ptr<const DepthImage>& base_image,
+                          CheckProblem* problem, ReplyFrame* reply_frame) {
+  return MessageRowsFromProto(chunk, setup, limits, base_image, problem, reply_frame);
 }
 
 namespace {

@@ -83,6 +83,11 @@ v1::Vec3 ToProto(const Vec3& v);
 // the vehicle's own space is applied (null for convex scenes), which LabelRowsFromProto takes.
 Status LabelSetupFromProto(const v1::LabelSetup& setup, const WireLimits& limits,
                            CheckProblem* problem, std::shared_ptr<const DepthImage>* base_image);
+// The rows a Label request or chunk carries, from the byte lengths alone (before any row is read,
+// for the reply estimate and admission): exactly one of trajectories and end_states set (neither:
+// empty trajectories), a whole number of 152-byte rows, 1 to limits.max_check_items of them.
+Status LabelRowCount(const v1::LabelRequest& request, const WireLimits& limits, size_t* rows);
+Status LabelRowCount(const v1::LabelChunk& chunk, const WireLimits& limits, size_t* rows);
 // Replaces problem->trajectories (a LabelSetupFromProto problem) with the rows (19 float64
 // columns, scenes/trajectory_rows.h), validated as Check's explicit items are (errors name the
 // row and column: `row 17.alpha.y (column 10) is NaN`); at most limits.max_check_items rows. A
@@ -90,6 +95,17 @@ Status LabelSetupFromProto(const v1::LabelSetup& setup, const WireLimits& limits
 // (problem->gravity then in C), and its image is `base_image` with these rows' own space applied
 // (a copy when that changes it), as Check applies its items'.
 Status LabelRowsFromProto(const v1::TrajectoryRows& rows, const v1::LabelSetup& setup,
+                          const WireLimits& limits,
+                          const std::shared_ptr<const DepthImage>& base_image,
+                          CheckProblem* problem, ReplyFrame* reply_frame = nullptr);
+// The request's or chunk's rows, whichever of trajectories and end_states is set (LabelRowCount's
+// rules). End states become the trajectories Check generates from the same GeneratedTrajectory
+// items (MinJerkTrajectory, the same validation, errors `end_states row 3.end_velocity.x (column
+// 12) is NaN`, a generated trajectory outside the limits named as Check names it).
+Status LabelRowsFromProto(const v1::LabelRequest& request, const WireLimits& limits,
+                          const std::shared_ptr<const DepthImage>& base_image,
+                          CheckProblem* problem, ReplyFrame* reply_frame = nullptr);
+Status LabelRowsFromProto(const v1::LabelChunk& chunk, const v1::LabelSetup& setup,
                           const WireLimits& limits,
                           const std::shared_ptr<const DepthImage>& base_image,
                           CheckProblem* problem, ReplyFrame* reply_frame = nullptr);

@@ -1,7 +1,8 @@
 // Label and LabelStream end to end, the real server on loopback: the same labels as Check on the
-// same trajectories (convex scenes with and without the ground truth, a depth scene), streamed
-// chunks in order, and bad input (ragged rows, NaN, a chunk over the limit, a setup mid-stream, a
-// missing setup) answered with an error naming the chunk and row, the server still serving after.
+// same trajectories (convex scenes with and without the ground truth, a depth scene; end states
+// against Check's generated items), streamed chunks in order, and bad input (ragged rows, NaN, a
+// chunk over the limit, a setup mid-stream, a missing setup, both row kinds) answered with an
+// error naming the chunk and row, the server still serving after.
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -99,6 +100,88 @@ std::string Rows(const std::vector<Trajectory>& trajectories, size_t begin, size
   std::string data;
   for (size_t i = begin; i < end; ++i) AppendTrajectoryRow(trajectories[i], &data);
   return data;
+}
+
+// A convex scenario's problem and `n` end states drawn from its sampler (DrawCandidateEnd), the
+// free axes of its end condition shared by all of them (EndStateRows holds one set a message).
+struct EndStateJob {
+  PlanProblem problem;
+  std::vector<EndState> ends;
+  std::vector<double> durations;
+};
+
+EndStateJob ConvexEndStateJob(const char* scenario, uint64_t seed, int n) {
+  EndStateJob job;
+  Random rng(seed);
+  EXPECT_TRUE(DrawScenarioProblem(scenario, rng, &job.problem));
+  for (int i = 0; i < n; ++i) {
+    EndState end;
+    double duration;
+    DrawCandidateEnd(job.problem.sampler, rng, &end, &duration);
+    job.ends.push_back(end);
+    job.durations.push_back(duration);
+  }
+  return job;
+}
+
+void AppendVec3(const Vec3& v, std::string* data) {
+  for (int k = 0; k < 3; ++k) {
+    const double x = v[k];
+    data->append(reinterpret_cast<const char*>(&x), 8);
+  }
+}
+
+// End-state rows (EndStateRows' layout) of the job's ends `begin` to `end`, all from its initial
+// state.
+std::string EndStateRowsOf(const EndStateJob& job, size_t begin, size_t end) {
+  std::string data;
+  for (size_t i = begin; i < end; ++i) {
+    AppendVec3(job.problem.initial.position, &data);
+    AppendVec3(job.problem.initial.velocity, &data);
+    AppendVec3(job.problem.initial.acceleration, &data);
+    AppendVec3(job.ends[i].position, &data);
+    AppendVec3(job.ends[i].velocity, &data);
+    AppendVec3(job.ends[i].acceleration, &data);
+    data.append(reinterpret_cast<const char*>(&job.durations[i]), 8);
+  }
+  return data;
+}
+
+void SetAxes(const Eigen::Array<bool, 3, 1>& flags, v1::Axes* out) {
+  out->set_x(flags[0]);
+  out->set_y(flags[1]);
+  out->set_z(flags[2]);
+}
+
+// EndStateRows for the job's ends `begin` to `end`, with the first end's free axes.
+v1::EndStateRows EndStatesOf(const EndStateJob& job, size_t begin, size_t end) {
+  v1::EndStateRows rows;
+  rows.set_data(EndStateRowsOf(job, begin, end));
+  SetAxes(job.ends[0].free_position, rows.mutable_free_position());
+  SetAxes(job.ends[0].free_velocity, rows.mutable_free_velocity());
+  SetAxes(job.ends[0].free_acceleration, rows.mutable_free_acceleration());
+  return rows;
+}
+
+// The Check request of the job's end states as generated items.
+v1::CheckRequest GeneratedCheckRequestFor(const EndStateJob& job, bool ground_truth) {
+  Job scene{job.problem, {}};
+  v1::CheckRequest request = CheckRequestFor(scene, ground_truth);
+  for (size_t i = 0; i < job.ends.size(); ++i) {
+    v1::GeneratedTrajectory* g = request.add_items()->mutable_generated();
+    *g->mutable_initial()->mutable_position() = ToProto(job.problem.initial.position);
+    *g->mutable_initial()->mutable_velocity() = ToProto(job.problem.initial.velocity);
+    *g->mutable_initial()->mutable_acceleration() = ToProto(job.problem.initial.acceleration);
+    v1::TrajectorySpec* spec = g->mutable_spec();
+    *spec->mutable_end_position() = ToProto(job.ends[i].position);
+    *spec->mutable_end_velocity() = ToProto(job.ends[i].velocity);
+    *spec->mutable_end_acceleration() = ToProto(job.ends[i].acceleration);
+    SetAxes(job.ends[0].free_position, spec->mutable_free_position());
+    SetAxes(job.ends[0].free_velocity, spec->mutable_free_velocity());
+    SetAxes(job.ends[0].free_acceleration, spec->mutable_free_acceleration());
+    spec->set_duration(job.durations[i]);
+  }
+  return request;
 }
 
 double DoubleAt(const std::string& column, size_t i) {
@@ -329,6 +412,121 @@ TEST_F(LabelTest, DepthOffsetsPerChunkGiveCheckLabels) {
       }
     }
   }
+}
+
+// End states: the trajectories the server generates are the ones Check generates for the same
+// GeneratedTrajectory items, and so are the labels (bit for bit), in one call and in a stream
+// whose chunks mix end states and explicit rows.
+TEST_F(LabelTest, EndStatesGiveCheckGeneratedLabels) {
+  for (const char* scenario : {"random-sphere", "forest", "stopping-prisms"}) {
+    for (bool ground_truth : {false, true}) {
+      const EndStateJob job = ConvexEndStateJob(scenario, 5, ground_truth ? 300 : 1500);
+      const size_t n = job.ends.size();
+      const v1::CheckRequest check = GeneratedCheckRequestFor(job, ground_truth);
+      const v1::CheckResponse expected = CallCheck(check);
+      ASSERT_EQ(expected.results_size(), static_cast<int>(n));
+      v1::LabelRequest request;
+      *request.mutable_setup() = SetupFor(check);
+      *request.mutable_end_states() = EndStatesOf(job, 0, n);
+      v1::LabelResponse response;
+      ASSERT_OK(CallLabel(request, &response));
+      ASSERT_EQ(response.results().count(), n);
+      int free = 0;
+      for (size_t i = 0; i < n; ++i) {
+        ExpectSameAsCheck(expected.results(static_cast<int>(i)), response.results(), i,
+                          ground_truth, std::string(scenario) + " row " + std::to_string(i));
+        free += expected.results(static_cast<int>(i)).fast() == v1::LABEL_FREE;
+      }
+      if (std::string(scenario) == "forest") {
+        EXPECT_GT(free, 0);  // the comparison covers both labels
+      }
+
+      // A stream: end states, then Check's generated trajectories as explicit rows, then end
+      // states again.
+      std::vector<Trajectory> generated;
+      for (const v1::CheckResult& r : expected.results()) {
+        generated.push_back(TrajectoryFromProto(r.trajectory()));
+      }
+      const size_t third = n / 3;
+      std::vector<v1::LabelChunk> chunks(3);
+      *chunks[0].mutable_setup() = request.setup();
+      *chunks[0].mutable_end_states() = EndStatesOf(job, 0, third);
+      chunks[1].mutable_trajectories()->set_data(Rows(generated, third, 2 * third));
+      *chunks[2].mutable_end_states() = EndStatesOf(job, 2 * third, n);
+      std::vector<v1::LabelChunkResult> results;
+      ASSERT_OK(Stream(chunks, &results));
+      ASSERT_EQ(results.size(), 3u);
+      for (const v1::LabelChunkResult& chunk : results) {
+        for (size_t i = 0; i < chunk.results().count(); ++i) {
+          const size_t row = chunk.first_row() + i;
+          ExpectSameAsCheck(expected.results(static_cast<int>(row)), chunk.results(), i,
+                            ground_truth, std::string(scenario) + " stream row " +
+                                              std::to_string(row));
+        }
+      }
+    }
+  }
+}
+
+TEST_F(LabelTest, BadEndStatesNameTheFieldRowAndColumn) {
+  const EndStateJob job = ConvexEndStateJob("random-sphere", 1, 50);
+  const v1::LabelSetup setup = SetupFor(GeneratedCheckRequestFor(job, false));
+  const v1::EndStateRows good = EndStatesOf(job, 0, 50);
+  struct Case {
+    v1::LabelRequest request;
+    std::vector<std::string> expected;
+  };
+  auto with = [&](const std::string& data) {
+    v1::LabelRequest request;
+    *request.mutable_setup() = setup;
+    *request.mutable_end_states() = good;
+    request.mutable_end_states()->set_data(data);
+    return request;
+  };
+  std::string nan_row = good.data(), zero_duration = good.data(), far = good.data();
+  const double nan = std::nan(""), zero = 0.0, huge = 1e8, short_duration = 1e-3;
+  std::memcpy(&nan_row[17 * 152 + 12 * 8], &nan, 8);         // row 17, end_velocity.x
+  std::memcpy(&zero_duration[3 * 152 + 18 * 8], &zero, 8);   // row 3, duration
+  std::memcpy(&far[40 * 152 + 9 * 8], &huge, 8);             // row 40: end 10^8 m away in 1 ms
+  std::memcpy(&far[40 * 152 + 18 * 8], &short_duration, 8);
+  std::vector<Case> cases = {
+      {with(good.data().substr(0, good.data().size() - 8)),
+       {"end_states.data has 7592 bytes", "19 float64 columns"}},
+      {with(nan_row), {"end_states row 17", "end_velocity.x", "column 12", "NaN"}},
+      {with(zero_duration), {"end_states row 3", "duration", "column 18", "positive"}},
+      {with(far), {"end_states row 40", "(the trajectory as checked)"}},
+      {with(""), {"end_states.data is empty"}},
+  };
+  {
+    Case both{with(good.data()), {"trajectories and end_states are both set"}};
+    both.request.mutable_trajectories()->set_data(std::string(152, '\0'));
+    cases.push_back(both);
+  }
+  for (const Case& c : cases) {
+    v1::LabelResponse response;
+    const grpc::Status status = CallLabel(c.request, &response);
+    ASSERT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << status.error_message();
+    for (const std::string& part : c.expected) {
+      EXPECT_NE(status.error_message().find(part), std::string::npos)
+          << "'" << status.error_message() << "' lacks '" << part << "'";
+    }
+  }
+  // In a stream: the chunk, its stream rows and the row.
+  std::vector<v1::LabelChunk> chunks(3);
+  *chunks[0].mutable_setup() = setup;
+  *chunks[0].mutable_end_states() = good;
+  *chunks[1].mutable_end_states() = good;
+  *chunks[2].mutable_end_states() = good;
+  chunks[1].mutable_end_states()->set_data(nan_row);
+  std::vector<v1::LabelChunkResult> results;
+  const grpc::Status status = Stream(chunks, &results);
+  ASSERT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << status.error_message();
+  EXPECT_EQ(results.size(), 1u);
+  for (const char* part : {"chunk 1", "stream rows from 50", "end_states row 17", "column 12"}) {
+    EXPECT_NE(status.error_message().find(part), std::string::npos)
+        << "'" << status.error_message() << "' lacks '" << part << "'";
+  }
+  ExpectServing();
 }
 
 TEST_F(LabelTest, BadRowsNameTheRowAndColumn) {
