@@ -231,6 +231,7 @@ void AddRpcJson(const LoadtestReport& r, ordered_json* j) {
     const double per = k.trajectories > 0 ? 1000.0 / k.trajectories : 0.0;
     (*j)["label"] = {
         {"trajectories_per_call", r.settings.trajectories_per_call},
+        {"rows", r.settings.label_rows},
         {"trajectories", k.trajectories},
         {"trajectories_per_second", k.trajectories_per_s},
         {"free", k.free},

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <memory>
 #include <mutex>
@@ -270,6 +271,9 @@ class Runner {
  private:
   void RunWorker(v1::Planner::Stub& stub, const Phase& phase, std::atomic<uint64_t>& next_index,
                  ArrivalSchedule* arrivals, ProgressCounters* progress, WorkerTally* tally) {
+    // --rpc label: one request and reply per worker, their byte buffers kept between calls.
+    v1::LabelRequest label_request;
+    v1::LabelResponse label_response;
     for (;;) {
       uint64_t index = 0;
       double arrival_s = 0;
@@ -327,7 +331,6 @@ class Runner {
       std::vector<std::shared_ptr<PlanProblem>> batch;  // --rpc batch
       v1::PlanRequest request;
       v1::CheckRequest check_request;
-      v1::LabelRequest label_request;
       v1::PlanBatchRequest batch_request;
       std::vector<Trajectory> candidates;
       if (batch_rpc_) {
@@ -339,11 +342,14 @@ class Runner {
         }
       } else {
         problem = draw(index, &rng);
-        if (check_rpc_ || label_rpc_) {
+        if (check_rpc_) {
           BuildCheckRequest(*problem, rng, &check_request, &candidates);
           check_request.set_threads(options_.request_threads);
-          // --rpc label: the same candidates as --rpc check would send, as rows.
-          if (label_rpc_) LabelRequestFromCheck(&check_request, candidates, &label_request);
+        } else if (label_rpc_) {
+          // The same candidates as --rpc check would send, as rows written straight into the
+          // worker's request (no per-candidate message, the buffers reused call after call).
+          BuildLabelRequest(*problem, rng, &label_request,
+                            verifier_ && phase.counted ? &candidates : nullptr);
         } else {
           PlanProblemToProto(*problem, &request);
           request.mutable_budget()->set_threads(options_.request_threads);
@@ -352,7 +358,6 @@ class Runner {
 
       v1::PlanResponse response;
       v1::CheckResponse check_response;
-      v1::LabelResponse label_response;
       v1::PlanBatchResponse batch_response;
       grpc::ClientContext context;
       PrepareCall(&context, options_.deadline_ms);
@@ -457,18 +462,65 @@ class Runner {
     }
   }
 
-  // The check request's setup and candidates as a Label request (its items are dropped).
-  static void LabelRequestFromCheck(v1::CheckRequest* check, const std::vector<Trajectory>& candidates,
-                                    v1::LabelRequest* request) {
+  // A Label request for trajectories_per_call candidates of the (convex) problem, the ones
+  // BuildCheckRequest draws with the same generator: their rows (--label-rows trajectories) or
+  // their end states (end-states), written into the request's bytes in place. `candidates`, when
+  // given, gets the trajectories (for the verifier).
+  void BuildLabelRequest(const PlanProblem& problem, Random& rng, v1::LabelRequest* request,
+                         std::vector<Trajectory>* candidates) const {
+    v1::PlanRequest plan;
+    PlanProblemToProto(problem, &plan);
     v1::LabelSetup* setup = request->mutable_setup();
-    setup->set_state_frame(check->state_frame());
-    *setup->mutable_gravity() = check->gravity();
-    *setup->mutable_limits() = check->limits();
-    *setup->mutable_convex() = std::move(*check->mutable_convex());
-    setup->set_threads(check->threads());
-    std::string* data = request->mutable_trajectories()->mutable_data();
-    data->reserve(candidates.size() * kTrajectoryRowBytes);
-    for (const Trajectory& t : candidates) AppendTrajectoryRow(t, data);
+    setup->set_state_frame(plan.state_frame());
+    *setup->mutable_gravity() = plan.gravity();
+    *setup->mutable_limits() = plan.limits();
+    *setup->mutable_convex() = std::move(*plan.mutable_convex());
+    setup->set_threads(options_.request_threads);
+    const bool end_states = options_.label_rows == "end-states";
+    const uint32_t n = options_.trajectories_per_call;
+    std::string* data = end_states ? request->mutable_end_states()->mutable_data()
+                                   : request->mutable_trajectories()->mutable_data();
+    data->resize(size_t{n} * kTrajectoryRowBytes);
+    if (candidates) candidates->clear();
+    char* at = data->data();
+    auto put = [&at](const Vec3& v) {
+      std::memcpy(at, v.data(), 3 * sizeof(double));
+      at += 3 * sizeof(double);
+    };
+    EndState end;
+    for (uint32_t i = 0; i < n; ++i) {
+      double duration = 0;
+      DrawCandidateEnd(problem.sampler, rng, &end, &duration);
+      const bool need_trajectory = !end_states || candidates;
+      const Trajectory t = need_trajectory ? MinJerkTrajectory(problem.initial, end, duration)
+                                           : Trajectory();
+      if (candidates) candidates->push_back(t);
+      put(problem.initial.position);
+      put(problem.initial.velocity);
+      put(problem.initial.acceleration);
+      if (end_states) {
+        put(end.position);
+        put(end.velocity);
+        put(end.acceleration);
+      } else {
+        put(t.alpha);
+        put(t.beta);
+        put(t.gamma);
+      }
+      std::memcpy(at, end_states ? &duration : &t.duration, sizeof(double));
+      at += sizeof(double);
+    }
+    if (end_states) {
+      // The sampler's end condition: the same free axes for every candidate of the problem.
+      v1::EndStateRows* rows = request->mutable_end_states();
+      for (auto [flags, axes] : {std::pair{&end.free_position, rows->mutable_free_position()},
+                                 std::pair{&end.free_velocity, rows->mutable_free_velocity()},
+                                 std::pair{&end.free_acceleration, rows->mutable_free_acceleration()}}) {
+        axes->set_x((*flags)[0]);
+        axes->set_y((*flags)[1]);
+        axes->set_z((*flags)[2]);
+      }
+    }
   }
 
   void KeepDepthExample(const std::shared_ptr<PlanProblem>& problem, const Trajectory& traj,
@@ -678,6 +730,9 @@ std::string ValidateLoadtestOptions(const LoadtestOptions& options) {
       (options.problems_per_call < 1 || options.problems_per_call > kMaxProblemsPerCall)) {
     return "--problems-per-call must be in 1.." + std::to_string(kMaxProblemsPerCall) + ", got " +
            std::to_string(options.problems_per_call);
+  }
+  if (options.label_rows != "trajectories" && options.label_rows != "end-states") {
+    return "--label-rows must be trajectories or end-states, got '" + options.label_rows + "'";
   }
   if ((options.rpc == "check" || options.rpc == "label") &&
       (options.trajectories_per_call < 1 || options.trajectories_per_call > kMaxTrajectoriesPerCall)) {

@@ -76,6 +76,10 @@ struct LoadtestOptions {
   // highest-throughput path; --verify checks every answer).
   std::string rpc = "plan";
   uint32_t trajectories_per_call = 1000;
+  // --rpc label: what the rows are. "trajectories": the candidates' coefficients (TrajectoryRows,
+  // the client runs the minimum-jerk primitive); "end-states": their end states (EndStateRows, the
+  // server generates the same candidates). The same labels either way.
+  std::string label_rows = "trajectories";
   uint32_t problems_per_call = 16;
   // Threads asked of the server per request (Plan: budget.threads; Check: CheckRequest.threads;
   // PlanBatch problems always run on one each); 0 = the server's default (--default-request-threads).

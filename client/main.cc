@@ -416,6 +416,12 @@ CLI::App* LoadtestCommand::Add(CLI::App& app) {
                   "--rpc batch: problems per PlanBatch call (the server's "
                   "--max-batch-problems caps it)")
       ->capture_default_str();
+  cmd->add_option("--label-rows", load.label_rows,
+                  "--rpc label: trajectories (the client generates each candidate and sends its "
+                  "coefficients) or end-states (it sends the candidates' end states and the "
+                  "server generates them); the same candidates and labels either way")
+      ->check(CLI::IsMember({"trajectories", "end-states"}))
+      ->capture_default_str();
   cmd->add_option("--trajectories-per-call", load.trajectories_per_call,
                   "--rpc check / label: trajectories labelled per call")
       ->capture_default_str();

@@ -249,31 +249,49 @@ TEST_F(CheckRowsTest, TwoServersGiveOneServersLabels) {
   }
 }
 
-// loadtest --rpc label sends the candidates --rpc check sends (same seed, same requests): the
-// same label counts, and a `label` object in the report.
+// loadtest --rpc label sends the candidates --rpc check sends (same seed, same requests), as
+// trajectory rows or as end states the server generates from: the same label counts, and a
+// `label` object in the report; --verify re-checks the FREE labels of either.
 TEST_F(CheckRowsTest, LoadtestLabelCountsEqualCheckCounts) {
-  json reports[2];
-  const char* rpcs[2] = {"check", "label"};
-  for (int k = 0; k < 2; ++k) {
-    const std::string path = TempPath(std::string(rpcs[k]) + ".json");
-    const ProcessResult run = RunClient(
-        {"loadtest", "--target", server_.address(), "--scenario", "random-sphere", "--rpc", rpcs[k],
-         "--requests", "4", "--trajectories-per-call", "500", "--concurrency", "2", "--quiet",
-         "--report-json", path});
+  struct Run {
+    const char* rpc;
+    const char* rows;
+    bool verify;
+  };
+  const Run runs[4] = {{"check", "trajectories", false},
+                       {"label", "trajectories", false},
+                       {"label", "end-states", false},
+                       {"label", "end-states", true}};
+  json reports[4];
+  for (int k = 0; k < 4; ++k) {
+    const std::string path = TempPath("loadtest-" + std::to_string(k) + ".json");
+    std::vector<std::string> args = {
+        "loadtest", "--target", server_.address(), "--scenario", "random-sphere", "--rpc",
+        runs[k].rpc, "--label-rows", runs[k].rows, "--requests", "4",
+        "--trajectories-per-call", "500", "--concurrency", "2", "--quiet", "--report-json", path};
+    if (runs[k].verify) args.push_back("--verify");
+    const ProcessResult run = RunClient(args);
     ASSERT_EQ(run.exit_code, 0) << run.err;
     reports[k] = json::parse(ReadFile(path));
   }
   const json& check = reports[0]["check"];
-  const json& label = reports[1]["label"];
-  ASSERT_TRUE(label.is_object()) << reports[1].dump();
-  EXPECT_EQ(label["trajectories"], 2000);
-  EXPECT_GT(label["trajectories_per_second"].get<double>(), 0);
-  for (const char* key : {"trajectories", "free", "collides", "undecided", "infeasible"}) {
-    EXPECT_EQ(label[key], check[key]) << key;
+  for (int k = 1; k < 4; ++k) {
+    const json& label = reports[k]["label"];
+    ASSERT_TRUE(label.is_object()) << reports[k].dump();
+    EXPECT_EQ(label["trajectories"], 2000);
+    EXPECT_EQ(label["rows"], runs[k].rows);
+    EXPECT_GT(label["trajectories_per_second"].get<double>(), 0);
+    for (const char* key : {"trajectories", "free", "collides", "undecided", "infeasible"}) {
+      EXPECT_EQ(label[key], check[key]) << key << " with --label-rows " << runs[k].rows;
+    }
+    EXPECT_GT(label["free"].get<int>(), 0);
+    EXPECT_GT(label["collides"].get<int>(), 0);
+    EXPECT_TRUE(label.contains("server_decode_us"));
   }
-  EXPECT_GT(label["free"].get<int>(), 0);
-  EXPECT_GT(label["collides"].get<int>(), 0);
-  EXPECT_TRUE(label.contains("server_decode_us"));
+  const json& verification = reports[3]["verification"];
+  EXPECT_EQ(verification["enabled"], true) << reports[3].dump();
+  EXPECT_GT(verification["checked"].get<int>(), 0) << reports[3].dump();
+  EXPECT_EQ(verification["failed_answers"], 0) << reports[3].dump();
 }
 
 }  // namespace
