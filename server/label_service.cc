@@ -9,6 +9,7 @@
 // one planning slot for its life and widens each chunk's team with the slots free at the time.
 #include <algorithm>
 #include <chrono>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -33,13 +34,14 @@ Status Prefixed(const std::string& where, const Status& status) {
 
 grpc::Status PlannerService::LabelProblem(grpc::ServerContext* context, CheckProblem* problem,
                                           PreparedCheck* prepared, bool item_timings,
-                                          const std::string& where, v1::LabelColumns* out,
-                                          v1::LabelTimings* timings) {
+                                          const std::function<std::string()>& where,
+                                          std::vector<TrajectoryCheck>* results_scratch,
+                                          v1::LabelColumns* out, v1::LabelTimings* timings) {
   problem->use_scalar_path = options_.use_scalar_path;
   const bool has_deadline = context->deadline() != SystemClock::time_point::max();
   // As Check: the deadline, and cancellation at most every 100 us.
   auto next_cancel_poll = SteadyClock::now();
-  std::vector<TrajectoryCheck> results;
+  std::vector<TrajectoryCheck>& results = *results_scratch;
   const auto check_start = SteadyClock::now();
   const Status status = CheckTrajectories(*problem, &results, [&] {
     if (has_deadline && SystemClock::now() >= context->deadline()) return true;
@@ -53,10 +55,10 @@ grpc::Status PlannerService::LabelProblem(grpc::ServerContext* context, CheckPro
   if (!status.ok()) {
     if (status.code() == Status::Code::kAborted) {
       return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
-                          where + "deadline reached before every trajectory was checked (" +
+                          where() + "deadline reached before every trajectory was checked (" +
                               status.message() + ")");
     }
-    return ToGrpc(Prefixed(where, status));
+    return ToGrpc(Prefixed(where(), status));
   }
   const auto encode_start = SteadyClock::now();
   double fast_us = 0, feasibility_us = 0;
@@ -98,8 +100,10 @@ grpc::Status PlannerService::LabelImpl(grpc::ServerContext* context,
   problem.threads = static_cast<int>(TakeTeam(
       static_cast<uint32_t>(problem.threads),
       team_helps ? static_cast<uint32_t>(problem.trajectories.size()) : 1, &slots));
-  return LabelProblem(context, &problem, /*prepared=*/nullptr, request->setup().item_timings(), "",
-                      response->mutable_results(), timings);
+  std::vector<TrajectoryCheck> results;
+  return LabelProblem(context, &problem, /*prepared=*/nullptr, request->setup().item_timings(),
+                      [] { return std::string(); }, &results, response->mutable_results(),
+                      timings);
 }
 
 // ---------- LabelStream ----------
@@ -119,44 +123,50 @@ grpc::Status PlannerService::LabelStreamImpl(
   CallDeadline stream_deadline;
   stream_deadline.at = context->deadline();
   if (grpc::Status s = Admit(context, stream_deadline, &slots); !s.ok()) return s;
+  // Kept from chunk to chunk, so that a chunk like the last one allocates nothing: the chunk read
+  // (its rows' bytes), the trajectories, the results and the reply's columns.
   v1::LabelChunk chunk;
+  v1::LabelChunkResult result;
+  std::vector<TrajectoryCheck> results;
   v1::LabelSetup setup;
   CheckProblem problem;
   std::shared_ptr<const DepthImage> image;  // a depth scene's, before any chunk's own space
   PreparedCheck prepared;
   uint64_t index = 0, first_row = 0;
   int requested_threads = 0;
+  const std::function<std::string()> where = [&] {
+    return "chunk " + std::to_string(index) + " (stream rows from " + std::to_string(first_row) +
+           "): ";
+  };
   while (stream->Read(&chunk)) {
-    const std::string where = "chunk " + std::to_string(index) + " (stream rows from " +
-                              std::to_string(first_row) + "): ";
     const auto decode_start = SteadyClock::now();
     if (index == 0) {
       if (!chunk.has_setup()) {
         return Rejected("LabelStream", context,
-                        Status::InvalidArgument(where + "setup is missing: the first chunk "
+                        Status::InvalidArgument(where() + "setup is missing: the first chunk "
                                                         "carries the scene, limits and options"));
       }
       setup = std::move(*chunk.mutable_setup());
       Status valid = LabelSetupFromProto(setup, options_.limits, &problem, &image);
-      if (!valid.ok()) return Rejected("LabelStream", context, Prefixed(where + "setup.", valid));
+      if (!valid.ok()) return Rejected("LabelStream", context, Prefixed(where() + "setup.", valid));
       requested_threads = problem.threads;
       // A depth scene's image takes each chunk's own space (LabelRowsFromProto), and its ground
       // truth is built from that: per chunk. A convex scene's are the stream's.
       if (!problem.depth) {
         valid = PrepareCheck(problem, &prepared);
-        if (!valid.ok()) return Rejected("LabelStream", context, Prefixed(where, valid));
+        if (!valid.ok()) return Rejected("LabelStream", context, Prefixed(where(), valid));
       }
     } else if (chunk.has_setup()) {
       return Rejected(
           "LabelStream", context,
-          Status::InvalidArgument(where + "setup is set again: a stream labels against the setup "
+          Status::InvalidArgument(where() + "setup is set again: a stream labels against the setup "
                                           "of its first chunk; start a new stream for another "
                                           "scene, limits or options"));
     }
     const Status valid =
         LabelRowsFromProto(chunk, setup, options_.limits, image, &problem);
-    if (!valid.ok()) return Rejected("LabelStream", context, Prefixed(where, valid));
-    v1::LabelChunkResult result;
+    if (!valid.ok()) return Rejected("LabelStream", context, Prefixed(where(), valid));
+    result.Clear();  // keeps the columns' room
     result.set_chunk_index(index);
     result.set_first_row(first_row);
     result.mutable_timings()->set_decode_ms(MillisecondsSince(decode_start));
@@ -170,10 +180,9 @@ grpc::Status PlannerService::LabelStreamImpl(
     AdmissionSlots extra(&admission_);
     if (wanted > 1) extra.Add(admission_.TryAcquireMore(wanted - 1));
     problem.threads = static_cast<int>(1 + extra.count());
-    const grpc::Status labelled = LabelProblem(context, &problem, problem.depth ? nullptr : &prepared,
-                                               setup.item_timings(),
-                                               where, result.mutable_results(),
-                                               result.mutable_timings());
+    const grpc::Status labelled =
+        LabelProblem(context, &problem, problem.depth ? nullptr : &prepared, setup.item_timings(),
+                     where, &results, result.mutable_results(), result.mutable_timings());
     if (!labelled.ok()) return labelled;
     first_row += problem.trajectories.size();
     ++index;

@@ -114,11 +114,14 @@ class PlannerService final : public v1::Planner::Service {
   grpc::Status LabelStreamImpl(
       grpc::ServerContext* context,
       grpc::ServerReaderWriter<v1::LabelChunkResult, v1::LabelChunk>* stream);
-  // Labels `problem` (setup and rows decoded) with a team of `team` threads, the results as
-  // columns; `where` prefixes the errors ("chunk 3: ").
+  // Labels `problem` (setup and rows decoded) with its team, the results as columns;
+  // `where()` prefixes the errors ("chunk 3: "); `results` is scratch a stream keeps between
+  // chunks.
   grpc::Status LabelProblem(grpc::ServerContext* context, CheckProblem* problem,
-                            PreparedCheck* prepared, bool item_timings, const std::string& where,
-                            v1::LabelColumns* out, v1::LabelTimings* timings);
+                            PreparedCheck* prepared, bool item_timings,
+                            const std::function<std::string()>& where,
+                            std::vector<TrajectoryCheck>* results, v1::LabelColumns* out,
+                            v1::LabelTimings* timings);
 
   // PlanProblemFromProto, then the service's choice of kernels.
   Status ProblemFromProto(const v1::PlanRequest& request, PlanProblem* problem,

@@ -970,7 +970,8 @@ Status RowsFromProto(const RowsField& field, const v1::LabelSetup& setup,
   }
   const std::string row_path = generate ? "end_states row " : "row ";
   std::vector<Trajectory>& out = problem->trajectories;
-  out.resize(n);  // a stream's chunks reuse the vector's room
+  out.clear();  // a stream's chunks reuse the vector's room
+  out.reserve(n);
   double row[kTrajectoryRowColumns];
   for (size_t i = 0; i < n; ++i) {
     std::memcpy(row, data + i * kRowBytes, kRowBytes);  // little-endian hosts only
@@ -979,7 +980,7 @@ Status RowsFromProto(const RowsField& field, const v1::LabelSetup& setup,
       return RowError(row, limits, generate, row_path + std::to_string(i));
     }
     if (!generate) {
-      out[i] = TrajectoryFromRow(row);
+      out.push_back(TrajectoryFromRow(row));
       continue;
     }
     VehicleState initial;
@@ -989,7 +990,7 @@ Status RowsFromProto(const RowsField& field, const v1::LabelSetup& setup,
     end.position = Vec3(row[9], row[10], row[11]);
     end.velocity = Vec3(row[12], row[13], row[14]);
     end.acceleration = Vec3(row[15], row[16], row[17]);
-    out[i] = MinJerkTrajectory(initial, end, row[18]);
+    out.push_back(MinJerkTrajectory(initial, end, row[18]));
   }
   ReplyFrame frame;
   if (problem->depth) {
