@@ -26,6 +26,8 @@ double MillisecondsSince(SteadyClock::time_point start) {
   return std::chrono::duration<double, std::milli>(SteadyClock::now() - start).count();
 }
 
+std::string Count(uint64_t n) { return std::to_string(n); }
+
 Status Prefixed(const std::string& where, const Status& status) {
   return Status(status.code(), where + status.message());
 }
@@ -73,6 +75,26 @@ grpc::Status PlannerService::LabelProblem(grpc::ServerContext* context, CheckPro
   return grpc::Status::OK;
 }
 
+uint64_t LabelReplyBytesBound(uint64_t rows, bool ground_truth, bool item_timings) {
+  // feasibility, fast, bounds: a byte each; the ground truth's label and query-limit flag a byte
+  // each, clearance and first contact time 8; fast_us 8, ground_truth_us 8. Each bytes field's
+  // tag and length, the count, the timings and a chunk's index fit in the fixed part.
+  constexpr uint64_t kFixedBytes = 512;
+  const uint64_t per_row =
+      3 + (ground_truth ? 18 : 0) + (item_timings ? (ground_truth ? 16 : 8) : 0);
+  return kFixedBytes + per_row * rows;
+}
+
+grpc::Status PlannerService::LabelReplySize(uint64_t rows, const v1::LabelSetup& setup,
+                                            const std::string& where) const {
+  grpc::Status s = CheckReplySize(
+      LabelReplyBytesBound(rows, setup.ground_truth(), setup.item_timings()),
+      Count(rows) + " rows" + (setup.ground_truth() ? ", the ground truth's columns" : "") +
+          (setup.item_timings() ? ", item timings" : ""));
+  if (s.ok() || where.empty()) return s;
+  return grpc::Status(s.error_code(), where + s.error_message());
+}
+
 // ---------- Label ----------
 
 grpc::Status PlannerService::Label(grpc::ServerContext* context, const v1::LabelRequest* request,
@@ -84,6 +106,15 @@ grpc::Status PlannerService::Label(grpc::ServerContext* context, const v1::Label
 grpc::Status PlannerService::LabelImpl(grpc::ServerContext* context,
                                        const v1::LabelRequest* request,
                                        v1::LabelResponse* response) {
+  // As Check: what the byte lengths tell (the row count against the limit, the reply's size)
+  // before the call takes a slot, and the decoding (a depth image, the rows) in the slot.
+  size_t rows = 0;
+  if (Status counted = LabelRowCount(*request, options_.limits, &rows); !counted.ok()) {
+    return Rejected("Label", context, counted);
+  }
+  if (grpc::Status s = LabelReplySize(rows, request->setup(), ""); !s.ok()) return s;
+  AdmissionSlots slots(&admission_);
+  if (grpc::Status s = Admit(context, DeadlineOf(context), &slots); !s.ok()) return s;
   const auto decode_start = SteadyClock::now();
   CheckProblem problem;
   std::shared_ptr<const DepthImage> image;
@@ -93,8 +124,6 @@ grpc::Status PlannerService::LabelImpl(grpc::ServerContext* context,
   if (!valid.ok()) return Rejected("Label", context, valid);
   v1::LabelTimings* timings = response->mutable_timings();
   timings->set_decode_ms(MillisecondsSince(decode_start));
-  AdmissionSlots slots(&admission_);
-  if (grpc::Status s = Admit(context, DeadlineOf(context), &slots); !s.ok()) return s;
   // As Check: a depth scene's fast checker runs on one thread; a team helps the ground truth.
   const bool team_helps = !problem.depth || problem.options.ground_truth;
   problem.threads = static_cast<int>(TakeTeam(
@@ -140,6 +169,15 @@ grpc::Status PlannerService::LabelStreamImpl(
   };
   while (stream->Read(&chunk)) {
     const auto decode_start = SteadyClock::now();
+    // The byte lengths first, as for Label (the stream's slot is already held).
+    size_t rows = 0;
+    if (Status counted = LabelRowCount(chunk, options_.limits, &rows); !counted.ok()) {
+      return Rejected("LabelStream", context, Prefixed(where(), counted));
+    }
+    if (grpc::Status s = LabelReplySize(rows, index == 0 ? chunk.setup() : setup, where());
+        !s.ok()) {
+      return s;
+    }
     if (index == 0) {
       if (!chunk.has_setup()) {
         return Rejected("LabelStream", context,

@@ -111,6 +111,10 @@ class PlannerService final : public v1::Planner::Service {
                               grpc::ServerReaderWriter<v1::PlanResponse, v1::PlanRequest>* stream);
   grpc::Status LabelImpl(grpc::ServerContext* context, const v1::LabelRequest* request,
                          v1::LabelResponse* response);
+  // CheckReplySize for a Label reply or chunk result of `rows` rows with the columns `setup`
+  // asks for; `where` ("chunk 3 ...: ") prefixes the refusal.
+  grpc::Status LabelReplySize(uint64_t rows, const v1::LabelSetup& setup,
+                              const std::string& where) const;
   grpc::Status LabelStreamImpl(
       grpc::ServerContext* context,
       grpc::ServerReaderWriter<v1::LabelChunkResult, v1::LabelChunk>* stream);
@@ -173,6 +177,9 @@ grpc::Status ToGrpc(const Status& status);
 // a trajectory.
 uint64_t PlanReplyBytesBound(uint64_t sample_points);
 uint64_t CheckReplyBytesBound(uint64_t items, uint64_t generated);
+// A LabelResponse's or LabelChunkResult's for `rows` rows: the columns asked for (the ground
+// truth's, the item timings) at their bytes a row, plus a fixed part.
+uint64_t LabelReplyBytesBound(uint64_t rows, bool ground_truth, bool item_timings);
 
 // Plans one validated problem on the calling thread until its budget, `plan_deadline` or
 // `stop()`; `cut_short` is set when the deadline or stop() ended it. The budget's time is cut to

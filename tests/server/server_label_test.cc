@@ -682,5 +682,120 @@ TEST_F(LabelTest, StreamDeadlineEndsIt) {
   ExpectServing();
 }
 
+// The reply's size is estimated from the row count and the columns asked for before any row is
+// read: over --max-reply-bytes is RESOURCE_EXHAUSTED naming the estimate (a call, a chunk).
+TEST(LabelLimitsTest, ReplyOverMaxReplyBytesIsRefusedNamingTheEstimate) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY,
+                       {"--threads", "2", "--max-check-items", "2000", "--max-reply-bytes", "20000"});
+  ASSERT_FALSE(server.address().empty()) << "the server did not start";
+  auto stub = v1::Planner::NewStub(
+      grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials()));
+  const Job job = ConvexJob("random-sphere", 3, 2000);
+  v1::LabelRequest request;
+  *request.mutable_setup() = SetupFor(CheckRequestFor(job, false));
+  request.mutable_trajectories()->set_data(Rows(job.trajectories, 0, 2000));
+  auto call = [&](v1::LabelResponse* response) {
+    grpc::ClientContext context;
+    context.set_deadline(testing::In(60s));
+    return stub->Label(&context, request, response);
+  };
+  v1::LabelResponse response;
+  ASSERT_OK(call(&response));  // 3 bytes a row: within the limit
+  EXPECT_EQ(response.results().count(), 2000u);
+  // The ground truth's columns: 21 bytes a row. A bad row too: refused before it is read.
+  request.mutable_setup()->set_ground_truth(true);
+  std::string data = request.trajectories().data();
+  const double nan = std::nan("");
+  std::memcpy(&data[7 * 152], &nan, 8);
+  request.mutable_trajectories()->set_data(data);
+  grpc::Status status = call(&response);
+  ASSERT_EQ(status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << status.error_message();
+  for (const char* part : {"2000 rows", "the ground truth's columns", "42512 bytes",
+                           "--max-reply-bytes", "20000"}) {
+    EXPECT_NE(status.error_message().find(part), std::string::npos)
+        << "'" << status.error_message() << "' lacks '" << part << "'";
+  }
+  // A stream: the chunk whose result would be too large, named.
+  std::vector<v1::LabelChunk> chunks(2);
+  *chunks[0].mutable_setup() = request.setup();
+  chunks[0].mutable_trajectories()->set_data(Rows(job.trajectories, 0, 500));
+  chunks[1].mutable_trajectories()->set_data(Rows(job.trajectories, 0, 2000));
+  grpc::ClientContext context;
+  context.set_deadline(testing::In(60s));
+  auto stream = stub->LabelStream(&context);
+  for (const v1::LabelChunk& chunk : chunks) ASSERT_TRUE(stream->Write(chunk));
+  stream->WritesDone();
+  v1::LabelChunkResult result;
+  int results = 0;
+  while (stream->Read(&result)) ++results;
+  status = stream->Finish();
+  EXPECT_EQ(results, 1);
+  ASSERT_EQ(status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << status.error_message();
+  for (const char* part : {"chunk 1", "stream rows from 500", "2000 rows", "--max-reply-bytes"}) {
+    EXPECT_NE(status.error_message().find(part), std::string::npos)
+        << "'" << status.error_message() << "' lacks '" << part << "'";
+  }
+}
+
+// Label takes its slot after the cheap checks on the byte lengths and before it reads a row: with
+// the one slot held (by a stream) and no queue, a call whose rows are ragged is refused as such,
+// one whose rows hold a NaN is refused as busy, and once the slot is free it is refused naming
+// the NaN.
+TEST(LabelLimitsTest, LabelAdmitsAfterCountingAndBeforeReadingRows) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--max-queued-calls", "0"});
+  ASSERT_FALSE(server.address().empty()) << "the server did not start";
+  auto stub = v1::Planner::NewStub(
+      grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials()));
+  const Job job = ConvexJob("random-sphere", 4, 100);
+  const v1::LabelSetup setup = SetupFor(CheckRequestFor(job, false));
+  std::string nan_rows = Rows(job.trajectories, 0, 100);
+  const double nan = std::nan("");
+  std::memcpy(&nan_rows[9 * 152 + 4 * 8], &nan, 8);  // row 9, initial.velocity.y
+  auto label = [&](const std::string& data) {
+    v1::LabelRequest request;
+    *request.mutable_setup() = setup;
+    request.mutable_trajectories()->set_data(data);
+    grpc::ClientContext context;
+    context.set_deadline(testing::In(60s));
+    v1::LabelResponse response;
+    return stub->Label(&context, request, &response);
+  };
+  {
+    // The stream holds the slot once its first result is back.
+    grpc::ClientContext context;
+    context.set_deadline(testing::In(60s));
+    auto stream = stub->LabelStream(&context);
+    v1::LabelChunk chunk;
+    *chunk.mutable_setup() = setup;
+    chunk.mutable_trajectories()->set_data(Rows(job.trajectories, 0, 100));
+    ASSERT_TRUE(stream->Write(chunk));
+    v1::LabelChunkResult result;
+    ASSERT_TRUE(stream->Read(&result));
+
+    grpc::Status status = label(nan_rows.substr(0, 1000));
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << status.error_message();
+    EXPECT_NE(status.error_message().find("not a whole number of rows"), std::string::npos)
+        << status.error_message();
+    status = label(nan_rows);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << status.error_message();
+    EXPECT_NE(status.error_message().find("server busy"), std::string::npos)
+        << status.error_message();
+    stream->WritesDone();
+    while (stream->Read(&result)) {
+    }
+    EXPECT_OK(stream->Finish());
+  }
+  // The stream's slot is given back when its call ends, just after Finish returns here.
+  grpc::Status status;
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    status = label(nan_rows);
+    if (status.error_code() != grpc::StatusCode::RESOURCE_EXHAUSTED) break;
+    std::this_thread::sleep_for(20ms);
+  }
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << status.error_message();
+  EXPECT_NE(status.error_message().find("row 9.initial.velocity.y"), std::string::npos)
+      << status.error_message();
+}
+
 }  // namespace
 }  // namespace rapidplan
