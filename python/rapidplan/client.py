@@ -124,12 +124,21 @@ class Client:
 
     # ---------- labelling ----------
 
-    def label(self, trajectories: np.ndarray, scene: Union[pb.ConvexScene, pb.DepthScene],
-              limits: pb.VehicleLimits, ground_truth: bool = False, skip_fast: bool = False,
-              gravity: Optional[Sequence[float]] = None, tolerance: float = 0.0,
-              state_frame: Optional[int] = None, threads: int = 0, chunk_rows: int = 4096,
-              window: int = 8, timeout: Optional[float] = None) -> np.ndarray:
-        """Labels trajectories: a (N, 19) array of rows (float64; see rapidplan.trajectories).
+    def label(self, trajectories: Optional[np.ndarray] = None,
+              scene: Union[pb.ConvexScene, pb.DepthScene, None] = None,
+              limits: Optional[pb.VehicleLimits] = None, ground_truth: bool = False,
+              skip_fast: bool = False, gravity: Optional[Sequence[float]] = None,
+              tolerance: float = 0.0, state_frame: Optional[int] = None, threads: int = 0,
+              chunk_rows: int = 4096, window: int = 8, timeout: Optional[float] = None,
+              end_states: Optional[np.ndarray] = None,
+              free_position: Sequence[bool] = (False, False, False),
+              free_velocity: Sequence[bool] = (False, False, False),
+              free_acceleration: Sequence[bool] = (False, False, False)) -> np.ndarray:
+        """Labels trajectories: a (N, 19) array of rows (float64; see rapidplan.trajectories), or
+        instead end_states: a (N, 19) array of initial position, velocity, acceleration, end
+        position, velocity, acceleration and duration per row, from which the server generates the
+        minimum-jerk trajectories (Check's generated items; free_position, free_velocity and
+        free_acceleration: the end axes left free, for every row). Exactly one of the two.
 
         scene: a ConvexScene (convex_scene()) or a DepthScene (depth_scene(); rows then in the
         camera frame unless state_frame is FRAME_WORLD). limits: a VehicleLimits (limits()).
@@ -139,11 +148,26 @@ class Client:
         chunk_rows rows, `window` in flight, spread by round_robin). Raises ValueError for an
         array of the wrong shape, RapidplanError for what the server refuses (a NaN row, a chunk
         over its limit: the message names the chunk and row)."""
-        rows = np.asarray(trajectories, dtype="<f8")
+        if (trajectories is None) == (end_states is None):
+            raise ValueError("give exactly one of trajectories and end_states")
+        if scene is None or limits is None:
+            raise TypeError("label() needs a scene and limits")
+        name = "trajectories" if end_states is None else "end_states"
+        rows = np.asarray(trajectories if end_states is None else end_states, dtype="<f8")
         if rows.ndim != 2 or rows.shape[1] != COLUMNS:
-            raise ValueError("trajectories must have shape (N, %d), got %s"
-                             % (COLUMNS, rows.shape))
+            raise ValueError("%s must have shape (N, %d), got %s" % (name, COLUMNS, rows.shape))
         rows = np.ascontiguousarray(rows)
+        if end_states is None:
+            def field(data):
+                return {"trajectories": pb.TrajectoryRows(data=data)}
+        else:
+            axes = [pb.Axes(x=bool(a[0]), y=bool(a[1]), z=bool(a[2]))
+                    for a in (free_position, free_velocity, free_acceleration)]
+
+            def field(data):
+                return {"end_states": pb.EndStateRows(data=data, free_position=axes[0],
+                                                      free_velocity=axes[1],
+                                                      free_acceleration=axes[2])}
         if chunk_rows < 1:
             raise ValueError("chunk_rows must be at least 1")
         setup = pb.LabelSetup(limits=limits, skip_fast=skip_fast, ground_truth=ground_truth,
@@ -164,8 +188,7 @@ class Client:
             return out
         timeout = self._timeout(timeout)
         if n <= chunk_rows:
-            request = pb.LabelRequest(setup=setup,
-                                      trajectories=pb.TrajectoryRows(data=rows.tobytes()))
+            request = pb.LabelRequest(setup=setup, **field(rows.tobytes()))
             try:
                 response = self.stub.Label(request, timeout=timeout, metadata=self._metadata)
             except grpc.RpcError as e:
@@ -175,7 +198,7 @@ class Client:
 
         starts = list(range(0, n, chunk_rows))
         if self._balanced:
-            self._label_calls(rows, setup, starts, chunk_rows, window, timeout, out)
+            self._label_calls(rows, field, setup, starts, chunk_rows, window, timeout, out)
             return out
         servers = len(self._stubs)
         errors = [None] * servers
@@ -187,8 +210,7 @@ class Client:
 
             def chunks():
                 for k, start in enumerate(mine):
-                    chunk = pb.LabelChunk(trajectories=pb.TrajectoryRows(
-                        data=rows[start:start + chunk_rows].tobytes()))
+                    chunk = pb.LabelChunk(**field(rows[start:start + chunk_rows].tobytes()))
                     if k == 0:
                         chunk.setup.CopyFrom(setup)
                     yield chunk
@@ -230,7 +252,7 @@ class Client:
             raise failures[0]
         return out
 
-    def _label_calls(self, rows, setup, starts, chunk_rows, window, timeout, out):
+    def _label_calls(self, rows, field, setup, starts, chunk_rows, window, timeout, out):
         """Label calls of one chunk each, at most `window` in flight, results taken in order."""
         pending = collections.deque()
         next_chunk = 0
@@ -238,8 +260,8 @@ class Client:
             while next_chunk < len(starts) or pending:
                 while next_chunk < len(starts) and len(pending) < max(1, window):
                     start = starts[next_chunk]
-                    request = pb.LabelRequest(setup=setup, trajectories=pb.TrajectoryRows(
-                        data=rows[start:start + chunk_rows].tobytes()))
+                    request = pb.LabelRequest(
+                        setup=setup, **field(rows[start:start + chunk_rows].tobytes()))
                     pending.append((next_chunk, self.stub.Label.future(
                         request, timeout=timeout, metadata=self._metadata)))
                     next_chunk += 1

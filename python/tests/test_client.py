@@ -1,6 +1,7 @@
 """The rapidplan package against real servers on loopback: label() gives Check's labels (convex
-and depth scenes, one call and streamed, one server and two), bad input raises with the server's
-message naming the chunk and row, plan() and evaluate()."""
+and depth scenes, one call and streamed, one server and two; end states against Check's
+generated items), bad input raises with the server's message naming the chunk and row, plan()
+and evaluate()."""
 
 import math
 
@@ -90,6 +91,60 @@ def test_label_equals_check(server, ground_truth):
     else:
         assert (one_call["ground_truth"] == rapidplan.NOT_CHECKED).all()
         assert np.isnan(one_call["clearance"]).all()
+
+
+def random_end_states(n, seed=5):
+    rng = np.random.default_rng(seed)
+    ends = np.zeros((n, rapidplan.COLUMNS))
+    ends[:, 0:3] = rng.uniform(-8, 8, (n, 3)) * [1, 1, 0.3]
+    ends[:, 3:6] = rng.uniform(-2, 2, (n, 3))
+    ends[:, 9:12] = ends[:, 0:3] + rng.uniform(-4, 4, (n, 3))
+    ends[:, 12:15] = rng.uniform(-1, 1, (n, 3))
+    ends[:, 18] = rng.uniform(0.5, 2.0, n)
+    return ends
+
+
+def check_generated(client, ends, scene, free_acceleration):
+    """Check on the same end states as generated items, as LABEL_DTYPE records."""
+    request = pb.CheckRequest(limits=LIMITS, convex=scene)
+    for r in ends:
+        g = request.items.add().generated
+        for field, k in (("position", 0), ("velocity", 3), ("acceleration", 6)):
+            getattr(g.initial, field).CopyFrom(pb.Vec3(x=r[k], y=r[k + 1], z=r[k + 2]))
+        for field, k in (("end_position", 9), ("end_velocity", 12), ("end_acceleration", 15)):
+            getattr(g.spec, field).CopyFrom(pb.Vec3(x=r[k], y=r[k + 1], z=r[k + 2]))
+        g.spec.free_acceleration.CopyFrom(pb.Axes(x=free_acceleration, y=free_acceleration,
+                                                  z=free_acceleration))
+        g.spec.duration = r[18]
+    response = client.stub.Check(request, timeout=60)
+    out = np.empty(len(ends), dtype=rapidplan.LABEL_DTYPE)
+    for field in ("feasibility", "fast", "bounds", "ground_truth"):
+        out[field] = [getattr(x, field) for x in response.results]
+    return out
+
+
+@pytest.mark.parametrize("free_acceleration", [False, True])
+def test_end_states_equal_check_generated(server, free_acceleration):
+    scene = forest(seed=8)
+    ends = random_end_states(3000)
+    free = (free_acceleration,) * 3
+    with rapidplan.Client(server.address, timeout=60) as client:
+        expected = check_generated(client, ends, scene, free_acceleration)
+        one_call = client.label(end_states=ends, scene=scene, limits=LIMITS, free_acceleration=free)
+        streamed = client.label(end_states=ends, scene=scene, limits=LIMITS, free_acceleration=free,
+                                chunk_rows=700)
+        assert_same_labels(one_call, expected, False)
+        assert_same_labels(streamed, expected, False)
+        fast = one_call["fast"]
+        assert (fast == rapidplan.FREE).any() and (fast == rapidplan.COLLIDES).any()
+        with pytest.raises(ValueError):
+            client.label(ends, scene, LIMITS, end_states=ends)
+        bad = ends.copy()
+        bad[1234, 13] = np.nan
+        with pytest.raises(rapidplan.RapidplanError) as e:
+            client.label(end_states=bad, scene=scene, limits=LIMITS, chunk_rows=1000)
+        for part in ("chunk 1", "end_states row 234", "end_velocity.y", "column 13", "NaN"):
+            assert part in e.value.message
 
 
 def test_two_servers_give_one_servers_labels(server, second_server):
