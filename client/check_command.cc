@@ -208,18 +208,29 @@ std::string LabelRecords(const v1::LabelColumns& c) {
   return out;
 }
 
-// Label calls in flight at once for a URI target (round robin spreads them over the servers).
+// Label calls in flight at once for a URI target that ServerTargets does not expand (round robin
+// spreads them over the servers).
 constexpr size_t kCallsInFlight = 8;
 
-bool IsUriTarget(const std::string& target) {
-  for (const char* scheme : {"dns:", "ipv4:", "ipv6:", "unix:"}) {
-    if (target.rfind(scheme, 0) == 0) return true;
+// A DNS name's addresses that accept a connection within 5 s, as round_robin would use only the
+// ready ones (a name may also resolve to an address nothing listens on, e.g. ::1).
+std::vector<std::string> ReachableTargets(const std::vector<std::string>& targets,
+                                          const std::string& authority) {
+  std::vector<std::shared_ptr<grpc::Channel>> channels;
+  for (const std::string& target : targets) {
+    channels.push_back(MakeChannel(target, /*own_connection=*/true, authority));
+    channels.back()->GetState(/*try_to_connect=*/true);
   }
-  return target.find("://") != std::string::npos;
+  const auto deadline = std::chrono::system_clock::now() + std::chrono::seconds(5);
+  std::vector<std::string> out;
+  for (size_t i = 0; i < targets.size(); ++i) {
+    if (channels[i]->WaitForConnected(deadline)) out.push_back(targets[i]);
+  }
+  return out;
 }
 
-// The URI mode of RunLabelCommand: chunk k goes to slot k mod kCallsInFlight as one Label call on
-// a round-robin channel; `merge` takes each result (as a LabelChunkResult) with its chunk index.
+// The calls mode of RunLabelCommand: chunk k goes to slot k mod kCallsInFlight as one Label call
+// on a round-robin channel; `merge` takes each result (as a LabelChunkResult) with its chunk index.
 // A slot holds one chunk, so the reader runs at most kCallsInFlight chunks ahead of the slowest
 // call. The first failure (by chunk) is returned, naming its chunk, rows and server.
 grpc::Status LabelCalls(const CheckCommandOptions& options, const v1::LabelSetup& setup,
@@ -380,12 +391,14 @@ class LabelProgress {
   std::thread thread_;
 };
 
-// The comma-list mode of RunLabelCommand: one LabelStream per server in `targets`, chunk k to
-// stream k mod S; `merge` takes each result with its file chunk index. Returns the first real
-// error (the other streams are cancelled because of it), naming its server and its chunks.
+// The streams mode of RunLabelCommand: one LabelStream per server in `targets` (ServerTargets:
+// a comma list's addresses, a URI's, a DNS name's records; `authority` the name for channels to
+// a name's addresses), the setup once on each, chunk k to stream k mod S; `merge` takes each
+// result with its file chunk index. Returns the first real error (the other streams are cancelled
+// because of it), naming its file chunk, rows and server.
 grpc::Status LabelStreams(const CheckCommandOptions& options, const v1::LabelSetup& setup,
-                          const std::vector<std::string>& targets, double deadline_ms,
-                          TrajectoryRowsReader* reader_in, Status* read_status,
+                          const std::vector<std::string>& targets, const std::string& authority,
+                          double deadline_ms, TrajectoryRowsReader* reader_in, Status* read_status,
                           const std::function<void(uint64_t, v1::LabelChunkResult&&)>& merge) {
   TrajectoryRowsReader& reader = *reader_in;
   const size_t streams_count = targets.size();
@@ -399,7 +412,7 @@ grpc::Status LabelStreams(const CheckCommandOptions& options, const v1::LabelSet
   std::vector<std::unique_ptr<Stream>> streams;
   for (const std::string& target : targets) {
     auto s = std::make_unique<Stream>();
-    s->stub = v1::Planner::NewStub(MakeChannel(target, /*own_connection=*/true));
+    s->stub = v1::Planner::NewStub(MakeChannel(target, /*own_connection=*/true, authority));
     PrepareCall(&s->context, deadline_ms);
     s->stream = s->stub->LabelStream(&s->context);
     streams.push_back(std::move(s));
@@ -426,12 +439,14 @@ grpc::Status LabelStreams(const CheckCommandOptions& options, const v1::LabelSet
     }
   });
   std::atomic<bool> cancelling{false};
+  std::vector<uint64_t> answered(streams_count, 0);  // each reader's own
   std::vector<std::thread> readers;
   for (size_t s = 0; s < streams_count; ++s) {
     readers.emplace_back([&, s] {
       v1::LabelChunkResult result;
       while (streams[s]->stream->Read(&result)) {
         const uint64_t chunk = result.chunk_index() * streams_count + s;
+        ++answered[s];
         merge(chunk, std::move(result));
       }
       // The server ends a stream before the client's half-close only on an error: then end the
@@ -450,7 +465,8 @@ grpc::Status LabelStreams(const CheckCommandOptions& options, const v1::LabelSet
   std::vector<grpc::Status> statuses;
   for (auto& st : streams) statuses.push_back(st->stream->Finish());
   // The first real error (the others were cancelled because of it). With several servers the
-  // server's chunk numbers are its own stream's: say which file chunks those are.
+  // server's chunk numbers are its own stream's: say which file chunk that is (the stream's first
+  // unanswered one) and which server.
   size_t failed = 0;
   for (int pass = 0; pass < 2 && status.ok(); ++pass) {
     for (size_t s = 0; s < streams_count && status.ok(); ++s) {
@@ -461,9 +477,11 @@ grpc::Status LabelStreams(const CheckCommandOptions& options, const v1::LabelSet
     }
   }
   if (!status.ok() && streams_count > 1) {
+    const uint64_t chunk = answered[failed] * streams_count + failed;
     status = grpc::Status(status.error_code(),
-                          targets[failed] + " (its chunk j is the file's chunk j * " +
-                              std::to_string(streams_count) + " + " + std::to_string(failed) +
+                          "chunk " + std::to_string(chunk) + " (file rows from " +
+                              std::to_string(chunk * options.chunk_rows) + ", " +
+                              targets[failed] + "'s chunk " + std::to_string(answered[failed]) +
                               "): " + status.error_message());
   }
   return status;
@@ -524,11 +542,27 @@ int RunLabelCommand(const CheckCommandOptions& options, bool deadline_given) {
     std::fprintf(stderr, "error: %s\n", problem.c_str());
     return 2;
   }
-  // A comma list: one stream per server, chunk k to stream k mod S. A gRPC URI (dns:///name:port,
-  // ipv4:a,b), whose channel balances round robin over the name's addresses: Label calls of one
-  // chunk, kCallsInFlight at a time, which gRPC spreads. Either way the results are merged back in
-  // chunk order.
-  const bool calls_mode = IsUriTarget(options.target);
+  // One stream per server, the setup sent once on each, chunk k to stream k mod S: the servers of
+  // a comma list, of an ipv4:/ipv6: URI, or a dns: name's addresses as it resolves now
+  // (ServerTargets). A URI it does not expand (a dns: target with its own DNS server, unix:,
+  // other schemes): Label calls of one chunk on the target's own channel, kCallsInFlight at a
+  // time, which gRPC spreads round robin. Either way the results are merged back in chunk order.
+  std::string authority, resolve_error;
+  std::vector<std::string> targets = ServerTargets(options.target, &authority, &resolve_error);
+  if (!resolve_error.empty()) {
+    std::fprintf(stderr, "error: UNAVAILABLE: %s\n", resolve_error.c_str());
+    return 1;
+  }
+  if (!authority.empty()) {
+    const size_t resolved = targets.size();
+    targets = ReachableTargets(targets, authority);
+    if (targets.empty()) {
+      std::fprintf(stderr, "error: UNAVAILABLE: %s: none of its %zu addresses accepted a "
+                   "connection within 5 s\n", options.target.c_str(), resolved);
+      return 1;
+    }
+  }
+  const bool calls_mode = targets.empty();
   const double deadline_ms = deadline_given && options.deadline_ms > 0 ? options.deadline_ms : 1e11;
   const auto deadline = std::chrono::system_clock::now() +
                         std::chrono::duration_cast<std::chrono::system_clock::duration>(
@@ -559,7 +593,7 @@ int RunLabelCommand(const CheckCommandOptions& options, bool deadline_given) {
   Status read_status;
   const grpc::Status status =
       calls_mode ? LabelCalls(options, setup, deadline, &reader, &read_status, merge)
-                 : LabelStreams(options, setup, SplitTargets(options.target), deadline_ms, &reader,
+                 : LabelStreams(options, setup, targets, authority, deadline_ms, &reader,
                                 &read_status, merge);
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -467,7 +467,12 @@ CLI::App* CheckCommand::Add(CLI::App& app) {
       "(.npy or raw float64 rows of 19 columns) of any size is streamed through LabelStream,\n"
       "--chunk-rows a chunk: a summary (and with --output every row's labels as .npy) instead of a\n"
       "row per trajectory.");
-  cmd->add_option("--target", check.target, "server address, host:port")->required();
+  cmd->add_option("--target", check.target,
+                  "server address, host:port; for a binary file also several: a comma list or "
+                  "ipv4:a:1,b:2 (a LabelStream to each, the setup sent once on each, chunks "
+                  "dealt out in turn), dns:///name:port (a stream to each address the name "
+                  "resolves to and that accepts a connection)")
+      ->required();
   check_scene =
       cmd->add_option("--scene", check.scene_path, "convex scene JSON file (scenes/README.md)")
           ->check(CLI::ExistingFile);

@@ -1,5 +1,11 @@
 #include "client/rpc.h"
 
+#include <arpa/inet.h>
+#include <netdb.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 
@@ -75,9 +81,17 @@ void PrepareCall(grpc::ClientContext* context, double deadline_ms) {
   if (!token.empty()) context->AddMetadata("authorization", "Bearer " + token);
 }
 
-std::shared_ptr<grpc::Channel> MakeChannel(const std::string& target, bool own_connection) {
+std::shared_ptr<grpc::Channel> MakeChannel(const std::string& target, bool own_connection,
+                                           const std::string& authority) {
   grpc::ChannelArguments args;
   if (own_connection) args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
+  if (!authority.empty()) {
+    args.SetString(GRPC_ARG_DEFAULT_AUTHORITY, authority);
+    if (Security().tls()) {
+      const size_t colon = authority.rfind(':');
+      args.SetSslTargetNameOverride(authority.substr(0, colon));
+    }
+  }
   bool balanced = false;
   const std::string channel_target = ChannelTarget(target, &balanced);
   if (balanced) args.SetServiceConfigJSON(R"({"loadBalancingConfig":[{"round_robin":{}}]})");
@@ -90,6 +104,64 @@ std::shared_ptr<grpc::Channel> MakeChannel(const std::string& target, bool own_c
     return grpc::CreateCustomChannel(channel_target, grpc::SslCredentials(ssl), args);
   }
   return grpc::CreateCustomChannel(channel_target, grpc::InsecureChannelCredentials(), args);
+}
+
+std::vector<std::string> ServerTargets(const std::string& target, std::string* authority,
+                                       std::string* error) {
+  authority->clear();
+  error->clear();
+  auto split = [](const std::string& list, const std::string& prefix) {
+    std::vector<std::string> out;
+    size_t begin = 0;
+    for (;;) {
+      const size_t end = list.find(',', begin);
+      const std::string item = Trim(list.substr(begin, end - begin));
+      if (!item.empty()) out.push_back(prefix + item);
+      if (end == std::string::npos) return out;
+      begin = end + 1;
+    }
+  };
+  for (const char* scheme : {"ipv4:", "ipv6:"}) {
+    if (target.rfind(scheme, 0) == 0) return split(target.substr(5), scheme);
+  }
+  if (target.rfind("dns:", 0) == 0) {
+    std::string name = target.substr(4);
+    if (name.rfind("//", 0) == 0) {
+      const size_t slash = name.find('/', 2);
+      if (slash != 2 || slash == std::string::npos) return {};  // its own DNS server: gRPC's
+      name = name.substr(3);
+    }
+    const size_t colon = name.rfind(':');
+    if (colon == std::string::npos || name.find(']') != std::string::npos) return {};
+    const std::string host = name.substr(0, colon), port = name.substr(colon + 1);
+    addrinfo hints{};
+    hints.ai_family = AF_UNSPEC;
+    hints.ai_socktype = SOCK_STREAM;
+    addrinfo* found = nullptr;
+    if (const int rc = getaddrinfo(host.c_str(), port.c_str(), &hints, &found); rc != 0) {
+      *error = target + ": " + gai_strerror(rc);
+      return {};
+    }
+    std::vector<std::string> out;
+    for (const addrinfo* a = found; a; a = a->ai_next) {
+      char ip[INET6_ADDRSTRLEN] = "";
+      const void* where = a->ai_family == AF_INET
+                              ? static_cast<const void*>(
+                                    &reinterpret_cast<const sockaddr_in*>(a->ai_addr)->sin_addr)
+                              : static_cast<const void*>(
+                                    &reinterpret_cast<const sockaddr_in6*>(a->ai_addr)->sin6_addr);
+      if (!inet_ntop(a->ai_family, where, ip, sizeof ip)) continue;
+      const std::string address = a->ai_family == AF_INET ? "ipv4:" + std::string(ip) + ":" + port
+                                                          : "ipv6:[" + std::string(ip) + "]:" + port;
+      if (std::find(out.begin(), out.end(), address) == out.end()) out.push_back(address);
+    }
+    freeaddrinfo(found);
+    if (out.empty()) *error = target + ": no addresses";
+    else *authority = name;
+    return out;
+  }
+  if (target.find("://") != std::string::npos || target.rfind("unix:", 0) == 0) return {};
+  return split(target, "");
 }
 
 void SetDeadlineFromNow(grpc::ClientContext* context, double deadline_ms) {

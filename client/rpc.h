@@ -11,6 +11,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <grpcpp/channel.h>
 #include <grpcpp/client_context.h>
@@ -27,7 +28,21 @@ namespace rapidplan {
 // any "dns:" target get the service config {"loadBalancingConfig":[{"round_robin":{}}]}: gRPC
 // itself connects to every address and spreads the calls round robin (a DNS name with many
 // records included).
-std::shared_ptr<grpc::Channel> MakeChannel(const std::string& target, bool own_connection);
+// `authority`, when given, is the name the channel's calls carry (:authority) and that TLS verifies
+// the server's certificate against, for a channel to one address of a name (ServerTargets).
+std::shared_ptr<grpc::Channel> MakeChannel(const std::string& target, bool own_connection,
+                                           const std::string& authority = "");
+
+// The servers a --target names, one gRPC target each, for a job that keeps a stream open to every
+// server: a comma list of addresses, split; "ipv4:a:1,b:2" and "ipv6:[a]:1,[b]:2", one URI per
+// address; "dns:NAME:PORT" or "dns:///NAME:PORT" resolved once, now, by the system resolver
+// (getaddrinfo: every A and AAAA record, as a Kubernetes headless Service answers with one per
+// ready pod) into "ipv4:IP:PORT" / "ipv6:[IP]:PORT", with *authority set to "NAME:PORT"; one
+// address, as it is. Empty for what it does not expand (a dns: target naming its own DNS server,
+// unix:, other schemes): the caller then uses the target's own channel. *error names a name that
+// does not resolve.
+std::vector<std::string> ServerTargets(const std::string& target, std::string* authority,
+                                       std::string* error);
 
 // The gRPC target for `target` as above; *balanced tells whether round_robin applies.
 std::string ChannelTarget(const std::string& target, bool* balanced);

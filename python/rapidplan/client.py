@@ -1,6 +1,7 @@
 """The gRPC client: Client.label (Label / LabelStream), Client.plan, Client.stream, Client.info."""
 
 import collections
+import socket
 import threading
 from typing import Iterable, Iterator, Optional, Sequence, Tuple, Union
 
@@ -58,13 +59,47 @@ def _addresses(target):
     return [target]
 
 
+def _server_targets(target):
+    """The servers a URI target names, one target each, and the authority for channels to them:
+    'ipv4:a:1,b:2' -> ['ipv4:a:1', 'ipv4:b:2']; 'dns:///name:port' (or 'dns:name:port') resolved
+    now by the system resolver into 'ipv4:IP:port' / 'ipv6:[IP]:port', authority 'name:port'.
+    (None, None) for what is not expanded (a dns: target with its own DNS server, unix:, other
+    schemes). Raises RapidplanError (UNAVAILABLE) for a name that does not resolve."""
+    for scheme in ("ipv4:", "ipv6:"):
+        if target.startswith(scheme):
+            return [scheme + a.strip() for a in target[5:].split(",") if a.strip()], None
+    if not target.startswith("dns:"):
+        return None, None
+    name = target[4:]
+    if name.startswith("//"):
+        if not name.startswith("///"):
+            return None, None
+        name = name[3:]
+    if "]" in name or ":" not in name:
+        return None, None
+    host, port = name.rsplit(":", 1)
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+    except socket.gaierror as e:
+        raise RapidplanError(grpc.StatusCode.UNAVAILABLE, "%s: %s" % (target, e)) from None
+    out = []
+    for family, _, _, _, sockaddr in infos:
+        address = ("ipv4:%s:%s" % (sockaddr[0], port) if family == socket.AF_INET
+                   else "ipv6:[%s]:%s" % (sockaddr[0], port))
+        if address not in out:
+            out.append(address)
+    return out, name
+
+
 class Client:
     """A connection to one rapidplan-server, or to several: a comma list of addresses (label()
-    opens a LabelStream to each, deals its chunks out over them in turn and merges the results in
-    order), or a gRPC URI naming several (`dns:///name:port` with many records, e.g. a Kubernetes
-    headless Service; `ipv4:a:1,b:2`), which gets the round_robin policy: label() then sends its
-    chunks as Label calls, `window` in flight, which gRPC spreads over the addresses, and merges
-    them in order.
+    opens a LabelStream to each, the setup sent once on each, deals its chunks out over them in
+    turn and merges the results in order), or a gRPC URI naming several (`dns:///name:port` with
+    many records, e.g. a Kubernetes headless Service; `ipv4:a:1,b:2`), which gets the round_robin
+    policy for every call; label() opens a LabelStream to each of its addresses as for a comma
+    list (a dns: name's as it resolves when label() starts, those that accept a connection within
+    5 s). A URI it does not expand (a dns: target with its own DNS server, unix:, other schemes):
+    label() sends its chunks as Label calls, `window` in flight, which gRPC spreads.
 
     tls: False for plaintext, True for TLS with the system's roots, PEM root certificates (bytes),
     or grpc.ChannelCredentials. token: sent as "authorization: Bearer <token>" on every call.
@@ -86,9 +121,11 @@ class Client:
             raise TypeError("tls: False, True, PEM root certificates (bytes) or ChannelCredentials")
         else:
             credentials = None
+        self._credentials = credentials
         options = [("grpc.max_receive_message_length", _MAX_MESSAGE),
                    ("grpc.max_send_message_length", _MAX_MESSAGE)]
         self._balanced = _is_uri(target)
+        self._options = list(options)
         if self._balanced:
             options.append(("grpc.service_config",
                             '{"loadBalancingConfig": [{"round_robin": {}}]}'))
@@ -197,12 +234,55 @@ class Client:
             return out
 
         starts = list(range(0, n, chunk_rows))
+        stubs, names, channels = self._stubs, _addresses(self.target), []
         if self._balanced:
-            self._label_calls(rows, field, setup, starts, chunk_rows, window, timeout, out)
-            return out
-        servers = len(self._stubs)
+            targets, authority = _server_targets(self.target)
+            if targets is None:
+                self._label_calls(rows, field, setup, starts, chunk_rows, window, timeout, out)
+                return out
+            channels, names = self._server_channels(targets, authority)
+            stubs = [pb_grpc.PlannerStub(c) for c in channels]
+        try:
+            self._label_streams(rows, field, setup, starts, chunk_rows, timeout, out, stubs, names)
+        finally:
+            for c in channels:
+                c.close()
+        return out
+
+    def _server_channels(self, targets, authority):
+        """A channel to each target (with the name's authority); for a resolved name, only the
+        addresses that accept a connection within 5 s, as round_robin uses only ready ones."""
+        options = [o for o in self._options if o[0] != "grpc.service_config"]
+        if authority:
+            options.append(("grpc.default_authority", authority))
+            if self._credentials is not None:
+                options.append(("grpc.ssl_target_name_override", authority.rsplit(":", 1)[0]))
+        channels = []
+        for t in targets:
+            channels.append(grpc.insecure_channel(t, options=options) if self._credentials is None
+                            else grpc.secure_channel(t, self._credentials, options=options))
+        if not authority:
+            return channels, targets
+        ready, names = [], []
+        for c, t in zip(channels, targets):
+            try:
+                grpc.channel_ready_future(c).result(timeout=5)
+                ready.append(c)
+                names.append(t)
+            except grpc.FutureTimeoutError:
+                c.close()
+        if not ready:
+            raise RapidplanError(grpc.StatusCode.UNAVAILABLE,
+                                 "%s: none of its %d addresses accepted a connection within 5 s"
+                                 % (self.target, len(targets)))
+        return ready, names
+
+    def _label_streams(self, rows, field, setup, starts, chunk_rows, timeout, out, stubs, names):
+        """One LabelStream per stub, the setup on its first chunk, chunk k to stream k mod S."""
+        servers = len(stubs)
         errors = [None] * servers
         calls = [None] * servers
+        answered = [0] * servers
         lock = threading.Lock()
 
         def run(s):
@@ -217,12 +297,13 @@ class Client:
 
             try:
                 with lock:
-                    calls[s] = self._stubs[s].LabelStream(chunks(), timeout=timeout,
-                                                          metadata=self._metadata)
+                    calls[s] = stubs[s].LabelStream(chunks(), timeout=timeout,
+                                                    metadata=self._metadata)
                     if any(errors):
                         calls[s].cancel()
                 for result in calls[s]:
                     _fill(out, mine[result.chunk_index], result.results)
+                    answered[s] += 1
             except grpc.RpcError as e:
                 with lock:
                     errors[s] = _error(e)
@@ -230,9 +311,11 @@ class Client:
                         if call is not None:
                             call.cancel()
                 if servers > 1:
-                    # The server numbers its own stream's chunks: say which rows they are.
-                    errors[s].message = ("%s (its chunk j starts at row (j * %d + %d) * %d): %s"
-                                         % (_addresses(self.target)[s], servers, s, chunk_rows,
+                    # The server numbers its own stream's chunks: say which of the job's chunks
+                    # failed (the stream's first unanswered one) and where.
+                    k = answered[s] * servers + s
+                    errors[s].message = ("chunk %d (rows from %d, %s's chunk %d): %s"
+                                         % (k, k * chunk_rows, names[s], answered[s],
                                             errors[s].message))
                     errors[s].args = ("%s: %s" % (errors[s].code.name, errors[s].message),)
 

@@ -160,32 +160,44 @@ def test_two_servers_give_one_servers_labels(server, second_server):
         bad[3500, 0] = np.inf
         with pytest.raises(rapidplan.RapidplanError) as e:
             two.label(bad, scene, LIMITS, chunk_rows=1000)
-        for part in (second_server.address, "chunk 1", "row 500", "infinite"):
+        for part in ("chunk 3 (rows from 3000, %s's chunk 1)" % second_server.address,
+                     "row 500", "infinite"):
             assert part in e.value.message
 
 
 def test_round_robin_target_gives_one_servers_labels(server, second_server):
-    """A URI naming two servers (as a DNS name with two records would): Label calls spread by
-    round_robin, merged in order."""
+    """A URI naming two servers (as a DNS name with two records would): a LabelStream to each,
+    the setup sent once on each, merged in order; a dns: name (localhost) likewise."""
     scene = forest(seed=6)
     rows = random_rows(12000, seed=7)
     with rapidplan.Client(server.address, timeout=60) as one:
         expected = one.label(rows, scene, LIMITS, chunk_rows=1000)
+
+    def calls(s):
+        with rapidplan.Client(s.address, timeout=10) as c:
+            return dict(c.stub.GetStats(pb.GetStatsRequest()).calls_by_method_and_code)
+
+    before = [calls(s) for s in (server, second_server)]
     target = "ipv4:%s,%s" % (server.address, second_server.address)
     with rapidplan.Client(target, timeout=60) as both:
-        labels = both.label(rows, scene, LIMITS, chunk_rows=500, window=6)
+        labels = both.label(rows, scene, LIMITS, chunk_rows=500)
         assert labels.tobytes() == expected.tobytes()
+        # Each server had one stream of the job, and no Label call.
+        after = [calls(s) for s in (server, second_server)]
+        for s, b, a in zip((server, second_server), before, after):
+            assert a.get("LabelStream/OK", 0) == b.get("LabelStream/OK", 0) + 1, s.address
+            assert a.get("Label/OK", 0) == b.get("Label/OK", 0), s.address
         bad = rows.copy()
         bad[7777, 4] = np.nan  # chunk 15 of 500-row chunks, its row 277
         with pytest.raises(rapidplan.RapidplanError) as e:
             both.label(bad, scene, LIMITS, chunk_rows=500)
-        for part in ("chunk 15 (rows from 7500)", "row 277", "initial.velocity.y", "NaN"):
+        for part in ("chunk 15 (rows from 7500, ipv4:%s's chunk 7)" % second_server.address,
+                     "row 277", "initial.velocity.y", "NaN"):
             assert part in e.value.message
-    # Both servers answered some of the calls.
-    for s in (server, second_server):
-        with rapidplan.Client(s.address, timeout=10) as c:
-            stats = c.stub.GetStats(pb.GetStatsRequest()).calls_by_method_and_code
-            assert stats.get("Label/OK", 0) > 0, s.address
+    port = server.address.rsplit(":", 1)[1]
+    with rapidplan.Client("dns:///localhost:" + port, timeout=60) as named:
+        labels = named.label(rows, scene, LIMITS, chunk_rows=2000)
+        assert labels.tobytes() == expected.tobytes()
 
 
 def test_depth_scene_label_equals_check(server):

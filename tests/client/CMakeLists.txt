@@ -35,7 +35,7 @@ add_dependencies(client_tls_test rapidplan-client)
 
 # `check` with binary trajectory files: the real client and server (LabelStream).
 rapidplan_test(check_rows_e2e_test LABEL e2e check_rows_e2e_test.cc
-               LIBS rapidplan_scenes nlohmann_json::nlohmann_json)
+               LIBS rapidplan_scenes rapidplan_proto gRPC::grpc++ nlohmann_json::nlohmann_json)
 target_include_directories(check_rows_e2e_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(check_rows_e2e_test PRIVATE
   RAPIDPLAN_SERVER_BINARY="$<TARGET_FILE:rapidplan-server>"

@@ -12,12 +12,15 @@
 #include <thread>
 #include <vector>
 
+#include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "kernels/random.h"
+#include "rapidplan/v1/planner.grpc.pb.h"
 #include "scenes/trajectory_rows.h"
 #include "tests/support/process.h"
+#include "tests/support/server_calls.h"
 #include "tests/support/server_process.h"
 #include "tests/support/temp_files.h"
 #include "tests/support/status_matchers.h"
@@ -196,8 +199,9 @@ TEST_F(CheckRowsTest, BadFilesAndRowsAreNamed) {
   }
 }
 
-// Two servers, as a comma list (a stream each, chunks dealt out in turn) and as a round-robin URI
-// (Label calls): the labels file byte for byte the one server's; an error names the chunk.
+// Two servers, as a comma list and as an ipv4: URI (a stream each carrying the setup once, chunks
+// dealt out in turn), one as a dns: name: the labels file byte for byte the one server's, each
+// server sent the setup once; an error names the file chunk, its rows and the server.
 TEST_F(CheckRowsTest, TwoServersGiveOneServersLabels) {
   testing::ServerProcess second(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
   ASSERT_FALSE(second.address().empty());
@@ -216,7 +220,7 @@ TEST_F(CheckRowsTest, TwoServersGiveOneServersLabels) {
   const std::string a = ReadFile(one), b = ReadFile(two);
   EXPECT_GT(a.size(), 5000u * 21);
   EXPECT_TRUE(a == b) << "the labels differ";
-  // A URI naming both (as a DNS name with two records would): Label calls spread round robin.
+  // A URI naming both (as a DNS name with two records would): a stream to each.
   const std::string uri = "ipv4:" + server_.address() + "," + second.address();
   const std::string three = TempPath("three.npy");
   args = Args(npy);
@@ -224,7 +228,29 @@ TEST_F(CheckRowsTest, TwoServersGiveOneServersLabels) {
   args.insert(args.end(), {"--ground-truth", "--chunk-rows", "300", "--output", three});
   run = RunClient(args);
   ASSERT_EQ(run.exit_code, 0) << run.err;
-  EXPECT_TRUE(ReadFile(three) == a) << "the labels differ (round robin)";
+  EXPECT_TRUE(ReadFile(three) == a) << "the labels differ (ipv4: URI)";
+  // Each server got one LabelStream per job, and no Label call: the setup went once to each.
+  for (const std::string& address : {server_.address(), second.address()}) {
+    auto stub = v1::Planner::NewStub(
+        grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+    grpc::ClientContext context;
+    context.set_deadline(testing::In(std::chrono::seconds(10)));
+    v1::ServerStats stats;
+    ASSERT_TRUE(stub->GetStats(&context, v1::GetStatsRequest(), &stats).ok());
+    const auto& calls = stats.calls_by_method_and_code();
+    EXPECT_EQ(calls.count("Label/OK"), 0u) << address;
+    ASSERT_EQ(calls.count("LabelStream/OK"), 1u) << address;
+    EXPECT_EQ(calls.at("LabelStream/OK"), address == server_.address() ? 3u : 2u) << address;
+  }
+  // A dns: name (localhost: one address here): a stream to it, the same labels.
+  const std::string port = server_.address().substr(server_.address().rfind(':') + 1);
+  const std::string four = TempPath("four.npy");
+  args = Args(npy);
+  args[2] = "dns:///localhost:" + port;
+  args.insert(args.end(), {"--ground-truth", "--chunk-rows", "700", "--output", four});
+  run = RunClient(args);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_TRUE(ReadFile(four) == a) << "the labels differ (dns:)";
 
   // Row 2000 is in file chunk 3 (rows 1800-2399): the second server's chunk 1, its row 200.
   trajectories[2000].duration = 100;
@@ -234,17 +260,21 @@ TEST_F(CheckRowsTest, TwoServersGiveOneServersLabels) {
   args.insert(args.end(), {"--chunk-rows", "600"});
   run = RunClient(args);
   EXPECT_EQ(run.exit_code, 1);
-  for (const std::string& part : {second.address(), std::string("j * 2 + 1"), std::string("chunk 1"),
-                                  std::string("row 200"), std::string("duration")}) {
+  for (const std::string& part :
+       {"chunk 3 (file rows from 1800, " + second.address() + "'s chunk 1",
+        std::string("row 200"), std::string("duration")}) {
     EXPECT_NE(run.err.find(part), std::string::npos) << part << " not in: " << run.err;
   }
-  // Round robin: the file's chunk 6 of 300-row chunks (rows 1800-2099), its row 200.
+  // The URI: the file's chunk 6 of 300-row chunks (rows 1800-2099), the first server's chunk 3,
+  // its row 200.
   args = Args(npy);
   args[2] = uri;
   args.insert(args.end(), {"--chunk-rows", "300"});
   run = RunClient(args);
   EXPECT_EQ(run.exit_code, 1);
-  for (const char* part : {"chunk 6 (file rows from 1800", "row 200", "duration"}) {
+  for (const std::string& part : {"chunk 6 (file rows from 1800, ipv4:" + server_.address() +
+                                      "'s chunk 3",
+                                  std::string("row 200"), std::string("duration")}) {
     EXPECT_NE(run.err.find(part), std::string::npos) << part << " not in: " << run.err;
   }
 }
