@@ -208,6 +208,21 @@ std::string LabelRecords(const v1::LabelColumns& c) {
   return out;
 }
 
+// The bytes field a chunk's rows go into: trajectories, or end_states with the free axes.
+template <typename Message>
+std::string* RowsData(const CheckCommandOptions& options, Message* m) {
+  if (!options.end_states) return m->mutable_trajectories()->mutable_data();
+  v1::EndStateRows* rows = m->mutable_end_states();
+  for (auto [axes, out] : {std::pair{&options.free_position, rows->mutable_free_position()},
+                           std::pair{&options.free_velocity, rows->mutable_free_velocity()},
+                           std::pair{&options.free_acceleration, rows->mutable_free_acceleration()}}) {
+    out->set_x(axes->find('x') != std::string::npos);
+    out->set_y(axes->find('y') != std::string::npos);
+    out->set_z(axes->find('z') != std::string::npos);
+  }
+  return rows->mutable_data();
+}
+
 // Label calls in flight at once for a URI target that ServerTargets does not expand (round robin
 // spreads them over the servers).
 constexpr size_t kCallsInFlight = 8;
@@ -301,7 +316,7 @@ grpc::Status LabelCalls(const CheckCommandOptions& options, const v1::LabelSetup
     slot.changed.wait(lock, [&] { return !slot.full; });
     slot.request.Clear();
     *slot.request.mutable_setup() = setup;
-    slot.request.mutable_trajectories()->set_data(rows);
+    *RowsData(options, &slot.request) = rows;
     slot.chunk = k;
     slot.first_row = first_row;
     slot.full = true;
@@ -425,8 +440,7 @@ grpc::Status LabelStreams(const CheckCommandOptions& options, const v1::LabelSet
     for (uint64_t k = 0;; ++k) {
       const size_t s = k % streams_count;
       v1::LabelChunk& chunk = chunks[s];
-      if (reader.Read(options.chunk_rows, chunk.mutable_trajectories()->mutable_data(),
-                      read_status) == 0) {
+      if (reader.Read(options.chunk_rows, RowsData(options, &chunk), read_status) == 0) {
         break;
       }
       if (!streams[s]->stream->Write(chunk)) break;  // that stream failed: Finish says why
@@ -619,6 +633,11 @@ int RunLabelCommand(const CheckCommandOptions& options, bool deadline_given) {
 
 int RunCheckCommand(const CheckCommandOptions& options, bool deadline_given) {
   if (IsTrajectoryRowsPath(options.trajectories_path)) return RunLabelCommand(options, deadline_given);
+  if (options.end_states) {
+    std::fprintf(stderr, "error: --end-states is for binary files (.npy or raw rows); a JSON "
+                         "file gives end states as \"end\" entries\n");
+    return 2;
+  }
   v1::CheckRequest request;
   const std::string problem = BuildCheckRequest(options, &request);
   if (!problem.empty()) {

@@ -44,6 +44,11 @@ struct CheckCommandOptions {
   // checking and encoding (bench/RESULTS.md, "Label service": chunk size).
   uint32_t chunk_rows = 4096;
   std::string output_path;  // .npy of the labels (LabelRecord rows), "" for none
+  // The binary file's rows are end states (EndStateRows: p0, v0, a0, end position, velocity,
+  // acceleration, duration; scenes/README.md) the server generates the trajectories from, the end
+  // axes named in free_* ("", "z", "xyz") left free for every row.
+  bool end_states = false;
+  std::string free_position, free_velocity, free_acceleration;
   bool progress = false;    // a progress line on stderr
 };
 

@@ -520,6 +520,24 @@ CLI::App* CheckCommand::Add(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--output", check.output_path,
                   "binary files: write every row's labels to this .npy file (scenes/README.md)");
+  cmd->add_flag("--end-states", check.end_states,
+                "binary files: the rows are end states (p0 v0 a0, end position, velocity, "
+                "acceleration, duration; scenes/README.md), from which the server generates "
+                "the minimum-jerk trajectories");
+  const auto axes = CLI::Validator(
+      [](std::string& value) -> std::string {
+        return value.find_first_not_of("xyz") == std::string::npos
+                   ? ""
+                   : "axes are letters of xyz, e.g. z or xyz, got '" + value + "'";
+      },
+      "AXES");
+  for (auto [flag, target] : {std::pair{"--free-position", &check.free_position},
+                              std::pair{"--free-velocity", &check.free_velocity},
+                              std::pair{"--free-acceleration", &check.free_acceleration}}) {
+    cmd->add_option(flag, *target,
+                    "with --end-states: the end axes left free for every row (e.g. xyz)")
+        ->check(axes);
+  }
   cmd->add_option("--progress", check_progress,
                   "binary files: a progress line on stderr (auto: when stderr is a terminal)")
       ->check(CLI::IsMember({"auto", "on", "off"}))

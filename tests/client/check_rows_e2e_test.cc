@@ -1,7 +1,8 @@
 // `rapidplan-client check` with binary trajectory files (.npy and raw float64 rows) end to end:
 // the real client binary streams the file through LabelStream to the real server on loopback.
 // Its labels (--output) equal those of the JSON path (Check) for the same trajectories; a bad file
-// or a bad row is an error naming the file, or the chunk and row. And loadtest --rpc label.
+// or a bad row is an error naming the file, or the chunk and row; an end-state file labels as the
+// trajectories generated from it; several servers. And loadtest --rpc label.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -16,6 +17,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "kernels/min_jerk.h"
 #include "kernels/random.h"
 #include "rapidplan/v1/planner.grpc.pb.h"
 #include "scenes/trajectory_rows.h"
@@ -197,6 +199,73 @@ TEST_F(CheckRowsTest, BadFilesAndRowsAreNamed) {
                            "beta.y", "NaN"}) {
     EXPECT_NE(run.err.find(part), std::string::npos) << part << " not in: " << run.err;
   }
+}
+
+// --end-states: a file of end-state rows labels as the file of the trajectories generated from
+// them (the same primitive, MinJerkTrajectory, with the same free axes), byte for byte; a bad row
+// is named as an end-state row; a JSON file with --end-states is a usage error.
+TEST_F(CheckRowsTest, EndStateFileGivesTheLabelsOfItsTrajectories) {
+  Random rng(5);
+  std::vector<Trajectory> trajectories;
+  std::string ends;
+  auto put = [&ends](const Vec3& v) { ends.append(reinterpret_cast<const char*>(v.data()), 24); };
+  for (int i = 0; i < 3000; ++i) {
+    VehicleState start;
+    start.position = Vec3(rng.Uniform(-1.5, 1.5), rng.Uniform(-2.5, 2.5), rng.Uniform(-1, 1));
+    start.velocity = Vec3(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1));
+    EndState end;
+    end.position = Vec3(rng.Uniform(-2, 2), rng.Uniform(-3, 3), rng.Uniform(-1, 1));
+    end.velocity = Vec3(rng.Uniform(-1, 1), rng.Uniform(-1, 1), 0);
+    end.acceleration = Vec3(5, 5, 5);  // read, then left free
+    end.free_acceleration.setConstant(true);
+    const double duration = rng.Uniform(0.5, 2);
+    trajectories.push_back(MinJerkTrajectory(start, end, duration));
+    for (const Vec3* v : {&start.position, &start.velocity, &start.acceleration, &end.position,
+                          &end.velocity, &end.acceleration}) {
+      put(*v);
+    }
+    ends.append(reinterpret_cast<const char*>(&duration), 8);
+  }
+  const std::string rows_path = TempPath("t.npy"), ends_path = TempPath("ends.f64"),
+                    expected_path = TempPath("expected.npy"), labels_path = TempPath("labels.npy");
+  ASSERT_OK(WriteTrajectoriesNpy(rows_path, trajectories));
+  std::ofstream(ends_path, std::ios::binary) << ends;
+  std::vector<std::string> args = Args(rows_path);
+  args.insert(args.end(), {"--ground-truth", "--chunk-rows", "700", "--output", expected_path});
+  ProcessResult run = RunClient(args);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  args = Args(ends_path);
+  args.insert(args.end(), {"--ground-truth", "--chunk-rows", "700", "--output", labels_path,
+                           "--end-states", "--free-acceleration", "xyz"});
+  run = RunClient(args);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const std::string expected = ReadFile(expected_path);
+  EXPECT_GT(expected.size(), 3000u * 21);
+  EXPECT_TRUE(ReadFile(labels_path) == expected) << "the labels differ";
+
+  // Row 1500 (chunk 2, its row 100): a NaN end velocity.
+  const double nan = std::nan("");
+  std::memcpy(&ends[1500 * 152 + 13 * 8], &nan, 8);
+  std::ofstream(ends_path, std::ios::binary | std::ios::trunc) << ends;
+  args = Args(ends_path);
+  args.insert(args.end(), {"--chunk-rows", "700", "--end-states"});
+  run = RunClient(args);
+  EXPECT_EQ(run.exit_code, 1);
+  for (const char* part : {"chunk 2", "end_states row 100.end_velocity.y (column 13) is NaN"}) {
+    EXPECT_NE(run.err.find(part), std::string::npos) << part << " not in: " << run.err;
+  }
+  const std::string json_path = TempPath("t.json");
+  WriteJsonTrajectories(json_path, trajectories);
+  args = Args(json_path);
+  args.push_back("--end-states");
+  run = RunClient(args);
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("--end-states is for binary files"), std::string::npos) << run.err;
+  args = Args(ends_path);
+  args.insert(args.end(), {"--end-states", "--free-velocity", "w"});
+  run = RunClient(args);
+  EXPECT_NE(run.exit_code, 0);
+  EXPECT_NE(run.err.find("axes are letters of xyz"), std::string::npos) << run.err;
 }
 
 // Two servers, as a comma list and as an ipv4: URI (a stream each carrying the setup once, chunks
