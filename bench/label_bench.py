@@ -3,8 +3,9 @@
 "Label service"). Starts rapidplan-server (--threads 2) on a free loopback port and measures,
 in one sitting:
 
-  1. loadtest --rpc check and --rpc label, random-sphere, K trajectories a call, concurrency 1
-     and 2, alternated (the same candidates: the client draws them the same way for both);
+  1. loadtest --rpc check and --rpc label (trajectory rows, and end states the server generates
+     from), random-sphere, K trajectories a call, concurrency 1, 2 and 3, alternated (the same
+     candidates: the client draws them the same way for all three);
   2. a file of N random-sphere trajectories (.npy, one scene: one problem's start state and
      sphere, candidates drawn as the scenario draws them) labelled by `rapidplan-client check`
      through LabelStream (fast checker and feasibility), the server's RSS sampled every 0.2 s;
@@ -78,12 +79,21 @@ class RssSampler:
         self._thread.join()
 
 
-def loadtest(address, rpc, per_call, concurrency, seconds, out_dir):
-    report = os.path.join(out_dir, "label-bench-loadtest-%s-c%d.json" % (rpc, concurrency))
+def cpu_s(pid):
+    """User + system CPU seconds of a process so far."""
+    with open("/proc/%d/stat" % pid) as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def loadtest(address, rpc, per_call, concurrency, seconds, out_dir, label_rows="trajectories"):
+    name = rpc if rpc == "check" else "label-" + label_rows
+    report = os.path.join(out_dir, "label-bench-loadtest-%s-c%d.json" % (name, concurrency))
     subprocess.run([CLIENT, "loadtest", "--target", address, "--scenario", "random-sphere",
-                    "--rpc", rpc, "--trajectories-per-call", str(per_call), "--concurrency",
-                    str(concurrency), "--duration", str(seconds), "--warmup", "1", "--seed", "1",
-                    "--quiet", "--report-json", report], check=True, stdout=subprocess.DEVNULL)
+                    "--rpc", rpc, "--label-rows", label_rows, "--trajectories-per-call",
+                    str(per_call), "--concurrency", str(concurrency), "--duration", str(seconds),
+                    "--warmup", "1", "--seed", "1", "--quiet", "--report-json", report],
+                   check=True, stdout=subprocess.DEVNULL)
     with open(report) as f:
         r = json.load(f)
     return r["check" if rpc == "check" else "label"]
@@ -138,12 +148,21 @@ def main():
     try:
         # 1. Check against Label, alternated.
         results["loadtest"] = []
-        for concurrency in (1, 2):
-            for rpc in ("check", "label", "check", "label"):
-                r = loadtest(address, rpc, args.per_call, concurrency, args.seconds, out_dir)
+        variants = [("check", "trajectories"), ("label", "trajectories"), ("label", "end-states")]
+        for concurrency in (1, 2, 3):
+            for rpc, label_rows in variants * 2:
+                cpu0 = cpu_s(server.pid)
+                r = loadtest(address, rpc, args.per_call, concurrency, args.seconds, out_dir,
+                             label_rows)
                 row = {"rpc": rpc, "concurrency": concurrency,
                        "trajectories_per_s": r.get("trajectories_per_s",
-                                                   r.get("trajectories_per_second"))}
+                                                   r.get("trajectories_per_second")),
+                       # The server process's CPU over warmup and run, per counted trajectory:
+                       # an upper bound on its own cost (the warmup's calls are in the numerator).
+                       "server_cpu_us_bound": (cpu_s(server.pid) - cpu0) * 1e6
+                       / max(1, r["trajectories"])}
+                if rpc == "label":
+                    row["label_rows"] = label_rows
                 for key in ("server_decode_us", "server_check_us", "server_feasibility_us",
                             "server_encode_us", "server_beyond_fast_and_feasibility_us",
                             "mean_fast_us"):
