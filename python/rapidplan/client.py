@@ -181,8 +181,10 @@ class Client:
         camera frame unless state_frame is FRAME_WORLD). limits: a VehicleLimits (limits()).
         Returns a structured array of N LABEL_DTYPE records in row order: the labels Check gives
         for the same trajectories. N <= chunk_rows: one Label call; more: one LabelStream of
-        chunk_rows-row chunks per server, chunks dealt out in turn (a URI target: Label calls of
-        chunk_rows rows, `window` in flight, spread by round_robin). Raises ValueError for an
+        chunk_rows-row chunks per server (a comma list's, an ipv4: URI's, a dns: name's
+        addresses), the setup on each stream's first, chunks dealt out in turn (a URI target it
+        does not expand: Label calls of chunk_rows rows, `window` in flight, spread by
+        round_robin). Raises ValueError for an
         array of the wrong shape, RapidplanError for what the server refuses (a NaN row, a chunk
         over its limit: the message names the chunk and row)."""
         if (trajectories is None) == (end_states is None):
