@@ -85,14 +85,12 @@ uint64_t LabelReplyBytesBound(uint64_t rows, bool ground_truth, bool item_timing
   return kFixedBytes + per_row * rows;
 }
 
-grpc::Status PlannerService::LabelReplySize(uint64_t rows, const v1::LabelSetup& setup,
-                                            const std::string& where) const {
-  grpc::Status s = CheckReplySize(
-      LabelReplyBytesBound(rows, setup.ground_truth(), setup.item_timings()),
-      Count(rows) + " rows" + (setup.ground_truth() ? ", the ground truth's columns" : "") +
-          (setup.item_timings() ? ", item timings" : ""));
-  if (s.ok() || where.empty()) return s;
-  return grpc::Status(s.error_code(), where + s.error_message());
+grpc::Status PlannerService::LabelReplySize(uint64_t rows, const v1::LabelSetup& setup) const {
+  const uint64_t bound = LabelReplyBytesBound(rows, setup.ground_truth(), setup.item_timings());
+  if (bound <= options_.max_reply_bytes) return grpc::Status::OK;
+  return CheckReplySize(bound, Count(rows) + " rows" +
+                                   (setup.ground_truth() ? ", the ground truth's columns" : "") +
+                                   (setup.item_timings() ? ", item timings" : ""));
 }
 
 // ---------- Label ----------
@@ -112,7 +110,7 @@ grpc::Status PlannerService::LabelImpl(grpc::ServerContext* context,
   if (Status counted = LabelRowCount(*request, options_.limits, &rows); !counted.ok()) {
     return Rejected("Label", context, counted);
   }
-  if (grpc::Status s = LabelReplySize(rows, request->setup(), ""); !s.ok()) return s;
+  if (grpc::Status s = LabelReplySize(rows, request->setup()); !s.ok()) return s;
   AdmissionSlots slots(&admission_);
   if (grpc::Status s = Admit(context, DeadlineOf(context), &slots); !s.ok()) return s;
   const auto decode_start = SteadyClock::now();
@@ -174,9 +172,9 @@ grpc::Status PlannerService::LabelStreamImpl(
     if (Status counted = LabelRowCount(chunk, options_.limits, &rows); !counted.ok()) {
       return Rejected("LabelStream", context, Prefixed(where(), counted));
     }
-    if (grpc::Status s = LabelReplySize(rows, index == 0 ? chunk.setup() : setup, where());
+    if (grpc::Status s = LabelReplySize(rows, index == 0 ? chunk.setup() : setup);
         !s.ok()) {
-      return s;
+      return grpc::Status(s.error_code(), where() + s.error_message());
     }
     if (index == 0) {
       if (!chunk.has_setup()) {

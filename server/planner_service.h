@@ -112,9 +112,8 @@ class PlannerService final : public v1::Planner::Service {
   grpc::Status LabelImpl(grpc::ServerContext* context, const v1::LabelRequest* request,
                          v1::LabelResponse* response);
   // CheckReplySize for a Label reply or chunk result of `rows` rows with the columns `setup`
-  // asks for; `where` ("chunk 3 ...: ") prefixes the refusal.
-  grpc::Status LabelReplySize(uint64_t rows, const v1::LabelSetup& setup,
-                              const std::string& where) const;
+  // asks for (the message built only for a refusal).
+  grpc::Status LabelReplySize(uint64_t rows, const v1::LabelSetup& setup) const;
   grpc::Status LabelStreamImpl(
       grpc::ServerContext* context,
       grpc::ServerReaderWriter<v1::LabelChunkResult, v1::LabelChunk>* stream);
