@@ -135,6 +135,33 @@ TEST_F(TlsTest, TheTokenComesFromTheEnvironmentWithoutAFile) {
   EXPECT_EQ(Call(target), "auth=Bearer from-env;peer=none");
 }
 
+// A dns: name's address as a label job dials it (ServerTargets): the channel to the address
+// carries the name as authority, and TLS checks the certificate against the name.
+TEST_F(TlsTest, AResolvedNamesAddressIsVerifiedAgainstTheName) {
+  const std::string target = StartServer(false);
+  ClientSecurity security;
+  ASSERT_EQ(LoadClientSecurity(Path("ca.pem"), "", "", "", &security), "");
+  SetClientSecurity(security);
+  const std::string port = target.substr(target.rfind(':') + 1);
+  std::string authority, error;
+  const std::vector<std::string> targets =
+      ServerTargets("dns:///localhost:" + port, &authority, &error);
+  ASSERT_FALSE(targets.empty()) << error;
+  auto stub = v1::Planner::NewStub(MakeChannel(targets[0], /*own_connection=*/true, authority));
+  grpc::ClientContext context;
+  PrepareCall(&context, 5000);
+  v1::ServerInfo info;
+  const grpc::Status status = stub->GetServerInfo(&context, v1::GetServerInfoRequest(), &info);
+  EXPECT_TRUE(status.ok()) << FormatRpcError(status);
+  // Another name than the certificate's is refused.
+  auto wrong = v1::Planner::NewStub(
+      MakeChannel(targets[0], /*own_connection=*/true, "planner.example:" + port));
+  grpc::ClientContext wrong_context;
+  PrepareCall(&wrong_context, 5000);
+  EXPECT_EQ(wrong->GetServerInfo(&wrong_context, v1::GetServerInfoRequest(), &info).error_code(),
+            grpc::StatusCode::UNAVAILABLE);
+}
+
 TEST_F(TlsTest, TheClientBinaryTakesTheFlags) {
   const std::string target = StartServer(true);
   const testing::ProcessResult run = testing::RunProcess(

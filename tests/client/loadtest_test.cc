@@ -3,6 +3,7 @@
 
 #include "client/rpc.h"
 
+#include <algorithm>
 #include <set>
 
 #include <gtest/gtest.h>
@@ -135,6 +136,36 @@ TEST(ChannelTarget, SeveralAddressesUseGrpcRoundRobin) {
   EXPECT_EQ(ChannelTarget("[::1]:5000,[::1]:5001", &balanced), "ipv6:[::1]:5000,[::1]:5001");
   EXPECT_EQ(ChannelTarget("dns:///planner:50051", &balanced), "dns:///planner:50051");
   EXPECT_TRUE(balanced);
+}
+
+// The servers a job opens a stream to: a comma list's and an ipv4:/ipv6: URI's addresses, a dns:
+// name's records (localhost: 127.0.0.1 here), with the name as authority; nothing for what is
+// left to gRPC.
+TEST(ServerTargets, ExpandsListsAndNames) {
+  std::string authority, error;
+  using List = std::vector<std::string>;
+  EXPECT_EQ(ServerTargets("127.0.0.1:5000", &authority, &error), List({"127.0.0.1:5000"}));
+  EXPECT_EQ(ServerTargets("a:1, b:2", &authority, &error), List({"a:1", "b:2"}));
+  EXPECT_EQ(ServerTargets("ipv4:127.0.0.1:5000,127.0.0.1:5001", &authority, &error),
+            List({"ipv4:127.0.0.1:5000", "ipv4:127.0.0.1:5001"}));
+  EXPECT_EQ(ServerTargets("ipv6:[::1]:5000,[::1]:5001", &authority, &error),
+            List({"ipv6:[::1]:5000", "ipv6:[::1]:5001"}));
+  EXPECT_TRUE(authority.empty());
+  for (const char* name : {"dns:///localhost:5000", "dns:localhost:5000"}) {
+    const List targets = ServerTargets(name, &authority, &error);
+    EXPECT_TRUE(error.empty()) << error;
+    ASSERT_FALSE(targets.empty()) << name;
+    EXPECT_NE(std::find(targets.begin(), targets.end(), "ipv4:127.0.0.1:5000"), targets.end())
+        << name;
+    EXPECT_EQ(authority, "localhost:5000") << name;
+  }
+  for (const char* kept : {"dns://8.8.8.8/planner:5000", "unix:/tmp/planner.sock",
+                           "xds:///planner"}) {
+    EXPECT_TRUE(ServerTargets(kept, &authority, &error).empty()) << kept;
+    EXPECT_TRUE(error.empty()) << kept;
+  }
+  EXPECT_TRUE(ServerTargets("dns:///no-such-host.invalid:5000", &authority, &error).empty());
+  EXPECT_NE(error.find("no-such-host.invalid"), std::string::npos) << error;
 }
 
 }  // namespace
