@@ -7,6 +7,10 @@
 // truth and the fast checker's index are built once for the stream (a depth image is decoded once;
 // its own space, pyramids and ground truth follow each chunk's trajectories, as Check's do). The stream holds
 // one planning slot for its life and widens each chunk's team with the slots free at the time.
+//
+// As Check, a call (a chunk) is first judged by its byte lengths alone: the row kind, whole rows,
+// the row count, the reply's size (LabelReplyBytesBound against --max-reply-bytes); a Label call
+// then takes its slot, and only then is the setup (a depth image) and every row decoded.
 #include <algorithm>
 #include <chrono>
 #include <functional>
