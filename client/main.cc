@@ -416,6 +416,12 @@ CLI::App* LoadtestCommand::Add(CLI::App& app) {
                   "--rpc batch: problems per PlanBatch call (the server's "
                   "--max-batch-problems caps it)")
       ->capture_default_str();
+  cmd->add_option("--label-rows", load.label_rows,
+                  "--rpc label: trajectories (the client generates each candidate and sends its "
+                  "coefficients) or end-states (it sends the candidates' end states and the "
+                  "server generates them); the same candidates and labels either way")
+      ->check(CLI::IsMember({"trajectories", "end-states"}))
+      ->capture_default_str();
   cmd->add_option("--trajectories-per-call", load.trajectories_per_call,
                   "--rpc check / label: trajectories labelled per call")
       ->capture_default_str();
@@ -461,7 +467,12 @@ CLI::App* CheckCommand::Add(CLI::App& app) {
       "(.npy or raw float64 rows of 19 columns) of any size is streamed through LabelStream,\n"
       "--chunk-rows a chunk: a summary (and with --output every row's labels as .npy) instead of a\n"
       "row per trajectory.");
-  cmd->add_option("--target", check.target, "server address, host:port")->required();
+  cmd->add_option("--target", check.target,
+                  "server address, host:port; for a binary file also several: a comma list or "
+                  "ipv4:a:1,b:2 (a LabelStream to each, the setup sent once on each, chunks "
+                  "dealt out in turn), dns:///name:port (a stream to each address the name "
+                  "resolves to and that accepts a connection)")
+      ->required();
   check_scene =
       cmd->add_option("--scene", check.scene_path, "convex scene JSON file (scenes/README.md)")
           ->check(CLI::ExistingFile);
@@ -509,6 +520,24 @@ CLI::App* CheckCommand::Add(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--output", check.output_path,
                   "binary files: write every row's labels to this .npy file (scenes/README.md)");
+  cmd->add_flag("--end-states", check.end_states,
+                "binary files: the rows are end states (p0 v0 a0, end position, velocity, "
+                "acceleration, duration; scenes/README.md), from which the server generates "
+                "the minimum-jerk trajectories");
+  const auto axes = CLI::Validator(
+      [](std::string& value) -> std::string {
+        return value.find_first_not_of("xyz") == std::string::npos
+                   ? ""
+                   : "axes are letters of xyz, e.g. z or xyz, got '" + value + "'";
+      },
+      "AXES");
+  for (auto [flag, target] : {std::pair{"--free-position", &check.free_position},
+                              std::pair{"--free-velocity", &check.free_velocity},
+                              std::pair{"--free-acceleration", &check.free_acceleration}}) {
+    cmd->add_option(flag, *target,
+                    "with --end-states: the end axes left free for every row (e.g. xyz)")
+        ->check(axes);
+  }
   cmd->add_option("--progress", check_progress,
                   "binary files: a progress line on stderr (auto: when stderr is a terminal)")
       ->check(CLI::IsMember({"auto", "on", "off"}))

@@ -7,8 +7,13 @@
 // truth and the fast checker's index are built once for the stream (a depth image is decoded once;
 // its own space, pyramids and ground truth follow each chunk's trajectories, as Check's do). The stream holds
 // one planning slot for its life and widens each chunk's team with the slots free at the time.
+//
+// As Check, a call (a chunk) is first judged by its byte lengths alone: the row kind, whole rows,
+// the row count, the reply's size (LabelReplyBytesBound against --max-reply-bytes); a Label call
+// then takes its slot, and only then is the setup (a depth image) and every row decoded.
 #include <algorithm>
 #include <chrono>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -25,6 +30,8 @@ double MillisecondsSince(SteadyClock::time_point start) {
   return std::chrono::duration<double, std::milli>(SteadyClock::now() - start).count();
 }
 
+std::string Count(uint64_t n) { return std::to_string(n); }
+
 Status Prefixed(const std::string& where, const Status& status) {
   return Status(status.code(), where + status.message());
 }
@@ -33,13 +40,14 @@ Status Prefixed(const std::string& where, const Status& status) {
 
 grpc::Status PlannerService::LabelProblem(grpc::ServerContext* context, CheckProblem* problem,
                                           PreparedCheck* prepared, bool item_timings,
-                                          const std::string& where, v1::LabelColumns* out,
-                                          v1::LabelTimings* timings) {
+                                          const std::function<std::string()>& where,
+                                          std::vector<TrajectoryCheck>* results_scratch,
+                                          v1::LabelColumns* out, v1::LabelTimings* timings) {
   problem->use_scalar_path = options_.use_scalar_path;
   const bool has_deadline = context->deadline() != SystemClock::time_point::max();
   // As Check: the deadline, and cancellation at most every 100 us.
   auto next_cancel_poll = SteadyClock::now();
-  std::vector<TrajectoryCheck> results;
+  std::vector<TrajectoryCheck>& results = *results_scratch;
   const auto check_start = SteadyClock::now();
   const Status status = CheckTrajectories(*problem, &results, [&] {
     if (has_deadline && SystemClock::now() >= context->deadline()) return true;
@@ -53,10 +61,10 @@ grpc::Status PlannerService::LabelProblem(grpc::ServerContext* context, CheckPro
   if (!status.ok()) {
     if (status.code() == Status::Code::kAborted) {
       return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
-                          where + "deadline reached before every trajectory was checked (" +
+                          where() + "deadline reached before every trajectory was checked (" +
                               status.message() + ")");
     }
-    return ToGrpc(Prefixed(where, status));
+    return ToGrpc(Prefixed(where(), status));
   }
   const auto encode_start = SteadyClock::now();
   double fast_us = 0, feasibility_us = 0;
@@ -71,6 +79,24 @@ grpc::Status PlannerService::LabelProblem(grpc::ServerContext* context, CheckPro
   return grpc::Status::OK;
 }
 
+uint64_t LabelReplyBytesBound(uint64_t rows, bool ground_truth, bool item_timings) {
+  // feasibility, fast, bounds: a byte each; the ground truth's label and query-limit flag a byte
+  // each, clearance and first contact time 8; fast_us 8, ground_truth_us 8. Each bytes field's
+  // tag and length, the count, the timings and a chunk's index fit in the fixed part.
+  constexpr uint64_t kFixedBytes = 512;
+  const uint64_t per_row =
+      3 + (ground_truth ? 18 : 0) + (item_timings ? (ground_truth ? 16 : 8) : 0);
+  return kFixedBytes + per_row * rows;
+}
+
+grpc::Status PlannerService::LabelReplySize(uint64_t rows, const v1::LabelSetup& setup) const {
+  const uint64_t bound = LabelReplyBytesBound(rows, setup.ground_truth(), setup.item_timings());
+  if (bound <= options_.max_reply_bytes) return grpc::Status::OK;
+  return CheckReplySize(bound, Count(rows) + " rows" +
+                                   (setup.ground_truth() ? ", the ground truth's columns" : "") +
+                                   (setup.item_timings() ? ", item timings" : ""));
+}
+
 // ---------- Label ----------
 
 grpc::Status PlannerService::Label(grpc::ServerContext* context, const v1::LabelRequest* request,
@@ -82,25 +108,33 @@ grpc::Status PlannerService::Label(grpc::ServerContext* context, const v1::Label
 grpc::Status PlannerService::LabelImpl(grpc::ServerContext* context,
                                        const v1::LabelRequest* request,
                                        v1::LabelResponse* response) {
+  // As Check: what the byte lengths tell (the row count against the limit, the reply's size)
+  // before the call takes a slot, and the decoding (a depth image, the rows) in the slot.
+  size_t rows = 0;
+  if (Status counted = LabelRowCount(*request, options_.limits, &rows); !counted.ok()) {
+    return Rejected("Label", context, counted);
+  }
+  if (grpc::Status s = LabelReplySize(rows, request->setup()); !s.ok()) return s;
+  AdmissionSlots slots(&admission_);
+  if (grpc::Status s = Admit(context, DeadlineOf(context), &slots); !s.ok()) return s;
   const auto decode_start = SteadyClock::now();
   CheckProblem problem;
   std::shared_ptr<const DepthImage> image;
   Status valid = LabelSetupFromProto(request->setup(), options_.limits, &problem, &image);
   if (!valid.ok()) return Rejected("Label", context, Prefixed("setup.", valid));
-  valid = LabelRowsFromProto(request->trajectories(), request->setup(), options_.limits, image,
-                             &problem);
+  valid = LabelRowsFromProto(*request, options_.limits, image, &problem);
   if (!valid.ok()) return Rejected("Label", context, valid);
   v1::LabelTimings* timings = response->mutable_timings();
   timings->set_decode_ms(MillisecondsSince(decode_start));
-  AdmissionSlots slots(&admission_);
-  if (grpc::Status s = Admit(context, DeadlineOf(context), &slots); !s.ok()) return s;
   // As Check: a depth scene's fast checker runs on one thread; a team helps the ground truth.
   const bool team_helps = !problem.depth || problem.options.ground_truth;
   problem.threads = static_cast<int>(TakeTeam(
       static_cast<uint32_t>(problem.threads),
       team_helps ? static_cast<uint32_t>(problem.trajectories.size()) : 1, &slots));
-  return LabelProblem(context, &problem, /*prepared=*/nullptr, request->setup().item_timings(), "",
-                      response->mutable_results(), timings);
+  std::vector<TrajectoryCheck> results;
+  return LabelProblem(context, &problem, /*prepared=*/nullptr, request->setup().item_timings(),
+                      [] { return std::string(); }, &results, response->mutable_results(),
+                      timings);
 }
 
 // ---------- LabelStream ----------
@@ -120,44 +154,59 @@ grpc::Status PlannerService::LabelStreamImpl(
   CallDeadline stream_deadline;
   stream_deadline.at = context->deadline();
   if (grpc::Status s = Admit(context, stream_deadline, &slots); !s.ok()) return s;
+  // Kept from chunk to chunk, so that a chunk like the last one allocates nothing: the chunk read
+  // (its rows' bytes), the trajectories, the results and the reply's columns.
   v1::LabelChunk chunk;
+  v1::LabelChunkResult result;
+  std::vector<TrajectoryCheck> results;
   v1::LabelSetup setup;
   CheckProblem problem;
   std::shared_ptr<const DepthImage> image;  // a depth scene's, before any chunk's own space
   PreparedCheck prepared;
   uint64_t index = 0, first_row = 0;
   int requested_threads = 0;
+  const std::function<std::string()> where = [&] {
+    return "chunk " + std::to_string(index) + " (stream rows from " + std::to_string(first_row) +
+           "): ";
+  };
   while (stream->Read(&chunk)) {
-    const std::string where = "chunk " + std::to_string(index) + " (stream rows from " +
-                              std::to_string(first_row) + "): ";
     const auto decode_start = SteadyClock::now();
+    // The byte lengths first, as for Label (the stream's slot is already held).
+    size_t rows = 0;
+    if (Status counted = LabelRowCount(chunk, options_.limits, &rows); !counted.ok()) {
+      return Rejected("LabelStream", context, Prefixed(where(), counted));
+    }
+    if (grpc::Status s = LabelReplySize(rows, index == 0 ? chunk.setup() : setup);
+        !s.ok()) {
+      return grpc::Status(s.error_code(), where() + s.error_message());
+    }
     if (index == 0) {
       if (!chunk.has_setup()) {
         return Rejected("LabelStream", context,
-                        Status::InvalidArgument(where + "setup is missing: the first chunk "
+                        Status::InvalidArgument(where() + "setup is missing: the first chunk "
                                                         "carries the scene, limits and options"));
       }
       setup = std::move(*chunk.mutable_setup());
       Status valid = LabelSetupFromProto(setup, options_.limits, &problem, &image);
-      if (!valid.ok()) return Rejected("LabelStream", context, Prefixed(where + "setup.", valid));
+      if (!valid.ok()) return Rejected("LabelStream", context, Prefixed(where() + "setup.", valid));
       requested_threads = problem.threads;
       // A depth scene's image takes each chunk's own space (LabelRowsFromProto), and its ground
       // truth is built from that: per chunk. A convex scene's are the stream's.
       if (!problem.depth) {
         valid = PrepareCheck(problem, &prepared);
-        if (!valid.ok()) return Rejected("LabelStream", context, Prefixed(where, valid));
+        if (!valid.ok()) return Rejected("LabelStream", context, Prefixed(where(), valid));
       }
     } else if (chunk.has_setup()) {
       return Rejected(
           "LabelStream", context,
-          Status::InvalidArgument(where + "setup is set again: a stream labels against the setup "
+          Status::InvalidArgument(where() + "setup is set again: a stream labels against the setup "
                                           "of its first chunk; start a new stream for another "
                                           "scene, limits or options"));
     }
     const Status valid =
-        LabelRowsFromProto(chunk.trajectories(), setup, options_.limits, image, &problem);
-    if (!valid.ok()) return Rejected("LabelStream", context, Prefixed(where, valid));
-    v1::LabelChunkResult result;
+        LabelRowsFromProto(chunk, setup, options_.limits, image, &problem);
+    if (!valid.ok()) return Rejected("LabelStream", context, Prefixed(where(), valid));
+    result.Clear();  // keeps the columns' room
     result.set_chunk_index(index);
     result.set_first_row(first_row);
     result.mutable_timings()->set_decode_ms(MillisecondsSince(decode_start));
@@ -171,10 +220,9 @@ grpc::Status PlannerService::LabelStreamImpl(
     AdmissionSlots extra(&admission_);
     if (wanted > 1) extra.Add(admission_.TryAcquireMore(wanted - 1));
     problem.threads = static_cast<int>(1 + extra.count());
-    const grpc::Status labelled = LabelProblem(context, &problem, problem.depth ? nullptr : &prepared,
-                                               setup.item_timings(),
-                                               where, result.mutable_results(),
-                                               result.mutable_timings());
+    const grpc::Status labelled =
+        LabelProblem(context, &problem, problem.depth ? nullptr : &prepared, setup.item_timings(),
+                     where, &results, result.mutable_results(), result.mutable_timings());
     if (!labelled.ok()) return labelled;
     first_row += problem.trajectories.size();
     ++index;

@@ -111,14 +111,20 @@ class PlannerService final : public v1::Planner::Service {
                               grpc::ServerReaderWriter<v1::PlanResponse, v1::PlanRequest>* stream);
   grpc::Status LabelImpl(grpc::ServerContext* context, const v1::LabelRequest* request,
                          v1::LabelResponse* response);
+  // CheckReplySize for a Label reply or chunk result of `rows` rows with the columns `setup`
+  // asks for (the message built only for a refusal).
+  grpc::Status LabelReplySize(uint64_t rows, const v1::LabelSetup& setup) const;
   grpc::Status LabelStreamImpl(
       grpc::ServerContext* context,
       grpc::ServerReaderWriter<v1::LabelChunkResult, v1::LabelChunk>* stream);
-  // Labels `problem` (setup and rows decoded) with a team of `team` threads, the results as
-  // columns; `where` prefixes the errors ("chunk 3: ").
+  // Labels `problem` (setup and rows decoded) with its team, the results as columns;
+  // `where()` prefixes the errors ("chunk 3: "); `results` is scratch a stream keeps between
+  // chunks.
   grpc::Status LabelProblem(grpc::ServerContext* context, CheckProblem* problem,
-                            PreparedCheck* prepared, bool item_timings, const std::string& where,
-                            v1::LabelColumns* out, v1::LabelTimings* timings);
+                            PreparedCheck* prepared, bool item_timings,
+                            const std::function<std::string()>& where,
+                            std::vector<TrajectoryCheck>* results, v1::LabelColumns* out,
+                            v1::LabelTimings* timings);
 
   // PlanProblemFromProto, then the service's choice of kernels.
   Status ProblemFromProto(const v1::PlanRequest& request, PlanProblem* problem,
@@ -170,6 +176,9 @@ grpc::Status ToGrpc(const Status& status);
 // a trajectory.
 uint64_t PlanReplyBytesBound(uint64_t sample_points);
 uint64_t CheckReplyBytesBound(uint64_t items, uint64_t generated);
+// A LabelResponse's or LabelChunkResult's for `rows` rows: the columns asked for (the ground
+// truth's, the item timings) at their bytes a row, plus a fixed part.
+uint64_t LabelReplyBytesBound(uint64_t rows, bool ground_truth, bool item_timings);
 
 // Plans one validated problem on the calling thread until its budget, `plan_deadline` or
 // `stop()`; `cut_short` is set when the deadline or stop() ended it. The budget's time is cut to

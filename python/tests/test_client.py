@@ -1,6 +1,7 @@
 """The rapidplan package against real servers on loopback: label() gives Check's labels (convex
-and depth scenes, one call and streamed, one server and two), bad input raises with the server's
-message naming the chunk and row, plan() and evaluate()."""
+and depth scenes, one call and streamed, one server and two; end states against Check's
+generated items), bad input raises with the server's message naming the chunk and row, plan()
+and evaluate()."""
 
 import math
 
@@ -92,6 +93,60 @@ def test_label_equals_check(server, ground_truth):
         assert np.isnan(one_call["clearance"]).all()
 
 
+def random_end_states(n, seed=5):
+    rng = np.random.default_rng(seed)
+    ends = np.zeros((n, rapidplan.COLUMNS))
+    ends[:, 0:3] = rng.uniform(-8, 8, (n, 3)) * [1, 1, 0.3]
+    ends[:, 3:6] = rng.uniform(-2, 2, (n, 3))
+    ends[:, 9:12] = ends[:, 0:3] + rng.uniform(-4, 4, (n, 3))
+    ends[:, 12:15] = rng.uniform(-1, 1, (n, 3))
+    ends[:, 18] = rng.uniform(0.5, 2.0, n)
+    return ends
+
+
+def check_generated(client, ends, scene, free_acceleration):
+    """Check on the same end states as generated items, as LABEL_DTYPE records."""
+    request = pb.CheckRequest(limits=LIMITS, convex=scene)
+    for r in ends:
+        g = request.items.add().generated
+        for field, k in (("position", 0), ("velocity", 3), ("acceleration", 6)):
+            getattr(g.initial, field).CopyFrom(pb.Vec3(x=r[k], y=r[k + 1], z=r[k + 2]))
+        for field, k in (("end_position", 9), ("end_velocity", 12), ("end_acceleration", 15)):
+            getattr(g.spec, field).CopyFrom(pb.Vec3(x=r[k], y=r[k + 1], z=r[k + 2]))
+        g.spec.free_acceleration.CopyFrom(pb.Axes(x=free_acceleration, y=free_acceleration,
+                                                  z=free_acceleration))
+        g.spec.duration = r[18]
+    response = client.stub.Check(request, timeout=60)
+    out = np.empty(len(ends), dtype=rapidplan.LABEL_DTYPE)
+    for field in ("feasibility", "fast", "bounds", "ground_truth"):
+        out[field] = [getattr(x, field) for x in response.results]
+    return out
+
+
+@pytest.mark.parametrize("free_acceleration", [False, True])
+def test_end_states_equal_check_generated(server, free_acceleration):
+    scene = forest(seed=8)
+    ends = random_end_states(3000)
+    free = (free_acceleration,) * 3
+    with rapidplan.Client(server.address, timeout=60) as client:
+        expected = check_generated(client, ends, scene, free_acceleration)
+        one_call = client.label(end_states=ends, scene=scene, limits=LIMITS, free_acceleration=free)
+        streamed = client.label(end_states=ends, scene=scene, limits=LIMITS, free_acceleration=free,
+                                chunk_rows=700)
+        assert_same_labels(one_call, expected, False)
+        assert_same_labels(streamed, expected, False)
+        fast = one_call["fast"]
+        assert (fast == rapidplan.FREE).any() and (fast == rapidplan.COLLIDES).any()
+        with pytest.raises(ValueError):
+            client.label(ends, scene, LIMITS, end_states=ends)
+        bad = ends.copy()
+        bad[1234, 13] = np.nan
+        with pytest.raises(rapidplan.RapidplanError) as e:
+            client.label(end_states=bad, scene=scene, limits=LIMITS, chunk_rows=1000)
+        for part in ("chunk 1", "end_states row 234", "end_velocity.y", "column 13", "NaN"):
+            assert part in e.value.message
+
+
 def test_two_servers_give_one_servers_labels(server, second_server):
     scene = forest(seed=3)
     rows = random_rows(9000, seed=4)
@@ -105,32 +160,44 @@ def test_two_servers_give_one_servers_labels(server, second_server):
         bad[3500, 0] = np.inf
         with pytest.raises(rapidplan.RapidplanError) as e:
             two.label(bad, scene, LIMITS, chunk_rows=1000)
-        for part in (second_server.address, "chunk 1", "row 500", "infinite"):
+        for part in ("chunk 3 (rows from 3000, %s's chunk 1)" % second_server.address,
+                     "row 500", "infinite"):
             assert part in e.value.message
 
 
 def test_round_robin_target_gives_one_servers_labels(server, second_server):
-    """A URI naming two servers (as a DNS name with two records would): Label calls spread by
-    round_robin, merged in order."""
+    """A URI naming two servers (as a DNS name with two records would): a LabelStream to each,
+    the setup sent once on each, merged in order; a dns: name (localhost) likewise."""
     scene = forest(seed=6)
     rows = random_rows(12000, seed=7)
     with rapidplan.Client(server.address, timeout=60) as one:
         expected = one.label(rows, scene, LIMITS, chunk_rows=1000)
+
+    def calls(s):
+        with rapidplan.Client(s.address, timeout=10) as c:
+            return dict(c.stub.GetStats(pb.GetStatsRequest()).calls_by_method_and_code)
+
+    before = [calls(s) for s in (server, second_server)]
     target = "ipv4:%s,%s" % (server.address, second_server.address)
     with rapidplan.Client(target, timeout=60) as both:
-        labels = both.label(rows, scene, LIMITS, chunk_rows=500, window=6)
+        labels = both.label(rows, scene, LIMITS, chunk_rows=500)
         assert labels.tobytes() == expected.tobytes()
+        # Each server had one stream of the job, and no Label call.
+        after = [calls(s) for s in (server, second_server)]
+        for s, b, a in zip((server, second_server), before, after):
+            assert a.get("LabelStream/OK", 0) == b.get("LabelStream/OK", 0) + 1, s.address
+            assert a.get("Label/OK", 0) == b.get("Label/OK", 0), s.address
         bad = rows.copy()
         bad[7777, 4] = np.nan  # chunk 15 of 500-row chunks, its row 277
         with pytest.raises(rapidplan.RapidplanError) as e:
             both.label(bad, scene, LIMITS, chunk_rows=500)
-        for part in ("chunk 15 (rows from 7500)", "row 277", "initial.velocity.y", "NaN"):
+        for part in ("chunk 15 (rows from 7500, ipv4:%s's chunk 7)" % second_server.address,
+                     "row 277", "initial.velocity.y", "NaN"):
             assert part in e.value.message
-    # Both servers answered some of the calls.
-    for s in (server, second_server):
-        with rapidplan.Client(s.address, timeout=10) as c:
-            stats = c.stub.GetStats(pb.GetStatsRequest()).calls_by_method_and_code
-            assert stats.get("Label/OK", 0) > 0, s.address
+    port = server.address.rsplit(":", 1)[1]
+    with rapidplan.Client("dns:///localhost:" + port, timeout=60) as named:
+        labels = named.label(rows, scene, LIMITS, chunk_rows=2000)
+        assert labels.tobytes() == expected.tobytes()
 
 
 def test_depth_scene_label_equals_check(server):

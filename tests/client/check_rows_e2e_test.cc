@@ -1,7 +1,8 @@
 // `rapidplan-client check` with binary trajectory files (.npy and raw float64 rows) end to end:
 // the real client binary streams the file through LabelStream to the real server on loopback.
 // Its labels (--output) equal those of the JSON path (Check) for the same trajectories; a bad file
-// or a bad row is an error naming the file, or the chunk and row. And loadtest --rpc label.
+// or a bad row is an error naming the file, or the chunk and row; an end-state file labels as the
+// trajectories generated from it; several servers. And loadtest --rpc label.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -12,12 +13,16 @@
 #include <thread>
 #include <vector>
 
+#include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "kernels/min_jerk.h"
 #include "kernels/random.h"
+#include "rapidplan/v1/planner.grpc.pb.h"
 #include "scenes/trajectory_rows.h"
 #include "tests/support/process.h"
+#include "tests/support/server_calls.h"
 #include "tests/support/server_process.h"
 #include "tests/support/temp_files.h"
 #include "tests/support/status_matchers.h"
@@ -196,8 +201,76 @@ TEST_F(CheckRowsTest, BadFilesAndRowsAreNamed) {
   }
 }
 
-// Two servers, as a comma list (a stream each, chunks dealt out in turn) and as a round-robin URI
-// (Label calls): the labels file byte for byte the one server's; an error names the chunk.
+// --end-states: a file of end-state rows labels as the file of the trajectories generated from
+// them (the same primitive, MinJerkTrajectory, with the same free axes), byte for byte; a bad row
+// is named as an end-state row; a JSON file with --end-states is a usage error.
+TEST_F(CheckRowsTest, EndStateFileGivesTheLabelsOfItsTrajectories) {
+  Random rng(5);
+  std::vector<Trajectory> trajectories;
+  std::string ends;
+  auto put = [&ends](const Vec3& v) { ends.append(reinterpret_cast<const char*>(v.data()), 24); };
+  for (int i = 0; i < 3000; ++i) {
+    VehicleState start;
+    start.position = Vec3(rng.Uniform(-1.5, 1.5), rng.Uniform(-2.5, 2.5), rng.Uniform(-1, 1));
+    start.velocity = Vec3(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1));
+    EndState end;
+    end.position = Vec3(rng.Uniform(-2, 2), rng.Uniform(-3, 3), rng.Uniform(-1, 1));
+    end.velocity = Vec3(rng.Uniform(-1, 1), rng.Uniform(-1, 1), 0);
+    end.acceleration = Vec3(5, 5, 5);  // read, then left free
+    end.free_acceleration.setConstant(true);
+    const double duration = rng.Uniform(0.5, 2);
+    trajectories.push_back(MinJerkTrajectory(start, end, duration));
+    for (const Vec3* v : {&start.position, &start.velocity, &start.acceleration, &end.position,
+                          &end.velocity, &end.acceleration}) {
+      put(*v);
+    }
+    ends.append(reinterpret_cast<const char*>(&duration), 8);
+  }
+  const std::string rows_path = TempPath("t.npy"), ends_path = TempPath("ends.f64"),
+                    expected_path = TempPath("expected.npy"), labels_path = TempPath("labels.npy");
+  ASSERT_OK(WriteTrajectoriesNpy(rows_path, trajectories));
+  std::ofstream(ends_path, std::ios::binary) << ends;
+  std::vector<std::string> args = Args(rows_path);
+  args.insert(args.end(), {"--ground-truth", "--chunk-rows", "700", "--output", expected_path});
+  ProcessResult run = RunClient(args);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  args = Args(ends_path);
+  args.insert(args.end(), {"--ground-truth", "--chunk-rows", "700", "--output", labels_path,
+                           "--end-states", "--free-acceleration", "xyz"});
+  run = RunClient(args);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const std::string expected = ReadFile(expected_path);
+  EXPECT_GT(expected.size(), 3000u * 21);
+  EXPECT_TRUE(ReadFile(labels_path) == expected) << "the labels differ";
+
+  // Row 1500 (chunk 2, its row 100): a NaN end velocity.
+  const double nan = std::nan("");
+  std::memcpy(&ends[1500 * 152 + 13 * 8], &nan, 8);
+  std::ofstream(ends_path, std::ios::binary | std::ios::trunc) << ends;
+  args = Args(ends_path);
+  args.insert(args.end(), {"--chunk-rows", "700", "--end-states"});
+  run = RunClient(args);
+  EXPECT_EQ(run.exit_code, 1);
+  for (const char* part : {"chunk 2", "end_states row 100.end_velocity.y (column 13) is NaN"}) {
+    EXPECT_NE(run.err.find(part), std::string::npos) << part << " not in: " << run.err;
+  }
+  const std::string json_path = TempPath("t.json");
+  WriteJsonTrajectories(json_path, trajectories);
+  args = Args(json_path);
+  args.push_back("--end-states");
+  run = RunClient(args);
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("--end-states is for binary files"), std::string::npos) << run.err;
+  args = Args(ends_path);
+  args.insert(args.end(), {"--end-states", "--free-velocity", "w"});
+  run = RunClient(args);
+  EXPECT_NE(run.exit_code, 0);
+  EXPECT_NE(run.err.find("axes are letters of xyz"), std::string::npos) << run.err;
+}
+
+// Two servers, as a comma list and as an ipv4: URI (a stream each carrying the setup once, chunks
+// dealt out in turn), one as a dns: name: the labels file byte for byte the one server's, each
+// server sent the setup once; an error names the file chunk, its rows and the server.
 TEST_F(CheckRowsTest, TwoServersGiveOneServersLabels) {
   testing::ServerProcess second(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
   ASSERT_FALSE(second.address().empty());
@@ -216,7 +289,7 @@ TEST_F(CheckRowsTest, TwoServersGiveOneServersLabels) {
   const std::string a = ReadFile(one), b = ReadFile(two);
   EXPECT_GT(a.size(), 5000u * 21);
   EXPECT_TRUE(a == b) << "the labels differ";
-  // A URI naming both (as a DNS name with two records would): Label calls spread round robin.
+  // A URI naming both (as a DNS name with two records would): a stream to each.
   const std::string uri = "ipv4:" + server_.address() + "," + second.address();
   const std::string three = TempPath("three.npy");
   args = Args(npy);
@@ -224,7 +297,29 @@ TEST_F(CheckRowsTest, TwoServersGiveOneServersLabels) {
   args.insert(args.end(), {"--ground-truth", "--chunk-rows", "300", "--output", three});
   run = RunClient(args);
   ASSERT_EQ(run.exit_code, 0) << run.err;
-  EXPECT_TRUE(ReadFile(three) == a) << "the labels differ (round robin)";
+  EXPECT_TRUE(ReadFile(three) == a) << "the labels differ (ipv4: URI)";
+  // Each server got one LabelStream per job, and no Label call: the setup went once to each.
+  for (const std::string& address : {server_.address(), second.address()}) {
+    auto stub = v1::Planner::NewStub(
+        grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+    grpc::ClientContext context;
+    context.set_deadline(testing::In(std::chrono::seconds(10)));
+    v1::ServerStats stats;
+    ASSERT_TRUE(stub->GetStats(&context, v1::GetStatsRequest(), &stats).ok());
+    const auto& calls = stats.calls_by_method_and_code();
+    EXPECT_EQ(calls.count("Label/OK"), 0u) << address;
+    ASSERT_EQ(calls.count("LabelStream/OK"), 1u) << address;
+    EXPECT_EQ(calls.at("LabelStream/OK"), address == server_.address() ? 3u : 2u) << address;
+  }
+  // A dns: name (localhost: one address here): a stream to it, the same labels.
+  const std::string port = server_.address().substr(server_.address().rfind(':') + 1);
+  const std::string four = TempPath("four.npy");
+  args = Args(npy);
+  args[2] = "dns:///localhost:" + port;
+  args.insert(args.end(), {"--ground-truth", "--chunk-rows", "700", "--output", four});
+  run = RunClient(args);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_TRUE(ReadFile(four) == a) << "the labels differ (dns:)";
 
   // Row 2000 is in file chunk 3 (rows 1800-2399): the second server's chunk 1, its row 200.
   trajectories[2000].duration = 100;
@@ -234,46 +329,68 @@ TEST_F(CheckRowsTest, TwoServersGiveOneServersLabels) {
   args.insert(args.end(), {"--chunk-rows", "600"});
   run = RunClient(args);
   EXPECT_EQ(run.exit_code, 1);
-  for (const std::string& part : {second.address(), std::string("j * 2 + 1"), std::string("chunk 1"),
-                                  std::string("row 200"), std::string("duration")}) {
+  for (const std::string& part :
+       {"chunk 3 (file rows from 1800, " + second.address() + "'s chunk 1",
+        std::string("row 200"), std::string("duration")}) {
     EXPECT_NE(run.err.find(part), std::string::npos) << part << " not in: " << run.err;
   }
-  // Round robin: the file's chunk 6 of 300-row chunks (rows 1800-2099), its row 200.
+  // The URI: the file's chunk 6 of 300-row chunks (rows 1800-2099), the first server's chunk 3,
+  // its row 200.
   args = Args(npy);
   args[2] = uri;
   args.insert(args.end(), {"--chunk-rows", "300"});
   run = RunClient(args);
   EXPECT_EQ(run.exit_code, 1);
-  for (const char* part : {"chunk 6 (file rows from 1800", "row 200", "duration"}) {
+  for (const std::string& part : {"chunk 6 (file rows from 1800, ipv4:" + server_.address() +
+                                      "'s chunk 3",
+                                  std::string("row 200"), std::string("duration")}) {
     EXPECT_NE(run.err.find(part), std::string::npos) << part << " not in: " << run.err;
   }
 }
 
-// loadtest --rpc label sends the candidates --rpc check sends (same seed, same requests): the
-// same label counts, and a `label` object in the report.
+// loadtest --rpc label sends the candidates --rpc check sends (same seed, same requests), as
+// trajectory rows or as end states the server generates from: the same label counts, and a
+// `label` object in the report; --verify re-checks the FREE labels of either.
 TEST_F(CheckRowsTest, LoadtestLabelCountsEqualCheckCounts) {
-  json reports[2];
-  const char* rpcs[2] = {"check", "label"};
-  for (int k = 0; k < 2; ++k) {
-    const std::string path = TempPath(std::string(rpcs[k]) + ".json");
-    const ProcessResult run = RunClient(
-        {"loadtest", "--target", server_.address(), "--scenario", "random-sphere", "--rpc", rpcs[k],
-         "--requests", "4", "--trajectories-per-call", "500", "--concurrency", "2", "--quiet",
-         "--report-json", path});
+  struct Run {
+    const char* rpc;
+    const char* rows;
+    bool verify;
+  };
+  const Run runs[4] = {{"check", "trajectories", false},
+                       {"label", "trajectories", false},
+                       {"label", "end-states", false},
+                       {"label", "end-states", true}};
+  json reports[4];
+  for (int k = 0; k < 4; ++k) {
+    const std::string path = TempPath("loadtest-" + std::to_string(k) + ".json");
+    std::vector<std::string> args = {
+        "loadtest", "--target", server_.address(), "--scenario", "random-sphere", "--rpc",
+        runs[k].rpc, "--label-rows", runs[k].rows, "--requests", "4",
+        "--trajectories-per-call", "500", "--concurrency", "2", "--quiet", "--report-json", path};
+    if (runs[k].verify) args.push_back("--verify");
+    const ProcessResult run = RunClient(args);
     ASSERT_EQ(run.exit_code, 0) << run.err;
     reports[k] = json::parse(ReadFile(path));
   }
   const json& check = reports[0]["check"];
-  const json& label = reports[1]["label"];
-  ASSERT_TRUE(label.is_object()) << reports[1].dump();
-  EXPECT_EQ(label["trajectories"], 2000);
-  EXPECT_GT(label["trajectories_per_second"].get<double>(), 0);
-  for (const char* key : {"trajectories", "free", "collides", "undecided", "infeasible"}) {
-    EXPECT_EQ(label[key], check[key]) << key;
+  for (int k = 1; k < 4; ++k) {
+    const json& label = reports[k]["label"];
+    ASSERT_TRUE(label.is_object()) << reports[k].dump();
+    EXPECT_EQ(label["trajectories"], 2000);
+    EXPECT_EQ(label["rows"], runs[k].rows);
+    EXPECT_GT(label["trajectories_per_second"].get<double>(), 0);
+    for (const char* key : {"trajectories", "free", "collides", "undecided", "infeasible"}) {
+      EXPECT_EQ(label[key], check[key]) << key << " with --label-rows " << runs[k].rows;
+    }
+    EXPECT_GT(label["free"].get<int>(), 0);
+    EXPECT_GT(label["collides"].get<int>(), 0);
+    EXPECT_TRUE(label.contains("server_decode_us"));
   }
-  EXPECT_GT(label["free"].get<int>(), 0);
-  EXPECT_GT(label["collides"].get<int>(), 0);
-  EXPECT_TRUE(label.contains("server_decode_us"));
+  const json& verification = reports[3]["verification"];
+  EXPECT_EQ(verification["enabled"], true) << reports[3].dump();
+  EXPECT_GT(verification["checked"].get<int>(), 0) << reports[3].dump();
+  EXPECT_EQ(verification["failed_answers"], 0) << reports[3].dump();
 }
 
 }  // namespace
