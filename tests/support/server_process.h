@@ -5,6 +5,7 @@
 
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -25,10 +26,11 @@ class ServerProcess {
   // Runs `binary --listen 127.0.0.1:0 extra_args...` and waits for its `listening on` line.
   // `environment` entries ("NAME=value") are set in the server's environment only. A
   // `metrics on 127.0.0.1:PORT` line before it (--metrics-listen) is kept as metrics_address().
-  // `stderr_path`, when given, receives the server's stderr (its log).
+  // `stderr_path`, when given, receives the server's stderr (its log). `address_space_bytes`,
+  // when not 0, is the server's RLIMIT_AS (soft and hard).
   explicit ServerProcess(const std::string& binary, const std::vector<std::string>& extra_args = {},
                          const std::vector<std::string>& environment = {},
-                         const std::string& stderr_path = "") {
+                         const std::string& stderr_path = "", uint64_t address_space_bytes = 0) {
     // Everything the child needs is built before fork: after it, only async-signal-safe calls.
     std::vector<std::string> args = {binary, "--listen", "127.0.0.1:0"};
     args.insert(args.end(), extra_args.begin(), extra_args.end());
@@ -45,6 +47,10 @@ class ServerProcess {
     const int err = stderr_path.empty() ? -1 : open(stderr_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     pid_ = fork();
     if (pid_ == 0) {
+      if (address_space_bytes > 0) {
+        const rlimit limit{address_space_bytes, address_space_bytes};
+        if (setrlimit(RLIMIT_AS, &limit) != 0) _exit(126);
+      }
       if (err >= 0) dup2(err, STDERR_FILENO);
       dup2(out[1], STDOUT_FILENO);
       close(out[0]);
