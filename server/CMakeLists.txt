@@ -4,7 +4,8 @@ find_package(ZLIB REQUIRED)
 target_link_libraries(rapidplan_wire PUBLIC rapidplan_kernels rapidplan_scenes rapidplan_proto
                       PRIVATE ZLIB::ZLIB)
 
-add_library(rapidplan_service STATIC planner_service.cc label_service.cc admission.cc stats.cc metrics_http.cc)
+add_library(rapidplan_service STATIC planner_service.cc label_service.cc admission.cc stats.cc metrics_http.cc
+            request_budget.cc)
 target_link_libraries(rapidplan_service PUBLIC rapidplan_wire Threads::Threads PRIVATE spdlog::spdlog)
 target_compile_definitions(rapidplan_service PRIVATE RAPIDPLAN_VERSION="${PROJECT_VERSION}")
 

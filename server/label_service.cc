@@ -108,13 +108,15 @@ grpc::Status PlannerService::LabelImpl(grpc::ServerContext* context,
 grpc::Status PlannerService::LabelStream(
     grpc::ServerContext* context,
     grpc::ServerReaderWriter<v1::LabelChunkResult, v1::LabelChunk>* stream) {
+  return LabelStreamOn(context, stream);
+}
+
+grpc::Status PlannerService::LabelStreamOn(grpc::ServerContext* context, LabelStreamRw* stream) {
   const auto start = SteadyClock::now();
   return Finished("LabelStream", start, LabelStreamImpl(context, stream));
 }
 
-grpc::Status PlannerService::LabelStreamImpl(
-    grpc::ServerContext* context,
-    grpc::ServerReaderWriter<v1::LabelChunkResult, v1::LabelChunk>* stream) {
+grpc::Status PlannerService::LabelStreamImpl(grpc::ServerContext* context, LabelStreamRw* stream) {
   AdmissionSlots slots(&admission_);
   // A stream is bounded by its own deadline only (--max-call-ms is for one-shot calls).
   CallDeadline stream_deadline;

@@ -1,4 +1,5 @@
 // rapidplan-server: the gRPC planning service. See docs/server.md for the flags and the contract.
+#include <algorithm>
 #include <cerrno>
 #include <csignal>
 #include <cstdio>
@@ -32,6 +33,7 @@
 #include "server/log_limit.h"
 #include "server/metrics_http.h"
 #include "server/planner_service.h"
+#include "server/request_budget.h"
 #include "server/server_options.h"
 
 namespace {
@@ -126,7 +128,7 @@ constexpr const char* kDescription =
 // flags.listen; `*port` is the port it listens on (0 when it could not).
 std::unique_ptr<grpc::Server> BuildServer(
     const rapidplan::ServerFlags& flags,
-    const std::shared_ptr<grpc::ServerCredentials>& credentials, rapidplan::PlannerService* service,
+    const std::shared_ptr<grpc::ServerCredentials>& credentials, grpc::Service* service,
     int* port) {
   const rapidplan::ServiceOptions& options = flags.service;
   grpc::EnableDefaultHealthCheckService(true);
@@ -211,8 +213,22 @@ int Serve(const rapidplan::ServerFlags& flags,
           const sigset_t& stop_signals) {
   const rapidplan::ServiceOptions& options = flags.service;
   rapidplan::PlannerService service(options);
+  // The service's methods are served through this one: each request bounded before it is parsed.
+  rapidplan::MemoryBudget memory(flags.max_call_memory_bytes, flags.max_server_memory_bytes);
+  rapidplan::StreamMethods streams;
+  streams.Add<rapidplan::v1::PlanResponse, rapidplan::v1::PlanRequest>(
+      "PlanStream", [&service](grpc::ServerContext* context, auto* stream) {
+        return service.PlanStreamOn(context, stream);
+      });
+  streams.Add<rapidplan::v1::LabelChunkResult, rapidplan::v1::LabelChunk>(
+      "LabelStream", [&service](grpc::ServerContext* context, auto* stream) {
+        return service.LabelStreamOn(context, stream);
+      });
+  const std::unique_ptr<grpc::Service> budgeted = rapidplan::BudgetedService(
+      &service, rapidplan::v1::PlanRequest::descriptor()->file()->FindServiceByName("Planner"),
+      &memory, streams);
   int port = 0;
-  std::unique_ptr<grpc::Server> server = BuildServer(flags, credentials, &service, &port);
+  std::unique_ptr<grpc::Server> server = BuildServer(flags, credentials, budgeted.get(), &port);
   if (!server || port == 0) {
     spdlog::error("cannot listen on {}{}", flags.listen,
                   flags.tls() ? " (or the TLS credentials are unusable: are --tls-cert and "
@@ -274,9 +290,20 @@ void KeepFreedBuffers() {
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
 }
 
+// Under a finite address-space limit (RLIMIT_AS), at most one malloc arena per 512 MiB of it: each
+// arena reserves 64 MiB of address space, glibc makes up to 8 per core, and a limit of 1 GiB would
+// be spent on arenas before requests (then any allocation fails). Without a limit glibc's default
+// stays.
+void BoundMallocArenas() {
+  rlimit limit{};
+  if (getrlimit(RLIMIT_AS, &limit) != 0 || limit.rlim_cur == RLIM_INFINITY) return;
+  mallopt(M_ARENA_MAX, static_cast<int>(std::max<rlim_t>(1, limit.rlim_cur >> 29)));
+}
+
 int main(int argc, char** argv) {
   EnsurePassiveOpenMpWait(argv);  // first: before anything else runs or is printed
   KeepFreedBuffers();
+  BoundMallocArenas();
   rapidplan::ServerFlags flags;
   CLI::App app{kDescription};
   rapidplan::AddServerFlags(&app, &flags);

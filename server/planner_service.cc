@@ -657,14 +657,16 @@ grpc::Status SessionEnd(bool idle, bool stopping, bool write_failed, grpc::Serve
 grpc::Status PlannerService::PlanStream(
     grpc::ServerContext* context,
     grpc::ServerReaderWriter<v1::PlanResponse, v1::PlanRequest>* stream) {
+  return PlanStreamOn(context, stream);
+}
+
+grpc::Status PlannerService::PlanStreamOn(grpc::ServerContext* context, PlanStreamRw* stream) {
   const auto start = SteadyClock::now();
   return Finished("PlanStream", start,
                   Guarded("PlanStream", context, [&] { return PlanStreamImpl(context, stream); }));
 }
 
-grpc::Status PlannerService::PlanStreamImpl(
-    grpc::ServerContext* context,
-    grpc::ServerReaderWriter<v1::PlanResponse, v1::PlanRequest>* stream) {
+grpc::Status PlannerService::PlanStreamImpl(grpc::ServerContext* context, PlanStreamRw* stream) {
   // A session holds a planning slot while it has a frame to plan: taken when a frame is pending
   // (waiting in the queue like any call; while the queue is full it keeps trying), kept while
   // frames keep coming (a camera-rate stream takes it once), given back when a reply leaves no

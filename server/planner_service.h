@@ -74,6 +74,12 @@ class PlannerService final : public v1::Planner::Service {
   grpc::Status LabelStream(
       grpc::ServerContext* context,
       grpc::ServerReaderWriter<v1::LabelChunkResult, v1::LabelChunk>* stream) override;
+  // PlanStream and LabelStream over any reader-writer: the server reads their messages through
+  // one that bounds each before parsing it (server/request_budget.h).
+  using PlanStreamRw = grpc::ServerReaderWriterInterface<v1::PlanResponse, v1::PlanRequest>;
+  using LabelStreamRw = grpc::ServerReaderWriterInterface<v1::LabelChunkResult, v1::LabelChunk>;
+  grpc::Status PlanStreamOn(grpc::ServerContext* context, PlanStreamRw* stream);
+  grpc::Status LabelStreamOn(grpc::ServerContext* context, LabelStreamRw* stream);
 
   // The Prometheus exposition text (for the metrics HTTP endpoint).
   std::string PrometheusText() const;
@@ -107,13 +113,10 @@ class PlannerService final : public v1::Planner::Service {
                          const v1::CheckRequest* request, v1::CheckResponse* response);
   // A reply that could exceed --max-reply-bytes: RESOURCE_EXHAUSTED naming the estimate.
   grpc::Status CheckReplySize(uint64_t bound, const std::string& what) const;
-  grpc::Status PlanStreamImpl(grpc::ServerContext* context,
-                              grpc::ServerReaderWriter<v1::PlanResponse, v1::PlanRequest>* stream);
+  grpc::Status PlanStreamImpl(grpc::ServerContext* context, PlanStreamRw* stream);
   grpc::Status LabelImpl(grpc::ServerContext* context, const v1::LabelRequest* request,
                          v1::LabelResponse* response);
-  grpc::Status LabelStreamImpl(
-      grpc::ServerContext* context,
-      grpc::ServerReaderWriter<v1::LabelChunkResult, v1::LabelChunk>* stream);
+  grpc::Status LabelStreamImpl(grpc::ServerContext* context, LabelStreamRw* stream);
   // Labels `problem` (setup and rows decoded) with a team of `team` threads, the results as
   // columns; `where` prefixes the errors ("chunk 3: ").
   grpc::Status LabelProblem(grpc::ServerContext* context, CheckProblem* problem,

@@ -154,6 +154,17 @@ void AddServerFlags(CLI::App* app, ServerFlags* flags) {
                   "most obstacles in all problems of one PlanBatch")
       ->check(CLI::Range(uint64_t{0}, uint64_t{1} << 40))
       ->capture_default_str();
+  app->add_option("--max-call-memory-bytes", flags->max_call_memory_bytes,
+                  "most memory one request may need once parsed, bounded from its bytes before "
+                  "parsing; a call over it is refused with RESOURCE_EXHAUSTED (streams: each "
+                  "message)")
+      ->check(CLI::Range(uint64_t{1} << 20, uint64_t{1} << 40))
+      ->capture_default_str();
+  app->add_option("--max-server-memory-bytes", flags->max_server_memory_bytes,
+                  "most memory the requests of all calls in flight may need once parsed; a call "
+                  "that would exceed it is refused with RESOURCE_EXHAUSTED (retry later)")
+      ->check(CLI::Range(uint64_t{1} << 20, uint64_t{1} << 44))
+      ->capture_default_str();
   app->add_option("--max-obstacles", flags->service.limits.max_obstacles,
                   "most obstacles in one scene")
       ->check(CLI::PositiveNumber)
@@ -231,6 +242,10 @@ std::string CheckServerFlags(ServerFlags* flags_out, std::string* token) {
     return "--metrics-listen " + flags.metrics_listen +
            " is not a loopback address (127.0.0.0/8, ::1, localhost; names are resolved); "
            "pass --allow-remote to serve other hosts";
+  }
+  if (flags.max_call_memory_bytes > flags.max_server_memory_bytes) {
+    return "--max-call-memory-bytes " + std::to_string(flags.max_call_memory_bytes) +
+           " is over --max-server-memory-bytes " + std::to_string(flags.max_server_memory_bytes);
   }
   if (flags.tls_cert.empty() != flags.tls_key.empty()) {
     return "--tls-cert and --tls-key go together";

@@ -6,7 +6,7 @@ rapidplan_test(validation_parity_test LABEL unit validation_parity_test.cc LIBS 
 # End to end: each starts the real rapidplan-server binary on a loopback port.
 foreach(name server_hardening_test server_stream_test server_tls_test server_simd_test
              server_threads_test server_depth_real_test server_label_test
-             server_limits_test)
+             server_limits_test server_memory_test)
   rapidplan_test(${name} LABEL e2e ${name}.cc LIBS rapidplan_wire rapidplan_scenes gRPC::grpc++)
   target_compile_definitions(${name} PRIVATE
                              RAPIDPLAN_SERVER_BINARY="$<TARGET_FILE:rapidplan-server>"
@@ -19,6 +19,7 @@ target_compile_definitions(server_hardening_test PRIVATE
 add_dependencies(server_hardening_test rapidplan-client)
 find_package(PNG REQUIRED)
 target_link_libraries(server_limits_test PRIVATE rapidplan_service PNG::PNG ZLIB::ZLIB)
+target_link_libraries(server_memory_test PRIVATE rapidplan_service ZLIB::ZLIB)
 
 # The soak's hostile client (scripts/soak --hostile); not a test.
 add_executable(soak_hostile soak_hostile.cc)
