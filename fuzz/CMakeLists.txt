@@ -5,6 +5,7 @@ set(RAPIDPLAN_FUZZ_TARGETS
   fuzz_plan_request       # PlanRequest bytes -> validation -> conversion -> tiny Plan -> reply
   fuzz_check_request      # CheckRequest bytes -> validation -> conversion -> tiny Check -> reply
   fuzz_label_request      # LabelRequest bytes -> validation -> Label's labels = Check's -> columns
+  fuzz_request_walk       # request bytes -> server/parse_cost.h's bound vs protobuf's parse
   fuzz_scene_json         # scenes/scene_json.h, with a write / re-read round trip
   fuzz_trajectory_json    # scenes/trajectory_json.h
   fuzz_depth_png          # scenes/depth_io.h: PNG16 decoding (+ encode round trip)

@@ -1,5 +1,5 @@
 # Proto <-> kernel conversion and validation; the client links it too.
-add_library(rapidplan_wire STATIC wire.cc png_guard.cc)
+add_library(rapidplan_wire STATIC wire.cc png_guard.cc parse_cost.cc)
 find_package(ZLIB REQUIRED)
 target_link_libraries(rapidplan_wire PUBLIC rapidplan_kernels rapidplan_scenes rapidplan_proto
                       PRIVATE ZLIB::ZLIB)

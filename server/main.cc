@@ -226,7 +226,9 @@ int Serve(const rapidplan::ServerFlags& flags,
       });
   const std::unique_ptr<grpc::Service> budgeted = rapidplan::BudgetedService(
       &service, rapidplan::v1::PlanRequest::descriptor()->file()->FindServiceByName("Planner"),
-      &memory, streams);
+      &memory, streams, [&service](const char* rpc, const grpc::Status& status, double ms) {
+        service.CountRefused(rpc, status, ms);
+      });
   int port = 0;
   std::unique_ptr<grpc::Server> server = BuildServer(flags, credentials, budgeted.get(), &port);
   if (!server || port == 0) {

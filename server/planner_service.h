@@ -80,6 +80,10 @@ class PlannerService final : public v1::Planner::Service {
   using LabelStreamRw = grpc::ServerReaderWriterInterface<v1::LabelChunkResult, v1::LabelChunk>;
   grpc::Status PlanStreamOn(grpc::ServerContext* context, PlanStreamRw* stream);
   grpc::Status LabelStreamOn(grpc::ServerContext* context, LabelStreamRw* stream);
+  // Counts a call refused before its handler ran (server/request_budget.h) in the statistics.
+  void CountRefused(const char* rpc, const grpc::Status& status, double ms) {
+    stats_.RecordCall(rpc, StatusCodeName(status.error_code()), ms);
+  }
 
   // The Prometheus exposition text (for the metrics HTTP endpoint).
   std::string PrometheusText() const;

@@ -1,17 +1,23 @@
 // Memory for requests, bounded before they are parsed. gRPC's --max-message-bytes bounds a
 // request's bytes, not what protobuf builds from them: an empty Vec3 is 2 bytes on the wire and
-// ~80 bytes parsed, so a 60 MB Check of empty mesh vertices would need ~2.4 GB before any handler
-// code could look at it. Here every request is first walked on the wire (ParseCostModel, driven
-// by the message's Descriptor, so new fields need no code), which gives an upper bound on what
-// parsing it costs; a call whose bound exceeds the per-call budget, or that would take the
-// server's calls in flight over the per-server budget, is refused with RESOURCE_EXHAUSTED naming
-// the limit, before anything is parsed. Otherwise the request is parsed on a protobuf Arena that
-// is freed in one piece when the call ends, and its bound stays reserved until then.
+// ~70 bytes parsed, so a 60 MB Check of empty mesh vertices would need ~2.2 GB before any handler
+// could look at it. Here every request is first walked on the wire (ParseCostModel,
+// server/parse_cost.h), which bounds what parsing it costs; a call whose bound exceeds the
+// per-call budget, or would take the calls in flight over the per-server budget, is refused with
+// RESOURCE_EXHAUSTED naming the limit before anything is parsed. Otherwise the request is parsed
+// on a protobuf Arena freed in one piece when the call ends, and its bound stays reserved until
+// then. The service's handlers see ordinary messages and need no change; PlanStream-like
+// handlers take a grpc::ServerReaderWriterInterface (StreamMethods).
 //
 //   rapidplan::MemoryBudget budget(per_call_bytes, per_server_bytes);
-//   std::unique_ptr<grpc::Service> served =
-//       rapidplan::BudgetedService(&planner_service, v1::Planner::descriptor(), &budget);
-//   builder.RegisterService(served.get());  // instead of &planner_service
+//   rapidplan::StreamMethods streams;
+//   streams.Add<v1::PlanResponse, v1::PlanRequest>("PlanStream", [&](auto* context, auto* stream) {
+//     return planner.PlanStreamOn(context, stream);
+//   });
+//   std::unique_ptr<grpc::Service> served = rapidplan::BudgetedService(
+//       &planner, v1::PlanRequest::descriptor()->file()->FindServiceByName("Planner"), &budget,
+//       streams);
+//   builder.RegisterService(served.get());  // instead of &planner
 //
 // See docs/server.md ("Memory") for the cost model and the bound it gives.
 #pragma once
@@ -26,54 +32,16 @@
 #include <vector>
 
 #include <google/protobuf/descriptor.h>
-#include <google/protobuf/io/zero_copy_stream.h>
 #include <google/protobuf/message.h>
 #include <grpcpp/impl/service_type.h>
 #include <grpcpp/server_context.h>
 #include <grpcpp/support/byte_buffer.h>
-#include <grpcpp/support/proto_buffer_writer.h>
+#include <grpcpp/impl/codegen/proto_utils.h>
 #include <grpcpp/support/sync_stream.h>
 
+#include "server/parse_cost.h"
+
 namespace rapidplan {
-
-// What parsing a serialised message costs in memory, at most: protobuf 3.21 C++ generated
-// classes on an Arena, 64-bit glibc. Per item found on the wire:
-//   a message (field or repeated element)  its object's size, + 32 as a repeated element
-//                                          (the pointer slot, x4 for the arrays grown and left)
-//   a string or bytes field                its length + 80 (+ 32 as a repeated element)
-//   a repeated scalar element              4 x its in-memory size (arrays grown and left)
-//   a map entry                            its entry message + 64 (the map's node and buckets)
-//   an unknown field                       48 (+ its length + 80 when length-delimited), + 64 the
-//                                          first in each message (UnknownFieldSet, on the heap)
-// plus the top message and kFixedBytes for the arena. Each occurrence of a singular field counts
-// (protobuf merges them: more than it needs, never less).
-class ParseCostModel {
- public:
-  static constexpr uint64_t kFixedBytes = 64 << 10;
-  // Requests are parsed on an Arena with blocks of at most this size (ArenaOptions).
-  static constexpr size_t kArenaMaxBlockBytes = 64 << 10;
-
-  // Prepares the cost of every message type reachable from `roots`.
-  explicit ParseCostModel(const std::vector<const google::protobuf::Descriptor*>& roots);
-
-  // Walks the serialised `type` in `in` and sets `*bytes` to the bound. False when the bytes are
-  // not a well-formed `type` (bad tag, truncated field, nesting deeper than protobuf's 100):
-  // `*error` says what and where. The walk reads every byte once and allocates nothing.
-  bool Estimate(const google::protobuf::Descriptor* type,
-                google::protobuf::io::ZeroCopyInputStream* in, uint64_t* bytes,
-                std::string* error) const;
-  bool Estimate(const google::protobuf::Descriptor* type, const std::string& serialized,
-                uint64_t* bytes, std::string* error) const;
-
- private:
-  struct TypeCost {
-    uint64_t object_bytes = 0;  // sizeof the generated class
-  };
-  void Add(const google::protobuf::Descriptor* type);
-  uint64_t ObjectBytes(const google::protobuf::Descriptor* type) const;
-
-  std::unordered_map<const google::protobuf::Descriptor*, TypeCost> types_;
-};
 
 // The per-call and per-server budgets (--max-call-memory-bytes, --max-server-memory-bytes) and
 // what the calls in flight hold of the latter.
@@ -183,9 +151,13 @@ class StreamMethods {
 // `streams` runs its body there, each message read through a BudgetedStream; other streaming
 // methods run as they are. Register the result with the ServerBuilder instead of `service`,
 // which must outlive it (as must `budget`).
+// `refused`, when set, is told of each unary call refused before its handler (its method's
+// name, the status and the milliseconds the walk and parse took), for the statistics.
+using RefusedCall = std::function<void(const char* method, const grpc::Status&, double ms)>;
 std::unique_ptr<grpc::Service> BudgetedService(grpc::Service* service,
                                                const google::protobuf::ServiceDescriptor* descriptor,
                                                MemoryBudget* budget,
-                                               const StreamMethods& streams = StreamMethods());
+                                               const StreamMethods& streams = StreamMethods(),
+                                               RefusedCall refused = nullptr);
 
 }  // namespace rapidplan

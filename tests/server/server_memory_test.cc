@@ -22,7 +22,8 @@
 #include <gtest/gtest.h>
 
 #include "rapidplan/v1/planner.grpc.pb.h"
-#include "server/request_budget.h"
+#include "server/parse_cost.h"
+#include "server/stats.h"
 #include "tests/support/hostile_requests.h"
 #include "tests/support/server_calls.h"
 #include "tests/support/server_process.h"
@@ -165,6 +166,12 @@ class MemoryProbes : public ::testing::Test {
     }
     EXPECT_LE(growth, kBytesPerRequestByte * probe.bytes.size() + parse_bound)
         << "peak RSS grew " << growth << ", the parse bound is " << parse_bound;
+    if (!probe.stream) {  // counted in the statistics, though no handler ran
+      const std::string method = probe.method.substr(probe.method.rfind('/') + 1);
+      EXPECT_EQ(testing::CallCount(testing::GetStats(c.stub.get()),
+                                   method + "/" + StatusCodeName(probe.code)),
+                1u);
+    }
     // Still serving: a normal Plan.
     v1::PlanResponse reply;
     const grpc::Status plan = testing::CallPlan(c.stub.get(), testing::ScenarioRequest(1), &reply);

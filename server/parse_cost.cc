@@ -1,0 +1,261 @@
+#include "server/parse_cost.h"
+
+#include <algorithm>
+#include <climits>
+#include <functional>
+
+#include <google/protobuf/io/coded_stream.h>
+#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
+#include <google/protobuf/message.h>
+#include <google/protobuf/wire_format_lite.h>
+
+namespace rapidplan {
+namespace {
+
+using google::protobuf::Descriptor;
+using google::protobuf::FieldDescriptor;
+using google::protobuf::io::CodedInputStream;
+using google::protobuf::internal::WireFormatLite;
+
+// The model's constants (request_budget.h).
+constexpr uint64_t kRepeatedSlotBytes = 32;
+constexpr uint64_t kStringBytes = 80;
+constexpr uint64_t kRepeatedScalarFactor = 4;
+constexpr uint64_t kMapNodeBytes = 64;
+constexpr uint64_t kUnknownFieldBytes = 48;
+constexpr uint64_t kUnknownSetBytes = 64;
+constexpr int kMaxDepth = 100;  // protobuf's default recursion limit
+
+// The in-memory size of a scalar field's element.
+uint64_t ScalarBytes(const FieldDescriptor* field) {
+  switch (field->cpp_type()) {
+    case FieldDescriptor::CPPTYPE_BOOL: return 1;
+    case FieldDescriptor::CPPTYPE_INT32:
+    case FieldDescriptor::CPPTYPE_UINT32:
+    case FieldDescriptor::CPPTYPE_FLOAT:
+    case FieldDescriptor::CPPTYPE_ENUM: return 4;
+    default: return 8;
+  }
+}
+
+// Whether a packed run of `field` holds fixed-width elements, and their width on the wire.
+int FixedWireWidth(const FieldDescriptor* field) {
+  switch (field->type()) {
+    case FieldDescriptor::TYPE_FIXED32:
+    case FieldDescriptor::TYPE_SFIXED32:
+    case FieldDescriptor::TYPE_FLOAT: return 4;
+    case FieldDescriptor::TYPE_FIXED64:
+    case FieldDescriptor::TYPE_SFIXED64:
+    case FieldDescriptor::TYPE_DOUBLE: return 8;
+    default: return 0;  // varints
+  }
+}
+
+// One walk over a serialised message (ParseCostModel::Estimate).
+class Walk {
+ public:
+  Walk(CodedInputStream* in, const std::function<uint64_t(const Descriptor*)>& object_bytes)
+      : in_(in), object_bytes_(object_bytes) {}
+
+  uint64_t bytes = 0;
+  std::string error;
+
+  // The fields of one `type` up to the current limit (or the end of the input).
+  bool Message(const Descriptor* type, int depth, const std::string& path) {
+    if (depth > kMaxDepth) return Fail(path + ": nested deeper than " + std::to_string(kMaxDepth));
+    bool unknown_seen = false;
+    for (;;) {
+      const uint32_t tag = in_->ReadTag();
+      if (tag == 0) {
+        if (in_->ConsumedEntireMessage()) return true;
+        return Fail(path + ": invalid tag");
+      }
+      const int number = static_cast<int>(WireFormatLite::GetTagFieldNumber(tag));
+      const WireFormatLite::WireType wire = WireFormatLite::GetTagWireType(tag);
+      if (number == 0) return Fail(path + ": field number 0");
+      const FieldDescriptor* field = type->FindFieldByNumber(number);
+      if (field != nullptr && Known(field, wire, depth, path)) continue;
+      if (!error.empty()) return false;
+      // Not a field of `type`, or not in its wire type: kept as an unknown field.
+      if (!unknown_seen) bytes += kUnknownSetBytes;
+      unknown_seen = true;
+      if (!Unknown(tag, depth, path + "." + std::to_string(number))) return false;
+    }
+  }
+
+ private:
+  bool Fail(const std::string& what) {
+    if (error.empty()) error = what;
+    return false;
+  }
+
+  bool ReadLength(const std::string& where, uint32_t* length) {
+    if (!in_->ReadVarint32(length) || *length > static_cast<uint32_t>(INT32_MAX)) {
+      return Fail(where + ": invalid length");
+    }
+    return true;
+  }
+
+  bool Skip(uint32_t length, const std::string& where) {
+    return in_->Skip(static_cast<int>(length)) || Fail(where + ": truncated");
+  }
+
+  // A sub-message of `length` bytes.
+  bool SubMessage(const Descriptor* type, uint32_t length, int depth, const std::string& where) {
+    const CodedInputStream::Limit limit = in_->PushLimit(static_cast<int>(length));
+    if (!Message(type, depth + 1, where)) return false;
+    if (in_->BytesUntilLimit() != 0) return Fail(where + ": truncated");
+    in_->PopLimit(limit);
+    return true;
+  }
+
+  // A field of the type: false without an error when its wire type is not the field's (the
+  // parser keeps it as an unknown field; the caller counts it so).
+  bool Known(const FieldDescriptor* field, WireFormatLite::WireType wire, int depth,
+             const std::string& path) {
+    const std::string where = path + "." + field->name();
+    const bool repeated = field->is_repeated();
+    const auto natural = WireFormatLite::WireTypeForFieldType(
+        static_cast<WireFormatLite::FieldType>(field->type()));
+    if (field->type() == FieldDescriptor::TYPE_MESSAGE) {
+      if (wire != WireFormatLite::WIRETYPE_LENGTH_DELIMITED) return false;
+      uint32_t length = 0;
+      if (!ReadLength(where, &length)) return false;
+      bytes += object_bytes_(field->message_type());
+      if (repeated) bytes += kRepeatedSlotBytes;
+      if (field->is_map()) bytes += kMapNodeBytes;
+      return SubMessage(field->message_type(), length, depth, where);
+    }
+    if (field->type() == FieldDescriptor::TYPE_STRING ||
+        field->type() == FieldDescriptor::TYPE_BYTES) {
+      if (wire != WireFormatLite::WIRETYPE_LENGTH_DELIMITED) return false;
+      uint32_t length = 0;
+      if (!ReadLength(where, &length)) return false;
+      bytes += length + kStringBytes + (repeated ? kRepeatedSlotBytes : 0);
+      return Skip(length, where);
+    }
+    if (field->type() == FieldDescriptor::TYPE_GROUP) return false;  // none in proto3: unknown
+    if (wire == natural) {
+      if (repeated) bytes += kRepeatedScalarFactor * ScalarBytes(field);
+      return SkipValue(wire, where);
+    }
+    if (!repeated || wire != WireFormatLite::WIRETYPE_LENGTH_DELIMITED) return false;
+    // A packed run.
+    uint32_t length = 0;
+    if (!ReadLength(where, &length)) return false;
+    uint64_t count = 0;
+    if (const int width = FixedWireWidth(field); width > 0) {
+      count = length / static_cast<uint32_t>(width);
+      if (!Skip(length, where)) return false;
+    } else {
+      // One varint ends at each byte without the continuation bit.
+      uint32_t left = length;
+      while (left > 0) {
+        const void* data = nullptr;
+        int size = 0;
+        if (!in_->GetDirectBufferPointer(&data, &size) || size <= 0) return Fail(where + ": truncated");
+        const uint32_t take = std::min<uint32_t>(left, static_cast<uint32_t>(size));
+        const auto* p = static_cast<const unsigned char*>(data);
+        for (uint32_t i = 0; i < take; ++i) count += (p[i] & 0x80) == 0;
+        in_->Skip(static_cast<int>(take));
+        left -= take;
+      }
+    }
+    bytes += kRepeatedScalarFactor * ScalarBytes(field) * count;
+    return true;
+  }
+
+  bool SkipValue(WireFormatLite::WireType wire, const std::string& where) {
+    switch (wire) {
+      case WireFormatLite::WIRETYPE_VARINT: {
+        uint64_t v = 0;
+        return in_->ReadVarint64(&v) || Fail(where + ": invalid varint");
+      }
+      case WireFormatLite::WIRETYPE_FIXED32: return Skip(4, where);
+      case WireFormatLite::WIRETYPE_FIXED64: return Skip(8, where);
+      default: return Fail(where + ": invalid wire type");
+    }
+  }
+
+  // An unknown field (its tag read), as protobuf keeps it in an UnknownFieldSet.
+  bool Unknown(uint32_t tag, int depth, const std::string& where) {
+    bytes += kUnknownFieldBytes;
+    const WireFormatLite::WireType wire = WireFormatLite::GetTagWireType(tag);
+    switch (wire) {
+      case WireFormatLite::WIRETYPE_VARINT:
+      case WireFormatLite::WIRETYPE_FIXED32:
+      case WireFormatLite::WIRETYPE_FIXED64: return SkipValue(wire, where);
+      case WireFormatLite::WIRETYPE_LENGTH_DELIMITED: {
+        uint32_t length = 0;
+        if (!ReadLength(where, &length)) return false;
+        bytes += length + kStringBytes;
+        return Skip(length, where);
+      }
+      case WireFormatLite::WIRETYPE_START_GROUP: {
+        if (depth + 1 > kMaxDepth) return Fail(where + ": nested deeper than " + std::to_string(kMaxDepth));
+        bytes += kUnknownSetBytes;
+        const uint32_t end = WireFormatLite::MakeTag(WireFormatLite::GetTagFieldNumber(tag),
+                                                     WireFormatLite::WIRETYPE_END_GROUP);
+        for (;;) {
+          const uint32_t inner = in_->ReadTag();
+          if (inner == end) return true;
+          if (inner == 0 || WireFormatLite::GetTagFieldNumber(inner) == 0 ||
+              WireFormatLite::GetTagWireType(inner) == WireFormatLite::WIRETYPE_END_GROUP) {
+            return Fail(where + ": unterminated group");
+          }
+          if (!Unknown(inner, depth + 1, where)) return false;
+        }
+      }
+      default: return Fail(where + ": invalid wire type");
+    }
+  }
+
+  CodedInputStream* const in_;
+  const std::function<uint64_t(const Descriptor*)>& object_bytes_;
+};
+
+}  // namespace
+
+// ---------- ParseCostModel ----------
+
+ParseCostModel::ParseCostModel(const std::vector<const Descriptor*>& roots) {
+  for (const Descriptor* root : roots) Add(root);
+}
+
+void ParseCostModel::Add(const Descriptor* type) {
+  if (types_.count(type) != 0) return;
+  TypeCost& cost = types_[type];
+  const google::protobuf::Message* prototype =
+      google::protobuf::MessageFactory::generated_factory()->GetPrototype(type);
+  // An empty message's SpaceUsedLong is its object's size; rounded up to the arena's alignment.
+  cost.object_bytes = prototype ? (prototype->SpaceUsedLong() + 7) / 8 * 8 : 256;
+  for (int i = 0; i < type->field_count(); ++i) {
+    if (const Descriptor* sub = type->field(i)->message_type()) Add(sub);
+  }
+}
+
+uint64_t ParseCostModel::ObjectBytes(const Descriptor* type) const {
+  const auto found = types_.find(type);
+  return found != types_.end() ? found->second.object_bytes : 256;
+}
+
+bool ParseCostModel::Estimate(const Descriptor* type, google::protobuf::io::ZeroCopyInputStream* in,
+                              uint64_t* bytes, std::string* error) const {
+  CodedInputStream coded(in);
+  const std::function<uint64_t(const Descriptor*)> object_bytes = [this](const Descriptor* t) {
+    return ObjectBytes(t);
+  };
+  Walk walk(&coded, object_bytes);
+  const bool ok = walk.Message(type, 0, type->name());
+  *bytes = kFixedBytes + ObjectBytes(type) + walk.bytes;
+  if (!ok) *error = walk.error;
+  return ok;
+}
+
+bool ParseCostModel::Estimate(const Descriptor* type, const std::string& serialized,
+                              uint64_t* bytes, std::string* error) const {
+  google::protobuf::io::ArrayInputStream in(serialized.data(), static_cast<int>(serialized.size()));
+  return Estimate(type, &in, bytes, error);
+}
+
+}  // namespace rapidplan
