@@ -25,6 +25,14 @@ constexpr uint64_t kMapNodeBytes = 64;
 constexpr uint64_t kUnknownFieldBytes = 48;
 constexpr uint64_t kUnknownSetBytes = 64;
 constexpr int kMaxDepth = 100;  // protobuf's default recursion limit
+// protobuf reserves a string's length up to this, then grows it by appending (doubling).
+constexpr uint64_t kSafeStringBytes = 50000000;
+
+// A string or bytes value of `length`: reserved exactly, or beyond kSafeStringBytes grown to
+// twice its length at most while the old buffer is still held.
+uint64_t StringBytes(uint64_t length) {
+  return (length <= kSafeStringBytes ? length : 3 * length) + kStringBytes;
+}
 
 // The in-memory size of a scalar field's element.
 uint64_t ScalarBytes(const FieldDescriptor* field) {
@@ -131,7 +139,7 @@ class Walk {
       if (wire != WireFormatLite::WIRETYPE_LENGTH_DELIMITED) return false;
       uint32_t length = 0;
       if (!ReadLength(where, &length)) return false;
-      bytes += length + kStringBytes + (repeated ? kRepeatedSlotBytes : 0);
+      bytes += StringBytes(length) + (repeated ? kRepeatedSlotBytes : 0);
       return Skip(length, where);
     }
     if (field->type() == FieldDescriptor::TYPE_GROUP) return false;  // none in proto3: unknown
@@ -188,7 +196,7 @@ class Walk {
       case WireFormatLite::WIRETYPE_LENGTH_DELIMITED: {
         uint32_t length = 0;
         if (!ReadLength(where, &length)) return false;
-        bytes += length + kStringBytes;
+        bytes += StringBytes(length);
         return Skip(length, where);
       }
       case WireFormatLite::WIRETYPE_START_GROUP: {

@@ -24,10 +24,12 @@ namespace rapidplan {
 // classes on an Arena, 64-bit glibc. Per item found on the wire:
 //   a message (field or repeated element)  its object's size, + 32 as a repeated element
 //                                          (the pointer slot, x4 for the arrays grown and left)
-//   a string or bytes field                its length + 80 (+ 32 as a repeated element)
+//   a string or bytes field                its length + 80 (3 x its length beyond 50 MB, where
+//                                          protobuf stops reserving and appends), + 32 as a
+//                                          repeated element
 //   a repeated scalar element              4 x its in-memory size (arrays grown and left)
 //   a map entry                            its entry message + 64 (the map's node and buckets)
-//   an unknown field                       48 (+ its length + 80 when length-delimited), + 64 the
+//   an unknown field                       48 (+ a string's cost when length-delimited), + 64 the
 //                                          first in each message (UnknownFieldSet, on the heap)
 // plus the top message and kFixedBytes for the arena. Each occurrence of a singular field counts
 // (protobuf merges them: more than it needs, never less).

@@ -237,6 +237,14 @@ TEST_F(MemoryProbes, LabelOfEmptyObstacles) {
        "--max-call-memory-bytes"});
 }
 
+TEST_F(MemoryProbes, LabelOfSixtyMegabytesOfRows) {
+  // Well-formed and parsed (its bound is ~its size): the handler refuses it (no setup, and more
+  // rows than --max-check-items).
+  const std::string rows(152 * 400000, '\0');
+  Run({"Label, 4e5 rows (61 MB)", "/rapidplan.v1.Planner/Label", Field(2, Field(1, rows)), "setup",
+       grpc::StatusCode::INVALID_ARGUMENT, v1::LabelRequest::descriptor()});
+}
+
 TEST_F(MemoryProbes, PlanBatchOfLargePng16DepthProblems) {
   v1::PlanBatchRequest batch;
   const v1::PlanRequest problem = testing::Png2048DepthRequest(0);
@@ -296,7 +304,21 @@ TEST(ParseCostModel, BoundsWhatTheArenaAllocates) {
   for (int i = 0; i < 100000; ++i) unknown.append("\xa0\x06\x00", 3);
   v1::PlanBatchRequest batch;
   for (int i = 0; i < 50; ++i) *batch.add_problems() = testing::ScenarioRequest(i);
+  // Mesh indices: packed varints of one byte (the repeated array grows from 4 to 10^6 entries),
+  // and 64 meshes of 20000 such each.
+  const std::string indices(1000000, '\x07');
+  std::string meshes;
+  for (int i = 0; i < 64; ++i) meshes += Field(1, Field(7, Field(2, std::string(20000, '\x05'))));
+  // 200000 vertices with x set.
+  std::string vertices;
+  for (int i = 0; i < 200000; ++i) vertices += Field(1, std::string("\x09\0\0\0\0\0\0\xf0\x3f", 9));
   const std::vector<Case> cases = {
+      {"60 MB of rows", &v1::LabelRequest::default_instance(),
+       Field(2, Field(1, std::string(60000000, '\x01')))},
+      {"mesh indices", &v1::CheckRequest::default_instance(),
+       Field(4, Field(1, Field(7, Field(2, indices))))},
+      {"64 meshes of indices", &v1::CheckRequest::default_instance(), Field(4, meshes)},
+      {"vertices", &v1::CheckRequest::default_instance(), Field(4, Field(1, Field(7, vertices)))},
       {"empty vertices", &v1::CheckRequest::default_instance(),
        Field(4, Field(1, Field(7, EmptyElements(100000))))},
       {"empty obstacles", &v1::PlanRequest::default_instance(), Field(5, EmptyElements(100000))},
