@@ -103,8 +103,8 @@ namespace {
 class ParsedRequest {
  public:
   ParsedRequest(const google::protobuf::Message* prototype, const ParseCostModel* model,
-                MemoryBudget* budget, const std::string* rpc)
-      : prototype_(prototype), model_(model), budget_(budget), rpc_(rpc) {}
+                MemoryBudget* budget)
+      : prototype_(prototype), model_(model), budget_(budget) {}
   ~ParsedRequest() {
     arena_.reset();  // the message with it
     if (reserved_ > 0) budget_->Give(reserved_);
@@ -169,7 +169,6 @@ class ParsedRequest {
   const google::protobuf::Message* const prototype_;
   const ParseCostModel* const model_;
   MemoryBudget* const budget_;
-  const std::string* const rpc_;
   std::unique_ptr<google::protobuf::Arena> arena_;
   google::protobuf::Message* message_ = nullptr;
   uint64_t reserved_ = 0;
@@ -212,7 +211,7 @@ class BudgetedUnaryHandler final : public grpc::internal::MethodHandler {
     // runs its destructor when the request is refused.
     const auto start = std::chrono::steady_clock::now();
     auto* request = new (grpc::g_core_codegen_interface->grpc_call_arena_alloc(
-        call, sizeof(ParsedRequest))) ParsedRequest(prototype_, model_, budget_, &rpc_);
+        call, sizeof(ParsedRequest))) ParsedRequest(prototype_, model_, budget_);
     if (grpc::internal::UnaryDeserializeHelper(req, status, request) == nullptr) {
       if (*refused_) {
         (*refused_)(rpc_.c_str(), *status,

@@ -1,10 +1,13 @@
 // End to end, the real rapidplan-server on loopback under a 1 GiB address-space limit
 // (RLIMIT_AS): requests whose parsed form would be many times their bytes (tens of millions of
-// empty sub-messages or unknown fields, as large as --max-message-bytes allows), a PlanBatch of
-// large PNG16 depth images, and the per-server budget. Each is refused with RESOURCE_EXHAUSTED
-// naming its limit, the server stays up and plans a normal request afterwards, and its peak RSS
-// (VmHWM, reset before each probe) grows by at most kBytesPerRequestByte times the request's size
-// (docs/server.md, "Memory"). No timing assertions.
+// empty sub-messages or unknown fields, as large as --max-message-bytes allows; unary calls and
+// stream messages), a 61 MB Label of rows, a PlanBatch of large PNG16 depth images, and the
+// per-server budget. Each is refused (RESOURCE_EXHAUSTED naming its limit; INVALID_ARGUMENT for
+// the two whose handlers refuse them once parsed), the server stays up and plans a normal request
+// afterwards, and its peak RSS (VmHWM, reset before each probe) grows by at most
+// kBytesPerRequestByte times the request's size, plus the walk's bound when it is parsed
+// (docs/server.md, "Memory"). Also the walk's bound against what malloc hands out for the parse.
+// No timing assertions.
 #include <fcntl.h>
 #include <malloc.h>
 #include <signal.h>
@@ -286,6 +289,16 @@ TEST(ServerMemoryBudget, ACallOverTheServersBudgetIsRefusedWhileAnotherHoldsIt) 
   waiter.join();
   // Both gone: the budget is whole again.
   EXPECT_TRUE(RawCall(&generic, "/rapidplan.v1.Planner/Plan", padded).ok());
+}
+
+TEST(ServerMemoryBudget, APerCallBudgetOverThePerServerOneIsAUsageError) {
+  const auto [code, output] = testing::RunServerToExit(
+      RAPIDPLAN_SERVER_BINARY, "--max-call-memory-bytes 300000000 --max-server-memory-bytes 200000000");
+  EXPECT_EQ(code, 2) << output;
+  EXPECT_NE(output.find("--max-call-memory-bytes 300000000 is over --max-server-memory-bytes "
+                        "200000000"),
+            std::string::npos)
+      << output;
 }
 
 // The cost model's bound holds for what protobuf allocates: on an Arena, for the shapes above
