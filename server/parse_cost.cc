@@ -59,109 +59,131 @@ int FixedWireWidth(const FieldDescriptor* field) {
   }
 }
 
-// One walk over a serialised message (ParseCostModel::Estimate).
+// One walk over a serialised message (ParseCostModel::Estimate). The path to the field being
+// read is kept as pointers and numbers; its text is made only for an error.
 class Walk {
  public:
-  Walk(CodedInputStream* in, const std::function<uint64_t(const Descriptor*)>& object_bytes)
-      : in_(in), object_bytes_(object_bytes) {}
+  Walk(CodedInputStream* in, const std::function<uint64_t(const Descriptor*)>& object_bytes,
+       const Descriptor* root)
+      : in_(in), object_bytes_(object_bytes) {
+    path_.push_back({&root->name(), 0});
+  }
 
   uint64_t bytes = 0;
   std::string error;
 
   // The fields of one `type` up to the current limit (or the end of the input).
-  bool Message(const Descriptor* type, int depth, const std::string& path) {
-    if (depth > kMaxDepth) return Fail(path + ": nested deeper than " + std::to_string(kMaxDepth));
+  bool Message(const Descriptor* type, int depth) {
+    if (depth > kMaxDepth) return Fail("nested deeper than " + std::to_string(kMaxDepth));
     bool unknown_seen = false;
     for (;;) {
       const uint32_t tag = in_->ReadTag();
       if (tag == 0) {
         if (in_->ConsumedEntireMessage()) return true;
-        return Fail(path + ": invalid tag");
+        return Fail("invalid tag");
       }
       const int number = static_cast<int>(WireFormatLite::GetTagFieldNumber(tag));
       const WireFormatLite::WireType wire = WireFormatLite::GetTagWireType(tag);
-      if (number == 0) return Fail(path + ": field number 0");
+      if (number == 0) return Fail("field number 0");
       const FieldDescriptor* field = type->FindFieldByNumber(number);
-      if (field != nullptr && Known(field, wire, depth, path)) continue;
+      if (field != nullptr) {
+        const Enter enter(this, &field->name(), 0);
+        if (Known(field, wire, depth)) continue;
+      }
       if (!error.empty()) return false;
       // Not a field of `type`, or not in its wire type: kept as an unknown field.
       if (!unknown_seen) bytes += kUnknownSetBytes;
       unknown_seen = true;
-      if (!Unknown(tag, depth, path + "." + std::to_string(number))) return false;
+      const Enter enter(this, nullptr, number);
+      if (!Unknown(tag, depth)) return false;
     }
   }
 
  private:
+  struct Part {
+    const std::string* name;  // null: an unknown field, by its number
+    int number;
+  };
+  // A field's part of the path while it is read.
+  struct Enter {
+    Enter(Walk* walk, const std::string* name, int number) : walk(walk) {
+      walk->path_.push_back({name, number});
+    }
+    ~Enter() { walk->path_.pop_back(); }
+    Walk* const walk;
+  };
+
   bool Fail(const std::string& what) {
-    if (error.empty()) error = what;
+    if (!error.empty()) return false;
+    for (size_t i = 0; i < path_.size(); ++i) {
+      if (i > 0) error += '.';
+      error += path_[i].name ? *path_[i].name : std::to_string(path_[i].number);
+    }
+    error += ": " + what;
     return false;
   }
 
-  bool ReadLength(const std::string& where, uint32_t* length) {
+  bool ReadLength(uint32_t* length) {
     if (!in_->ReadVarint32(length) || *length > static_cast<uint32_t>(INT32_MAX)) {
-      return Fail(where + ": invalid length");
+      return Fail("invalid length");
     }
     return true;
   }
 
-  bool Skip(uint32_t length, const std::string& where) {
-    return in_->Skip(static_cast<int>(length)) || Fail(where + ": truncated");
-  }
+  bool Skip(uint32_t length) { return in_->Skip(static_cast<int>(length)) || Fail("truncated"); }
 
   // A sub-message of `length` bytes.
-  bool SubMessage(const Descriptor* type, uint32_t length, int depth, const std::string& where) {
+  bool SubMessage(const Descriptor* type, uint32_t length, int depth) {
     const CodedInputStream::Limit limit = in_->PushLimit(static_cast<int>(length));
-    if (!Message(type, depth + 1, where)) return false;
-    if (in_->BytesUntilLimit() != 0) return Fail(where + ": truncated");
+    if (!Message(type, depth + 1)) return false;
+    if (in_->BytesUntilLimit() != 0) return Fail("truncated");
     in_->PopLimit(limit);
     return true;
   }
 
   // A field of the type: false without an error when its wire type is not the field's (the
   // parser keeps it as an unknown field; the caller counts it so).
-  bool Known(const FieldDescriptor* field, WireFormatLite::WireType wire, int depth,
-             const std::string& path) {
-    const std::string where = path + "." + field->name();
+  bool Known(const FieldDescriptor* field, WireFormatLite::WireType wire, int depth) {
     const bool repeated = field->is_repeated();
-    const auto natural = WireFormatLite::WireTypeForFieldType(
-        static_cast<WireFormatLite::FieldType>(field->type()));
     if (field->type() == FieldDescriptor::TYPE_MESSAGE) {
       if (wire != WireFormatLite::WIRETYPE_LENGTH_DELIMITED) return false;
       uint32_t length = 0;
-      if (!ReadLength(where, &length)) return false;
+      if (!ReadLength(&length)) return false;
       bytes += object_bytes_(field->message_type());
       if (repeated) bytes += kRepeatedSlotBytes;
       if (field->is_map()) bytes += kMapNodeBytes;
-      return SubMessage(field->message_type(), length, depth, where);
+      return SubMessage(field->message_type(), length, depth);
     }
     if (field->type() == FieldDescriptor::TYPE_STRING ||
         field->type() == FieldDescriptor::TYPE_BYTES) {
       if (wire != WireFormatLite::WIRETYPE_LENGTH_DELIMITED) return false;
       uint32_t length = 0;
-      if (!ReadLength(where, &length)) return false;
+      if (!ReadLength(&length)) return false;
       bytes += StringBytes(length) + (repeated ? kRepeatedSlotBytes : 0);
-      return Skip(length, where);
+      return Skip(length);
     }
     if (field->type() == FieldDescriptor::TYPE_GROUP) return false;  // none in proto3: unknown
+    const auto natural = WireFormatLite::WireTypeForFieldType(
+        static_cast<WireFormatLite::FieldType>(field->type()));
     if (wire == natural) {
       if (repeated) bytes += kRepeatedScalarFactor * ScalarBytes(field);
-      return SkipValue(wire, where);
+      return SkipValue(wire);
     }
     if (!repeated || wire != WireFormatLite::WIRETYPE_LENGTH_DELIMITED) return false;
     // A packed run.
     uint32_t length = 0;
-    if (!ReadLength(where, &length)) return false;
+    if (!ReadLength(&length)) return false;
     uint64_t count = 0;
     if (const int width = FixedWireWidth(field); width > 0) {
       count = length / static_cast<uint32_t>(width);
-      if (!Skip(length, where)) return false;
+      if (!Skip(length)) return false;
     } else {
       // One varint ends at each byte without the continuation bit.
       uint32_t left = length;
       while (left > 0) {
         const void* data = nullptr;
         int size = 0;
-        if (!in_->GetDirectBufferPointer(&data, &size) || size <= 0) return Fail(where + ": truncated");
+        if (!in_->GetDirectBufferPointer(&data, &size) || size <= 0) return Fail("truncated");
         const uint32_t take = std::min<uint32_t>(left, static_cast<uint32_t>(size));
         const auto* p = static_cast<const unsigned char*>(data);
         for (uint32_t i = 0; i < take; ++i) count += (p[i] & 0x80) == 0;
@@ -173,34 +195,34 @@ class Walk {
     return true;
   }
 
-  bool SkipValue(WireFormatLite::WireType wire, const std::string& where) {
+  bool SkipValue(WireFormatLite::WireType wire) {
     switch (wire) {
       case WireFormatLite::WIRETYPE_VARINT: {
         uint64_t v = 0;
-        return in_->ReadVarint64(&v) || Fail(where + ": invalid varint");
+        return in_->ReadVarint64(&v) || Fail("invalid varint");
       }
-      case WireFormatLite::WIRETYPE_FIXED32: return Skip(4, where);
-      case WireFormatLite::WIRETYPE_FIXED64: return Skip(8, where);
-      default: return Fail(where + ": invalid wire type");
+      case WireFormatLite::WIRETYPE_FIXED32: return Skip(4);
+      case WireFormatLite::WIRETYPE_FIXED64: return Skip(8);
+      default: return Fail("invalid wire type");
     }
   }
 
   // An unknown field (its tag read), as protobuf keeps it in an UnknownFieldSet.
-  bool Unknown(uint32_t tag, int depth, const std::string& where) {
+  bool Unknown(uint32_t tag, int depth) {
     bytes += kUnknownFieldBytes;
     const WireFormatLite::WireType wire = WireFormatLite::GetTagWireType(tag);
     switch (wire) {
       case WireFormatLite::WIRETYPE_VARINT:
       case WireFormatLite::WIRETYPE_FIXED32:
-      case WireFormatLite::WIRETYPE_FIXED64: return SkipValue(wire, where);
+      case WireFormatLite::WIRETYPE_FIXED64: return SkipValue(wire);
       case WireFormatLite::WIRETYPE_LENGTH_DELIMITED: {
         uint32_t length = 0;
-        if (!ReadLength(where, &length)) return false;
+        if (!ReadLength(&length)) return false;
         bytes += StringBytes(length);
-        return Skip(length, where);
+        return Skip(length);
       }
       case WireFormatLite::WIRETYPE_START_GROUP: {
-        if (depth + 1 > kMaxDepth) return Fail(where + ": nested deeper than " + std::to_string(kMaxDepth));
+        if (depth + 1 > kMaxDepth) return Fail("nested deeper than " + std::to_string(kMaxDepth));
         bytes += kUnknownSetBytes;
         const uint32_t end = WireFormatLite::MakeTag(WireFormatLite::GetTagFieldNumber(tag),
                                                      WireFormatLite::WIRETYPE_END_GROUP);
@@ -209,17 +231,19 @@ class Walk {
           if (inner == end) return true;
           if (inner == 0 || WireFormatLite::GetTagFieldNumber(inner) == 0 ||
               WireFormatLite::GetTagWireType(inner) == WireFormatLite::WIRETYPE_END_GROUP) {
-            return Fail(where + ": unterminated group");
+            return Fail("unterminated group");
           }
-          if (!Unknown(inner, depth + 1, where)) return false;
+          const Enter enter(this, nullptr, static_cast<int>(WireFormatLite::GetTagFieldNumber(inner)));
+          if (!Unknown(inner, depth + 1)) return false;
         }
       }
-      default: return Fail(where + ": invalid wire type");
+      default: return Fail("invalid wire type");
     }
   }
 
   CodedInputStream* const in_;
   const std::function<uint64_t(const Descriptor*)>& object_bytes_;
+  std::vector<Part> path_;
 };
 
 }  // namespace
@@ -253,8 +277,8 @@ bool ParseCostModel::Estimate(const Descriptor* type, google::protobuf::io::Zero
   const std::function<uint64_t(const Descriptor*)> object_bytes = [this](const Descriptor* t) {
     return ObjectBytes(t);
   };
-  Walk walk(&coded, object_bytes);
-  const bool ok = walk.Message(type, 0, type->name());
+  Walk walk(&coded, object_bytes, type);
+  const bool ok = walk.Message(type, 0);
   *bytes = kFixedBytes + ObjectBytes(type) + walk.bytes;
   if (!ok) *error = walk.error;
   return ok;
