@@ -145,13 +145,12 @@ class StreamMethods {
 };
 
 // A grpc::Service serving every method of `service`, a generated synchronous service whose
-// methods are those of `descriptor` (v1::Planner::descriptor()), through that service's own
-// handlers: unary requests are walked, checked against `budget` and parsed on an Arena before
+// methods are those of `descriptor` (in order: the descriptor of the proto's service), through
+// that service's own handlers: unary requests are walked, checked against `budget` and parsed on an Arena before
 // the handler runs; the handler's code is unchanged. A bidirectional streaming method named in
 // `streams` runs its body there, each message read through a BudgetedStream; other streaming
 // methods run as they are. Register the result with the ServerBuilder instead of `service`,
-// which must outlive it (as must `budget`).
-// `refused`, when set, is told of each unary call refused before its handler (its method's
+// which must outlive it (as must `budget`). `refused`, when set, is told of each unary call refused before its handler (its method's
 // name, the status and the milliseconds the walk and parse took), for the statistics.
 using RefusedCall = std::function<void(const char* method, const grpc::Status&, double ms)>;
 std::unique_ptr<grpc::Service> BudgetedService(grpc::Service* service,
