@@ -241,10 +241,11 @@ TEST_F(MemoryProbes, LabelOfEmptyObstacles) {
 }
 
 TEST_F(MemoryProbes, LabelOfSixtyMegabytesOfRows) {
-  // Well-formed and parsed (its bound is ~its size): the handler refuses it (no setup, and more
-  // rows than --max-check-items).
+  // Well-formed and parsed (its bound is ~its size): the handler refuses it, counting its rows
+  // before anything else (more than --max-check-items; it has no setup either).
   const std::string rows(152 * 400000, '\0');
-  Run({"Label, 4e5 rows (61 MB)", "/rapidplan.v1.Planner/Label", Field(2, Field(1, rows)), "setup",
+  Run({"Label, 4e5 rows (61 MB)", "/rapidplan.v1.Planner/Label", Field(2, Field(1, rows)),
+       "--max-check-items",
        grpc::StatusCode::INVALID_ARGUMENT, v1::LabelRequest::descriptor()});
 }
 
