@@ -467,22 +467,7 @@ TEST(Faults, BurstFarAboveTheQueueIsRefusedThenServiceRecovers) {
   EXPECT_EQ(CallCount(stats, "Plan/OK"), static_cast<uint64_t>(ok.load()) + 1);
 }
 
-// A unary call with raw bytes as the request message.
-grpc::Status RawCall(grpc::GenericStub* stub, const std::string& method, const std::string& bytes) {
-  grpc::ClientContext context;
-  context.set_deadline(testing::In(10s));
-  grpc::Slice slice(bytes);
-  grpc::ByteBuffer request(&slice, 1), response;
-  grpc::CompletionQueue cq;
-  auto call = stub->PrepareUnaryCall(&context, method, request, &cq);
-  call->StartCall();
-  grpc::Status status;
-  call->Finish(&response, &status, reinterpret_cast<void*>(1));
-  void* tag;
-  bool ok;
-  EXPECT_TRUE(cq.Next(&tag, &ok));
-  return status;
-}
+using testing::RawCall;
 
 TEST(Faults, MalformedAndTruncatedMessagesAreRefusedAndTheServerKeepsServing) {
   ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});

@@ -91,21 +91,7 @@ bool Alive(pid_t pid) {
   return waitpid(pid, &status, WNOHANG) == 0;
 }
 
-grpc::Status RawCall(grpc::GenericStub* stub, const std::string& method, const std::string& bytes) {
-  grpc::ClientContext context;
-  context.set_deadline(testing::In(120s));
-  grpc::Slice slice(bytes);
-  grpc::ByteBuffer request(&slice, 1), response;
-  grpc::CompletionQueue cq;
-  auto call = stub->PrepareUnaryCall(&context, method, request, &cq);
-  call->StartCall();
-  grpc::Status status;
-  call->Finish(&response, &status, reinterpret_cast<void*>(1));
-  void* tag;
-  bool ok;
-  EXPECT_TRUE(cq.Next(&tag, &ok));
-  return status;
-}
+using testing::RawCall;
 
 // One message on a bidirectional stream, then half-close: the stream's status.
 grpc::Status RawStream(grpc::GenericStub* stub, const std::string& method, const std::string& bytes) {

@@ -33,6 +33,26 @@ struct Connection {
   std::unique_ptr<v1::Planner::Stub> stub;
 };
 
+// A unary call of `method` ("/rapidplan.v1.Planner/Check") with raw bytes as the request message
+// (for bytes the typed stubs cannot send); its status.
+inline grpc::Status RawCall(grpc::GenericStub* stub, const std::string& method,
+                            const std::string& bytes,
+                            std::chrono::milliseconds timeout = std::chrono::seconds(120)) {
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + timeout);
+  grpc::Slice slice(bytes);
+  grpc::ByteBuffer request(&slice, 1), response;
+  grpc::CompletionQueue cq;
+  auto call = stub->PrepareUnaryCall(&context, method, request, &cq);
+  call->StartCall();
+  grpc::Status status;
+  call->Finish(&response, &status, reinterpret_cast<void*>(1));
+  void* tag;
+  bool ok;
+  EXPECT_TRUE(cq.Next(&tag, &ok));
+  return status;
+}
+
 // A stopping-prisms problem (100 candidates by default) drawn from `seed`.
 inline v1::PlanRequest ScenarioRequest(uint64_t seed, const char* scenario = "stopping-prisms") {
   v1::PlanRequest request;
