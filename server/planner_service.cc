@@ -579,11 +579,18 @@ struct StreamShared {
   std::optional<StreamFrame> pending;
   uint64_t dropped = 0;  // since the last reply
   bool ended = false;
+  // Set when the session ends while its client still sends: the reader stops after the frame
+  // it is reading, so the session's status is sent rather than a cancellation.
+  bool stop_reading = false;
   std::optional<grpc::Status> error;
   // The last frame's arrival, the last reply or the session's start: idle time is measured
   // from the latest.
   SteadyClock::time_point last_activity = SteadyClock::now();
 };
+
+// How long a PlanStream session ending on shutdown waits for its client's next frame (a
+// camera-rate client sends one every few tens of ms) before it cancels the stream to stop reading.
+constexpr std::chrono::milliseconds kStopReadingGrace{1000};
 
 // Takes the pending frame into `*frame` and the count of frames it replaced into `*dropped`,
 // waiting while none is pending. False when none will come: reading ended, a frame was invalid,
@@ -682,6 +689,10 @@ grpc::Status PlannerService::PlanStreamImpl(
     v1::PlanRequest request;
     uint64_t index = 0;
     while (stream->Read(&request)) {
+      {
+        std::lock_guard<std::mutex> lock(shared.mutex);
+        if (shared.stop_reading) break;  // the session is ending: this frame is not planned
+      }
       StreamFrame frame;
       const Status valid =
           ProblemFromProto(request, &frame.problem, &frame.reply_frame);
@@ -744,13 +755,20 @@ grpc::Status PlannerService::PlanStreamImpl(
     if (stopping_) break;
   }
   // The reader must be done with the stream before the handler returns. It is, once the client
-  // half-closes or the call ends; stop it from waiting on a client that will send no more.
-  bool reader_done;
+  // half-closes or the call ends. On shutdown a client still sending frames lets it stop after
+  // its next frame (within kStopReadingGrace), so the client gets the session's UNAVAILABLE; a
+  // reader still waiting then (a client that sends nothing), or after an idle timeout or a failed
+  // write, is stopped by cancelling the stream, which is all the client then sees.
   {
-    std::lock_guard<std::mutex> lock(shared.mutex);
-    reader_done = shared.ended || shared.error;
+    std::unique_lock<std::mutex> lock(shared.mutex);
+    shared.stop_reading = true;
+    const auto reader_done = [&] { return shared.ended || shared.error.has_value(); };
+    const bool wait = stopping_ && !idle && !write_failed && !context->IsCancelled();
+    if (!(wait && shared.changed.wait_for(lock, kStopReadingGrace, reader_done)) &&
+        !reader_done()) {
+      context->TryCancel();
+    }
   }
-  if (!reader_done) context->TryCancel();
   reader.join();
   if (shared.error) return *shared.error;
   return SessionEnd(idle, stopping_, write_failed, context, options_.stream_idle_timeout_ms,

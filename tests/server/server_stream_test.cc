@@ -215,6 +215,41 @@ TEST_F(StreamTest, SigtermEndsOpenSessions) {
   EXPECT_EQ(WEXITSTATUS(server_.exit_status()), 0);
 }
 
+// SIGTERM while the client keeps sending frames (every 5 ms, 20 ms budgets): the session ends
+// after the frame in hand with the documented UNAVAILABLE "server shutting down", not a
+// cancellation, and the server exits 0.
+TEST_F(StreamTest, SigtermAnswersASessionWhoseClientIsStillSending) {
+  grpc::ClientContext context;
+  context.set_deadline(testing::In(60s));
+  auto stream = stub_->PlanStream(&context);
+  std::atomic<bool> stop_writing{false};
+  std::atomic<uint64_t> sent{0};
+  std::thread writer([&] {
+    for (uint64_t k = 1; !stop_writing; ++k) {
+      v1::PlanRequest frame = testing::TimedRequest(k, 20);
+      frame.set_frame_id(k);
+      if (!stream->Write(frame)) break;
+      ++sent;
+      std::this_thread::sleep_for(5ms);
+    }
+  });
+  v1::PlanResponse reply;
+  ASSERT_TRUE(stream->Read(&reply));
+  kill(server_.pid(), SIGTERM);
+  while (stream->Read(&reply)) {
+  }
+  stop_writing = true;
+  writer.join();
+  const grpc::Status status = stream->Finish();
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::UNAVAILABLE)
+      << status.error_code() << ": " << status.error_message() << " (" << sent << " frames sent)";
+  EXPECT_NE(status.error_message().find("server shutting down"), std::string::npos)
+      << status.error_message();
+  ASSERT_TRUE(server_.WaitForExit(std::chrono::seconds(15)));
+  EXPECT_TRUE(WIFEXITED(server_.exit_status()));
+  EXPECT_EQ(WEXITSTATUS(server_.exit_status()), 0);
+}
+
 TEST_F(StreamTest, ACancelledSessionFreesItsSlot) {
   ServerProcess one(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"});
   ASSERT_FALSE(one.address().empty());
