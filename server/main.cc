@@ -29,6 +29,7 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include "server/listener_guard.h"
 #include "server/log_limit.h"
 #include "server/metrics_http.h"
 #include "server/planner_service.h"
@@ -67,37 +68,6 @@ void RaiseDescriptorLimit() {
                static_cast<uint64_t>(limit.rlim_max));
 }
 
-// Whether the gRPC listener at host:port still accepts: connects, sends the HTTP/2 client preface
-// and waits up to 2 s for any answer (the server's SETTINGS, a TLS alert, or a close). A listener
-// that has stopped accepting (descriptors exhausted) leaves the connection in its backlog,
-// unanswered.
-bool ListenerAnswers(const std::string& host, int port) {
-  addrinfo hints{};
-  hints.ai_family = AF_UNSPEC;
-  hints.ai_socktype = SOCK_STREAM;
-  addrinfo* found = nullptr;
-  std::string name = host;
-  if (name.size() >= 2 && name.front() == '[') name = name.substr(1, name.size() - 2);
-  if (name == "0.0.0.0" || name.empty()) name = "127.0.0.1";
-  if (name == "::") name = "::1";
-  if (getaddrinfo(name.c_str(), std::to_string(port).c_str(), &hints, &found) != 0) return true;
-  bool answered = false;
-  const int fd = socket(found->ai_family, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  if (fd >= 0) {
-    timeval timeout{2, 0};
-    setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &timeout, sizeof timeout);
-    if (connect(fd, found->ai_addr, found->ai_addrlen) == 0) {
-      static const char kPreface[] = "PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n\0\0\0\4\0\0\0\0\0";
-      send(fd, kPreface, sizeof kPreface - 1, MSG_NOSIGNAL);
-      pollfd p{fd, POLLIN, 0};
-      answered = poll(&p, 1, 2000) > 0;
-    }
-    close(fd);
-  }
-  freeaddrinfo(found);
-  return answered;
-}
-
 // gRPC's own log lines (failed handshakes, accept errors) through spdlog, at most 20 a second: a
 // client making handshakes fail must not fill the disk.
 void GrpcLog(gpr_log_func_args* args) {
@@ -123,16 +93,17 @@ constexpr const char* kDescription =
     "A bearer token is read from --token-file or the environment variable RAPIDPLAN_TOKEN.";
 
 // Builds and starts the gRPC server with the service, health checking and reflection on
-// flags.listen; `*port` is the port it listens on (0 when it could not).
+// `listen` (flags.listen, or its port once known when the listener is rebuilt); `*port` is the
+// port it listens on (0 when it could not).
 std::unique_ptr<grpc::Server> BuildServer(
-    const rapidplan::ServerFlags& flags,
+    const rapidplan::ServerFlags& flags, const std::string& listen,
     const std::shared_ptr<grpc::ServerCredentials>& credentials, rapidplan::PlannerService* service,
     int* port) {
   const rapidplan::ServiceOptions& options = flags.service;
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(flags.listen, credentials, port);
+  builder.AddListeningPort(listen, credentials, port);
   builder.SetMaxReceiveMessageSize(static_cast<int>(options.max_message_bytes));
   // A backstop behind the estimate each call makes before its work (--max-reply-bytes).
   builder.SetMaxSendMessageSize(
@@ -147,63 +118,6 @@ std::unique_ptr<grpc::Server> BuildServer(
   return builder.BuildAndStart();
 }
 
-// The listener probe: health follows whether the gRPC port still accepts. A thread connects to
-// host:port every period_ms until Stop(); none when period_ms is 0 or the address is a unix:
-// socket.
-class ListenerProbe {
- public:
-  ListenerProbe(grpc::Server* server, const std::string& listen, std::string host, int port,
-                uint32_t period_ms)
-      : server_(server), host_(std::move(host)), port_(port), period_ms_(period_ms) {
-    if (period_ms_ > 0 && listen.rfind("unix:", 0) != 0) thread_ = std::thread([this] { Run(); });
-  }
-
-  // Asks the thread to stop without waiting for it: a probe in flight takes up to 2 s.
-  void Stop() {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      stopping_ = true;
-    }
-    stop_.notify_all();
-  }
-
-  void Join() {
-    if (thread_.joinable()) thread_.join();
-  }
-
- private:
-  void Run() {
-    bool serving = true;
-    std::unique_lock<std::mutex> lock(mutex_);
-    while (
-        !stop_.wait_for(lock, std::chrono::milliseconds(period_ms_), [&] { return stopping_; })) {
-      lock.unlock();
-      const bool answers = ListenerAnswers(host_, port_);
-      lock.lock();
-      if (answers == serving || stopping_) continue;
-      serving = answers;
-      server_->GetHealthCheckService()->SetServingStatus(serving);
-      if (serving) {
-        spdlog::info("the gRPC listener answers again: health SERVING");
-      } else {
-        spdlog::error(
-            "the gRPC listener on {}:{} does not answer (out of descriptors?): health "
-            "NOT_SERVING",
-            host_, port_);
-      }
-    }
-  }
-
-  grpc::Server* const server_;
-  const std::string host_;
-  const int port_;
-  const uint32_t period_ms_;
-  std::mutex mutex_;
-  std::condition_variable stop_;
-  bool stopping_ = false;
-  std::thread thread_;
-};
-
 // Serves until SIGINT or SIGTERM (blocked in every thread, taken here by sigwait), then lets the
 // calls in flight finish for up to 10 s. Returns the exit status.
 int Serve(const rapidplan::ServerFlags& flags,
@@ -211,16 +125,21 @@ int Serve(const rapidplan::ServerFlags& flags,
           const sigset_t& stop_signals) {
   const rapidplan::ServiceOptions& options = flags.service;
   rapidplan::PlannerService service(options);
-  int port = 0;
-  std::unique_ptr<grpc::Server> server = BuildServer(flags, credentials, &service, &port);
-  if (!server || port == 0) {
+  // The listener probe rebuilds the server on the same port if its listener dies.
+  rapidplan::GuardedServer server(
+      [&](const std::string& listen, int* port) {
+        return BuildServer(flags, listen, credentials, &service, port);
+      },
+      flags.listen, flags.listener_probe_ms);
+  if (!server.Start()) {
     spdlog::error("cannot listen on {}{}", flags.listen,
                   flags.tls() ? " (or the TLS credentials are unusable: are --tls-cert and "
                                 "--tls-key a matching PEM certificate chain and key?)"
                               : "");
     return 1;
   }
-  const std::string host = flags.listen.substr(0, flags.listen.rfind(':'));
+  const std::string& host = server.host();
+  const int port = server.port();
 
   // The metrics line comes before the `listening on` line, which tells readers start-up is done.
   rapidplan::MetricsHttpServer metrics([&service] { return service.PrometheusText(); });
@@ -228,7 +147,7 @@ int Serve(const rapidplan::ServerFlags& flags,
     std::string error;
     if (!metrics.Start(flags.metrics_listen, &error)) {
       spdlog::error("{}", error);
-      server->Shutdown();
+      server.Shutdown(std::chrono::system_clock::now());
       return 1;
     }
     const std::string metrics_host =
@@ -250,15 +169,11 @@ int Serve(const rapidplan::ServerFlags& flags,
   std::printf("listening on %s:%d\n", host.c_str(), port);
   std::fflush(stdout);
 
-  ListenerProbe probe(server.get(), flags.listen, host, port, flags.listener_probe_ms);
   int signal_number = 0;
   sigwait(&stop_signals, &signal_number);
-  probe.Stop();  // joined after the server stops
   spdlog::info("{} received: finishing calls in flight, then stopping", strsignal(signal_number));
   service.BeginShutdown();
-  server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(10));
-  server->Wait();
-  probe.Join();
+  server.Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(10));
   metrics.Stop();
   spdlog::info("rapidplan-server stopped");
   return 0;

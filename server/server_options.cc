@@ -183,7 +183,8 @@ void AddServerFlags(CLI::App* app, ServerFlags* flags) {
   app->add_option("--listener-probe-ms", flags->listener_probe_ms,
                   "how often the server connects to its own gRPC port; while that gets no answer "
                   "within 2 s (the listener stopped accepting, e.g. out of descriptors) health "
-                  "checks say NOT_SERVING; 0: no probe")
+                  "checks say NOT_SERVING, and after two such probes, once descriptors are free, "
+                  "the server listens anew on the port; 0: no probe, no recovery")
       ->check(CLI::Range(0u, 3600u * 1000u))
       ->capture_default_str();
   app->add_option("--metrics-listen", flags->metrics_listen,

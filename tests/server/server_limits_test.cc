@@ -485,6 +485,70 @@ TEST(DescriptorLimits, HealthSaysNotServingWhileTheListenerIsDead) {
   for (int fd : flood) close(fd);
 }
 
+// The flood and the recovery: with 128 descriptors (prlimit on the running server) 200 idle
+// connections make gRPC's accept4 fail with EMFILE, after which gRPC 1.51's listener never accepts
+// again. Once the flood is gone the server listens again by itself: health says SERVING again on
+// the channel that saw NOT_SERVING, and a new connection's call is served.
+TEST(DescriptorLimits, TheServerListensAgainAfterAFlood) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--listener-probe-ms", "200"});
+  ASSERT_FALSE(server.address().empty());
+  auto channel = grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
+  auto status_of = [&] {
+    std::string bytes;
+    testing::HealthCheck(channel, &bytes);
+    return bytes;
+  };
+  const std::string kServing("\x08\x01", 2), kNotServing("\x08\x02", 2);
+  ASSERT_EQ(status_of(), kServing);
+  const rlimit tight{128, 128};
+  ASSERT_EQ(prlimit(server.pid(), RLIMIT_NOFILE, &tight, nullptr), 0);
+  std::vector<int> flood;
+  for (int i = 0; i < 200; ++i) flood.push_back(testing::ConnectLoopback(server.address()));
+  ASSERT_TRUE(Eventually([&] { return status_of() == kNotServing; }));
+  for (int fd : flood) close(fd);
+  EXPECT_TRUE(Eventually([&] { return status_of() == kServing; }));
+  for (int round = 0; round < 3; ++round) {
+    // A channel of its own each round: a new TCP connection, not one shared from gRPC's pool.
+    grpc::ChannelArguments own;
+    own.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
+    auto stub = v1::Planner::NewStub(
+        grpc::CreateCustomChannel(server.address(), grpc::InsecureChannelCredentials(), own));
+    v1::PlanResponse response;
+    EXPECT_OK(testing::CallPlan(stub.get(), testing::ScenarioRequest(round + 1), &response,
+                                10000ms));
+  }
+}
+
+// The same while the flooding client keeps its connections open: the server closes those it
+// accepted after --handshake-timeout-ms, and the rebuild resets those still queued on the dead
+// listener, so it listens again without the flood's help.
+TEST(DescriptorLimits, TheServerListensAgainWhileTheFloodHoldsItsConnections) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--listener-probe-ms", "200",
+                                                 "--handshake-timeout-ms", "2000"});
+  ASSERT_FALSE(server.address().empty());
+  auto channel = grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
+  auto status_of = [&] {
+    std::string bytes;
+    testing::HealthCheck(channel, &bytes);
+    return bytes;
+  };
+  const std::string kServing("\x08\x01", 2), kNotServing("\x08\x02", 2);
+  ASSERT_EQ(status_of(), kServing);
+  const rlimit tight{128, 128};
+  ASSERT_EQ(prlimit(server.pid(), RLIMIT_NOFILE, &tight, nullptr), 0);
+  std::vector<int> flood;
+  for (int i = 0; i < 200; ++i) flood.push_back(testing::ConnectLoopback(server.address()));
+  ASSERT_TRUE(Eventually([&] { return status_of() == kNotServing; }));
+  EXPECT_TRUE(Eventually([&] { return status_of() == kServing; }));
+  grpc::ChannelArguments own;
+  own.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
+  auto stub = v1::Planner::NewStub(
+      grpc::CreateCustomChannel(server.address(), grpc::InsecureChannelCredentials(), own));
+  v1::PlanResponse response;
+  EXPECT_OK(testing::CallPlan(stub.get(), testing::ScenarioRequest(1), &response, 10000ms));
+  for (int fd : flood) close(fd);
+}
+
 // ---------- addresses and logs ----------
 
 // Runs the server with `args` and returns its exit code and output; it should refuse at once.

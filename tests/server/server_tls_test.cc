@@ -2,7 +2,9 @@
 // openssl binary (a CA, a server certificate for localhost / 127.0.0.1, a client certificate), the
 // real server is started with them, and real clients connect over loopback.
 #include <stdlib.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <fstream>
@@ -14,6 +16,7 @@
 #include <grpcpp/security/credentials.h>
 #include <gtest/gtest.h>
 
+#include "tests/support/http.h"
 #include "tests/support/server_calls.h"
 #include "tests/support/server_process.h"
 #include "tests/support/temp_files.h"
@@ -114,6 +117,37 @@ TEST_F(TlsTest, TlsServerRefusesPlaintextAndServesTlsClients) {
   grpc::SslCredentialsOptions options;
   options.pem_root_certs = testing::ReadFile(certificates_->Path("ca.pem"));
   EXPECT_OK(Plan(grpc::CreateChannel(server.address(), grpc::SslCredentials(options))));
+}
+
+// The listener's recovery after a descriptor flood (server_limits_test) holds on a TLS port:
+// the rebuilt server has the same credentials.
+TEST_F(TlsTest, ATlsServerListensAgainAfterAFlood) {
+  ASSERT_TRUE(certificates_->ok()) << "openssl could not make the test certificates";
+  std::vector<std::string> flags = TlsFlags();
+  flags.insert(flags.end(), {"--listener-probe-ms", "200"});
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, flags);
+  ASSERT_FALSE(server.address().empty());
+  const std::shared_ptr<grpc::Channel> channel = TlsChannel(server);
+  auto status_of = [&] {
+    std::string bytes;
+    testing::HealthCheck(channel, &bytes);
+    return bytes;
+  };
+  const std::string kServing("\x08\x01", 2), kNotServing("\x08\x02", 2);
+  ASSERT_EQ(status_of(), kServing);
+  const rlimit tight{128, 128};
+  ASSERT_EQ(prlimit(server.pid(), RLIMIT_NOFILE, &tight, nullptr), 0);
+  std::vector<int> flood;
+  for (int i = 0; i < 200; ++i) flood.push_back(testing::ConnectLoopback(server.address()));
+  ASSERT_TRUE(testing::Eventually([&] { return status_of() == kNotServing; }));
+  for (int fd : flood) close(fd);
+  EXPECT_TRUE(testing::Eventually([&] { return status_of() == kServing; }));
+  grpc::SslCredentialsOptions options;
+  options.pem_root_certs = testing::ReadFile(certificates_->Path("ca.pem"));
+  grpc::ChannelArguments own;  // a new connection, not one from gRPC's shared pool
+  own.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
+  own.SetSslTargetNameOverride("localhost");
+  EXPECT_OK(Plan(grpc::CreateCustomChannel(server.address(), grpc::SslCredentials(options), own)));
 }
 
 TEST_F(TlsTest, MutualTlsRequiresAClientCertificateFromTheGivenCa) {
