@@ -31,6 +31,7 @@
 
 #include "server/listener_guard.h"
 #include "server/log_limit.h"
+#include "server/memory_trim.h"
 #include "server/metrics_http.h"
 #include "server/planner_service.h"
 #include "server/server_options.h"
@@ -169,6 +170,8 @@ int Serve(const rapidplan::ServerFlags& flags,
   std::printf("listening on %s:%d\n", host.c_str(), port);
   std::fflush(stdout);
 
+  // Memory freed after a burst goes back to the kernel (every 10 s, when over 64 MiB is free).
+  rapidplan::FreeMemoryTrimmer trimmer(std::chrono::seconds(10), size_t{64} << 20);
   int signal_number = 0;
   sigwait(&stop_signals, &signal_number);
   spdlog::info("{} received: finishing calls in flight, then stopping", strsignal(signal_number));
