@@ -8,7 +8,7 @@ add_library(rapidplan_service STATIC planner_service.cc label_service.cc admissi
 target_link_libraries(rapidplan_service PUBLIC rapidplan_wire Threads::Threads PRIVATE spdlog::spdlog)
 target_compile_definitions(rapidplan_service PRIVATE RAPIDPLAN_VERSION="${PROJECT_VERSION}")
 
-add_executable(rapidplan-server main.cc server_options.cc listener_guard.cc memory_trim.cc)
+add_executable(rapidplan-server main.cc server_options.cc listener_guard.cc capped_listener.cc memory_trim.cc)
 target_link_libraries(rapidplan-server PRIVATE rapidplan_service gRPC::grpc++_reflection
                       CLI11::CLI11 spdlog::spdlog)
 target_compile_definitions(rapidplan-server PRIVATE RAPIDPLAN_VERSION="${PROJECT_VERSION}")

@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <utility>
 
+#include <grpcpp/server_posix.h>
 #include <spdlog/spdlog.h>
 
 namespace rapidplan {
@@ -114,21 +115,46 @@ std::string HostOf(const std::string& listen) { return listen.substr(0, listen.r
 
 }  // namespace
 
-GuardedServer::GuardedServer(Build build, std::string listen, uint32_t probe_period_ms)
+GuardedServer::GuardedServer(Build build, std::string listen, uint32_t probe_period_ms,
+                             uint32_t max_connections, bool plaintext, uint32_t first_bytes_ms)
     : build_(std::move(build)),
       listen_(std::move(listen)),
       host_(HostOf(listen_)),
-      probe_period_ms_(listen_.rfind("unix:", 0) == 0 ? 0 : probe_period_ms) {}
+      probe_period_ms_(listen_.rfind("unix:", 0) == 0 ? 0 : probe_period_ms),
+      capped_(max_connections > 0 && plaintext && listen_.rfind("unix:", 0) != 0),
+      max_connections_(max_connections),
+      first_bytes_ms_(first_bytes_ms) {}
 
 GuardedServer::~GuardedServer() { Shutdown(std::chrono::system_clock::now()); }
 
 bool GuardedServer::Start() {
   int port = 0;
-  std::unique_ptr<grpc::Server> server = build_(listen_, &port);
-  if (!server || port == 0) return false;
-  port_ = port;
-  current_ = std::move(server);
+  if (capped_) {
+    listener_ = std::make_unique<CappedListener>(max_connections_, first_bytes_ms_,
+                                                 [this](int fd) { return HandOff(fd); });
+    std::string error;
+    if (!listener_->Listen(host_, std::atoi(listen_.substr(listen_.rfind(':') + 1).c_str()),
+                           &error)) {
+      spdlog::error("{}", error);
+      return false;
+    }
+    current_ = build_("", &port);  // no listening port of its own
+    if (!current_) return false;
+    port_ = listener_->port();
+    listener_->Start();
+  } else {
+    current_ = build_(listen_, &port);
+    if (!current_ || port == 0) return false;
+    port_ = port;
+  }
   if (probe_period_ms_ > 0) probe_ = std::thread([this] { Run(); });
+  return true;
+}
+
+bool GuardedServer::HandOff(int fd) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (stopping_ || !current_) return false;
+  grpc::AddInsecureChannelFromFd(current_.get(), fd);
   return true;
 }
 
@@ -138,6 +164,7 @@ void GuardedServer::Shutdown(std::chrono::system_clock::time_point deadline) {
     stopping_ = true;
   }
   stop_.notify_all();
+  if (listener_) listener_->Stop();  // no connection is handed over once stopping_ is set
   // No rebuild starts once stopping_ is set, so current_ is final. A probe in flight takes up to
   // 2 s: it is joined after the server stopped.
   std::unique_ptr<grpc::Server> server;
@@ -191,7 +218,8 @@ void GuardedServer::Run() {
     const bool answers = ListenerAnswers(host_, port_);
     dead_probes = answers ? 0 : dead_probes + 1;
     bool rebuilt = false;
-    if (dead_probes >= kDeadProbesBeforeRebuild && FreeDescriptors() >= kRebuildFreeDescriptors) {
+    if (!capped_ && dead_probes >= kDeadProbesBeforeRebuild &&
+        FreeDescriptors() >= kRebuildFreeDescriptors) {
       rebuilt = Rebuild();
       if (rebuilt) {
         spdlog::warn("the gRPC listener on {}:{} was dead: a new server listens on the port (the "

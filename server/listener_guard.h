@@ -21,6 +21,8 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include "server/capped_listener.h"
+
 namespace rapidplan {
 
 // Whether something listening on host:port accepts connections and answers: connects, sends the
@@ -42,7 +44,12 @@ class GuardedServer {
   using Build = std::function<std::unique_ptr<grpc::Server>(const std::string& listen, int* port)>;
 
   // `listen` as given to --listen; no probe when probe_period_ms is 0 or it is a unix: address.
-  GuardedServer(Build build, std::string listen, uint32_t probe_period_ms);
+  // With max_connections > 0 and `plaintext` on a TCP address the server gets no listening port
+  // of its own: a CappedListener accepts for it (first_bytes_ms: its wait for a connection's
+  // first bytes), and the probe only sets health (that listener does not die).
+  GuardedServer(Build build, std::string listen, uint32_t probe_period_ms,
+                uint32_t max_connections = 0, bool plaintext = false,
+                uint32_t first_bytes_ms = 10000);
   ~GuardedServer();
 
   // Builds the first server; false when it could not listen.
@@ -57,6 +64,8 @@ class GuardedServer {
 
  private:
   void Run();
+  // Gives an accepted connection to the current server (the CappedListener's hand-off).
+  bool HandOff(int fd);
   // Replaces the current server by a new one on the same port; false when it could not be built.
   bool Rebuild();
 
@@ -64,7 +73,11 @@ class GuardedServer {
   const std::string listen_;
   const std::string host_;
   const uint32_t probe_period_ms_;
+  const bool capped_;
+  const uint32_t max_connections_;
+  const uint32_t first_bytes_ms_;
   int port_ = 0;
+  std::unique_ptr<CappedListener> listener_;
 
   std::mutex mutex_;
   std::condition_variable stop_;

@@ -94,8 +94,9 @@ constexpr const char* kDescription =
     "A bearer token is read from --token-file or the environment variable RAPIDPLAN_TOKEN.";
 
 // Builds and starts the gRPC server with the service, health checking and reflection on
-// `listen` (flags.listen, or its port once known when the listener is rebuilt); `*port` is the
-// port it listens on (0 when it could not).
+// `listen` (flags.listen, or its port once known when the listener is rebuilt; none when empty:
+// a CappedListener hands it connections); `*port` is the port it listens on (0 when it could
+// not, or none).
 std::unique_ptr<grpc::Server> BuildServer(
     const rapidplan::ServerFlags& flags, const std::string& listen,
     const std::shared_ptr<grpc::ServerCredentials>& credentials, rapidplan::PlannerService* service,
@@ -104,7 +105,7 @@ std::unique_ptr<grpc::Server> BuildServer(
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(listen, credentials, port);
+  if (!listen.empty()) builder.AddListeningPort(listen, credentials, port);
   builder.SetMaxReceiveMessageSize(static_cast<int>(options.max_message_bytes));
   // A backstop behind the estimate each call makes before its work (--max-reply-bytes).
   builder.SetMaxSendMessageSize(
@@ -131,7 +132,8 @@ int Serve(const rapidplan::ServerFlags& flags,
       [&](const std::string& listen, int* port) {
         return BuildServer(flags, listen, credentials, &service, port);
       },
-      flags.listen, flags.listener_probe_ms);
+      flags.listen, flags.listener_probe_ms, flags.max_connections, !flags.tls(),
+      flags.handshake_timeout_ms);
   if (!server.Start()) {
     spdlog::error("cannot listen on {}{}", flags.listen,
                   flags.tls() ? " (or the TLS credentials are unusable: are --tls-cert and "

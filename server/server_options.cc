@@ -187,6 +187,14 @@ void AddServerFlags(CLI::App* app, ServerFlags* flags) {
                   "the server listens anew on the port; 0: no probe, no recovery")
       ->check(CLI::Range(0u, 3600u * 1000u))
       ->capture_default_str();
+  app->add_option("--max-connections", flags->max_connections,
+                  "plaintext TCP: most connections open at once (and at most the descriptor limit "
+                  "less 64); one more is closed at once, and a connection that sends nothing "
+                  "within --handshake-timeout-ms is closed before gRPC sees it. Not with TLS or "
+                  "unix: (gRPC's own listener, uncapped); 0: gRPC's own listener for plaintext "
+                  "too")
+      ->check(CLI::Range(0u, 10000000u))
+      ->capture_default_str();
   app->add_option("--metrics-listen", flags->metrics_listen,
                   "serve Prometheus text exposition at http://HOST:PORT/metrics (port 0 picks one, "
                   "printed as `metrics on HOST:PORT`); loopback only unless --allow-remote");

@@ -40,6 +40,9 @@ struct ServerFlags {
   uint32_t handshake_timeout_ms = 10000;
   uint32_t max_connection_idle_ms = 300000;
   uint32_t listener_probe_ms = 5000;
+  // Plaintext TCP only: connections open at once (server/capped_listener.h); 0: gRPC's own
+  // listener, uncapped.
+  uint32_t max_connections = 10000;
 
   bool tls() const { return !tls_cert.empty(); }
 };

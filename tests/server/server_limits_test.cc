@@ -462,10 +462,11 @@ TEST(DescriptorLimits, ConnectionsThatNeverHandshakeAreClosed) {
 }
 
 // With the hard limit too low to raise (lowered on the running server with prlimit), a flood
-// exhausts the descriptors: health checks then say NOT_SERVING rather than SERVING over a dead
-// listener.
+// exhausts the descriptors of gRPC's own listener (--max-connections 0; TLS uses it too): health
+// checks then say NOT_SERVING rather than SERVING over a dead listener.
 TEST(DescriptorLimits, HealthSaysNotServingWhileTheListenerIsDead) {
-  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--listener-probe-ms", "200"});
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--listener-probe-ms", "200",
+                                                 "--max-connections", "0"});
   ASSERT_FALSE(server.address().empty());
   auto channel = grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
   // grpc.health.v1.Health/Check of the empty request; the reply's bytes: 08 01 SERVING, 08 02
@@ -485,12 +486,14 @@ TEST(DescriptorLimits, HealthSaysNotServingWhileTheListenerIsDead) {
   for (int fd : flood) close(fd);
 }
 
-// The flood and the recovery: with 128 descriptors (prlimit on the running server) 200 idle
-// connections make gRPC's accept4 fail with EMFILE, after which gRPC 1.51's listener never accepts
-// again. Once the flood is gone the server listens again by itself: health says SERVING again on
-// the channel that saw NOT_SERVING, and a new connection's call is served.
+// The flood and the recovery on gRPC's own listener (--max-connections 0; TLS uses it too): with
+// 128 descriptors (prlimit on the running server) 200 idle connections make gRPC's accept4 fail
+// with EMFILE, after which gRPC 1.51's listener never accepts again. Once the flood is gone the
+// server listens again by itself: health says SERVING again on the channel that saw NOT_SERVING,
+// and a new connection's call is served.
 TEST(DescriptorLimits, TheServerListensAgainAfterAFlood) {
-  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--listener-probe-ms", "200"});
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--listener-probe-ms", "200",
+                                                 "--max-connections", "0"});
   ASSERT_FALSE(server.address().empty());
   auto channel = grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
   auto status_of = [&] {
@@ -524,7 +527,8 @@ TEST(DescriptorLimits, TheServerListensAgainAfterAFlood) {
 // listener, so it listens again without the flood's help.
 TEST(DescriptorLimits, TheServerListensAgainWhileTheFloodHoldsItsConnections) {
   ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--listener-probe-ms", "200",
-                                                 "--handshake-timeout-ms", "2000"});
+                                                 "--handshake-timeout-ms", "2000",
+                                                 "--max-connections", "0"});
   ASSERT_FALSE(server.address().empty());
   auto channel = grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
   auto status_of = [&] {
@@ -544,6 +548,70 @@ TEST(DescriptorLimits, TheServerListensAgainWhileTheFloodHoldsItsConnections) {
   own.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
   auto stub = v1::Planner::NewStub(
       grpc::CreateCustomChannel(server.address(), grpc::InsecureChannelCredentials(), own));
+  v1::PlanResponse response;
+  EXPECT_OK(testing::CallPlan(stub.get(), testing::ScenarioRequest(1), &response, 10000ms));
+  for (int fd : flood) close(fd);
+}
+
+// A new channel of its own: a new TCP connection, not one shared from gRPC's subchannel pool.
+std::unique_ptr<v1::Planner::Stub> FreshStub(const ServerProcess& server) {
+  grpc::ChannelArguments own;
+  own.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
+  return v1::Planner::NewStub(
+      grpc::CreateCustomChannel(server.address(), grpc::InsecureChannelCredentials(), own));
+}
+
+// The plaintext listener with its cap (the default --max-connections, cut to the descriptor
+// limit less 64): under 128 descriptors a flood of 200 idle connections finds 64 places, the
+// rest are closed at once, and the listener never runs out of descriptors: health stays SERVING
+// and, once the flood is gone, a new connection is served at once.
+TEST(DescriptorLimits, TheCapKeepsTheListenerAliveUnderAFlood) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--listener-probe-ms", "200"});
+  ASSERT_FALSE(server.address().empty());
+  auto channel = grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
+  auto status_of = [&] {
+    std::string bytes;
+    testing::HealthCheck(channel, &bytes);
+    return bytes;
+  };
+  const std::string kServing("\x08\x01", 2);
+  ASSERT_EQ(status_of(), kServing);
+  const rlimit tight{128, 128};
+  ASSERT_EQ(prlimit(server.pid(), RLIMIT_NOFILE, &tight, nullptr), 0);
+  std::vector<int> flood;
+  for (int i = 0; i < 200; ++i) flood.push_back(testing::ConnectLoopback(server.address()));
+  // The last one is beyond the cap: closed by the server (an orderly close, 0), not left waiting.
+  timeval timeout{10, 0};
+  setsockopt(flood.back(), SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
+  char byte;
+  EXPECT_EQ(recv(flood.back(), &byte, 1, 0), 0);
+  std::this_thread::sleep_for(1000ms);  // five probes
+  EXPECT_EQ(status_of(), kServing);
+  for (int fd : flood) close(fd);
+  auto stub = FreshStub(server);
+  v1::PlanResponse response;
+  EXPECT_OK(testing::CallPlan(stub.get(), testing::ScenarioRequest(1), &response, 10000ms));
+}
+
+// --max-connections 20: connections beyond 20 are closed at once; those that send nothing are
+// closed after --handshake-timeout-ms (before gRPC sees them), which frees their places for new
+// clients while the flooding client still holds its end.
+TEST(DescriptorLimits, ConnectionsBeyondTheCapAreClosedAndIdleOnesTimeOut) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--max-connections", "20",
+                                                 "--handshake-timeout-ms", "1000"});
+  ASSERT_FALSE(server.address().empty());
+  std::vector<int> flood;
+  for (int i = 0; i < 30; ++i) flood.push_back(testing::ConnectLoopback(server.address()));
+  // Each of them is closed by the server: 10 at once, 20 after the handshake timeout.
+  int closed = 0;
+  for (int fd : flood) {
+    timeval timeout{20, 0};
+    setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
+    char byte;
+    if (recv(fd, &byte, 1, 0) == 0) ++closed;
+  }
+  EXPECT_EQ(closed, 30);
+  auto stub = FreshStub(server);
   v1::PlanResponse response;
   EXPECT_OK(testing::CallPlan(stub.get(), testing::ScenarioRequest(1), &response, 10000ms));
   for (int fd : flood) close(fd);
