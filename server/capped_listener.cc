@@ -25,6 +25,10 @@ namespace {
 
 using SteadyClock = std::chrono::steady_clock;
 
+// What an HTTP/2 client sends first (RFC 9113, 3.4), before its SETTINGS frame.
+constexpr char kPreface[] = "PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n";
+constexpr std::chrono::milliseconds kPartialRecheck{50};
+
 // Refused connections and accept errors: at most a few lines a second.
 LogLimit& ListenerLog() {
   static LogLimit limit(5);
@@ -203,8 +207,10 @@ void CappedListener::Run() {
     auto next = now + std::chrono::seconds(1);
     if (!accepting) next = std::min(next, accept_after_);
     for (const Waiting& w : waiting_) {
-      polled.push_back({w.fd, POLLIN, 0});
-      next = std::min(next, w.until);
+      // A connection with part of the preface in hand stays readable: it is looked at again every
+      // kPartialRecheck instead (poll still reports its hang-up or error).
+      polled.push_back({w.fd, static_cast<short>(w.partial ? 0 : POLLIN), 0});
+      next = std::min(next, w.partial ? now + kPartialRecheck : w.until);
     }
     const auto timeout =
         std::chrono::duration_cast<std::chrono::milliseconds>(next - now).count() + 1;
@@ -214,17 +220,21 @@ void CappedListener::Run() {
     }
     if (stopping_) break;
     now = SteadyClock::now();
-    // Connections waiting for their first bytes: handed over once they come, closed when the
-    // peer hung up or the time is over. (Kept in order; the new ones are appended after.)
+    // Connections waiting for the client's preface: handed over once it is complete (or once
+    // the bytes cannot be one: gRPC then closes the connection), closed when the peer hung up
+    // or the time is over. (Kept in order; the new ones are appended after.)
     std::vector<Waiting> still;
     still.reserve(waiting_.size());
     for (size_t i = 0; i < waiting_.size(); ++i) {
-      const Waiting& w = waiting_[i];
+      Waiting w = waiting_[i];
       const short events = polled[first_waiting + i].revents;
-      char byte;
-      const ssize_t peeked =
-          (events & POLLIN) ? recv(w.fd, &byte, 1, MSG_PEEK | MSG_DONTWAIT) : -1;
-      if (peeked > 0) {
+      char head[sizeof kPreface - 1];
+      const ssize_t peeked = (events & POLLIN) || w.partial
+                                 ? recv(w.fd, head, sizeof head, MSG_PEEK | MSG_DONTWAIT)
+                                 : -1;
+      const bool complete = peeked == static_cast<ssize_t>(sizeof head) ||
+                            (peeked > 0 && std::memcmp(head, kPreface, peeked) != 0);
+      if (complete) {
         const ino_t inode = InodeOf(w.fd);
         if (hand_off_(w.fd)) {
           handed_over_[w.fd] = inode;
@@ -234,6 +244,7 @@ void CappedListener::Run() {
       } else if (peeked == 0 || (events & (POLLERR | POLLHUP | POLLNVAL)) || now >= w.until) {
         close(w.fd);
       } else {
+        w.partial = w.partial || peeked > 0;
         still.push_back(w);
       }
     }

@@ -4,9 +4,11 @@
 //   - caps the connections it has open or handed over at max_connections, and at the soft
 //     RLIMIT_NOFILE less kReserveDescriptors (for the server's own files and sockets); one more
 //     is accepted and closed at once;
-//   - keeps each new connection until its first bytes arrive (an HTTP/2 client sends its preface
-//     first), closing those that send nothing within first_bytes_ms: a flood of idle connections
-//     never reaches gRPC (a connection handed over has no handshake timeout there);
+//   - keeps each new connection until the client's 24-byte HTTP/2 preface has arrived (or bytes
+//     that cannot begin one), closing those that have not sent it within first_bytes_ms: a flood
+//     of idle or trickling connections never reaches gRPC (a connection handed over gets no
+//     handshake timeout there: one that sends its preface and nothing more is held until
+//     --max-connection-idle-ms sends it GOAWAY and closes it);
 //   - when accept fails for want of descriptors or memory, waits 100 ms and accepts again.
 // Connections handed over are counted until their descriptor is closed (checked by its inode).
 // gRPC names the peer of such a connection "fd:N" instead of its address.
@@ -50,6 +52,7 @@ class CappedListener {
   struct Waiting {
     int fd;
     std::chrono::steady_clock::time_point until;
+    bool partial = false;  // part of the client preface has come
   };
   void Run();
   // The cap in force: max_connections_, at most the soft descriptor limit less the reserve.

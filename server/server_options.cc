@@ -189,8 +189,9 @@ void AddServerFlags(CLI::App* app, ServerFlags* flags) {
       ->capture_default_str();
   app->add_option("--max-connections", flags->max_connections,
                   "plaintext TCP: most connections open at once (and at most the descriptor limit "
-                  "less 64); one more is closed at once, and a connection that sends nothing "
-                  "within --handshake-timeout-ms is closed before gRPC sees it. Not with TLS or "
+                  "less 64); one more is closed at once, and a connection that has not sent its "
+                  "HTTP/2 preface within --handshake-timeout-ms is closed before gRPC sees it. "
+                  "Not with TLS or "
                   "unix: (gRPC's own listener, uncapped); 0: gRPC's own listener for plaintext "
                   "too")
       ->check(CLI::Range(0u, 10000000u))

@@ -617,6 +617,28 @@ TEST(DescriptorLimits, ConnectionsBeyondTheCapAreClosedAndIdleOnesTimeOut) {
   for (int fd : flood) close(fd);
 }
 
+// A connection that sends part of the HTTP/2 preface and stops is closed after
+// --handshake-timeout-ms too (the listener waits for the whole preface before gRPC sees it;
+// --max-connection-idle-ms 0 leaves no other bound).
+TEST(DescriptorLimits, AConnectionThatStopsInsideThePrefaceIsClosed) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--handshake-timeout-ms", "500",
+                                                 "--max-connection-idle-ms", "0"});
+  ASSERT_FALSE(server.address().empty());
+  const int fd = testing::ConnectLoopback(server.address());
+  ASSERT_GE(fd, 0);
+  const std::string part = "PRI * HTTP/2.0\r\n";
+  ASSERT_EQ(send(fd, part.data(), part.size(), MSG_NOSIGNAL), static_cast<ssize_t>(part.size()));
+  timeval timeout{20, 0};  // bounds the test; the server closes it long before
+  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
+  char buffer[256];
+  ssize_t n;
+  while ((n = recv(fd, buffer, sizeof buffer, 0)) > 0) {
+  }
+  // Closed (an orderly close, or a reset: the server did not read the bytes), not timed out.
+  EXPECT_TRUE(n == 0 || errno == ECONNRESET) << std::strerror(errno);
+  close(fd);
+}
+
 // ---------- addresses and logs ----------
 
 // Runs the server with `args` and returns its exit code and output; it should refuse at once.
