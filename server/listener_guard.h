@@ -6,7 +6,9 @@
 // again, a new grpc::Server with the same service is built on the same port (gRPC binds with
 // SO_REUSEPORT), the dead listening socket is shut down (the connections queued on it are reset)
 // and the old server is shut down in the background (GOAWAY on its connections, whose clients
-// reconnect to the new one; its calls in flight get up to 10 s).
+// reconnect to the new one; its calls in flight get up to 10 s). That is for gRPC's own listener
+// (TLS, unix:, --max-connections 0); on plaintext TCP a CappedListener accepts for the server
+// instead, which does not die, and the probe only sets health.
 #pragma once
 
 #include <chrono>

@@ -127,7 +127,8 @@ int Serve(const rapidplan::ServerFlags& flags,
           const sigset_t& stop_signals) {
   const rapidplan::ServiceOptions& options = flags.service;
   rapidplan::PlannerService service(options);
-  // The listener probe rebuilds the server on the same port if its listener dies.
+  // Plaintext TCP: a CappedListener accepts for the server (--max-connections). gRPC's own
+  // listener (TLS, unix:): the listener probe rebuilds the server on the port if it dies.
   rapidplan::GuardedServer server(
       [&](const std::string& listen, int* port) {
         return BuildServer(flags, listen, credentials, &service, port);
