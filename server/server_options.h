@@ -43,6 +43,9 @@ struct ServerFlags {
   // Memory for parsing requests (server/request_budget.h): a call's bound and all calls' at once.
   uint64_t max_call_memory_bytes = uint64_t{256} << 20;
   uint64_t max_server_memory_bytes = uint64_t{512} << 20;
+  // Plaintext TCP only: connections open at once (server/capped_listener.h); 0: gRPC's own
+  // listener, uncapped.
+  uint32_t max_connections = 10000;
 
   bool tls() const { return !tls_cert.empty(); }
 };
