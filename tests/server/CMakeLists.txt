@@ -21,9 +21,13 @@ find_package(PNG REQUIRED)
 target_link_libraries(server_limits_test PRIVATE rapidplan_service PNG::PNG ZLIB::ZLIB)
 target_link_libraries(server_memory_test PRIVATE rapidplan_service ZLIB::ZLIB)
 
-# The soak's hostile client (scripts/soak --hostile); not a test.
+# The soak's hostile client (scripts/soak --hostile, and HostileMix below); not a test itself.
 add_executable(soak_hostile soak_hostile.cc)
 target_link_libraries(soak_hostile PRIVATE rapidplan_wire rapidplan_scenes gRPC::grpc++ ZLIB::ZLIB)
+# The hostile mix under RLIMIT_AS 1 GiB (HostileMix in server_memory_test).
+target_compile_definitions(server_memory_test PRIVATE
+                           RAPIDPLAN_HOSTILE_BINARY="$<TARGET_FILE:soak_hostile>")
+add_dependencies(server_memory_test soak_hostile)
 
 # server/wire.h on its own: conversion round trips and the validation rules, no server.
 rapidplan_test(wire_test LABEL unit wire_test.cc LIBS rapidplan_wire rapidplan_scenes)

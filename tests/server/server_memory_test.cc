@@ -14,7 +14,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cstdint>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -28,6 +30,7 @@
 #include "server/parse_cost.h"
 #include "server/stats.h"
 #include "tests/support/hostile_requests.h"
+#include "tests/support/process.h"
 #include "tests/support/server_calls.h"
 #include "tests/support/server_process.h"
 
@@ -354,6 +357,53 @@ TEST(ParseCostModel, BoundsWhatTheArenaAllocates) {
   EXPECT_FALSE(model.Estimate(v1::PlanRequest::descriptor(), std::string("\x2a\x05\x0a\x00", 4),
                               &bound, &error));
   EXPECT_NE(error.find("truncated"), std::string::npos) << error;
+}
+
+// The soak's hostile mix (tests/server/soak_hostile.cc: PNG16 images with 64 MiB of zeros after
+// their rows, PlanBatch calls asking for 1024 x 10000 samples, PlanStream sessions that never
+// send, floods of 1100 idle connections) against the server under RLIMIT_AS 1 GiB, while a
+// normal client plans: every hostile probe gets its refusal, every normal call is answered OK or
+// RESOURCE_EXHAUSTED, and the server is still up and planning at the end.
+TEST(HostileMix, TheServerUnderOneGiBRefusesItAndKeepsPlanning) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY,
+                       {"--threads", "2", "--stream-idle-timeout-ms", "2000"}, {}, "",
+                       kAddressSpace);
+  ASSERT_FALSE(server.address().empty()) << "the server did not start under RLIMIT_AS 1 GiB";
+  testing::ProcessResult hostile;
+  std::atomic<bool> hostile_done{false};
+  std::thread mix([&] {
+    testing::RunOptions options;
+    options.timeout = std::chrono::seconds(120);
+    hostile = testing::RunProcess(
+        {RAPIDPLAN_HOSTILE_BINARY, "--target", server.address(), "--seconds", "15"}, options);
+    hostile_done = true;
+  });
+  Connection c(server);
+  int ok = 0, exhausted = 0, other = 0;
+  std::string first_other;
+  while (!hostile_done) {
+    v1::PlanResponse reply;
+    const grpc::Status status =
+        testing::CallPlan(c.stub.get(), testing::ScenarioRequest(ok + exhausted + other + 1), &reply);
+    if (status.ok()) {
+      ++ok;
+    } else if (status.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED) {
+      ++exhausted;
+    } else if (other++ == 0) {
+      first_other = std::to_string(status.error_code()) + " " + status.error_message();
+    }
+    std::this_thread::sleep_for(20ms);
+  }
+  mix.join();
+  std::printf("[ mix ] normal Plans: %d OK, %d RESOURCE_EXHAUSTED, %d other; hostile: %s",
+              ok, exhausted, other, hostile.out.c_str());
+  EXPECT_EQ(hostile.exit_code, 0) << hostile.output();
+  EXPECT_EQ(other, 0) << first_other;
+  EXPECT_GT(ok, 0);
+  ASSERT_TRUE(Alive(server.pid()));
+  v1::PlanResponse reply;
+  EXPECT_OK(testing::CallPlan(c.stub.get(), testing::ScenarioRequest(1), &reply));
+  std::printf("[ mix ] peak RSS %.1f MiB\n", StatusKiB(server.pid(), "VmHWM") / 1024.0);
 }
 
 }  // namespace
