@@ -145,9 +145,14 @@ grpc::Status PlannerService::LabelStream(
   return LabelStreamOn(context, stream);
 }
 
-grpc::Status PlannerService::LabelStreamOn(grpc::ServerContext* context, LabelStreamRw* stream) {
+grpc::Status PlannerService::LabelStreamOn(grpc::ServerContext* context, LabelStreamRw* stream,
+                                           const std::function<grpc::Status()>& refusal) {
   const auto start = SteadyClock::now();
-  return Finished("LabelStream", start, LabelStreamImpl(context, stream));
+  grpc::Status status = LabelStreamImpl(context, stream);
+  if (refusal) {
+    if (grpc::Status refused = refusal(); !refused.ok()) status = refused;
+  }
+  return Finished("LabelStream", start, status);
 }
 
 grpc::Status PlannerService::LabelStreamImpl(grpc::ServerContext* context, LabelStreamRw* stream) {

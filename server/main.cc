@@ -133,12 +133,12 @@ int Serve(const rapidplan::ServerFlags& flags,
   rapidplan::MemoryBudget memory(flags.max_call_memory_bytes, flags.max_server_memory_bytes);
   rapidplan::StreamMethods streams;
   streams.Add<rapidplan::v1::PlanResponse, rapidplan::v1::PlanRequest>(
-      "PlanStream", [&service](grpc::ServerContext* context, auto* stream) {
-        return service.PlanStreamOn(context, stream);
+      "PlanStream", [&service](grpc::ServerContext* context, auto* stream, const auto& refusal) {
+        return service.PlanStreamOn(context, stream, refusal);
       });
   streams.Add<rapidplan::v1::LabelChunkResult, rapidplan::v1::LabelChunk>(
-      "LabelStream", [&service](grpc::ServerContext* context, auto* stream) {
-        return service.LabelStreamOn(context, stream);
+      "LabelStream", [&service](grpc::ServerContext* context, auto* stream, const auto& refusal) {
+        return service.LabelStreamOn(context, stream, refusal);
       });
   const std::unique_ptr<grpc::Service> budgeted = rapidplan::BudgetedService(
       &service, rapidplan::v1::PlanRequest::descriptor()->file()->FindServiceByName("Planner"),

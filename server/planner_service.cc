@@ -667,10 +667,15 @@ grpc::Status PlannerService::PlanStream(
   return PlanStreamOn(context, stream);
 }
 
-grpc::Status PlannerService::PlanStreamOn(grpc::ServerContext* context, PlanStreamRw* stream) {
+grpc::Status PlannerService::PlanStreamOn(grpc::ServerContext* context, PlanStreamRw* stream,
+                                          const std::function<grpc::Status()>& refusal) {
   const auto start = SteadyClock::now();
-  return Finished("PlanStream", start,
-                  Guarded("PlanStream", context, [&] { return PlanStreamImpl(context, stream); }));
+  grpc::Status status =
+      Guarded("PlanStream", context, [&] { return PlanStreamImpl(context, stream); });
+  if (refusal) {
+    if (grpc::Status refused = refusal(); !refused.ok()) status = refused;
+  }
+  return Finished("PlanStream", start, status);
 }
 
 grpc::Status PlannerService::PlanStreamImpl(grpc::ServerContext* context, PlanStreamRw* stream) {

@@ -78,8 +78,12 @@ class PlannerService final : public v1::Planner::Service {
   // one that bounds each before parsing it (server/request_budget.h).
   using PlanStreamRw = grpc::ServerReaderWriterInterface<v1::PlanResponse, v1::PlanRequest>;
   using LabelStreamRw = grpc::ServerReaderWriterInterface<v1::LabelChunkResult, v1::LabelChunk>;
-  grpc::Status PlanStreamOn(grpc::ServerContext* context, PlanStreamRw* stream);
-  grpc::Status LabelStreamOn(grpc::ServerContext* context, LabelStreamRw* stream);
+  // `refusal`, when given: why the reader refused a message (OK when it did not), the status the
+  // stream ends with and is counted with.
+  grpc::Status PlanStreamOn(grpc::ServerContext* context, PlanStreamRw* stream,
+                            const std::function<grpc::Status()>& refusal = {});
+  grpc::Status LabelStreamOn(grpc::ServerContext* context, LabelStreamRw* stream,
+                             const std::function<grpc::Status()>& refusal = {});
   // Counts a call refused before its handler ran (server/request_budget.h) in the statistics.
   void CountRefused(const char* rpc, const grpc::Status& status, double ms) {
     stats_.RecordCall(rpc, StatusCodeName(status.error_code()), ms);

@@ -11,9 +11,10 @@
 //
 //   rapidplan::MemoryBudget budget(per_call_bytes, per_server_bytes);
 //   rapidplan::StreamMethods streams;
-//   streams.Add<v1::PlanResponse, v1::PlanRequest>("PlanStream", [&](auto* context, auto* stream) {
-//     return planner.PlanStreamOn(context, stream);
-//   });
+//   streams.Add<v1::PlanResponse, v1::PlanRequest>(
+//       "PlanStream", [&](auto* context, auto* stream, const auto& refusal) {
+//         return planner.PlanStreamOn(context, stream, refusal);
+//       });
 //   std::unique_ptr<grpc::Service> served = rapidplan::BudgetedService(
 //       &planner, v1::PlanRequest::descriptor()->file()->FindServiceByName("Planner"), &budget,
 //       streams);
@@ -124,9 +125,12 @@ using RawStreamBody = std::function<grpc::Status(
 // reader-writer: BudgetedService reads their messages through a BudgetedStream.
 class StreamMethods {
  public:
+  // A body gets the stream and its refusal: OK, or why reading ended on a refused message (the
+  // status the call ends with, which the body may count).
   template <class W, class R>
-  using Body =
-      std::function<grpc::Status(grpc::ServerContext*, grpc::ServerReaderWriterInterface<W, R>*)>;
+  using Body = std::function<grpc::Status(grpc::ServerContext*,
+                                          grpc::ServerReaderWriterInterface<W, R>*,
+                                          const std::function<grpc::Status()>& refusal)>;
 
   template <class W, class R>
   void Add(const std::string& method, Body<W, R> body) {
@@ -134,7 +138,7 @@ class StreamMethods {
                              grpc::ServerReaderWriter<grpc::ByteBuffer, grpc::ByteBuffer>* raw,
                              const ParseCostModel* model, MemoryBudget* budget) {
       request_budget_internal::BudgetedStream<W, R> stream(raw, model, budget);
-      const grpc::Status status = body(context, &stream);
+      const grpc::Status status = body(context, &stream, [&stream] { return stream.refusal(); });
       return stream.refusal().ok() ? status : stream.refusal();
     };
   }

@@ -158,11 +158,12 @@ class MemoryProbes : public ::testing::Test {
     }
     EXPECT_LE(growth, kBytesPerRequestByte * probe.bytes.size() + parse_bound)
         << "peak RSS grew " << growth << ", the parse bound is " << parse_bound;
-    if (!probe.stream) {  // counted in the statistics, though no handler ran
+    {  // counted in the statistics under the refusal's code (a unary call's before any handler ran)
       const std::string method = probe.method.substr(probe.method.rfind('/') + 1);
-      EXPECT_EQ(testing::CallCount(testing::GetStats(c.stub.get()),
-                                   method + "/" + StatusCodeName(probe.code)),
-                1u);
+      EXPECT_TRUE(testing::Eventually([&] {
+        return testing::CallCount(testing::GetStats(c.stub.get()),
+                                  method + "/" + StatusCodeName(probe.code)) == 1u;
+      })) << method << "/" << StatusCodeName(probe.code);
     }
     // Still serving: a normal Plan.
     v1::PlanResponse reply;
