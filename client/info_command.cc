@@ -47,6 +47,11 @@ int RunInfoCommand(const InfoOptions& options) {
   PrintLimit("max batch pixels", static_cast<double>(l.max_batch_pixels()), "");
   PrintLimit("max batch obstacles", static_cast<double>(l.max_batch_obstacles()), "");
   PrintLimit("stream idle timeout", l.stream_idle_timeout_ms(), " ms");
+  PrintLimit("max call memory", static_cast<double>(l.max_call_memory_bytes()), " bytes");
+  PrintLimit("max server memory", static_cast<double>(l.max_server_memory_bytes()), " bytes");
+  // 0 is a reported value here: no cap (TLS or a unix: address, or --max-connections 0).
+  if (l.max_connections() > 0) PrintLimit("max connections", l.max_connections(), "");
+  else std::printf("  %-20s none (or not reported)\n", "max connections");
   return 0;
 }
 

@@ -115,13 +115,17 @@ std::string HostOf(const std::string& listen) { return listen.substr(0, listen.r
 
 }  // namespace
 
+bool ListenerIsCapped(const std::string& listen, uint32_t max_connections, bool plaintext) {
+  return max_connections > 0 && plaintext && listen.rfind("unix:", 0) != 0;
+}
+
 GuardedServer::GuardedServer(Build build, std::string listen, uint32_t probe_period_ms,
                              uint32_t max_connections, bool plaintext, uint32_t first_bytes_ms)
     : build_(std::move(build)),
       listen_(std::move(listen)),
       host_(HostOf(listen_)),
       probe_period_ms_(listen_.rfind("unix:", 0) == 0 ? 0 : probe_period_ms),
-      capped_(max_connections > 0 && plaintext && listen_.rfind("unix:", 0) != 0),
+      capped_(ListenerIsCapped(listen_, max_connections, plaintext)),
       max_connections_(max_connections),
       first_bytes_ms_(first_bytes_ms) {}
 

@@ -39,6 +39,10 @@ uint64_t FreeDescriptors();
 // The descriptors of this process's TCP sockets listening on `port`.
 std::vector<int> ListeningSockets(int port);
 
+// Whether a GuardedServer on `listen` caps its connections: max_connections > 0, plaintext, and
+// a TCP address (a CappedListener accepts for it); otherwise gRPC's own listener, uncapped.
+bool ListenerIsCapped(const std::string& listen, uint32_t max_connections, bool plaintext);
+
 class GuardedServer {
  public:
   // Builds and starts a server listening on `listen` (HOST:PORT); `*port` gets the port it

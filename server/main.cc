@@ -130,7 +130,7 @@ int Serve(const rapidplan::ServerFlags& flags,
   const rapidplan::ServiceOptions& options = flags.service;
   rapidplan::PlannerService service(options);
   // The service's methods are served through this one: each request bounded before it is parsed.
-  rapidplan::MemoryBudget memory(flags.max_call_memory_bytes, flags.max_server_memory_bytes);
+  rapidplan::MemoryBudget memory(options.max_call_memory_bytes, options.max_server_memory_bytes);
   rapidplan::StreamMethods streams;
   streams.Add<rapidplan::v1::PlanResponse, rapidplan::v1::PlanRequest>(
       "PlanStream", [&service](grpc::ServerContext* context, auto* stream, const auto& refusal) {

@@ -804,6 +804,9 @@ grpc::Status PlannerService::GetServerInfo(grpc::ServerContext*, const v1::GetSe
   limits->set_max_batch_pixels(options_.max_batch_pixels);
   limits->set_max_batch_obstacles(options_.max_batch_obstacles);
   limits->set_stream_idle_timeout_ms(options_.stream_idle_timeout_ms);
+  limits->set_max_call_memory_bytes(options_.max_call_memory_bytes);
+  limits->set_max_server_memory_bytes(options_.max_server_memory_bytes);
+  limits->set_max_connections(options_.max_connections);
   return Finished("GetServerInfo", start, grpc::Status::OK);
 }
 

@@ -44,6 +44,13 @@ struct ServiceOptions {
   uint64_t max_batch_sample_points = 1000000;
   uint64_t max_batch_pixels = uint64_t{1} << 24;  // depth images' width x height
   uint64_t max_batch_obstacles = uint64_t{1} << 18;
+  // Memory for parsing requests, a call's bound and all calls' at once: enforced before the
+  // service sees a request (server/request_budget.h, set up by server/main.cc), reported here.
+  uint64_t max_call_memory_bytes = uint64_t{256} << 20;
+  uint64_t max_server_memory_bytes = uint64_t{512} << 20;
+  // The listener's cap on open connections (server/capped_listener.h), reported only; 0: none
+  // (TLS, unix: and --max-connections 0 listen through gRPC's own listener).
+  uint32_t max_connections = 0;
   // Taken off the time a call's deadline leaves before planning: a fixed part for serialising and
   // sending the reply, and a fraction for the stragglers (the last block of candidates, a busy
   // core).

@@ -14,6 +14,7 @@
 #include <grpcpp/security/auth_metadata_processor.h>
 
 #include "kernels/text.h"
+#include "server/listener_guard.h"
 
 namespace rapidplan {
 
@@ -154,13 +155,13 @@ void AddServerFlags(CLI::App* app, ServerFlags* flags) {
                   "most obstacles in all problems of one PlanBatch")
       ->check(CLI::Range(uint64_t{0}, uint64_t{1} << 40))
       ->capture_default_str();
-  app->add_option("--max-call-memory-bytes", flags->max_call_memory_bytes,
+  app->add_option("--max-call-memory-bytes", flags->service.max_call_memory_bytes,
                   "most memory one request may need once parsed, bounded from its bytes before "
                   "parsing; a call over it is refused with RESOURCE_EXHAUSTED (streams: each "
                   "message)")
       ->check(CLI::Range(uint64_t{1} << 20, uint64_t{1} << 40))
       ->capture_default_str();
-  app->add_option("--max-server-memory-bytes", flags->max_server_memory_bytes,
+  app->add_option("--max-server-memory-bytes", flags->service.max_server_memory_bytes,
                   "most memory the requests of all calls in flight may need once parsed; a call "
                   "that would exceed it is refused with RESOURCE_EXHAUSTED (retry later)")
       ->check(CLI::Range(uint64_t{1} << 20, uint64_t{1} << 44))
@@ -234,6 +235,8 @@ std::string CheckServerFlags(ServerFlags* flags_out, std::string* token) {
   flags.service.max_queued_calls = flags.max_queued_calls >= 0
                                        ? static_cast<uint32_t>(flags.max_queued_calls)
                                        : 4 * flags.service.threads;
+  flags.service.max_connections =
+      ListenerIsCapped(flags.listen, flags.max_connections, !flags.tls()) ? flags.max_connections : 0;
   for (const auto& [flag, address] :
        {std::pair{"--listen", flags.listen}, std::pair{"--metrics-listen", flags.metrics_listen}}) {
     std::string host, port;
@@ -253,9 +256,10 @@ std::string CheckServerFlags(ServerFlags* flags_out, std::string* token) {
            " is not a loopback address (127.0.0.0/8, ::1, localhost; names are resolved); "
            "pass --allow-remote to serve other hosts";
   }
-  if (flags.max_call_memory_bytes > flags.max_server_memory_bytes) {
-    return "--max-call-memory-bytes " + std::to_string(flags.max_call_memory_bytes) +
-           " is over --max-server-memory-bytes " + std::to_string(flags.max_server_memory_bytes);
+  if (flags.service.max_call_memory_bytes > flags.service.max_server_memory_bytes) {
+    return "--max-call-memory-bytes " + std::to_string(flags.service.max_call_memory_bytes) +
+           " is over --max-server-memory-bytes " +
+           std::to_string(flags.service.max_server_memory_bytes);
   }
   if (flags.tls_cert.empty() != flags.tls_key.empty()) {
     return "--tls-cert and --tls-key go together";

@@ -40,9 +40,6 @@ struct ServerFlags {
   uint32_t handshake_timeout_ms = 10000;
   uint32_t max_connection_idle_ms = 300000;
   uint32_t listener_probe_ms = 5000;
-  // Memory for parsing requests (server/request_budget.h): a call's bound and all calls' at once.
-  uint64_t max_call_memory_bytes = uint64_t{256} << 20;
-  uint64_t max_server_memory_bytes = uint64_t{512} << 20;
   // Plaintext TCP only: connections open at once (server/capped_listener.h); 0: gRPC's own
   // listener, uncapped.
   uint32_t max_connections = 10000;

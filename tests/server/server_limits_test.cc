@@ -239,6 +239,9 @@ TEST(ReplyLimits, RepliesOverMaxReplyBytesAreRefusedBeforeAnyWork) {
     EXPECT_EQ(info.limits().max_batch_pixels(), 1u << 24);
     EXPECT_EQ(info.limits().max_batch_obstacles(), 1u << 18);
     EXPECT_EQ(info.limits().stream_idle_timeout_ms(), 10000u);
+    EXPECT_EQ(info.limits().max_call_memory_bytes(), uint64_t{256} << 20);
+    EXPECT_EQ(info.limits().max_server_memory_bytes(), uint64_t{512} << 20);
+    EXPECT_EQ(info.limits().max_connections(), 10000u);  // plaintext TCP: the capped listener
   }
   v1::PlanRequest request = testing::ScenarioRequest(3);
   request.set_sample_points(10000);
