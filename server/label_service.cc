@@ -83,7 +83,8 @@ uint64_t LabelReplyBytesBound(uint64_t rows, bool ground_truth, bool item_timing
   // feasibility, fast, bounds: a byte each; the ground truth's label and query-limit flag a byte
   // each, clearance and first contact time 8; fast_us 8, ground_truth_us 8. Each bytes field's
   // tag and length, the count, the timings and a chunk's index fit in the fixed part.
-  constexpr uint64_t kFixedBytes = 512;
+  // A depth scene's diagnostics and pixel summary stay under 4096 (as a CheckResponse's).
+  constexpr uint64_t kFixedBytes = 512 + 4096;
   const uint64_t per_row =
       3 + (ground_truth ? 18 : 0) + (item_timings ? (ground_truth ? 16 : 8) : 0);
   return kFixedBytes + per_row * rows;
@@ -132,9 +133,14 @@ grpc::Status PlannerService::LabelImpl(grpc::ServerContext* context,
       static_cast<uint32_t>(problem.threads),
       team_helps ? static_cast<uint32_t>(problem.trajectories.size()) : 1, &slots));
   std::vector<TrajectoryCheck> results;
-  return LabelProblem(context, &problem, /*prepared=*/nullptr, request->setup().item_timings(),
-                      [] { return std::string(); }, &results, response->mutable_results(),
-                      timings);
+  const grpc::Status labelled =
+      LabelProblem(context, &problem, /*prepared=*/nullptr, request->setup().item_timings(),
+                   [] { return std::string(); }, &results, response->mutable_results(), timings);
+  if (labelled.ok() && problem.depth) {
+    DepthSceneReportToProto(*problem.depth->image, DepthCheckerRadius(problem),
+                            response->mutable_diagnostics(), response->mutable_depth_frame());
+  }
+  return labelled;
 }
 
 // ---------- LabelStream ----------
@@ -172,6 +178,7 @@ grpc::Status PlannerService::LabelStreamImpl(grpc::ServerContext* context, Label
   PreparedCheck prepared;
   uint64_t index = 0, first_row = 0;
   int requested_threads = 0;
+  double reported_radius = -1;  // a depth scene's checker radius in the last report sent
   const std::function<std::string()> where = [&] {
     return "chunk " + std::to_string(index) + " (stream rows from " + std::to_string(first_row) +
            "): ";
@@ -231,6 +238,14 @@ grpc::Status PlannerService::LabelStreamImpl(grpc::ServerContext* context, Label
         LabelProblem(context, &problem, problem.depth ? nullptr : &prepared, setup.item_timings(),
                      where, &results, result.mutable_results(), result.mutable_timings());
     if (!labelled.ok()) return labelled;
+    if (problem.depth) {  // the image's report, again only when the checker's radius changed
+      const double radius = DepthCheckerRadius(problem);
+      if (radius != reported_radius) {
+        DepthSceneReportToProto(*problem.depth->image, radius, result.mutable_diagnostics(),
+                                result.mutable_depth_frame());
+        reported_radius = radius;
+      }
+    }
     first_row += problem.trajectories.size();
     ++index;
     if (!stream->Write(result)) {

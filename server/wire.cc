@@ -820,15 +820,23 @@ void DepthSummaryToProto(const DepthSceneSummary& s, v1::DepthFrameSummary* out)
 
 }  // namespace
 
+double DepthCheckerRadius(const CheckProblem& problem) {
+  return DepthCheckRadius(problem) + PyramidChecker::kClearanceMargin;
+}
+
+void DepthSceneReportToProto(const DepthImage& image, double checker_radius,
+                             google::protobuf::RepeatedPtrField<v1::Diagnostic>* diagnostics,
+                             v1::DepthFrameSummary* summary) {
+  DiagnosticsToProto(DepthSceneWarnings(image, checker_radius), diagnostics);
+  DepthSummaryToProto(SummarizeDepthScene(image, checker_radius), summary);
+}
+
 void CheckResultsToProto(const v1::CheckRequest& request, const CheckProblem& problem,
                          const ReplyFrame& frame, const std::vector<TrajectoryCheck>& results,
                          v1::CheckResponse* response) {
   if (problem.depth && problem.depth->image) {
-    const double radius = DepthCheckRadius(problem) + PyramidChecker::kClearanceMargin;
-    DiagnosticsToProto(DepthSceneWarnings(*problem.depth->image, radius),
-                       response->mutable_diagnostics());
-    DepthSummaryToProto(SummarizeDepthScene(*problem.depth->image, radius),
-                        response->mutable_depth_frame());
+    DepthSceneReportToProto(*problem.depth->image, DepthCheckerRadius(problem),
+                            response->mutable_diagnostics(), response->mutable_depth_frame());
   }
   for (size_t i = 0; i < results.size(); ++i) {
     const TrajectoryCheck& r = results[i];

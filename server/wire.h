@@ -109,6 +109,14 @@ Status LabelRowsFromProto(const v1::LabelChunk& chunk, const v1::LabelSetup& set
                           const WireLimits& limits,
                           const std::shared_ptr<const DepthImage>& base_image,
                           CheckProblem* problem, ReplyFrame* reply_frame = nullptr);
+// A depth check's radius: the fast checker's (the vehicle's, enlarged by the largest start
+// offset of `problem`'s trajectories, section 6.2) plus its clearance margin.
+double DepthCheckerRadius(const CheckProblem& problem);
+// A depth image's warnings and pixel summary for a checker sphere of `checker_radius`, as a
+// CheckResponse, LabelResponse or LabelChunkResult carries them.
+void DepthSceneReportToProto(const DepthImage& image, double checker_radius,
+                             google::protobuf::RepeatedPtrField<v1::Diagnostic>* diagnostics,
+                             v1::DepthFrameSummary* summary);
 // The results as columns (item timings only when asked). Rows: scenes/trajectory_rows.h.
 void LabelResultsToProto(const CheckProblem& problem, const std::vector<TrajectoryCheck>& results,
                          bool item_timings, v1::LabelColumns* out);

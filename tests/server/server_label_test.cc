@@ -331,6 +331,15 @@ TEST_F(LabelTest, DepthSceneLabelGivesCheckLabels) {
     }
     EXPECT_GT(free, 0);  // the comparison covers both labels
     EXPECT_LT(free, 200);
+    // The image's report, as Check's.
+    ASSERT_TRUE(response.has_depth_frame());
+    EXPECT_GT(response.depth_frame().known_free_radius(), 0);
+    EXPECT_EQ(response.depth_frame().SerializeAsString(), expected.depth_frame().SerializeAsString());
+    ASSERT_EQ(response.diagnostics_size(), expected.diagnostics_size());
+    for (int k = 0; k < response.diagnostics_size(); ++k) {
+      EXPECT_EQ(response.diagnostics(k).SerializeAsString(),
+                expected.diagnostics(k).SerializeAsString());
+    }
   }
 }
 
@@ -369,11 +378,20 @@ TEST_F(LabelTest, DepthStreamGivesCheckLabelsPerChunk) {
   const grpc::Status status = Stream(Chunks(job, SetupFor(whole), 100), &results);
   ASSERT_OK(status);
   ASSERT_EQ(results.size(), 3u);
+  // Every chunk's trajectories start at the focal point: one checker radius, so the image's
+  // report comes with the first chunk only.
+  EXPECT_TRUE(results[0].has_depth_frame());
+  EXPECT_FALSE(results[1].has_depth_frame());
+  EXPECT_FALSE(results[2].has_depth_frame());
   for (const v1::LabelChunkResult& r : results) {
     Job part = job;
     part.trajectories.assign(job.trajectories.begin() + r.first_row(),
                              job.trajectories.begin() + r.first_row() + r.results().count());
     const v1::CheckResponse expected = CallCheck(CheckRequestFor(part, false));
+    if (r.has_depth_frame()) {
+      EXPECT_EQ(r.depth_frame().SerializeAsString(), expected.depth_frame().SerializeAsString());
+      EXPECT_EQ(r.diagnostics_size(), expected.diagnostics_size());
+    }
     for (size_t i = 0; i < r.results().count(); ++i) {
       ExpectSameAsCheck(expected.results(static_cast<int>(i)), r.results(), i, false,
                         "chunk " + std::to_string(r.chunk_index()) + " row " + std::to_string(i));
@@ -406,6 +424,12 @@ TEST_F(LabelTest, DepthOffsetsPerChunkGiveCheckLabels) {
       part.trajectories.assign(job.trajectories.begin() + r.first_row(),
                                job.trajectories.begin() + r.first_row() + r.results().count());
       const v1::CheckResponse chunk_expected = CallCheck(CheckRequestFor(part, ground_truth));
+      // Chunk 0 (no offsets) and chunks with offsets of their own have radii of their own: each
+      // reports the image as a Check of the chunk does.
+      EXPECT_TRUE(r.has_depth_frame()) << "chunk " << r.chunk_index();
+      EXPECT_EQ(r.depth_frame().SerializeAsString(),
+                chunk_expected.depth_frame().SerializeAsString());
+      EXPECT_EQ(r.diagnostics_size(), chunk_expected.diagnostics_size());
       for (size_t i = 0; i < r.results().count(); ++i) {
         ExpectSameAsCheck(chunk_expected.results(static_cast<int>(i)), r.results(), i, ground_truth,
                           "chunk " + std::to_string(r.chunk_index()) + " row " + std::to_string(i));
@@ -710,7 +734,7 @@ TEST(LabelLimitsTest, ReplyOverMaxReplyBytesIsRefusedNamingTheEstimate) {
   request.mutable_trajectories()->set_data(data);
   grpc::Status status = call(&response);
   ASSERT_EQ(status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << status.error_message();
-  for (const char* part : {"2000 rows", "the ground truth's columns", "42512 bytes",
+  for (const char* part : {"2000 rows", "the ground truth's columns", "46608 bytes",
                            "--max-reply-bytes", "20000"}) {
     EXPECT_NE(status.error_message().find(part), std::string::npos)
         << "'" << status.error_message() << "' lacks '" << part << "'";
