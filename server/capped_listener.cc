@@ -41,6 +41,8 @@ ino_t InodeOf(int fd) {
   return s.st_ino;
 }
 
+}  // namespace
+
 int BoundPort(int fd) {
   sockaddr_storage address{};
   socklen_t size = sizeof address;
@@ -53,8 +55,6 @@ int BoundPort(int fd) {
   }
   return 0;
 }
-
-}  // namespace
 
 CappedListener::CappedListener(uint32_t max_connections, uint32_t first_bytes_ms,
                                HandOff hand_off)

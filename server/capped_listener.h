@@ -75,4 +75,7 @@ class CappedListener {
   uint64_t refused_ = 0;
 };
 
+// The TCP port socket `fd` is bound to (IPv4 or IPv6); 0 when it is not bound to one.
+int BoundPort(int fd);
+
 }  // namespace rapidplan

@@ -14,6 +14,8 @@
 #include <grpcpp/server_posix.h>
 #include <spdlog/spdlog.h>
 
+#include "server/capped_listener.h"
+
 namespace rapidplan {
 
 bool ListenerAnswers(const std::string& host, int port) {
@@ -68,16 +70,7 @@ int ListeningPort(int fd) {
   int type = 0;
   size = sizeof type;
   if (getsockopt(fd, SOL_SOCKET, SO_TYPE, &type, &size) != 0 || type != SOCK_STREAM) return 0;
-  sockaddr_storage address{};
-  size = sizeof address;
-  if (getsockname(fd, reinterpret_cast<sockaddr*>(&address), &size) != 0) return 0;
-  if (address.ss_family == AF_INET) {
-    return ntohs(reinterpret_cast<const sockaddr_in*>(&address)->sin_port);
-  }
-  if (address.ss_family == AF_INET6) {
-    return ntohs(reinterpret_cast<const sockaddr_in6*>(&address)->sin6_port);
-  }
-  return 0;
+  return BoundPort(fd);
 }
 
 }  // namespace

@@ -559,17 +559,11 @@ TEST(DescriptorLimits, HealthSaysNotServingWhileTheListenerIsDead) {
   auto channel = grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
   // grpc.health.v1.Health/Check of the empty request; the reply's bytes: 08 01 SERVING, 08 02
   // NOT_SERVING ("" when the call fails).
-  auto status_of = [&] {
-    std::string bytes;
-    testing::HealthCheck(channel, &bytes);
-    return bytes;
-  };
-  const std::string kServing("\x08\x01", 2), kNotServing("\x08\x02", 2);
+  auto status_of = [&] { return testing::HealthStatus(channel); };
+  const std::string kServing = "SERVING", kNotServing = "NOT_SERVING";
   ASSERT_EQ(status_of(), kServing);
-  const rlimit tight{128, 128};
-  ASSERT_EQ(prlimit(server.pid(), RLIMIT_NOFILE, &tight, nullptr), 0);
   std::vector<int> flood;
-  for (int i = 0; i < 200; ++i) flood.push_back(testing::ConnectLoopback(server.address()));
+  ASSERT_TRUE(testing::FloodUnderLimit(server.pid(), server.address(), 128, 200, &flood));
   EXPECT_TRUE(Eventually([&] { return status_of() == kNotServing; }));
   for (int fd : flood) close(fd);
 }
@@ -584,17 +578,11 @@ TEST(DescriptorLimits, TheServerListensAgainAfterAFlood) {
                                                  "--max-connections", "0"});
   ASSERT_FALSE(server.address().empty());
   auto channel = grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
-  auto status_of = [&] {
-    std::string bytes;
-    testing::HealthCheck(channel, &bytes);
-    return bytes;
-  };
-  const std::string kServing("\x08\x01", 2), kNotServing("\x08\x02", 2);
+  auto status_of = [&] { return testing::HealthStatus(channel); };
+  const std::string kServing = "SERVING", kNotServing = "NOT_SERVING";
   ASSERT_EQ(status_of(), kServing);
-  const rlimit tight{128, 128};
-  ASSERT_EQ(prlimit(server.pid(), RLIMIT_NOFILE, &tight, nullptr), 0);
   std::vector<int> flood;
-  for (int i = 0; i < 200; ++i) flood.push_back(testing::ConnectLoopback(server.address()));
+  ASSERT_TRUE(testing::FloodUnderLimit(server.pid(), server.address(), 128, 200, &flood));
   ASSERT_TRUE(Eventually([&] { return status_of() == kNotServing; }));
   for (int fd : flood) close(fd);
   EXPECT_TRUE(Eventually([&] { return status_of() == kServing; }));
@@ -619,17 +607,11 @@ TEST(DescriptorLimits, TheServerListensAgainWhileTheFloodHoldsItsConnections) {
                                                  "--max-connections", "0"});
   ASSERT_FALSE(server.address().empty());
   auto channel = grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
-  auto status_of = [&] {
-    std::string bytes;
-    testing::HealthCheck(channel, &bytes);
-    return bytes;
-  };
-  const std::string kServing("\x08\x01", 2), kNotServing("\x08\x02", 2);
+  auto status_of = [&] { return testing::HealthStatus(channel); };
+  const std::string kServing = "SERVING", kNotServing = "NOT_SERVING";
   ASSERT_EQ(status_of(), kServing);
-  const rlimit tight{128, 128};
-  ASSERT_EQ(prlimit(server.pid(), RLIMIT_NOFILE, &tight, nullptr), 0);
   std::vector<int> flood;
-  for (int i = 0; i < 200; ++i) flood.push_back(testing::ConnectLoopback(server.address()));
+  ASSERT_TRUE(testing::FloodUnderLimit(server.pid(), server.address(), 128, 200, &flood));
   ASSERT_TRUE(Eventually([&] { return status_of() == kNotServing; }));
   EXPECT_TRUE(Eventually([&] { return status_of() == kServing; }));
   grpc::ChannelArguments own;
@@ -657,17 +639,11 @@ TEST(DescriptorLimits, TheCapKeepsTheListenerAliveUnderAFlood) {
   ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1", "--listener-probe-ms", "200"});
   ASSERT_FALSE(server.address().empty());
   auto channel = grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
-  auto status_of = [&] {
-    std::string bytes;
-    testing::HealthCheck(channel, &bytes);
-    return bytes;
-  };
-  const std::string kServing("\x08\x01", 2);
+  auto status_of = [&] { return testing::HealthStatus(channel); };
+  const std::string kServing = "SERVING";
   ASSERT_EQ(status_of(), kServing);
-  const rlimit tight{128, 128};
-  ASSERT_EQ(prlimit(server.pid(), RLIMIT_NOFILE, &tight, nullptr), 0);
   std::vector<int> flood;
-  for (int i = 0; i < 200; ++i) flood.push_back(testing::ConnectLoopback(server.address()));
+  ASSERT_TRUE(testing::FloodUnderLimit(server.pid(), server.address(), 128, 200, &flood));
   // The last one is beyond the cap: closed by the server (an orderly close, 0), not left waiting.
   timeval timeout{10, 0};
   setsockopt(flood.back(), SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);

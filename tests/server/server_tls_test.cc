@@ -128,17 +128,11 @@ TEST_F(TlsTest, ATlsServerListensAgainAfterAFlood) {
   ServerProcess server(RAPIDPLAN_SERVER_BINARY, flags);
   ASSERT_FALSE(server.address().empty());
   const std::shared_ptr<grpc::Channel> channel = TlsChannel(server);
-  auto status_of = [&] {
-    std::string bytes;
-    testing::HealthCheck(channel, &bytes);
-    return bytes;
-  };
-  const std::string kServing("\x08\x01", 2), kNotServing("\x08\x02", 2);
+  auto status_of = [&] { return testing::HealthStatus(channel); };
+  const std::string kServing = "SERVING", kNotServing = "NOT_SERVING";
   ASSERT_EQ(status_of(), kServing);
-  const rlimit tight{128, 128};
-  ASSERT_EQ(prlimit(server.pid(), RLIMIT_NOFILE, &tight, nullptr), 0);
   std::vector<int> flood;
-  for (int i = 0; i < 200; ++i) flood.push_back(testing::ConnectLoopback(server.address()));
+  ASSERT_TRUE(testing::FloodUnderLimit(server.pid(), server.address(), 128, 200, &flood));
   ASSERT_TRUE(testing::Eventually([&] { return status_of() == kNotServing; }));
   for (int fd : flood) close(fd);
   EXPECT_TRUE(testing::Eventually([&] { return status_of() == kServing; }));

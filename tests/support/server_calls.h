@@ -5,6 +5,8 @@
 //   EXPECT_OK(testing::CallPlan(c.stub.get(), testing::ScenarioRequest(1), &response));
 #pragma once
 
+#include <sys/resource.h>
+
 #include <chrono>
 #include <functional>
 #include <memory>
@@ -51,6 +53,21 @@ inline grpc::Status RawCall(grpc::GenericStub* stub, const std::string& method,
   bool ok;
   EXPECT_TRUE(cq.Next(&tag, &ok));
   return status;
+}
+
+// The health service's status for the whole server on `channel` (HealthCheck): "SERVING",
+// "NOT_SERVING", or "" when the call failed.
+inline std::string HealthStatus(const std::shared_ptr<grpc::Channel>& channel);
+
+// Lowers a running server's descriptor limit to `limit` (prlimit, soft and hard), then opens
+// `count` idle loopback connections to `address` into `flood`: a flood that exhausts the
+// descriptors. False when the limit could not be lowered.
+inline bool FloodUnderLimit(pid_t pid, const std::string& address, rlim_t limit, int count,
+                            std::vector<int>* flood) {
+  const rlimit tight{limit, limit};
+  if (prlimit(pid, RLIMIT_NOFILE, &tight, nullptr) != 0) return false;
+  for (int i = 0; i < count; ++i) flood->push_back(ConnectLoopback(address));
+  return true;
 }
 
 // A stopping-prisms problem (100 candidates by default) drawn from `seed`.
@@ -122,6 +139,14 @@ inline grpc::Status HealthCheck(const std::shared_ptr<grpc::Channel>& channel, s
     for (const auto& slice : slices) reply->append(reinterpret_cast<const char*>(slice.begin()), slice.size());
   }
   return status;
+}
+
+inline std::string HealthStatus(const std::shared_ptr<grpc::Channel>& channel) {
+  std::string bytes;
+  HealthCheck(channel, &bytes);
+  if (bytes == std::string("\x08\x01", 2)) return "SERVING";
+  if (bytes == std::string("\x08\x02", 2)) return "NOT_SERVING";
+  return bytes;
 }
 
 inline v1::ServerStats GetStats(v1::Planner::Stub* stub) {
