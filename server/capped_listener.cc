@@ -28,6 +28,9 @@ using SteadyClock = std::chrono::steady_clock;
 // What an HTTP/2 client sends first (RFC 9113, 3.4), before its SETTINGS frame.
 constexpr char kPreface[] = "PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n";
 constexpr std::chrono::milliseconds kPartialRecheck{50};
+// Connections accepted in one pass of the loop, at most: a reconnect flood at the cap must not
+// keep the thread from the connections waiting for their preface.
+constexpr int kAcceptsPerPass = 64;
 
 // Refused connections and accept errors: at most a few lines a second.
 LogLimit& ListenerLog() {
@@ -159,7 +162,9 @@ uint64_t CappedListener::LiveHandedOver() {
 }
 
 void CappedListener::Accept(int listen_fd, SteadyClock::time_point now) {
-  for (;;) {
+  // The handed-over connections are recounted (an fstat each) at most once a pass.
+  bool recounted = false;
+  for (int accepted = 0; accepted < kAcceptsPerPass; ++accepted) {
     const int fd = accept4(listen_fd, nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
     if (fd < 0) {
       if (errno == EINTR || errno == ECONNABORTED) continue;
@@ -174,8 +179,11 @@ void CappedListener::Accept(int listen_fd, SteadyClock::time_point now) {
       return;
     }
     const uint64_t cap = Cap();
-    if (waiting_.size() + handed_over_.size() >= cap &&
-        waiting_.size() + LiveHandedOver() >= cap) {
+    if (waiting_.size() + handed_over_.size() >= cap && !recounted) {
+      LiveHandedOver();
+      recounted = true;
+    }
+    if (waiting_.size() + handed_over_.size() >= cap) {
       close(fd);
       ++refused_;
       std::string note;
@@ -216,7 +224,15 @@ void CappedListener::Run() {
         std::chrono::duration_cast<std::chrono::milliseconds>(next - now).count() + 1;
     if (poll(polled.data(), polled.size(), static_cast<int>(std::max<int64_t>(timeout, 0))) < 0 &&
         errno != EINTR) {
-      break;
+      // Out of memory, most likely: the listener must not end (its port would stay bound with
+      // nobody accepting). Try again shortly.
+      std::string note;
+      if (ListenerLog().Allow(&note)) {
+        spdlog::error("waiting for connections: {}; trying again in 100 ms{}",
+                      std::strerror(errno), note);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      continue;
     }
     if (stopping_) break;
     now = SteadyClock::now();

@@ -68,8 +68,9 @@ grpc::Status ReadStreamMessage(const ParseCostModel& model, MemoryBudget* budget
                             std::to_string(budget->per_call()) + " (" + MiB(budget->per_call()) +
                             "): send fewer or larger elements");
   }
-  // The handler reuses its message, which keeps what its largest one allocated: the stream holds
-  // the largest bound until it ends.
+  // The handler's message holds the current one's contents (below), and what the handler kept of
+  // earlier ones (a LabelStream's setup) is within their bounds: the stream holds the largest
+  // bound until it ends.
   if (bound > *held) {
     if (!budget->TryTake(bound - *held)) {
       return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
@@ -81,11 +82,16 @@ grpc::Status ReadStreamMessage(const ParseCostModel& model, MemoryBudget* budget
     *held = bound;
   }
   try {
+    // Parsed into a fresh message, then swapped in: the handler's message then holds this one's
+    // contents only (a message parsed into in place keeps every field's largest capacity so far,
+    // which the largest single bound would not cover).
+    std::unique_ptr<google::protobuf::Message> fresh(message->New());
     grpc::ProtoBufferReader reader(bytes);
-    if (!message->ParseFromZeroCopyStream(&reader)) {
+    if (!fresh->ParseFromZeroCopyStream(&reader)) {
       return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
                           which + " is not a valid " + message->GetDescriptor()->full_name());
     }
+    message->GetReflection()->Swap(message, fresh.get());
   } catch (const std::bad_alloc&) {
     return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
                         "the server ran out of memory parsing " + which + "; retry later or send less");
@@ -114,11 +120,19 @@ class ParsedRequest {
 
   google::protobuf::Message* message() const { return message_; }
 
-  // Walks `buffer`, reserves its bound and parses it.
+  // Walks `buffer`, reserves its bound and parses it. The bytes are freed on every path, as
+  // gRPC's own deserialisation frees them (the caller only releases the buffer).
   grpc::Status Parse(grpc::ByteBuffer* buffer) {
     if (buffer == nullptr || !buffer->Valid()) {
       return grpc::Status(grpc::StatusCode::INTERNAL, "no request message");
     }
+    grpc::Status status = WalkReserveAndParse(buffer);
+    buffer->Clear();  // the bytes go before the handler runs, or with the refusal
+    return status;
+  }
+
+ private:
+  grpc::Status WalkReserveAndParse(grpc::ByteBuffer* buffer) {
     const uint64_t size = buffer->Length();
     uint64_t bound = 0;
     std::string error;
@@ -161,11 +175,9 @@ class ParsedRequest {
                               std::to_string(size) + " bytes, ~" + MiB(bound) +
                               " parsed); retry later or send less");
     }
-    buffer->Clear();  // the bytes go before the handler runs
     return grpc::Status::OK;
   }
 
- private:
   const google::protobuf::Message* const prototype_;
   const ParseCostModel* const model_;
   MemoryBudget* const budget_;

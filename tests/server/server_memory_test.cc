@@ -248,6 +248,31 @@ TEST_F(MemoryProbes, PlanBatchOfLargePng16DepthProblems) {
        v1::PlanBatchRequest::descriptor()});
 }
 
+// A refused request's bytes are freed with its refusal: 40 requests of 8 MB that the walk
+// refuses (not a CheckRequest; over --max-call-memory-bytes) leave the server's RSS where it was,
+// rather than 320 MB higher.
+TEST(ServerMemoryBudget, RefusedRequestsLeaveNoMemoryBehind) {
+  ServerProcess server(RAPIDPLAN_SERVER_BINARY, {"--threads", "1"}, {}, "", kAddressSpace);
+  ASSERT_FALSE(server.address().empty());
+  Connection c(server);
+  grpc::GenericStub generic(c.channel);
+  const std::string garbage(8000000, '\xff');                    // no valid tag
+  const std::string heavy = Field(4, Field(1, Field(7, EmptyElements(4000000))));  // ~320 MB parsed
+  ASSERT_EQ(RawCall(&generic, "/rapidplan.v1.Planner/Check", garbage).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  const uint64_t before_kib = StatusKiB(server.pid(), "VmRSS");
+  for (int i = 0; i < 20; ++i) {
+    EXPECT_EQ(RawCall(&generic, "/rapidplan.v1.Planner/Check", garbage).error_code(),
+              grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_EQ(RawCall(&generic, "/rapidplan.v1.Planner/Check", heavy).error_code(),
+              grpc::StatusCode::RESOURCE_EXHAUSTED);
+  }
+  const uint64_t after_kib = StatusKiB(server.pid(), "VmRSS");
+  std::printf("[ rss ] before %.1f MiB, after 40 refused 8 MB requests %.1f MiB\n",
+              before_kib / 1024.0, after_kib / 1024.0);
+  EXPECT_LT(after_kib, before_kib + 64 * 1024) << "refused requests' bytes were kept";
+}
+
 // The per-server budget: a call whose request would take the calls in flight over it is refused.
 TEST(ServerMemoryBudget, ACallOverTheServersBudgetIsRefusedWhileAnotherHoldsIt) {
   ServerProcess server(RAPIDPLAN_SERVER_BINARY,
