@@ -5,6 +5,8 @@
 #include <functional>
 #include <mutex>
 #include <new>
+#include <stdexcept>
+#include <string>
 #include <unordered_map>
 #include <utility>
 
@@ -256,8 +258,15 @@ class BudgetedUnaryHandler final : public grpc::internal::MethodHandler {
         parsed_.erase(found);
       }
     }
+    // Its memory is the call's; destroyed however the handler ends (a throw from the reply's
+    // serialisation too), so the arena and the reservation always go.
+    struct Destroy {
+      ParsedRequest* parsed;
+      ~Destroy() {
+        if (parsed != nullptr) parsed->~ParsedRequest();
+      }
+    } destroy{parsed};
     inner_->RunHandler(param);
-    if (parsed != nullptr) parsed->~ParsedRequest();  // its memory is the call's
   }
 
  private:
@@ -303,6 +312,7 @@ class BudgetedServiceImpl final : public grpc::Service {
                          MemoryBudget* budget, const StreamMethods& streams,
                          RefusedCall refused)
       : model_(RequestTypes(descriptor)), refused_(std::move(refused)) {
+    size_t streams_matched = 0;
     for (int i = 0; i < descriptor->method_count(); ++i) {
       const google::protobuf::MethodDescriptor* method = descriptor->method(i);
       names_.push_back(std::make_unique<std::string>("/" + descriptor->full_name() + "/" +
@@ -318,6 +328,7 @@ class BudgetedServiceImpl final : public grpc::Service {
       } else if (const auto body = streams.bodies_.find(method->name());
                  body != streams.bodies_.end() && method->client_streaming() &&
                  method->server_streaming()) {
+        ++streams_matched;
         handler = new grpc::internal::TemplatedBidiStreamingHandler<
             grpc::ServerReaderWriter<grpc::ByteBuffer, grpc::ByteBuffer>, false>(
             [run = body->second, model = &model_, budget](
@@ -325,6 +336,10 @@ class BudgetedServiceImpl final : public grpc::Service {
                 grpc::ServerReaderWriter<grpc::ByteBuffer, grpc::ByteBuffer>* raw) {
               return run(context, raw, model, budget);
             });
+      } else if (method->client_streaming()) {
+        // A streaming request that would be read without a bound: a wiring mistake, not input.
+        throw std::logic_error("BudgetedService: " + method->full_name() +
+                               " reads a stream of requests and has no StreamMethods body");
       } else {
         handler = new ForwardingHandler(inner);
       }
@@ -333,6 +348,10 @@ class BudgetedServiceImpl final : public grpc::Service {
                         : !method->client_streaming() ? grpc::internal::RpcMethod::SERVER_STREAMING
                                                       : grpc::internal::RpcMethod::BIDI_STREAMING;
       AddMethod(new grpc::internal::RpcServiceMethod(names_.back()->c_str(), type, handler));
+    }
+    if (streams_matched != streams.bodies_.size()) {
+      throw std::logic_error("BudgetedService: a StreamMethods body names no bidirectional "
+                             "streaming method of " + descriptor->full_name());
     }
   }
 

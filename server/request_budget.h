@@ -152,10 +152,13 @@ class StreamMethods {
 // methods are those of `descriptor` (in order: the descriptor of the proto's service), through
 // that service's own handlers: unary requests are walked, checked against `budget` and parsed on an Arena before
 // the handler runs; the handler's code is unchanged. A bidirectional streaming method named in
-// `streams` runs its body there, each message read through a BudgetedStream; other streaming
-// methods run as they are. Register the result with the ServerBuilder instead of `service`,
-// which must outlive it (as must `budget`). `refused`, when set, is told of each unary call refused before its handler (its method's
-// name, the status and the milliseconds the walk and parse took), for the statistics.
+// `streams` runs its body there, each message read through a BudgetedStream; server-streaming
+// methods run as they are. A method that reads a stream of requests without a body in `streams`,
+// or a body naming no bidirectional streaming method, throws std::logic_error (a wiring mistake:
+// its requests would go unbounded). Register the result with the ServerBuilder instead of
+// `service`, which must outlive it (as must `budget`). `refused`, when set, is told of each unary
+// call refused before its handler (its method's name, the status and the milliseconds the walk
+// and parse took), for the statistics.
 using RefusedCall = std::function<void(const char* method, const grpc::Status&, double ms)>;
 std::unique_ptr<grpc::Service> BudgetedService(grpc::Service* service,
                                                const google::protobuf::ServiceDescriptor* descriptor,
