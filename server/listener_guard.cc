@@ -6,6 +6,7 @@
 #include <poll.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cstdlib>
@@ -60,6 +61,14 @@ bool OpenDescriptors(std::vector<int>* fds) {
   }
   closedir(dir);
   return true;
+}
+
+// The inode of socket `fd` (0 when it is not an open socket): tells a descriptor from a later
+// one given the same number.
+ino_t InodeOf(int fd) {
+  struct stat s {};
+  if (fstat(fd, &s) != 0 || !S_ISSOCK(s.st_mode)) return 0;
+  return s.st_ino;
 }
 
 // The port a socket is bound to, when it is a listening TCP socket (else 0).
@@ -174,13 +183,16 @@ void GuardedServer::Shutdown(std::chrono::system_clock::time_point deadline) {
     server->Wait();
   }
   if (probe_.joinable()) probe_.join();
-  for (std::thread& t : retiring_) t.join();
+  for (Retiring& r : retiring_) r.thread.join();
   retiring_.clear();
 }
 
 bool GuardedServer::Rebuild() {
-  // The dead listener's sockets, found before the new server adds its own on the same port.
-  const std::vector<int> dead = ListeningSockets(port_);
+  // The dead listener's sockets, found before the new server adds its own on the same port, with
+  // their inodes: an old server still retiring may close one meanwhile, and the new server get
+  // its number.
+  std::vector<std::pair<int, ino_t>> dead;
+  for (const int fd : ListeningSockets(port_)) dead.emplace_back(fd, InodeOf(fd));
   int port = 0;
   std::unique_ptr<grpc::Server> server = build_(host_ + ":" + std::to_string(port_), &port);
   if (!server || port != port_) {
@@ -189,7 +201,9 @@ bool GuardedServer::Rebuild() {
   }
   // New connections now reach only the new listener; those queued on the dead one are reset
   // (their clients connect again). shutdown, not close: gRPC still owns the descriptors.
-  for (const int fd : dead) shutdown(fd, SHUT_RDWR);
+  for (const auto& [fd, inode] : dead) {
+    if (InodeOf(fd) == inode) shutdown(fd, SHUT_RDWR);
+  }
   std::lock_guard<std::mutex> lock(mutex_);
   if (stopping_) {
     server->Shutdown(std::chrono::system_clock::now());
@@ -198,10 +212,21 @@ bool GuardedServer::Rebuild() {
   std::unique_ptr<grpc::Server> old = std::move(current_);
   current_ = std::move(server);
   old->GetHealthCheckService()->SetServingStatus(false);
-  retiring_.emplace_back([old = std::move(old)] {
-    old->Shutdown(std::chrono::system_clock::now() + kRetireGrace);
-    old->Wait();
-  });
+  for (auto it = retiring_.begin(); it != retiring_.end();) {
+    if (it->done->load()) {
+      it->thread.join();
+      it = retiring_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+  auto done = std::make_shared<std::atomic<bool>>(false);
+  retiring_.push_back({std::thread([old = std::move(old), done] {
+                         old->Shutdown(std::chrono::system_clock::now() + kRetireGrace);
+                         old->Wait();
+                         *done = true;
+                       }),
+                       done});
   return true;
 }
 

@@ -11,6 +11,7 @@
 // instead, which does not die, and the probe only sets health.
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -89,8 +90,13 @@ class GuardedServer {
   std::condition_variable stop_;
   bool stopping_ = false;
   std::unique_ptr<grpc::Server> current_;
-  // Each shuts an old server down (and owns it).
-  std::vector<std::thread> retiring_;
+  // Each shuts an old server down (and owns it); `done` once it has. Joined by the next rebuild
+  // when done (a finished thread keeps its stack until joined), the rest by Shutdown.
+  struct Retiring {
+    std::thread thread;
+    std::shared_ptr<std::atomic<bool>> done;
+  };
+  std::vector<Retiring> retiring_;
   std::thread probe_;
 };
 
