@@ -21,6 +21,9 @@ using google::protobuf::internal::WireFormatLite;
 constexpr uint64_t kRepeatedSlotBytes = 32;
 constexpr uint64_t kStringBytes = 80;
 constexpr uint64_t kRepeatedScalarFactor = 4;
+// A repeated scalar field's first array in a message: an 8-byte header and room for at least 4
+// elements, whatever the count (a message with one index allocates 24 bytes, not 4).
+uint64_t FirstArrayBytes(uint64_t element_bytes) { return 8 + 4 * element_bytes; }
 constexpr uint64_t kMapNodeBytes = 64;
 constexpr uint64_t kUnknownFieldBytes = 48;
 constexpr uint64_t kUnknownSetBytes = 64;
@@ -166,7 +169,8 @@ class Walk {
     const auto natural = WireFormatLite::WireTypeForFieldType(
         static_cast<WireFormatLite::FieldType>(field->type()));
     if (wire == natural) {
-      if (repeated) bytes += kRepeatedScalarFactor * ScalarBytes(field);
+      // Each element may be its message's first: its array's header and minimum room too.
+      if (repeated) bytes += kRepeatedScalarFactor * ScalarBytes(field) + FirstArrayBytes(ScalarBytes(field));
       return SkipValue(wire);
     }
     if (!repeated || wire != WireFormatLite::WIRETYPE_LENGTH_DELIMITED) return false;
@@ -191,7 +195,7 @@ class Walk {
         left -= take;
       }
     }
-    bytes += kRepeatedScalarFactor * ScalarBytes(field) * count;
+    bytes += kRepeatedScalarFactor * ScalarBytes(field) * count + FirstArrayBytes(ScalarBytes(field));
     return true;
   }
 

@@ -27,7 +27,9 @@ namespace rapidplan {
 //   a string or bytes field                its length + 80 (3 x its length beyond 50 MB, where
 //                                          protobuf stops reserving and appends), + 32 as a
 //                                          repeated element
-//   a repeated scalar element              4 x its in-memory size (arrays grown and left)
+//   a repeated scalar element              4 x its in-memory size (arrays grown and left), + an
+//                                          array's header and minimum room (8 + 4 x its size)
+//                                          per packed run or unpacked element
 //   a map entry                            its entry message + 64 (the map's node and buckets)
 //   an unknown field                       48 (+ a string's cost when length-delimited), + 64 the
 //                                          first in each message (UnknownFieldSet, on the heap)

@@ -338,6 +338,9 @@ TEST(ParseCostModel, BoundsWhatTheArenaAllocates) {
   const std::string indices(1000000, '\x07');
   std::string meshes;
   for (int i = 0; i < 64; ++i) meshes += Field(1, Field(7, Field(2, std::string(20000, '\x05'))));
+  // 100000 meshes of one index each: every one its own minimum array (24 bytes for 3 on the wire).
+  std::string one_index_meshes;
+  for (int i = 0; i < 100000; ++i) one_index_meshes += Field(1, Field(7, Field(2, std::string("\x05", 1))));
   // 200000 vertices with x set.
   std::string vertices;
   for (int i = 0; i < 200000; ++i) vertices += Field(1, std::string("\x09\0\0\0\0\0\0\xf0\x3f", 9));
@@ -347,6 +350,7 @@ TEST(ParseCostModel, BoundsWhatTheArenaAllocates) {
       {"mesh indices", &v1::CheckRequest::default_instance(),
        Field(4, Field(1, Field(7, Field(2, indices))))},
       {"64 meshes of indices", &v1::CheckRequest::default_instance(), Field(4, meshes)},
+      {"meshes of one index", &v1::CheckRequest::default_instance(), Field(4, one_index_meshes)},
       {"vertices", &v1::CheckRequest::default_instance(), Field(4, Field(1, Field(7, vertices)))},
       {"empty vertices", &v1::CheckRequest::default_instance(),
        Field(4, Field(1, Field(7, EmptyElements(100000))))},
