@@ -57,7 +57,11 @@ grpc::Status PlannerService::LabelProblem(grpc::ServerContext* context, CheckPro
     return context->IsCancelled();
   }, prepared);
   timings->set_check_ms(MillisecondsSince(check_start));
-  if (context->IsCancelled()) return grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled");
+  if (context->IsCancelled()) {
+    CallDeadline deadline;
+    deadline.at = context->deadline();
+    return Cancelled(deadline, "reached before every trajectory was checked", "");
+  }
   if (!status.ok()) {
     if (status.code() == Status::Code::kAborted) {
       return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,

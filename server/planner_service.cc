@@ -125,8 +125,17 @@ grpc::Status PlannerService::Stopped(const char* rpc, grpc::ServerContext* conte
                         "deadline" + DeadlineSource(deadline) + " reached during validation, at " +
                             status.message());
   }
-  return grpc::Status(grpc::StatusCode::CANCELLED,
-                      "call cancelled during validation, at " + status.message());
+  return Cancelled(deadline, "reached during validation, at " + status.message(),
+                   " during validation, at " + status.message());
+}
+
+grpc::Status PlannerService::Cancelled(const CallDeadline& deadline, const std::string& what,
+                                       const std::string& where) const {
+  if (deadline.near()) {
+    return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                        "the deadline" + DeadlineSource(deadline) + " " + what);
+  }
+  return grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled" + where);
 }
 
 grpc::Status PlannerService::Guarded(const char* rpc, grpc::ServerContext* context,
@@ -209,7 +218,9 @@ grpc::Status PlannerService::Admit(grpc::ServerContext* context, const CallDeadl
                               " passed while the call waited for one of the " +
                               std::to_string(options_.threads) + " planning slots");
     case Admission::Result::kCancelled:
-      return grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled while queued");
+      return Cancelled(deadline, "passed while the call waited for one of the " +
+                                     std::to_string(options_.threads) + " planning slots",
+                       " while queued");
   }
   return grpc::Status(grpc::StatusCode::INTERNAL, "admission");
 }
@@ -297,7 +308,7 @@ grpc::Status PlannerService::PlanImpl(grpc::ServerContext* context, const CallDe
     return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
                         "deadline" + DeadlineSource(deadline) + " reached while planning");
   }
-  if (context->IsCancelled()) return grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled");
+  if (context->IsCancelled()) return Cancelled(deadline, "reached while planning");
   if (CountOnlyWasCut(problem, result, cut_short)) return CountOnlyCutShort(problem, result, "", DeadlineSource(deadline));
   PlanResultToProto(result, request->sample_points(), frame, response);
   response->set_frame_id(request->frame_id());
@@ -475,7 +486,7 @@ grpc::Status PlannerService::PlanBatchImpl(grpc::ServerContext* context,
                         "deadline" + DeadlineSource(deadline) + " reached while planning the batch");
   }
   if (cancelled || context->IsCancelled()) {
-    return grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled");
+    return Cancelled(deadline, "reached while planning the batch");
   }
   for (size_t i = 0; i < n; ++i) {
     if (!done[i]) {
@@ -549,7 +560,7 @@ grpc::Status PlannerService::CheckImpl(grpc::ServerContext* context, const CallD
                             " reached before every item was checked" +
                             (status.ok() ? "" : " (" + status.message() + ")"));
   }
-  if (context->IsCancelled()) return grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled");
+  if (context->IsCancelled()) return Cancelled(deadline, "reached before every item was checked");
   if (!status.ok()) {
     if (status.code() == Status::Code::kAborted) {
       return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,

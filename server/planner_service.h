@@ -112,8 +112,17 @@ class PlannerService final : public v1::Planner::Service {
     bool server_bound = false;  // --max-call-ms is the earlier one
     bool has() const { return at != TimePoint::max(); }
     bool passed() const { return has() && std::chrono::system_clock::now() >= at; }
+    // gRPC cancels a call at its deadline a few ms before `at` says (6 ms measured for a 1 s
+    // deadline: the grpc-timeout header's rounding), so a cancellation within this of `at` is
+    // the deadline's.
+    static constexpr std::chrono::milliseconds kCancelSlack{50};
+    bool near() const { return has() && std::chrono::system_clock::now() + kCancelSlack >= at; }
   };
   CallDeadline DeadlineOf(const grpc::ServerContext* context) const;
+  // A cancelled call's status: DEADLINE_EXCEEDED when its deadline is near (CallDeadline::near;
+  // `what` says where), else CANCELLED "call cancelled" + `where`.
+  grpc::Status Cancelled(const CallDeadline& deadline, const std::string& what,
+                         const std::string& where = "") const;
   // " (--max-call-ms N)" when the server's bound is the one in force, else "".
   std::string DeadlineSource(const CallDeadline& deadline) const;
 

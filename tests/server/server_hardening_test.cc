@@ -98,15 +98,24 @@ TEST(Backpressure, QueuedCallsLeaveAtTheirDeadlineOrWhenCancelled) {
   AsyncPlan running(c.stub.get(), TimedRequest(1, 4000));
   ASSERT_TRUE(Eventually([&] { return GetStats(c.stub.get()).running_calls() == 1; }));
   {
+    // 1 s: long enough for the call to reach the server's queue on a loaded machine, and 3 s
+    // before the running plan ends. gRPC cancels such a call ~6 ms before context->deadline()
+    // says: still a deadline, not a cancellation (CallDeadline::near).
     v1::PlanResponse response;
-    const grpc::Status late = CallPlan(c.stub.get(), TimedRequest(2, 5), &response, 200ms);
+    const grpc::Status late = CallPlan(c.stub.get(), TimedRequest(2, 5), &response, 1000ms);
     EXPECT_EQ(late.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
   }
   // The server side of it: counted as DEADLINE_EXCEEDED, and out of the queue.
   EXPECT_TRUE(Eventually([&] {
     const v1::ServerStats s = GetStats(c.stub.get());
     return CallCount(s, "Plan/DEADLINE_EXCEEDED") == 1 && s.queued_calls() == 0;
-  }));
+  })) << [&] {
+    const v1::ServerStats s = GetStats(c.stub.get());
+    std::string calls = "queued " + std::to_string(s.queued_calls()) + ", running " +
+                        std::to_string(s.running_calls()) + ";";
+    for (const auto& [key, n] : s.calls_by_method_and_code()) calls += " " + key + "=" + std::to_string(n);
+    return calls;
+  }();
   AsyncPlan cancelled(c.stub.get(), TimedRequest(3, 5));
   ASSERT_TRUE(Eventually([&] { return GetStats(c.stub.get()).queued_calls() == 1; }));
   cancelled.context.TryCancel();
