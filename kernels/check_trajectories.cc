@@ -308,7 +308,7 @@ int CheckRun::CheckBlock(int first, ObstacleIndex* index) {
   // before each; otherwise the block is done in well under a microsecond an item, and the poll
   // before the block is enough.
   const bool per_item_work = (fast_in_team_ && !batched_fast_) || problem_.scene.has_bounds ||
-                             truth_ != nullptr || depth_truth_ != nullptr;
+                             truth_ != nullptr;
   for (int k = 0; k < count; ++k) {
     if (k > 0 && per_item_work && stop_.Stop()) return k;
     const int i = first + k;

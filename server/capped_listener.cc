@@ -38,13 +38,13 @@ LogLimit& ListenerLog() {
   return limit;
 }
 
+}  // namespace
+
 ino_t InodeOf(int fd) {
   struct stat s {};
   if (fstat(fd, &s) != 0 || !S_ISSOCK(s.st_mode)) return 0;
   return s.st_ino;
 }
-
-}  // namespace
 
 int BoundPort(int fd) {
   sockaddr_storage address{};

@@ -75,6 +75,9 @@ class CappedListener {
   uint64_t refused_ = 0;
 };
 
+// The inode of socket `fd` (0 when it is not an open socket): tells a descriptor from a later
+// one given the same number.
+ino_t InodeOf(int fd);
 // The TCP port socket `fd` is bound to (IPv4 or IPv6); 0 when it is not bound to one.
 int BoundPort(int fd);
 

@@ -171,8 +171,9 @@ grpc::Status PlannerService::LabelStreamImpl(grpc::ServerContext* context, Label
   CallDeadline stream_deadline;
   stream_deadline.at = context->deadline();
   if (grpc::Status s = Admit(context, stream_deadline, &slots); !s.ok()) return s;
-  // Kept from chunk to chunk, so that a chunk like the last one allocates nothing: the chunk read
-  // (its rows' bytes), the trajectories, the results and the reply's columns.
+  // Kept from chunk to chunk, so that a chunk like the last one allocates little: the
+  // trajectories, the results and the reply's columns. (The budgeted reader of
+  // server/request_budget.h parses each chunk afresh and swaps it in.)
   v1::LabelChunk chunk;
   v1::LabelChunkResult result;
   std::vector<TrajectoryCheck> results;

@@ -6,7 +6,6 @@
 #include <poll.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
-#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cstdlib>
@@ -61,14 +60,6 @@ bool OpenDescriptors(std::vector<int>* fds) {
   }
   closedir(dir);
   return true;
-}
-
-// The inode of socket `fd` (0 when it is not an open socket): tells a descriptor from a later
-// one given the same number.
-ino_t InodeOf(int fd) {
-  struct stat s {};
-  if (fstat(fd, &s) != 0 || !S_ISSOCK(s.st_mode)) return 0;
-  return s.st_ino;
 }
 
 // The port a socket is bound to, when it is a listening TCP socket (else 0).
