@@ -154,7 +154,6 @@ TEST(FlyUsage, BadFlagsNameTheFlag) {
 // ---------- the HTML report in a real browser ----------
 
 using testing::HaveChromium;
-using testing::InkFraction;
 
 TEST_F(FlyE2E, TheHtmlReportRendersInHeadlessChromium) {
   if (!HaveChromium()) {
@@ -179,13 +178,8 @@ TEST_F(FlyE2E, TheHtmlReportRendersInHeadlessChromium) {
   EXPECT_NE(dom.out.find("<polyline class=\"trajectory\""), std::string::npos);
   EXPECT_NE(dom.out.find("data:image/png;base64,"), std::string::npos);
 
-  const ProcessResult png = testing::ChromiumScreenshot(html, shot, 900, 2400);
-  ASSERT_EQ(png.exit_code, 0) << png.err;
-  const double ink = InkFraction(shot);
-  // Tables, the grey obstacles of three views, charts and depth frames: far from a blank page.
-  EXPECT_GT(ink, 0.05) << "the screenshot " << shot << " looks blank";
-  std::remove(html.c_str());
-  if (ink > 0.05) std::remove(shot.c_str());
+  testing::ExpectScreenshotDrawn(html, shot, 900, 2400,
+                                 "tables, the grey obstacles of three views, charts and depth frames");
 }
 
 }  // namespace

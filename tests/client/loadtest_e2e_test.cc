@@ -282,7 +282,6 @@ TEST(LoadtestUsage, BadFlagsNameTheFlag) {
 // ---------- the HTML report in a real browser ----------
 
 using testing::HaveChromium;
-using testing::InkFraction;
 
 TEST_F(LoadtestE2E, TheHtmlReportRendersInHeadlessChromium) {
   if (!HaveChromium()) {
@@ -306,13 +305,8 @@ TEST_F(LoadtestE2E, TheHtmlReportRendersInHeadlessChromium) {
   EXPECT_NE(dom.out.find("<polyline class=\"trajectory\""), std::string::npos);
   EXPECT_NE(dom.out.find("data:image/png;base64,"), std::string::npos);
 
-  const ProcessResult png = testing::ChromiumScreenshot(html, shot, 900, 3000);
-  ASSERT_EQ(png.exit_code, 0) << png.err;
-  const double ink = InkFraction(shot);
-  // Text, axes, bars and three mostly dark depth images: far from a blank page.
-  EXPECT_GT(ink, 0.05) << "the screenshot " << shot << " looks blank";
-  std::remove(html.c_str());
-  if (ink > 0.05) std::remove(shot.c_str());
+  testing::ExpectScreenshotDrawn(html, shot, 900, 3000,
+                                 "text, axes, bars and three mostly dark depth images");
 }
 
 }  // namespace

@@ -8,9 +8,12 @@
 #include <png.h>
 
 #include <cstddef>
+#include <cstdio>
 #include <cstring>
 #include <string>
 #include <vector>
+
+#include <gtest/gtest.h>
 
 #include "tests/support/process.h"
 
@@ -52,6 +55,20 @@ inline double InkFraction(const std::string& path) {
   std::size_t ink = 0;
   for (png_byte p : pixels) ink += p < 200 ? 1 : 0;
   return pixels.empty() ? -1 : static_cast<double>(ink) / pixels.size();
+}
+
+// Screenshots `html` in a width x height window into `shot` and expects more than 5 % of it drawn
+// on (`what`: what the page shows, for the message). Both files go when it passes; the
+// screenshot stays for a look when it does not.
+inline void ExpectScreenshotDrawn(const std::string& html, const std::string& shot, int width,
+                                  int height, const std::string& what) {
+  const ProcessResult png = ChromiumScreenshot(html, shot, width, height);
+  ASSERT_EQ(png.exit_code, 0) << png.err;
+  const double ink = InkFraction(shot);
+  EXPECT_GT(ink, 0.05) << "the screenshot " << shot << " looks blank (it should show " << what
+                       << ")";
+  std::remove(html.c_str());
+  if (ink > 0.05) std::remove(shot.c_str());
 }
 
 }  // namespace rapidplan::testing
